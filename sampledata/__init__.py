@@ -1,0 +1,58 @@
+"""Zero-order-hold sampled-data systems: how long may a feedback be held?
+
+Exact limits for periodic holds (the lifted map), the Lyapunov bound of
+Li, Dong and Wu's Prop. 1, and verified Lyapunov-Krasovskii certificates
+(Prop. 2, after Fridman) for every hold up to a given length.
+"""
+
+from .errors import (
+    DimensionError,
+    HoldLimitWarning,
+    InvalidValueError,
+    MissingDataError,
+    SampledDataError,
+    TimeDomainError,
+    UnstableLoopError,
+)
+from .exact import continuous_abscissa, periodic_hold_limit, spectral_radius, stability_map
+from .lmi import fridman_lmis, lk_certificate, lk_hold_limit
+from .lyapunov import lyapunov_hold_bound, lyapunov_matrix
+from .results import (
+    Certificate,
+    LKHoldLimit,
+    LyapunovBound,
+    PeriodicHoldLimit,
+    Probe,
+    SolverStats,
+    StabilityMap,
+    Status,
+)
+from .system import SampledDataSystem
+
+__all__ = [
+    "SampledDataSystem",
+    "spectral_radius",
+    "stability_map",
+    "periodic_hold_limit",
+    "continuous_abscissa",
+    "lyapunov_hold_bound",
+    "lyapunov_matrix",
+    "lk_certificate",
+    "lk_hold_limit",
+    "fridman_lmis",
+    "Status",
+    "SolverStats",
+    "Certificate",
+    "Probe",
+    "LKHoldLimit",
+    "LyapunovBound",
+    "StabilityMap",
+    "PeriodicHoldLimit",
+    "SampledDataError",
+    "DimensionError",
+    "InvalidValueError",
+    "TimeDomainError",
+    "UnstableLoopError",
+    "MissingDataError",
+    "HoldLimitWarning",
+]

@@ -1,0 +1,39 @@
+"""Exceptions raised for bad input; infeasibility is a result, never an exception."""
+
+__all__ = [
+    "SampledDataError",
+    "DimensionError",
+    "InvalidValueError",
+    "TimeDomainError",
+    "UnstableLoopError",
+    "MissingDataError",
+    "HoldLimitWarning",
+]
+
+
+class SampledDataError(Exception):
+    """Base class of every error raised by :mod:`sampledata`."""
+
+
+class DimensionError(SampledDataError, ValueError):
+    """An array has the wrong number of dimensions or the wrong shape."""
+
+
+class InvalidValueError(SampledDataError, ValueError):
+    """A value is NaN, infinite, or outside its admissible range."""
+
+
+class TimeDomainError(SampledDataError, ValueError):
+    """A plant is discrete-time where a continuous-time plant is required."""
+
+
+class UnstableLoopError(SampledDataError, ValueError):
+    """The continuous closed loop ``A + A1`` is not Hurwitz where it must be."""
+
+
+class MissingDataError(SampledDataError, ValueError):
+    """An analysis needs data (such as ``B`` and ``K``) that the system lacks."""
+
+
+class HoldLimitWarning(UserWarning):
+    """A hold limit took a special value (0 or inf) for a reason worth knowing."""

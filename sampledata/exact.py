@@ -1,0 +1,201 @@
+"""Exact analysis of periodic holds: the spectral radius of the lifted map.
+
+For a hold of fixed length ``h`` the sampled-data loop is stable exactly when
+``rho(Phi(h)) < 1``. Grids are walked with the semigroup law
+``expm(M (h + d)) = expm(M h) expm(M d)``, so a uniform grid costs two matrix
+exponentials plus one matrix product per point (re-anchored every
+``_REANCHOR`` points to bound rounding drift).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Iterator
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+from numpy.typing import ArrayLike, NDArray
+
+from ._validation import as_positive
+from .errors import DimensionError, HoldLimitWarning, InvalidValueError
+from .results import PeriodicHoldLimit, StabilityMap
+from .system import SampledDataSystem
+
+__all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuous_abscissa"]
+
+_REANCHOR = 256
+
+
+def spectral_radius(sys: SampledDataSystem, h: float) -> float:
+    """Spectral radius of the lifted map ``Phi(h)`` of a periodic hold ``h``.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    h : float
+        Hold length, > 0.
+
+    Returns
+    -------
+    float
+        ``max |eig(Phi(h))|``; the periodic loop is stable iff it is < 1.
+    """
+    return _rho(sys.lifted_matrix(h))
+
+
+def continuous_abscissa(sys: SampledDataSystem) -> float:
+    """Largest real part of the eigenvalues of ``A + A1`` (< 0: Hurwitz)."""
+    return float(np.max(np.linalg.eigvals(sys.closed_loop_matrix).real))
+
+
+def _rho(Phi: NDArray[np.float64]) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(Phi))))
+
+
+def _walk(sys: SampledDataSystem, hs: NDArray[np.float64]) -> Iterator[float]:
+    """Yield ``rho(Phi(h))`` for increasing ``hs`` by the semigroup law."""
+    M = sys.augmented()
+    steps: dict[float, NDArray[np.float64]] = {}
+    E = None
+    prev = 0.0
+    for i, h in enumerate(hs):
+        d = h - prev
+        if E is None or i % _REANCHOR == 0:
+            E = scipy.linalg.expm(M * h)
+        else:
+            key = round(d, 12)
+            if key not in steps:
+                steps[key] = scipy.linalg.expm(M * d)
+            E = E @ steps[key]
+        prev = h
+        yield _rho(sys.phi_from_exp(E))
+
+
+def _grid(hs: ArrayLike) -> NDArray[np.float64]:
+    arr = np.asarray(hs, dtype=float)
+    if arr.ndim != 1 or arr.size == 0:
+        raise DimensionError(f"hs must be a non-empty 1-D array of hold lengths; got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise InvalidValueError("hs must contain finite hold lengths > 0")
+    if np.any(np.diff(arr) <= 0):
+        raise InvalidValueError("hs must be strictly increasing")
+    return arr
+
+
+def _crossing(sys: SampledDataSystem, lo: float, hi: float, tol: float) -> float:
+    """Bisect ``rho(h) = 1`` between grid points of opposite stability."""
+    f = lambda h: spectral_radius(sys, h) - 1.0  # noqa: E731
+    return float(scipy.optimize.brentq(f, lo, hi, xtol=tol, rtol=4 * np.finfo(float).eps))
+
+
+def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float = 1e-6) -> StabilityMap:
+    """Stability of periodic holds over a grid, with every stable interval.
+
+    Stability need not be monotone in ``h``: a loop may be unstable for small
+    holds and stable for longer ones, and stable intervals may recur.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    hs : array_like, shape (N,)
+        Strictly increasing hold lengths > 0 (uniform grids are fastest).
+    tol : float, optional
+        Endpoint accuracy of the intervals, refined by bisection.
+
+    Returns
+    -------
+    StabilityMap
+        ``hs``, ``radii`` and ``intervals``; an interval touching the grid's
+        end keeps the grid point as its endpoint (it may extend further).
+    """
+    grid = _grid(hs)
+    tol = as_positive(tol, "tol")
+    radii = np.fromiter(_walk(sys, grid), dtype=float, count=grid.size)
+    stable = radii < 1.0
+    intervals = []
+    i = 0
+    while i < grid.size:
+        if not stable[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < grid.size and stable[j + 1]:
+            j += 1
+        lo = grid[0] if i == 0 else _crossing(sys, grid[i - 1], grid[i], tol)
+        hi = grid[-1] if j == grid.size - 1 else _crossing(sys, grid[j], grid[j + 1], tol)
+        intervals.append((float(lo), float(hi)))
+        i = j + 1
+    return StabilityMap(hs=grid, radii=radii, intervals=tuple(intervals))
+
+
+def periodic_hold_limit(
+    sys: SampledDataSystem,
+    *,
+    h_max: float = 100.0,
+    step: float | None = None,
+    tol: float = 1e-6,
+    full_output: bool = False,
+) -> float | PeriodicHoldLimit:
+    """Exact limit of periodic holds: the first ``h`` where ``rho(Phi(h)) = 1``.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    h_max : float, optional
+        Scan up to this hold length; ``math.inf`` is returned if the radius
+        stays below 1 up to it.
+    step : float, optional
+        Scan step. By default ``min(h_max / 200, 0.1 / max(|A|, |A1|))``,
+        bounded below by ``h_max / 1e5``. A stable-unstable-stable excursion
+        narrower than the step can be missed.
+    tol : float, optional
+        Accuracy of the returned limit (bisection on ``rho = 1``).
+    full_output : bool, optional
+        Return a :class:`PeriodicHoldLimit` with the reason instead of a float.
+
+    Returns
+    -------
+    float or PeriodicHoldLimit
+        ``0.0`` when ``A + A1`` is not Hurwitz (a :class:`HoldLimitWarning`
+        says so), the limit otherwise.
+
+    Notes
+    -----
+    Any certificate valid for all (aperiodic) holds up to ``Delta`` implies
+    periodic stability for every ``h <= Delta``, so this limit is a sound
+    upper bracket for :func:`lk_hold_limit`.
+    """
+    h_max = as_positive(h_max, "h_max")
+    tol = as_positive(tol, "tol")
+    if step is None:
+        scale = max(np.linalg.norm(sys.A, 2), np.linalg.norm(sys.A1, 2), 1e-12)
+        step = max(min(h_max / 200, 0.1 / scale), h_max / 1e5)
+    step = as_positive(step, "step")
+
+    def done(delta: float, reason: str) -> float | PeriodicHoldLimit:
+        if delta == 0.0 or math.isinf(delta):
+            warnings.warn(reason, HoldLimitWarning, stacklevel=3)
+        return PeriodicHoldLimit(delta, reason, h_max, step) if full_output else delta
+
+    alpha = continuous_abscissa(sys)
+    if alpha >= 0:
+        return done(0.0, f"the continuous closed loop A + A1 is not Hurwitz (max Re eig = {alpha:.3g}); "
+                         "holds of every small length are unstable")
+    # The radius must be < 1 at the first grid point; if not, halve towards 0.
+    if spectral_radius(sys, step) >= 1.0:
+        hi, lo = step, step / 2
+        while spectral_radius(sys, lo) >= 1.0:
+            hi, lo = lo, lo / 2
+            if lo < 1e-12 * step:
+                return done(0.0, "the lifted map is unstable for every hold length tried down to 1e-12 * step")
+        return done(_crossing(sys, lo, hi, tol), "first crossing of rho = 1, below the scan step")
+    first = step
+    grid = np.arange(1, int(math.floor(h_max / step)) + 1) * step
+    prev = first
+    for h, r in zip(grid, _walk(sys, grid)):
+        if r >= 1.0:
+            return done(_crossing(sys, prev, h, tol), "first hold length where the lifted spectral radius reaches 1")
+        prev = h
+    return done(math.inf, f"the lifted spectral radius stays below 1 for every scanned hold up to h_max={h_max}")

@@ -1,0 +1,94 @@
+"""The solver boundary: the only module that calls cvxpy's ``solve``.
+
+It chooses the solver, maps statuses (a solver's word never certifies
+anything), and re-verifies definiteness in numpy with an explicit margin.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+import cvxpy as cp
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validation import sym
+from ..errors import InvalidValueError
+from ..results import SolverStats, Status
+
+__all__ = ["SOLVERS", "choose_solver", "solve", "definiteness_margin", "neg_def", "pos_def"]
+
+#: Solvers known to this module, with the options used for each.
+SOLVERS: dict[str, dict] = {
+    "CLARABEL": {},
+    # First-order: cheap iterations, so large problems solve in seconds. Its
+    # solutions are only ever used after the numpy re-check below.
+    "SCS": {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iters": 20000},
+}
+
+#: Above this many states "auto" picks SCS: one Clarabel solve of the Prop. 2
+#: LMIs of a 39-state plant takes about a minute, SCS about ten seconds.
+AUTO_CLARABEL_MAX_STATES = 12
+
+
+def choose_solver(solver: str | None, nstates: int) -> str:
+    """Resolve ``solver`` (None or "auto" picks by problem size)."""
+    if solver is None or str(solver).lower() == "auto":
+        return "CLARABEL" if nstates <= AUTO_CLARABEL_MAX_STATES else "SCS"
+    name = str(solver).upper()
+    if name not in SOLVERS:
+        raise InvalidValueError(f"solver must be 'auto' or one of {sorted(SOLVERS)}; got {solver!r}")
+    return name
+
+
+def solve(problem: cp.Problem, solver: str) -> tuple[Status | None, SolverStats]:
+    """Solve `problem`; return ``(failure, stats)``.
+
+    ``failure`` is None when the solver reports an optimal solution, which the
+    caller must still re-verify; otherwise the Status that explains why
+    nothing can be certified. Exceptions from the solver become
+    ``Status.SOLVER_FAILED``.
+    """
+    start = time.perf_counter()
+    try:
+        problem.solve(solver=solver, **SOLVERS[solver])
+    except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
+        return Status.SOLVER_FAILED, SolverStats(solver, f"error: {exc}", wall_time=time.perf_counter() - start)
+    raw = str(problem.status)
+    s = problem.solver_stats
+    stats = SolverStats(
+        solver=solver,
+        raw_status=raw,
+        solve_time=getattr(s, "solve_time", None),
+        setup_time=getattr(s, "setup_time", None),
+        num_iters=getattr(s, "num_iters", None),
+        wall_time=time.perf_counter() - start,
+    )
+    if raw == cp.OPTIMAL:
+        return None, stats
+    if raw in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        return Status.NOT_FEASIBLE, stats
+    if raw == cp.OPTIMAL_INACCURATE:
+        return Status.INACCURATE, stats
+    return Status.SOLVER_FAILED, stats
+
+
+def neg_def(M: cp.Expression, margin: float | cp.Expression) -> cp.Constraint:
+    """``sym(M) <= -margin I`` with the block explicitly symmetrised."""
+    return (M + M.T) / 2 << -margin * np.eye(M.shape[0])
+
+
+def pos_def(M: cp.Expression, margin: float | cp.Expression) -> cp.Constraint:
+    """``sym(M) >= margin I`` with the block explicitly symmetrised."""
+    return (M + M.T) / 2 >> margin * np.eye(M.shape[0])
+
+
+def definiteness_margin(
+    negative: Sequence[NDArray[np.float64]] = (), positive: Sequence[NDArray[np.float64]] = ()
+) -> float:
+    """Smallest of ``-lambda_max(sym(N))`` over `negative` and ``lambda_min(sym(P))``
+    over `positive`, computed in numpy; > 0 means every matrix has its sign."""
+    vals = [-np.linalg.eigvalsh(sym(N))[-1] for N in negative]
+    vals += [np.linalg.eigvalsh(sym(P))[0] for P in positive]
+    return float(min(vals))

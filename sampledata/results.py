@@ -1,0 +1,216 @@
+"""Frozen result objects that carry their own evidence."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "Status",
+    "SolverStats",
+    "Certificate",
+    "Probe",
+    "LKHoldLimit",
+    "LyapunovBound",
+    "StabilityMap",
+    "PeriodicHoldLimit",
+]
+
+
+class Status(enum.Enum):
+    """Outcome of a certificate attempt; ``status.message`` explains it."""
+
+    CERTIFIED = "certified: the LMIs hold for the returned matrices, re-checked in numpy with the stated margin"
+    NOT_FEASIBLE = "not certified: the solver found the LMIs infeasible at this hold length"
+    INACCURATE = "not certified: the solver stopped with an inaccurate solution, which is never trusted"
+    NOT_VERIFIED = "not certified: the solver reported success, but the returned matrices fail the numpy re-check"
+    SOLVER_FAILED = "not certified: the solver failed (numerical error or unsupported problem)"
+    UNSTABLE_LOOP = "not certified: the continuous closed loop A + A1 is not Hurwitz, so no hold length is certifiable"
+
+    @property
+    def message(self) -> str:
+        return self.value
+
+    @property
+    def certified(self) -> bool:
+        return self is Status.CERTIFIED
+
+
+def _frozen_arrays(mats: Mapping[str, NDArray[np.float64]]) -> Mapping[str, NDArray[np.float64]]:
+    out = {}
+    for key, val in mats.items():
+        arr = np.array(val, dtype=float)
+        arr.setflags(write=False)
+        out[key] = arr
+    return MappingProxyType(out)
+
+
+@dataclass(frozen=True)
+class SolverStats:
+    """What the solver reported, as cvxpy's ``SolverStats`` plus the raw status."""
+
+    solver: str
+    raw_status: str
+    solve_time: float | None = None
+    setup_time: float | None = None
+    num_iters: int | None = None
+    wall_time: float | None = None
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """A Prop. 2 (Fridman) certificate attempt at one hold length.
+
+    Attributes
+    ----------
+    status : Status
+        ``Status.CERTIFIED`` only when the matrices pass the numpy re-check.
+    delta : float
+        The hold length the LMIs were checked at; stability is certified for
+        every sampling pattern with ``t_{k+1} - t_k <= delta``.
+    margin : float
+        Verified margin: the smallest of ``-lambda_max`` of both LMIs,
+        ``lambda_min(P)`` and ``delta * lambda_min(U)``, computed in numpy after
+        scaling the matrices to unit largest norm. ``nan`` when no matrices.
+    matrices : Mapping[str, ndarray]
+        ``P``, ``U``, ``P2``, ``P3`` in the paper's (full) form, when available.
+    stats : SolverStats or None
+        Solver statistics of the solve that produced the matrices.
+    """
+
+    status: Status
+    delta: float
+    margin: float = math.nan
+    matrices: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
+    stats: SolverStats | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.status, Status):
+            raise TypeError(f"status must be a Status; got {self.status!r}")
+        if not self.delta >= 0:
+            raise ValueError(f"delta must be >= 0; got {self.delta}")
+        object.__setattr__(self, "matrices", _frozen_arrays(self.matrices))
+
+    @property
+    def certified(self) -> bool:
+        return self.status is Status.CERTIFIED
+
+    @property
+    def message(self) -> str:
+        return self.status.message
+
+
+@dataclass(frozen=True)
+class Probe:
+    """One step of a hold-limit search.
+
+    ``kind`` is ``"supremum"`` (the solver's largest feasible delta from one
+    SDP; ``delta`` is then that optimum, a solver claim, not a certificate),
+    ``"solve"`` (a fixed-delta solve) or ``"recheck"`` (existing matrices
+    re-checked in numpy at a new delta).
+    """
+
+    delta: float
+    kind: str
+    status: Status
+    margin: float = math.nan
+    stats: SolverStats | None = None
+
+
+@dataclass(frozen=True)
+class LKHoldLimit:
+    """Largest hold length certified by Prop. 2 on a resolution grid.
+
+    Attributes
+    ----------
+    delta : float
+        Largest grid point ``k * resolution`` with a verified certificate
+        (``0.0`` when none).
+    certificate : Certificate
+        The certificate at `delta` (status not certified when ``delta == 0``).
+    probes : tuple of Probe
+        Every solve and re-check of the search, in order.
+    resolution : float
+        Grid spacing.
+    upper : float
+        Sound upper bracket used: the exact periodic hold limit (or ``h_max``).
+    supremum : float
+        The solver's estimate of the supremum of certifiable delta (``nan``
+        when the search bisected instead).
+    wall_time : float
+        Seconds spent.
+    """
+
+    delta: float
+    certificate: Certificate
+    probes: tuple[Probe, ...]
+    resolution: float
+    upper: float
+    supremum: float = math.nan
+    wall_time: float = math.nan
+
+    @property
+    def certified(self) -> bool:
+        return self.certificate.certified
+
+
+@dataclass(frozen=True)
+class LyapunovBound:
+    """Prop. 1: ``delta = c' sigma_min(Q) / (sigma_max(P) (sigma_max(A) + sigma_max(A1))**2)``."""
+
+    delta: float
+    sigma_min_Q: float
+    sigma_max_P: float
+    sigma_max_A: float
+    sigma_max_A1: float
+    c_prime: float
+    form: str
+    P: NDArray[np.float64]
+    Q: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        if self.form not in ("paper", "transposed"):
+            raise ValueError(f"form must be 'paper' or 'transposed'; got {self.form!r}")
+        for name in ("P", "Q"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+
+@dataclass(frozen=True)
+class StabilityMap:
+    """Spectral radius of the lifted map over a grid of periodic hold lengths.
+
+    ``intervals`` lists every maximal stable interval ``(lo, hi)`` found on
+    the grid, with endpoints refined by bisection where they lie inside it.
+    """
+
+    hs: NDArray[np.float64]
+    radii: NDArray[np.float64]
+    intervals: tuple[tuple[float, float], ...]
+
+    def __post_init__(self) -> None:
+        for name in ("hs", "radii"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def stable(self) -> NDArray[np.bool_]:
+        return self.radii < 1.0
+
+
+@dataclass(frozen=True)
+class PeriodicHoldLimit:
+    """Exact periodic hold limit with the reason behind its value."""
+
+    delta: float
+    reason: str
+    h_max: float
+    step: float

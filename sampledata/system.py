@@ -1,0 +1,162 @@
+"""The zero-order-hold sampled-data system x' = A x + A1 x(t_k)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from ._validation import as_matrix, as_positive
+from .errors import InvalidValueError, MissingDataError, TimeDomainError
+
+__all__ = ["SampledDataSystem"]
+
+
+@dataclass(frozen=True, init=False, eq=False)
+class SampledDataSystem:
+    """A continuous plant under state feedback held constant between updates.
+
+    The feedback ``u(t) = -K x(t_k)`` for ``t in [t_k, t_{k+1})`` gives
+    ``x'(t) = A x(t) + A1 x(t_k)`` with ``A1 = -B K``.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous-time plant ``x' = A x + B u`` (``dt`` 0 or None). Its
+        ``C`` and ``D`` are not used: the feedback is on the full state.
+    K : array_like, shape (ninputs, nstates)
+        State-feedback gain of ``u = -K x(t_k)``.
+
+    Attributes
+    ----------
+    A, A1 : ndarray, shape (nstates, nstates)
+    B : ndarray, shape (nstates, ninputs), or None when built from matrices
+    K : ndarray, shape (ninputs, nstates), or None when built from matrices
+    state_labels : tuple of str
+        The plant's state names (``x[i]`` when built from matrices).
+
+    See Also
+    --------
+    from_matrices : build from ``A`` and ``A1`` alone.
+
+    Examples
+    --------
+    >>> import control
+    >>> plant = control.ss([[0, 1], [0, -0.1]], [[0], [0.1]], [[1, 0]], 0)
+    >>> sys = SampledDataSystem(plant, [[3.75, 11.5]])
+    >>> sys.nstates, sys.ninputs
+    (2, 1)
+    """
+
+    A: NDArray[np.float64]
+    A1: NDArray[np.float64]
+    B: NDArray[np.float64] | None
+    K: NDArray[np.float64] | None
+    state_labels: tuple[str, ...]
+
+    def __init__(self, plant: control.StateSpace, K: ArrayLike) -> None:
+        if not isinstance(plant, control.StateSpace):
+            raise InvalidValueError(
+                f"plant must be a control.StateSpace; got {type(plant).__name__} "
+                "(use SampledDataSystem.from_matrices for bare matrices)"
+            )
+        if not control.isctime(plant):
+            raise TimeDomainError(f"plant must be continuous-time (dt=0); got dt={plant.dt}")
+        A = as_matrix(plant.A, "plant.A", square=True)
+        n = A.shape[0]
+        B = as_matrix(plant.B, "plant.B", rows=n, context=f"to match plant.A {A.shape}")
+        Kmat = as_matrix(K, "K", rows=B.shape[1], cols=n, context=f"(ninputs, nstates) for plant.B {B.shape}")
+        A1 = -B @ Kmat
+        A1.setflags(write=False)
+        labels = tuple(getattr(plant, "state_labels", None) or (f"x[{i}]" for i in range(n)))
+        self._set(A, A1, B, Kmat, labels)
+
+    def _set(self, A, A1, B, K, labels) -> None:
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "A1", A1)
+        object.__setattr__(self, "B", B)
+        object.__setattr__(self, "K", K)
+        object.__setattr__(self, "state_labels", tuple(labels))
+
+    @classmethod
+    def from_matrices(cls, A: ArrayLike, A1: ArrayLike) -> "SampledDataSystem":
+        """Build ``x' = A x + A1 x(t_k)`` from the two matrices alone.
+
+        Analyses that need ``B`` and ``K`` separately (reaction delay) raise
+        :class:`~sampledata.errors.MissingDataError` on such a system.
+        """
+        Am = as_matrix(A, "A", square=True)
+        A1m = as_matrix(A1, "A1", rows=Am.shape[0], cols=Am.shape[0], context=f"to match A {Am.shape}")
+        obj = cls.__new__(cls)
+        obj._set(Am, A1m, None, None, (f"x[{i}]" for i in range(Am.shape[0])))
+        return obj
+
+    @property
+    def nstates(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def ninputs(self) -> int | None:
+        """Number of plant inputs, or None when built from matrices."""
+        return None if self.B is None else self.B.shape[1]
+
+    def require_input_data(self, purpose: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Return ``(B, K)`` or raise MissingDataError saying `purpose` needs them."""
+        if self.B is None or self.K is None:
+            raise MissingDataError(
+                f"{purpose} needs B and K separately, but this system was built with "
+                "from_matrices(A, A1); build it from a plant and a gain instead"
+            )
+        return self.B, self.K
+
+    @property
+    def closed_loop_matrix(self) -> NDArray[np.float64]:
+        """``A + A1``, the loop under continuous (unheld) feedback."""
+        return self.A + self.A1
+
+    def closed_loop(self) -> control.StateSpace:
+        """Continuous closed loop ``x' = (A + A1) x + B r`` with the state as output.
+
+        ``r`` is an additive input at the plant input (no input when built
+        from matrices).
+        """
+        n = self.nstates
+        B = np.zeros((n, 0)) if self.B is None else self.B
+        return control.ss(self.closed_loop_matrix, B, np.eye(n), np.zeros((n, B.shape[1])),
+                          states=list(self.state_labels))
+
+    def lifted_matrix(self, h: float) -> NDArray[np.float64]:
+        """``Phi(h) = e^{A h} + (int_0^h e^{A s} ds) A1``, the map x_k -> x_{k+1}."""
+        h = as_positive(h, "h")
+        return self.phi_from_exp(scipy.linalg.expm(self.augmented() * h))
+
+    def lifted(self, h: float) -> control.StateSpace:
+        """The lifted system ``x_{k+1} = Phi(h) x_k + Gamma(h) B r_k`` with ``dt = h``."""
+        h = as_positive(h, "h")
+        n = self.nstates
+        E = scipy.linalg.expm(self.augmented() * h)
+        Phi = self.phi_from_exp(E)
+        B = np.zeros((n, 0)) if self.B is None else E[:n, n:] @ self.B
+        return control.ss(Phi, B, np.eye(n), np.zeros((n, B.shape[1])), dt=h,
+                          states=list(self.state_labels))
+
+    def augmented(self) -> NDArray[np.float64]:
+        """``[[A, I], [0, 0]]``: its exponential at ``h`` holds ``e^{Ah}`` and
+        ``int_0^h e^{As} ds`` and obeys the semigroup law in ``h``."""
+        n = self.nstates
+        M = np.zeros((2 * n, 2 * n))
+        M[:n, :n] = self.A
+        M[:n, n:] = np.eye(n)
+        return M
+
+    def phi_from_exp(self, E: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Lifted map from ``E = expm(augmented() * h)``."""
+        n = self.nstates
+        return E[:n, :n] + E[:n, n:] @ self.A1
+
+    def __repr__(self) -> str:
+        src = "from_matrices" if self.B is None else f"ninputs={self.ninputs}"
+        return f"SampledDataSystem(nstates={self.nstates}, {src})"

@@ -1,0 +1,69 @@
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import sampledata as sd
+from sampledata.errors import HoldLimitWarning, InvalidValueError
+
+
+def brute_force_radius(sys, h):
+    return max(abs(np.linalg.eigvals(sys.lifted_matrix(h))))
+
+
+def test_classic_periodic_limit(classic):
+    # Literature: about 1.7294 s for periodic sampling (e.g. Fridman 2010).
+    limit = sd.periodic_hold_limit(classic)
+    assert limit == pytest.approx(1.7294, abs=1e-4)
+    assert sd.spectral_radius(classic, limit - 1e-4) < 1 < sd.spectral_radius(classic, limit + 1e-4)
+
+
+def test_walk_matches_fresh_exponentials(classic):
+    hs = np.linspace(0.05, 3.0, 300)
+    smap = sd.stability_map(classic, hs)
+    expected = [brute_force_radius(classic, h) for h in hs]
+    np.testing.assert_allclose(smap.radii, expected, rtol=1e-9)
+
+
+def test_non_monotone_stability():
+    # Unstable for small h, stable on about (0.2005, 2.0205), unstable just after;
+    # stability recurs further out (rho(2.7) = 0.44 by a fresh exponential).
+    sys = sd.SampledDataSystem.from_matrices([[0, 1], [-2, 0.1]], [[0, 0], [1, 0]])
+    smap = sd.stability_map(sys, np.arange(0.01, 8.0, 0.01))
+    assert len(smap.intervals) >= 2
+    for a, b in smap.intervals:
+        assert brute_force_radius(sys, (a + b) / 2) < 1
+    for (_, b), (a, _) in zip(smap.intervals, smap.intervals[1:]):
+        assert brute_force_radius(sys, (a + b) / 2) > 1
+    lo, hi = smap.intervals[0]
+    assert lo == pytest.approx(0.2005, abs=1e-3)
+    assert hi == pytest.approx(2.0205, abs=1e-3)
+    assert brute_force_radius(sys, lo - 1e-4) > 1 > brute_force_radius(sys, lo + 1e-4)
+    assert brute_force_radius(sys, hi - 1e-4) < 1 < brute_force_radius(sys, hi + 1e-4)
+    # The continuous loop is unstable, so the periodic limit is 0 with a reason.
+    with pytest.warns(HoldLimitWarning, match="not Hurwitz"):
+        out = sd.periodic_hold_limit(sys, full_output=True)
+    assert out.delta == 0.0 and "not Hurwitz" in out.reason
+
+
+def test_infinite_when_stable_everywhere():
+    # A Hurwitz plant with zero gain: the hold never matters.
+    sys = sd.SampledDataSystem.from_matrices([[-1.0, 0], [0, -2.0]], np.zeros((2, 2)))
+    with pytest.warns(HoldLimitWarning, match="h_max"):
+        assert sd.periodic_hold_limit(sys, h_max=20.0) == math.inf
+
+
+@pytest.mark.parametrize(
+    "call, msg",
+    [
+        (lambda s: sd.spectral_radius(s, 0.0), "h must be > 0"),
+        (lambda s: sd.spectral_radius(s, -1.0), "h must be > 0"),
+        (lambda s: sd.stability_map(s, [0.2, 0.1]), "strictly increasing"),
+        (lambda s: sd.stability_map(s, [[0.1, 0.2]]), "1-D"),
+        (lambda s: sd.periodic_hold_limit(s, h_max=np.nan), "h_max must be finite"),
+    ],
+)
+def test_bad_input(classic, call, msg):
+    with pytest.raises(ValueError, match=msg):
+        call(classic)

@@ -1,0 +1,154 @@
+import math
+
+import control
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import sampledata as sd
+from sampledata.lmi import krasovskii, solve as solve_mod
+from sampledata.lmi.krasovskii import paper_lmi_feasible
+
+
+
+def assert_certificate_holds(sys, cert):
+    assert cert.certified
+    m = cert.matrices
+    M1, M2 = sd.fridman_lmis(sys.A, sys.A1, cert.delta, m["P"], m["U"], m["P2"], m["P3"])
+    sym = lambda X: (X + X.T) / 2  # noqa: E731
+    assert np.linalg.eigvalsh(sym(M1)).max() <= -cert.margin * (1 - 1e-9)
+    assert np.linalg.eigvalsh(sym(M2)).max() <= -cert.margin * (1 - 1e-9)
+    assert np.linalg.eigvalsh(sym(m["P"])).min() > 0
+    assert np.linalg.eigvalsh(sym(m["U"])).min() > 0
+    assert cert.margin >= krasovskii.DEFAULT_MARGIN
+
+
+def test_classic_lk_limit(classic):
+    # Li, Dong, Wu Prop. 2 (Fridman 2010's LMIs) certify about 1.61 s on this benchmark;
+    # the older descriptor method certified 0.869 s, the periodic limit is 1.7294 s.
+    res = sd.lk_hold_limit(classic)
+    assert res.delta == pytest.approx(1.61, abs=1e-9)
+    assert res.delta <= sd.periodic_hold_limit(classic)
+    assert_certificate_holds(classic, res.certificate)
+    assert res.probes and res.probes[0].kind == "supremum"
+    # Same value as the paper's formulation solved as written (full U, 3n x 3n).
+    assert paper_lmi_feasible(classic, res.delta).certified
+    assert not paper_lmi_feasible(classic, res.delta + res.resolution).certified
+    assert not sd.lk_certificate(classic, res.delta + res.resolution).certified
+
+
+def test_fixed_delta_certificate(classic):
+    cert = sd.lk_certificate(classic, 1.0)
+    assert_certificate_holds(classic, cert)
+    assert cert.stats.solver == "CLARABEL" and cert.stats.raw_status == "optimal"
+    bad = sd.lk_certificate(classic, 1.7)
+    assert not bad.certified and bad.status in (sd.Status.NOT_FEASIBLE, sd.Status.SOLVER_FAILED, sd.Status.INACCURATE)
+
+
+def test_problem_is_built_once_and_dpp(classic):
+    problem = krasovskii._fixed_delta_problem(classic)[0]
+    assert problem.is_dpp()
+    assert krasovskii._fixed_delta_problem(classic)[0] is problem
+
+
+def test_tampered_matrices_fail_the_recheck(classic):
+    f = krasovskii._factor(classic)
+    problem, s, t, v, _ = krasovskii._fixed_delta_problem(classic)
+    good = krasovskii._solve_fixed(classic, 1.0, "CLARABEL", 1e-9)
+    assert good.certified
+    red = v.values()
+    assert krasovskii._paper_certificate(f, 1.0, red, None, 1e-9).certified
+    red["P3"] = -red["P3"]
+    assert krasovskii._paper_certificate(f, 1.0, red, None, 1e-9).status is sd.Status.NOT_VERIFIED
+
+
+def test_two_input_plant_bisects_and_matches_reference():
+    # Rank-2 A1: no single-SDP supremum, so the grid is bisected.
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.5, -1.0, -0.2]])
+    B = np.array([[0.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    K, _, _ = control.lqr(A, B, np.eye(3), np.eye(2))
+    sys = sd.SampledDataSystem(control.ss(A, B, np.eye(3), 0), K)
+    res = sd.lk_hold_limit(sys, resolution=0.02)
+    assert math.isnan(res.supremum)
+    assert res.delta > 0
+    assert_certificate_holds(sys, res.certificate)
+    assert res.delta <= sd.periodic_hold_limit(sys)
+    assert paper_lmi_feasible(sys, res.delta).certified
+    assert not paper_lmi_feasible(sys, res.delta + res.resolution).certified
+
+
+def test_unstable_loop_is_a_result_not_an_exception():
+    sys = sd.SampledDataSystem.from_matrices([[0, 1], [-2, 0.1]], [[0, 0], [1, 0]])
+    cert = sd.lk_certificate(sys, 0.5)
+    assert cert.status is sd.Status.UNSTABLE_LOOP and not cert.certified
+    with pytest.warns(sd.HoldLimitWarning):
+        res = sd.lk_hold_limit(sys)
+    assert res.delta == 0.0 and not res.certified
+
+
+@pytest.mark.parametrize("delta, msg", [(0.0, "delta must be > 0"), (-1.0, "delta must be > 0"),
+                                        (np.nan, "delta must be finite")])
+def test_bad_delta(classic, delta, msg):
+    with pytest.raises(sd.InvalidValueError, match=msg):
+        sd.lk_certificate(classic, delta)
+
+
+def test_bad_solver_name(classic):
+    with pytest.raises(sd.InvalidValueError, match="solver must be"):
+        sd.lk_certificate(classic, 1.0, solver="nope")
+
+
+class _FakeProblem:
+    def __init__(self, status=None, raises=False):
+        self.status, self.raises = status, raises
+        self.solver_stats = None
+
+    def solve(self, **kwargs):
+        if self.raises:
+            raise cp.error.SolverError("numerical trouble")
+
+
+@pytest.mark.parametrize(
+    "problem, expected",
+    [
+        (_FakeProblem(raises=True), sd.Status.SOLVER_FAILED),
+        (_FakeProblem(cp.OPTIMAL_INACCURATE), sd.Status.INACCURATE),
+        (_FakeProblem(cp.INFEASIBLE), sd.Status.NOT_FEASIBLE),
+        (_FakeProblem(cp.INFEASIBLE_INACCURATE), sd.Status.NOT_FEASIBLE),
+        (_FakeProblem(cp.UNBOUNDED), sd.Status.SOLVER_FAILED),
+        (_FakeProblem(cp.OPTIMAL), None),
+    ],
+)
+def test_status_mapping(problem, expected):
+    failure, stats = solve_mod.solve(problem, "CLARABEL")
+    assert failure is expected
+    assert stats.solver == "CLARABEL"
+
+
+@st.composite
+def stabilised_plants(draw):
+    n = draw(st.integers(2, 3))
+    entries = st.floats(-2, 2, allow_nan=False, width=32)
+    A = np.array(draw(st.lists(entries, min_size=n * n, max_size=n * n))).reshape(n, n)
+    B = np.array(draw(st.lists(entries, min_size=n, max_size=n))).reshape(n, 1)
+    ctrb = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
+    if np.linalg.svd(ctrb, compute_uv=False).min() < 1e-2:
+        return None
+    K, _, _ = control.lqr(A, B, np.eye(n), 1.0)
+    return sd.SampledDataSystem(control.ss(A, B, np.eye(n), 0), K)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(stabilised_plants())
+def test_lk_never_beats_the_exact_periodic_limit(sys):
+    assume(sys is not None)
+    exact = sd.periodic_hold_limit(sys, h_max=20.0)
+    res = sd.lk_hold_limit(sys, resolution=0.02, h_max=20.0)
+    assert res.delta <= exact
+    if res.certified:
+        assert_certificate_holds(sys, res.certificate)
+    for probe in res.probes:
+        if probe.status is sd.Status.CERTIFIED:
+            assert probe.delta <= exact and probe.margin >= krasovskii.DEFAULT_MARGIN
