@@ -15,7 +15,7 @@ from .errors import (
     UnstableLoopError,
 )
 from .exact import continuous_abscissa, periodic_hold_limit, spectral_radius, stability_map
-from .lmi import fridman_lmis, lk_certificate, lk_hold_limit
+from .lmi import fridman_lmis, h2_state_feedback, lk_certificate, lk_hold_limit
 from .lyapunov import lyapunov_hold_bound, lyapunov_matrix
 from .results import (
     Certificate,
@@ -40,6 +40,7 @@ __all__ = [
     "lk_certificate",
     "lk_hold_limit",
     "fridman_lmis",
+    "h2_state_feedback",
     "Status",
     "SolverStats",
     "Certificate",

@@ -42,8 +42,10 @@ def choose_solver(solver: str | None, nstates: int) -> str:
     return name
 
 
-def solve(problem: cp.Problem, solver: str) -> tuple[Status | None, SolverStats]:
+def solve(problem: cp.Problem, solver: str, **overrides) -> tuple[Status | None, SolverStats]:
     """Solve `problem`; return ``(failure, stats)``.
+
+    `overrides` replace this module's default options for `solver`.
 
     ``failure`` is None when the solver reports an optimal solution, which the
     caller must still re-verify; otherwise the Status that explains why
@@ -52,7 +54,7 @@ def solve(problem: cp.Problem, solver: str) -> tuple[Status | None, SolverStats]
     """
     start = time.perf_counter()
     try:
-        problem.solve(solver=solver, **SOLVERS[solver])
+        problem.solve(solver=solver, **{**SOLVERS[solver], **overrides})
     except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
         return Status.SOLVER_FAILED, SolverStats(solver, f"error: {exc}", wall_time=time.perf_counter() - start)
     raw = str(problem.status)

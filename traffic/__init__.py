@@ -1,0 +1,9 @@
+"""Coarse-grained guidance of traffic: the OVM ring and open road as sampled-data plants."""
+
+from .limits import HoldLimits, hold_limits
+from .open_road import OpenRoad
+from .ovm import OVM
+from .ring import RingRoad
+from .road import H2_CONVENTIONS, Road
+
+__all__ = ["OVM", "Road", "RingRoad", "OpenRoad", "H2_CONVENTIONS", "hold_limits", "HoldLimits"]

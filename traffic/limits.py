@@ -1,0 +1,72 @@
+"""All theoretical hold limits of a road and gain in one call."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+from numpy.typing import ArrayLike
+
+import sampledata as sd
+
+from .road import Road
+
+__all__ = ["HoldLimits", "hold_limits"]
+
+
+@dataclass(frozen=True)
+class HoldLimits:
+    """Hold limits (s) of one road and gain.
+
+    Attributes
+    ----------
+    exact : float
+        Exact limit of periodic holds (lifted spectral radius).
+    lk : float
+        Prop. 2 limit on the resolution grid (certified for aperiodic holds).
+    lyapunov : float
+        Prop. 1 bound with ``c' = 1`` (a trend, not a certificate).
+    string_stability : float
+        OVM criterion of the uncontrolled road (negative: unstable).
+    lk_result : sampledata.LKHoldLimit
+        The certificate and every probe behind `lk`.
+    lyapunov_bound : sampledata.LyapunovBound or None
+        The parts of `lyapunov` (None when the continuous loop is unstable).
+    """
+
+    exact: float
+    lk: float
+    lyapunov: float
+    string_stability: float
+    lk_result: sd.LKHoldLimit
+    lyapunov_bound: sd.LyapunovBound | None
+
+
+def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: str | None = None,
+                h_max: float = 100.0) -> HoldLimits:
+    """Exact, LK (Prop. 2) and Lyapunov (Prop. 1) hold limits of ``u = -K x(t_k)``.
+
+    Parameters
+    ----------
+    road : RingRoad or OpenRoad
+    K : array_like, shape (1, 2n)
+        Full-coordinate gain.
+    resolution : float
+        Grid of the LK limit.
+    solver : str, optional
+        LMI solver ("auto" by default).
+    h_max : float
+        Scan range of the exact periodic limit.
+    """
+    sys = road.sampled_data(K)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sd.HoldLimitWarning)
+        exact = sd.periodic_hold_limit(sys, h_max=h_max)
+    lk = sd.lk_hold_limit(sys, resolution, solver=solver, upper=exact if 0 < exact < math.inf else None,
+                          h_max=h_max)
+    try:
+        lyap = sd.lyapunov_hold_bound(sys)
+    except sd.UnstableLoopError:
+        lyap = None
+    return HoldLimits(exact, lk.delta, 0.0 if lyap is None else lyap.delta, road.string_stability, lk, lyap)

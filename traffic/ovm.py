@@ -1,0 +1,60 @@
+"""The Optimal Velocity Model (Bando et al. 1995): pure maths, no simulation."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from sampledata.errors import InvalidValueError
+
+__all__ = ["OVM"]
+
+
+@dataclass(frozen=True)
+class OVM:
+    """OVM car following: ``a = alpha (V(s) - v) + beta s'``.
+
+    Defaults are the paper's Table I. ``V(s)`` is 0 below ``s_st``,
+    ``v_max`` above ``s_go`` and ``v_max/2 (1 - cos(pi (s - s_st)/(s_go - s_st)))``
+    between (Eqs. 4-5).
+    """
+
+    alpha: float = 0.6
+    beta: float = 0.9
+    s_st: float = 5.0
+    s_go: float = 35.0
+    v_max: float = 30.0
+
+    def __post_init__(self) -> None:
+        for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
+            val = getattr(self, name)
+            if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+                raise InvalidValueError(f"{name} must be a finite number > 0; got {val!r}")
+        if self.s_go <= self.s_st:
+            raise InvalidValueError(f"s_go must exceed s_st; got s_st={self.s_st}, s_go={self.s_go}")
+
+    def _phase(self, s):
+        return np.pi * (np.asarray(s, dtype=float) - self.s_st) / (self.s_go - self.s_st)
+
+    def V(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Optimal velocity, clipped to ``[0, v_max]``."""
+        s = np.asarray(s, dtype=float)
+        mid = self.v_max / 2 * (1 - np.cos(self._phase(s)))
+        return np.where(s <= self.s_st, 0.0, np.where(s >= self.s_go, self.v_max, mid))
+
+    def dV(self, s: ArrayLike) -> NDArray[np.float64]:
+        """``V'(s)``: zero outside ``(s_st, s_go)``."""
+        s = np.asarray(s, dtype=float)
+        mid = self.v_max / 2 * np.pi / (self.s_go - self.s_st) * np.sin(self._phase(s))
+        return np.where((s <= self.s_st) | (s >= self.s_go), 0.0, mid)
+
+    def coefficients(self, s: float) -> tuple[float, float, float]:
+        """Linear coefficients ``(a1, a2, a3) = (alpha V'(s), alpha + beta, beta)``."""
+        return float(self.alpha * self.dV(s)), self.alpha + self.beta, self.beta
+
+    def string_stability(self, s: float) -> float:
+        """``alpha + 2 beta - 2 V'(s)`` (Eq. string_ovm); >= 0 means string stable."""
+        return float(self.alpha + 2 * self.beta - 2 * self.dV(s))

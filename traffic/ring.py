@@ -1,0 +1,105 @@
+"""The single-lane ring road of Zheng et al. (2020) with one guided vehicle."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+import sampledata as sd
+from sampledata._validation import as_matrix, as_positive
+
+from ._blocks import labels
+from .ovm import OVM
+from .road import Road
+
+__all__ = ["RingRoad"]
+
+
+class RingRoad(Road):
+    """``n`` vehicles on a ring of circumference `length`; vehicle 1 is guided.
+
+    The state is ``x = [s~1, v~1, ..., s~n, v~n]`` (spacing and velocity
+    errors); vehicle ``i`` follows ``i - 1`` and vehicle 1 follows vehicle n.
+
+    Reduced coordinates
+    -------------------
+    The spacings sum to the circumference, so ``s~1 + ... + s~n`` is invariant:
+    the full closed loop always has an eigenvalue 0 and neither the H2 SDP,
+    the LK LMIs nor LQR is feasible in full coordinates. ``plant(reduced=True)``
+    eliminates ``s~1 = -(s~2 + ... + s~n)`` (the paper's ``A^dagger``), giving
+    2n - 1 states ``z = [v~1, s~2, v~2, ..., s~n, v~n]`` with ``x = T z`` on the
+    invariant subspace and ``z = S x``.
+
+    Parameters
+    ----------
+    n : int
+        Number of vehicles, >= 2.
+    length : float
+        Circumference (m); the equilibrium spacing is ``length / n``.
+    ovm : OVM
+    guidance : {"acceleration", "velocity"}
+        What the held instruction sets: the guided vehicle's acceleration, or
+        its desired velocity (the paper's C1, C2, B1 for velocity guidance).
+    """
+
+    def __init__(self, n: int = 20, length: float = 400.0, ovm: OVM = OVM(), guidance: str = "acceleration"):
+        self.length = as_positive(length, "length")
+        super().__init__(n, self.length / n if isinstance(n, (int, np.integer)) and n > 0 else 1.0, ovm, guidance)
+
+    def __repr__(self) -> str:
+        return f"RingRoad(n={self.n}, length={self.length}, ovm={self.ovm!r}, guidance={self.guidance!r})"
+
+    def _full(self):
+        n, N = self.n, 2 * self.n
+        D1, D2, C1, C2, B1 = self._blocks()
+        A = np.zeros((N, N))
+        B = np.zeros((N, 1))
+        A[0:2, 0:2], A[0:2, N - 2:N], B[0:2] = C1, C2, B1
+        for i in range(1, n):
+            A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = D1
+            A[2 * i:2 * i + 2, 2 * i - 2:2 * i] = D2
+        return A, B
+
+    @property
+    def T(self) -> NDArray[np.float64]:
+        """``x = T z``: reduced to full coordinates (2n x 2n-1)."""
+        N = 2 * self.n
+        T = np.zeros((N, N - 1))
+        T[0, 1::2] = -1.0
+        T[1:, :] = np.eye(N - 1)
+        return T
+
+    @property
+    def S(self) -> NDArray[np.float64]:
+        """``z = S x``: full to reduced coordinates (drops s~1)."""
+        return np.eye(2 * self.n)[1:]
+
+    def plant(self, reduced: bool = False) -> control.StateSpace:
+        """Linearised plant ``x' = A x + B u`` with labelled states (state output)."""
+        A, B = self._full()
+        names = labels(self.n)
+        if reduced:
+            A, B, names = self.S @ A @ self.T, self.S @ B, names[1:]
+        N = A.shape[0]
+        return control.ss(A, B, np.eye(N), np.zeros((N, 1)), states=names, inputs=["u"], outputs=names)
+
+    def reduced_gain(self, K: ArrayLike) -> NDArray[np.float64]:
+        """``K T``: the same feedback in reduced coordinates (1 x 2n-1)."""
+        return self.check_gain(K) @ self.T
+
+    def full_gain(self, K_reduced: ArrayLike) -> NDArray[np.float64]:
+        """``K_r S``: a reduced gain in full coordinates (zero weight on s~1)."""
+        Kr = as_matrix(K_reduced, "K_reduced", rows=1, cols=2 * self.n - 1, context=f"(1, 2n-1) for n={self.n}")
+        return Kr @ self.S
+
+    def analysis_plant(self) -> control.StateSpace:
+        return self.plant(reduced=True)
+
+    def analysis_gain(self, K: ArrayLike) -> NDArray[np.float64]:
+        return self.reduced_gain(K)
+
+    def _h2(self, Q, R, method):
+        # The cost x^T Q x on the invariant subspace is z^T (T^T Q T) z.
+        Kr = sd.h2_state_feedback(self.plant(reduced=True), self.T.T @ Q @ self.T, [[R]], method=method)
+        return self.full_gain(Kr)
