@@ -7,6 +7,7 @@ anything), and re-verifies definiteness in numpy with an explicit margin.
 from __future__ import annotations
 
 import time
+import warnings
 from typing import Sequence
 
 import cvxpy as cp
@@ -54,7 +55,10 @@ def solve(problem: cp.Problem, solver: str, **overrides) -> tuple[Status | None,
     """
     start = time.perf_counter()
     try:
-        problem.solve(solver=solver, **{**SOLVERS[solver], **overrides})
+        # cvxpy warns on inaccurate solutions; the returned status says so instead.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=solver, **{**SOLVERS[solver], **overrides})
     except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
         return Status.SOLVER_FAILED, SolverStats(solver, f"error: {exc}", wall_time=time.perf_counter() - start)
     raw = str(problem.status)

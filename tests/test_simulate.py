@@ -1,0 +1,107 @@
+import json
+
+import numpy as np
+import pytest
+
+import traffic
+from traffic.cli import main
+
+
+@pytest.fixture(scope="module")
+def ring_and_gain():
+    ring = traffic.RingRoad()
+    return ring, ring.h2_controller()
+
+
+def test_paper_figures_2_and_3(ring_and_gain):
+    ring, K = ring_and_gain
+    # Li, Dong, Wu Fig. 2: the uncontrolled ring forms stop-and-go waves.
+    unc = traffic.simulate(ring, None, 1.0, trajectories=10, settle=0.0, diverge=0.0)
+    assert not unc.stable
+    v = unc.velocities[0, -50:]
+    assert v.max() - v.min() > 10.0  # waves, not a small wobble
+    # Fig. 3: held 1.59 s stable, 2.29 s unstable.
+    assert traffic.simulate(ring, K, 1.59).stable
+    assert not traffic.simulate(ring, K, 2.29).stable
+
+
+def test_reproducible_and_seeded(ring_and_gain):
+    ring, K = ring_and_gain
+    a = traffic.simulate(ring, K, 1.2, trajectories=5, horizon=30.0, seed=3, settle=0.0)
+    b = traffic.simulate(ring, K, 1.2, trajectories=5, horizon=30.0, seed=3, settle=0.0)
+    c = traffic.simulate(ring, K, 1.2, trajectories=5, horizon=30.0, seed=4, settle=0.0)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    assert not np.array_equal(a.positions, c.positions)
+    assert a.positions.shape == (5, 31, 20)
+
+
+@pytest.mark.parametrize("hold", [1.2, 1.66, 1.7, 2.29])
+def test_early_stops_do_not_change_verdicts(ring_and_gain, hold):
+    ring, K = ring_and_gain
+    fast = traffic.simulate(ring, K, hold, trajectories=10, record_every=None)
+    full = traffic.simulate(ring, K, hold, trajectories=10, record_every=None, settle=0.0, diverge=0.0)
+    assert fast.stable == full.stable
+    np.testing.assert_array_equal(fast.converged, full.converged)
+
+
+def test_linear_agreement_near_equilibrium(ring_and_gain):
+    # Small perturbations: the nonlinear simulation follows the exact periodic analysis.
+    ring, K = ring_and_gain
+    small = dict(trajectories=4, perturbation=(0.05, 0.05))
+    assert traffic.simulate(ring, K, 1.64, **small).stable
+    assert not traffic.simulate(ring, K, 1.69, **small).stable
+
+
+def test_simulation_hold_limit_default(ring_and_gain):
+    ring, K = ring_and_gain
+    # Paper: 1.66 s (binary search on [0, 10] at 0.01 s).
+    res = traffic.simulation_hold_limit(ring, K)
+    assert res.delta == pytest.approx(1.66, abs=1e-9)
+    by_hold = {round(p.hold, 2): p.stable for p in res.probes}
+    assert by_hold.get(1.66, True) and not by_hold.get(1.67, False)
+    # A bracket changes the cost, not the answer, even a wrong one.
+    assert traffic.simulation_hold_limit(ring, K, bracket=(1.6, 1.7)).delta == res.delta
+    assert traffic.simulation_hold_limit(ring, K, bracket=(0.5, 0.6)).delta == res.delta
+
+
+def test_human_errors(ring_and_gain):
+    ring, K = ring_and_gain
+    kw = dict(trajectories=5, record_every=None)
+    small = traffic.simulate(ring, K, 1.0, d_nv=0.05, **kw)
+    large = traffic.simulate(ring, K, 1.0, d_nv=0.2, **kw)
+    assert 0 < small.ultimate_bound < large.ultimate_bound
+    assert traffic.simulate(ring, K, 1.2, d_v=0.02, **kw).stable
+    assert traffic.simulate(ring, K, 1.2, reaction_delay=0.3, **kw).stable
+    assert not traffic.simulate(ring, K, 1.6, reaction_delay=1.0, **kw).stable
+
+
+@pytest.mark.parametrize(
+    "kw, msg",
+    [({"hold": 0.0}, "hold must be > 0"), ({"hold": 0.001}, "hold must be >= dt"),
+     ({"hold": 1.0, "trajectories": 0}, "trajectories must be"), ({"hold": 1.0, "d_v": -1.0}, "d_v must be >= 0")],
+)
+def test_bad_input(ring_and_gain, kw, msg):
+    ring, K = ring_and_gain
+    with pytest.raises(ValueError, match=msg):
+        traffic.simulate(ring, K, **kw)
+    with pytest.raises(ValueError, match="RingRoad"):
+        traffic.simulate(traffic.OpenRoad(), None, 1.0)
+
+
+def test_cli_hold_limit_json(capsys):
+    assert main(["hold-limit", "--json", "--no-simulation", "--n", "8", "--length", "160"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["lk_certified"] and 0 < out["lk"] < out["exact_periodic"]
+    assert out["string_stability"] == pytest.approx(traffic.RingRoad(8, 160.0).string_stability)
+
+
+def test_cli_simulate_writes_figure(tmp_path, capsys):
+    out = tmp_path / "fig.png"
+    assert main(["simulate", "--hold", "1.59", "--trajectories", "3", "--horizon", "60", "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000
+    assert "figure written" in capsys.readouterr().out
+
+
+def test_cli_bad_parameter_is_a_clean_error(capsys):
+    assert main(["hold-limit", "--s-go", "4"]) == 2
+    assert "s_go must exceed s_st" in capsys.readouterr().err

@@ -1,0 +1,122 @@
+"""Compiled forward-Euler kernel of the nonlinear OVM ring (numba)."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, inline="always")
+def _V(s, s_st, s_go, v_max):
+    if s <= s_st:
+        return 0.0
+    if s >= s_go:
+        return v_max
+    return v_max / 2 * (1 - math.cos(math.pi * (s - s_st) / (s_go - s_st)))
+
+
+@numba.njit(cache=True, parallel=True)
+def run_ring(p0, v0, L, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, nsteps, dt,
+             a_min, s_d, sigma, d_nv, d_v, settle, diverge, stop_on_failure, rec_every, window_start,
+             out_p, out_v):
+    """Integrate every trajectory; return per-trajectory flags and norms.
+
+    mode: 0 uncontrolled (vehicle 1 is an OVM driver), 1 acceleration
+    guidance, 2 velocity guidance. `bias` (T, n) is the non-vanishing
+    magnitude error added to each acceleration, `d_v` scales the vanishing one
+    (times ||x||, with the same Bernoulli signs as `bias` != 0 marks).
+    """
+    alpha, beta, s_st, s_go, v_max = ovm[0], ovm[1], ovm[2], ovm[3], ovm[4]
+    T, n = p0.shape
+    collided = np.zeros(T, dtype=np.bool_)
+    settled = np.zeros(T, dtype=np.bool_)
+    diverged = np.zeros(T, dtype=np.bool_)
+    final_norm = np.zeros(T)
+    window_max = np.zeros(T)
+    x0_norm = np.zeros(T)
+    steps = np.zeros(T, dtype=np.int64)
+    abort = np.zeros(1, dtype=np.int64)
+    n_holds = nsteps // hold_steps + 2
+    for j in numba.prange(T):
+        p = p0[j].copy()
+        v = v0[j].copy()
+        s = np.empty(n)
+        a = np.empty(n)
+        u_hist = np.zeros(n_holds)
+        k = 0
+        norm = 0.0
+        while k < nsteps:
+            if stop_on_failure and abort[0] != 0:
+                break
+            s[0] = p[n - 1] - p[0] + L
+            for i in range(1, n):
+                s[i] = p[i - 1] - p[i]
+            sq = 0.0
+            for i in range(n):
+                sq += (s[i] - s_star) ** 2 + (v[i] - v_star) ** 2
+            norm = math.sqrt(sq)
+            if k == 0:
+                x0_norm[j] = norm
+            if k >= window_start and norm > window_max[j]:
+                window_max[j] = norm
+            if rec_every > 0 and k % rec_every == 0:
+                r = k // rec_every
+                if r < out_p.shape[1]:
+                    out_p[j, r, :] = p
+                    out_v[j, r, :] = v
+            if settle > 0 and norm <= settle * x0_norm[j]:
+                settled[j] = True
+                break
+            if diverge > 0 and norm >= diverge * x0_norm[j]:
+                diverged[j] = True
+                if stop_on_failure:
+                    abort[0] = 1
+                break
+            if mode != 0 and k % hold_steps == 0:
+                u = 0.0
+                for i in range(n):
+                    u -= K[2 * i] * (s[i] - s_star) + K[2 * i + 1] * (v[i] - v_star)
+                u_hist[k // hold_steps] = u
+            for i in range(n):
+                lead = v[i - 1] if i > 0 else v[n - 1]
+                a[i] = alpha * (_V(s[i], s_st, s_go, v_max) - v[i]) + beta * (lead - v[i])
+            if mode != 0:
+                # Each instruction reaches the driver delay_steps late; none before the first.
+                u = 0.0
+                if k >= delay_steps:
+                    u = u_hist[(k - delay_steps) // hold_steps]
+                if mode == 1:
+                    a[0] = u
+                else:
+                    a[0] = alpha * (v_star + u - v[0]) + beta * (v[n - 1] - v[0])
+            for i in range(n):
+                if sigma[j, i] != 0.0:
+                    a[i] += d_nv + d_v * norm
+                lead = v[i - 1] if i > 0 else v[n - 1]
+                # Emergency braking (Zheng et al. 2020), kept sensible at s <= s_d.
+                if v[i] > lead and (s[i] <= s_d or v[i] * v[i] - lead * lead >= 2 * abs(a_min) * (s[i] - s_d)):
+                    a[i] = a_min
+            hit = False
+            for i in range(n):
+                p[i] += v[i] * dt
+                v[i] = max(v[i] + a[i] * dt, 0.0)
+            s[0] = p[n - 1] - p[0] + L
+            for i in range(1, n):
+                s[i] = p[i - 1] - p[i]
+            for i in range(n):
+                if s[i] < 0:
+                    hit = True
+            k += 1
+            if hit:
+                collided[j] = True
+                if stop_on_failure:
+                    abort[0] = 1
+                break
+        if rec_every > 0 and k == nsteps and k % rec_every == 0 and k // rec_every < out_p.shape[1]:
+            out_p[j, k // rec_every, :] = p
+            out_v[j, k // rec_every, :] = v
+        final_norm[j] = norm
+        steps[j] = k
+    return collided, settled, diverged, final_norm, window_max, x0_norm, steps

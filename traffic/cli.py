@@ -1,0 +1,141 @@
+"""The ``traffic`` command: hold limits of a guided OVM ring, and its diagrams."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+import warnings
+from typing import Sequence
+
+import sampledata as sd
+
+from .limits import hold_limits
+from .ovm import OVM
+from .ring import RingRoad
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="traffic", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    d = OVM()
+    g = common.add_argument_group("scenario (defaults: the paper's Table I)")
+    g.add_argument("--n", type=int, default=20, help="vehicles on the ring")
+    g.add_argument("--length", type=float, default=400.0, help="ring circumference L (m)")
+    for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
+        g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name)
+    g.add_argument("--gamma-s", type=float, default=0.03)
+    g.add_argument("--gamma-v", type=float, default=0.15)
+    g.add_argument("--gamma-u", type=float, default=1.0)
+    g.add_argument("--k-mult", type=float, default=1.0)
+    g.add_argument("--guidance", choices=("acceleration", "velocity"), default="acceleration")
+    g.add_argument("--convention", choices=("code", "text"), default="code",
+                   help="H2 weights: 'code' Q = diag(gamma) (reproduces the paper), 'text' Q^(1/2) = diag(gamma)")
+    g.add_argument("--trajectories", type=int, default=50)
+    g.add_argument("--seed", type=int, default=0)
+
+    hl = sub.add_parser("hold-limit", parents=[common], help="hold limits by every method")
+    hl.add_argument("--resolution", type=float, default=0.01)
+    hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
+    hl.add_argument("--json", action="store_true", help="print one JSON object")
+
+    sm = sub.add_parser("simulate", parents=[common], help="simulate and draw the diagrams")
+    sm.add_argument("--hold", type=float, required=True, help="hold length (s)")
+    sm.add_argument("--uncontrolled", action="store_true", help="vehicle 1 drives as an OVM driver")
+    sm.add_argument("--horizon", type=float, default=300.0)
+    sm.add_argument("--out", default="traffic.png", help="figure file")
+    return ap
+
+
+def _road(args) -> RingRoad:
+    ovm = OVM(args.alpha, args.beta, args.s_st, args.s_go, args.v_max)
+    return RingRoad(args.n, args.length, ovm, args.guidance)
+
+
+def _progress(msg: str, quiet: bool) -> float:
+    if not quiet:
+        print(msg, file=sys.stderr, flush=True)
+    return time.perf_counter()
+
+
+def _hold_limit(args) -> int:
+    from .simulate import simulation_hold_limit
+
+    quiet = args.json
+    road = _road(args)
+    K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
+    t0 = _progress("certifying: exact periodic limit, Prop. 2 LMIs, Prop. 1 bound ...", quiet)
+    lim = hold_limits(road, K, resolution=args.resolution)
+    out = {
+        "exact_periodic": lim.exact,
+        "lk": lim.lk,
+        "lk_certified": lim.lk_result.certified,
+        "lk_margin": lim.lk_result.certificate.margin,
+        "lyapunov": lim.lyapunov,
+        "string_stability": lim.string_stability,
+        "seconds_theory": round(time.perf_counter() - t0, 3),
+    }
+    if not args.no_simulation:
+        t1 = _progress(f"simulating {args.trajectories} trajectories per hold (binary search) ...", quiet)
+        bracket = (lim.exact - 0.1, lim.exact + 0.1) if 0 < lim.exact < math.inf else None
+        sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket=bracket,
+                                    trajectories=args.trajectories, seed=args.seed)
+        out["simulation"] = sim.delta
+        out["simulation_probes"] = len(sim.probes)
+        out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"scenario: n={road.n}, L={road.length} m, {road.ovm}, k_mult={args.k_mult}")
+    if "simulation" in out:
+        print(f"  simulation hold limit      {out['simulation']:.2f} s   ({out['simulation_probes']} simulated holds)")
+    cert = "certified" if out["lk_certified"] else "not certified"
+    print(f"  Lyapunov-Krasovskii (P2)   {out['lk']:.2f} s   ({cert}, verified margin {out['lk_margin']:.1e})")
+    print(f"  Lyapunov bound (P1, c'=1)  {out['lyapunov']:.3e} s")
+    print(f"  exact periodic limit       {out['exact_periodic']:.4f} s")
+    print(f"  OVM string stability       {out['string_stability']:+.4f}  (< 0: the uncontrolled ring forms waves)")
+    return 0
+
+
+def _simulate(args) -> int:
+    import matplotlib.pyplot as plt
+
+    from .plots import time_space, time_velocity
+    from .simulate import simulate
+
+    road = _road(args)
+    K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
+                                                          convention=args.convention)
+    _progress(f"simulating hold {args.hold} s ...", False)
+    sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
+                   settle=0.0, diverge=0.0)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+    title = "uncontrolled" if K is None else None
+    time_space(sim, road.length, title=title, ax=a1)
+    time_velocity(sim, guided=K is not None, title=title, ax=a2)
+    fig.savefig(args.out, dpi=120)
+    verdict = "stable" if sim.stable else "unstable"
+    print(f"hold {sim.hold:.2f} s: {verdict} ({int(sim.converged.sum())}/{sim.converged.size} converged, "
+          f"{int(sim.collided.sum())} collided); figure written to {args.out}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``traffic`` console script; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sd.HoldLimitWarning)
+            return _hold_limit(args) if args.command == "hold-limit" else _simulate(args)
+    except ValueError as exc:
+        print(f"traffic: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

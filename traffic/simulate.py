@@ -1,0 +1,271 @@
+"""Nonlinear simulation of the OVM ring under held guidance (the paper's experiments).
+
+Modelling choices the paper leaves open, and what is done here:
+
+* Forward Euler with step `dt`; a held instruction ``u_k = -K x(t_k)`` is
+  recomputed every ``round(hold / dt)`` steps (holds are rounded to `dt`).
+* Emergency braking on every vehicle: ``a = a_min`` when the vehicle closes
+  in (``v_i > v_{i-1}``) and either ``s_i <= s_d`` or
+  ``v_i^2 - v_{i-1}^2 >= 2 |a_min| (s_i - s_d)`` (the paper's test, rewritten
+  so that it stays meaningful when ``s_i <= s_d``).
+* Speeds are kept non-negative (no reversing); accelerations are otherwise
+  not limited.
+* Convergence: the largest ``||x||`` over the last 10 % of the horizon is at
+  most ``tol`` times ``||x(0)||`` (default 0.01: with 0.1 the default ring
+  at hold 1.67 s, linearly unstable with lifted spectral radius 1.0066,
+  still passes, its growing mode being too weak to show in 300 s). A run
+  stops early once
+  ``||x|| <= settle ||x(0)||`` (counted as converged) or
+  ``||x|| >= diverge ||x(0)||`` (counted as not converged); both shortcuts
+  can be switched off (``settle=0``, ``diverge=0``) and the tests check that
+  they do not change verdicts.
+* Reaction delay ``Sigma``: instruction k, computed from ``x(t_k)``, is
+  applied from ``t_k + Sigma``; before the first one arrives the guided
+  vehicle holds zero acceleration (velocity guidance: ``v*``).
+* Magnitude errors: vehicle i errs when ``sigma_i = 1``, ``sigma_i ~
+  Bernoulli(0.5)`` drawn once per trajectory and vehicle; it adds
+  ``d_nv + d_v ||x(t)||`` to its acceleration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from sampledata._validation import as_positive
+from sampledata.errors import InvalidValueError
+
+from ._kernel import run_ring
+from .ring import RingRoad
+
+__all__ = ["simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe"]
+
+A_MIN = -5.0
+S_D = 0.5
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Outcome of `trajectories` nonlinear runs from random perturbations.
+
+    Attributes
+    ----------
+    times : ndarray, shape (R,)
+        Recorded times (every `record_every` seconds).
+    positions, velocities : ndarray, shape (trajectories, R, n)
+        Recorded states (NaN after a trajectory stopped).
+    converged, collided : ndarray of bool, shape (trajectories,)
+    final_error : ndarray, shape (trajectories,)
+        ``||x||`` when each run stopped.
+    ultimate_bound : float
+        Largest ``||x||`` over the last 10 % of the horizon, all trajectories
+        (meaningful with ``settle=0``, as :func:`simulate` sets it under
+        magnitude errors).
+    hold, dt, horizon : float
+    """
+
+    times: NDArray[np.float64]
+    positions: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    converged: NDArray[np.bool_]
+    collided: NDArray[np.bool_]
+    final_error: NDArray[np.float64]
+    ultimate_bound: float
+    hold: float
+    dt: float
+    horizon: float
+
+    def __post_init__(self) -> None:
+        for name in ("times", "positions", "velocities", "converged", "collided", "final_error"):
+            arr = np.array(getattr(self, name))
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def stable(self) -> bool:
+        """Every trajectory converged and none collided."""
+        return bool(np.all(self.converged) and not np.any(self.collided))
+
+
+def simulate(
+    road: RingRoad,
+    K: ArrayLike | None,
+    hold: float,
+    *,
+    trajectories: int = 50,
+    horizon: float = 300.0,
+    dt: float = 0.01,
+    seed: int = 0,
+    record_every: float | None = 1.0,
+    tol: float = 0.01,
+    settle: float = 1e-4,
+    diverge: float = 10.0,
+    stop_on_failure: bool = False,
+    d_nv: float = 0.0,
+    d_v: float = 0.0,
+    reaction_delay: float = 0.0,
+    perturbation: tuple[float, float] = (7.5, 4.5),
+) -> Simulation:
+    """Simulate the nonlinear ring with the guided vehicle's instruction held for `hold` s.
+
+    Parameters
+    ----------
+    road : RingRoad
+    K : array_like, shape (1, 2n), or None
+        Full-coordinate gain of ``u = -K x(t_k)``; None: vehicle 1 is an
+        ordinary OVM driver (the uncontrolled ring).
+    hold : float
+        Hold length (s), rounded to a multiple of `dt`.
+    trajectories : int
+        Number of random initial perturbations (vectorised, in parallel).
+    horizon, dt : float
+        Simulated time and Euler step (s).
+    seed : int
+        Seed of the perturbations and of the error signs; runs are reproducible.
+    record_every : float or None
+        Recording interval (s); None records nothing.
+    tol, settle, diverge : float
+        Convergence test and early stops; see the module notes.
+    stop_on_failure : bool
+        Stop every trajectory as soon as one collides or diverges (for searches).
+    d_nv, d_v : float
+        Non-vanishing and vanishing magnitude errors (m/s^2, 1/s^2).
+    reaction_delay : float
+        Delay Sigma (s) between an instruction and its execution.
+    perturbation : (float, float)
+        Half-widths of the uniform position (m) and velocity (m/s) perturbations.
+
+    Returns
+    -------
+    Simulation
+    """
+    if not isinstance(road, RingRoad):
+        raise InvalidValueError(f"simulate supports RingRoad; got {type(road).__name__}")
+    if not isinstance(trajectories, (int, np.integer)) or trajectories < 1:
+        raise InvalidValueError(f"trajectories must be an integer >= 1; got {trajectories!r}")
+    dt = as_positive(dt, "dt")
+    horizon = as_positive(horizon, "horizon")
+    hold = as_positive(hold, "hold")
+    if hold < dt:
+        raise InvalidValueError(f"hold must be >= dt={dt}; got {hold}")
+    for name, val in (("tol", tol), ("settle", settle), ("diverge", diverge), ("d_nv", d_nv), ("d_v", d_v),
+                      ("reaction_delay", reaction_delay)):
+        as_positive(val, name, allow_zero=True)
+    n = road.n
+    Kv = np.zeros(2 * n) if K is None else road.check_gain(K)[0].astype(float)
+    mode = 0 if K is None else (1 if road.guidance == "acceleration" else 2)
+    s_star, v_star = road.equilibrium
+    rng = np.random.default_rng(seed)
+    ds, dv = perturbation
+    p0 = -np.arange(n) * s_star + rng.uniform(-ds, ds, size=(trajectories, n))
+    v0 = v_star + rng.uniform(-dv, dv, size=(trajectories, n))
+    sigma = rng.integers(0, 2, size=(trajectories, n)).astype(float)
+    if d_nv == 0.0 and d_v == 0.0:
+        sigma[:] = 0.0
+    else:
+        settle = 0.0  # errors never vanish entirely: keep the whole horizon for the ultimate bound
+    nsteps = int(round(horizon / dt))
+    hold_steps = max(1, int(round(hold / dt)))
+    rec = 0 if record_every is None else max(1, int(round(as_positive(record_every, "record_every") / dt)))
+    nrec = nsteps // rec + 1 if rec else 0
+    out_p = np.full((trajectories, nrec, n), np.nan)
+    out_v = np.full((trajectories, nrec, n), np.nan)
+    window_start = int(math.floor(0.9 * nsteps))
+    ovm = road.ovm
+    collided, settled, diverged, final, window, x0, steps = run_ring(
+        p0, v0, road.length, s_star, v_star,
+        np.array([ovm.alpha, ovm.beta, ovm.s_st, ovm.s_go, ovm.v_max]), Kv, mode, hold_steps,
+        int(round(reaction_delay / dt)), nsteps, dt, A_MIN, S_D, sigma, float(d_nv), float(d_v),
+        float(settle), float(diverge), bool(stop_on_failure), rec, window_start, out_p, out_v,
+    )
+    finished = steps >= nsteps
+    converged = ~collided & ~diverged & (settled | (finished & (window <= tol * x0)))
+    times = np.arange(nrec) * rec * dt
+    ub = float(window.max()) if np.any(finished) else math.nan
+    return Simulation(times, out_p, out_v, converged, collided, final, ub, hold_steps * dt, dt, horizon)
+
+
+@dataclass(frozen=True)
+class SimulationProbe:
+    """One simulated hold of a search."""
+
+    hold: float
+    stable: bool
+    collided: bool
+    final_error: float
+
+
+@dataclass(frozen=True)
+class SimulationHoldLimit:
+    """Longest hold found stable in simulation, on the grid ``k * resolution``."""
+
+    delta: float
+    probes: tuple[SimulationProbe, ...] = field(default=())
+    resolution: float = 0.01
+
+
+def simulation_hold_limit(
+    road: RingRoad,
+    K: ArrayLike,
+    *,
+    resolution: float = 0.01,
+    upper: float = 10.0,
+    bracket: tuple[float, float] | None = None,
+    **sim_options,
+) -> SimulationHoldLimit:
+    """The paper's binary search for the longest hold stable in simulation.
+
+    Parameters
+    ----------
+    road, K
+        As for :func:`simulate`.
+    resolution : float
+        Grid spacing of holds (the paper: 0.01 s = T_step).
+    upper : float
+        Search range ``(0, upper]`` (the paper: 10 s).
+    bracket : (float, float), optional
+        A guess ``(lo, hi)`` (for instance around the exact periodic limit);
+        it is verified (``lo`` stable, ``hi`` not) and widened to
+        ``(0, upper]`` when wrong, so the answer never depends on it.
+    **sim_options
+        Passed to :func:`simulate` (``stop_on_failure`` defaults to True).
+
+    Returns
+    -------
+    SimulationHoldLimit
+        ``delta`` (0 when even the shortest hold fails) and every probe.
+    """
+    resolution = as_positive(resolution, "resolution")
+    upper = as_positive(upper, "upper")
+    sim_options.setdefault("stop_on_failure", True)
+    sim_options.setdefault("record_every", None)
+    probes: list[SimulationProbe] = []
+    cache: dict[int, bool] = {}
+
+    def stable(j: int) -> bool:
+        if j not in cache:
+            sim = simulate(road, K, j * resolution, **sim_options)
+            cache[j] = sim.stable
+            probes.append(SimulationProbe(j * resolution, sim.stable, bool(sim.collided.any()),
+                                          float(sim.final_error.max())))
+        return cache[j]
+
+    j_top = int(math.floor(upper / resolution + 1e-9))
+    lo, hi = 0, j_top + 1
+    if bracket is not None:
+        a = max(1, int(math.floor(bracket[0] / resolution)))
+        b = min(j_top, int(math.ceil(bracket[1] / resolution)))
+        if a < b and stable(a) and not stable(b):
+            lo, hi = a, b
+    if hi == j_top + 1 and stable(j_top):
+        return SimulationHoldLimit(j_top * resolution, tuple(probes), resolution)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if stable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return SimulationHoldLimit(lo * resolution, tuple(probes), resolution)
