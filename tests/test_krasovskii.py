@@ -140,6 +140,7 @@ def stabilised_plants(draw):
     return sd.SampledDataSystem(control.ss(A, B, np.eye(n), 0), K)
 
 
+@pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(stabilised_plants())
 def test_lk_never_beats_the_exact_periodic_limit(sys):

@@ -217,10 +217,6 @@ def _delta_free_margin(f: _Factored, red: dict) -> float:
     return definiteness_margin([M2], [red["P"]])
 
 
-def _check(delta: float, margin: float, solver: str | None) -> tuple[float, float]:
-    return as_positive(delta, "delta"), as_positive(margin, "margin")
-
-
 def lk_certificate(
     sys: SampledDataSystem,
     delta: float,
@@ -248,7 +244,7 @@ def lk_certificate(
         nothing was certified. ``certified`` is True only after the paper's
         LMIs hold for the returned ``P, U, P2, P3`` in numpy.
     """
-    delta, margin = _check(delta, margin, solver)
+    delta, margin = as_positive(delta, "delta"), as_positive(margin, "margin")
     if continuous_abscissa(sys) >= 0:
         return Certificate(Status.UNSTABLE_LOOP, delta)
     return _solve_fixed(sys, delta, choose_solver(solver, sys.nstates), margin)
@@ -319,19 +315,13 @@ def lk_hold_limit(
     if j_max < 1:
         raise InvalidValueError(f"resolution={resolution} exceeds the upper bracket {upper:.6g}")
     search = _Search(sys, resolution, name, margin, probes)
-    supremum = math.nan
-    best = None
-    f = _factor(sys)
-    if f.r == 1:
-        supremum, best = search.from_supremum(f, upper)
-    if best is None:
+    supremum, best = search.from_supremum(upper) if search.f.r == 1 else (math.nan, None)
+    if math.isnan(supremum):
         best = search.bisect(0, j_max + 1)
-    else:
+    elif best is not None:
         best = search.climb(best, supremum)
     if best is None:
-        cert = probes[-1] if probes else None
-        empty = Certificate(Status.NOT_FEASIBLE, 0.0)
-        return LKHoldLimit(0.0, empty, tuple(probes), resolution, upper, supremum, time.perf_counter() - start)
+        best = Certificate(Status.NOT_FEASIBLE, 0.0)
     return LKHoldLimit(best.delta, best, tuple(probes), resolution, upper, supremum, time.perf_counter() - start)
 
 
@@ -347,7 +337,7 @@ class _Search:
         return cert
 
     def solve(self, j: int) -> tuple[Certificate, dict | None]:
-        problem, s, t, v, f = _fixed_delta_problem(self.sys)
+        v = _fixed_delta_problem(self.sys)[3]
         cert = _solve_fixed(self.sys, j * self.res, self.solver, self.margin)
         self._record(cert, "solve")
         return cert, (v.values() if cert.certified else None)
@@ -379,8 +369,9 @@ class _Search:
                 hi = mid
         return best
 
-    def from_supremum(self, f: _Factored, upper: float) -> tuple[float, Certificate | None]:
-        problem, s, v = _supremum_problem(f, upper**2, self.solver)
+    def from_supremum(self, upper: float) -> tuple[float, Certificate | None]:
+        """Solve the supremum SDP, then certify on the grid just below it."""
+        problem, s, v = _supremum_problem(self.f, upper**2, self.solver)
         failure, stats = solve(problem, self.solver)
         if failure is not None or s.value is None:
             self.probes.append(Probe(math.nan, "supremum", failure or Status.SOLVER_FAILED, stats=stats))
