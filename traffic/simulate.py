@@ -247,9 +247,9 @@ def simulation_hold_limit(
 
     def stable(j: int) -> bool:
         if j not in cache:
-            sim = simulate(road, K, j * resolution, **sim_options)
+            sim = simulate(road, K, round(j * resolution, 12), **sim_options)
             cache[j] = sim.stable
-            probes.append(SimulationProbe(j * resolution, sim.stable, bool(sim.collided.any()),
+            probes.append(SimulationProbe(round(j * resolution, 12), sim.stable, bool(sim.collided.any()),
                                           float(sim.final_error.max())))
         return cache[j]
 
@@ -261,11 +261,11 @@ def simulation_hold_limit(
         if a < b and stable(a) and not stable(b):
             lo, hi = a, b
     if hi == j_top + 1 and stable(j_top):
-        return SimulationHoldLimit(j_top * resolution, tuple(probes), resolution)
+        return SimulationHoldLimit(round(j_top * resolution, 12), tuple(probes), resolution)
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if stable(mid):
             lo = mid
         else:
             hi = mid
-    return SimulationHoldLimit(lo * resolution, tuple(probes), resolution)
+    return SimulationHoldLimit(round(lo * resolution, 12), tuple(probes), resolution)

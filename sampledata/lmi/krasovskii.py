@@ -338,12 +338,12 @@ class _Search:
 
     def solve(self, j: int) -> tuple[Certificate, dict | None]:
         v = _fixed_delta_problem(self.sys)[3]
-        cert = _solve_fixed(self.sys, j * self.res, self.solver, self.margin)
+        cert = _solve_fixed(self.sys, round(j * self.res, 12), self.solver, self.margin)
         self._record(cert, "solve")
         return cert, (v.values() if cert.certified else None)
 
     def recheck(self, j: int, red: dict, stats) -> Certificate:
-        return self._record(_paper_certificate(self.f, j * self.res, red, stats, self.margin), "recheck")
+        return self._record(_paper_certificate(self.f, round(j * self.res, 12), red, stats, self.margin), "recheck")
 
     def extend(self, j: int, cert: Certificate, red: dict, j_hi: int) -> tuple[int, Certificate]:
         """Largest grid point in ``[j, j_hi]`` where `red` still verifies."""
