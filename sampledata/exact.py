@@ -28,7 +28,7 @@ __all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuou
 _REANCHOR = 256
 
 
-def spectral_radius(sys: SampledDataSystem, h: float) -> float:
+def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float = 0.0) -> float:
     """Spectral radius of the lifted map ``Phi(h)`` of a periodic hold ``h``.
 
     Parameters
@@ -36,12 +36,18 @@ def spectral_radius(sys: SampledDataSystem, h: float) -> float:
     sys : SampledDataSystem
     h : float
         Hold length, > 0.
+    reaction_delay : float, optional
+        Constant delay ``sigma >= 0`` between an update and its action (any
+        size, also ``>= h``); needs a system built from a plant and a gain.
+        See :meth:`SampledDataSystem.delayed_lifted_matrix`.
 
     Returns
     -------
     float
         ``max |eig(Phi(h))|``; the periodic loop is stable iff it is < 1.
     """
+    if reaction_delay:
+        return _rho(sys.delayed_lifted_matrix(h, reaction_delay))
     return _rho(sys.lifted_matrix(h))
 
 
@@ -84,9 +90,9 @@ def _grid(hs: ArrayLike) -> NDArray[np.float64]:
     return arr
 
 
-def _crossing(sys: SampledDataSystem, lo: float, hi: float, tol: float) -> float:
+def _crossing(sys: SampledDataSystem, lo: float, hi: float, tol: float, delay: float = 0.0) -> float:
     """Bisect ``rho(h) = 1`` between grid points of opposite stability."""
-    f = lambda h: spectral_radius(sys, h) - 1.0  # noqa: E731
+    f = lambda h: spectral_radius(sys, h, reaction_delay=delay) - 1.0  # noqa: E731
     return float(scipy.optimize.brentq(f, lo, hi, xtol=tol, rtol=4 * np.finfo(float).eps))
 
 
@@ -137,6 +143,7 @@ def periodic_hold_limit(
     step: float | None = None,
     tol: float = 1e-6,
     full_output: bool = False,
+    reaction_delay: float = 0.0,
 ) -> float | PeriodicHoldLimit:
     """Exact limit of periodic holds: the first ``h`` where ``rho(Phi(h)) = 1``.
 
@@ -154,6 +161,11 @@ def periodic_hold_limit(
         Accuracy of the returned limit (bisection on ``rho = 1``).
     full_output : bool, optional
         Return a :class:`PeriodicHoldLimit` with the reason instead of a float.
+    reaction_delay : float, optional
+        Constant delay between an update and its action (needs ``B`` and
+        ``K``). The scan then starts at `step` and reports 0 if the loop is
+        already unstable there (the delayed loop need not be stable for
+        short holds even when ``A + A1`` is Hurwitz).
 
     Returns
     -------
@@ -179,10 +191,13 @@ def periodic_hold_limit(
             warnings.warn(reason, HoldLimitWarning, stacklevel=3)
         return PeriodicHoldLimit(delta, reason, h_max, step) if full_output else delta
 
+    delay = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     alpha = continuous_abscissa(sys)
     if alpha >= 0:
         return done(0.0, f"the continuous closed loop A + A1 is not Hurwitz (max Re eig = {alpha:.3g}); "
                          "holds of every small length are unstable")
+    if delay > 0:
+        return done(*_delayed_scan(sys, step, h_max, tol, delay))
     # The radius must be < 1 at the first grid point; if not, halve towards 0.
     if spectral_radius(sys, step) >= 1.0:
         hi, lo = step, step / 2
@@ -199,3 +214,15 @@ def periodic_hold_limit(
             return done(_crossing(sys, prev, h, tol), "first hold length where the lifted spectral radius reaches 1")
         prev = h
     return done(math.inf, f"the lifted spectral radius stays below 1 for every scanned hold up to h_max={h_max}")
+
+
+def _delayed_scan(sys: SampledDataSystem, step: float, h_max: float, tol: float, delay: float) -> tuple[float, str]:
+    # The augmented dimension changes with h, so no semigroup walk here.
+    prev = None
+    for h in np.arange(1, int(math.floor(h_max / step)) + 1) * step:
+        if spectral_radius(sys, h, reaction_delay=delay) >= 1.0:
+            if prev is None:
+                return 0.0, f"with reaction delay {delay}, the loop is unstable already at the smallest scanned hold {h:.4g}"
+            return _crossing(sys, prev, h, tol, delay), "first hold length where the delayed lifted spectral radius reaches 1"
+        prev = h
+    return math.inf, f"the delayed lifted spectral radius stays below 1 for every scanned hold up to h_max={h_max}"

@@ -133,6 +133,44 @@ class SampledDataSystem:
         h = as_positive(h, "h")
         return self.phi_from_exp(scipy.linalg.expm(self.augmented() * h))
 
+    def delayed_lifted_matrix(self, h: float, reaction_delay: float) -> NDArray[np.float64]:
+        """Lifted map of a periodic hold `h` whose instructions act `reaction_delay` late.
+
+        Instruction ``u_k = -K x(t_k)`` acts on ``[t_k + sigma, t_{k+1} + sigma)``.
+        With ``sigma = d h + r`` (``0 <= r < h``) the state ``x_k`` is augmented
+        with the ``d + 1`` previous instructions ``u_{k-1}, ..., u_{k-d-1}``::
+
+            x_{k+1} = e^{Ah} x_k + Gamma(h - r) B u_{k-d} + (Gamma(h) - Gamma(h - r)) B u_{k-d-1}
+
+        (``e^{A(h-r)} Gamma(r) = Gamma(h) - Gamma(h - r)``). Needs ``B`` and ``K``.
+
+        Returns
+        -------
+        ndarray, shape (nstates + (d + 1) ninputs, same)
+        """
+        B, K = self.require_input_data("a reaction delay")
+        h = as_positive(h, "h")
+        sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+        n, m = self.nstates, B.shape[1]
+        d = int(np.floor(sigma / h + 1e-12))
+        r = max(sigma - d * h, 0.0)
+        M = self.augmented()
+        E = scipy.linalg.expm(M * h)
+        gamma_late = scipy.linalg.expm(M * (h - r))[:n, n:]
+        size = n + (d + 1) * m
+        Phi = np.zeros((size, size))
+        Phi[:n, :n] = E[:n, :n]
+        slot = lambda i: slice(n + i * m, n + (i + 1) * m)  # noqa: E731 - slot i holds u_{k-1-i}
+        if d == 0:
+            Phi[:n, :n] -= gamma_late @ B @ K
+        else:
+            Phi[:n, slot(d - 1)] = gamma_late @ B
+        Phi[:n, slot(d)] = (E[:n, n:] - gamma_late) @ B
+        Phi[slot(0), :n] = -K
+        for i in range(1, d + 1):
+            Phi[slot(i), slot(i - 1)] = np.eye(m)
+        return Phi
+
     def lifted(self, h: float) -> control.StateSpace:
         """The lifted system ``x_{k+1} = Phi(h) x_k + Gamma(h) B r_k`` with ``dt = h``."""
         h = as_positive(h, "h")

@@ -3,6 +3,7 @@ import warnings
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import sampledata as sd
 from sampledata.errors import HoldLimitWarning, InvalidValueError
@@ -67,3 +68,57 @@ def test_infinite_when_stable_everywhere():
 def test_bad_input(classic, call, msg):
     with pytest.raises(ValueError, match=msg):
         call(classic)
+
+
+def _one_period(sys, h, sigma, x0, past, dt=1e-3):
+    """Independent lifting: exact ZOH steps of dt with the delayed input schedule.
+
+    `past` = [u_{k-1}, ..., u_{k-d-1}]; on [t_k, t_k + r) the input is u_{k-d-1},
+    then u_{k-d} (u_k itself when d = 0).
+    """
+    A, B, K = sys.A, sys.B, sys.K
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n:] = A, B
+    E = scipy.linalg.expm(M * dt)
+    d = int(np.floor(sigma / h + 1e-12))
+    r_steps = int(round((sigma - d * h) / dt))
+    uk = float((-K @ x0)[0])
+    inputs = [uk] + list(past)          # inputs[i] = u_{k-i}
+    x = x0.copy()
+    for step in range(int(round(h / dt))):
+        u = inputs[d + 1] if step < r_steps else inputs[d]
+        x = E[:n, :n] @ x + E[:n, n:][:, 0] * u
+    return np.concatenate([x, inputs[:d + 1]])
+
+
+@pytest.mark.parametrize("h, sigma", [(1.2, 0.3), (0.4, 0.5), (0.5, 1.0), (1.0, 0.0)])
+def test_delayed_lifting_matches_independent_computation(classic, h, sigma):
+    Phi = classic.delayed_lifted_matrix(h, sigma)
+    n = classic.nstates
+    d = int(np.floor(sigma / h + 1e-12))
+    size = n + d + 1
+    assert Phi.shape == (size, size)
+    cols = [_one_period(classic, h, sigma, e[:n], e[n:]) for e in np.eye(size)]
+    np.testing.assert_allclose(np.array(cols).T, Phi, atol=1e-9)
+    if sigma == 0:
+        rho0 = sd.spectral_radius(classic, h)
+        assert max(abs(np.linalg.eigvals(Phi))) == pytest.approx(rho0, rel=1e-12)
+
+
+def test_delay_needs_plant_and_gain():
+    sys = sd.SampledDataSystem.from_matrices([[0, 1], [0, -0.1]], [[0, 0], [-0.375, -1.15]])
+    with pytest.raises(sd.MissingDataError, match="B and K"):
+        sd.spectral_radius(sys, 1.0, reaction_delay=0.1)
+    with pytest.raises(sd.MissingDataError):
+        sd.periodic_hold_limit(sys, reaction_delay=0.1)
+
+
+def test_delayed_limit_is_a_crossing(classic):
+    limit = sd.periodic_hold_limit(classic, reaction_delay=0.2)
+    assert 0 < limit < math.inf
+    assert sd.spectral_radius(classic, limit - 1e-4, reaction_delay=0.2) < 1
+    assert sd.spectral_radius(classic, limit + 1e-4, reaction_delay=0.2) > 1
+    # A small delay moves the limit a little (continuity in sigma).
+    assert sd.periodic_hold_limit(classic, reaction_delay=1e-6) == pytest.approx(sd.periodic_hold_limit(classic),
+                                                                                  abs=1e-3)
