@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import abc
+
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,7 +24,7 @@ __all__ = ["Road", "H2_CONVENTIONS"]
 H2_CONVENTIONS = ("code", "text")
 
 
-class Road:
+class Road(abc.ABC):
     """Base of :class:`RingRoad` and :class:`OpenRoad`: n OVM vehicles, one guided."""
 
     def __init__(self, n: int, spacing: float, ovm: OVM, guidance: str) -> None:
@@ -54,8 +56,9 @@ class Road:
         a1, a2, a3 = self.ovm.coefficients(self._spacing)
         return blocks(a1, a2, a3, self.ovm.alpha, self.guidance)
 
-    def plant(self, reduced: bool = False) -> control.StateSpace:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def plant(self, reduced: bool = False) -> control.StateSpace:
+        """Linearised plant ``x' = A x + B u`` in full coordinates (or reduced, where defined)."""
 
     def analysis_plant(self) -> control.StateSpace:
         """The plant in the coordinates the analyses use."""

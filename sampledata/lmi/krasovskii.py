@@ -91,11 +91,13 @@ def paper_lmi_feasible(sys: SampledDataSystem, delta: float, *, solver: str = "C
     return Certificate(Status.CERTIFIED if got >= DEFAULT_MARGIN else Status.NOT_VERIFIED, delta, got, mats, stats)
 
 
+def _descriptor_blocks(Acl, P, P2, P3):
+    """The blocks every form shares: ``Phi11``, the off-diagonal ``X`` and ``-P3 - P3^T``."""
+    return P2.T @ Acl + Acl.T @ P2, P - P2.T + Acl.T @ P3, -P3 - P3.T
+
+
 def _paper_expressions(A, A1, delta, P, U, P2, P3):
-    Acl = A + A1
-    Phi = P2.T @ Acl + Acl.T @ P2
-    X = P - P2.T + Acl.T @ P3
-    Z = -P3 - P3.T
+    Phi, X, Z = _descriptor_blocks(A + A1, P, P2, P3)
     C1, C2 = -delta * P2.T @ A1, -delta * P3.T @ A1
     bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     M1 = bmat([[Phi, X], [X.T, Z + delta * U]])
@@ -134,10 +136,7 @@ def _factor(sys: SampledDataSystem) -> _Factored:
 
 def _reduced_lmis(f: _Factored, s, P, Y, P2, P3):
     """Reduced M1 (with ``s = delta**2``) and delta-free M2; numpy or cvxpy."""
-    Acl = f.A + f.A1
-    Phi = P2.T @ Acl + Acl.T @ P2
-    X = P - P2.T + Acl.T @ P3
-    Z = -P3 - P3.T
+    Phi, X, Z = _descriptor_blocks(f.A + f.A1, P, P2, P3)
     G1, G2 = P2.T @ f.Bt, P3.T @ f.Bt
     bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     M1 = bmat([[Phi, X], [X.T, Z + s * (f.Kt.T @ Y @ f.Kt)]])
