@@ -44,6 +44,25 @@ def test_early_stops_do_not_change_verdicts(ring_and_gain, hold):
     np.testing.assert_array_equal(fast.converged, full.converged)
 
 
+@pytest.mark.parametrize("hold", [1.59, 1.66, 1.67, 2.29])
+def test_verdicts_do_not_hinge_on_braking_or_speed_clipping(ring_and_gain, hold):
+    ring, K = ring_and_gain
+    base = traffic.simulate(ring, K, hold, record_every=None)
+    no_brakes = traffic.simulate(ring, K, hold, record_every=None, emergency_braking=False)
+    assert base.stable == no_brakes.stable
+    assert no_brakes.braking_steps.sum() == 0
+    if base.stable:
+        assert base.clamped_steps.sum() == 0  # no speed ever clipped at 0 in a stable run
+
+
+def test_convergence_tolerance_matches_the_exact_boundary(ring_and_gain):
+    # tol = 0.01 separates 1.66 s (rho = 0.983) from 1.67 s (rho = 1.0066); a lax
+    # tol = 0.1 would call the linearly unstable 1.67 s hold convergent in 300 s.
+    ring, K = ring_and_gain
+    assert traffic.simulate(ring, K, 1.66).stable and not traffic.simulate(ring, K, 1.67).stable
+    assert traffic.simulate(ring, K, 1.67, tol=0.1).stable
+
+
 def test_linear_agreement_near_equilibrium(ring_and_gain):
     # Small perturbations: the nonlinear simulation follows the exact periodic analysis.
     ring, K = ring_and_gain

@@ -37,6 +37,8 @@ def run_ring(p0, v0, L, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, n
     window_max = np.zeros(T)
     x0_norm = np.zeros(T)
     steps = np.zeros(T, dtype=np.int64)
+    brakes = np.zeros(T, dtype=np.int64)
+    clamps = np.zeros(T, dtype=np.int64)
     abort = np.zeros(1, dtype=np.int64)
     n_holds = nsteps // hold_steps + 2
     for j in numba.prange(T):
@@ -98,10 +100,14 @@ def run_ring(p0, v0, L, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, n
                 # Emergency braking (Zheng et al. 2020), kept sensible at s <= s_d.
                 if v[i] > lead and (s[i] <= s_d or v[i] * v[i] - lead * lead >= 2 * abs(a_min) * (s[i] - s_d)):
                     a[i] = a_min
+                    brakes[j] += 1
             hit = False
             for i in range(n):
                 p[i] += v[i] * dt
-                v[i] = max(v[i] + a[i] * dt, 0.0)
+                v[i] = v[i] + a[i] * dt
+                if v[i] < 0.0:
+                    v[i] = 0.0
+                    clamps[j] += 1
             s[0] = p[n - 1] - p[0] + L
             for i in range(1, n):
                 s[i] = p[i - 1] - p[i]
@@ -119,4 +125,4 @@ def run_ring(p0, v0, L, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, n
             out_v[j, k // rec_every, :] = v
         final_norm[j] = norm
         steps[j] = k
-    return collided, settled, diverged, final_norm, window_max, x0_norm, steps
+    return collided, settled, diverged, final_norm, window_max, x0_norm, steps, brakes, clamps

@@ -9,7 +9,10 @@ Modelling choices the paper leaves open, and what is done here:
   ``v_i^2 - v_{i-1}^2 >= 2 |a_min| (s_i - s_d)`` (the paper's test, rewritten
   so that it stays meaningful when ``s_i <= s_d``).
 * Speeds are kept non-negative (no reversing); accelerations are otherwise
-  not limited.
+  not limited. ``braking_steps`` and ``clamped_steps`` count how often the two
+  rules act; the tests check that the default verdicts (1.59, 1.66, 1.67,
+  2.29 s) are the same with braking switched off and that no speed is ever
+  clipped in a stable run.
 * Convergence: the largest ``||x||`` over the last 10 % of the horizon is at
   most ``tol`` times ``||x(0)||`` (default 0.01: with 0.1 the default ring
   at hold 1.67 s, linearly unstable with lifted spectral radius 1.0066,
@@ -64,6 +67,9 @@ class Simulation:
         Largest ``||x||`` over the last 10 % of the horizon, all trajectories
         (meaningful with ``settle=0``, as :func:`simulate` sets it under
         magnitude errors).
+    braking_steps, clamped_steps : ndarray of int, shape (trajectories,)
+        Vehicle-steps with emergency braking, and with a speed clipped at 0:
+        evidence of how much a verdict leans on these modelling choices.
     hold, dt, horizon : float
     """
 
@@ -77,9 +83,12 @@ class Simulation:
     hold: float
     dt: float
     horizon: float
+    braking_steps: NDArray[np.int64]
+    clamped_steps: NDArray[np.int64]
 
     def __post_init__(self) -> None:
-        for name in ("times", "positions", "velocities", "converged", "collided", "final_error"):
+        for name in ("times", "positions", "velocities", "converged", "collided", "final_error",
+                     "braking_steps", "clamped_steps"):
             arr = np.array(getattr(self, name))
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -108,6 +117,7 @@ def simulate(
     d_v: float = 0.0,
     reaction_delay: float = 0.0,
     perturbation: tuple[float, float] = (7.5, 4.5),
+    emergency_braking: bool = True,
 ) -> Simulation:
     """Simulate the nonlinear ring with the guided vehicle's instruction held for `hold` s.
 
@@ -137,6 +147,8 @@ def simulate(
         Delay Sigma (s) between an instruction and its execution.
     perturbation : (float, float)
         Half-widths of the uniform position (m) and velocity (m/s) perturbations.
+    emergency_braking : bool
+        Switch the braking rule off to see whether a verdict depends on it.
 
     Returns
     -------
@@ -175,17 +187,18 @@ def simulate(
     out_v = np.full((trajectories, nrec, n), np.nan)
     window_start = int(math.floor(0.9 * nsteps))
     ovm = road.ovm
-    collided, settled, diverged, final, window, x0, steps = run_ring(
+    collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_ring(
         p0, v0, road.length, s_star, v_star,
         np.array([ovm.alpha, ovm.beta, ovm.s_st, ovm.s_go, ovm.v_max]), Kv, mode, hold_steps,
-        int(round(reaction_delay / dt)), nsteps, dt, A_MIN, S_D, sigma, float(d_nv), float(d_v),
+        int(round(reaction_delay / dt)), nsteps, dt, A_MIN, S_D if emergency_braking else -math.inf, sigma, float(d_nv), float(d_v),
         float(settle), float(diverge), bool(stop_on_failure), rec, window_start, out_p, out_v,
     )
     finished = steps >= nsteps
     converged = ~collided & ~diverged & (settled | (finished & (window <= tol * x0)))
     times = np.arange(nrec) * rec * dt
     ub = float(window.max()) if np.any(finished) else math.nan
-    return Simulation(times, out_p, out_v, converged, collided, final, ub, hold_steps * dt, dt, horizon)
+    return Simulation(times, out_p, out_v, converged, collided, final, ub, hold_steps * dt, dt, horizon,
+                      brakes, clamps)
 
 
 @dataclass(frozen=True)
