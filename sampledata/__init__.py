@@ -16,7 +16,7 @@ from .errors import (
 )
 from .exact import continuous_abscissa, periodic_hold_limit, spectral_radius, stability_map
 from .lmi import fridman_lmis, h2_state_feedback, lk_certificate, lk_hold_limit
-from .lyapunov import lyapunov_hold_bound, lyapunov_matrix
+from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bound
 from .results import (
     Certificate,
     LKHoldLimit,
@@ -26,6 +26,7 @@ from .results import (
     SolverStats,
     StabilityMap,
     Status,
+    UltimateBound,
 )
 from .system import SampledDataSystem
 
@@ -37,6 +38,8 @@ __all__ = [
     "continuous_abscissa",
     "lyapunov_hold_bound",
     "lyapunov_matrix",
+    "lyapunov_ultimate_bound",
+    "UltimateBound",
     "lk_certificate",
     "lk_hold_limit",
     "fridman_lmis",

@@ -20,6 +20,7 @@ __all__ = [
     "LyapunovBound",
     "StabilityMap",
     "PeriodicHoldLimit",
+    "UltimateBound",
 ]
 
 
@@ -162,7 +163,13 @@ class LKHoldLimit:
 
 @dataclass(frozen=True)
 class LyapunovBound:
-    """Prop. 1: ``delta = c' sigma_min(Q) / (sigma_max(P) (sigma_max(A) + sigma_max(A1))**2)``."""
+    """Props. 1, 3 and 5: a Lyapunov hold bound and its parts.
+
+    ``delta = c' (sigma_min(Q) - 5 sigma_max(Bd P + P Bd^T) d_v) / den - c'' D_v Sigma``
+    with ``den = sigma_max(P) (sigma_max(A) + sigma_max(A1))**2``, clipped at 0;
+    ``d_v = Sigma = 0`` gives Prop. 1. ``sigma_max_BdP`` is ``nan`` when no
+    magnitude error was asked for.
+    """
 
     delta: float
     sigma_min_Q: float
@@ -173,6 +180,11 @@ class LyapunovBound:
     form: str
     P: NDArray[np.float64]
     Q: NDArray[np.float64]
+    sigma_max_BdP: float = math.nan
+    d_v: float = 0.0
+    reaction_delay: float = 0.0
+    D_v: float = 0.0
+    c_second: float = 0.0
 
     def __post_init__(self) -> None:
         if self.form not in ("paper", "transposed"):
@@ -181,6 +193,21 @@ class LyapunovBound:
             arr = np.array(getattr(self, name), dtype=float)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+
+
+@dataclass(frozen=True)
+class UltimateBound:
+    """Prop. 3, non-vanishing error: ``||x|| <= 10 d sigma_max(Bd P + P Bd^T) d_nv / sigma_min(Q)``.
+
+    It holds for holds up to ``hold_bound.delta`` (Prop. 1's bound), "for some
+    d > 1" (the decrease factor of the proof; 2 in Clarke's analysis).
+    """
+
+    bound: float
+    d_nv: float
+    d: float
+    sigma_max_BdP: float
+    hold_bound: LyapunovBound
 
 
 @dataclass(frozen=True)

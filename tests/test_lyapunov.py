@@ -36,3 +36,30 @@ def test_unstable_loop_is_an_error():
 def test_bad_input(classic, kw, msg):
     with pytest.raises(ValueError, match=msg):
         sd.lyapunov_hold_bound(classic, **kw)
+
+
+def test_prop3_and_prop5_shrink_monotonically(classic):
+    base = sd.lyapunov_hold_bound(classic).delta
+    vanishing = [sd.lyapunov_hold_bound(classic, d_v=dv).delta for dv in (0.0, 0.01, 0.02, 0.05)]
+    delayed = [sd.lyapunov_hold_bound(classic, reaction_delay=s, D_v=0.1).delta for s in (0.0, 0.1, 0.2, 0.4)]
+    assert vanishing[0] == pytest.approx(base) and delayed[0] == pytest.approx(base)
+    assert all(a > b for a, b in zip(vanishing, vanishing[1:]))
+    assert all(a > b for a, b in zip(delayed, delayed[1:]) if a > 0)
+    # Prop. 5 is linear in Sigma (the paper's Fig. 8, bottom right).
+    assert delayed[1] - delayed[2] == pytest.approx(0.1 * 0.1)
+    # Large errors leave no hold length: clipped at 0, not negative.
+    assert sd.lyapunov_hold_bound(classic, d_v=100.0).delta == 0.0
+
+
+def test_prop3_ultimate_bound_is_linear_in_the_error(classic):
+    Bd = np.diag([0.0, 1.0])
+    b1 = sd.lyapunov_ultimate_bound(classic, 0.1, Bd=Bd)
+    b2 = sd.lyapunov_ultimate_bound(classic, 0.2, Bd=Bd)
+    assert b2.bound == pytest.approx(2 * b1.bound) and b1.bound > 0
+    P = b1.hold_bound.P
+    assert b1.sigma_max_BdP == pytest.approx(np.linalg.norm(Bd @ P + P @ Bd.T, 2))
+    assert b1.bound == pytest.approx(10 * 2.0 * b1.sigma_max_BdP * 0.1)
+    with pytest.raises(ValueError, match="d must be > 1"):
+        sd.lyapunov_ultimate_bound(classic, 0.1, d=1.0)
+    with pytest.raises(ValueError, match=r"Bd has shape"):
+        sd.lyapunov_ultimate_bound(classic, 0.1, Bd=np.eye(3))
