@@ -15,7 +15,18 @@ from .errors import (
     UnstableLoopError,
 )
 from .exact import continuous_abscissa, periodic_hold_limit, spectral_radius, stability_map
-from .lmi import fridman_lmis, h2_state_feedback, lk_certificate, lk_hold_limit
+from .lmi import (
+    HinfCertificate,
+    HinfHoldLimit,
+    fridman_lmis,
+    h2_state_feedback,
+    hinf_certificate,
+    hinf_hold_limit,
+    hinf_lmis,
+    hinf_min_gamma,
+    lk_certificate,
+    lk_hold_limit,
+)
 from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bound
 from .results import (
     Certificate,
@@ -44,6 +55,12 @@ __all__ = [
     "lk_hold_limit",
     "fridman_lmis",
     "h2_state_feedback",
+    "hinf_lmis",
+    "hinf_certificate",
+    "hinf_min_gamma",
+    "hinf_hold_limit",
+    "HinfCertificate",
+    "HinfHoldLimit",
     "Status",
     "SolverStats",
     "Certificate",

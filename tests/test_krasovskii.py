@@ -122,9 +122,22 @@ class _FakeProblem:
     ],
 )
 def test_status_mapping(problem, expected):
-    failure, stats = solve_mod.solve(problem, "CLARABEL")
+    failure, stats = solve_mod.solve(problem, "CLARABEL", fallback=False)
     assert failure is expected
     assert stats.solver == "CLARABEL"
+
+
+class _ClarabelFails(_FakeProblem):
+    def solve(self, solver=None, **kwargs):
+        if solver == "CLARABEL":
+            raise cp.error.SolverError("numerical trouble")
+        self.status = cp.OPTIMAL
+
+
+def test_fallback_retries_with_scs_and_says_so():
+    failure, stats = solve_mod.solve(_ClarabelFails(), "CLARABEL")
+    assert failure is None and stats.solver == "SCS"
+    assert "CLARABEL: error" in stats.raw_status and "SCS: optimal" in stats.raw_status
 
 
 @st.composite

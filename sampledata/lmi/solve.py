@@ -43,16 +43,34 @@ def choose_solver(solver: str | None, nstates: int) -> str:
     return name
 
 
-def solve(problem: cp.Problem, solver: str, **overrides) -> tuple[Status | None, SolverStats]:
+#: When Clarabel stops inaccurate or fails, SCS gets a try (its answer is
+#: re-verified like any other); the reverse would cost a minute on large plants.
+FALLBACK = {"CLARABEL": "SCS"}
+
+
+def solve(problem: cp.Problem, solver: str, *, fallback: bool = True, **overrides) -> tuple[Status | None, SolverStats]:
     """Solve `problem`; return ``(failure, stats)``.
 
-    `overrides` replace this module's default options for `solver`.
+    `overrides` replace this module's default options for `solver`. With
+    `fallback`, an inaccurate or failed solve is retried with
+    ``FALLBACK[solver]``; ``stats.raw_status`` then names both attempts.
 
     ``failure`` is None when the solver reports an optimal solution, which the
     caller must still re-verify; otherwise the Status that explains why
     nothing can be certified. Exceptions from the solver become
     ``Status.SOLVER_FAILED``.
     """
+    failure, stats = _solve_once(problem, solver, overrides)
+    other = FALLBACK.get(solver)
+    if fallback and other and failure in (Status.INACCURATE, Status.SOLVER_FAILED):
+        failure, retry = _solve_once(problem, other, {})
+        stats = SolverStats(retry.solver, f"{solver}: {stats.raw_status}; {other}: {retry.raw_status}",
+                            retry.solve_time, retry.setup_time, retry.num_iters,
+                            (stats.wall_time or 0.0) + (retry.wall_time or 0.0))
+    return failure, stats
+
+
+def _solve_once(problem: cp.Problem, solver: str, overrides: dict) -> tuple[Status | None, SolverStats]:
     start = time.perf_counter()
     try:
         # cvxpy warns on inaccurate solutions; the returned status says so instead.
