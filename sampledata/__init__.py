@@ -26,6 +26,8 @@ from .lmi import (
     hinf_min_gamma,
     lk_certificate,
     lk_hold_limit,
+    lk_state_feedback,
+    LKSynthesis,
 )
 from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bound
 from .results import (
@@ -55,6 +57,8 @@ __all__ = [
     "lk_hold_limit",
     "fridman_lmis",
     "h2_state_feedback",
+    "lk_state_feedback",
+    "LKSynthesis",
     "hinf_lmis",
     "hinf_certificate",
     "hinf_min_gamma",

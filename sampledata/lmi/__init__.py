@@ -2,9 +2,10 @@
 
 from .krasovskii import fridman_lmis, lk_certificate, lk_hold_limit
 from .hinf import HinfCertificate, HinfHoldLimit, hinf_certificate, hinf_hold_limit, hinf_lmis, hinf_min_gamma
-from .synthesis import h2_state_feedback
+from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 
 __all__ = [
     "fridman_lmis", "lk_certificate", "lk_hold_limit", "h2_state_feedback",
     "hinf_lmis", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "HinfCertificate", "HinfHoldLimit",
+    "lk_state_feedback", "LKSynthesis",
 ]

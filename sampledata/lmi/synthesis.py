@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import control
 import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validation import as_matrix
+from .._validation import as_positive
 from ..errors import InvalidValueError, TimeDomainError, UnstableLoopError
-from .solve import neg_def, pos_def, solve
+from ..results import Certificate, SolverStats, Status
+from ..system import SampledDataSystem
+from .solve import choose_solver, neg_def, pos_def, solve
 
-__all__ = ["h2_state_feedback"]
+__all__ = ["h2_state_feedback", "lk_state_feedback", "LKSynthesis"]
 
 
 def h2_state_feedback(
@@ -93,3 +98,130 @@ def h2_state_feedback(
     if alpha >= 0:
         raise UnstableLoopError(f"the H2 gain does not stabilise the plant (max Re eig = {alpha:.3g})")
     return K
+
+
+_OBJECTIVES = ("max_margin", "feasibility")
+
+
+@dataclass(frozen=True)
+class LKSynthesis:
+    """A gain designed by Cor. 1 and its Prop. 2 re-certification.
+
+    Attributes
+    ----------
+    K : ndarray, shape (ninputs, nstates)
+        Gain of ``u = -K x(t_k)``.
+    certificate : Certificate
+        Prop. 2 certificate of the closed loop at ``delta`` (re-solved, not
+        taken from the design LMIs).
+    delta, epsilon : float
+    objective : str
+    design_margin : float
+        The solver's margin ``t`` of the normalised design LMIs for
+        ``objective="max_margin"`` (``nan`` otherwise); a solver claim only.
+    stats : SolverStats
+        Statistics of the design solve.
+    """
+
+    K: NDArray[np.float64]
+    certificate: Certificate
+    delta: float
+    epsilon: float
+    objective: str
+    design_margin: float
+    stats: SolverStats | None
+
+    @property
+    def certified(self) -> bool:
+        return self.certificate.certified
+
+
+def lk_state_feedback(
+    plant: control.StateSpace,
+    delta: float,
+    epsilon: float = 1.0,
+    *,
+    objective: str = "max_margin",
+    solver: str | None = None,
+) -> LKSynthesis:
+    """Cor. 1: a state feedback whose hold may last up to `delta`, certified.
+
+    The corollary's LMIs in ``Pb > 0, Ub > 0, Q, L`` (from Prop. 2 with
+    ``P3 = epsilon P2``, ``Q = P2^{-1}``) are written for ``u = +K x`` with
+    ``K = L Q^{-1}``; this function returns the gain of ``u = -K x``, i.e.
+    ``-L Q^{-1}``. (The paper's first LMI prints ``eps Q^T A^T + L^T B^T`` in
+    its off-diagonal block; the congruence gives ``eps (Q^T A^T + L^T B^T)``,
+    as its second LMI has, and that is what is solved.)
+
+    Cor. 1 is a feasibility problem, so its gain depends on the solver's path.
+    ``objective="max_margin"`` (default) makes it well defined: the LMIs are
+    homogeneous, so bound the variables (``||Q|| <= 1``, ``||L|| <= 1``,
+    ``Pb, Ub <= I``) and maximise the margin ``t`` with every LMI ``<= -t I``
+    and ``Pb, Ub >= t I``: the most robust point of the design set, which
+    exists iff the corollary is feasible. (Minimising a gain bound instead is
+    ill posed: the infimum sits at the edge of stabilisation.)
+    ``objective="feasibility"`` is the paper's plain problem.
+
+    Every returned gain is re-certified with :func:`lk_certificate` at `delta`.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous-time plant (``A``, ``B`` used).
+    delta : float
+        Design hold length ``Delta_in``, > 0.
+    epsilon : float
+        Cor. 1's tuning parameter (the paper uses 1), > 0.
+    objective : {"min_gain", "feasibility"}
+    solver : {"auto", "CLARABEL", "SCS"}, optional
+
+    Returns
+    -------
+    LKSynthesis
+        When the design fails, ``K`` is all NaN and the certificate says why.
+    """
+    from .krasovskii import lk_certificate  # noqa: PLC0415 - avoids an import cycle
+
+    if not isinstance(plant, control.StateSpace) or not control.isctime(plant):
+        raise TimeDomainError("plant must be a continuous-time control.StateSpace")
+    if objective not in _OBJECTIVES:
+        raise InvalidValueError(f"objective must be one of {_OBJECTIVES}; got {objective!r}")
+    delta, epsilon = as_positive(delta, "delta"), as_positive(epsilon, "epsilon")
+    A = as_matrix(plant.A, "plant.A", square=True)
+    n = A.shape[0]
+    B = as_matrix(plant.B, "plant.B", rows=n)
+    m = B.shape[1]
+    Pb = cp.Variable((n, n), symmetric=True)
+    Ub = cp.Variable((n, n), symmetric=True)
+    Q = cp.Variable((n, n))
+    L = cp.Variable((m, n))
+    AQ = A @ Q + B @ L
+    Phi = AQ + AQ.T
+    X = Pb - Q + epsilon * AQ.T
+    BL = B @ L
+    N1 = cp.bmat([[Phi, X], [X.T, -epsilon * (Q + Q.T) + delta * Ub]])
+    N2 = cp.bmat([[Phi, X, -delta * BL], [X.T, -epsilon * (Q + Q.T), -delta * epsilon * BL],
+                  [(-delta * BL).T, (-delta * epsilon * BL).T, -delta * Ub]])
+    if objective == "max_margin":
+        t = cp.Variable()
+        eye = np.eye(n)
+        cons = [neg_def(N1, t), neg_def(N2, t), pos_def(Pb, t), pos_def(Ub, t), Pb << eye, Ub << eye,
+                pos_def(cp.bmat([[eye, Q], [Q.T, eye]]), 0.0),
+                pos_def(cp.bmat([[np.eye(m), L], [L.T, eye]]), 0.0)]
+        problem = cp.Problem(cp.Maximize(t), cons)
+    else:
+        t = None
+        eps = 1e-6
+        cons = [neg_def(N1, eps), neg_def(N2, eps), pos_def(Pb, eps), pos_def(Ub, eps)]
+        problem = cp.Problem(cp.Minimize(0), cons)
+    failure, stats = solve(problem, choose_solver(solver, n))
+    if failure is None and t is not None and not t.value > 0:
+        failure = Status.NOT_FEASIBLE
+    if failure is not None or Q.value is None:
+        nan = np.full((m, n), np.nan)
+        return LKSynthesis(nan, Certificate(failure or Status.SOLVER_FAILED, delta, stats=stats), delta, epsilon,
+                           objective, float("nan"), stats)
+    K = -np.linalg.solve(Q.value.T, L.value.T).T
+    sys = SampledDataSystem(plant, K)
+    cert = lk_certificate(sys, delta, solver=solver)
+    return LKSynthesis(K, cert, delta, epsilon, objective, float(t.value) if t is not None else float("nan"), stats)
