@@ -1,0 +1,52 @@
+import math
+
+import pytest
+
+import traffic
+import traffic.studies as st
+
+
+def test_checkpoint_resumes_without_recomputing(tmp_path, monkeypatch):
+    path = tmp_path / "mag.jsonl"
+    kw = dict(levels=(0.0, 0.1), trajectories=3, horizon=30.0, checkpoint=path)
+    first = st.magnitude_error_study(**kw)
+    assert len(path.read_text().splitlines()) == 2
+    assert first[1].simulated > first[0].simulated       # the bound grows with the error
+    assert first[1].theory > 0
+
+    def boom(*args, **kwargs):
+        raise AssertionError("recomputed a finished row")
+
+    monkeypatch.setattr(st, "simulate", boom)
+    again = st.magnitude_error_study(**kw)
+    assert repr(again) == repr(first)  # (nan != nan, so compare the text)
+    # A new level is computed (and would hit the patched simulator).
+    with pytest.raises(AssertionError, match="recomputed"):
+        st.magnitude_error_study(**{**kw, "levels": (0.0, 0.1, 0.2)})
+    assert len(path.read_text().splitlines()) == 2
+
+
+@pytest.mark.slow
+def test_table_iii_designs_hold_longer_than_h2():
+    # Li, Dong, Wu Table III: Cor. 1 designs reach 2.71 s (Delta_in = 1) to 4.55 s (Delta_in = 3)
+    # in simulation against 1.66 s for the H2 gain.
+    rows = st.table_iii(deltas=(1, 3), objectives=("feasibility", "max_margin"))
+    for row in rows:
+        assert row.certified and row.exact >= row.delta_in
+        assert row.simulation > 1.66
+
+
+@pytest.mark.slow
+def test_k_mult_curve_peaks_below_one():
+    # Paper: 4.78 s at k_mult = 0.2 against 1.66 s at 1.
+    rows = {r.k_mult: r for r in st.k_mult_curve(k_mults=(0.2, 1.0))}
+    assert rows[1.0].simulation == pytest.approx(1.66)
+    assert rows[0.2].simulation > 2 * rows[1.0].simulation
+    assert rows[0.2].lk <= rows[0.2].exact and rows[1.0].lk <= rows[1.0].exact
+
+
+@pytest.mark.slow
+def test_reaction_delay_simulation_follows_the_exact_delayed_limit():
+    for row in st.reaction_delay_study(levels=(0.0, 0.2, 0.4)):
+        assert row.simulated <= row.exact + 0.01
+        assert row.simulated >= row.exact - 0.1
