@@ -50,3 +50,11 @@ def test_reaction_delay_simulation_follows_the_exact_delayed_limit():
     for row in st.reaction_delay_study(levels=(0.0, 0.2, 0.4)):
         assert row.simulated <= row.exact + 0.01
         assert row.simulated >= row.exact - 0.1
+
+
+def test_sweep_plot_draws_rows():
+    from traffic.plots import sweep
+
+    rows = (st.ErrorRow(0.0, 1.0, 0.5), st.ErrorRow(0.1, 2.0, 1.0))
+    fig, ax = sweep(rows, "level", ("simulated", "theory"))
+    assert len(ax.lines) == 2 and list(ax.lines[0].get_ydata()) == [1.0, 2.0]

@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 
 from .simulate import Simulation  # noqa: E402
 
-__all__ = ["time_space", "time_velocity"]
+__all__ = ["time_space", "time_velocity", "sweep"]
 
 
 def time_space(sim: Simulation, length: float, *, trajectory: int = 0, title: str | None = None, ax=None):
@@ -52,3 +52,21 @@ def _axes(ax):
         fig, ax = plt.subplots(figsize=(5, 3.5), constrained_layout=True)
         return fig, ax
     return ax.figure, ax
+
+
+def sweep(rows, x: str, ys: tuple[str, ...], *, labels: tuple[str, ...] | None = None, ax=None, logx: bool = False):
+    """Fields `ys` of study rows against field `x` (Figs. 4 and 8, Table III).
+
+    Returns
+    -------
+    (fig, ax)
+    """
+    fig, ax = _axes(ax)
+    xs = [getattr(r, x) for r in rows]
+    for i, y in enumerate(ys):
+        ax.plot(xs, [getattr(r, y) for r in rows], marker="o", label=labels[i] if labels else y)
+    if logx:
+        ax.set_xscale("log")
+    ax.set(xlabel=x)
+    ax.legend()
+    return fig, ax
