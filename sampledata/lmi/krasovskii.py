@@ -80,7 +80,8 @@ def paper_lmi_feasible(sys: SampledDataSystem, delta: float, *, solver: str = "C
     M1, M2 = _paper_expressions(sys.A, sys.A1, delta, P, U, P2, P3)
     eps = 1e-6
     problem = cp.Problem(cp.Minimize(0), [neg_def(M1, eps), neg_def(M2, eps), pos_def(P, eps), pos_def(U, eps)])
-    failure, stats = solve(problem, choose_solver(solver, n))
+    # The plain reference: no fallback solver.
+    failure, stats = solve(problem, choose_solver(solver, n), fallback=False)
     if failure is not None:
         return Certificate(failure, delta, stats=stats)
     mats = {"P": P.value, "U": U.value, "P2": P2.value, "P3": P3.value}
