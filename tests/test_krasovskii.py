@@ -8,6 +8,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import sampledata as sd
+from sampledata.lmi import delay as krasovskii_delay
 from sampledata.lmi import krasovskii, solve as solve_mod
 from sampledata.lmi.krasovskii import paper_lmi_feasible
 
@@ -166,3 +167,30 @@ def test_lk_never_beats_the_exact_periodic_limit(sys):
     for probe in res.probes:
         if probe.status is sd.Status.CERTIFIED:
             assert probe.delta <= exact and probe.margin >= krasovskii.DEFAULT_MARGIN
+
+
+@pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
+def test_reaction_delay_limit_falls_by_sigma_and_respects_the_exact_delayed_limit(classic):
+    base = sd.lk_hold_limit(classic, reaction_delay=0.1)
+    for sigma in (0.3, 0.5):
+        res = sd.lk_hold_limit(classic, reaction_delay=sigma)
+        assert res.certified
+        assert res.delta == pytest.approx(base.delta - (sigma - 0.1), abs=0.011)
+        assert res.delta <= sd.periodic_hold_limit(classic, reaction_delay=sigma)
+        # The certificate covers every hold <= delta with every delay <= sigma.
+        for h in (0.1, res.delta):
+            for s in (0.0, sigma / 2, sigma):
+                assert sd.spectral_radius(classic, h, reaction_delay=s) < 1
+        m = res.certificate.matrices
+        assert set(m) == {"P", "S", "R", "S12", "P2", "P3"}
+        Psi, park = krasovskii_delay.delay_lmis(classic.A, classic.A1, (res.delta + sigma) ** 2, **m)
+        assert np.linalg.eigvalsh((Psi + Psi.T) / 2).max() < 0
+        assert np.linalg.eigvalsh((park + park.T) / 2).min() > 0
+
+
+def test_the_papers_direct_reaction_delay_extension_is_unsound(classic):
+    # Prop. 2 certifies Delta + Sigma = 1.61 s; the paper's extension would then
+    # certify Delta = 0.41 s with Sigma = 1.2 s, but that periodic hold is unstable.
+    assert sd.lk_certificate(classic, 1.61).certified
+    assert sd.spectral_radius(classic, 0.41, reaction_delay=1.2) > 1.04
+    assert not sd.lk_certificate(classic, 0.41, reaction_delay=1.2).certified

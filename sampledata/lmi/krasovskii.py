@@ -44,6 +44,7 @@ from ..errors import InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, LKHoldLimit, Probe, SolverStats, Status
 from ..system import SampledDataSystem
+from .delay import delay_certificate
 from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve
 
 __all__ = ["lk_certificate", "lk_hold_limit", "fridman_lmis", "paper_lmi_feasible"]
@@ -223,6 +224,7 @@ def lk_certificate(
     *,
     solver: str | None = None,
     margin: float = DEFAULT_MARGIN,
+    reaction_delay: float = 0.0,
 ) -> Certificate:
     """Prop. 2 certificate that every hold up to `delta` keeps the loop stable.
 
@@ -236,18 +238,32 @@ def lk_certificate(
     margin : float, optional
         Margin the numpy re-check demands, after scaling the matrices so that
         the largest of ``|P|, |P2|, |P3|, delta |U|`` is 1.
+    reaction_delay : float, optional
+        Instructions act up to this long after their update (Sigma >= 0). Then
+        the certificate is :mod:`sampledata.lmi.delay`'s time-varying-delay
+        LMI at ``delta + Sigma`` (matrices ``P, S, R, S12, P2, P3``), not the
+        paper's unsound direct extension; its ``delta`` is still `delta`.
 
     Returns
     -------
     Certificate
         Never raises for infeasible or failed solves: its ``status`` says why
-        nothing was certified. ``certified`` is True only after the paper's
-        LMIs hold for the returned ``P, U, P2, P3`` in numpy.
+        nothing was certified. ``certified`` is True only after the LMIs hold
+        for the returned matrices in numpy.
     """
     delta, margin = as_positive(delta, "delta"), as_positive(margin, "margin")
+    sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     if continuous_abscissa(sys) >= 0:
         return Certificate(Status.UNSTABLE_LOOP, delta)
-    return _solve_fixed(sys, delta, choose_solver(solver, sys.nstates), margin)
+    name = choose_solver(solver, sys.nstates)
+    if sigma > 0:
+        return _delayed(sys, delta, sigma, name, margin)
+    return _solve_fixed(sys, delta, name, margin)
+
+
+def _delayed(sys: SampledDataSystem, delta: float, sigma: float, solver: str, margin: float) -> Certificate:
+    cert = delay_certificate(sys, delta + sigma, solver, margin)
+    return Certificate(cert.status, delta, cert.margin, cert.matrices, cert.stats)
 
 
 def _solve_fixed(sys: SampledDataSystem, delta: float, solver: str, margin: float) -> Certificate:
@@ -269,6 +285,7 @@ def lk_hold_limit(
     margin: float = DEFAULT_MARGIN,
     upper: float | None = None,
     h_max: float = 100.0,
+    reaction_delay: float = 0.0,
 ) -> LKHoldLimit:
     """Largest hold length certified by Prop. 2 on the grid ``k * resolution``.
 
@@ -285,6 +302,9 @@ def lk_hold_limit(
         certificate for aperiodic holds can exceed (``h_max`` if infinite).
     h_max : float, optional
         Scan range of the exact periodic limit.
+    reaction_delay : float, optional
+        Sigma >= 0; see :func:`lk_certificate`. The grid is then bisected with
+        the delay certificate, below the exact periodic limit with that delay.
 
     Returns
     -------
@@ -303,8 +323,9 @@ def lk_hold_limit(
     resolution = as_positive(resolution, "resolution")
     margin = as_positive(margin, "margin")
     name = choose_solver(solver, sys.nstates)
+    sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     if upper is None:
-        exact = periodic_hold_limit(sys, h_max=h_max)
+        exact = periodic_hold_limit(sys, h_max=h_max, reaction_delay=sigma)
         upper = h_max if math.isinf(exact) else exact
     upper = as_positive(upper, "upper", allow_zero=True)
     probes: list[Probe] = []
@@ -314,8 +335,8 @@ def lk_hold_limit(
     j_max = int(math.floor(upper / resolution * (1 + 1e-12)))
     if j_max < 1:
         raise InvalidValueError(f"resolution={resolution} exceeds the upper bracket {upper:.6g}")
-    search = _Search(sys, resolution, name, margin, probes)
-    supremum, best = search.from_supremum(upper) if search.f.r == 1 else (math.nan, None)
+    search = _Search(sys, resolution, name, margin, probes, sigma)
+    supremum, best = search.from_supremum(upper) if search.f.r == 1 and sigma == 0 else (math.nan, None)
     if math.isnan(supremum):
         best = search.bisect(0, j_max + 1)
     elif best is not None:
@@ -328,8 +349,9 @@ def lk_hold_limit(
 class _Search:
     """Grid search state: every solve and re-check is appended to `probes`."""
 
-    def __init__(self, sys, resolution, solver, margin, probes):
+    def __init__(self, sys, resolution, solver, margin, probes, sigma=0.0):
         self.sys, self.res, self.solver, self.margin, self.probes = sys, resolution, solver, margin, probes
+        self.sigma = sigma
         self.f = _factor(sys)
 
     def _record(self, cert: Certificate, kind: str) -> Certificate:
@@ -337,8 +359,11 @@ class _Search:
         return cert
 
     def solve(self, j: int) -> tuple[Certificate, dict | None]:
+        delta = round(j * self.res, 12)
+        if self.sigma > 0:
+            return self._record(_delayed(self.sys, delta, self.sigma, self.solver, self.margin), "solve"), None
         v = _fixed_delta_problem(self.sys)[3]
-        cert = _solve_fixed(self.sys, round(j * self.res, 12), self.solver, self.margin)
+        cert = _solve_fixed(self.sys, delta, self.solver, self.margin)
         self._record(cert, "solve")
         return cert, (v.values() if cert.certified else None)
 
@@ -363,7 +388,9 @@ class _Search:
         while hi - lo > 1:
             mid = (lo + hi) // 2
             cert, red = self.solve(mid)
-            if cert.certified:
+            if cert.certified and red is None:
+                lo, best = mid, cert
+            elif cert.certified:
                 lo, best = self.extend(mid, cert, red, hi - 1)
             else:
                 hi = mid
