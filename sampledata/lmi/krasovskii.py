@@ -180,6 +180,7 @@ def _fixed_delta_problem(sys: SampledDataSystem):
 #: LMI margin of the supremum SDP, above each solver's accuracy so that its
 #: matrices survive the numpy re-check (with ``Y = 1`` and unit-norm ``Bt``).
 _SUPREMUM_MARGIN = {"CLARABEL": 1e-7, "SCS": 1e-5}
+_SUPREMUM_SCS_ITERS = 5000
 
 
 def _supremum_problem(f: _Factored, s_cap: float, solver: str):
@@ -399,7 +400,10 @@ class _Search:
     def from_supremum(self, upper: float) -> tuple[float, Certificate | None]:
         """Solve the supremum SDP, then certify on the grid just below it."""
         problem, s, v = _supremum_problem(self.f, upper**2, self.solver)
-        failure, stats = solve(problem, self.solver)
+        # The default ring needs about 2,000 SCS iterations here; a supremum
+        # that needs far more (small gains, long holds) is left to bisection.
+        cap = {"max_iters": _SUPREMUM_SCS_ITERS} if self.solver == "SCS" else {}
+        failure, stats = solve(problem, self.solver, **cap)
         if failure is not None or s.value is None:
             self.probes.append(Probe(math.nan, "supremum", failure or Status.SOLVER_FAILED, stats=stats))
             return math.nan, None
