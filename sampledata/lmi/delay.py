@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from ..results import Certificate, SolverStats, Status
 from ..system import SampledDataSystem
-from .solve import definiteness_margin, neg_def, pos_def, solve
+from .solve import definiteness_margin, neg_def, pos_def, solve_for_margin
 
 __all__ = ["delay_lmis", "delay_certificate"]
 
@@ -83,11 +83,9 @@ def delay_certificate(sys: SampledDataSystem, h: float, solver: str, margin: flo
     """Certificate for every delay ``0 <= tau(t) <= h``; `delta` of the result is `h`."""
     problem, h2, t, variables = _problem(sys)
     h2.value = h**2
-    failure, stats = solve(problem, solver)
+    failure, stats, t_opt = solve_for_margin(problem, t, solver)
     if failure is not None:
-        return Certificate(failure, h, stats=stats)
-    if not t.value > 0:
-        return Certificate(Status.NOT_FEASIBLE, h, float(t.value), stats=stats)
+        return Certificate(failure, h, t_opt, stats=stats)
     names = ("P", "S", "R", "S12", "P2", "P3")
     mats = dict(zip(names, (v.value for v in variables)))
     return _verified(sys, h, mats, stats, margin)

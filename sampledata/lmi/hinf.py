@@ -31,7 +31,7 @@ from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, Probe, SolverStats, Status
 from ..system import SampledDataSystem
 from .krasovskii import DEFAULT_MARGIN, _descriptor_blocks, _factor, _Factored
-from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve
+from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve, solve_for_margin
 
 __all__ = ["HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis"]
 
@@ -150,13 +150,11 @@ def hinf_certificate(
         return HinfCertificate(Status.UNSTABLE_LOOP, delta)
     minimum, central, s, g, g_fixed, t, (P, Y, P2, P3), f = _problems(sys, _key(Bdm), Bdm.shape[1])
     s.value, g_fixed.value = delta**2, gamma**2
-    failure, stats = solve(central, choose_solver(solver, sys.nstates))
+    failure, stats, t_opt = solve_for_margin(central, t, choose_solver(solver, sys.nstates))
     if failure is not None:
-        return HinfCertificate(failure, delta, stats=stats)
-    if not t.value > 0:
-        return HinfCertificate(Status.NOT_FEASIBLE, delta, float(t.value), stats=stats)
+        return HinfCertificate(failure, delta, t_opt, stats=stats)
     red = {"P": P.value, "Y": Y.value, "P2": P2.value, "P3": P3.value}
-    return _verified(f, Bdm, delta, gamma, red, float(t.value), stats, margin)
+    return _verified(f, Bdm, delta, gamma, red, t_opt, stats, margin)
 
 
 def hinf_min_gamma(

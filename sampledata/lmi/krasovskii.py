@@ -45,7 +45,7 @@ from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, LKHoldLimit, Probe, SolverStats, Status
 from ..system import SampledDataSystem
 from .delay import delay_certificate
-from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve
+from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve, solve_for_margin
 
 __all__ = ["lk_certificate", "lk_hold_limit", "fridman_lmis", "paper_lmi_feasible"]
 
@@ -270,11 +270,9 @@ def _delayed(sys: SampledDataSystem, delta: float, sigma: float, solver: str, ma
 def _solve_fixed(sys: SampledDataSystem, delta: float, solver: str, margin: float) -> Certificate:
     problem, s, t, v, f = _fixed_delta_problem(sys)
     s.value = delta**2
-    failure, stats = solve(problem, solver)
+    failure, stats, t_opt = solve_for_margin(problem, t, solver)
     if failure is not None:
-        return Certificate(failure, delta, stats=stats)
-    if not t.value > 0:
-        return Certificate(Status.NOT_FEASIBLE, delta, float(t.value), stats=stats)
+        return Certificate(failure, delta, t_opt, stats=stats)
     return _paper_certificate(f, delta, v.values(), stats, margin)
 
 

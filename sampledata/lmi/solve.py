@@ -18,7 +18,7 @@ from .._validation import sym
 from ..errors import InvalidValueError
 from ..results import SolverStats, Status
 
-__all__ = ["SOLVERS", "choose_solver", "solve", "definiteness_margin", "neg_def", "pos_def"]
+__all__ = ["SOLVERS", "choose_solver", "solve", "solve_for_margin", "definiteness_margin", "neg_def", "pos_def"]
 
 #: Solvers known to this module, with the options used for each.
 SOLVERS: dict[str, dict] = {
@@ -68,6 +68,18 @@ def solve(problem: cp.Problem, solver: str, *, fallback: bool = True, **override
                             retry.solve_time, retry.setup_time, retry.num_iters,
                             (stats.wall_time or 0.0) + (retry.wall_time or 0.0))
     return failure, stats
+
+
+def solve_for_margin(problem: cp.Problem, t: cp.Variable, solver: str, **overrides) -> tuple[Status | None, SolverStats, float]:
+    """Solve a margin-maximising problem: ``NOT_FEASIBLE`` unless its margin ``t* > 0``.
+
+    Returns ``(failure, stats, t*)`` with ``t* = nan`` when the solve failed.
+    """
+    failure, stats = solve(problem, solver, **overrides)
+    t_opt = float(t.value) if failure is None and t.value is not None else float("nan")
+    if failure is None and not t_opt > 0:
+        failure = Status.NOT_FEASIBLE
+    return failure, stats, t_opt
 
 
 def _solve_once(problem: cp.Problem, solver: str, overrides: dict) -> tuple[Status | None, SolverStats]:
