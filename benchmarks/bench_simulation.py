@@ -16,7 +16,6 @@ import warnings
 
 import numpy as np
 
-import sampledata as sd
 import traffic
 
 
@@ -86,8 +85,7 @@ def main() -> None:
         print(f"one 300 s simulation, hold {hold}: plain {t0:6.2f} s ({'stable' if st0 else 'unstable'}), "
               f"ours {t1:5.2f} s ({'stable' if sim.stable else 'unstable'}) -> {t0 / t1:5.1f}x; "
               f"ours without early stops {t2:5.2f} s -> {t0 / t2:5.1f}x")
-    exact = sd.periodic_hold_limit(ring.sampled_data(K))
-    ours, t_ours = timed(traffic.simulation_hold_limit, ring, K, bracket=(exact - 0.1, exact + 0.1))
+    ours, t_ours = timed(traffic.simulation_hold_limit, ring, K, bracket="exact")
     plain_bis, t_pb = timed(traffic.simulation_hold_limit, ring, K)
     line = (f"simulation hold limit: ours (exact bracket) {ours.delta:.2f} s in {t_ours:5.2f} s "
             f"({len(ours.probes)} runs); ours on [0, 10] {plain_bis.delta:.2f} s in {t_pb:5.2f} s")

@@ -81,6 +81,9 @@ def test_simulation_hold_limit_default(ring_and_gain):
     # A bracket changes the cost, not the answer, even a wrong one.
     assert traffic.simulation_hold_limit(ring, K, bracket=(1.6, 1.7)).delta == res.delta
     assert traffic.simulation_hold_limit(ring, K, bracket=(0.5, 0.6)).delta == res.delta
+    assert traffic.simulation_hold_limit(ring, K, bracket="exact").delta == res.delta
+    with pytest.raises(ValueError, match="bracket must be"):
+        traffic.simulation_hold_limit(ring, K, bracket="guess")
 
 
 def test_human_errors(ring_and_gain):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 import warnings
@@ -82,8 +81,7 @@ def _hold_limit(args) -> int:
     }
     if not args.no_simulation:
         t1 = _progress(f"simulating {args.trajectories} trajectories per hold (binary search) ...", quiet)
-        bracket = (lim.exact - 0.1, lim.exact + 0.1) if 0 < lim.exact < math.inf else None
-        sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket=bracket,
+        sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",
                                     trajectories=args.trajectories, seed=args.seed)
         out["simulation"] = sim.delta
         out["simulation_probes"] = len(sim.probes)

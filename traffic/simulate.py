@@ -33,11 +33,13 @@ Modelling choices the paper leaves open, and what is done here:
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import sampledata as sd
 from sampledata._validation import as_positive
 from sampledata.errors import InvalidValueError
 
@@ -226,7 +228,7 @@ def simulation_hold_limit(
     *,
     resolution: float = 0.01,
     upper: float = 10.0,
-    bracket: tuple[float, float] | None = None,
+    bracket: tuple[float, float] | str | None = None,
     **sim_options,
 ) -> SimulationHoldLimit:
     """The paper's binary search for the longest hold stable in simulation.
@@ -239,10 +241,13 @@ def simulation_hold_limit(
         Grid spacing of holds (the paper: 0.01 s = T_step).
     upper : float
         Search range ``(0, upper]`` (the paper: 10 s).
-    bracket : (float, float), optional
-        A guess ``(lo, hi)`` (for instance around the exact periodic limit);
-        it is verified (``lo`` stable, ``hi`` not) and widened to
-        ``(0, upper]`` when wrong, so the answer never depends on it.
+    bracket : (float, float) or "exact", optional
+        A guess ``(lo, hi)``; it is verified (``lo`` stable, ``hi`` not) and
+        widened to ``(0, upper]`` when wrong, so the answer never depends on
+        it. ``"exact"`` starts at ``(h* - 0.1, h* + 0.1)`` around the exact
+        periodic limit ``h*`` (with the same reaction delay) and, while ``lo``
+        is unstable, moves it down by widths 0.3, 0.9, ... (nonlinear effects
+        put the simulated limit below ``h*``).
     **sim_options
         Passed to :func:`simulate` (``stop_on_failure`` defaults to True).
 
@@ -268,7 +273,11 @@ def simulation_hold_limit(
 
     j_top = int(math.floor(upper / resolution + 1e-9))
     lo, hi = 0, j_top + 1
-    if bracket is not None:
+    if isinstance(bracket, str):
+        if bracket != "exact":
+            raise InvalidValueError(f"bracket must be (lo, hi), 'exact' or None; got {bracket!r}")
+        lo, hi = _exact_bracket(road, K, resolution, j_top, stable, sim_options.get("reaction_delay", 0.0))
+    elif bracket is not None:
         a = max(1, int(math.floor(bracket[0] / resolution)))
         b = min(j_top, int(math.ceil(bracket[1] / resolution)))
         if a < b and stable(a) and not stable(b):
@@ -282,3 +291,24 @@ def simulation_hold_limit(
         else:
             hi = mid
     return SimulationHoldLimit(round(lo * resolution, 12), tuple(probes), resolution)
+
+
+def _exact_bracket(road, K, resolution, j_top, stable, reaction_delay) -> tuple[int, int]:
+    """Grid bracket ``(lo, hi)`` around the exact periodic limit; ``(0, j_top + 1)`` if it fails."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sd.HoldLimitWarning)
+        exact = sd.periodic_hold_limit(road.sampled_data(K), reaction_delay=reaction_delay)
+    full = (0, j_top + 1)
+    if not 0 < exact < math.inf:
+        return full
+    hi = min(j_top, int(math.ceil((exact + 0.1) / resolution)))
+    if stable(hi):
+        return full
+    width = 0.1
+    while True:
+        lo = int(math.floor((exact - width) / resolution))
+        if lo < 1:
+            return 0, hi
+        if stable(lo):
+            return lo, hi
+        hi, width = lo, 3 * width

@@ -94,15 +94,10 @@ def _resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Cal
     return tuple(rows)
 
 
-def _sim_limit(road: RingRoad, K, exact: float, **options) -> float:
-    bracket = (max(0.01, exact - 0.5), exact + 0.1) if 0 < exact < math.inf else None
-    return simulation_hold_limit(road, K, bracket=bracket, **options).delta
-
-
-def _exact(sys) -> float:
+def _exact(sys, reaction_delay: float = 0.0) -> float:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sd.HoldLimitWarning)
-        return sd.periodic_hold_limit(sys)
+        return sd.periodic_hold_limit(sys, reaction_delay=reaction_delay)
 
 
 def table_iii(
@@ -125,8 +120,8 @@ def table_iii(
             return DesignRow(float(delta_in), objective, False, 0.0, 0.0, ())
         K = road.full_gain(res.K)
         exact = _exact(road.sampled_data(K))
-        return DesignRow(float(delta_in), objective, res.certified, exact, _sim_limit(road, K, exact, **sim_options),
-                         tuple(float(v) for v in K[0]))
+        sim = simulation_hold_limit(road, K, bracket="exact", **sim_options).delta
+        return DesignRow(float(delta_in), objective, res.certified, exact, sim, tuple(float(v) for v in K[0]))
 
     keys = [(float(d), o) for d in deltas for o in objectives]
     return _resume(checkpoint, DesignRow, keys, lambda r: (r.delta_in, r.objective), compute)
@@ -149,7 +144,8 @@ def k_mult_curve(
         exact = _exact(sys)
         lk = sd.lk_hold_limit(sys, upper=exact if 0 < exact < math.inf else None).delta
         lyap = sd.lyapunov_hold_bound(sys).delta
-        return KMultRow(float(k), exact, lk, lyap, _sim_limit(road, K, exact, **sim_options))
+        sim = simulation_hold_limit(road, K, bracket="exact", **sim_options).delta
+        return KMultRow(float(k), exact, lk, lyap, sim)
 
     return _resume(checkpoint, KMultRow, [float(k) for k in k_mults], lambda r: r.k_mult, compute)
 
@@ -181,11 +177,10 @@ def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] 
     road = road or RingRoad()
     K = road.h2_controller()
     sys = road.sampled_data(K)
-    exact = _exact(sys)
     Bd = _velocity_rows(road)
 
     def compute(level):
-        sim = _sim_limit(road, K, exact, d_v=level, **sim_options)
+        sim = simulation_hold_limit(road, K, bracket="exact", d_v=level, **sim_options).delta
         return ErrorRow(float(level), sim, sd.lyapunov_hold_bound(sys, d_v=level, Bd=Bd).delta)
 
     return _resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
@@ -199,10 +194,8 @@ def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] =
     sys = road.sampled_data(K)
 
     def compute(level):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", sd.HoldLimitWarning)
-            exact = sd.periodic_hold_limit(sys, reaction_delay=level)
-        sim = _sim_limit(road, K, exact, reaction_delay=level, **sim_options)
+        exact = _exact(sys, level)
+        sim = simulation_hold_limit(road, K, bracket="exact", reaction_delay=level, **sim_options).delta
         theory = sd.lyapunov_hold_bound(sys, reaction_delay=level, D_v=D_v).delta
         return ErrorRow(float(level), sim, theory, exact)
 
