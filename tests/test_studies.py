@@ -1,4 +1,4 @@
-import math
+import json
 
 import pytest
 
@@ -58,3 +58,37 @@ def test_sweep_plot_draws_rows():
     rows = (st.ErrorRow(0.0, 1.0, 0.5), st.ErrorRow(0.1, 2.0, 1.0))
     fig, ax = sweep(rows, "level", ("simulated", "theory"))
     assert len(ax.lines) == 2 and list(ax.lines[0].get_ydata()) == [1.0, 2.0]
+
+
+def test_study_cli_writes_rows_and_figure_and_resumes(tmp_path, capsys, monkeypatch):
+    from traffic.cli import main
+
+    argv = ["study", "human-error", "--out", str(tmp_path), "--trajectories", "2", "--horizon", "30",
+            "--d-nv", "0", "0.1", "--d-v", "0", "--sigma", "0", "0.3"]
+    assert main(argv) == 0
+    assert (tmp_path / "human_error.png").stat().st_size > 0
+    assert len((tmp_path / "magnitude.jsonl").read_text().splitlines()) == 2
+    assert len((tmp_path / "reaction_delay.jsonl").read_text().splitlines()) == 2
+    first = capsys.readouterr().out
+    assert "reaction delay" in first
+
+    def boom(*args, **kwargs):
+        raise AssertionError("recomputed a finished row")
+
+    monkeypatch.setattr(st, "simulation_hold_limit", boom)
+    monkeypatch.setattr(st, "simulate", boom)
+    assert main(argv) == 0                     # every row is read back, nothing simulated again
+    assert capsys.readouterr().out == first
+
+
+def test_study_cli_table_iii_on_a_small_ring(tmp_path, capsys):
+    from traffic.cli import main
+
+    argv = ["study", "table-iii", "--n", "5", "--length", "100", "--out", str(tmp_path), "--trajectories", "2",
+            "--horizon", "60", "--deltas", "1", "--objectives", "max_margin"]
+    assert main(argv) == 0
+    data = json.loads((tmp_path / "table_iii.jsonl").read_text())
+    row = st.DesignRow(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+    assert row.certified and row.exact >= 1.0 and row.simulation > 0
+    out = capsys.readouterr().out
+    assert "max_margin" in out and "paper" in out and (tmp_path / "table_iii.png").exists()

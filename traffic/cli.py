@@ -1,9 +1,10 @@
-"""The ``traffic`` command: hold limits of a guided OVM ring, and its diagrams."""
+"""The ``traffic`` command: hold limits of a guided OVM ring, its diagrams, and the paper's studies."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import pathlib
 import sys
 import time
 import warnings
@@ -21,33 +22,53 @@ __all__ = ["main"]
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="traffic", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
-    common = argparse.ArgumentParser(add_help=False)
+    scenario = argparse.ArgumentParser(add_help=False)
     d = OVM()
-    g = common.add_argument_group("scenario (defaults: the paper's Table I)")
+    g = scenario.add_argument_group("scenario (defaults: the paper's Table I)")
     g.add_argument("--n", type=int, default=20, help="vehicles on the ring")
     g.add_argument("--length", type=float, default=400.0, help="ring circumference L (m)")
     for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
         g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name)
-    g.add_argument("--gamma-s", type=float, default=0.03)
-    g.add_argument("--gamma-v", type=float, default=0.15)
-    g.add_argument("--gamma-u", type=float, default=1.0)
-    g.add_argument("--k-mult", type=float, default=1.0)
     g.add_argument("--guidance", choices=("acceleration", "velocity"), default="acceleration")
-    g.add_argument("--convention", choices=("code", "text"), default="code",
-                   help="H2 weights: 'code' Q = diag(gamma) (reproduces the paper), 'text' Q^(1/2) = diag(gamma)")
-    g.add_argument("--trajectories", type=int, default=50)
+    g.add_argument("--trajectories", type=int, default=50, help="simulated initial perturbations")
     g.add_argument("--seed", type=int, default=0)
+    control = argparse.ArgumentParser(add_help=False)
+    c = control.add_argument_group("H2 controller")
+    c.add_argument("--gamma-s", type=float, default=0.03)
+    c.add_argument("--gamma-v", type=float, default=0.15)
+    c.add_argument("--gamma-u", type=float, default=1.0)
+    c.add_argument("--k-mult", type=float, default=1.0)
+    c.add_argument("--convention", choices=("code", "text"), default="code",
+                   help="H2 weights: 'code' Q = diag(gamma) (reproduces the paper), 'text' Q^(1/2) = diag(gamma)")
 
-    hl = sub.add_parser("hold-limit", parents=[common], help="hold limits by every method")
+    hl = sub.add_parser("hold-limit", parents=[scenario, control], help="hold limits by every method")
     hl.add_argument("--resolution", type=float, default=0.01)
     hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
     hl.add_argument("--json", action="store_true", help="print one JSON object")
 
-    sm = sub.add_parser("simulate", parents=[common], help="simulate and draw the diagrams")
+    sm = sub.add_parser("simulate", parents=[scenario, control], help="simulate and draw the diagrams")
     sm.add_argument("--hold", type=float, required=True, help="hold length (s)")
     sm.add_argument("--uncontrolled", action="store_true", help="vehicle 1 drives as an OVM driver")
     sm.add_argument("--horizon", type=float, default=300.0)
     sm.add_argument("--out", default="traffic.png", help="figure file")
+
+    study = argparse.ArgumentParser(add_help=False)
+    s = study.add_argument_group("study output")
+    s.add_argument("--out", default="study", help="directory for the rows (JSON lines, resumed) and the figure")
+    s.add_argument("--horizon", type=float, default=300.0, help="simulated time per run (s)")
+    st = sub.add_parser("study", help="the paper's studies: tables, resumable, and figures")
+    which = st.add_subparsers(dest="study", required=True)
+    t3 = which.add_parser("table-iii", parents=[scenario, study], help="Cor. 1 designs (Table III)")
+    t3.add_argument("--deltas", type=float, nargs="+", default=[1, 2, 3, 4, 5, 6, 7, 8])
+    t3.add_argument("--objectives", nargs="+", choices=("feasibility", "max_margin"),
+                    default=["feasibility", "max_margin"])
+    km = which.add_parser("k-mult", parents=[scenario, study], help="rescaled H2 gain (Fig. 4)")
+    km.add_argument("--k-mults", type=float, nargs="+", default=[0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0])
+    he = which.add_parser("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
+    he.add_argument("--d-nv", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.15, 0.2])
+    he.add_argument("--d-v", type=float, nargs="+", default=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1])
+    he.add_argument("--sigma", type=float, nargs="+", default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5])
+    he.add_argument("--hold", type=float, default=1.66, help="hold of the ultimate-bound runs (s)")
     return ap
 
 
@@ -123,13 +144,66 @@ def _simulate(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    from . import plots
+    from . import studies as st
+
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    road = _road(args)
+    opts = dict(trajectories=args.trajectories, seed=args.seed, horizon=args.horizon)
+    _progress(f"study {args.study} on n={road.n}, L={road.length} m; rows resume from {out}/", False)
+    name = args.study.replace("-", "_")
+    if args.study == "table-iii":
+        rows = st.table_iii(road, args.deltas, args.objectives, checkpoint=out / "table_iii.jsonl", **opts)
+        paper = dict(zip(range(1, 9), st.PAPER_TABLE_III)) if _is_default(args) else {}
+        print("Delta_in  objective    certified  simulation  exact periodic  paper")
+        for r in rows:
+            print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {r.simulation:10.2f}  "
+                  f"{r.exact:14.3f}  {_paper(paper, r.delta_in)}")
+        fig, _ = plots.design_figure(rows, st.PAPER_TABLE_III if paper else None)
+    elif args.study == "k-mult":
+        rows = st.k_mult_curve(road, args.k_mults, checkpoint=out / "k_mult.jsonl", **opts)
+        paper = st.PAPER_K_MULT if _is_default(args) else {}
+        print("k_mult  simulation  exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  paper")
+        for r in rows:
+            print(f"{r.k_mult:6g}  {r.simulation:10.2f}  {r.exact:14.3f}  {r.lk:12.2f}  {r.lyapunov:18.3e}  "
+                  f"{_paper(paper, r.k_mult)}")
+        fig, _ = plots.k_mult_figure(rows)
+    else:
+        name = "human_error"
+        mag = st.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
+        van = st.vanishing_error_study(road, args.d_v, checkpoint=out / "vanishing.jsonl", **opts)
+        dly = st.reaction_delay_study(road, args.sigma, checkpoint=out / "reaction_delay.jsonl", **opts)
+        for title, rows, what in (("non-vanishing error d_nv", mag, "ultimate bound"),
+                                  ("vanishing error d_v", van, "hold limit (s)"),
+                                  ("reaction delay Sigma (s)", dly, "hold limit (s)")):
+            print(f"{title}: level, simulated {what}, Lyapunov theory, exact periodic")
+            for r in rows:
+                print(f"  {r.level:6g}  {r.simulated:10.4g}  {r.theory:10.4g}  {r.exact:10.4g}")
+        fig, _ = plots.human_error_figure(mag, van, dly)
+    fig.savefig(out / f"{name}.png", dpi=120)
+    print(f"figure written to {out / (name + '.png')}")
+    return 0
+
+
+def _paper(values: dict, key: float) -> str:
+    return f"{values[key]:.2f}" if key in values else "-"
+
+
+def _is_default(args) -> bool:
+    d = OVM()
+    return (args.n, args.length, args.guidance) == (20, 400.0, "acceleration") and all(
+        getattr(args, k) == getattr(d, k) for k in ("alpha", "beta", "s_st", "s_go", "v_max"))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``traffic`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sd.HoldLimitWarning)
-            return _hold_limit(args) if args.command == "hold-limit" else _simulate(args)
+            return {"hold-limit": _hold_limit, "simulate": _simulate, "study": _study}[args.command](args)
     except ValueError as exc:
         print(f"traffic: error: {exc}", file=sys.stderr)
         return 2

@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 
 from .simulate import Simulation  # noqa: E402
 
-__all__ = ["time_space", "time_velocity", "sweep"]
+__all__ = ["time_space", "time_velocity", "sweep", "design_figure", "k_mult_figure", "human_error_figure"]
 
 
 def time_space(sim: Simulation, length: float, *, trajectory: int = 0, title: str | None = None, ax=None):
@@ -64,9 +64,96 @@ def sweep(rows, x: str, ys: tuple[str, ...], *, labels: tuple[str, ...] | None =
     fig, ax = _axes(ax)
     xs = [getattr(r, x) for r in rows]
     for i, y in enumerate(ys):
-        ax.plot(xs, [getattr(r, y) for r in rows], marker="o", label=labels[i] if labels else y)
+        ax.plot(xs, _finite([getattr(r, y) for r in rows]), marker="o", label=labels[i] if labels else y)
     if logx:
         ax.set_xscale("log")
     ax.set(xlabel=x)
     ax.legend()
     return fig, ax
+
+
+def _finite(values) -> np.ndarray:
+    """Infinite limits (no loss of stability found) are left out of a line, not drawn at the edge."""
+    v = np.asarray(values, dtype=float)
+    return np.where(np.isfinite(v), v, np.nan)
+
+
+def design_figure(rows, reference: tuple[float, ...] | None = None):
+    """Table III as a figure: simulation and exact hold limits of Cor. 1 designs against ``delta_in``.
+
+    Parameters
+    ----------
+    rows : sequence of DesignRow
+    reference : tuple of float, optional
+        Simulation hold limits reported elsewhere (the paper's row), one per
+        ``delta_in`` in increasing order.
+
+    Returns
+    -------
+    (fig, ax)
+    """
+    fig, ax = _axes(None)
+    for objective in dict.fromkeys(r.objective for r in rows):
+        mine = sorted((r for r in rows if r.objective == objective), key=lambda r: r.delta_in)
+        line, = ax.plot([r.delta_in for r in mine], [r.simulation for r in mine], marker="o",
+                        label=f"{objective}: simulation")
+        ax.plot([r.delta_in for r in mine], _finite([r.exact for r in mine]), ls="--", color=line.get_color(),
+                label=f"{objective}: exact periodic")
+    deltas = sorted({r.delta_in for r in rows})
+    if reference is not None:
+        ax.plot(deltas, reference[: len(deltas)], marker="s", color="k", label="paper: simulation")
+    ax.plot(deltas, deltas, color="0.7", lw=0.8, label="hold = design hold")
+    ax.set(xlabel="design hold Delta_in (s)", ylabel="hold limit (s)", yscale="log")
+    ax.legend(fontsize=7)
+    return fig, ax
+
+
+def k_mult_figure(rows):
+    """Hold limits of the rescaled H2 gain against ``k_mult`` (Fig. 4's control panel).
+
+    The Lyapunov bound, orders of magnitude smaller, has its own axis on the right.
+
+    Returns
+    -------
+    (fig, ax)
+    """
+    fig, ax = sweep(rows, "k_mult", ("simulation", "exact", "lk"),
+                    labels=("simulation", "exact periodic", "Lyapunov-Krasovskii (Prop. 2)"), logx=True)
+    right = ax.twinx()
+    right.plot([r.k_mult for r in rows], [r.lyapunov for r in rows], color="0.4", ls=":", marker="x",
+               label="Lyapunov bound (Prop. 1)")
+    right.set(ylabel="Lyapunov bound (s)")
+    right.legend(loc="lower right", fontsize=7)
+    ax.set(ylabel="hold limit (s)")
+    return fig, ax
+
+
+def human_error_figure(magnitude, vanishing, delay):
+    """Fig. 8: simulated quantities beside the matching theory, one panel per error.
+
+    Parameters
+    ----------
+    magnitude, vanishing, delay : sequence of ErrorRow
+        Ultimate bound versus ``d_nv``, hold limit versus ``d_v``, hold limit
+        versus reaction delay (with the exact delayed limit).
+
+    Returns
+    -------
+    (fig, axes)
+    """
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
+    panels = ((magnitude, "non-vanishing error d_nv (m/s^2)", "ultimate bound ||x||", "Prop. 3 bound"),
+              (vanishing, "vanishing error d_v (1/s^2)", "simulation hold limit (s)", "Prop. 3 hold bound (s)"),
+              (delay, "reaction delay Sigma (s)", "hold limit (s)", "Prop. 5 hold bound (s)"))
+    for ax, (rows, xlabel, ylabel, theory) in zip(axes, panels):
+        xs = [r.level for r in rows]
+        ax.plot(xs, [r.simulated for r in rows], marker="o", label="simulation")
+        if any(np.isfinite(r.exact) for r in rows):
+            ax.plot(xs, _finite([r.exact for r in rows]), marker="^", ls="--", label="exact periodic")
+        right = ax.twinx()
+        right.plot(xs, [r.theory for r in rows], color="0.4", ls=":", marker="x", label=theory)
+        right.set_ylabel(theory)
+        ax.set(xlabel=xlabel, ylabel=ylabel)
+        ax.legend(loc="upper left", fontsize=7)
+        right.legend(loc="upper right", fontsize=7)
+    return fig, axes

@@ -23,6 +23,8 @@ from .ring import RingRoad
 from .simulate import simulate, simulation_hold_limit
 
 __all__ = [
+    "PAPER_TABLE_III",
+    "PAPER_K_MULT",
     "DesignRow",
     "KMultRow",
     "ErrorRow",
@@ -32,6 +34,12 @@ __all__ = [
     "vanishing_error_study",
     "reaction_delay_study",
 ]
+
+
+#: Li, Dong & Wu, Table III: simulation hold limits (s) of Cor. 1 designs at Delta_in = 1, ..., 8.
+PAPER_TABLE_III = (2.71, 3.33, 4.55, 4.54, 4.3, 4.19, 4.09, 3.87)
+#: Li, Dong & Wu, Sec. VI: simulation hold limits (s) of the rescaled H2 gain quoted in the text.
+PAPER_K_MULT = {0.005: 2.84, 0.2: 4.78, 1.0: 1.66}
 
 
 @dataclass(frozen=True)
