@@ -55,8 +55,7 @@ def test_problem_is_built_once_and_dpp(classic):
 
 
 def test_tampered_matrices_fail_the_recheck(classic):
-    f = krasovskii._factor(classic)
-    problem, s, t, v, _ = krasovskii._fixed_delta_problem(classic)
+    problem, s, t, v, f = krasovskii._fixed_delta_problem(classic)
     good = krasovskii._solve_fixed(classic, 1.0, "CLARABEL", 1e-9)
     assert good.certified
     red = v.values()
@@ -170,22 +169,44 @@ def test_lk_never_beats_the_exact_periodic_limit(sys):
 
 
 @pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
-def test_reaction_delay_limit_falls_by_sigma_and_respects_the_exact_delayed_limit(classic):
-    base = sd.lk_hold_limit(classic, reaction_delay=0.1)
-    for sigma in (0.3, 0.5):
+def test_reaction_delay_limit_falls_with_sigma_and_every_certificate_is_sound(classic):
+    limits = {}
+    for sigma in (0.1, 0.3, 0.5):
         res = sd.lk_hold_limit(classic, reaction_delay=sigma)
         assert res.certified
-        assert res.delta == pytest.approx(base.delta - (sigma - 0.1), abs=0.011)
+        limits[sigma] = res.delta
         assert res.delta <= sd.periodic_hold_limit(classic, reaction_delay=sigma)
-        # The certificate covers every hold <= delta with every delay <= sigma.
-        for h in (0.1, res.delta):
-            for s in (0.0, sigma / 2, sigma):
-                assert sd.spectral_radius(classic, h, reaction_delay=s) < 1
         m = res.certificate.matrices
-        assert set(m) == {"P", "S", "R", "S12", "P2", "P3"}
-        Psi, park = krasovskii_delay.delay_lmis(classic.A, classic.A1, (res.delta + sigma) ** 2, **m)
-        assert np.linalg.eigvalsh((Psi + Psi.T) / 2).max() < 0
-        assert np.linalg.eigvalsh((park + park.T) / 2).min() > 0
+        negative, positive = krasovskii_delay.delay_lmis(classic.A, classic.A1, res.delta, sigma, **m)
+        assert max(np.linalg.eigvalsh((N + N.T) / 2).max() for N in negative) < 0
+        assert min(np.linalg.eigvalsh((M + M.T) / 2).min() for M in positive) > 0
+        # Every hold <= delta with the delay it covers: every constant delay <= sigma
+        # for the sawtooth form, sigma itself for the interval form.
+        delays = (0.0, sigma / 2, sigma) if "U" in m else (sigma,)
+        for h in (0.1, res.delta / 2, res.delta):
+            for s in delays:
+                assert sd.spectral_radius(classic, h, reaction_delay=s) < 1
+    # Falls with the delay, by about Sigma (between half and twice the increase).
+    assert limits[0.1] > limits[0.3] > limits[0.5]
+    assert 0.2 <= limits[0.1] - limits[0.5] <= 0.8
+    # Both forms are in use: the sawtooth one for short delays, the interval one for long.
+    forms = {s: "U" in sd.lk_certificate(classic, limits[s], reaction_delay=s).matrices for s in (0.1, 0.5)}
+    assert forms == {0.1: True, 0.5: False}
+
+
+def test_sawtooth_delay_form_tends_to_prop_2(classic):
+    # Sigma -> 0: the sawtooth LMIs become Prop. 2's (1.61 s), from below.
+    near = sd.lk_hold_limit(classic, reaction_delay=1e-3, resolution=0.01).delta
+    assert 1.5 <= near <= sd.lk_hold_limit(classic).delta
+
+
+def test_delay_certificate_fails_the_recheck_when_tampered(classic):
+    cert = sd.lk_certificate(classic, 1.0, reaction_delay=0.1)
+    assert cert.certified and "U" in cert.matrices
+    m = dict(cert.matrices)
+    m["P3"] = -m["P3"]
+    negative, _ = krasovskii_delay.delay_lmis(classic.A, classic.A1, 1.0, 0.1, **m)
+    assert max(np.linalg.eigvalsh((N + N.T) / 2).max() for N in negative) > 0
 
 
 def test_the_papers_direct_reaction_delay_extension_is_unsound(classic):

@@ -1,30 +1,54 @@
-"""Holds with a reaction delay: a time-varying-delay Lyapunov-Krasovskii certificate.
+"""Holds with a reaction delay: two sound Lyapunov-Krasovskii certificates.
 
-With instructions acting up to Sigma late, ``x' = A x + A1 x(t - tau(t))`` with
-``tau(t) = t - t_k`` in ``[0, Delta + Sigma]``. The paper proposes Prop. 2 with
-``Delta`` replaced by ``Delta + Sigma``, unproven; it is unsound: on the default
-OVM ring Prop. 2 certifies 1.09 s, which would certify ``Delta = 0.09`` s at
-``Sigma = 1.0`` s, yet that periodic hold has lifted spectral radius 1.013. (Its
-functional does not vanish at the switching instants, so it may jump up.)
+An instruction computed at ``t_k`` acts from ``t_k + Sigma`` until the next one
+acts, so ``x' = A x + A1 x(t_k)`` on ``[t_k + Sigma, t_{k+1} + Sigma)``. The
+paper proposes Prop. 2 with ``Delta`` replaced by ``Delta + Sigma``, unproven;
+it is unsound: on the default OVM ring Prop. 2 certifies 1.09 s, which would
+certify ``Delta = 0.09`` s at ``Sigma = 1.0`` s, yet that periodic hold has
+lifted spectral radius 1.013. (Its functional does not vanish where the
+control switches, so it may jump up.) With ``h = Delta + Sigma`` and
+``rho = t - t_k - Sigma`` in ``[0, Delta)`` (time since the switch), two
+functionals are used here, and a hold length counts as certified when either
+one's LMIs hold:
 
-This module uses a functional valid for any delay ``0 <= tau(t) <= h``, however
-fast it varies (Jensen's inequality with Park's reciprocally convex bound,
-descriptor multipliers ``P2, P3``; e.g. Fridman 2014, Introduction to
-Time-Delay Systems, Sec. 3.6)::
+**Sawtooth** (Prop. 2's functional restarted at the switches, plus a window
+that sees the delay)::
 
-    V = x^T P x + int_{t-h}^t x^T S x + h int_{-h}^0 int_{t+theta}^t xdot^T R xdot
+    V = x^T P x + (Delta - rho) int_{t-rho}^t xdot^T U xdot + h int_{-h}^0 int_{t+theta}^t xdot^T R xdot.
 
-with ``eta = col(x, xdot, x(t - tau), x(t - h))`` and the LMIs
+The middle term vanishes at every switch, so V never jumps up. With
+``nu = (x - x(t_k + Sigma)) / rho`` and ``w = x(t_k + Sigma) - x(t_k)``, Jensen's
+inequality on ``[t - rho, t]`` and on ``[t_k, t_k + Sigma]`` (inside the window
+of length ``h``) and the descriptor multipliers ``P2, P3`` on
+``x' = (A + A1) x - rho A1 nu - A1 w`` give a matrix affine in ``rho``, so its
+two ends suffice (``Acl = A + A1``, ``Phi11 = He(P2^T Acl)``,
+``X = P - P2^T + Acl^T P3``, ``Z = -P3 - P3^T``; vectors ``(x, xdot, w)`` and
+``(x, xdot, nu, w)``)::
 
-    Psi < 0,  [[R, S12], [S12^T, R]] >= 0,  P > 0,  S > 0,  R > 0,
+    N0 = [[Phi11, X, -P2^T A1], [*, Z + Delta U + h^2 R, -P3^T A1], [*, *, -(h/Sigma) R]] < 0,
+    N1 = [[Phi11, X, -Delta P2^T A1, -P2^T A1], [*, Z + h^2 R, -Delta P3^T A1, -P3^T A1],
+          [*, *, -Delta (U + h R), 0], [*, *, 0, -(h/Sigma) R]] < 0,    P, U, R > 0.
 
-    Psi = [[He(P2^T A) + S - R, P - P2^T + A^T P3, P2^T A1 + R - S12, S12],
-           [*, -P3 - P3^T + h^2 R, P3^T A1, 0],
-           [*, *, -2 R + S12 + S12^T, R - S12],
-           [*, *, *, -S - R]].
+At ``Sigma -> 0`` it is Prop. 2. The same matrices certify every constant
+delay in ``[0, Sigma]``. As in Prop. 2, ``U = Kt^T u Kt`` and ``R = Kt^T q Kt``
+for ``A1 = -Bt Kt`` lose nothing (only ``Kt nu`` and ``Kt w`` enter the
+dynamics), so the solve is ``(2n + 2r)``-dimensional.
 
-It covers sampled-data holds without delay too, more conservatively than
-Prop. 2; here it is used only when a reaction delay is asked for.
+**Interval delay** (Jensen with Park's reciprocally convex bound; e.g.
+Fridman 2014, Introduction to Time-Delay Systems, Sec. 3.6): valid for any
+``tau(t) = t - t_k`` in ``[Sigma, h]``, however it varies; better for delays
+long against the hold::
+
+    V = x^T P x + int_{t-Sigma}^t x^T S0 x + int_{t-h}^{t-Sigma} x^T S1 x
+        + Sigma int_{-Sigma}^0 int_{t+theta}^t xdot^T R0 xdot
+        + Delta int_{-h}^{-Sigma} int_{t+theta}^t xdot^T R1 xdot,
+
+with ``eta = col(x, xdot, x(t - Sigma), x(t - tau), x(t - h))``; the LMIs are
+:func:`interval_lmis` (``Psi < 0``, ``[[R1, S12], [S12^T, R1]] >= 0``,
+``P, S0, S1, R0, R1 > 0``).
+
+:func:`delay_lmis` rebuilds either set from a certificate's matrices, which
+tell the forms apart (``U`` and ``R``: sawtooth; ``S0`` ...: interval).
 """
 
 from __future__ import annotations
@@ -37,64 +61,155 @@ from numpy.typing import NDArray
 
 from ..results import Certificate, SolverStats, Status
 from ..system import SampledDataSystem
+from ._factor import Factored, descriptor_blocks, factor
 from .solve import definiteness_margin, neg_def, pos_def, solve_for_margin
 
-__all__ = ["delay_lmis", "delay_certificate"]
+__all__ = ["delay_lmis", "interval_lmis", "sawtooth_lmis", "delay_certificate"]
+
+FORMS = ("sawtooth", "interval")
 
 
-def delay_lmis(A, A1, h_squared, P, S, R, S12, P2, P3):
-    """``Psi`` and the Park matrix ``[[R, S12], [S12^T, R]]``, numpy or cvxpy.
+def sawtooth_lmis(A, A1, delta, sigma, P, U, R, P2, P3):
+    """``(N0, N1)`` of the sawtooth functional in numpy; both must be negative definite."""
+    h = delta + sigma
+    Phi, X, Z = descriptor_blocks(A + A1, P, P2, P3)
+    G1, G2 = -P2.T @ A1, -P3.T @ A1
+    W = -(h / sigma) * R
+    O = np.zeros_like(P)
+    N0 = np.block([[Phi, X, G1], [X.T, Z + delta * U + h**2 * R, G2], [G1.T, G2.T, W]])
+    N1 = np.block([[Phi, X, delta * G1, G1], [X.T, Z + h**2 * R, delta * G2, G2],
+                   [delta * G1.T, delta * G2.T, -delta * (U + h * R), O], [G1.T, G2.T, O, W]])
+    return N0, N1
 
-    `h_squared` is ``h**2`` (a cvxpy Parameter in the solve: DPP allows no
-    product of parameters).
+
+def interval_lmis(A, A1, sigma_squared, delta_squared, P, S0, S1, R0, R1, S12, P2, P3):
+    """``Psi`` and Park's matrix of the interval-delay functional, numpy or cvxpy.
+
+    The squares come in as such so that they can be cvxpy Parameters (DPP
+    allows no product of parameters).
     """
-    n = A.shape[0]
     bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
-    Z = np.zeros((n, n))
-    P11 = P2.T @ A + A.T @ P2 + S - R
+    O = np.zeros(A.shape)
+    P11 = P2.T @ A + A.T @ P2 + S0 - R0
     P12 = P - P2.T + A.T @ P3
-    P13 = P2.T @ A1 + R - S12
-    P23 = P3.T @ A1
-    P34 = R - S12
-    Psi = bmat([[P11, P12, P13, S12],
-                [P12.T, -P3 - P3.T + h_squared * R, P23, Z],
-                [P13.T, P23.T, -2 * R + S12 + S12.T, P34],
-                [S12.T, Z, P34.T, -S - R]])
-    return Psi, bmat([[R, S12], [S12.T, R]])
+    P14, P24 = P2.T @ A1, P3.T @ A1
+    Psi = bmat([[P11, P12, R0, P14, O],
+                [P12.T, -P3 - P3.T + sigma_squared * R0 + delta_squared * R1, O, P24, O],
+                [R0.T, O, -S0 + S1 - R0 - R1, R1 - S12, S12],
+                [P14.T, P24.T, (R1 - S12).T, -2 * R1 + S12 + S12.T, R1 - S12],
+                [O, O, S12.T, (R1 - S12).T, -S1 - R1]])
+    return Psi, bmat([[R1, S12], [S12.T, R1]])
+
+
+def delay_lmis(A, A1, delta, sigma, **matrices) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """The matrices a delay certificate claims definite: ``(negative, positive)``.
+
+    Parameters
+    ----------
+    A, A1 : ndarray
+    delta, sigma : float
+        Hold bound and reaction delay of the certificate.
+    **matrices
+        ``Certificate.matrices`` of a delay certificate.
+    """
+    if "U" in matrices:
+        m = matrices
+        N0, N1 = sawtooth_lmis(A, A1, delta, sigma, m["P"], m["U"], m["R"], m["P2"], m["P3"])
+        return [N0, N1], [m["P"], m["U"], m["R"]]
+    m = matrices
+    Psi, park = interval_lmis(A, A1, sigma**2, delta**2, **m)
+    return [Psi], [park, m["P"], m["S0"], m["S1"], m["R0"], m["R1"]]
+
+
+def _sawtooth_reduced(f: Factored, p: dict, P, P2, P3, u, q):
+    """Reduced ``(N0, N1)`` on ``(x, xdot, Kt w)`` and ``(x, xdot, Kt nu, Kt w)``; `p` holds
+    ``delta, h2 = h**2, hs = h / sigma, dh = delta * h`` (numbers or Parameters)."""
+    bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
+    Phi, X, Z = descriptor_blocks(f.A + f.A1, P, P2, P3)
+    G1, G2 = P2.T @ f.Bt, P3.T @ f.Bt
+    Kt, O = f.Kt, np.zeros((f.r, f.r))
+    N0 = bmat([[Phi, X, G1], [X.T, Z + Kt.T @ (p["delta"] * u + p["h2"] * q) @ Kt, G2], [G1.T, G2.T, -p["hs"] * q]])
+    N1 = bmat([[Phi, X, p["delta"] * G1, G1], [X.T, Z + Kt.T @ (p["h2"] * q) @ Kt, p["delta"] * G2, G2],
+               [p["delta"] * G1.T, p["delta"] * G2.T, -p["delta"] * u - p["dh"] * q, O],
+               [G1.T, G2.T, O, -p["hs"] * q]])
+    return N0, N1
+
+
+def _sawtooth_values(delta: float, sigma: float) -> dict:
+    h = delta + sigma
+    return {"delta": delta, "h2": h * h, "hs": h / sigma, "dh": delta * h}
 
 
 @functools.lru_cache(maxsize=16)
-def _problem(sys: SampledDataSystem):
-    """Margin-maximising problem at a given ``h**2`` (DPP); homogeneous, so
-    ``P, S, R <= I`` bound it and ``t* > 0`` iff the LMIs are strictly feasible."""
+def _sawtooth_problem(sys: SampledDataSystem):
+    """Margin-maximising reduced problem (DPP); ``P, u, q <= I`` bound the homogeneous LMIs."""
+    f = factor(sys)
+    n, r = f.n, f.r
+    P = cp.Variable((n, n), symmetric=True, name="P")
+    P2, P3 = cp.Variable((n, n), name="P2"), cp.Variable((n, n), name="P3")
+    u, q = cp.Variable((r, r), symmetric=True, name="u"), cp.Variable((r, r), symmetric=True, name="q")
+    params = {k: cp.Parameter(nonneg=True, name=k) for k in ("delta", "h2", "hs", "dh")}
+    t = cp.Variable()
+    N0, N1 = _sawtooth_reduced(f, params, P, P2, P3, u, q)
+    I, Ir = np.eye(n), np.eye(r)
+    cons = [neg_def(N0, t), neg_def(N1, t), pos_def(P, t), pos_def(u, t), pos_def(q, t), P << I, u << Ir, q << Ir]
+    return cp.Problem(cp.Maximize(t), cons), params, t, (P, P2, P3, u, q), f
+
+
+@functools.lru_cache(maxsize=16)
+def _interval_problem(sys: SampledDataSystem):
+    """Margin-maximising interval-delay problem at ``sigma**2, Delta**2`` (DPP)."""
     n = sys.nstates
     sym = lambda name: cp.Variable((n, n), symmetric=True, name=name)  # noqa: E731
-    P, S, R = sym("P"), sym("S"), sym("R")
-    S12, P2, P3 = cp.Variable((n, n)), cp.Variable((n, n)), cp.Variable((n, n))
-    h2 = cp.Parameter(nonneg=True)
+    P, S0, S1, R0, R1 = (sym(k) for k in ("P", "S0", "S1", "R0", "R1"))
+    S12, P2, P3 = (cp.Variable((n, n), name=k) for k in ("S12", "P2", "P3"))
+    s2, d2 = cp.Parameter(nonneg=True), cp.Parameter(nonneg=True)
     t = cp.Variable()
+    Psi, park = interval_lmis(sys.A, sys.A1, s2, d2, P, S0, S1, R0, R1, S12, P2, P3)
     I = np.eye(n)
-    Psi, park = delay_lmis(sys.A, sys.A1, h2, P, S, R, S12, P2, P3)
-    cons = [neg_def(Psi, t), pos_def(park, t), pos_def(P, t), pos_def(S, t), pos_def(R, t), P << I, S << I, R << I]
-    return cp.Problem(cp.Maximize(t), cons), h2, t, (P, S, R, S12, P2, P3)
+    cons = [neg_def(Psi, t), pos_def(park, t)] + [pos_def(M, t) for M in (P, S0, S1, R0, R1)]
+    cons += [M << I for M in (P, S0, S1, R0, R1)]
+    return cp.Problem(cp.Maximize(t), cons), (s2, d2), t, (P, S0, S1, R0, R1, S12, P2, P3)
 
 
-def delay_certificate(sys: SampledDataSystem, h: float, solver: str, margin: float) -> Certificate:
-    """Certificate for every delay ``0 <= tau(t) <= h``; `delta` of the result is `h`."""
-    problem, h2, t, variables = _problem(sys)
-    h2.value = h**2
+def delay_certificate(sys: SampledDataSystem, delta: float, sigma: float, solver: str, margin: float,
+                      form: str = "sawtooth") -> Certificate:
+    """Certificate of one form (see the module notes) for holds ``<= delta`` with delay `sigma` > 0."""
+    if form == "sawtooth":
+        problem, params, t, variables, f = _sawtooth_problem(sys)
+        for k, v in _sawtooth_values(delta, sigma).items():
+            params[k].value = v
+    else:
+        problem, (s2, d2), t, variables = _interval_problem(sys)
+        s2.value, d2.value = sigma**2, delta**2
     failure, stats, t_opt = solve_for_margin(problem, t, solver)
     if failure is not None:
-        return Certificate(failure, h, t_opt, stats=stats)
-    names = ("P", "S", "R", "S12", "P2", "P3")
-    mats = dict(zip(names, (v.value for v in variables)))
-    return _verified(sys, h, mats, stats, margin)
+        return Certificate(failure, delta, t_opt, stats=stats)
+    values = [v.value for v in variables]
+    if form == "sawtooth":
+        return _sawtooth_verified(sys, f, delta, sigma, values, stats, margin)
+    mats = dict(zip(("P", "S0", "S1", "R0", "R1", "S12", "P2", "P3"), values))
+    return _verified(sys, delta, sigma, mats, stats, margin)
 
 
-def _verified(sys, h, mats: dict[str, NDArray[np.float64]], stats: SolverStats, margin: float) -> Certificate:
+def _sawtooth_verified(sys, f: Factored, delta, sigma, values, stats, margin) -> Certificate:
+    """Full-size matrices from the reduced ones: ``U = Kt^T u Kt + eps I`` (likewise R)."""
+    P, P2, P3, u, q = values
+    N0, N1 = _sawtooth_reduced(f, _sawtooth_values(delta, sigma), P, P2, P3, u, q)
+    t_red = definiteness_margin([N0, N1], [P, u, q])
+    if not t_red > 0:
+        return Certificate(Status.NOT_VERIFIED, delta, t_red, {}, stats)
+    h = delta + sigma
+    # eps I adds (delta + h^2) eps to the xdot block: keep that below half the margin.
+    eps = t_red / (2 * (delta + h * h))
+    I = np.eye(f.n)
+    mats = {"P": P, "U": f.Kt.T @ u @ f.Kt + eps * I, "R": f.Kt.T @ q @ f.Kt + eps * I, "P2": P2, "P3": P3}
+    return _verified(sys, delta, sigma, mats, stats, margin)
+
+
+def _verified(sys, delta, sigma, mats: dict[str, NDArray[np.float64]], stats: SolverStats, margin) -> Certificate:
     scale = max(np.linalg.norm(m, 2) for m in mats.values())
     mats = {k: m / scale for k, m in mats.items()}
-    Psi, park = delay_lmis(sys.A, sys.A1, h**2, **mats)
-    got = definiteness_margin([Psi], [park, mats["P"], mats["S"], mats["R"]])
-    status = Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED
-    return Certificate(status, h, got, mats, stats)
+    negative, positive = delay_lmis(sys.A, sys.A1, delta, sigma, **mats)
+    got = definiteness_margin(negative, positive)
+    return Certificate(Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED, delta, got, mats, stats)

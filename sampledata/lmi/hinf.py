@@ -30,7 +30,8 @@ from ..errors import InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, Probe, SolverStats, Status
 from ..system import SampledDataSystem
-from .krasovskii import DEFAULT_MARGIN, _descriptor_blocks, _factor, _Factored
+from ._factor import Factored, descriptor_blocks, factor
+from .krasovskii import DEFAULT_MARGIN
 from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve, solve_for_margin
 
 __all__ = ["HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis"]
@@ -58,7 +59,7 @@ class HinfHoldLimit:
 def hinf_lmis(A, A1, Bd, delta, gamma, P, U, P2, P3):
     """The two matrices of Prop. 4 in numpy; both must be negative definite."""
     n, nd = Bd.shape
-    Phi, X, Z = _descriptor_blocks(A + A1, P, P2, P3)
+    Phi, X, Z = descriptor_blocks(A + A1, P, P2, P3)
     Phi = Phi + np.eye(n)
     D1, D2 = P2.T @ Bd, P3.T @ Bd
     C1, C2 = -delta * P2.T @ A1, -delta * P3.T @ A1
@@ -82,7 +83,7 @@ def _problems(sys: SampledDataSystem, Bd_key: bytes, nd: int):
     maximise the margin ``t`` (always feasible, bounded by ``gamma^2``), whose
     matrices sit inside the LMIs and survive the numpy re-check.
     """
-    f = _factor(sys)
+    f = factor(sys)
     Bd = np.frombuffer(Bd_key).reshape(f.n, nd)
     n, r = f.n, f.r
     P = cp.Variable((n, n), symmetric=True)
@@ -91,7 +92,7 @@ def _problems(sys: SampledDataSystem, Bd_key: bytes, nd: int):
     s = cp.Parameter(nonneg=True)
 
     def lmis(g):
-        Phi, X, Z = _descriptor_blocks(f.A + f.A1, P, P2, P3)
+        Phi, X, Z = descriptor_blocks(f.A + f.A1, P, P2, P3)
         Phi = Phi + np.eye(n)
         D1, D2 = P2.T @ Bd, P3.T @ Bd
         G1, G2 = P2.T @ f.Bt, P3.T @ f.Bt
@@ -196,7 +197,7 @@ def _key(Bd: NDArray[np.float64]) -> bytes:
     return np.ascontiguousarray(Bd, dtype=float).tobytes()
 
 
-def _verified(f: _Factored, Bd, delta, gamma, red, t_red, stats: SolverStats, margin) -> HinfCertificate:
+def _verified(f: Factored, Bd, delta, gamma, red, t_red, stats: SolverStats, margin) -> HinfCertificate:
     """Paper-form matrices (``U = delta Kt^T Y Kt + eps I``) re-checked at `gamma`.
 
     ``eps`` spends half the solver's margin `t_red`; it only shapes the

@@ -33,7 +33,6 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
@@ -44,6 +43,8 @@ from ..errors import InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, LKHoldLimit, Probe, SolverStats, Status
 from ..system import SampledDataSystem
+from ._factor import Factored, descriptor_blocks, factor
+from .delay import FORMS as DELAY_FORMS
 from .delay import delay_certificate
 from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve, solve_for_margin
 
@@ -93,13 +94,8 @@ def paper_lmi_feasible(sys: SampledDataSystem, delta: float, *, solver: str = "C
     return Certificate(Status.CERTIFIED if got >= DEFAULT_MARGIN else Status.NOT_VERIFIED, delta, got, mats, stats)
 
 
-def _descriptor_blocks(Acl, P, P2, P3):
-    """The blocks every form shares: ``Phi11``, the off-diagonal ``X`` and ``-P3 - P3^T``."""
-    return P2.T @ Acl + Acl.T @ P2, P - P2.T + Acl.T @ P3, -P3 - P3.T
-
-
 def _paper_expressions(A, A1, delta, P, U, P2, P3):
-    Phi, X, Z = _descriptor_blocks(A + A1, P, P2, P3)
+    Phi, X, Z = descriptor_blocks(A + A1, P, P2, P3)
     C1, C2 = -delta * P2.T @ A1, -delta * P3.T @ A1
     bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     M1 = bmat([[Phi, X], [X.T, Z + delta * U]])
@@ -107,38 +103,9 @@ def _paper_expressions(A, A1, delta, P, U, P2, P3):
     return M1, M2
 
 
-@dataclass(frozen=True)
-class _Factored:
-    """``A1 = -Bt Kt`` with orthonormal columns ``Bt`` (rank r >= 1)."""
-
-    A: NDArray[np.float64]
-    A1: NDArray[np.float64]
-    Bt: NDArray[np.float64]
-    Kt: NDArray[np.float64]
-
-    @property
-    def n(self) -> int:
-        return self.A.shape[0]
-
-    @property
-    def r(self) -> int:
-        return self.Kt.shape[0]
-
-
-def _factor(sys: SampledDataSystem) -> _Factored:
-    U, S, Vt = np.linalg.svd(sys.A1)
-    r = int(np.sum(S > max(S[0], 1.0) * 1e-12)) if S.size else 0
-    if r == 0:
-        # A zero gain: a unit column with a zero row keeps A1 = -Bt Kt.
-        return _Factored(sys.A, sys.A1, U[:, :1], np.zeros((1, sys.nstates)))
-    # Unit-norm Bt with the gain's size in Kt: SCS needs several times fewer
-    # iterations in this scaling than with orthonormal Kt.
-    return _Factored(sys.A, sys.A1, -U[:, :r], S[:r, None] * Vt[:r])
-
-
-def _reduced_lmis(f: _Factored, s, P, Y, P2, P3):
+def _reduced_lmis(f: Factored, s, P, Y, P2, P3):
     """Reduced M1 (with ``s = delta**2``) and delta-free M2; numpy or cvxpy."""
-    Phi, X, Z = _descriptor_blocks(f.A + f.A1, P, P2, P3)
+    Phi, X, Z = descriptor_blocks(f.A + f.A1, P, P2, P3)
     G1, G2 = P2.T @ f.Bt, P3.T @ f.Bt
     bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     M1 = bmat([[Phi, X], [X.T, Z + s * (f.Kt.T @ Y @ f.Kt)]])
@@ -147,7 +114,7 @@ def _reduced_lmis(f: _Factored, s, P, Y, P2, P3):
 
 
 class _Variables:
-    def __init__(self, f: _Factored, y_fixed: bool):
+    def __init__(self, f: Factored, y_fixed: bool):
         n, r = f.n, f.r
         self.P = cp.Variable((n, n), symmetric=True, name="P")
         self.P2 = cp.Variable((n, n), name="P2")
@@ -168,7 +135,7 @@ def _fixed_delta_problem(sys: SampledDataSystem):
     normalisation ``Y <= I``: always feasible and bounded (``t <= 1``), and
     strictly feasible LMIs exist iff ``t* > 0``.
     """
-    f = _factor(sys)
+    f = factor(sys)
     v = _Variables(f, y_fixed=False)
     s = cp.Parameter(nonneg=True, name="s")
     t = cp.Variable(name="t")
@@ -183,7 +150,7 @@ _SUPREMUM_MARGIN = {"CLARABEL": 1e-7, "SCS": 1e-5}
 _SUPREMUM_SCS_ITERS = 5000
 
 
-def _supremum_problem(f: _Factored, s_cap: float, solver: str):
+def _supremum_problem(f: Factored, s_cap: float, solver: str):
     """``maximize s`` with ``Y = 1`` fixed (rank-1 ``A1`` only): one SDP."""
     v = _Variables(f, y_fixed=True)
     s = cp.Variable(name="s")
@@ -194,7 +161,7 @@ def _supremum_problem(f: _Factored, s_cap: float, solver: str):
 
 
 def _paper_certificate(
-    f: _Factored, delta: float, red: dict, stats: SolverStats | None, margin: float
+    f: Factored, delta: float, red: dict, stats: SolverStats | None, margin: float
 ) -> Certificate:
     """Map reduced matrices to the paper's form at `delta` and re-check them."""
     P, Y, P2, P3 = red["P"], red["Y"], red["P2"], red["P3"]
@@ -213,7 +180,7 @@ def _paper_certificate(
     return Certificate(status, delta, got, {"P": P, "U": U, "P2": P2, "P3": P3}, stats)
 
 
-def _delta_free_margin(f: _Factored, red: dict) -> float:
+def _delta_free_margin(f: Factored, red: dict) -> float:
     """Margin of the parts that do not depend on delta: reduced M2 and P."""
     _, M2 = _reduced_lmis(f, 0.0, red["P"], red["Y"], red["P2"], red["P3"])
     return definiteness_margin([M2], [red["P"]])
@@ -240,10 +207,13 @@ def lk_certificate(
         Margin the numpy re-check demands, after scaling the matrices so that
         the largest of ``|P|, |P2|, |P3|, delta |U|`` is 1.
     reaction_delay : float, optional
-        Instructions act up to this long after their update (Sigma >= 0). Then
-        the certificate is :mod:`sampledata.lmi.delay`'s time-varying-delay
-        LMI at ``delta + Sigma`` (matrices ``P, S, R, S12, P2, P3``), not the
-        paper's unsound direct extension; its ``delta`` is still `delta`.
+        Instructions act this long after their update (Sigma >= 0). Then the
+        certificate is one of :mod:`sampledata.lmi.delay`'s two functionals
+        (not the paper's unsound direct extension): the sawtooth form
+        (matrices ``P, U, R, P2, P3``; it also covers every constant delay
+        below Sigma) or, when that fails, the interval-delay form (``P, S0,
+        S1, R0, R1, S12, P2, P3``; delays in ``[Sigma, delta + Sigma]``).
+        :func:`sampledata.lmi.delay.delay_lmis` rebuilds either LMI set.
 
     Returns
     -------
@@ -262,9 +232,14 @@ def lk_certificate(
     return _solve_fixed(sys, delta, name, margin)
 
 
-def _delayed(sys: SampledDataSystem, delta: float, sigma: float, solver: str, margin: float) -> Certificate:
-    cert = delay_certificate(sys, delta + sigma, solver, margin)
-    return Certificate(cert.status, delta, cert.margin, cert.matrices, cert.stats)
+def _delayed(sys: SampledDataSystem, delta: float, sigma: float, solver: str, margin: float,
+             forms: tuple[str, ...] = DELAY_FORMS) -> Certificate:
+    """The first certified of the delay forms, else the last attempt."""
+    for form in forms:
+        cert = delay_certificate(sys, delta, sigma, solver, margin, form)
+        if cert.certified:
+            break
+    return cert
 
 
 def _solve_fixed(sys: SampledDataSystem, delta: float, solver: str, margin: float) -> Certificate:
@@ -336,7 +311,9 @@ def lk_hold_limit(
         raise InvalidValueError(f"resolution={resolution} exceeds the upper bracket {upper:.6g}")
     search = _Search(sys, resolution, name, margin, probes, sigma)
     supremum, best = search.from_supremum(upper) if search.f.r == 1 and sigma == 0 else (math.nan, None)
-    if math.isnan(supremum):
+    if sigma > 0:
+        best = search.delayed(j_max)
+    elif math.isnan(supremum):
         best = search.bisect(0, j_max + 1)
     elif best is not None:
         best = search.climb(best, supremum)
@@ -350,8 +327,8 @@ class _Search:
 
     def __init__(self, sys, resolution, solver, margin, probes, sigma=0.0):
         self.sys, self.res, self.solver, self.margin, self.probes = sys, resolution, solver, margin, probes
-        self.sigma = sigma
-        self.f = _factor(sys)
+        self.sigma, self.forms = sigma, DELAY_FORMS
+        self.f = factor(sys)
 
     def _record(self, cert: Certificate, kind: str) -> Certificate:
         self.probes.append(Probe(cert.delta, kind, cert.status, cert.margin, cert.stats))
@@ -360,7 +337,8 @@ class _Search:
     def solve(self, j: int) -> tuple[Certificate, dict | None]:
         delta = round(j * self.res, 12)
         if self.sigma > 0:
-            return self._record(_delayed(self.sys, delta, self.sigma, self.solver, self.margin), "solve"), None
+            cert = _delayed(self.sys, delta, self.sigma, self.solver, self.margin, self.forms)
+            return self._record(cert, "solve"), None
         v = _fixed_delta_problem(self.sys)[3]
         cert = _solve_fixed(self.sys, delta, self.solver, self.margin)
         self._record(cert, "solve")
@@ -393,6 +371,23 @@ class _Search:
                 lo, best = self.extend(mid, cert, red, hi - 1)
             else:
                 hi = mid
+        return best
+
+    def delayed(self, j_max: int) -> Certificate | None:
+        """Bisect with the sawtooth form, then let the interval form try above it."""
+        best = None
+        for form in DELAY_FORMS:
+            self.forms = (form,)
+            lo = 0 if best is None else int(round(best.delta / self.res))
+            if lo >= j_max:
+                break
+            if lo > 0:
+                cert, _ = self.solve(lo + 1)
+                if not cert.certified:
+                    continue
+                best, lo = cert, lo + 1
+            best = self.bisect(lo, j_max + 1) or best
+        self.forms = DELAY_FORMS
         return best
 
     def from_supremum(self, upper: float) -> tuple[float, Certificate | None]:
