@@ -50,6 +50,8 @@ def test_reaction_delay_simulation_follows_the_exact_delayed_limit():
     for row in st.reaction_delay_study(levels=(0.0, 0.2, 0.4)):
         assert row.simulated <= row.exact + 0.01
         assert row.simulated >= row.exact - 0.1
+        # The certificate covers aperiodic holds, so it stays below the exact periodic limit.
+        assert 0 < row.lk <= row.exact
 
 
 def test_sweep_plot_draws_rows():
@@ -63,7 +65,8 @@ def test_sweep_plot_draws_rows():
 def test_study_cli_writes_rows_and_figure_and_resumes(tmp_path, capsys, monkeypatch):
     from traffic.cli import main
 
-    argv = ["study", "human-error", "--out", str(tmp_path), "--trajectories", "2", "--horizon", "30",
+    argv = ["study", "human-error", "--n", "5", "--length", "100", "--out", str(tmp_path), "--trajectories", "2",
+            "--horizon", "30",
             "--d-nv", "0", "0.1", "--d-v", "0", "--sigma", "0", "0.3"]
     assert main(argv) == 0
     assert (tmp_path / "human_error.png").stat().st_size > 0

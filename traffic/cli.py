@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import pathlib
 import sys
 import time
@@ -15,6 +16,7 @@ import sampledata as sd
 from .limits import hold_limits
 from .ovm import OVM
 from .ring import RingRoad
+from .simulate import SEARCH_UPPER, simulate, simulation_hold_limit
 
 __all__ = ["main"]
 
@@ -84,8 +86,6 @@ def _progress(msg: str, quiet: bool) -> float:
 
 
 def _hold_limit(args) -> int:
-    from .simulate import simulation_hold_limit
-
     quiet = args.json
     road = _road(args)
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
@@ -125,7 +125,6 @@ def _simulate(args) -> int:
     import matplotlib.pyplot as plt
 
     from .plots import time_space, time_velocity
-    from .simulate import simulate
 
     road = _road(args)
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
@@ -159,7 +158,7 @@ def _study(args) -> int:
         paper = dict(zip(range(1, 9), st.PAPER_TABLE_III)) if _is_default(args) else {}
         print("Delta_in  objective    certified  simulation  exact periodic  paper")
         for r in rows:
-            print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {r.simulation:10.2f}  "
+            print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {_sim(r.simulation):>10s}  "
                   f"{r.exact:14.3f}  {_paper(paper, r.delta_in)}")
         fig, _ = plots.design_figure(rows, st.PAPER_TABLE_III if paper else None)
     elif args.study == "k-mult":
@@ -167,8 +166,11 @@ def _study(args) -> int:
         paper = st.PAPER_K_MULT if _is_default(args) else {}
         print("k_mult  simulation  exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  paper")
         for r in rows:
-            print(f"{r.k_mult:6g}  {r.simulation:10.2f}  {r.exact:14.3f}  {r.lk:12.2f}  {r.lyapunov:18.3e}  "
+            exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
+            print(f"{r.k_mult:6g}  {_sim(r.simulation):>10s}  {exact:>14s}  {r.lk:12.2f}  {r.lyapunov:18.3e}  "
                   f"{_paper(paper, r.k_mult)}")
+        print("(>= 10: stable at the top of the paper's search range; exact 'none <= 100': no loss of "
+              "stability up to 100 s, so the LK search stops there)")
         fig, _ = plots.k_mult_figure(rows)
     else:
         name = "human_error"
@@ -178,13 +180,18 @@ def _study(args) -> int:
         for title, rows, what in (("non-vanishing error d_nv", mag, "ultimate bound"),
                                   ("vanishing error d_v", van, "hold limit (s)"),
                                   ("reaction delay Sigma (s)", dly, "hold limit (s)")):
-            print(f"{title}: level, simulated {what}, Lyapunov theory, exact periodic")
+            print(f"{title}: level, simulated {what}, Lyapunov theory, exact periodic, LK certificate")
             for r in rows:
-                print(f"  {r.level:6g}  {r.simulated:10.4g}  {r.theory:10.4g}  {r.exact:10.4g}")
+                print(f"  {r.level:6g}  {r.simulated:10.4g}  {r.theory:10.4g}  {r.exact:10.4g}  {r.lk:10.4g}")
         fig, _ = plots.human_error_figure(mag, van, dly)
     fig.savefig(out / f"{name}.png", dpi=120)
     print(f"figure written to {out / (name + '.png')}")
     return 0
+
+
+def _sim(value: float) -> str:
+    """A simulation hold limit, marked when it is the search's upper end."""
+    return f">= {value:.2f}" if value >= SEARCH_UPPER else f"{value:.2f}"
 
 
 def _paper(values: dict, key: float) -> str:

@@ -135,7 +135,8 @@ def human_error_figure(magnitude, vanishing, delay):
     ----------
     magnitude, vanishing, delay : sequence of ErrorRow
         Ultimate bound versus ``d_nv``, hold limit versus ``d_v``, hold limit
-        versus reaction delay (with the exact delayed limit).
+        versus reaction delay (with the exact delayed limit and the LK
+        certificate when the rows have them).
 
     Returns
     -------
@@ -150,6 +151,8 @@ def human_error_figure(magnitude, vanishing, delay):
         ax.plot(xs, [r.simulated for r in rows], marker="o", label="simulation")
         if any(np.isfinite(r.exact) for r in rows):
             ax.plot(xs, _finite([r.exact for r in rows]), marker="^", ls="--", label="exact periodic")
+        if any(np.isfinite(r.lk) for r in rows):
+            ax.plot(xs, _finite([r.lk for r in rows]), marker="s", ls="-.", label="LK certificate")
         right = ax.twinx()
         right.plot(xs, [r.theory for r in rows], color="0.4", ls=":", marker="x", label=theory)
         right.set_ylabel(theory)

@@ -48,6 +48,9 @@ from .ring import RingRoad
 
 __all__ = ["simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe"]
 
+#: The paper searches hold lengths in (0, 10] s.
+SEARCH_UPPER = 10.0
+
 A_MIN = -5.0
 S_D = 0.5
 
@@ -227,7 +230,7 @@ def simulation_hold_limit(
     K: ArrayLike,
     *,
     resolution: float = 0.01,
-    upper: float = 10.0,
+    upper: float = SEARCH_UPPER,
     bracket: tuple[float, float] | str | None = None,
     **sim_options,
 ) -> SimulationHoldLimit:

@@ -71,14 +71,16 @@ class ErrorRow:
 
     ``simulated`` is the ultimate bound (non-vanishing error) or the
     simulation hold limit (vanishing error, reaction delay); ``theory`` the
-    matching Lyapunov quantity (Prop. 3 or 5, c' = c'' = 1) and ``exact`` the
-    exact periodic limit where one exists (reaction delay), else nan.
+    matching Lyapunov quantity (Prop. 3 or 5, c' = c'' = 1); ``exact`` the
+    exact periodic limit and ``lk`` the Lyapunov-Krasovskii certificate where
+    they exist (reaction delay), else nan.
     """
 
     level: float
     simulated: float
     theory: float
     exact: float = math.nan
+    lk: float = math.nan
 
 
 def _resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Callable) -> tuple:
@@ -195,8 +197,10 @@ def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] 
 
 
 def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5),
-                         *, D_v: float = 1.0, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
-    """Simulation hold limit versus reaction delay, beside Prop. 5 and the exact delayed limit (Fig. 8 bottom right)."""
+                         *, D_v: float = 1.0, lk: bool = True, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
+    """Simulation hold limit versus reaction delay, beside Prop. 5, the exact delayed limit
+    and (``lk=True``, about a minute per level on the default ring) the LK certificate
+    (Fig. 8 bottom right)."""
     road = road or RingRoad()
     K = road.h2_controller()
     sys = road.sampled_data(K)
@@ -205,6 +209,10 @@ def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] =
         exact = _exact(sys, level)
         sim = simulation_hold_limit(road, K, bracket="exact", reaction_delay=level, **sim_options).delta
         theory = sd.lyapunov_hold_bound(sys, reaction_delay=level, D_v=D_v).delta
-        return ErrorRow(float(level), sim, theory, exact)
+        cert = math.nan
+        if lk:
+            upper = exact if 0 < exact < math.inf else None
+            cert = 0.0 if exact == 0 else sd.lk_hold_limit(sys, upper=upper, reaction_delay=level).delta
+        return ErrorRow(float(level), sim, theory, exact, cert)
 
     return _resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
