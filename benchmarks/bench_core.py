@@ -7,7 +7,10 @@ Baselines:
 * naive LK: the paper's LMIs as written (full U, 3n x 3n), a fresh cvxpy
   problem per delta, Clarabel, bisection of the 0.01 grid on [0, 10];
 * naive exact: a fresh matrix exponential per 0.01 step up to the first
-  unstable hold, then bisection with fresh exponentials.
+  unstable hold, then bisection with fresh exponentials;
+* naive delay LK (reaction delay 0.2 s): the sawtooth LMIs at full size (no
+  rank reduction), a fresh problem per delta, Clarabel, bisection below the
+  exact delayed limit (ours adds the interval-delay form above the sawtooth one).
 """
 
 from __future__ import annotations
@@ -38,6 +41,33 @@ def naive_lk(sys, upper=10.0):
             lo = mid
         else:
             hi = mid
+    return lo * RES, solves
+
+
+def naive_delay_lk(sys, sigma, upper):
+    import cvxpy as cp
+
+    from sampledata.lmi.delay import sawtooth_lmis
+
+    n = sys.nstates
+    lo, hi = 0, int(math.floor(upper / RES)) + 1
+    solves = 0
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        solves += 1
+        P, U, R = (cp.Variable((n, n), symmetric=True) for _ in range(3))
+        P2, P3 = cp.Variable((n, n)), cp.Variable((n, n))
+        N0, N1 = sawtooth_lmis(sys.A, sys.A1, mid * RES, sigma, P, U, R, P2, P3)
+        eps = 1e-6
+        cons = [(N + N.T) / 2 << -eps * np.eye(N.shape[0]) for N in (N0, N1)]
+        cons += [M >> eps * np.eye(n) for M in (P, U, R)]
+        problem = cp.Problem(cp.Minimize(0), cons)
+        try:
+            problem.solve(solver="CLARABEL")
+            ok = problem.status == "optimal"
+        except cp.SolverError:
+            ok = False
+        lo, hi = (mid, hi) if ok else (lo, mid)
     return lo * RES, solves
 
 
@@ -88,6 +118,18 @@ def main() -> None:
             naive, ratio, same, solves0 = f"{'skipped':>18s}", "    -", "", "-"
         print(f"{name:28s} {'LK':12s} {naive} {res.delta:5.2f} {t_lk:9.2f} s {ratio}  "
               f"{same} (solves: naive {solves0}, ours {nsolves}; margin {res.certificate.margin:.1e})")
+        sigma = 0.2
+        upper = sd.periodic_hold_limit(sys, reaction_delay=sigma)
+        res, t_lk = timed(sd.lk_hold_limit, sys, reaction_delay=sigma, upper=upper)
+        nsolves = sum(p.kind == "solve" for p in res.probes)
+        form = "sawtooth" if "U" in res.certificate.matrices else "interval"
+        if cheap or not args.quick:
+            (lk0, solves0), t_lk0 = timed(naive_delay_lk, sys, sigma, upper)
+            naive, ratio = f"{lk0:5.2f} {t_lk0:9.2f} s", f"{t_lk0 / t_lk:7.1f}x"
+        else:
+            naive, ratio, solves0 = f"{'skipped':>18s}", "    -", "-"
+        print(f"{name:28s} {'LK Sigma=0.2':12s} {naive} {res.delta:5.2f} {t_lk:9.2f} s {ratio}  "
+              f"({form} form; solves: naive {solves0}, ours {nsolves}; exact delayed limit {upper:.3f})")
 
 
 if __name__ == "__main__":

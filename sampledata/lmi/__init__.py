@@ -1,6 +1,7 @@
 """LMI certificates; :mod:`sampledata.lmi.solve` alone talks to the solver."""
 
-from .krasovskii import fridman_lmis, lk_certificate, lk_hold_limit
+from .krasovskii import fridman_lmis, lk_certificate
+from .limit import lk_hold_limit
 from .hinf import HinfCertificate, HinfHoldLimit, hinf_certificate, hinf_hold_limit, hinf_lmis, hinf_min_gamma
 from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 

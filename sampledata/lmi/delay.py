@@ -70,14 +70,15 @@ FORMS = ("sawtooth", "interval")
 
 
 def sawtooth_lmis(A, A1, delta, sigma, P, U, R, P2, P3):
-    """``(N0, N1)`` of the sawtooth functional in numpy; both must be negative definite."""
+    """``(N0, N1)`` of the sawtooth functional, numpy or cvxpy; both must be negative definite."""
     h = delta + sigma
+    bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     Phi, X, Z = descriptor_blocks(A + A1, P, P2, P3)
     G1, G2 = -P2.T @ A1, -P3.T @ A1
     W = -(h / sigma) * R
-    O = np.zeros_like(P)
-    N0 = np.block([[Phi, X, G1], [X.T, Z + delta * U + h**2 * R, G2], [G1.T, G2.T, W]])
-    N1 = np.block([[Phi, X, delta * G1, G1], [X.T, Z + h**2 * R, delta * G2, G2],
+    O = np.zeros(A.shape)
+    N0 = bmat([[Phi, X, G1], [X.T, Z + delta * U + h**2 * R, G2], [G1.T, G2.T, W]])
+    N1 = bmat([[Phi, X, delta * G1, G1], [X.T, Z + h**2 * R, delta * G2, G2],
                    [delta * G1.T, delta * G2.T, -delta * (U + h * R), O], [G1.T, G2.T, O, W]])
     return N0, N1
 
