@@ -18,6 +18,7 @@ from .exact import continuous_abscissa, periodic_hold_limit, spectral_radius, st
 from .lmi import (
     HinfCertificate,
     HinfHoldLimit,
+    delay_lmis,
     fridman_lmis,
     h2_state_feedback,
     hinf_certificate,
@@ -56,6 +57,7 @@ __all__ = [
     "lk_certificate",
     "lk_hold_limit",
     "fridman_lmis",
+    "delay_lmis",
     "h2_state_feedback",
     "lk_state_feedback",
     "LKSynthesis",
