@@ -68,7 +68,7 @@ def _parser() -> argparse.ArgumentParser:
     km.add_argument("--k-mults", type=float, nargs="+", default=[0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0])
     he = which.add_parser("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
     he.add_argument("--d-nv", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.15, 0.2])
-    he.add_argument("--d-v", type=float, nargs="+", default=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1])
+    he.add_argument("--d-v", type=float, nargs="+", default=[0.0, 0.04, 0.08, 0.12, 0.13, 0.14])
     he.add_argument("--sigma", type=float, nargs="+", default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5])
     he.add_argument("--hold", type=float, default=1.66, help="hold of the ultimate-bound runs (s)")
     return ap

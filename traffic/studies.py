@@ -181,7 +181,7 @@ def magnitude_error_study(road: RingRoad | None = None, levels: Sequence[float] 
     return _resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
 
 
-def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.02, 0.04, 0.06, 0.08),
+def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.04, 0.08, 0.12, 0.13, 0.14),
                           *, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
     """Simulation hold limit versus vanishing error ``d_v`` beside Prop. 3 (Fig. 8 bottom left)."""
     road = road or RingRoad()

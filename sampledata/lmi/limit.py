@@ -157,19 +157,24 @@ class _Search:
         return best
 
     def delayed(self, j_max: int) -> Certificate | None:
-        """Bisect with the sawtooth form, then let the interval form try above it."""
-        best = None
-        for form in DELAY_FORMS:
-            self.forms = (form,)
-            lo = 0 if best is None else int(round(best.delta / self.res))
-            if lo >= j_max:
-                break
-            if lo > 0:
+        """Bisect with the sawtooth form; the interval form then tries above it.
+
+        The interval form (5n x 5n, no rank reduction: ten times the sawtooth
+        form's solve time on the 39-state ring) is tried only when the delay
+        is at least the sawtooth limit: below that it has lost in every case
+        measured (classic example, OVM ring), above it it can win.
+        """
+        self.forms = ("sawtooth",)
+        best = self.bisect(0, j_max + 1)
+        lo = 0 if best is None else int(round(best.delta / self.res))
+        if lo < j_max and (best is None or self.sigma >= best.delta):
+            self.forms = ("interval",)
+            if lo == 0:
+                best = self.bisect(0, j_max + 1)
+            else:
                 cert, _ = self.solve(lo + 1)
-                if not cert.certified:
-                    continue
-                best, lo = cert, lo + 1
-            best = self.bisect(lo, j_max + 1) or best
+                if cert.certified:
+                    best = self.bisect(lo + 1, j_max + 1) or cert
         self.forms = DELAY_FORMS
         return best
 
