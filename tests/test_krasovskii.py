@@ -169,6 +169,27 @@ def test_lk_never_beats_the_exact_periodic_limit(sys):
 
 
 @pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(stabilised_plants(), st.sampled_from([0.05, 0.2, 0.5, 1.0]))
+def test_delay_lk_never_beats_the_exact_delayed_limit(sys, sigma):
+    # Oracle: a certificate for every hold <= delta with reaction delay sigma
+    # covers the periodic holds, whose exact answer is the delayed lifted map.
+    assume(sys is not None)
+    exact = sd.periodic_hold_limit(sys, h_max=20.0, reaction_delay=sigma)
+    res = sd.lk_hold_limit(sys, resolution=0.02, upper=min(exact, 20.0), reaction_delay=sigma)
+    assert res.delta <= exact
+    if not res.certified:
+        return
+    m = res.certificate.matrices
+    negative, positive = sd.delay_lmis(sys.A, sys.A1, res.delta, sigma, **m)
+    assert max(np.linalg.eigvalsh((N + N.T) / 2).max() for N in negative) < 0
+    assert min(np.linalg.eigvalsh((M + M.T) / 2).min() for M in positive) > 0
+    for h in (res.delta / 3, res.delta):
+        for s in ((0.0, sigma) if "U" in m else (sigma,)):
+            assert sd.spectral_radius(sys, h, reaction_delay=s) < 1
+
+
+@pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
 def test_reaction_delay_limit_falls_with_sigma_and_every_certificate_is_sound(classic):
     limits = {}
     for sigma in (0.1, 0.3, 0.5):
