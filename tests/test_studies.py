@@ -37,9 +37,9 @@ def test_table_iii_designs_hold_longer_than_h2():
 
 
 @pytest.mark.slow
-def test_k_mult_curve_peaks_below_one():
+def test_k_mult_sweep_lengthens_the_hold():
     # Paper: 4.78 s at k_mult = 0.2 against 1.66 s at 1.
-    rows = {r.k_mult: r for r in st.k_mult_curve(k_mults=(0.2, 1.0))}
+    rows = {r.value: r for r in st.sensitivity("k_mult", (0.2, 1.0))}
     assert rows[1.0].simulation == pytest.approx(1.66)
     assert rows[0.2].simulation > 2 * rows[1.0].simulation
     assert rows[0.2].lk <= rows[0.2].exact and rows[1.0].lk <= rows[1.0].exact
@@ -95,3 +95,33 @@ def test_study_cli_table_iii_on_a_small_ring(tmp_path, capsys):
     assert row.certified and row.exact >= 1.0 and row.simulation > 0
     out = capsys.readouterr().out
     assert "max_margin" in out and "paper" in out and (tmp_path / "table_iii.png").exists()
+
+
+def test_scenario_changes_one_parameter_and_rejects_bad_ones():
+    ring, K = st.scenario("beta", 1.1)
+    assert ring.ovm.beta == 1.1 and ring.ovm.alpha == 0.6 and ring.n == 20
+    ring, K = st.scenario("n", 16)
+    assert ring.n == 16 and K.shape == (1, 32)
+    ring, K = st.scenario("k_mult", 0.5)
+    assert K == pytest.approx(0.5 * traffic.RingRoad().h2_controller())
+    with pytest.raises(ValueError, match="parameter must be one of"):
+        st.scenario("gamma_u", 1.0)
+    with pytest.raises(ValueError, match="n must be an integer"):
+        st.scenario("n", 20.5)
+
+
+def test_study_cli_sensitivity_prints_table_ii(tmp_path, capsys):
+    from traffic.cli import main
+
+    argv = ["study", "sensitivity", "--n", "5", "--length", "100", "--out", str(tmp_path), "--trajectories", "2",
+            "--horizon", "60", "--parameter", "beta", "--values", "0.9", "1.1"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "Table II" in out and "beta" in out and (tmp_path / "sensitivity.png").exists()
+    rows = [json.loads(line) for line in (tmp_path / "sensitivity.jsonl").read_text().splitlines()]
+    assert [r["value"] for r in rows] == [0.9, 1.1]
+    assert all(r["lk"] <= r["exact"] for r in rows)
+    # More damping (beta) makes the uncontrolled ring less string-unstable.
+    assert rows[1]["string_stability"] > rows[0]["string_stability"]
+    assert main(["study", "sensitivity", "--out", str(tmp_path), "--parameter", "beta", "alpha",
+                 "--values", "1"]) == 2

@@ -12,11 +12,13 @@ import warnings
 from typing import Sequence
 
 import sampledata as sd
+from sampledata.errors import InvalidValueError
 
 from .limits import hold_limits
 from .ovm import OVM
 from .ring import RingRoad
 from .simulate import SEARCH_UPPER, simulate, simulation_hold_limit
+from .studies import SENSITIVITY_SWEEPS
 
 __all__ = ["main"]
 
@@ -64,8 +66,10 @@ def _parser() -> argparse.ArgumentParser:
     t3.add_argument("--deltas", type=float, nargs="+", default=[1, 2, 3, 4, 5, 6, 7, 8])
     t3.add_argument("--objectives", nargs="+", choices=("feasibility", "max_margin"),
                     default=["feasibility", "max_margin"])
-    km = which.add_parser("k-mult", parents=[scenario, study], help="rescaled H2 gain (Fig. 4)")
-    km.add_argument("--k-mults", type=float, nargs="+", default=[0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0])
+    se = which.add_parser("sensitivity", parents=[scenario, study], help="one parameter at a time (Fig. 4, Table II)")
+    se.add_argument("--parameter", nargs="+", choices=list(SENSITIVITY_SWEEPS), default=list(SENSITIVITY_SWEEPS),
+                    help="parameters to sweep (default: all ten)")
+    se.add_argument("--values", type=float, nargs="+", help="sweep values (one parameter only)")
     he = which.add_parser("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
     he.add_argument("--d-nv", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.15, 0.2])
     he.add_argument("--d-v", type=float, nargs="+", default=[0.0, 0.04, 0.08, 0.12, 0.13, 0.14])
@@ -161,17 +165,26 @@ def _study(args) -> int:
             print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {_sim(r.simulation):>10s}  "
                   f"{r.exact:14.3f}  {_paper(paper, r.delta_in)}")
         fig, _ = plots.design_figure(rows, st.PAPER_TABLE_III if paper else None)
-    elif args.study == "k-mult":
-        rows = st.k_mult_curve(road, args.k_mults, checkpoint=out / "k_mult.jsonl", **opts)
+    elif args.study == "sensitivity":
+        if args.values is not None and len(args.parameter) != 1:
+            raise InvalidValueError("--values needs exactly one --parameter")
+        rows = sum((st.sensitivity(p, args.values, road, checkpoint=out / "sensitivity.jsonl", **opts)
+                    for p in args.parameter), ())
         paper = st.PAPER_K_MULT if _is_default(args) else {}
-        print("k_mult  simulation  exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  paper")
+        print("parameter  value     simulation  exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  OVM criterion  paper")
         for r in rows:
             exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
-            print(f"{r.k_mult:6g}  {_sim(r.simulation):>10s}  {exact:>14s}  {r.lk:12.2f}  {r.lyapunov:18.3e}  "
-                  f"{_paper(paper, r.k_mult)}")
+            quoted = _paper(paper, r.value) if r.parameter == "k_mult" else "-"
+            print(f"{r.parameter:9s}  {r.value:8g}  {_sim(r.simulation):>10s}  {exact:>14s}  {r.lk:12.2f}  "
+                  f"{r.lyapunov:18.3e}  {r.string_stability:13.4f}  {quoted}")
         print("(>= 10: stable at the top of the paper's search range; exact 'none <= 100': no loss of "
               "stability up to 100 s, so the LK search stops there)")
-        fig, _ = plots.k_mult_figure(rows)
+        print("Table II (min, max over each sweep): Lyapunov bound | OVM criterion; the paper's in brackets")
+        for p, (lyap, ovm) in st.table_ii(rows).items():
+            ref_l, ref_o = st.PAPER_TABLE_II[p] if paper else (None, None)
+            print(f"  {p:9s}  ({lyap[0]:.3g}, {lyap[1]:.3g}) [{_pair(ref_l)}] | "
+                  f"({ovm[0]:.3g}, {ovm[1]:.3g}) [{_pair(ref_o)}]")
+        fig, _ = plots.sensitivity_figure(rows)
     else:
         name = "human_error"
         mag = st.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
@@ -192,6 +205,10 @@ def _study(args) -> int:
 def _sim(value: float) -> str:
     """A simulation hold limit, marked when it is the search's upper end."""
     return f">= {value:.2f}" if value >= SEARCH_UPPER else f"{value:.2f}"
+
+
+def _pair(values) -> str:
+    return "-" if values is None else f"{values[0]:.3g}, {values[1]:.3g}"
 
 
 def _paper(values: dict, key: float) -> str:

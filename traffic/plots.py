@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 
 from .simulate import Simulation  # noqa: E402
 
-__all__ = ["time_space", "time_velocity", "sweep", "design_figure", "k_mult_figure", "human_error_figure"]
+__all__ = ["time_space", "time_velocity", "sweep", "design_figure", "sensitivity_figure", "human_error_figure"]
 
 
 def time_space(sim: Simulation, length: float, *, trajectory: int = 0, title: str | None = None, ax=None):
@@ -108,24 +108,43 @@ def design_figure(rows, reference: tuple[float, ...] | None = None):
     return fig, ax
 
 
-def k_mult_figure(rows):
-    """Hold limits of the rescaled H2 gain against ``k_mult`` (Fig. 4's control panel).
+def sensitivity_figure(rows):
+    """Fig. 4: one panel per parameter of the sensitivity rows.
 
-    The Lyapunov bound, orders of magnitude smaller, has its own axis on the right.
+    Simulation, exact periodic and LK limits are in seconds; the Lyapunov bound
+    and the OVM criterion, on other scales, are drawn min-max rescaled onto each
+    panel as in the paper (their scales are Table II: ``studies.table_ii``).
 
     Returns
     -------
-    (fig, ax)
+    (fig, axes)
     """
-    fig, ax = sweep(rows, "k_mult", ("simulation", "exact", "lk"),
-                    labels=("simulation", "exact periodic", "Lyapunov-Krasovskii (Prop. 2)"), logx=True)
-    right = ax.twinx()
-    right.plot([r.k_mult for r in rows], [r.lyapunov for r in rows], color="0.4", ls=":", marker="x",
-               label="Lyapunov bound (Prop. 1)")
-    right.set(ylabel="Lyapunov bound (s)")
-    right.legend(loc="lower right", fontsize=7)
-    ax.set(ylabel="hold limit (s)")
-    return fig, ax
+    params = list(dict.fromkeys(r.parameter for r in rows))
+    cols = min(5, len(params))
+    nrows = -(-len(params) // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.8 * nrows), constrained_layout=True, squeeze=False)
+    for ax in axes.flat[len(params):]:
+        ax.set_visible(False)
+    for ax, name in zip(axes.flat, params):
+        mine = sorted((r for r in rows if r.parameter == name), key=lambda r: r.value)
+        xs = [r.value for r in mine]
+        top = 0.0
+        for field, label, style in (("simulation", "simulation", "-o"), ("exact", "exact periodic", "--^"),
+                                    ("lk", "Lyapunov-Krasovskii", "-.s")):
+            ys = _finite([getattr(r, field) for r in mine])
+            ax.plot(xs, ys, style, ms=3, label=label)
+            top = max(top, float(np.nanmax(ys)) if np.any(np.isfinite(ys)) else 0.0)
+        for field, label, style in (("lyapunov", "Lyapunov (rescaled)", ":x"),
+                                    ("string_stability", "OVM criterion (rescaled)", ":+")):
+            ys = np.array([getattr(r, field) for r in mine], dtype=float)
+            span = np.ptp(ys)
+            ax.plot(xs, (ys - ys.min()) / span * top if span > 0 else np.full_like(ys, top / 2), style, ms=3,
+                    color="0.45" if field == "lyapunov" else "green", label=label)
+        if name in ("k_mult", "gamma_s"):
+            ax.set_xscale("log")
+        ax.set(xlabel=name, ylabel="hold limit (s)")
+    axes.flat[0].legend(fontsize=6)
+    return fig, axes
 
 
 def human_error_figure(magnitude, vanishing, delay):

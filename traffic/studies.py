@@ -18,18 +18,24 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 import sampledata as sd
+from sampledata.errors import InvalidValueError
 
+from .limits import hold_limits
 from .ring import RingRoad
 from .simulate import simulate, simulation_hold_limit
 
 __all__ = [
     "PAPER_TABLE_III",
     "PAPER_K_MULT",
+    "PAPER_TABLE_II",
+    "SENSITIVITY_SWEEPS",
     "DesignRow",
-    "KMultRow",
+    "SensitivityRow",
     "ErrorRow",
     "table_iii",
-    "k_mult_curve",
+    "scenario",
+    "sensitivity",
+    "table_ii",
     "magnitude_error_study",
     "vanishing_error_study",
     "reaction_delay_study",
@@ -54,15 +60,51 @@ class DesignRow:
     gain: tuple[float, ...]
 
 
-@dataclass(frozen=True)
-class KMultRow:
-    """Hold limits of the H2 gain scaled by ``k_mult`` (Fig. 4, control parameters)."""
+#: Li, Dong & Wu, Table II: (min, max) of the Lyapunov bound (s) and of the OVM
+#: string-stability criterion over each sweep of Fig. 4 (None: not reported).
+PAPER_TABLE_II = {
+    "length": ((1.07e-3, 1.81e-2), (-7.74e-1, -5.99e-2)),
+    "n": ((7.70e-4, 3.19e-3), (-7.62e-1, 2.94e-2)),
+    "s_st": ((6.82e-4, 1.68e-3), (-1.29, -1.67e-1)),
+    "s_go": ((6.88e-4, 0.56e-3), (-1.28, -2.79e-1)),  # sic: the paper prints ".56e-3" as the maximum
+    "v_max": ((6.79e-5, 1.72e-3), (-5.17, 1.76e-2)),
+    "alpha": ((9.65e-4, 1.89e-3), (-1.30, -8.66e-2)),
+    "beta": ((7.44e-5, 1.56e-3), (-2.45, -3.16e-2)),
+    "k_mult": ((0.0, 3.02e-3), None),
+    "gamma_s": ((1.08e-4, 1.47e-3), None),
+    "gamma_v": ((5.60e-4, 1.17e-3), None),
+}
 
-    k_mult: float
+#: Fig. 4: the ten parameters varied one at a time. The paper does not list its
+#: values; these keep L / n inside (s_st, s_go) and bracket the defaults.
+SENSITIVITY_SWEEPS = {
+    "length": (280.0, 320.0, 360.0, 400.0, 440.0, 480.0, 520.0),
+    "n": (16, 18, 20, 22, 25, 28),
+    "s_st": (1.0, 3.0, 5.0, 7.0, 9.0),
+    "s_go": (30.0, 33.0, 35.0, 38.0, 41.0),
+    "v_max": (23.0, 26.0, 30.0, 34.0, 38.0),
+    "alpha": (0.2, 0.4, 0.6, 0.8, 1.0),
+    "beta": (0.5, 0.7, 0.9, 1.1, 1.2),
+    "k_mult": (0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0),
+    "gamma_s": (0.005, 0.01, 0.03, 0.1, 0.3),
+    "gamma_v": (0.05, 0.1, 0.15, 0.3, 0.5),
+}
+
+_OVM_PARAMETERS = ("alpha", "beta", "s_st", "s_go", "v_max")
+_CONTROL_PARAMETERS = ("k_mult", "gamma_s", "gamma_v")
+
+
+@dataclass(frozen=True)
+class SensitivityRow:
+    """Fig. 4: hold limits with one Table I parameter at `value`, the rest at their defaults."""
+
+    parameter: str
+    value: float
+    simulation: float
     exact: float
     lk: float
     lyapunov: float
-    simulation: float
+    string_stability: float
 
 
 @dataclass(frozen=True)
@@ -137,27 +179,82 @@ def table_iii(
     return _resume(checkpoint, DesignRow, keys, lambda r: (r.delta_in, r.objective), compute)
 
 
-def k_mult_curve(
+def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tuple[RingRoad, np.ndarray]:
+    """The ring and its H2 gain with one Table I parameter set to `value`.
+
+    Parameters
+    ----------
+    parameter : str
+        A key of :data:`SENSITIVITY_SWEEPS`: ``length``, ``n``, an OVM
+        parameter, ``k_mult``, ``gamma_s`` or ``gamma_v``.
+    value : float
+    road : RingRoad, optional
+        The scenario the others keep (default: Table I).
+    """
+    if parameter not in SENSITIVITY_SWEEPS:
+        raise InvalidValueError(f"parameter must be one of {sorted(SENSITIVITY_SWEEPS)}; got {parameter!r}")
+    road = road or RingRoad()
+    n, length, ovm = road.n, road.length, road.ovm
+    weights = {"k_mult": 1.0, "gamma_s": 0.03, "gamma_v": 0.15}
+    if parameter == "n":
+        if float(value) != int(value):
+            raise InvalidValueError(f"n must be an integer; got {value!r}")
+        n = int(value)
+    elif parameter == "length":
+        length = float(value)
+    elif parameter in _OVM_PARAMETERS:
+        ovm = dataclasses.replace(ovm, **{parameter: float(value)})
+    else:
+        weights[parameter] = float(value)
+    ring = RingRoad(n, length, ovm, road.guidance)
+    return ring, ring.h2_controller(weights["gamma_s"], weights["gamma_v"], k_mult=weights["k_mult"])
+
+
+def sensitivity(
+    parameter: str,
+    values: Sequence[float] | None = None,
     road: RingRoad | None = None,
-    k_mults: Sequence[float] = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0),
     *,
     checkpoint=None,
     **sim_options,
-) -> tuple[KMultRow, ...]:
-    """Hold limits of the rescaled H2 controller versus ``k_mult`` (paper: 4.78 s at 0.2)."""
-    road = road or RingRoad()
-    K0 = road.h2_controller()
+) -> tuple[SensitivityRow, ...]:
+    """Fig. 4: simulation, exact, LK and Lyapunov hold limits and the OVM criterion over one sweep.
 
-    def compute(k):
-        K = k * K0
-        sys = road.sampled_data(K)
-        exact = _exact(sys)
-        lk = sd.lk_hold_limit(sys, upper=exact if 0 < exact < math.inf else None).delta
-        lyap = sd.lyapunov_hold_bound(sys).delta
-        sim = simulation_hold_limit(road, K, bracket="exact", **sim_options).delta
-        return KMultRow(float(k), exact, lk, lyap, sim)
+    Parameters
+    ----------
+    parameter : str
+        See :func:`scenario`.
+    values : sequence of float, optional
+        Default :data:`SENSITIVITY_SWEEPS[parameter]`.
+    road : RingRoad, optional
+        Base scenario (default: Table I).
+    checkpoint : path, optional
+        JSON-lines file of finished rows, keyed by ``(parameter, value)``.
+    **sim_options
+        Passed to :func:`traffic.simulation_hold_limit` (the paper: search
+        in ``(0, 10]`` s).
+    """
+    if parameter not in SENSITIVITY_SWEEPS:
+        raise InvalidValueError(f"parameter must be one of {sorted(SENSITIVITY_SWEEPS)}; got {parameter!r}")
+    values = SENSITIVITY_SWEEPS[parameter] if values is None else values
 
-    return _resume(checkpoint, KMultRow, [float(k) for k in k_mults], lambda r: r.k_mult, compute)
+    def compute(key):
+        ring, K = scenario(parameter, key[1], road)
+        lim = hold_limits(ring, K)
+        sim = simulation_hold_limit(ring, K, bracket="exact", **sim_options).delta
+        return SensitivityRow(parameter, key[1], sim, lim.exact, lim.lk, lim.lyapunov, lim.string_stability)
+
+    keys = [(parameter, float(v)) for v in values]
+    return _resume(checkpoint, SensitivityRow, keys, lambda r: (r.parameter, r.value), compute)
+
+
+def table_ii(rows: Iterable[SensitivityRow]) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
+    """Table II from sensitivity rows: per parameter, (min, max) of the Lyapunov bound and of the OVM criterion."""
+    out: dict[str, list] = {}
+    for r in rows:
+        out.setdefault(r.parameter, []).append((r.lyapunov, r.string_stability))
+    return {k: ((min(a for a, _ in v), max(a for a, _ in v)), (min(b for _, b in v), max(b for _, b in v)))
+            for k, v in out.items()}
 
 
 def _velocity_rows(road: RingRoad) -> np.ndarray:

@@ -60,8 +60,11 @@ def lk_hold_limit(
     h_max : float, optional
         Scan range of the exact periodic limit.
     reaction_delay : float, optional
-        Sigma >= 0; see :func:`lk_certificate`. The grid is then bisected with
-        the delay certificate, below the exact periodic limit with that delay.
+        Sigma >= 0; see :func:`lk_certificate`. The grid is then bisected
+        below the exact periodic limit with that delay, first with the
+        sawtooth form, then (when Sigma is at least that limit) with the
+        interval form above it. Without a plant's ``B`` and ``K`` (a system
+        from matrices) pass `upper`: the exact delayed limit needs them.
 
     Returns
     -------
