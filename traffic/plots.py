@@ -139,7 +139,7 @@ def sensitivity_figure(rows):
             ys = np.array([getattr(r, field) for r in mine], dtype=float)
             span = np.ptp(ys)
             ax.plot(xs, (ys - ys.min()) / span * top if span > 0 else np.full_like(ys, top / 2), style, ms=3,
-                    color="0.45" if field == "lyapunov" else "green", label=label)
+                    color="0.45" if field == "lyapunov" else "tab:purple", label=label)
         if name in ("k_mult", "gamma_s"):
             ax.set_xscale("log")
         ax.set(xlabel=name, ylabel="hold limit (s)")
