@@ -1,4 +1,5 @@
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -127,3 +128,14 @@ def test_cli_simulate_writes_figure(tmp_path, capsys):
 def test_cli_bad_parameter_is_a_clean_error(capsys):
     assert main(["hold-limit", "--s-go", "4"]) == 2
     assert "s_go must exceed s_st" in capsys.readouterr().err
+
+
+def test_overlapping_initial_positions_are_reported():
+    # s* = 14 m < 2 x 7.5 m: the paper's perturbation can start a vehicle behind its leader's rear.
+    dense = traffic.RingRoad(20, 280.0)
+    with pytest.warns(traffic.InitialOverlapWarning, match="non-positive spacing"):
+        sim = traffic.simulate(dense, dense.h2_controller(), 0.5, trajectories=50, horizon=1.0, record_every=None)
+    assert sim.collided.any()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", traffic.InitialOverlapWarning)
+        traffic.simulate(traffic.RingRoad(), None, 1.0, trajectories=50, horizon=1.0, record_every=None)

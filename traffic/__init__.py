@@ -5,7 +5,15 @@ from .open_road import OpenRoad
 from .ovm import OVM
 from .ring import RingRoad
 from .road import H2_CONVENTIONS, Road
-from .simulate import Simulation, SimulationHoldLimit, SimulationProbe, simulate, simulation_hold_limit
+from .simulate import (
+    InitialOverlapWarning,
+    Simulation,
+    SimulationHoldLimit,
+    SimulationProbe,
+    simulate,
+    simulation_hold_limit,
+)
 
 __all__ = ["OVM", "Road", "RingRoad", "OpenRoad", "H2_CONVENTIONS", "hold_limits", "HoldLimits",
-           "simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe"]
+           "simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe",
+           "InitialOverlapWarning"]

@@ -46,7 +46,12 @@ from sampledata.errors import InvalidValueError
 from ._kernel import run_ring
 from .ring import RingRoad
 
-__all__ = ["simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe"]
+__all__ = ["simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe",
+           "InitialOverlapWarning"]
+
+class InitialOverlapWarning(UserWarning):
+    """Random initial positions put a vehicle on or behind its leader."""
+
 
 #: The paper searches hold lengths in (0, 10] s.
 SEARCH_UPPER = 10.0
@@ -179,6 +184,12 @@ def simulate(
     ds, dv = perturbation
     p0 = -np.arange(n) * s_star + rng.uniform(-ds, ds, size=(trajectories, n))
     v0 = v_star + rng.uniform(-dv, dv, size=(trajectories, n))
+    gaps = np.concatenate([(p0[:, -1:] + road.length) - p0[:, :1], p0[:, :-1] - p0[:, 1:]], axis=1)
+    if np.any(gaps <= 0):
+        # With s* < 2 * ds the paper's perturbation can start vehicles overlapping.
+        warnings.warn(f"{int(np.any(gaps <= 0, axis=1).sum())} of {trajectories} trajectories start with a "
+                      f"non-positive spacing (s* = {s_star:g} m, position perturbation +-{ds:g} m); they count "
+                      "as collisions", InitialOverlapWarning, stacklevel=2)
     sigma = rng.integers(0, 2, size=(trajectories, n)).astype(float)
     if d_nv == 0.0 and d_v == 0.0:
         sigma[:] = 0.0
