@@ -138,8 +138,9 @@ def sensitivity_figure(rows):
                                     ("string_stability", "OVM criterion (rescaled)", ":+")):
             ys = np.array([getattr(r, field) for r in mine], dtype=float)
             span = np.ptp(ys)
-            ax.plot(xs, (ys - ys.min()) / span * top if span > 0 else np.full_like(ys, top / 2), style, ms=3,
-                    color="0.45" if field == "lyapunov" else "tab:purple", label=label)
+            if span > 0:  # a constant (the OVM criterion under control parameters) says nothing here
+                ax.plot(xs, (ys - ys.min()) / span * top, style, ms=3,
+                        color="0.45" if field == "lyapunov" else "tab:purple", label=label)
         if name in ("k_mult", "gamma_s"):
             ax.set_xscale("log")
         ax.set(xlabel=name, ylabel="hold limit (s)")
