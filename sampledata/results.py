@@ -16,7 +16,7 @@ __all__ = [
     "SolverStats",
     "Certificate",
     "Probe",
-    "LKHoldLimit",
+    "CertifiedHoldLimit",
     "LyapunovBound",
     "StabilityMap",
     "PeriodicHoldLimit",
@@ -125,8 +125,8 @@ class Probe:
 
 
 @dataclass(frozen=True)
-class LKHoldLimit:
-    """Largest hold length certified by Prop. 2 on a resolution grid.
+class CertifiedHoldLimit:
+    """Largest hold length with a verified certificate (Prop. 2, its delay forms, or the lifted maps) on a grid.
 
     Attributes
     ----------

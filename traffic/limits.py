@@ -29,7 +29,7 @@ class HoldLimits:
         Prop. 1 bound with ``c' = 1`` (a trend, not a certificate).
     string_stability : float
         OVM criterion of the uncontrolled road (negative: unstable).
-    lk_result : sampledata.LKHoldLimit
+    lk_result : sampledata.CertifiedHoldLimit
         The certificate and every probe behind `lk`.
     lyapunov_bound : sampledata.LyapunovBound or None
         The parts of `lyapunov` (None when the continuous loop is unstable).
@@ -39,7 +39,7 @@ class HoldLimits:
     lk: float
     lyapunov: float
     string_stability: float
-    lk_result: sd.LKHoldLimit
+    lk_result: sd.CertifiedHoldLimit
     lyapunov_bound: sd.LyapunovBound | None
 
 

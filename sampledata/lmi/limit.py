@@ -15,7 +15,7 @@ import time
 from .._validation import as_positive
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
-from ..results import Certificate, LKHoldLimit, Probe, Status
+from ..results import Certificate, CertifiedHoldLimit, Probe, Status
 from ..system import SampledDataSystem
 from ._factor import factor
 from .delay import FORMS as DELAY_FORMS
@@ -43,7 +43,7 @@ def lk_hold_limit(
     upper: float | None = None,
     h_max: float = 100.0,
     reaction_delay: float = 0.0,
-) -> LKHoldLimit:
+) -> CertifiedHoldLimit:
     """Largest hold length certified by Prop. 2 on the grid ``k * resolution``.
 
     Parameters
@@ -68,7 +68,7 @@ def lk_hold_limit(
 
     Returns
     -------
-    LKHoldLimit
+    CertifiedHoldLimit
         ``delta`` with the certificate at it and every probe.
 
     Notes
@@ -91,7 +91,7 @@ def lk_hold_limit(
     probes: list[Probe] = []
     if continuous_abscissa(sys) >= 0 or upper == 0.0:
         cert = Certificate(Status.UNSTABLE_LOOP, 0.0)
-        return LKHoldLimit(0.0, cert, (), resolution, upper, wall_time=time.perf_counter() - start)
+        return CertifiedHoldLimit(0.0, cert, (), resolution, upper, wall_time=time.perf_counter() - start)
     j_max = int(math.floor(upper / resolution * (1 + 1e-12)))
     if j_max < 1:
         raise InvalidValueError(f"resolution={resolution} exceeds the upper bracket {upper:.6g}")
@@ -105,7 +105,7 @@ def lk_hold_limit(
         best = search.climb(best, supremum)
     if best is None:
         best = Certificate(Status.NOT_FEASIBLE, 0.0)
-    return LKHoldLimit(best.delta, best, tuple(probes), resolution, upper, supremum, time.perf_counter() - start)
+    return CertifiedHoldLimit(best.delta, best, tuple(probes), resolution, upper, supremum, time.perf_counter() - start)
 
 
 class _Search:

@@ -1,0 +1,110 @@
+import math
+
+import control
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import sampledata as sd
+import traffic
+from sampledata.lmi import lifted
+
+
+def test_classic_lifted_limit_beats_prop_2_and_respects_the_periodic_limit(classic):
+    # Prop. 2 certifies 1.61 s (Fridman 2010); the periodic limit is 1.7294 s; the
+    # discrete-time approach (Fujioka 2009) comes within a few hundredths of it.
+    res = sd.lifted_hold_limit(classic, lower=1.61)
+    exact = sd.periodic_hold_limit(classic)
+    assert res.certified and 1.70 <= res.delta <= exact
+    # Independent check of the claim at the grid points and between them.
+    P = res.certificate.matrices["P"]
+    for h in np.linspace(0.0, res.delta, 300):
+        F = sd.lifted_lmi(classic.A, classic.A1, h, P)
+        assert np.linalg.eigvalsh((F + F.T) / 2).max() < 0
+    assert np.linalg.eigvalsh(P).min() > 0
+
+
+def test_lifted_lmi_is_the_lifted_map_decrease(classic):
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(2, 2))
+    P = X @ X.T + np.eye(2)
+    for h in (0.3, 1.1):
+        Phi = classic.lifted_matrix(h)
+        assert sd.lifted_lmi(classic.A, classic.A1, h, P) == pytest.approx((Phi.T @ P @ Phi - P) / h, abs=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_interval_bound_is_an_upper_bound(seed):
+    # The verifier's Taylor bound must dominate lambda_max(F(h)) everywhere on the interval.
+    rng = np.random.default_rng(seed)
+    n = 3
+    A = rng.uniform(-2, 2, (n, n))
+    A1 = rng.uniform(-2, 2, (n, n))
+    sys = sd.SampledDataSystem.from_matrices(A, A1)
+    X = rng.normal(size=(n, n))
+    v = lifted._Verifier(sys, X @ X.T + 0.1 * np.eye(n), budget=100)
+    for a, b in ((0.0, 0.2), (0.5, 0.9), (1.0, 1.05)):
+        ub = v.bound(a, b)
+        for h in np.linspace(a, b, 41):
+            F = lifted._F(sys.closed_loop_matrix, lifted._G(A, h)[0], v.P, h)
+            assert np.linalg.eigvalsh((F + F.T) / 2).max() <= ub + 1e-12
+
+
+def test_G_and_its_derivative_match_quadrature_and_differences(classic):
+    A = classic.A
+    for h in (0.0, 1e-7, 0.8):
+        G, G1 = lifted._G(A, h)
+        us = np.linspace(0, 1, 2001)
+        quad = scipy.integrate.trapezoid([scipy.linalg.expm(A * h * u) for u in us], us, axis=0)
+        assert G == pytest.approx(quad, abs=1e-6)
+        Gp, _ = lifted._G(A, h + 1e-6)
+        assert G1 == pytest.approx((Gp - G) / 1e-6, abs=1e-5)
+
+
+def test_a_wrong_P_is_not_certified(classic):
+    v = lifted._Verifier(classic, np.eye(2), budget=500)
+    got, bad = v.run(1.7, 1e-9)
+    assert got == -math.inf and bad is not None
+    assert not sd.lifted_certificate(classic, 1.74).certified  # beyond the periodic limit
+    with pytest.raises(ValueError, match="grid must be an integer >= 2"):
+        sd.lifted_certificate(classic, 1.0, grid=1)
+
+
+@st.composite
+def stabilised_plants(draw):
+    n = draw(st.integers(2, 3))
+    entries = st.floats(-2, 2, allow_nan=False, width=32)
+    A = np.array(draw(st.lists(entries, min_size=n * n, max_size=n * n))).reshape(n, n)
+    B = np.array(draw(st.lists(entries, min_size=n, max_size=n))).reshape(n, 1)
+    ctrb = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
+    if np.linalg.svd(ctrb, compute_uv=False).min() < 1e-2:
+        return None
+    K, _, _ = control.lqr(A, B, np.eye(n), 1.0)
+    return sd.SampledDataSystem(control.ss(A, B, np.eye(n), 0), K)
+
+
+@pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(stabilised_plants())
+def test_lifted_never_beats_the_exact_periodic_limit(sys):
+    assume(sys is not None)
+    exact = sd.periodic_hold_limit(sys, h_max=20.0)
+    res = sd.lifted_hold_limit(sys, resolution=0.05, h_max=20.0)
+    assert res.delta <= exact
+    if res.certified:
+        for h in np.linspace(res.delta / 7, res.delta, 7):
+            assert sd.spectral_radius(sys, h) < 1
+
+
+@pytest.mark.slow
+def test_lifted_limit_of_an_eight_vehicle_ring_nearly_reaches_the_periodic_limit():
+    ring = traffic.RingRoad(8, 160.0)
+    sys = ring.sampled_data(ring.h2_controller())
+    exact = sd.periodic_hold_limit(sys)
+    lk = sd.lk_hold_limit(sys)
+    res = sd.lifted_hold_limit(sys, lower=lk.delta)
+    assert res.certified and lk.delta < res.delta <= exact
+    assert res.delta >= exact - 0.1
