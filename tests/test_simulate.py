@@ -139,3 +139,9 @@ def test_overlapping_initial_positions_are_reported():
     with warnings.catch_warnings():
         warnings.simplefilter("error", traffic.InitialOverlapWarning)
         traffic.simulate(traffic.RingRoad(), None, 1.0, trajectories=50, horizon=1.0, record_every=None)
+
+
+def test_cli_hold_limit_with_the_lifted_certificate(capsys):
+    assert main(["hold-limit", "--json", "--no-simulation", "--lifted", "--n", "5", "--length", "100"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["lifted_certified"] and out["lk"] <= out["lifted"] <= out["exact_periodic"]

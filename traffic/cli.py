@@ -49,6 +49,8 @@ def _parser() -> argparse.ArgumentParser:
     hl.add_argument("--resolution", type=float, default=0.01)
     hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
     hl.add_argument("--json", action="store_true", help="print one JSON object")
+    hl.add_argument("--lifted", action="store_true",
+                    help="also the lifted-map certificate (tighter than Prop. 2; minutes for 20 vehicles)")
 
     sm = sub.add_parser("simulate", parents=[scenario, control], help="simulate and draw the diagrams")
     sm.add_argument("--hold", type=float, required=True, help="hold length (s)")
@@ -104,6 +106,13 @@ def _hold_limit(args) -> int:
         "string_stability": lim.string_stability,
         "seconds_theory": round(time.perf_counter() - t0, 3),
     }
+    if args.lifted:
+        t1 = _progress("certifying: lifted maps, from the Prop. 2 limit up ...", quiet)
+        upper = lim.exact if 0 < lim.exact < math.inf else None
+        lifted = sd.lifted_hold_limit(road.sampled_data(K), args.resolution, lower=lim.lk, upper=upper)
+        out["lifted"] = lifted.delta
+        out["lifted_certified"] = lifted.certified
+        out["seconds_lifted"] = round(time.perf_counter() - t1, 3)
     if not args.no_simulation:
         t1 = _progress(f"simulating {args.trajectories} trajectories per hold (binary search) ...", quiet)
         sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",
@@ -119,6 +128,9 @@ def _hold_limit(args) -> int:
         print(f"  simulation hold limit      {out['simulation']:.2f} s   ({out['simulation_probes']} simulated holds)")
     cert = "certified" if out["lk_certified"] else "not certified"
     print(f"  Lyapunov-Krasovskii (P2)   {out['lk']:.2f} s   ({cert}, verified margin {out['lk_margin']:.1e})")
+    if "lifted" in out:
+        cert = "certified" if out["lifted_certified"] else "not certified"
+        print(f"  lifted maps (aperiodic)    {out['lifted']:.2f} s   ({cert})")
     print(f"  Lyapunov bound (P1, c'=1)  {out['lyapunov']:.3e} s")
     print(f"  exact periodic limit       {out['exact_periodic']:.4f} s")
     print(f"  OVM string stability       {out['string_stability']:+.4f}  (< 0: the uncontrolled ring forms waves)")
