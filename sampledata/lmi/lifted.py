@@ -183,8 +183,9 @@ def lifted_certificate(
     """
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
-    if not isinstance(grid, (int, np.integer)) or grid < 2:
-        raise InvalidValueError(f"grid must be an integer >= 2; got {grid!r}")
+    for name, value, least in (("grid", grid, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
+        if not isinstance(value, (int, np.integer)) or value < least:
+            raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
     if continuous_abscissa(sys) >= 0:
         return Certificate(Status.UNSTABLE_LOOP, delta)
     name = choose_solver(solver, sys.nstates)
