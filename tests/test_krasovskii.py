@@ -12,6 +12,8 @@ from sampledata.lmi import delay as krasovskii_delay
 from sampledata.lmi import krasovskii, solve as solve_mod
 from sampledata.lmi.krasovskii import paper_lmi_feasible
 
+from strategies import stabilised_plants
+
 
 
 def assert_certificate_holds(sys, cert):
@@ -138,19 +140,6 @@ def test_fallback_retries_with_scs_and_says_so():
     failure, stats = solve_mod.solve(_ClarabelFails(), "CLARABEL")
     assert failure is None and stats.solver == "SCS"
     assert "CLARABEL: error" in stats.raw_status and "SCS: optimal" in stats.raw_status
-
-
-@st.composite
-def stabilised_plants(draw):
-    n = draw(st.integers(2, 3))
-    entries = st.floats(-2, 2, allow_nan=False, width=32)
-    A = np.array(draw(st.lists(entries, min_size=n * n, max_size=n * n))).reshape(n, n)
-    B = np.array(draw(st.lists(entries, min_size=n, max_size=n))).reshape(n, 1)
-    ctrb = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
-    if np.linalg.svd(ctrb, compute_uv=False).min() < 1e-2:
-        return None
-    K, _, _ = control.lqr(A, B, np.eye(n), 1.0)
-    return sd.SampledDataSystem(control.ss(A, B, np.eye(n), 0), K)
 
 
 @pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")

@@ -1,16 +1,16 @@
 import math
 
-import control
 import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
 from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
 
 import sampledata as sd
 import traffic
 from sampledata.lmi import lifted
+
+from strategies import stabilised_plants
 
 
 def test_classic_lifted_limit_beats_prop_2_and_respects_the_periodic_limit(classic):
@@ -71,19 +71,6 @@ def test_a_wrong_P_is_not_certified(classic):
     assert not sd.lifted_certificate(classic, 1.74).certified  # beyond the periodic limit
     with pytest.raises(ValueError, match="grid must be an integer >= 2"):
         sd.lifted_certificate(classic, 1.0, grid=1)
-
-
-@st.composite
-def stabilised_plants(draw):
-    n = draw(st.integers(2, 3))
-    entries = st.floats(-2, 2, allow_nan=False, width=32)
-    A = np.array(draw(st.lists(entries, min_size=n * n, max_size=n * n))).reshape(n, n)
-    B = np.array(draw(st.lists(entries, min_size=n, max_size=n))).reshape(n, 1)
-    ctrb = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
-    if np.linalg.svd(ctrb, compute_uv=False).min() < 1e-2:
-        return None
-    K, _, _ = control.lqr(A, B, np.eye(n), 1.0)
-    return sd.SampledDataSystem(control.ss(A, B, np.eye(n), 0), K)
 
 
 @pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")

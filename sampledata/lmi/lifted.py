@@ -43,9 +43,10 @@ from numpy.typing import NDArray
 
 from .._validation import as_positive
 from ..errors import InvalidValueError
-from ..exact import continuous_abscissa, periodic_hold_limit
+from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Probe, Status
 from ..system import SampledDataSystem
+from .limit import grid_bracket
 from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
 
 __all__ = ["lifted_certificate", "lifted_hold_limit", "lifted_lmi"]
@@ -236,17 +237,11 @@ def lifted_hold_limit(
     start = time.perf_counter()
     resolution = as_positive(resolution, "resolution")
     lower = as_positive(lower, "lower", allow_zero=True)
-    if upper is None:
-        exact = periodic_hold_limit(sys, h_max=h_max)
-        upper = h_max if math.isinf(exact) else exact
-    upper = as_positive(upper, "upper", allow_zero=True)
-    probes: list[Probe] = []
-    if continuous_abscissa(sys) >= 0 or upper == 0.0:
+    upper, j_max = grid_bracket(sys, resolution, upper, h_max)
+    if j_max == 0:
         return CertifiedHoldLimit(0.0, Certificate(Status.UNSTABLE_LOOP, 0.0), (), resolution, upper,
                                   wall_time=time.perf_counter() - start)
-    j_max = int(math.floor(upper / resolution * (1 + 1e-12)))
-    if j_max < 1:
-        raise InvalidValueError(f"resolution={resolution} exceeds the upper bracket {upper:.6g}")
+    probes: list[Probe] = []
 
     def probe(j: int) -> Certificate:
         cert = lifted_certificate(sys, round(j * resolution, 12), **options)

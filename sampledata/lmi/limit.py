@@ -34,6 +34,22 @@ from .solve import choose_solver, solve
 __all__ = ["lk_hold_limit"]
 
 
+def grid_bracket(sys: SampledDataSystem, resolution: float, upper: float | None, h_max: float,
+                 reaction_delay: float = 0.0) -> tuple[float, int]:
+    """``(upper, j_max)``: the sound upper bracket (the exact periodic limit unless
+    given, ``h_max`` if infinite) and its top grid index, 0 when nothing is certifiable."""
+    if upper is None:
+        exact = periodic_hold_limit(sys, h_max=h_max, reaction_delay=reaction_delay)
+        upper = h_max if math.isinf(exact) else exact
+    upper = as_positive(upper, "upper", allow_zero=True)
+    if continuous_abscissa(sys) >= 0 or upper == 0.0:
+        return upper, 0
+    j_max = int(math.floor(upper / resolution * (1 + 1e-12)))
+    if j_max < 1:
+        raise InvalidValueError(f"resolution={resolution} exceeds the upper bracket {upper:.6g}")
+    return upper, j_max
+
+
 def lk_hold_limit(
     sys: SampledDataSystem,
     resolution: float = 0.01,
@@ -84,17 +100,11 @@ def lk_hold_limit(
     margin = as_positive(margin, "margin")
     name = choose_solver(solver, sys.nstates)
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
-    if upper is None:
-        exact = periodic_hold_limit(sys, h_max=h_max, reaction_delay=sigma)
-        upper = h_max if math.isinf(exact) else exact
-    upper = as_positive(upper, "upper", allow_zero=True)
-    probes: list[Probe] = []
-    if continuous_abscissa(sys) >= 0 or upper == 0.0:
+    upper, j_max = grid_bracket(sys, resolution, upper, h_max, sigma)
+    if j_max == 0:
         cert = Certificate(Status.UNSTABLE_LOOP, 0.0)
         return CertifiedHoldLimit(0.0, cert, (), resolution, upper, wall_time=time.perf_counter() - start)
-    j_max = int(math.floor(upper / resolution * (1 + 1e-12)))
-    if j_max < 1:
-        raise InvalidValueError(f"resolution={resolution} exceeds the upper bracket {upper:.6g}")
+    probes: list[Probe] = []
     search = _Search(sys, resolution, name, margin, probes, sigma)
     supremum, best = search.from_supremum(upper) if search.f.r == 1 and sigma == 0 else (math.nan, None)
     if sigma > 0:
