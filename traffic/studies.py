@@ -179,6 +179,11 @@ def table_iii(
     return _resume(checkpoint, DesignRow, keys, lambda r: (r.delta_in, r.objective), compute)
 
 
+def _check_parameter(parameter: str) -> None:
+    if parameter not in SENSITIVITY_SWEEPS:
+        raise InvalidValueError(f"parameter must be one of {sorted(SENSITIVITY_SWEEPS)}; got {parameter!r}")
+
+
 def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tuple[RingRoad, np.ndarray]:
     """The ring and its H2 gain with one Table I parameter set to `value`.
 
@@ -191,8 +196,7 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
     road : RingRoad, optional
         The scenario the others keep (default: Table I).
     """
-    if parameter not in SENSITIVITY_SWEEPS:
-        raise InvalidValueError(f"parameter must be one of {sorted(SENSITIVITY_SWEEPS)}; got {parameter!r}")
+    _check_parameter(parameter)
     road = road or RingRoad()
     n, length, ovm = road.n, road.length, road.ovm
     weights = {"k_mult": 1.0, "gamma_s": 0.03, "gamma_v": 0.15}
@@ -234,8 +238,7 @@ def sensitivity(
         Passed to :func:`traffic.simulation_hold_limit` (the paper: search
         in ``(0, 10]`` s).
     """
-    if parameter not in SENSITIVITY_SWEEPS:
-        raise InvalidValueError(f"parameter must be one of {sorted(SENSITIVITY_SWEEPS)}; got {parameter!r}")
+    _check_parameter(parameter)
     values = SENSITIVITY_SWEEPS[parameter] if values is None else values
 
     def compute(key):

@@ -82,24 +82,25 @@ def _dF(Acl, G, G1, P, h):
 
 
 def _lmax(X: NDArray[np.float64]) -> float:
-    return float(np.linalg.eigvalsh((X + X.T) / 2)[-1])
+    return -definiteness_margin([X])
 
 
 class _Verifier:
     """The rigorous interval check of the module notes, with every evaluation cached."""
 
-    def __init__(self, sys: SampledDataSystem, P: NDArray[np.float64], budget: int):
+    def __init__(self, sys: SampledDataSystem, P: NDArray[np.float64], budget: int, gs: dict | None = None):
         self.A, self.Acl = sys.A, sys.closed_loop_matrix
         self.P = P / np.linalg.norm(P, 2)
         self.budget = budget
         self.nA = np.linalg.norm(self.A, 2)
         self.c = np.linalg.norm(self.Acl, 2)
         self.mu = max(0.0, float(np.linalg.eigvalsh((self.A + self.A.T) / 2)[-1]))
+        self.gs = {} if gs is None else gs  # h -> (G, G'), shared with the SDP rounds
         self.cache: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
     def at(self, h: float):
         if h not in self.cache:
-            G, G1 = _G(self.A, h)
+            G, G1 = _cached_G(self.gs, self.A, h)
             self.cache[h] = (_F(self.Acl, G, self.P, h), _dF(self.Acl, G, G1, self.P, h))
         return self.cache[h]
 
@@ -136,13 +137,19 @@ class _Verifier:
         return worst, None
 
 
-def _sdp(sys: SampledDataSystem, grid: list[float], solver: str):
+def _cached_G(gs: dict, A, h: float):
+    if h not in gs:
+        gs[h] = _G(A, h)
+    return gs[h]
+
+
+def _sdp(sys: SampledDataSystem, grid: list[float], solver: str, gs: dict):
     n = sys.nstates
     P = cp.Variable((n, n), symmetric=True, name="P")
     t = cp.Variable(name="t")
     Acl = sys.closed_loop_matrix
     cons = [pos_def(P, t), P << np.eye(n)]
-    cons += [neg_def(_F(Acl, _G(sys.A, h)[0], P, h), t) for h in grid]
+    cons += [neg_def(_F(Acl, _cached_G(gs, sys.A, h)[0], P, h), t) for h in grid]
     problem = cp.Problem(cp.Maximize(t), cons)
     failure, stats, t_opt = solve_for_margin(problem, t, solver)
     return failure, stats, t_opt, P.value
@@ -192,14 +199,15 @@ def lifted_certificate(
     name = choose_solver(solver, sys.nstates)
     hs = [float(h) for h in np.linspace(0.0, delta, grid)]
     cert = Certificate(Status.NOT_VERIFIED, delta)
+    gs: dict = {}
     for _ in range(rounds):
-        failure, stats, t_opt, P = _sdp(sys, hs, name)
+        failure, stats, t_opt, P = _sdp(sys, hs, name, gs)
         if failure is not None:
             return Certificate(failure, delta, t_opt, stats=stats)
-        verifier = _Verifier(sys, P, budget)
+        verifier = _Verifier(sys, P, budget, gs)
         got, bad = verifier.run(delta, margin)
         mats = {"P": verifier.P, "grid": np.array(hs)}
-        if got >= margin and definiteness_margin([], [verifier.P]) >= margin:
+        if got >= margin:  # includes lambda_min(P)
             return Certificate(Status.CERTIFIED, delta, got, mats, stats)
         cert = Certificate(Status.NOT_VERIFIED, delta, got, mats, stats)
         if bad is None or bad in hs:
