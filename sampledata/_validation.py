@@ -24,10 +24,7 @@ def as_matrix(
     A scalar becomes a 1 x 1 matrix and a 1-D array a single row, as in
     python-control's ``_ssmatrix``.
     """
-    try:
-        arr = np.array(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidValueError(f"{name} must be a real numeric array; got {type(x).__name__}") from exc
+    arr = as_real_array(x, name)
     if arr.ndim == 0:
         arr = arr.reshape(1, 1)
     elif arr.ndim == 1:
@@ -46,12 +43,31 @@ def as_matrix(
     return arr
 
 
+def as_real_array(x: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Return `x` as a float array (a copy), or raise naming `name`.
+
+    Only integer and real floating dtypes are accepted: complex input would
+    lose its imaginary part and booleans or objects are not numbers here.
+    """
+    if x is None:
+        raise InvalidValueError(f"{name} is required; got None")
+    try:
+        raw = np.asarray(x)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise InvalidValueError(f"{name} must be a real numeric array; got {type(x).__name__}") from exc
+    if raw.dtype.kind not in "iuf":
+        what = {"c": "complex", "b": "boolean", "O": "object", "U": "string", "S": "bytes"}.get(raw.dtype.kind,
+                                                                                           str(raw.dtype))
+        raise InvalidValueError(f"{name} must be a real numeric array; got {what} values (dtype {raw.dtype})")
+    return np.array(raw, dtype=float)
+
+
 def as_positive(x: float, name: str, *, allow_inf: bool = False, allow_zero: bool = False) -> float:
     """Return `x` as a float > 0 (or >= 0), or raise naming `name`."""
-    try:
-        val = float(x)
-    except (TypeError, ValueError) as exc:
-        raise InvalidValueError(f"{name} must be a real number; got {x!r}") from exc
+    raw = np.asarray(x) if not isinstance(x, (list, tuple, dict, set)) else None
+    if raw is None or raw.ndim != 0 or raw.dtype.kind not in "iuf":
+        raise InvalidValueError(f"{name} must be a real number; got {x!r}")
+    val = float(raw)
     if math.isnan(val) or (math.isinf(val) and not allow_inf):
         raise InvalidValueError(f"{name} must be finite; got {val}")
     if val < 0 or (val == 0 and not allow_zero):

@@ -18,7 +18,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_positive
+from ._validation import as_positive, as_real_array
 from .errors import DimensionError, HoldLimitWarning, InvalidValueError
 from .results import PeriodicHoldLimit, StabilityMap
 from .system import SampledDataSystem
@@ -80,7 +80,7 @@ def _walk(sys: SampledDataSystem, hs: NDArray[np.float64]) -> Iterator[float]:
 
 
 def _grid(hs: ArrayLike) -> NDArray[np.float64]:
-    arr = np.asarray(hs, dtype=float)
+    arr = as_real_array(hs, "hs")
     if arr.ndim != 1 or arr.size == 0:
         raise DimensionError(f"hs must be a non-empty 1-D array of hold lengths; got shape {arr.shape}")
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):

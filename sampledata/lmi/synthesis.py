@@ -172,7 +172,7 @@ def lk_state_feedback(
         Design hold length ``Delta_in``, > 0.
     epsilon : float
         Cor. 1's tuning parameter (the paper uses 1), > 0.
-    objective : {"min_gain", "feasibility"}
+    objective : {"max_margin", "feasibility"}, optional
     solver : {"auto", "CLARABEL", "SCS"}, optional
 
     Returns
