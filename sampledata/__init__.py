@@ -37,6 +37,8 @@ from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bo
 from .results import (
     Certificate,
     CertifiedHoldLimit,
+    Form,
+    LimitReason,
     LyapunovBound,
     PeriodicHoldLimit,
     Probe,
@@ -46,9 +48,11 @@ from .results import (
     UltimateBound,
 )
 from .system import SampledDataSystem
+from . import scaling
 
 __all__ = [
     "SampledDataSystem",
+    "scaling",
     "spectral_radius",
     "stability_map",
     "periodic_hold_limit",
@@ -76,6 +80,8 @@ __all__ = [
     "Status",
     "SolverStats",
     "Certificate",
+    "Form",
+    "LimitReason",
     "Probe",
     "CertifiedHoldLimit",
     "LyapunovBound",

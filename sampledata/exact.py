@@ -20,12 +20,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_positive, as_real_array
 from .errors import DimensionError, HoldLimitWarning, InvalidValueError
-from .results import PeriodicHoldLimit, StabilityMap
-from .system import SampledDataSystem
+from .results import LimitReason, PeriodicHoldLimit, StabilityMap
+from .scaling import time_unit
+from .system import MAX_PENDING, SampledDataSystem
 
 __all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuous_abscissa"]
 
 _REANCHOR = 256
+
+#: Default scan range of :func:`periodic_hold_limit`, in the loop's own time units.
+SCAN_UNITS = 1000.0
 
 
 def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float = 0.0) -> float:
@@ -90,13 +94,16 @@ def _grid(hs: ArrayLike) -> NDArray[np.float64]:
     return arr
 
 
-def _crossing(sys: SampledDataSystem, lo: float, hi: float, tol: float, delay: float = 0.0) -> float:
-    """Bisect ``rho(h) = 1`` between grid points of opposite stability."""
+def _crossing(sys: SampledDataSystem, lo: float, hi: float, rtol: float, delay: float = 0.0,
+              tol: float | None = None) -> float:
+    """Bisect ``rho(h) = 1`` between grid points of opposite stability, to ``tol + rtol * h``."""
     f = lambda h: spectral_radius(sys, h, reaction_delay=delay) - 1.0  # noqa: E731
-    return float(scipy.optimize.brentq(f, lo, hi, xtol=tol, rtol=4 * np.finfo(float).eps))
+    xtol = tol if tol is not None else rtol * lo
+    return float(scipy.optimize.brentq(f, lo, hi, xtol=xtol, rtol=max(rtol, 4 * np.finfo(float).eps)))
 
 
-def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float = 1e-6) -> StabilityMap:
+def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float | None = None,
+                  rtol: float = 1e-9) -> StabilityMap:
     """Stability of periodic holds over a grid, with every stable interval.
 
     Stability need not be monotone in ``h``: a loop may be unstable for small
@@ -108,7 +115,9 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float = 1e-6) -
     hs : array_like, shape (N,)
         Strictly increasing hold lengths > 0 (uniform grids are fastest).
     tol : float, optional
-        Endpoint accuracy of the intervals, refined by bisection.
+        Absolute endpoint accuracy, if wanted on top of `rtol`.
+    rtol : float, optional
+        Relative endpoint accuracy of the intervals, refined by bisection.
 
     Returns
     -------
@@ -117,7 +126,8 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float = 1e-6) -
         end keeps the grid point as its endpoint (it may extend further).
     """
     grid = _grid(hs)
-    tol = as_positive(tol, "tol")
+    tol = None if tol is None else as_positive(tol, "tol")
+    rtol = as_positive(rtol, "rtol")
     radii = np.fromiter(_walk(sys, grid), dtype=float, count=grid.size)
     stable = radii < 1.0
     intervals = []
@@ -129,8 +139,8 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float = 1e-6) -
         j = i
         while j + 1 < grid.size and stable[j + 1]:
             j += 1
-        lo = grid[0] if i == 0 else _crossing(sys, grid[i - 1], grid[i], tol)
-        hi = grid[-1] if j == grid.size - 1 else _crossing(sys, grid[j], grid[j + 1], tol)
+        lo = grid[0] if i == 0 else _crossing(sys, grid[i - 1], grid[i], rtol, tol=tol)
+        hi = grid[-1] if j == grid.size - 1 else _crossing(sys, grid[j], grid[j + 1], rtol, tol=tol)
         intervals.append((float(lo), float(hi)))
         i = j + 1
     return StabilityMap(hs=grid, radii=radii, intervals=tuple(intervals))
@@ -139,39 +149,48 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float = 1e-6) -
 def periodic_hold_limit(
     sys: SampledDataSystem,
     *,
-    h_max: float = 100.0,
+    h_max: float | None = None,
     step: float | None = None,
-    tol: float = 1e-6,
+    tol: float | None = None,
+    rtol: float = 1e-9,
     full_output: bool = False,
     reaction_delay: float = 0.0,
-) -> float | PeriodicHoldLimit:
+) -> PeriodicHoldLimit:
     """Exact limit of periodic holds: the first ``h`` where ``rho(Phi(h)) = 1``.
 
     Parameters
     ----------
     sys : SampledDataSystem
     h_max : float, optional
-        Scan up to this hold length; ``math.inf`` is returned if the radius
-        stays below 1 up to it.
+        Scan up to this hold length; by default ``SCAN_UNITS`` (1000) of the
+        loop's own time unit (:func:`sampledata.scaling.time_unit`), so that
+        the answer does not depend on the unit of time. If the radius stays
+        below 1 up to it, `h_max` is returned as a lower bound
+        (``reason is LimitReason.SCAN_CAP``), never infinity.
     step : float, optional
-        Scan step. By default ``min(h_max / 200, 0.1 / max(|A|, |A1|))``,
-        bounded below by ``h_max / 1e5``. A stable-unstable-stable excursion
-        narrower than the step can be missed.
+        Scan step; by default a tenth of the loop's time unit, at least
+        ``h_max / 1e5``. A stable-unstable-stable excursion narrower than the
+        step can be missed.
     tol : float, optional
-        Accuracy of the returned limit (bisection on ``rho = 1``).
+        Absolute accuracy of a crossing, if wanted on top of `rtol`.
+    rtol : float, optional
+        Relative accuracy of a crossing (bisection on ``rho = 1``).
     full_output : bool, optional
-        Return a :class:`PeriodicHoldLimit` with the reason instead of a float.
+        Accepted for compatibility: the result always carries its reason.
     reaction_delay : float, optional
         Constant delay between an update and its action (needs ``B`` and
-        ``K``). The scan then starts at `step` and reports 0 if the loop is
-        already unstable there (the delayed loop need not be stable for
-        short holds even when ``A + A1`` is Hurwitz).
+        ``K``). The scan then starts at the larger of `step` and
+        ``reaction_delay / MAX_PENDING`` and reports 0 if the loop is already
+        unstable there (the delayed loop need not be stable for short holds
+        even when ``A + A1`` is Hurwitz).
 
     Returns
     -------
-    float or PeriodicHoldLimit
-        ``0.0`` when ``A + A1`` is not Hurwitz (a :class:`HoldLimitWarning`
-        says so), the limit otherwise.
+    PeriodicHoldLimit
+        A float with ``reason`` and ``detail``: 0 when ``A + A1`` is not
+        Hurwitz or the delayed loop is unstable from the start, the crossing,
+        or `h_max` as a bound. A :class:`HoldLimitWarning` accompanies 0 and
+        bounds.
 
     Notes
     -----
@@ -179,50 +198,61 @@ def periodic_hold_limit(
     periodic stability for every ``h <= Delta``, so this limit is a sound
     upper bracket for :func:`lk_hold_limit`.
     """
-    h_max = as_positive(h_max, "h_max")
-    tol = as_positive(tol, "tol")
+    unit = time_unit(sys)
+    h_max = SCAN_UNITS * unit if h_max is None else as_positive(h_max, "h_max")
+    tol = None if tol is None else as_positive(tol, "tol")
+    rtol = as_positive(rtol, "rtol")
     if step is None:
-        scale = max(np.linalg.norm(sys.A, 2), np.linalg.norm(sys.A1, 2), 1e-12)
-        step = max(min(h_max / 200, 0.1 / scale), h_max / 1e5)
+        step = max(min(h_max / 200, 0.1 * unit), h_max / 1e5)
     step = as_positive(step, "step")
-
-    def done(delta: float, reason: str) -> float | PeriodicHoldLimit:
-        if delta == 0.0 or math.isinf(delta):
-            warnings.warn(reason, HoldLimitWarning, stacklevel=3)
-        return PeriodicHoldLimit(delta, reason, h_max, step) if full_output else delta
-
     delay = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+
+    def done(delta: float, reason: LimitReason, detail: str) -> PeriodicHoldLimit:
+        if reason is not LimitReason.CROSSING:
+            warnings.warn(detail, HoldLimitWarning, stacklevel=3)
+        return PeriodicHoldLimit(delta, reason, detail, h_max, step)
+
     alpha = continuous_abscissa(sys)
     if alpha >= 0:
-        return done(0.0, f"the continuous closed loop A + A1 is not Hurwitz (max Re eig = {alpha:.3g}); "
-                         "holds of every small length are unstable")
+        return done(0.0, LimitReason.UNSTABLE_LOOP, f"the continuous closed loop A + A1 is not Hurwitz "
+                    f"(max Re eig = {alpha:.3g}); holds of every small length are unstable")
     if delay > 0:
-        return done(*_delayed_scan(sys, step, h_max, tol, delay))
+        return done(*_delayed_scan(sys, step, h_max, rtol, tol, delay))
     # The radius must be < 1 at the first grid point; if not, halve towards 0.
     if spectral_radius(sys, step) >= 1.0:
         hi, lo = step, step / 2
         while spectral_radius(sys, lo) >= 1.0:
             hi, lo = lo, lo / 2
             if lo < 1e-12 * step:
-                return done(0.0, "the lifted map is unstable for every hold length tried down to 1e-12 * step")
-        return done(_crossing(sys, lo, hi, tol), "first crossing of rho = 1, below the scan step")
-    first = step
+                return done(0.0, LimitReason.UNSTABLE_FROM_START,
+                            "the lifted map is unstable for every hold length tried down to 1e-12 * step")
+        return done(_crossing(sys, lo, hi, rtol, tol=tol), LimitReason.CROSSING,
+                    "first crossing of rho = 1, below the scan step")
     grid = np.arange(1, int(math.floor(h_max / step)) + 1) * step
-    prev = first
+    prev = step
     for h, r in zip(grid, _walk(sys, grid)):
         if r >= 1.0:
-            return done(_crossing(sys, prev, h, tol), "first hold length where the lifted spectral radius reaches 1")
+            return done(_crossing(sys, prev, h, rtol, tol=tol), LimitReason.CROSSING,
+                        "first hold length where the lifted spectral radius reaches 1")
         prev = h
-    return done(math.inf, f"the lifted spectral radius stays below 1 for every scanned hold up to h_max={h_max}")
+    return done(h_max, LimitReason.SCAN_CAP,
+                f"the lifted spectral radius stays below 1 for every scanned hold up to h_max={h_max:g}: "
+                "the limit is at least h_max")
 
 
-def _delayed_scan(sys: SampledDataSystem, step: float, h_max: float, tol: float, delay: float) -> tuple[float, str]:
+def _delayed_scan(sys: SampledDataSystem, step: float, h_max: float, rtol: float, tol: float | None,
+                  delay: float) -> tuple[float, LimitReason, str]:
     # The augmented dimension changes with h, so no semigroup walk here.
+    first = max(step, delay / MAX_PENDING)
     prev = None
-    for h in np.arange(1, int(math.floor(h_max / step)) + 1) * step:
+    for h in first + np.arange(0, int(math.floor((h_max - first) / step)) + 1) * step:
         if spectral_radius(sys, h, reaction_delay=delay) >= 1.0:
             if prev is None:
-                return 0.0, f"with reaction delay {delay}, the loop is unstable already at the smallest scanned hold {h:.4g}"
-            return _crossing(sys, prev, h, tol, delay), "first hold length where the delayed lifted spectral radius reaches 1"
+                return 0.0, LimitReason.UNSTABLE_FROM_START, (
+                    f"with reaction delay {delay:g}, the loop is unstable already at the smallest "
+                    f"scanned hold {h:.4g} (no stable periodic hold was found)")
+            return (_crossing(sys, prev, h, rtol, delay, tol), LimitReason.CROSSING,
+                    "first hold length where the delayed lifted spectral radius reaches 1")
         prev = h
-    return math.inf, f"the delayed lifted spectral radius stays below 1 for every scanned hold up to h_max={h_max}"
+    return h_max, LimitReason.SCAN_CAP, (f"the delayed lifted spectral radius stays below 1 for every scanned "
+                                         f"hold up to h_max={h_max:g}: the limit is at least h_max")

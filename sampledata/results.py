@@ -13,6 +13,8 @@ from numpy.typing import NDArray
 
 __all__ = [
     "Status",
+    "Form",
+    "LimitReason",
     "SolverStats",
     "Certificate",
     "Probe",
@@ -33,6 +35,9 @@ class Status(enum.Enum):
     NOT_VERIFIED = "not certified: the solver reported success, but the returned matrices fail the numpy re-check"
     SOLVER_FAILED = "not certified: the solver failed (numerical error or unsupported problem)"
     UNSTABLE_LOOP = "not certified: the continuous closed loop A + A1 is not Hurwitz, so no hold length is certifiable"
+    NO_STABLE_HOLD = ("not certified: the exact periodic analysis finds no stable hold length in the bracket "
+                      "(with a reaction delay the loop can be unstable for every hold although A + A1 is Hurwitz)")
+    BUDGET_SPENT = "not certified: the search or the interval check spent its budget before it could decide"
 
     @property
     def message(self) -> str:
@@ -41,6 +46,40 @@ class Status(enum.Enum):
     @property
     def certified(self) -> bool:
         return self is Status.CERTIFIED
+
+
+class Form(enum.Enum):
+    """Which certificate a :class:`Certificate` is; ``form.claim`` says exactly what it covers."""
+
+    PROP2 = ("Prop. 2 (Fridman's functional): stability for every sampling pattern with holds "
+             "t_{k+1} - t_k <= delta, no reaction delay")
+    SAWTOOTH_DELAY = ("sawtooth reaction-delay functional: stability for every sampling pattern with holds "
+                      "<= delta and any constant reaction delay in [0, reaction_delay]")
+    INTERVAL_DELAY = ("interval-delay functional: stability for every sampling pattern with holds <= delta "
+                      "and the constant reaction delay reaction_delay exactly (more generally any "
+                      "time-varying delay whose acting instruction is between reaction_delay and "
+                      "reaction_delay + delta old); it does not cover other constant delays")
+    HINF = ("Prop. 4: stability and L2 gain ||x||_2 <= gamma ||d||_2 for every sampling pattern with "
+            "holds <= delta, no reaction delay")
+    LIFTED = ("lifted maps (one quadratic Lyapunov function of the samples): stability for every "
+              "sampling pattern with holds <= delta, no reaction delay")
+
+    @property
+    def claim(self) -> str:
+        return self.value
+
+
+class LimitReason(enum.Enum):
+    """Why an exact periodic hold limit has its value."""
+
+    CROSSING = "the first hold length where the lifted spectral radius reaches 1"
+    UNSTABLE_LOOP = "the continuous closed loop A + A1 is not Hurwitz: holds of every small length are unstable"
+    UNSTABLE_FROM_START = "the loop is unstable already at the smallest hold examined"
+    SCAN_CAP = "no crossing up to h_max: the limit is at least h_max (a bound, not infinity)"
+
+    @property
+    def message(self) -> str:
+        return self.value
 
 
 def _frozen_arrays(mats: Mapping[str, NDArray[np.float64]]) -> Mapping[str, NDArray[np.float64]]:
@@ -66,23 +105,32 @@ class SolverStats:
 
 @dataclass(frozen=True)
 class Certificate:
-    """A Prop. 2 (Fridman) certificate attempt at one hold length.
+    """A certificate attempt at one hold length: Prop. 2, a reaction-delay form, Prop. 4 or the lifted maps.
 
     Attributes
     ----------
     status : Status
         ``Status.CERTIFIED`` only when the matrices pass the numpy re-check.
     delta : float
-        The hold length the LMIs were checked at; stability is certified for
-        every sampling pattern with ``t_{k+1} - t_k <= delta``.
+        The longest hold the matrices were checked for.
     margin : float
-        Verified margin: the smallest of ``-lambda_max`` of both LMIs,
-        ``lambda_min(P)`` and ``delta * lambda_min(U)``, computed in numpy after
-        scaling the matrices to unit largest norm. ``nan`` when no matrices.
+        Verified margin: the smallest eigenvalue margin of the form's
+        inequalities, computed in numpy in the normalised coordinates of
+        :mod:`sampledata.scaling` after scaling the matrices to unit largest
+        norm (the same number for every time unit and state scaling). ``nan``
+        when there are no matrices.
     matrices : Mapping[str, ndarray]
-        ``P``, ``U``, ``P2``, ``P3`` in the paper's (full) form, when available.
+        The form's matrices in the user's coordinates and time unit (Prop. 2:
+        ``P``, ``U``, ``P2``, ``P3`` in the paper's full form).
     stats : SolverStats or None
         Solver statistics of the solve that produced the matrices.
+    form : Form or None
+        Which certificate this is; ``form.claim`` states what it covers.
+        None only for results that never got as far as a form.
+    reaction_delay : float
+        The reaction delay Sigma of a delay form (0 otherwise).
+    grid : tuple of float
+        Hold lengths the lifted form's SDP used (empty for other forms).
     """
 
     status: Status
@@ -90,13 +138,19 @@ class Certificate:
     margin: float = math.nan
     matrices: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
     stats: SolverStats | None = None
+    form: Form | None = None
+    reaction_delay: float = 0.0
+    grid: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, Status):
             raise TypeError(f"status must be a Status; got {self.status!r}")
+        if self.form is not None and not isinstance(self.form, Form):
+            raise TypeError(f"form must be a Form or None; got {self.form!r}")
         if not self.delta >= 0:
             raise ValueError(f"delta must be >= 0; got {self.delta}")
         object.__setattr__(self, "matrices", _frozen_arrays(self.matrices))
+        object.__setattr__(self, "grid", tuple(float(h) for h in self.grid))
 
     @property
     def certified(self) -> bool:
@@ -105,6 +159,14 @@ class Certificate:
     @property
     def message(self) -> str:
         return self.status.message
+
+    @property
+    def claim(self) -> str:
+        """What a certified result covers, with its numbers; the status message otherwise."""
+        if not self.certified or self.form is None:
+            return self.message
+        text = self.form.claim.replace("reaction_delay", f"{self.reaction_delay:g}")
+        return text.replace("delta", f"{self.delta:g}")
 
 
 @dataclass(frozen=True)
@@ -233,11 +295,51 @@ class StabilityMap:
         return self.radii < 1.0
 
 
-@dataclass(frozen=True)
-class PeriodicHoldLimit:
-    """Exact periodic hold limit with the reason behind its value."""
+class PeriodicHoldLimit(float):
+    """Exact periodic hold limit: a float (seconds) that carries the reason for its value.
 
-    delta: float
-    reason: str
-    h_max: float
-    step: float
+    Use it as a number; ``reason`` (a :class:`LimitReason`) says whether it is
+    a crossing of ``rho = 1``, 0 for a reason, or only a lower bound because the
+    scan stopped at ``h_max`` (``bounded`` is then True). Immutable.
+
+    Attributes
+    ----------
+    delta : float
+        The value as a plain float.
+    reason : LimitReason
+    detail : str
+        The reason in words, with the numbers of this case.
+    h_max, step : float
+        The scan's range and step.
+    """
+
+    __slots__ = ("reason", "detail", "h_max", "step")
+
+    def __new__(cls, delta: float, reason: LimitReason, detail: str, h_max: float, step: float):
+        if not isinstance(reason, LimitReason):
+            raise TypeError(f"reason must be a LimitReason; got {reason!r}")
+        obj = super().__new__(cls, delta)
+        for name, value in (("reason", reason), ("detail", detail), ("h_max", float(h_max)), ("step", float(step))):
+            object.__setattr__(obj, name, value)
+        return obj
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"PeriodicHoldLimit is immutable; cannot set {name!r}")
+
+    def __reduce__(self):
+        return (PeriodicHoldLimit, (float(self), self.reason, self.detail, self.h_max, self.step))
+
+    @property
+    def delta(self) -> float:
+        return float(self)
+
+    @property
+    def bounded(self) -> bool:
+        """True when the value is only a lower bound (no crossing up to ``h_max``)."""
+        return self.reason is LimitReason.SCAN_CAP
+
+    def __repr__(self) -> str:
+        return f"PeriodicHoldLimit({float(self)!r}, {self.reason.name})"
+
+    def __str__(self) -> str:
+        return float.__repr__(self)

@@ -12,7 +12,11 @@ from numpy.typing import ArrayLike, NDArray
 from ._validation import as_matrix, as_positive
 from .errors import InvalidValueError, MissingDataError, TimeDomainError
 
-__all__ = ["SampledDataSystem"]
+__all__ = ["SampledDataSystem", "MAX_PENDING"]
+
+#: Most pending instructions (``reaction_delay / h``) a delayed lifted map may
+#: hold: its size is ``nstates + (pending + 1) ninputs``.
+MAX_PENDING = 1000
 
 
 @dataclass(frozen=True, init=False, eq=False)
@@ -152,6 +156,11 @@ class SampledDataSystem:
         h = as_positive(h, "h")
         sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
         n, m = self.nstates, B.shape[1]
+        if sigma / h > MAX_PENDING:
+            raise InvalidValueError(
+                f"reaction_delay / h = {sigma:g} / {h:g} = {sigma / h:.3g} pending instructions; at most "
+                f"MAX_PENDING = {MAX_PENDING} are supported (the lifted map would have "
+                f"{n} + ({sigma / h:.3g} + 1) * {m} states): use a longer hold or a shorter delay")
         d = int(np.floor(sigma / h + 1e-12))
         r = max(sigma - d * h, 0.0)
         M = self.augmented()

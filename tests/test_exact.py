@@ -45,14 +45,17 @@ def test_non_monotone_stability():
     # The continuous loop is unstable, so the periodic limit is 0 with a reason.
     with pytest.warns(HoldLimitWarning, match="not Hurwitz"):
         out = sd.periodic_hold_limit(sys, full_output=True)
-    assert out.delta == 0.0 and "not Hurwitz" in out.reason
+    assert out.delta == 0.0 and out.reason is sd.LimitReason.UNSTABLE_LOOP and "not Hurwitz" in out.detail
 
 
-def test_infinite_when_stable_everywhere():
-    # A Hurwitz plant with zero gain: the hold never matters.
+def test_a_scan_cap_is_a_bound_not_infinity():
+    # A Hurwitz plant with zero gain: the hold never matters, but the scan can
+    # only say "no crossing up to h_max", never "stable for every hold".
     sys = sd.SampledDataSystem.from_matrices([[-1.0, 0], [0, -2.0]], np.zeros((2, 2)))
     with pytest.warns(HoldLimitWarning, match="h_max"):
-        assert sd.periodic_hold_limit(sys, h_max=20.0) == math.inf
+        limit = sd.periodic_hold_limit(sys, h_max=20.0)
+    assert limit == 20.0 and math.isfinite(limit)
+    assert limit.bounded and limit.reason is sd.LimitReason.SCAN_CAP
 
 
 @pytest.mark.parametrize(

@@ -17,14 +17,20 @@ from strategies import stabilised_plants
 
 
 def assert_certificate_holds(sys, cert):
-    assert cert.certified
+    assert cert.certified and cert.form is sd.Form.PROP2
+    sym = lambda X: (X + X.T) / 2  # noqa: E731
+    # In the user's coordinates the LMIs hold; in the normalised ones (where the
+    # margin is measured, independent of time unit and state scaling) with the margin.
     m = cert.matrices
     M1, M2 = sd.fridman_lmis(sys.A, sys.A1, cert.delta, m["P"], m["U"], m["P2"], m["P3"])
-    sym = lambda X: (X + X.T) / 2  # noqa: E731
-    assert np.linalg.eigvalsh(sym(M1)).max() <= -cert.margin * (1 - 1e-9)
-    assert np.linalg.eigvalsh(sym(M2)).max() <= -cert.margin * (1 - 1e-9)
+    assert np.linalg.eigvalsh(sym(M1)).max() < 0 and np.linalg.eigvalsh(sym(M2)).max() < 0
     assert np.linalg.eigvalsh(sym(m["P"])).min() > 0
     assert np.linalg.eigvalsh(sym(m["U"])).min() > 0
+    norm = sd.scaling.normalise(sys)
+    n = norm.normalised_matrices(cert)
+    M1, M2 = sd.fridman_lmis(norm.system.A, norm.system.A1, norm.time(cert.delta), n["P"], n["U"], n["P2"], n["P3"])
+    assert np.linalg.eigvalsh(sym(M1)).max() <= -cert.margin * (1 - 1e-9)
+    assert np.linalg.eigvalsh(sym(M2)).max() <= -cert.margin * (1 - 1e-9)
     assert cert.margin >= krasovskii.DEFAULT_MARGIN
 
 

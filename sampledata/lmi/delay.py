@@ -29,15 +29,19 @@ two ends suffice (``Acl = A + A1``, ``Phi11 = He(P2^T Acl)``,
     N1 = [[Phi11, X, -Delta P2^T A1, -P2^T A1], [*, Z + h^2 R, -Delta P3^T A1, -P3^T A1],
           [*, *, -Delta (U + h R), 0], [*, *, 0, -(h/Sigma) R]] < 0,    P, U, R > 0.
 
-At ``Sigma -> 0`` it is Prop. 2. The same matrices certify every constant
-delay in ``[0, Sigma]``. As in Prop. 2, ``U = Kt^T u Kt`` and ``R = Kt^T q Kt``
+At ``Sigma -> 0`` it is Prop. 2. The same matrices certify every hold up to
+``Delta`` with any constant delay in ``[0, Sigma]`` (``Form.SAWTOOTH_DELAY``). As in Prop. 2, ``U = Kt^T u Kt`` and ``R = Kt^T q Kt``
 for ``A1 = -Bt Kt`` lose nothing (only ``Kt nu`` and ``Kt w`` enter the
 dynamics), so the solve is ``(2n + 2r)``-dimensional.
 
 **Interval delay** (Jensen with Park's reciprocally convex bound; e.g.
 Fridman 2014, Introduction to Time-Delay Systems, Sec. 3.6): valid for any
-``tau(t) = t - t_k`` in ``[Sigma, h]``, however it varies; better for delays
-long against the hold::
+age ``tau(t) = t - t_k`` of the acting instruction in ``[Sigma, h]``, however
+it varies. For a constant reaction delay that is exactly Sigma
+(``Form.INTERVAL_DELAY``): a longer constant delay ages the instruction past
+``h``, a shorter one below Sigma, and neither is covered (a counterexample is
+in the tests). Better than the sawtooth form for delays long against the
+hold::
 
     V = x^T P x + int_{t-Sigma}^t x^T S0 x + int_{t-h}^{t-Sigma} x^T S1 x
         + Sigma int_{-Sigma}^0 int_{t+theta}^t xdot^T R0 xdot
@@ -59,7 +63,7 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
-from ..results import Certificate, SolverStats, Status
+from ..results import Certificate, Form, SolverStats, Status
 from ..system import SampledDataSystem
 from ._factor import Factored, descriptor_blocks, factor
 from .solve import definiteness_margin, neg_def, pos_def, solve_for_margin
@@ -67,6 +71,7 @@ from .solve import definiteness_margin, neg_def, pos_def, solve_for_margin
 __all__ = ["delay_lmis", "interval_lmis", "sawtooth_lmis", "delay_certificate"]
 
 FORMS = ("sawtooth", "interval")
+_FORM = {"sawtooth": Form.SAWTOOTH_DELAY, "interval": Form.INTERVAL_DELAY}
 
 
 def sawtooth_lmis(A, A1, delta, sigma, P, U, R, P2, P3):
@@ -185,12 +190,12 @@ def delay_certificate(sys: SampledDataSystem, delta: float, sigma: float, solver
         s2.value, d2.value = sigma**2, delta**2
     failure, stats, t_opt = solve_for_margin(problem, t, solver)
     if failure is not None:
-        return Certificate(failure, delta, t_opt, stats=stats)
+        return Certificate(failure, delta, t_opt, stats=stats, form=_FORM[form], reaction_delay=sigma)
     values = [v.value for v in variables]
     if form == "sawtooth":
         return _sawtooth_verified(sys, f, delta, sigma, values, stats, margin)
     mats = dict(zip(("P", "S0", "S1", "R0", "R1", "S12", "P2", "P3"), values))
-    return _verified(sys, delta, sigma, mats, stats, margin)
+    return _verified(sys, delta, sigma, mats, stats, margin, Form.INTERVAL_DELAY)
 
 
 def _sawtooth_verified(sys, f: Factored, delta, sigma, values, stats, margin) -> Certificate:
@@ -199,18 +204,20 @@ def _sawtooth_verified(sys, f: Factored, delta, sigma, values, stats, margin) ->
     N0, N1 = _sawtooth_reduced(f, _sawtooth_values(delta, sigma), P, P2, P3, u, q)
     t_red = definiteness_margin([N0, N1], [P, u, q])
     if not t_red > 0:
-        return Certificate(Status.NOT_VERIFIED, delta, t_red, {}, stats)
+        return Certificate(Status.NOT_VERIFIED, delta, t_red, {}, stats, form=Form.SAWTOOTH_DELAY, reaction_delay=sigma)
     h = delta + sigma
     # eps I adds (delta + h^2) eps to the xdot block: keep that below half the margin.
     eps = t_red / (2 * (delta + h * h))
     I = np.eye(f.n)
     mats = {"P": P, "U": f.Kt.T @ u @ f.Kt + eps * I, "R": f.Kt.T @ q @ f.Kt + eps * I, "P2": P2, "P3": P3}
-    return _verified(sys, delta, sigma, mats, stats, margin)
+    return _verified(sys, delta, sigma, mats, stats, margin, Form.SAWTOOTH_DELAY)
 
 
-def _verified(sys, delta, sigma, mats: dict[str, NDArray[np.float64]], stats: SolverStats, margin) -> Certificate:
+def _verified(sys, delta, sigma, mats: dict[str, NDArray[np.float64]], stats: SolverStats, margin,
+              form: Form) -> Certificate:
     scale = max(np.linalg.norm(m, 2) for m in mats.values())
     mats = {k: m / scale for k, m in mats.items()}
     negative, positive = delay_lmis(sys.A, sys.A1, delta, sigma, **mats)
     got = definiteness_margin(negative, positive)
-    return Certificate(Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED, delta, got, mats, stats)
+    status = Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED
+    return Certificate(status, delta, got, mats, stats, form=form, reaction_delay=sigma)

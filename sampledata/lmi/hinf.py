@@ -11,7 +11,10 @@ certify, for every hold up to delta, stability and the L2 gain
 substitution ``Y = u / delta`` of :mod:`sampledata.lmi.krasovskii` apply
 unchanged (the integral state still enters only through ``A1``); ``gamma^2``
 enters linearly, so the smallest gamma at a delta is one SDP. The ``+ I``
-fixes the scale, so margins here are absolute.
+fixes the scale, so margins here are absolute; they are those of the loop in
+its own time unit (:func:`sampledata.scaling.normalise` without balancing: the
+gain from ``d`` to ``x`` is measured in the user's states, so only time is
+rescaled, which leaves gamma unchanged).
 """
 
 from __future__ import annotations
@@ -27,11 +30,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validation import as_matrix, as_positive
 from ..errors import InvalidValueError
-from ..exact import continuous_abscissa, periodic_hold_limit
-from ..results import Certificate, Probe, SolverStats, Status
+from ..exact import continuous_abscissa
+from ..results import Certificate, Form, Probe, SolverStats, Status
+from ..scaling import normalise
 from ..system import SampledDataSystem
 from ._factor import Factored, descriptor_blocks, factor
 from .krasovskii import DEFAULT_MARGIN
+from .limit import grid_bracket, grid_point, nothing_certifiable
 from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve, solve_for_margin
 
 __all__ = ["HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis"]
@@ -148,14 +153,16 @@ def hinf_certificate(
     margin = as_positive(margin, "margin")
     Bdm = _bd(sys, Bd)
     if continuous_abscissa(sys) >= 0:
-        return HinfCertificate(Status.UNSTABLE_LOOP, delta)
-    minimum, central, s, g, g_fixed, t, (P, Y, P2, P3), f = _problems(sys, _key(Bdm), Bdm.shape[1])
-    s.value, g_fixed.value = delta**2, gamma**2
+        return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
+    norm = normalise(sys, balance=False)
+    Bdn = Bdm / norm.c
+    minimum, central, s, g, g_fixed, t, (P, Y, P2, P3), f = _problems(norm.system, _key(Bdn), Bdn.shape[1])
+    s.value, g_fixed.value = norm.time(delta) ** 2, gamma**2
     failure, stats, t_opt = solve_for_margin(central, t, choose_solver(solver, sys.nstates))
     if failure is not None:
-        return HinfCertificate(failure, delta, t_opt, stats=stats)
+        return HinfCertificate(failure, delta, t_opt, stats=stats, form=Form.HINF)
     red = {"P": P.value, "Y": Y.value, "P2": P2.value, "P3": P3.value}
-    return _verified(f, Bdm, delta, gamma, red, t_opt, stats, margin)
+    return norm.restore(_verified(f, Bdn, norm.time(delta), gamma, red, t_opt, stats, margin), delta)
 
 
 def hinf_min_gamma(
@@ -184,12 +191,14 @@ def hinf_min_gamma(
         raise InvalidValueError(f"slack must be > 1; got {slack}")
     Bdm = _bd(sys, Bd)
     if continuous_abscissa(sys) >= 0:
-        return HinfCertificate(Status.UNSTABLE_LOOP, delta)
-    minimum, central, s, g, *_ = _problems(sys, _key(Bdm), Bdm.shape[1])
-    s.value = delta**2
+        return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
+    norm = normalise(sys, balance=False)
+    Bdn = Bdm / norm.c
+    minimum, central, s, g, *_ = _problems(norm.system, _key(Bdn), Bdn.shape[1])
+    s.value = norm.time(delta) ** 2
     failure, stats = solve(minimum, choose_solver(solver, sys.nstates))
     if failure is not None:
-        return HinfCertificate(failure, delta, stats=stats)
+        return HinfCertificate(failure, delta, stats=stats, form=Form.HINF)
     return hinf_certificate(sys, delta, slack * math.sqrt(max(float(g.value), 0.0)), Bdm, solver=solver, margin=margin)
 
 
@@ -211,34 +220,61 @@ def _verified(f: Factored, Bd, delta, gamma, red, t_red, stats: SolverStats, mar
     M1, M2 = hinf_lmis(f.A, f.A1, Bd, delta, gamma, P, U, P2, P3)
     got = definiteness_margin([M1, M2], [P, U]) / scale
     status = Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED
-    return HinfCertificate(status, delta, got, mats, stats, gamma if status is Status.CERTIFIED else math.inf)
+    return HinfCertificate(status, delta, got, mats, stats, form=Form.HINF,
+                           gamma=gamma if status is Status.CERTIFIED else math.inf)
 
 
 def hinf_hold_limit(
     sys: SampledDataSystem,
     gamma: float,
     Bd: ArrayLike | None = None,
-    resolution: float = 0.01,
+    resolution: float | None = None,
     *,
     solver: str | None = None,
     margin: float = DEFAULT_MARGIN,
-    h_max: float = 100.0,
+    upper: float | None = None,
+    h_max: float | None = None,
 ) -> HinfHoldLimit:
     """Largest grid delta at which Prop. 4 verifies attenuation level `gamma`.
 
-    Bisects the grid below the exact periodic limit with :func:`hinf_min_gamma`.
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    gamma : float
+        Attenuation level, > 0.
+    Bd : array_like, shape (nstates, nd), optional
+        Disturbance input matrix (identity by default).
+    resolution : float, optional
+        Grid spacing; by default as in :func:`lk_hold_limit`.
+    solver : {"auto", "CLARABEL", "SCS"}, optional
+    margin : float, optional
+        As in :func:`hinf_certificate`.
+    upper : float, optional
+        Upper bracket; by default the exact periodic limit.
+    h_max : float, optional
+        Scan range of the exact periodic limit.
+
+    Returns
+    -------
+    HinfHoldLimit
+        Bisects the grid below the bracket with :func:`hinf_certificate`; an
+        empty bracket gives a certificate whose status says why
+        (``UNSTABLE_LOOP`` or ``NO_STABLE_HOLD``), as for :func:`lk_hold_limit`.
     """
     start = time.perf_counter()
     gamma = as_positive(gamma, "gamma")
-    resolution = as_positive(resolution, "resolution")
-    exact = periodic_hold_limit(sys, h_max=h_max)
-    upper = h_max if math.isinf(exact) else exact
+    Bdm = _bd(sys, Bd)
+    upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max)
     probes: list[Probe] = []
-    lo, hi = 0, int(math.floor(upper / resolution * (1 + 1e-12))) + 1
-    best = HinfCertificate(Status.NOT_FEASIBLE, 0.0)
+    if j_max == 0:
+        base = nothing_certifiable(sys, Form.HINF)
+        best = HinfCertificate(base.status, 0.0, form=Form.HINF)
+        return HinfHoldLimit(0.0, gamma, best, (), resolution, time.perf_counter() - start)
+    lo, hi = 0, j_max + 1
+    best = HinfCertificate(Status.NOT_FEASIBLE, 0.0, form=Form.HINF)
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        cert = hinf_certificate(sys, round(mid * resolution, 12), gamma, Bd, solver=solver, margin=margin)
+        cert = hinf_certificate(sys, grid_point(mid, resolution), gamma, Bdm, solver=solver, margin=margin)
         probes.append(Probe(cert.delta, "solve", cert.status, cert.margin, cert.stats))
         if cert.certified:
             lo, best = mid, cert

@@ -38,7 +38,8 @@ from numpy.typing import NDArray
 
 from .._validation import as_positive
 from ..exact import continuous_abscissa
-from ..results import Certificate, SolverStats, Status
+from ..results import Certificate, Form, SolverStats, Status
+from ..scaling import normalise
 from ..system import SampledDataSystem
 from ._factor import Factored, descriptor_blocks, factor
 from .delay import FORMS as DELAY_FORMS
@@ -82,13 +83,14 @@ def paper_lmi_feasible(sys: SampledDataSystem, delta: float, *, solver: str = "C
     # The plain reference: no fallback solver.
     failure, stats = solve(problem, choose_solver(solver, n), fallback=False)
     if failure is not None:
-        return Certificate(failure, delta, stats=stats)
+        return Certificate(failure, delta, stats=stats, form=Form.PROP2)
     mats = {"P": P.value, "U": U.value, "P2": P2.value, "P3": P3.value}
     scale = max(np.linalg.norm(mats[k], 2) * (delta if k == "U" else 1.0) for k in mats)
     mats = {k: m / scale for k, m in mats.items()}
     N1, N2 = fridman_lmis(sys.A, sys.A1, delta, **mats)
     got = definiteness_margin([N1, N2], [mats["P"], delta * mats["U"]])
-    return Certificate(Status.CERTIFIED if got >= DEFAULT_MARGIN else Status.NOT_VERIFIED, delta, got, mats, stats)
+    status = Status.CERTIFIED if got >= DEFAULT_MARGIN else Status.NOT_VERIFIED
+    return Certificate(status, delta, got, mats, stats, form=Form.PROP2)
 
 
 def _paper_expressions(A, A1, delta, P, U, P2, P3):
@@ -165,7 +167,7 @@ def _paper_certificate(
     M1r, M2r = _reduced_lmis(f, delta**2, P, Y, P2, P3)
     t_red = definiteness_margin([M1r, M2r], [P])
     if not t_red > 0:
-        return Certificate(Status.NOT_VERIFIED, delta, t_red, {}, stats)
+        return Certificate(Status.NOT_VERIFIED, delta, t_red, {}, stats, form=Form.PROP2)
     # U must be positive definite; eps I costs M1 at most delta * eps.
     n = f.n
     U = delta * (f.Kt.T @ Y @ f.Kt) + (t_red / (2 * delta)) * np.eye(n)
@@ -174,7 +176,7 @@ def _paper_certificate(
     M1, M2 = fridman_lmis(f.A, f.A1, delta, P, U, P2, P3)
     got = definiteness_margin([M1, M2], [P, delta * U])
     status = Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED
-    return Certificate(status, delta, got, {"P": P, "U": U, "P2": P2, "P3": P3}, stats)
+    return Certificate(status, delta, got, {"P": P, "U": U, "P2": P2, "P3": P3}, stats, form=Form.PROP2)
 
 
 def _delta_free_margin(f: Factored, red: dict) -> float:
@@ -206,27 +208,44 @@ def lk_certificate(
     reaction_delay : float, optional
         Instructions act this long after their update (Sigma >= 0). Then the
         certificate is one of :mod:`sampledata.lmi.delay`'s two functionals
-        (not the paper's unsound direct extension): the sawtooth form
-        (matrices ``P, U, R, P2, P3``; it also covers every constant delay
-        below Sigma) or, when that fails, the interval-delay form (``P, S0,
-        S1, R0, R1, S12, P2, P3``; delays in ``[Sigma, delta + Sigma]``).
-        :func:`sampledata.lmi.delay.delay_lmis` rebuilds either LMI set.
+        (not the paper's unsound direct extension), ``form`` says which:
+        ``Form.SAWTOOTH_DELAY`` (matrices ``P, U, R, P2, P3``) covers every
+        hold up to `delta` with any constant reaction delay in ``[0, Sigma]``;
+        ``Form.INTERVAL_DELAY`` (``P, S0, S1, R0, R1, S12, P2, P3``), tried when
+        the sawtooth form fails, covers every hold up to `delta` with the
+        constant delay Sigma exactly, and no other constant delay (in
+        time-delay terms: any delay of the acting instruction between Sigma
+        and ``Sigma + delta``). :func:`sampledata.lmi.delay.delay_lmis` rebuilds
+        either LMI set.
 
     Returns
     -------
     Certificate
         Never raises for infeasible or failed solves: its ``status`` says why
         nothing was certified. ``certified`` is True only after the LMIs hold
-        for the returned matrices in numpy.
+        for the returned matrices in numpy; ``form`` and ``claim`` say which
+        certificate it is and what it covers.
+
+    Notes
+    -----
+    The LMIs are solved and re-checked for the normalised loop of
+    :mod:`sampledata.scaling` (balanced coordinates, the loop's own time
+    unit; exact powers of two), so the answer does not depend on the unit of
+    time or on a scaling of the states; the matrices are returned in the
+    user's coordinates.
     """
     delta, margin = as_positive(delta, "delta"), as_positive(margin, "margin")
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+    form = Form.PROP2 if sigma == 0 else None
     if continuous_abscissa(sys) >= 0:
-        return Certificate(Status.UNSTABLE_LOOP, delta)
+        return Certificate(Status.UNSTABLE_LOOP, delta, form=form, reaction_delay=sigma)
     name = choose_solver(solver, sys.nstates)
+    norm = normalise(sys)
     if sigma > 0:
-        return _delayed(sys, delta, sigma, name, margin)
-    return _solve_fixed(sys, delta, name, margin)
+        cert = _delayed(norm.system, norm.time(delta), norm.time(sigma), name, margin)
+    else:
+        cert = _solve_fixed(norm.system, norm.time(delta), name, margin)
+    return norm.restore(cert, delta, sigma)
 
 
 def _delayed(sys: SampledDataSystem, delta: float, sigma: float, solver: str, margin: float,
@@ -244,5 +263,5 @@ def _solve_fixed(sys: SampledDataSystem, delta: float, solver: str, margin: floa
     s.value = delta**2
     failure, stats, t_opt = solve_for_margin(problem, t, solver)
     if failure is not None:
-        return Certificate(failure, delta, t_opt, stats=stats)
+        return Certificate(failure, delta, t_opt, stats=stats, form=Form.PROP2)
     return _paper_certificate(f, delta, v.values(), stats, margin)

@@ -35,24 +35,29 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Sequence
 
 import cvxpy as cp
 import numpy as np
 import scipy.linalg
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_positive
+from .._validation import as_matrix, as_positive, sym
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa
-from ..results import Certificate, CertifiedHoldLimit, Probe, Status
+from ..results import Certificate, CertifiedHoldLimit, Form, Probe, Status
+from ..scaling import normalise
 from ..system import SampledDataSystem
-from .limit import grid_bracket
+from .limit import grid_bracket, grid_point, lk_hold_limit, nothing_certifiable
 from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
 
 __all__ = ["lifted_certificate", "lifted_hold_limit", "lifted_lmi"]
 
 #: Default verified margin, for ``P`` scaled to unit norm.
 DEFAULT_MARGIN = 1e-9
+
+#: ``math.exp`` overflows above about 709.
+_EXP_MAX = 700.0
 
 
 def _G(A: NDArray[np.float64], h: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -105,7 +110,9 @@ class _Verifier:
         return self.cache[h]
 
     def second_derivative_bound(self, b: float) -> float:
-        """``sup ||F''||`` on ``[0, b]`` for ``||P|| = 1``."""
+        """``sup ||F''||`` on ``[0, b]`` for ``||P|| = 1`` (inf where ``e^{mu b}`` overflows)."""
+        if self.mu * b > _EXP_MAX:
+            return math.inf
         E = math.exp(self.mu * b)
         g0, g1, g2 = E, self.nA * E / 2, self.nA**2 * E / 3
         c = self.c
@@ -118,9 +125,15 @@ class _Verifier:
         return max(_lmax(Fa), _lmax(Fa + d * dFa)) + d * d * self.second_derivative_bound(b) / 2
 
     def run(self, delta: float, margin: float) -> tuple[float, float | None]:
-        """``(verified margin, None)``, or ``(-inf, h)`` with ``h`` a failing hold (None: budget spent)."""
+        """``(verified margin, None)``, or ``(-inf, h)`` with ``h`` a failing hold (None: budget spent).
+
+        Every split costs one unit of the budget (at most one new matrix
+        exponential), and an interval that float arithmetic cannot halve any
+        more ends the check: it always stops, undecided counting as failed.
+        """
         worst = float(np.linalg.eigvalsh(self.P)[0])
         stack = [(0.0, delta)]
+        splits = 0
         while stack:
             a, b = stack.pop()
             ub = self.bound(a, b)
@@ -130,9 +143,10 @@ class _Verifier:
             for h in (a, b):
                 if _lmax(self.at(h)[0]) > -margin:
                     return -math.inf, h
-            if len(self.cache) >= self.budget:
-                return -math.inf, None
             m = (a + b) / 2
+            if splits >= self.budget or not a < m < b:
+                return -math.inf, None
+            splits += 1
             stack += [(a, m), (m, b)]
         return worst, None
 
@@ -162,8 +176,9 @@ def lifted_certificate(
     grid: int = 10,
     solver: str | None = None,
     margin: float = DEFAULT_MARGIN,
-    rounds: int = 4,
+    rounds: int = 8,
     budget: int = 4000,
+    candidates: Sequence[ArrayLike] = (),
 ) -> Certificate:
     """Certificate that every sampling pattern with holds in ``(0, delta]`` is stable.
 
@@ -177,39 +192,65 @@ def lifted_certificate(
     solver : {"auto", "CLARABEL", "SCS"}, optional
     margin : float, optional
         Verified margin: ``F(h) <= -margin I`` on all of ``[0, delta]`` and
-        ``P >= margin I``, for ``P`` scaled to unit norm.
+        ``P >= margin I``, for ``P`` scaled to unit norm in the normalised
+        coordinates of :mod:`sampledata.scaling`.
     rounds : int, optional
         SDP solves at most (each adds the hold lengths where the last ``P`` failed).
     budget : int, optional
-        Matrix exponentials the interval check may spend per round.
+        Interval splits (each at most one matrix exponential) the check may
+        spend per candidate ``P``; an undecided check is not a certificate.
+    candidates : sequence of array_like, shape (nstates, nstates), optional
+        Matrices ``P`` checked before any SDP (for instance a Prop. 2
+        certificate's ``P``, which is always a lifted certificate at its own
+        delta); the first that verifies is returned.
 
     Returns
     -------
     Certificate
-        ``matrices`` holds ``P`` (unit norm) and ``grid`` (the SDP's hold
-        lengths). ``certified`` only when the whole interval verified.
+        ``form`` is ``Form.LIFTED``; ``matrices`` holds ``P`` and ``grid`` the
+        SDP's hold lengths. ``certified`` only when the whole interval
+        verified; ``Status.BUDGET_SPENT`` when the check could not decide.
     """
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
     for name, value, least in (("grid", grid, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        if not isinstance(value, (int, np.integer)) or value < least:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < least:
             raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
+    n = sys.nstates
+    Ps = [as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)")
+          for i, P in enumerate(candidates)]
     if continuous_abscissa(sys) >= 0:
-        return Certificate(Status.UNSTABLE_LOOP, delta)
-    name = choose_solver(solver, sys.nstates)
-    hs = [float(h) for h in np.linspace(0.0, delta, grid)]
-    cert = Certificate(Status.NOT_VERIFIED, delta)
+        return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.LIFTED)
+    name = choose_solver(solver, n)
+    norm = normalise(sys)
+    nsys, d = norm.system, norm.d
+    cert = _certify(nsys, norm.time(delta), [d[:, None] * P * d[None, :] for P in Ps], grid, name, margin,
+                    rounds, budget)
+    return norm.restore(cert, delta)
+
+
+def _certify(sys, delta, candidates, grid, solver, margin, rounds, budget) -> Certificate:
+    """:func:`lifted_certificate` on the normalised loop."""
     gs: dict = {}
+    spent = False
+    for P in candidates:
+        verifier = _Verifier(sys, sym(P), budget, gs)
+        got, bad = verifier.run(delta, margin)
+        if got >= margin:
+            return Certificate(Status.CERTIFIED, delta, got, {"P": verifier.P}, form=Form.LIFTED)
+        spent = spent or bad is None
+    hs = [float(h) for h in np.linspace(0.0, delta, grid)]
+    cert = Certificate(Status.NOT_VERIFIED, delta, form=Form.LIFTED)
     for _ in range(rounds):
-        failure, stats, t_opt, P = _sdp(sys, hs, name, gs)
+        failure, stats, t_opt, P = _sdp(sys, hs, solver, gs)
         if failure is not None:
-            return Certificate(failure, delta, t_opt, stats=stats)
+            return Certificate(failure, delta, t_opt, stats=stats, form=Form.LIFTED, grid=hs)
         verifier = _Verifier(sys, P, budget, gs)
         got, bad = verifier.run(delta, margin)
-        mats = {"P": verifier.P, "grid": np.array(hs)}
         if got >= margin:  # includes lambda_min(P)
-            return Certificate(Status.CERTIFIED, delta, got, mats, stats)
-        cert = Certificate(Status.NOT_VERIFIED, delta, got, mats, stats)
+            return Certificate(Status.CERTIFIED, delta, got, {"P": verifier.P}, stats, form=Form.LIFTED, grid=hs)
+        status = Status.BUDGET_SPENT if bad is None else Status.NOT_VERIFIED
+        cert = Certificate(status, delta, got, {"P": verifier.P}, stats, form=Form.LIFTED, grid=hs)
         if bad is None or bad in hs:
             break
         hs = sorted(hs + [bad])
@@ -218,11 +259,14 @@ def lifted_certificate(
 
 def lifted_hold_limit(
     sys: SampledDataSystem,
-    resolution: float = 0.01,
+    resolution: float | None = None,
     *,
-    lower: float = 0.0,
+    lower: float | None = None,
     upper: float | None = None,
-    h_max: float = 100.0,
+    h_max: float | None = None,
+    solver: str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    time_limit: float | None = None,
     **options,
 ) -> CertifiedHoldLimit:
     """Largest ``delta`` on the grid ``k * resolution`` with a verified lifted certificate.
@@ -231,42 +275,77 @@ def lifted_hold_limit(
     ----------
     sys : SampledDataSystem
     resolution : float, optional
+        Grid spacing; by default as in :func:`lk_hold_limit`.
     lower : float, optional
-        A hold length believed certifiable (e.g. the Prop. 2 limit): the
-        search starts there and bisects below it only if it fails.
+        A hold length believed certifiable: the search starts there. When it
+        is not given, or fails, Prop. 2's limit (:func:`lk_hold_limit`) is
+        computed and its ``P`` checked as a lifted certificate, so that the
+        answer is never below Prop. 2's: if even that check fails, the Prop.
+        2 certificate itself is returned (its ``form`` says so).
     upper : float, optional
         Upper bracket; by default the exact periodic limit, which no
         certificate for aperiodic holds can exceed.
     h_max : float, optional
         Scan range of the exact periodic limit.
+    solver : {"auto", "CLARABEL", "SCS"}, optional
+    margin : float, optional
+        Verified margin, as in :func:`lifted_certificate`.
+    time_limit : float, optional
+        Seconds after which no new probe starts; the best certificate so far
+        is returned and a ``Status.BUDGET_SPENT`` probe records the stop.
     **options
-        Passed to :func:`lifted_certificate`.
+        ``grid``, ``rounds``, ``budget`` of :func:`lifted_certificate`.
+
+    Returns
+    -------
+    CertifiedHoldLimit
+        ``delta`` with its certificate (``Form.LIFTED``, or ``Form.PROP2`` in
+        the fallback above) and every probe; with an empty bracket the
+        status says why (``UNSTABLE_LOOP`` or ``NO_STABLE_HOLD``).
     """
     start = time.perf_counter()
-    resolution = as_positive(resolution, "resolution")
-    lower = as_positive(lower, "lower", allow_zero=True)
-    upper, j_max = grid_bracket(sys, resolution, upper, h_max)
+    margin = as_positive(margin, "margin")
+    lower = None if lower is None else as_positive(lower, "lower", allow_zero=True)
+    deadline = None if time_limit is None else start + as_positive(time_limit, "time_limit")
+    upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max)
     if j_max == 0:
-        return CertifiedHoldLimit(0.0, Certificate(Status.UNSTABLE_LOOP, 0.0), (), resolution, upper,
+        return CertifiedHoldLimit(0.0, nothing_certifiable(sys, Form.LIFTED), (), resolution, upper,
                                   wall_time=time.perf_counter() - start)
     probes: list[Probe] = []
+    candidates: list[NDArray[np.float64]] = []
 
     def probe(j: int) -> Certificate:
-        cert = lifted_certificate(sys, round(j * resolution, 12), **options)
+        cert = lifted_certificate(sys, grid_point(j, resolution), solver=solver, margin=margin,
+                                  candidates=candidates, **options)
         probes.append(Probe(cert.delta, "solve", cert.status, cert.margin, cert.stats))
         return cert
 
-    lo, hi, best = 0, j_max + 1, None
-    j0 = min(int(math.floor(lower / resolution + 1e-9)), j_max)
+    def expired() -> bool:
+        if deadline is None or time.perf_counter() < deadline:
+            return False
+        probes.append(Probe(math.nan, "budget", Status.BUDGET_SPENT))
+        return True
+
+    lo, best = 0, None
+    j0 = 0 if lower is None else min(int(math.floor(lower / resolution + 1e-9)), j_max)
     if j0 >= 1:
         cert = probe(j0)
-        lo, hi, best = (j0, hi, cert) if cert.certified else (0, j0, None)
-    while hi - lo > 1:
+        lo, best = (j0, cert) if cert.certified else (0, None)
+    if best is None:
+        lk = lk_hold_limit(sys, resolution, solver=solver, upper=upper, time_limit=time_limit)
+        probes.extend(lk.probes)
+        if lk.certified:
+            candidates.append(np.asarray(lk.certificate.matrices["P"]))
+            lo = int(round(lk.delta / resolution))
+            cert = probe(lo)
+            best = cert if cert.certified else lk.certificate
+    hi = j_max + 1
+    while hi - lo > 1 and not expired():
         mid = (lo + hi) // 2
         cert = probe(mid)
         if cert.certified:
             lo, best = mid, cert
         else:
             hi = mid
-    best = best or Certificate(Status.NOT_FEASIBLE, 0.0)
+    best = best or Certificate(Status.NOT_FEASIBLE, 0.0, form=Form.LIFTED)
     return CertifiedHoldLimit(best.delta, best, tuple(probes), resolution, upper, wall_time=time.perf_counter() - start)

@@ -1,0 +1,133 @@
+"""Balanced coordinates and the loop's own time unit, by exact powers of two.
+
+Solvers stop at absolute tolerances and the numpy re-checks demand absolute
+margins, so a certificate computed in the user's units would depend on the
+time unit and the state coordinates. Every certificate and search therefore
+works on the normalised loop ``x = D z``, ``s = c t``::
+
+    z' = (D^-1 A D / c) z + (D^-1 A1 D / c) z_k,    holds c * h,
+
+with ``D`` diagonal (LAPACK's balancing of ``|A| + |A1|``) and ``c`` the
+larger of the balanced matrices' norms, both rounded to powers of two. Such
+scalings are exact in floating point: the normalised LMIs are, entry by entry,
+exactly a diagonal congruence of the user's, so a certificate verified in one
+set of coordinates is verified in the other, and the matrices are handed back
+in the user's coordinates by :meth:`Normalisation.restore`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from .results import Certificate, Form
+from .system import SampledDataSystem
+
+__all__ = ["Normalisation", "normalise", "time_unit"]
+
+#: How each certificate matrix scales with the time unit: the matrix in the
+#: user's coordinates is ``c**k D^-1 M D^-1`` for the normalised ``M``. From the
+#: functionals: ``x^T P x`` is unchanged; ``(Delta - tau) int xdot^T U xdot`` has
+#: one factor ``c`` from the time and ``1/c`` from ``xdot^T xdot dt``, so k = 0;
+#: double integrals and ``int x^T S x`` carry one ``c`` more; the descriptor
+#: multiplier of ``xdot`` (``P3``) one ``1/c``. Prop. 4 weighs ``|x|^2`` and
+#: ``|d|^2`` per unit time, so it is only time-normalised and its matrices carry
+#: one ``1/c`` more than Prop. 2's.
+RATE_POWERS: dict[Form, dict[str, int]] = {
+    Form.PROP2: {"P": 0, "U": 0, "P2": 0, "P3": -1},
+    Form.SAWTOOTH_DELAY: {"P": 0, "U": 0, "R": 1, "P2": 0, "P3": -1},
+    Form.INTERVAL_DELAY: {"P": 0, "S0": 1, "S1": 1, "R0": 1, "R1": 1, "S12": 1, "P2": 0, "P3": -1},
+    Form.HINF: {"P": -1, "U": -1, "P2": -1, "P3": -2},
+    Form.LIFTED: {"P": 0},
+}
+
+
+def _pow2(x: float) -> float:
+    return 2.0 ** round(math.log2(x)) if x > 0 else 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class Normalisation:
+    """The loop in balanced coordinates and its own time unit.
+
+    Attributes
+    ----------
+    system : SampledDataSystem
+        The normalised loop in ``z = D^-1 x`` and ``s = c t``.
+    d : ndarray, shape (nstates,)
+        Diagonal of ``D`` (powers of two).
+    c : float
+        Rate scale (a power of two): a hold of ``h`` seconds is ``c h`` units.
+    """
+
+    system: SampledDataSystem
+    d: NDArray[np.float64]
+    c: float
+
+    def time(self, t: float) -> float:
+        """A duration in the normalised time unit (exact)."""
+        return t * self.c
+
+    def matrix(self, M: NDArray[np.float64], rate_power: int) -> NDArray[np.float64]:
+        """A normalised certificate matrix in the user's coordinates (exact)."""
+        return (self.c ** rate_power) * (M / self.d[:, None] / self.d[None, :])
+
+    def normalised(self, M: NDArray[np.float64], rate_power: int) -> NDArray[np.float64]:
+        """A user-coordinate certificate matrix in the normalised coordinates (exact);
+        the inverse of :meth:`matrix`."""
+        return (self.c ** -rate_power) * (M * self.d[:, None] * self.d[None, :])
+
+    def normalised_matrices(self, cert: Certificate) -> dict[str, NDArray[np.float64]]:
+        """`cert`'s matrices in the coordinates its margin was verified in."""
+        powers = RATE_POWERS[cert.form]
+        return {k: self.normalised(M, powers[k]) for k, M in cert.matrices.items()}
+
+    def restore(self, cert: Certificate, delta: float, reaction_delay: float = 0.0) -> Certificate:
+        """`cert` of the normalised loop as a certificate of the user's loop at `delta`.
+
+        The margin stays the one verified in normalised coordinates, where it
+        means the same for every time unit and state scaling.
+        """
+        powers = RATE_POWERS.get(cert.form, {})
+        mats = {k: self.matrix(M, powers[k]) for k, M in cert.matrices.items() if k in powers}
+        return dataclasses.replace(cert, delta=delta, matrices=mats, reaction_delay=reaction_delay,
+                                   grid=tuple(g / self.c for g in cert.grid))
+
+
+def time_unit(sys: SampledDataSystem) -> float:
+    """The loop's own time unit in seconds, ``1 / c`` (see :func:`normalise`)."""
+    return 1.0 / normalise(sys).c
+
+
+@functools.lru_cache(maxsize=32)
+def normalise(sys: SampledDataSystem, *, balance: bool = True) -> Normalisation:
+    """Balanced (unless ``balance=False``, for Prop. 4 whose gain is measured in
+    the user's states), time-normalised copy of `sys`, cached per system object."""
+    n = sys.nstates
+    if balance:
+        _, (d, _) = scipy.linalg.matrix_balance(np.abs(sys.A) + np.abs(sys.A1), permute=False, separate=True)
+        d = np.asarray(d, dtype=float)
+    else:
+        d = np.ones(n)
+
+    def similar(M):
+        return M / d[:, None] * d[None, :]
+
+    A_b, A1_b = similar(sys.A), similar(sys.A1)
+    c = _pow2(max(np.linalg.norm(A_b, 2), np.linalg.norm(A1_b, 2)))
+    A_n, A1_n = A_b / c, A1_b / c
+    B_n = None if sys.B is None else sys.B / d[:, None] / c
+    K_n = None if sys.K is None else sys.K * d[None, :]
+    for M in (A_n, A1_n, B_n, K_n):
+        if M is not None:
+            M.setflags(write=False)
+    out = SampledDataSystem.__new__(SampledDataSystem)
+    out._set(A_n, A1_n, B_n, K_n, sys.state_labels if len(sys.state_labels) == n else ())
+    d.setflags(write=False)
+    return Normalisation(out, d, c)
