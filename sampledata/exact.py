@@ -29,7 +29,7 @@ __all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuou
 _REANCHOR = 256
 
 #: Default scan range of :func:`periodic_hold_limit`, in the loop's own time units.
-SCAN_UNITS = 1000.0
+SCAN_UNITS = 250.0
 
 
 def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float = 0.0) -> float:
@@ -162,13 +162,13 @@ def periodic_hold_limit(
     ----------
     sys : SampledDataSystem
     h_max : float, optional
-        Scan up to this hold length; by default ``SCAN_UNITS`` (1000) of the
+        Scan up to this hold length; by default ``SCAN_UNITS`` (250) of the
         loop's own time unit (:func:`sampledata.scaling.time_unit`), so that
         the answer does not depend on the unit of time. If the radius stays
         below 1 up to it, `h_max` is returned as a lower bound
         (``reason is LimitReason.SCAN_CAP``), never infinity.
     step : float, optional
-        Scan step; by default a tenth of the loop's time unit, at least
+        Scan step; by default a fortieth of the loop's time unit, at least
         ``h_max / 1e5``. A stable-unstable-stable excursion narrower than the
         step can be missed.
     tol : float, optional
@@ -203,7 +203,7 @@ def periodic_hold_limit(
     tol = None if tol is None else as_positive(tol, "tol")
     rtol = as_positive(rtol, "rtol")
     if step is None:
-        step = max(min(h_max / 200, 0.1 * unit), h_max / 1e5)
+        step = max(min(h_max / 200, 0.025 * unit), h_max / 1e5)
     step = as_positive(step, "step")
     delay = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
 

@@ -8,7 +8,11 @@ works on the normalised loop ``x = D z``, ``s = c t``::
     z' = (D^-1 A D / c) z + (D^-1 A1 D / c) z_k,    holds c * h,
 
 with ``D`` diagonal (LAPACK's balancing of ``|A| + |A1|``) and ``c`` the
-larger of the balanced matrices' norms, both rounded to powers of two. Such
+largest power of two at most a quarter of the larger of the balanced matrices'
+norms (``D`` is a power of two too). The quarter is measured, not derived:
+SCS solves the Prop. 2 supremum SDP of the 39-state ring in 1.6 s at c = 0.5
+and stops inaccurate after 15 s at c = 4; the classic example is as fast at
+0.25 as at 1. Such
 scalings are exact in floating point: the normalised LMIs are, entry by entry,
 exactly a diagonal congruence of the user's, so a certificate verified in one
 set of coordinates is verified in the other, and the matrices are handed back
@@ -48,8 +52,8 @@ RATE_POWERS: dict[Form, dict[str, int]] = {
 }
 
 
-def _pow2(x: float) -> float:
-    return 2.0 ** round(math.log2(x)) if x > 0 else 1.0
+def _rate_scale(norm: float, per_unit: float) -> float:
+    return 2.0 ** math.floor(math.log2(norm * per_unit)) if norm > 0 else 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,9 +110,15 @@ def time_unit(sys: SampledDataSystem) -> float:
 
 
 @functools.lru_cache(maxsize=32)
-def normalise(sys: SampledDataSystem, *, balance: bool = True) -> Normalisation:
-    """Balanced (unless ``balance=False``, for Prop. 4 whose gain is measured in
-    the user's states), time-normalised copy of `sys`, cached per system object."""
+def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float = 0.25) -> Normalisation:
+    """Balanced, time-normalised copy of `sys`, cached per system object.
+
+    ``balance=False`` keeps the states (Prop. 4 measures its gain in the
+    user's states). ``c`` is the largest power of two at most `per_unit`
+    times the larger balanced norm; Prop. 4 uses ``per_unit=1``: its ``+ I``
+    fixes an absolute scale, and at ``c = 1/4`` Clarabel stops inaccurate on
+    the classic example at 1.61 s where it solves at ``c = 1``.
+    """
     n = sys.nstates
     if balance:
         _, (d, _) = scipy.linalg.matrix_balance(np.abs(sys.A) + np.abs(sys.A1), permute=False, separate=True)
@@ -120,7 +130,7 @@ def normalise(sys: SampledDataSystem, *, balance: bool = True) -> Normalisation:
         return M / d[:, None] * d[None, :]
 
     A_b, A1_b = similar(sys.A), similar(sys.A1)
-    c = _pow2(max(np.linalg.norm(A_b, 2), np.linalg.norm(A1_b, 2)))
+    c = _rate_scale(max(np.linalg.norm(A_b, 2), np.linalg.norm(A1_b, 2)), per_unit)
     A_n, A1_n = A_b / c, A1_b / c
     B_n = None if sys.B is None else sys.B / d[:, None] / c
     K_n = None if sys.K is None else sys.K * d[None, :]

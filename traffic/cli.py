@@ -108,7 +108,7 @@ def _hold_limit(args) -> int:
     }
     if args.lifted:
         t1 = _progress("certifying: lifted maps, from the Prop. 2 limit up ...", quiet)
-        upper = lim.exact if 0 < lim.exact < math.inf else None
+        upper = lim.exact if math.isfinite(lim.exact) else None
         lifted = sd.lifted_hold_limit(road.sampled_data(K), args.resolution, lower=lim.lk, upper=upper)
         out["lifted"] = lifted.delta
         out["lifted_certified"] = lifted.certified

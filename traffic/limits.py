@@ -12,7 +12,12 @@ import sampledata as sd
 
 from .road import Road
 
-__all__ = ["HoldLimits", "hold_limits"]
+__all__ = ["HoldLimits", "hold_limits", "table_value"]
+
+
+def table_value(limit: sd.PeriodicHoldLimit) -> float:
+    """An exact limit for a study table: ``inf`` for "no crossing up to the scan cap"."""
+    return math.inf if limit.bounded else float(limit)
 
 
 @dataclass(frozen=True)
@@ -22,7 +27,9 @@ class HoldLimits:
     Attributes
     ----------
     exact : float
-        Exact limit of periodic holds (lifted spectral radius).
+        Exact limit of periodic holds (lifted spectral radius); ``inf`` in
+        these tables means "no loss of stability up to `h_max`" (the library's
+        :class:`sampledata.PeriodicHoldLimit` is then `h_max`, marked bounded).
     lk : float
         Prop. 2 limit on the resolution grid (certified for aperiodic holds).
     lyapunov : float
@@ -63,10 +70,9 @@ def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: s
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sd.HoldLimitWarning)
         exact = sd.periodic_hold_limit(sys, h_max=h_max)
-    lk = sd.lk_hold_limit(sys, resolution, solver=solver, upper=exact if 0 < exact < math.inf else None,
-                          h_max=h_max)
+    lk = sd.lk_hold_limit(sys, resolution, solver=solver, upper=exact)
     try:
         lyap = sd.lyapunov_hold_bound(sys)
     except sd.UnstableLoopError:
         lyap = None
-    return HoldLimits(exact, lk.delta, 0.0 if lyap is None else lyap.delta, road.string_stability, lk, lyap)
+    return HoldLimits(table_value(exact), lk.delta, 0.0 if lyap is None else lyap.delta, road.string_stability, lk, lyap)

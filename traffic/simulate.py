@@ -313,7 +313,7 @@ def _exact_bracket(road, K, resolution, j_top, stable, reaction_delay) -> tuple[
         warnings.simplefilter("ignore", sd.HoldLimitWarning)
         exact = sd.periodic_hold_limit(road.sampled_data(K), reaction_delay=reaction_delay)
     full = (0, j_top + 1)
-    if not 0 < exact < math.inf:
+    if exact == 0 or exact.bounded:
         return full
     hi = min(j_top, int(math.ceil((exact + 0.1) / resolution)))
     if stable(hi):

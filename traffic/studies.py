@@ -20,7 +20,7 @@ import numpy as np
 import sampledata as sd
 from sampledata.errors import InvalidValueError
 
-from .limits import hold_limits
+from .limits import hold_limits, table_value
 from .ring import RingRoad
 from .simulate import simulate, simulation_hold_limit
 
@@ -43,6 +43,10 @@ __all__ = [
 
 
 #: Li, Dong & Wu, Table III: simulation hold limits (s) of Cor. 1 designs at Delta_in = 1, ..., 8.
+#: The paper's search granularity (T_step = 0.01 s) and the studies' exact scan range (s).
+PAPER_RESOLUTION = 0.01
+SCAN_CAP = 100.0
+
 PAPER_TABLE_III = (2.71, 3.33, 4.55, 4.54, 4.3, 4.19, 4.09, 3.87)
 #: Li, Dong & Wu, Sec. VI: simulation hold limits (s) of the rescaled H2 gain quoted in the text.
 PAPER_K_MULT = {0.005: 2.84, 0.2: 4.78, 1.0: 1.66}
@@ -149,7 +153,7 @@ def _resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Cal
 def _exact(sys, reaction_delay: float = 0.0) -> float:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sd.HoldLimitWarning)
-        return sd.periodic_hold_limit(sys, reaction_delay=reaction_delay)
+        return table_value(sd.periodic_hold_limit(sys, h_max=SCAN_CAP, reaction_delay=reaction_delay))
 
 
 def table_iii(
@@ -312,7 +316,8 @@ def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] =
         cert = math.nan
         if lk:
             upper = exact if 0 < exact < math.inf else None
-            cert = 0.0 if exact == 0 else sd.lk_hold_limit(sys, upper=upper, reaction_delay=level).delta
+            cert = 0.0 if exact == 0 else sd.lk_hold_limit(sys, PAPER_RESOLUTION, upper=upper,
+                                                           reaction_delay=level).delta
         return ErrorRow(float(level), sim, theory, exact, cert)
 
     return _resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)

@@ -154,7 +154,7 @@ def hinf_certificate(
     Bdm = _bd(sys, Bd)
     if continuous_abscissa(sys) >= 0:
         return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
-    norm = normalise(sys, balance=False)
+    norm = normalise(sys, balance=False, per_unit=1.0)
     Bdn = Bdm / norm.c
     minimum, central, s, g, g_fixed, t, (P, Y, P2, P3), f = _problems(norm.system, _key(Bdn), Bdn.shape[1])
     s.value, g_fixed.value = norm.time(delta) ** 2, gamma**2
@@ -192,7 +192,7 @@ def hinf_min_gamma(
     Bdm = _bd(sys, Bd)
     if continuous_abscissa(sys) >= 0:
         return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
-    norm = normalise(sys, balance=False)
+    norm = normalise(sys, balance=False, per_unit=1.0)
     Bdn = Bdm / norm.c
     minimum, central, s, g, *_ = _problems(norm.system, _key(Bdn), Bdn.shape[1])
     s.value = norm.time(delta) ** 2
