@@ -43,7 +43,7 @@ def test_the_lifted_check_always_ends_within_its_budget(stiff):
 
 @pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
 def test_the_lifted_search_ends_and_is_sound_on_the_stiff_plant(stiff):
-    res = sd.lifted_hold_limit(stiff, 1.0, upper=40.0, time_limit=120)
+    res = sd.lifted_hold_limit(stiff, 1.0, upper=40.0, budget=300, time_limit=120)
     assert res.certified
     # Periodic holds up to the certified length are stable (the exact oracle).
     for h in np.linspace(res.delta / 5, res.delta, 5):
