@@ -48,11 +48,12 @@ from .results import (
     UltimateBound,
 )
 from .system import SampledDataSystem
-from . import scaling
+from . import scaling, validation
 
 __all__ = [
     "SampledDataSystem",
     "scaling",
+    "validation",
     "spectral_radius",
     "stability_map",
     "periodic_hold_limit",

@@ -18,7 +18,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_positive, as_real_array
+from .validation import as_positive, as_real_array
 from .errors import DimensionError, HoldLimitWarning, InvalidValueError
 from .results import LimitReason, PeriodicHoldLimit, StabilityMap
 from .scaling import time_unit

@@ -10,7 +10,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from ._validation import as_matrix, as_positive, sym
+from .validation import as_matrix, as_positive, sym
 from .errors import InvalidValueError, UnstableLoopError
 from .exact import continuous_abscissa
 from .results import LyapunovBound, UltimateBound

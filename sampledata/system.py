@@ -9,7 +9,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_matrix, as_positive
+from .validation import as_matrix, as_positive
 from .errors import InvalidValueError, MissingDataError, TimeDomainError
 
 __all__ = ["SampledDataSystem", "MAX_PENDING"]

@@ -7,7 +7,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 import sampledata as sd
-from sampledata._validation import as_matrix, as_positive
+from sampledata.validation import as_matrix, as_positive
 
 from ._blocks import labels
 from .ovm import OVM

@@ -28,7 +28,7 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_matrix, as_positive
+from ..validation import as_matrix, as_positive
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa
 from ..results import Certificate, Form, Probe, SolverStats, Status

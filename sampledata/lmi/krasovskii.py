@@ -36,7 +36,7 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import as_positive
+from ..validation import as_positive
 from ..exact import continuous_abscissa
 from ..results import Certificate, Form, SolverStats, Status
 from ..scaling import normalise

@@ -42,7 +42,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_matrix, as_positive, sym
+from ..validation import as_matrix, as_positive, sym
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Form, Probe, Status

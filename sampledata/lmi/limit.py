@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 
-from .._validation import as_positive
+from ..validation import as_positive
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, CertifiedHoldLimit, Form, Probe, Status

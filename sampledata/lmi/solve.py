@@ -14,7 +14,7 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import sym
+from ..validation import sym
 from ..errors import InvalidValueError
 from ..results import SolverStats, Status
 

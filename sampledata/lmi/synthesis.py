@@ -9,8 +9,8 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_matrix
-from .._validation import as_positive
+from ..validation import as_matrix
+from ..validation import as_positive
 from ..errors import InvalidValueError, TimeDomainError, UnstableLoopError
 from ..results import Certificate, SolverStats, Status
 from ..system import SampledDataSystem

@@ -1,4 +1,8 @@
-"""One place that turns user input into validated float matrices."""
+"""One place that turns user input into validated float matrices and numbers.
+
+Public so that applications built on :mod:`sampledata` (such as ``traffic``)
+validate their input with the same messages and error types.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import DimensionError, InvalidValueError
+
+__all__ = ["as_matrix", "as_real_array", "as_positive", "sym"]
 
 
 def as_matrix(
