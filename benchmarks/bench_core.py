@@ -22,7 +22,6 @@ import warnings
 
 import control
 import numpy as np
-import scipy.linalg
 
 import sampledata as sd
 import traffic

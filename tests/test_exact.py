@@ -1,12 +1,11 @@
 import math
-import warnings
 
 import numpy as np
 import pytest
 import scipy.linalg
 
 import sampledata as sd
-from sampledata.errors import HoldLimitWarning, InvalidValueError
+from sampledata.errors import HoldLimitWarning
 
 
 def brute_force_radius(sys, h):

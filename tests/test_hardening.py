@@ -84,7 +84,8 @@ def test_each_delay_form_states_what_it_covers(delay_plant):
 
 
 @pytest.mark.parametrize("K, what", [([[3.75 + 1j, 11.5]], "complex"), ([[True, False]], "boolean"),
-                                     ([["3.75", "11.5"]], "string"), (np.array([[3.75, 11.5]], dtype=object), "object")])
+                                     ([["3.75", "11.5"]], "string"),
+                                     (np.array([[3.75, 11.5]], dtype=object), "object")])
 def test_non_real_input_raises(K, what):
     plant = control.ss(CLASSIC_A, CLASSIC_B, np.eye(2), 0)
     with pytest.raises(sd.InvalidValueError, match=f"K must be a real numeric array; got {what}"):

@@ -32,7 +32,8 @@ def test_deterministic_objective_is_reproducible():
     assert a.design_margin > 0
 
 
-@pytest.mark.parametrize("kw, msg", [({"delta": 0.0}, "delta must be > 0"), ({"delta": 1.0, "epsilon": -1.0}, "epsilon"),
+@pytest.mark.parametrize("kw, msg", [({"delta": 0.0}, "delta must be > 0"),
+                                     ({"delta": 1.0, "epsilon": -1.0}, "epsilon"),
                                      ({"delta": 1.0, "objective": "fast"}, "objective must be")])
 def test_bad_input(kw, msg):
     with pytest.raises(ValueError, match=msg):

@@ -1,4 +1,3 @@
-import math
 
 import control
 import numpy as np
@@ -44,13 +43,15 @@ PLANT = control.ss([[0, 1], [0, -0.1]], [[0], [0.1]], np.eye(2), 0)
 @pytest.mark.parametrize(
     "make, exc, msg",
     [
-        (lambda: sd.SampledDataSystem(PLANT, [[1.0, 2.0, 3.0]]), DimensionError, r"K has shape \(1, 3\); expected \(1, 2\)"),
+        (lambda: sd.SampledDataSystem(PLANT, [[1.0, 2.0, 3.0]]), DimensionError,
+         r"K has shape \(1, 3\); expected \(1, 2\)"),
         (lambda: sd.SampledDataSystem(PLANT, [[np.nan, 1.0]]), InvalidValueError, "K contains NaN"),
         (lambda: sd.SampledDataSystem(PLANT, [[np.inf, 1.0]]), InvalidValueError, "K contains NaN or inf"),
         (lambda: sd.SampledDataSystem(control.c2d(PLANT, 0.1), [[1.0, 1.0]]), TimeDomainError, "continuous-time"),
         (lambda: sd.SampledDataSystem(PLANT.A, [[1.0, 1.0]]), InvalidValueError, "control.StateSpace"),
         (lambda: sd.SampledDataSystem.from_matrices(np.ones((2, 3)), np.ones((2, 3))), DimensionError, "square"),
-        (lambda: sd.SampledDataSystem.from_matrices(np.eye(2), np.ones((3, 3))), DimensionError, r"A1 has shape \(3, 3\)"),
+        (lambda: sd.SampledDataSystem.from_matrices(np.eye(2), np.ones((3, 3))), DimensionError,
+         r"A1 has shape \(3, 3\)"),
         (lambda: sd.SampledDataSystem.from_matrices(np.ones((2, 2, 2)), np.eye(2)), DimensionError, "2-D"),
     ],
 )

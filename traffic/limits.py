@@ -75,4 +75,5 @@ def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: s
         lyap = sd.lyapunov_hold_bound(sys)
     except sd.UnstableLoopError:
         lyap = None
-    return HoldLimits(table_value(exact), lk.delta, 0.0 if lyap is None else lyap.delta, road.string_stability, lk, lyap)
+    return HoldLimits(table_value(exact), lk.delta, 0.0 if lyap is None else lyap.delta, road.string_stability,
+                      lk, lyap)

@@ -206,7 +206,8 @@ def simulate(
     collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_ring(
         p0, v0, road.length, s_star, v_star,
         np.array([ovm.alpha, ovm.beta, ovm.s_st, ovm.s_go, ovm.v_max]), Kv, mode, hold_steps,
-        int(round(reaction_delay / dt)), nsteps, dt, A_MIN, S_D if emergency_braking else -math.inf, sigma, float(d_nv), float(d_v),
+        int(round(reaction_delay / dt)), nsteps, dt, A_MIN, S_D if emergency_braking else -math.inf, sigma,
+        float(d_nv), float(d_v),
         float(settle), float(diverge), bool(stop_on_failure), rec, window_start, out_p, out_v,
     )
     finished = steps >= nsteps

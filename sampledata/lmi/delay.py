@@ -30,9 +30,9 @@ two ends suffice (``Acl = A + A1``, ``Phi11 = He(P2^T Acl)``,
           [*, *, -Delta (U + h R), 0], [*, *, 0, -(h/Sigma) R]] < 0,    P, U, R > 0.
 
 At ``Sigma -> 0`` it is Prop. 2. The same matrices certify every hold up to
-``Delta`` with any constant delay in ``[0, Sigma]`` (``Form.SAWTOOTH_DELAY``). As in Prop. 2, ``U = Kt^T u Kt`` and ``R = Kt^T q Kt``
-for ``A1 = -Bt Kt`` lose nothing (only ``Kt nu`` and ``Kt w`` enter the
-dynamics), so the solve is ``(2n + 2r)``-dimensional.
+``Delta`` with any constant delay in ``[0, Sigma]`` (``Form.SAWTOOTH_DELAY``).
+As in Prop. 2, ``U = Kt^T u Kt`` and ``R = Kt^T q Kt`` for ``A1 = -Bt Kt`` lose
+nothing (only ``Kt nu`` and ``Kt w`` enter the dynamics), so the solve is ``(2n + 2r)``-dimensional.
 
 **Interval delay** (Jensen with Park's reciprocally convex bound; e.g.
 Fridman 2014, Introduction to Time-Delay Systems, Sec. 3.6): valid for any

@@ -70,7 +70,8 @@ def solve(problem: cp.Problem, solver: str, *, fallback: bool = True, **override
     return failure, stats
 
 
-def solve_for_margin(problem: cp.Problem, t: cp.Variable, solver: str, **overrides) -> tuple[Status | None, SolverStats, float]:
+def solve_for_margin(problem: cp.Problem, t: cp.Variable, solver: str,
+                     **overrides) -> tuple[Status | None, SolverStats, float]:
     """Solve a margin-maximising problem: ``NOT_FEASIBLE`` unless its margin ``t* > 0``.
 
     Returns ``(failure, stats, t*)`` with ``t* = nan`` when the solve failed.
