@@ -1,98 +1,20 @@
 """Zero-order-hold sampled-data systems: how long may a feedback be held?
 
-Exact limits for periodic holds (the lifted map), the Lyapunov bound of
-Li, Dong and Wu's Prop. 1, and verified Lyapunov-Krasovskii certificates
-(Prop. 2, after Fridman) for every hold up to a given length.
+* :mod:`~sampledata.system`: :class:`SampledDataSystem` (``x' = A x + A1 x(t_k)``) and its lifted maps;
+* :mod:`~sampledata.exact`: exact periodic analysis (spectral radius, stability map, the limit, with reaction delay);
+* :mod:`~sampledata.lyapunov`: Props. 1, 3 and 5 of Li, Dong and Wu (Lyapunov bounds);
+* :mod:`~sampledata.lmi`: verified certificates for every (aperiodic) hold up to a length: Prop. 2
+  (Fridman's LK LMIs), its sound reaction-delay forms, Prop. 4 (H-infinity), the lifted maps, and
+  synthesis (H2, Cor. 1); :mod:`sampledata.lmi.solve` alone calls the solver;
+* :mod:`~sampledata.search`: the one grid search behind every certified hold limit;
+* :mod:`~sampledata.scaling`: the normalised loop that makes answers unit- and coordinate-free;
+* :mod:`~sampledata.results`, :mod:`~sampledata.errors`, :mod:`~sampledata.validation`.
+
+The public names are the ``__all__`` of those modules, gathered here.
 """
 
-from .errors import (
-    DimensionError,
-    HoldLimitWarning,
-    InvalidValueError,
-    MissingDataError,
-    SampledDataError,
-    TimeDomainError,
-    UnstableLoopError,
-)
-from .exact import continuous_abscissa, periodic_hold_limit, spectral_radius, stability_map
-from .lmi import (
-    HinfCertificate,
-    HinfHoldLimit,
-    delay_lmis,
-    fridman_lmis,
-    lifted_certificate,
-    lifted_hold_limit,
-    lifted_lmi,
-    h2_state_feedback,
-    hinf_certificate,
-    hinf_hold_limit,
-    hinf_lmis,
-    hinf_min_gamma,
-    lk_certificate,
-    lk_hold_limit,
-    lk_state_feedback,
-    LKSynthesis,
-)
-from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bound
-from .results import (
-    Certificate,
-    CertifiedHoldLimit,
-    Form,
-    LimitReason,
-    LyapunovBound,
-    PeriodicHoldLimit,
-    Probe,
-    SolverStats,
-    StabilityMap,
-    Status,
-    UltimateBound,
-)
-from .system import SampledDataSystem
-from . import scaling, validation
+from . import errors, exact, lmi, lyapunov, results, scaling, search, system, validation
 
-__all__ = [
-    "SampledDataSystem",
-    "scaling",
-    "validation",
-    "spectral_radius",
-    "stability_map",
-    "periodic_hold_limit",
-    "continuous_abscissa",
-    "lyapunov_hold_bound",
-    "lyapunov_matrix",
-    "lyapunov_ultimate_bound",
-    "UltimateBound",
-    "lk_certificate",
-    "lk_hold_limit",
-    "fridman_lmis",
-    "lifted_certificate",
-    "lifted_hold_limit",
-    "lifted_lmi",
-    "delay_lmis",
-    "h2_state_feedback",
-    "lk_state_feedback",
-    "LKSynthesis",
-    "hinf_lmis",
-    "hinf_certificate",
-    "hinf_min_gamma",
-    "hinf_hold_limit",
-    "HinfCertificate",
-    "HinfHoldLimit",
-    "Status",
-    "SolverStats",
-    "Certificate",
-    "Form",
-    "LimitReason",
-    "Probe",
-    "CertifiedHoldLimit",
-    "LyapunovBound",
-    "StabilityMap",
-    "PeriodicHoldLimit",
-    "SampledDataError",
-    "DimensionError",
-    "InvalidValueError",
-    "TimeDomainError",
-    "UnstableLoopError",
-    "MissingDataError",
-    "HoldLimitWarning",
-]
+_MODULES = (system, exact, lyapunov, lmi, results, errors)
+globals().update({name: getattr(module, name) for module in _MODULES for name in module.__all__})
+__all__ = [name for module in _MODULES for name in module.__all__] + ["scaling", "search", "validation"]

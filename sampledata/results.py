@@ -15,6 +15,7 @@ __all__ = [
     "Status",
     "Form",
     "LimitReason",
+    "ProbeKind",
     "SolverStats",
     "Certificate",
     "Probe",
@@ -169,21 +170,27 @@ class Certificate:
         return text.replace("delta", f"{self.delta:g}")
 
 
+class ProbeKind(str, enum.Enum):
+    """What one step of a hold-limit search did (compares equal to its value)."""
+
+    SUPREMUM = "supremum"  # the solver's largest feasible delta from one SDP: a solver claim, not a certificate
+    SOLVE = "solve"        # a certificate attempt at one delta
+    RECHECK = "recheck"    # existing matrices re-checked in numpy at a new delta
+    BUDGET = "budget"      # the search's time budget ran out here
+
+
 @dataclass(frozen=True)
 class Probe:
-    """One step of a hold-limit search.
-
-    ``kind`` is ``"supremum"`` (the solver's largest feasible delta from one
-    SDP; ``delta`` is then that optimum, a solver claim, not a certificate),
-    ``"solve"`` (a fixed-delta solve) or ``"recheck"`` (existing matrices
-    re-checked in numpy at a new delta).
-    """
+    """One step of a hold-limit search; ``kind`` says which (a :class:`ProbeKind`)."""
 
     delta: float
-    kind: str
+    kind: ProbeKind
     status: Status
     margin: float = math.nan
     stats: SolverStats | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", ProbeKind(self.kind))
 
 
 @dataclass(frozen=True)

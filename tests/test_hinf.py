@@ -34,7 +34,7 @@ def test_gamma_grows_with_the_hold(classic):
 
 
 def test_hold_limit_for_a_level(classic):
-    res = sd.hinf_hold_limit(classic, 100.0, resolution=0.01)
+    res = sd.hinf_hold_limit(classic, 0.01, gamma=100.0)
     assert res.certificate.certified and res.certificate.gamma <= 100.0
     assert res.delta <= sd.lk_hold_limit(classic).delta
     assert not sd.hinf_certificate(classic, res.delta + 0.01, 100.0).certified

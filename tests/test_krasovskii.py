@@ -31,7 +31,7 @@ def assert_certificate_holds(sys, cert):
     M1, M2 = sd.fridman_lmis(norm.system.A, norm.system.A1, norm.time(cert.delta), n["P"], n["U"], n["P2"], n["P3"])
     assert np.linalg.eigvalsh(sym(M1)).max() <= -cert.margin * (1 - 1e-9)
     assert np.linalg.eigvalsh(sym(M2)).max() <= -cert.margin * (1 - 1e-9)
-    assert cert.margin >= krasovskii.DEFAULT_MARGIN
+    assert cert.margin >= solve_mod.DEFAULT_MARGIN
 
 
 def test_classic_lk_limit(classic):
@@ -57,19 +57,20 @@ def test_fixed_delta_certificate(classic):
 
 
 def test_problem_is_built_once_and_dpp(classic):
-    problem = krasovskii._fixed_delta_problem(classic)[0]
+    problem = krasovskii.fixed_delta_problem(classic).problem
     assert problem.is_dpp()
-    assert krasovskii._fixed_delta_problem(classic)[0] is problem
+    assert krasovskii.fixed_delta_problem(classic).problem is problem
 
 
 def test_tampered_matrices_fail_the_recheck(classic):
-    problem, s, t, v, f = krasovskii._fixed_delta_problem(classic)
-    good = krasovskii._solve_fixed(classic, 1.0, "CLARABEL", 1e-9)
+    fp = krasovskii.fixed_delta_problem(classic)
+    v, f = fp.variables, fp.factored
+    good = krasovskii.solve_fixed(classic, 1.0, "CLARABEL", 1e-9)
     assert good.certified
     red = v.values()
-    assert krasovskii._paper_certificate(f, 1.0, red, None, 1e-9).certified
+    assert krasovskii.paper_certificate(f, 1.0, red, None, 1e-9).certified
     red["P3"] = -red["P3"]
-    assert krasovskii._paper_certificate(f, 1.0, red, None, 1e-9).status is sd.Status.NOT_VERIFIED
+    assert krasovskii.paper_certificate(f, 1.0, red, None, 1e-9).status is sd.Status.NOT_VERIFIED
 
 
 def test_two_input_plant_bisects_and_matches_reference():
@@ -160,7 +161,7 @@ def test_lk_never_beats_the_exact_periodic_limit(sys):
         assert_certificate_holds(sys, res.certificate)
     for probe in res.probes:
         if probe.status is sd.Status.CERTIFIED:
-            assert probe.delta <= exact and probe.margin >= krasovskii.DEFAULT_MARGIN
+            assert probe.delta <= exact and probe.margin >= solve_mod.DEFAULT_MARGIN
 
 
 @pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")

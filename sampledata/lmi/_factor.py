@@ -1,9 +1,10 @@
-"""What every LK form here shares: the rank factorisation of ``A1`` and the descriptor blocks."""
+"""What every LK form here shares: the rank factorisation of ``A1``, the descriptor blocks, block matrices."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
@@ -27,6 +28,15 @@ class Factored:
     def r(self) -> int:
         return self.Kt.shape[0]
 
+    def expand(self, y, eps: float = 0.0) -> NDArray[np.float64]:
+        """A full-size matrix from its reduced factor: ``Kt^T y Kt + eps I``.
+
+        The integral states enter the dynamics only through ``Kt``, so the LK
+        forms' ``U`` (and ``R``) are solved as ``y``; ``eps I`` makes the full
+        matrix positive definite for the re-check.
+        """
+        return self.Kt.T @ y @ self.Kt + eps * np.eye(self.n)
+
 
 def factor(sys: SampledDataSystem) -> Factored:
     U, S, Vt = np.linalg.svd(sys.A1)
@@ -42,3 +52,10 @@ def factor(sys: SampledDataSystem) -> Factored:
 def descriptor_blocks(Acl, P, P2, P3):
     """``Phi11 = He(P2^T Acl)``, the off-diagonal ``P - P2^T + Acl^T P3`` and ``-P3 - P3^T``."""
     return P2.T @ Acl + Acl.T @ P2, P - P2.T + Acl.T @ P3, -P3 - P3.T
+
+
+def bmat(blocks):
+    """A block matrix of numpy arrays or cvxpy expressions (any block decides)."""
+    if any(isinstance(b, cp.Expression) for row in blocks for b in row):
+        return cp.bmat(blocks)
+    return np.block(blocks)

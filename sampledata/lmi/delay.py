@@ -58,6 +58,7 @@ tell the forms apart (``U`` and ``R``: sawtooth; ``S0`` ...: interval).
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
@@ -65,19 +66,19 @@ from numpy.typing import NDArray
 
 from ..results import Certificate, Form, SolverStats, Status
 from ..system import SampledDataSystem
-from ._factor import Factored, descriptor_blocks, factor
-from .solve import definiteness_margin, neg_def, pos_def, solve_for_margin
+from ._factor import Factored, bmat, descriptor_blocks, factor
+from .solve import neg_def, pos_def, solve_for_margin, verify
 
-__all__ = ["delay_lmis", "interval_lmis", "sawtooth_lmis", "delay_certificate"]
+# Public; sawtooth_lmis, interval_lmis, delay_certificate and FORMS serve the package's own modules.
+__all__ = ["delay_lmis"]
 
-FORMS = ("sawtooth", "interval")
-_FORM = {"sawtooth": Form.SAWTOOTH_DELAY, "interval": Form.INTERVAL_DELAY}
+#: The delay forms in the order they are tried.
+FORMS = (Form.SAWTOOTH_DELAY, Form.INTERVAL_DELAY)
 
 
 def sawtooth_lmis(A, A1, delta, sigma, P, U, R, P2, P3):
     """``(N0, N1)`` of the sawtooth functional, numpy or cvxpy; both must be negative definite."""
     h = delta + sigma
-    bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     Phi, X, Z = descriptor_blocks(A + A1, P, P2, P3)
     G1, G2 = -P2.T @ A1, -P3.T @ A1
     W = -(h / sigma) * R
@@ -107,22 +108,35 @@ def interval_lmis(A, A1, sigma_squared, delta_squared, P, S0, S1, R0, R1, S12, P
     return Psi, bmat([[R1, S12], [S12.T, R1]])
 
 
-def delay_lmis(A, A1, delta, sigma, **matrices) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
-    """The matrices a delay certificate claims definite: ``(negative, positive)``.
+def delay_lmis(A, A1, delta, sigma, form: Form | None = None,
+               **matrices) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """The matrices a delay certificate claims definite.
 
     Parameters
     ----------
-    A, A1 : ndarray
+    A, A1 : ndarray, shape (n, n)
+        The loop.
     delta, sigma : float
         Hold bound and reaction delay of the certificate.
+    form : Form, optional
+        ``Form.SAWTOOTH_DELAY`` or ``Form.INTERVAL_DELAY`` (``Certificate.form``);
+        by default told apart by the matrices' names (``U``: sawtooth).
     **matrices
         ``Certificate.matrices`` of a delay certificate.
+
+    Returns
+    -------
+    negative, positive : list of ndarray
+        Matrices that must be negative, and positive, definite.
     """
-    if "U" in matrices:
-        m = matrices
+    if form is None:
+        form = Form.SAWTOOTH_DELAY if "U" in matrices else Form.INTERVAL_DELAY
+    m = matrices
+    if form is Form.SAWTOOTH_DELAY:
         N0, N1 = sawtooth_lmis(A, A1, delta, sigma, m["P"], m["U"], m["R"], m["P2"], m["P3"])
         return [N0, N1], [m["P"], m["U"], m["R"]]
-    m = matrices
+    if form is not Form.INTERVAL_DELAY:
+        raise ValueError(f"form must be a delay form; got {form!r}")
     Psi, park = interval_lmis(A, A1, sigma**2, delta**2, **m)
     return [Psi], [park, m["P"], m["S0"], m["S1"], m["R0"], m["R1"]]
 
@@ -130,7 +144,6 @@ def delay_lmis(A, A1, delta, sigma, **matrices) -> tuple[list[NDArray[np.float64
 def _sawtooth_reduced(f: Factored, p: dict, P, P2, P3, u, q):
     """Reduced ``(N0, N1)`` on ``(x, xdot, Kt w)`` and ``(x, xdot, Kt nu, Kt w)``; `p` holds
     ``delta, h2 = h**2, hs = h / sigma, dh = delta * h`` (numbers or Parameters)."""
-    bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     Phi, X, Z = descriptor_blocks(f.A + f.A1, P, P2, P3)
     G1, G2 = P2.T @ f.Bt, P3.T @ f.Bt
     Kt, O = f.Kt, np.zeros((f.r, f.r))
@@ -146,70 +159,93 @@ def _sawtooth_values(delta: float, sigma: float) -> dict:
     return {"delta": delta, "h2": h * h, "hs": h / sigma, "dh": delta * h}
 
 
+@dataclass(frozen=True)
+class _MarginProblem:
+    """A margin-maximising problem (DPP) with its parameters and the variables it returns."""
+
+    problem: cp.Problem
+    params: dict[str, cp.Parameter]
+    t: cp.Variable
+    variables: dict[str, cp.Variable]
+
+
 @functools.lru_cache(maxsize=16)
-def _sawtooth_problem(sys: SampledDataSystem):
-    """Margin-maximising reduced problem (DPP); ``P, u, q <= I`` bound the homogeneous LMIs."""
+def _sawtooth_problem(sys: SampledDataSystem) -> _MarginProblem:
+    """Margin-maximising reduced problem; ``P, u, q <= I`` bound the homogeneous LMIs."""
     f = factor(sys)
     n, r = f.n, f.r
-    P = cp.Variable((n, n), symmetric=True, name="P")
-    P2, P3 = cp.Variable((n, n), name="P2"), cp.Variable((n, n), name="P3")
-    u, q = cp.Variable((r, r), symmetric=True, name="u"), cp.Variable((r, r), symmetric=True, name="q")
+    v = {"P": cp.Variable((n, n), symmetric=True, name="P"), "P2": cp.Variable((n, n), name="P2"),
+         "P3": cp.Variable((n, n), name="P3"), "u": cp.Variable((r, r), symmetric=True, name="u"),
+         "q": cp.Variable((r, r), symmetric=True, name="q")}
     params = {k: cp.Parameter(nonneg=True, name=k) for k in ("delta", "h2", "hs", "dh")}
     t = cp.Variable()
-    N0, N1 = _sawtooth_reduced(f, params, P, P2, P3, u, q)
-    I, Ir = np.eye(n), np.eye(r)
-    cons = [neg_def(N0, t), neg_def(N1, t), pos_def(P, t), pos_def(u, t), pos_def(q, t), P << I, u << Ir, q << Ir]
-    return cp.Problem(cp.Maximize(t), cons), params, t, (P, P2, P3, u, q), f
+    N0, N1 = _sawtooth_reduced(f, params, v["P"], v["P2"], v["P3"], v["u"], v["q"])
+    cons = [neg_def(N0, t), neg_def(N1, t)] + [pos_def(v[k], t) for k in ("P", "u", "q")]
+    cons += [v["P"] << np.eye(n), v["u"] << np.eye(r), v["q"] << np.eye(r)]
+    return _MarginProblem(cp.Problem(cp.Maximize(t), cons), params, t, v)
+
+
+_INTERVAL_SYMMETRIC = ("P", "S0", "S1", "R0", "R1")
 
 
 @functools.lru_cache(maxsize=16)
-def _interval_problem(sys: SampledDataSystem):
-    """Margin-maximising interval-delay problem at ``sigma**2, Delta**2`` (DPP)."""
+def _interval_problem(sys: SampledDataSystem) -> _MarginProblem:
+    """Margin-maximising interval-delay problem at ``sigma**2, Delta**2``."""
     n = sys.nstates
-    sym = lambda name: cp.Variable((n, n), symmetric=True, name=name)  # noqa: E731
-    P, S0, S1, R0, R1 = (sym(k) for k in ("P", "S0", "S1", "R0", "R1"))
-    S12, P2, P3 = (cp.Variable((n, n), name=k) for k in ("S12", "P2", "P3"))
-    s2, d2 = cp.Parameter(nonneg=True), cp.Parameter(nonneg=True)
+    v = {k: cp.Variable((n, n), symmetric=True, name=k) for k in _INTERVAL_SYMMETRIC}
+    v.update({k: cp.Variable((n, n), name=k) for k in ("S12", "P2", "P3")})
+    params = {"s2": cp.Parameter(nonneg=True), "d2": cp.Parameter(nonneg=True)}
     t = cp.Variable()
-    Psi, park = interval_lmis(sys.A, sys.A1, s2, d2, P, S0, S1, R0, R1, S12, P2, P3)
-    I = np.eye(n)
-    cons = [neg_def(Psi, t), pos_def(park, t)] + [pos_def(M, t) for M in (P, S0, S1, R0, R1)]
-    cons += [M << I for M in (P, S0, S1, R0, R1)]
-    return cp.Problem(cp.Maximize(t), cons), (s2, d2), t, (P, S0, S1, R0, R1, S12, P2, P3)
+    Psi, park = interval_lmis(sys.A, sys.A1, params["s2"], params["d2"], **v)
+    cons = [neg_def(Psi, t), pos_def(park, t)] + [pos_def(v[k], t) for k in _INTERVAL_SYMMETRIC]
+    cons += [v[k] << np.eye(n) for k in _INTERVAL_SYMMETRIC]
+    return _MarginProblem(cp.Problem(cp.Maximize(t), cons), params, t, v)
 
 
 def delay_certificate(sys: SampledDataSystem, delta: float, sigma: float, solver: str, margin: float,
-                      form: str = "sawtooth") -> Certificate:
-    """Certificate of one form (see the module notes) for holds ``<= delta`` with delay `sigma` > 0."""
-    if form == "sawtooth":
-        problem, params, t, variables, f = _sawtooth_problem(sys)
-        for k, v in _sawtooth_values(delta, sigma).items():
-            params[k].value = v
+                      forms: tuple[Form, ...] = FORMS) -> Certificate:
+    """The first certified of `forms` for holds ``<= delta`` with delay `sigma` > 0, else the last attempt.
+
+    No normalisation here: :func:`sampledata.lk_certificate` passes the normalised loop.
+    """
+    for form in forms:
+        cert = _form_certificate(sys, delta, sigma, solver, margin, form)
+        if cert.certified:
+            break
+    return cert
+
+
+def _form_certificate(sys, delta, sigma, solver, margin, form: Form) -> Certificate:
+    if form is Form.SAWTOOTH_DELAY:
+        mp = _sawtooth_problem(sys)
+        values = _sawtooth_values(delta, sigma)
     else:
-        problem, (s2, d2), t, variables = _interval_problem(sys)
-        s2.value, d2.value = sigma**2, delta**2
-    failure, stats, t_opt = solve_for_margin(problem, t, solver)
+        mp = _interval_problem(sys)
+        values = {"s2": sigma**2, "d2": delta**2}
+    for k, val in values.items():
+        mp.params[k].value = val
+    failure, stats, t_opt = solve_for_margin(mp.problem, mp.t, solver)
     if failure is not None:
-        return Certificate(failure, delta, t_opt, stats=stats, form=_FORM[form], reaction_delay=sigma)
-    values = [v.value for v in variables]
-    if form == "sawtooth":
-        return _sawtooth_verified(sys, f, delta, sigma, values, stats, margin)
-    mats = dict(zip(("P", "S0", "S1", "R0", "R1", "S12", "P2", "P3"), values))
-    return _verified(sys, delta, sigma, mats, stats, margin, Form.INTERVAL_DELAY)
+        return Certificate(failure, delta, t_opt, stats=stats, form=form, reaction_delay=sigma)
+    found = {k: var.value for k, var in mp.variables.items()}
+    if form is Form.SAWTOOTH_DELAY:
+        return _sawtooth_verified(sys, delta, sigma, found, stats, margin)
+    return _verified(sys, delta, sigma, found, stats, margin, form)
 
 
-def _sawtooth_verified(sys, f: Factored, delta, sigma, values, stats, margin) -> Certificate:
+def _sawtooth_verified(sys, delta, sigma, red: dict, stats, margin) -> Certificate:
     """Full-size matrices from the reduced ones: ``U = Kt^T u Kt + eps I`` (likewise R)."""
-    P, P2, P3, u, q = values
-    N0, N1 = _sawtooth_reduced(f, _sawtooth_values(delta, sigma), P, P2, P3, u, q)
-    t_red = definiteness_margin([N0, N1], [P, u, q])
+    f = factor(sys)
+    N0, N1 = _sawtooth_reduced(f, _sawtooth_values(delta, sigma), red["P"], red["P2"], red["P3"], red["u"], red["q"])
+    _, t_red = verify([N0, N1], [red["P"], red["u"], red["q"]], 0.0)
     if not t_red > 0:
-        return Certificate(Status.NOT_VERIFIED, delta, t_red, {}, stats, form=Form.SAWTOOTH_DELAY, reaction_delay=sigma)
+        return Certificate(Status.NOT_VERIFIED, delta, t_red, {}, stats, form=Form.SAWTOOTH_DELAY,
+                           reaction_delay=sigma)
     h = delta + sigma
     # eps I adds (delta + h^2) eps to the xdot block: keep that below half the margin.
     eps = t_red / (2 * (delta + h * h))
-    I = np.eye(f.n)
-    mats = {"P": P, "U": f.Kt.T @ u @ f.Kt + eps * I, "R": f.Kt.T @ q @ f.Kt + eps * I, "P2": P2, "P3": P3}
+    mats = {"P": red["P"], "U": f.expand(red["u"], eps), "R": f.expand(red["q"], eps), "P2": red["P2"],
+            "P3": red["P3"]}
     return _verified(sys, delta, sigma, mats, stats, margin, Form.SAWTOOTH_DELAY)
 
 
@@ -217,7 +253,5 @@ def _verified(sys, delta, sigma, mats: dict[str, NDArray[np.float64]], stats: So
               form: Form) -> Certificate:
     scale = max(np.linalg.norm(m, 2) for m in mats.values())
     mats = {k: m / scale for k, m in mats.items()}
-    negative, positive = delay_lmis(sys.A, sys.A1, delta, sigma, **mats)
-    got = definiteness_margin(negative, positive)
-    status = Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED
+    status, got = verify(*delay_lmis(sys.A, sys.A1, delta, sigma, form, **mats), margin)
     return Certificate(status, delta, got, mats, stats, form=form, reaction_delay=sigma)

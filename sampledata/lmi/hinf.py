@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import functools
 import math
-import time
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -31,13 +30,12 @@ from numpy.typing import ArrayLike, NDArray
 from ..validation import as_matrix, as_positive
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa
-from ..results import Certificate, Form, Probe, SolverStats, Status
+from ..results import Certificate, CertifiedHoldLimit, Form, SolverStats, Status
 from ..scaling import normalise
+from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
-from ._factor import Factored, descriptor_blocks, factor
-from .krasovskii import DEFAULT_MARGIN
-from .limit import grid_bracket, grid_point, nothing_certifiable
-from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve, solve_for_margin
+from ._factor import Factored, bmat, descriptor_blocks, factor
+from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve, solve_for_margin, verify
 
 __all__ = ["HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis"]
 
@@ -50,28 +48,47 @@ class HinfCertificate(Certificate):
 
 
 @dataclass(frozen=True)
-class HinfHoldLimit:
-    """Largest grid delta with a verified Prop. 4 certificate at level `gamma`."""
+class HinfHoldLimit(CertifiedHoldLimit):
+    """Largest grid delta with a verified Prop. 4 certificate at level `gamma`: a
+    :class:`CertifiedHoldLimit` with the level."""
 
-    delta: float
-    gamma: float
-    certificate: HinfCertificate
-    probes: tuple[Probe, ...]
-    resolution: float
-    wall_time: float = math.nan
+    gamma: float = math.nan
 
 
 def hinf_lmis(A, A1, Bd, delta, gamma, P, U, P2, P3):
-    """The two matrices of Prop. 4 in numpy; both must be negative definite."""
+    """The two matrices of Prop. 4 in numpy.
+
+    Parameters
+    ----------
+    A, A1 : ndarray, shape (n, n)
+        The loop.
+    Bd : ndarray, shape (n, nd)
+        Disturbance input matrix.
+    delta, gamma : float
+        Longest hold and attenuation level.
+    P, U, P2, P3 : ndarray, shape (n, n)
+        A certificate's matrices.
+
+    Returns
+    -------
+    M1, M2 : ndarray
+        Both must be negative definite.
+    """
     n, nd = Bd.shape
-    Phi, X, Z = descriptor_blocks(A + A1, P, P2, P3)
+    return _lmis(A + A1, Bd, P, P2, P3, delta * U, -delta * A1, delta * U, gamma**2, np.zeros((n, nd)))
+
+
+def _lmis(Acl, Bd, P, P2, P3, corner, C, W, g, zero):
+    """Prop. 4's two matrices: `corner` is ``delta U`` (or its reduced form), `C` the
+    integral state's input (``-delta A1``, or ``Bt``), `W` its weight; numpy or cvxpy."""
+    n, nd = Bd.shape
+    Phi, X, Z = descriptor_blocks(Acl, P, P2, P3)
     Phi = Phi + np.eye(n)
     D1, D2 = P2.T @ Bd, P3.T @ Bd
-    C1, C2 = -delta * P2.T @ A1, -delta * P3.T @ A1
-    g = gamma**2 * np.eye(nd)
-    M1 = np.block([[Phi, X, D1], [X.T, Z + delta * U, D2], [D1.T, D2.T, -g]])
-    zero = np.zeros((n, nd))
-    M2 = np.block([[Phi, X, C1, D1], [X.T, Z, C2, D2], [C1.T, C2.T, -delta * U, zero], [D1.T, D2.T, zero.T, -g]])
+    C1, C2 = P2.T @ C, P3.T @ C
+    G = g * np.eye(nd)
+    M1 = bmat([[Phi, X, D1], [X.T, Z + corner, D2], [D1.T, D2.T, -G]])
+    M2 = bmat([[Phi, X, C1, D1], [X.T, Z, C2, D2], [C1.T, C2.T, -W, zero], [D1.T, D2.T, zero.T, -G]])
     return M1, M2
 
 
@@ -80,43 +97,48 @@ def _bd(sys: SampledDataSystem, Bd: ArrayLike | None) -> NDArray[np.float64]:
     return np.eye(n) if Bd is None else as_matrix(Bd, "Bd", rows=n, context="(nstates, nd)")
 
 
-@functools.lru_cache(maxsize=16)
-def _problems(sys: SampledDataSystem, Bd_key: bytes, nd: int):
-    """Two problems on shared variables at a given ``s = delta**2`` (both DPP).
+@dataclass(frozen=True)
+class _Problems:
+    """Prop. 4's two problems on shared variables at ``s = delta**2`` (both DPP).
 
-    ``minimum``: minimise ``gamma^2``; ``central``: at a fixed ``gamma^2``,
-    maximise the margin ``t`` (always feasible, bounded by ``gamma^2``), whose
+    ``minimum`` minimises ``g = gamma^2``; ``central``, at a fixed ``g_fixed``,
+    maximises the margin ``t`` (always feasible, bounded by ``gamma^2``), whose
     matrices sit inside the LMIs and survive the numpy re-check.
     """
+
+    minimum: cp.Problem
+    central: cp.Problem
+    s: cp.Parameter
+    g: cp.Variable
+    g_fixed: cp.Parameter
+    t: cp.Variable
+    variables: dict[str, cp.Variable]
+    factored: Factored
+
+
+@functools.lru_cache(maxsize=16)
+def _problems(sys: SampledDataSystem, Bd_key: bytes, nd: int) -> _Problems:
     f = factor(sys)
     Bd = np.frombuffer(Bd_key).reshape(f.n, nd)
     n, r = f.n, f.r
-    P = cp.Variable((n, n), symmetric=True)
-    P2, P3 = cp.Variable((n, n)), cp.Variable((n, n))
-    Y = cp.Variable((r, r), symmetric=True)
+    v = {"P": cp.Variable((n, n), symmetric=True), "P2": cp.Variable((n, n)), "P3": cp.Variable((n, n)),
+         "Y": cp.Variable((r, r), symmetric=True)}
     s = cp.Parameter(nonneg=True)
 
     def lmis(g):
-        Phi, X, Z = descriptor_blocks(f.A + f.A1, P, P2, P3)
-        Phi = Phi + np.eye(n)
-        D1, D2 = P2.T @ Bd, P3.T @ Bd
-        G1, G2 = P2.T @ f.Bt, P3.T @ f.Bt
-        I_d = np.eye(nd)
-        M1 = cp.bmat([[Phi, X, D1], [X.T, Z + s * (f.Kt.T @ Y @ f.Kt), D2], [D1.T, D2.T, -g * I_d]])
-        M2 = cp.bmat([[Phi, X, G1, D1], [X.T, Z, G2, D2], [G1.T, G2.T, -Y, np.zeros((r, nd))],
-                      [D1.T, D2.T, np.zeros((nd, r)), -g * I_d]])
-        return M1, M2
+        return _lmis(f.A + f.A1, Bd, v["P"], v["P2"], v["P3"], s * (f.Kt.T @ v["Y"] @ f.Kt), f.Bt, v["Y"], g,
+                     np.zeros((r, nd)))
 
     g = cp.Variable(nonneg=True)
     eps = 1e-7
     M1, M2 = lmis(g)
-    minimum = cp.Problem(cp.Minimize(g), [neg_def(M1, eps), neg_def(M2, eps), P >> eps * np.eye(n),
-                                          Y >> eps * np.eye(r)])
+    minimum = cp.Problem(cp.Minimize(g), [neg_def(M1, eps), neg_def(M2, eps), pos_def(v["P"], eps),
+                                          pos_def(v["Y"], eps)])
     g_fixed = cp.Parameter(nonneg=True)
     t = cp.Variable()
     N1, N2 = lmis(g_fixed)
-    central = cp.Problem(cp.Maximize(t), [neg_def(N1, t), neg_def(N2, t), pos_def(P, t), pos_def(Y, t)])
-    return minimum, central, s, g, g_fixed, t, (P, Y, P2, P3), f
+    central = cp.Problem(cp.Maximize(t), [neg_def(N1, t), neg_def(N2, t), pos_def(v["P"], t), pos_def(v["Y"], t)])
+    return _Problems(minimum, central, s, g, g_fixed, t, v, f)
 
 
 def hinf_certificate(
@@ -156,13 +178,13 @@ def hinf_certificate(
         return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
     norm = normalise(sys, balance=False, per_unit=1.0)
     Bdn = Bdm / norm.c
-    minimum, central, s, g, g_fixed, t, (P, Y, P2, P3), f = _problems(norm.system, _key(Bdn), Bdn.shape[1])
-    s.value, g_fixed.value = norm.time(delta) ** 2, gamma**2
-    failure, stats, t_opt = solve_for_margin(central, t, choose_solver(solver, sys.nstates))
+    pr = _problems(norm.system, _key(Bdn), Bdn.shape[1])
+    pr.s.value, pr.g_fixed.value = norm.time(delta) ** 2, gamma**2
+    failure, stats, t_opt = solve_for_margin(pr.central, pr.t, choose_solver(solver, sys.nstates))
     if failure is not None:
         return HinfCertificate(failure, delta, t_opt, stats=stats, form=Form.HINF)
-    red = {"P": P.value, "Y": Y.value, "P2": P2.value, "P3": P3.value}
-    return norm.restore(_verified(f, Bdn, norm.time(delta), gamma, red, t_opt, stats, margin), delta)
+    red = {k: var.value for k, var in pr.variables.items()}
+    return norm.restore(_verified(pr.factored, Bdn, norm.time(delta), gamma, red, t_opt, stats, margin), delta)
 
 
 def hinf_min_gamma(
@@ -194,12 +216,13 @@ def hinf_min_gamma(
         return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
     norm = normalise(sys, balance=False, per_unit=1.0)
     Bdn = Bdm / norm.c
-    minimum, central, s, g, *_ = _problems(norm.system, _key(Bdn), Bdn.shape[1])
-    s.value = norm.time(delta) ** 2
-    failure, stats = solve(minimum, choose_solver(solver, sys.nstates))
+    pr = _problems(norm.system, _key(Bdn), Bdn.shape[1])
+    pr.s.value = norm.time(delta) ** 2
+    failure, stats = solve(pr.minimum, choose_solver(solver, sys.nstates))
     if failure is not None:
         return HinfCertificate(failure, delta, stats=stats, form=Form.HINF)
-    return hinf_certificate(sys, delta, slack * math.sqrt(max(float(g.value), 0.0)), Bdm, solver=solver, margin=margin)
+    gamma = slack * math.sqrt(max(float(pr.g.value), 0.0))
+    return hinf_certificate(sys, delta, gamma, Bdm, solver=solver, margin=margin)
 
 
 def _key(Bd: NDArray[np.float64]) -> bytes:
@@ -212,40 +235,36 @@ def _verified(f: Factored, Bd, delta, gamma, red, t_red, stats: SolverStats, mar
     ``eps`` spends half the solver's margin `t_red`; it only shapes the
     candidate, the numpy check alone decides.
     """
-    P, Y, P2, P3 = red["P"], red["Y"], red["P2"], red["P3"]
-    n = f.n
-    U = delta * (f.Kt.T @ Y @ f.Kt) + t_red / (2 * delta) * np.eye(n)
-    mats = {"P": P, "U": U, "P2": P2, "P3": P3}
+    mats = {"P": red["P"], "U": f.expand(delta * red["Y"], t_red / (2 * delta)), "P2": red["P2"], "P3": red["P3"]}
     scale = max(1.0, *(np.linalg.norm(m, 2) for m in mats.values()))
-    M1, M2 = hinf_lmis(f.A, f.A1, Bd, delta, gamma, P, U, P2, P3)
-    got = definiteness_margin([M1, M2], [P, U]) / scale
-    status = Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED
+    status, got = verify(hinf_lmis(f.A, f.A1, Bd, delta, gamma, **mats), [mats["P"], mats["U"]], margin, scale)
     return HinfCertificate(status, delta, got, mats, stats, form=Form.HINF,
                            gamma=gamma if status is Status.CERTIFIED else math.inf)
 
 
 def hinf_hold_limit(
     sys: SampledDataSystem,
-    gamma: float,
-    Bd: ArrayLike | None = None,
     resolution: float | None = None,
     *,
+    gamma: float,
+    Bd: ArrayLike | None = None,
     solver: str | None = None,
     margin: float = DEFAULT_MARGIN,
     upper: float | None = None,
     h_max: float | None = None,
+    time_limit: float | None = None,
 ) -> HinfHoldLimit:
     """Largest grid delta at which Prop. 4 verifies attenuation level `gamma`.
 
     Parameters
     ----------
     sys : SampledDataSystem
-    gamma : float
-        Attenuation level, > 0.
-    Bd : array_like, shape (nstates, nd), optional
-        Disturbance input matrix (identity by default).
     resolution : float, optional
         Grid spacing; by default as in :func:`lk_hold_limit`.
+    gamma : float
+        Attenuation level, > 0 (keyword).
+    Bd : array_like, shape (nstates, nd), optional
+        Disturbance input matrix (identity by default).
     solver : {"auto", "CLARABEL", "SCS"}, optional
     margin : float, optional
         As in :func:`hinf_certificate`.
@@ -253,6 +272,8 @@ def hinf_hold_limit(
         Upper bracket; by default the exact periodic limit.
     h_max : float, optional
         Scan range of the exact periodic limit.
+    time_limit : float, optional
+        Seconds after which no new solve starts (see :func:`lk_hold_limit`).
 
     Returns
     -------
@@ -261,23 +282,17 @@ def hinf_hold_limit(
         empty bracket gives a certificate whose status says why
         (``UNSTABLE_LOOP`` or ``NO_STABLE_HOLD``), as for :func:`lk_hold_limit`.
     """
-    start = time.perf_counter()
     gamma = as_positive(gamma, "gamma")
     Bdm = _bd(sys, Bd)
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max)
-    probes: list[Probe] = []
-    if j_max == 0:
-        base = nothing_certifiable(sys, Form.HINF)
-        best = HinfCertificate(base.status, 0.0, form=Form.HINF)
-        return HinfHoldLimit(0.0, gamma, best, (), resolution, time.perf_counter() - start)
-    lo, hi = 0, j_max + 1
-    best = HinfCertificate(Status.NOT_FEASIBLE, 0.0, form=Form.HINF)
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        cert = hinf_certificate(sys, grid_point(mid, resolution), gamma, Bdm, solver=solver, margin=margin)
-        probes.append(Probe(cert.delta, "solve", cert.status, cert.margin, cert.stats))
-        if cert.certified:
-            lo, best = mid, cert
-        else:
-            hi = mid
-    return HinfHoldLimit(best.delta, gamma, best, tuple(probes), resolution, time.perf_counter() - start)
+    grid = GridSearch(resolution, time_limit)
+    best = None
+    if j_max > 0:
+        best = grid.bisect(lambda j: hinf_certificate(sys, grid.delta(j), gamma, Bdm, solver=solver, margin=margin),
+                           0, j_max + 1)
+    if best is None:
+        empty = nothing_certifiable(sys, Form.HINF) if j_max == 0 else None
+        best = HinfCertificate(empty.status if empty else Status.NOT_FEASIBLE, 0.0, form=Form.HINF)
+    res = grid.result(best, upper)
+    return HinfHoldLimit(res.delta, res.certificate, res.probes, res.resolution, res.upper, res.supremum,
+                         res.wall_time, gamma)

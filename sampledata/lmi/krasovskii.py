@@ -31,25 +31,23 @@ eigenvalue check with a margin.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
-from ..validation import as_positive
 from ..exact import continuous_abscissa
 from ..results import Certificate, Form, SolverStats, Status
 from ..scaling import normalise
 from ..system import SampledDataSystem
-from ._factor import Factored, descriptor_blocks, factor
-from .delay import FORMS as DELAY_FORMS
+from ..validation import as_positive
+from ._factor import Factored, bmat, descriptor_blocks, factor
 from .delay import delay_certificate
-from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve, solve_for_margin
+from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve, solve_for_margin, verify
 
-__all__ = ["lk_certificate", "fridman_lmis", "paper_lmi_feasible"]
-
-#: Default verified margin (after scaling the matrices to unit largest norm).
-DEFAULT_MARGIN = 1e-9
+# Public; the other unprefixed names serve the package's own modules (limit.py).
+__all__ = ["lk_certificate", "fridman_lmis"]
 
 
 def fridman_lmis(
@@ -61,16 +59,44 @@ def fridman_lmis(
     P2: NDArray[np.float64],
     P3: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The two matrices of Prop. 2 in numpy; both must be negative definite."""
+    """The two matrices of Prop. 2 in numpy.
+
+    Parameters
+    ----------
+    A, A1 : ndarray, shape (n, n)
+        The loop ``x' = A x + A1 x(t_k)``.
+    delta : float
+        Longest hold.
+    P, U, P2, P3 : ndarray, shape (n, n)
+        A certificate's matrices (``Certificate.matrices`` of ``Form.PROP2``).
+
+    Returns
+    -------
+    M1 : ndarray, shape (2n, 2n)
+    M2 : ndarray, shape (3n, 3n)
+        Both must be negative definite.
+    """
     return _paper_expressions(A, A1, delta, P, U, P2, P3)
 
 
 def paper_lmi_feasible(sys: SampledDataSystem, delta: float, *, solver: str = "CLARABEL") -> Certificate:
     """Prop. 2 exactly as the paper writes it: full ``U``, 3n x 3n ``M2``.
 
-    A fresh problem per call, no reformulation: the slow reference that
-    :func:`lk_hold_limit` is tested and benchmarked against. The matrices are
-    re-checked in numpy like every other certificate.
+    A fresh problem per call, no reformulation, no normalisation: the slow
+    reference that :func:`lk_hold_limit` is tested and benchmarked against.
+    The matrices are re-checked in numpy like every other certificate.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    delta : float
+        Longest hold, > 0.
+    solver : str, optional
+        Solver name (no fallback).
+
+    Returns
+    -------
+    Certificate
     """
     delta = as_positive(delta, "delta")
     n = sys.nstates
@@ -80,45 +106,52 @@ def paper_lmi_feasible(sys: SampledDataSystem, delta: float, *, solver: str = "C
     M1, M2 = _paper_expressions(sys.A, sys.A1, delta, P, U, P2, P3)
     eps = 1e-6
     problem = cp.Problem(cp.Minimize(0), [neg_def(M1, eps), neg_def(M2, eps), pos_def(P, eps), pos_def(U, eps)])
-    # The plain reference: no fallback solver.
     failure, stats = solve(problem, choose_solver(solver, n), fallback=False)
     if failure is not None:
         return Certificate(failure, delta, stats=stats, form=Form.PROP2)
-    mats = {"P": P.value, "U": U.value, "P2": P2.value, "P3": P3.value}
-    scale = max(np.linalg.norm(mats[k], 2) * (delta if k == "U" else 1.0) for k in mats)
-    mats = {k: m / scale for k, m in mats.items()}
-    N1, N2 = fridman_lmis(sys.A, sys.A1, delta, **mats)
-    got = definiteness_margin([N1, N2], [mats["P"], delta * mats["U"]])
-    status = Status.CERTIFIED if got >= DEFAULT_MARGIN else Status.NOT_VERIFIED
-    return Certificate(status, delta, got, mats, stats, form=Form.PROP2)
+    return _checked(sys.A, sys.A1, delta, {"P": P.value, "U": U.value, "P2": P2.value, "P3": P3.value}, stats,
+                    DEFAULT_MARGIN)
 
 
 def _paper_expressions(A, A1, delta, P, U, P2, P3):
     Phi, X, Z = descriptor_blocks(A + A1, P, P2, P3)
     C1, C2 = -delta * P2.T @ A1, -delta * P3.T @ A1
-    bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     M1 = bmat([[Phi, X], [X.T, Z + delta * U]])
     M2 = bmat([[Phi, X, C1], [X.T, Z, C2], [C1.T, C2.T, -delta * U]])
     return M1, M2
+
+
+def _checked(A, A1, delta, mats: dict, stats: SolverStats | None, margin: float) -> Certificate:
+    """The paper's LMIs re-checked for `mats`, scaled so the largest of ``|P|, |P2|, |P3|, delta |U|`` is 1."""
+    scale = max(np.linalg.norm(M, 2) * (delta if k == "U" else 1.0) for k, M in mats.items())
+    mats = {k: M / scale for k, M in mats.items()}
+    M1, M2 = fridman_lmis(A, A1, delta, **mats)
+    status, got = verify([M1, M2], [mats["P"], delta * mats["U"]], margin)
+    return Certificate(status, delta, got, mats, stats, form=Form.PROP2)
 
 
 def _reduced_lmis(f: Factored, s, P, Y, P2, P3):
     """Reduced M1 (with ``s = delta**2``) and delta-free M2; numpy or cvxpy."""
     Phi, X, Z = descriptor_blocks(f.A + f.A1, P, P2, P3)
     G1, G2 = P2.T @ f.Bt, P3.T @ f.Bt
-    bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     M1 = bmat([[Phi, X], [X.T, Z + s * (f.Kt.T @ Y @ f.Kt)]])
     M2 = bmat([[Phi, X, G1], [X.T, Z, G2], [G1.T, G2.T, -Y]])
     return M1, M2
 
 
+@dataclass(frozen=True)
 class _Variables:
-    def __init__(self, f: Factored, y_fixed: bool):
+    P: cp.Variable
+    P2: cp.Variable
+    P3: cp.Variable
+    Y: cp.Variable | NDArray[np.float64]
+
+    @classmethod
+    def new(cls, f: Factored, y_fixed: bool) -> "_Variables":
         n, r = f.n, f.r
-        self.P = cp.Variable((n, n), symmetric=True, name="P")
-        self.P2 = cp.Variable((n, n), name="P2")
-        self.P3 = cp.Variable((n, n), name="P3")
-        self.Y = np.eye(r) if y_fixed else cp.Variable((r, r), symmetric=True, name="Y")
+        Y = np.eye(r) if y_fixed else cp.Variable((r, r), symmetric=True, name="Y")
+        return cls(cp.Variable((n, n), symmetric=True, name="P"), cp.Variable((n, n), name="P2"),
+                   cp.Variable((n, n), name="P3"), Y)
 
     def values(self) -> dict[str, NDArray[np.float64]] | None:
         vals = {"P": self.P.value, "P2": self.P2.value, "P3": self.P3.value,
@@ -126,63 +159,82 @@ class _Variables:
         return None if any(v is None for v in vals.values()) else vals
 
 
-@functools.lru_cache(maxsize=16)
-def _fixed_delta_problem(sys: SampledDataSystem):
-    """Margin-maximising problem at a given ``s = delta**2``, built once (DPP).
+@dataclass(frozen=True)
+class FixedDeltaProblem:
+    """The margin-maximising reduced Prop. 2 problem, built once per system (DPP).
 
-    ``maximize t`` s.t. both reduced LMIs ``<= -t I``, ``P >= t I`` and the
-    normalisation ``Y <= I``: always feasible and bounded (``t <= 1``), and
-    strictly feasible LMIs exist iff ``t* > 0``.
+    Set ``s.value = delta**2``; solve; ``t`` is the margin, ``variables`` the
+    reduced matrices, ``factored`` the rank factorisation of ``A1``.
+    """
+
+    problem: cp.Problem
+    s: cp.Parameter
+    t: cp.Variable
+    variables: _Variables
+    factored: Factored
+
+
+@functools.lru_cache(maxsize=16)
+def fixed_delta_problem(sys: SampledDataSystem) -> FixedDeltaProblem:
+    """``maximize t`` s.t. both reduced LMIs ``<= -t I``, ``P >= t I`` and ``Y <= I``.
+
+    Always feasible and bounded (``t <= 1``), and strictly feasible LMIs exist
+    iff ``t* > 0``.
     """
     f = factor(sys)
-    v = _Variables(f, y_fixed=False)
+    v = _Variables.new(f, y_fixed=False)
     s = cp.Parameter(nonneg=True, name="s")
     t = cp.Variable(name="t")
     M1, M2 = _reduced_lmis(f, s, v.P, v.Y, v.P2, v.P3)
     cons = [neg_def(M1, t), neg_def(M2, t), pos_def(v.P, t), v.Y << np.eye(f.r)]
-    return cp.Problem(cp.Maximize(t), cons), s, t, v, f
+    return FixedDeltaProblem(cp.Problem(cp.Maximize(t), cons), s, t, v, f)
 
 
 #: LMI margin of the supremum SDP, above each solver's accuracy so that its
 #: matrices survive the numpy re-check (with ``Y = 1`` and unit-norm ``Bt``).
 _SUPREMUM_MARGIN = {"CLARABEL": 1e-7, "SCS": 1e-5}
-_SUPREMUM_SCS_ITERS = 5000
+#: The default ring needs about 2,000 SCS iterations for the supremum; one that
+#: needs far more (small gains, long holds) is left to bisection.
+SUPREMUM_SCS_ITERS = 5000
 
 
-def _supremum_problem(f: Factored, s_cap: float, solver: str):
-    """``maximize s`` with ``Y = 1`` fixed (rank-1 ``A1`` only): one SDP."""
-    v = _Variables(f, y_fixed=True)
+@dataclass(frozen=True)
+class SupremumProblem:
+    """``maximize s = delta**2`` with ``Y = 1`` fixed (rank-1 ``A1`` only): one SDP."""
+
+    problem: cp.Problem
+    s: cp.Variable
+    variables: _Variables
+
+
+def supremum_problem(f: Factored, s_cap: float, solver: str) -> SupremumProblem:
+    """The supremum SDP for the factored loop `f`, with ``s <= s_cap``."""
+    v = _Variables.new(f, y_fixed=True)
     s = cp.Variable(name="s")
     eps = _SUPREMUM_MARGIN[solver]
     M1, M2 = _reduced_lmis(f, s, v.P, v.Y, v.P2, v.P3)
     cons = [neg_def(M1, eps), neg_def(M2, eps), pos_def(v.P, eps), s <= s_cap]
-    return cp.Problem(cp.Maximize(s), cons), s, v
+    return SupremumProblem(cp.Problem(cp.Maximize(s), cons), s, v)
 
 
-def _paper_certificate(
+def paper_certificate(
     f: Factored, delta: float, red: dict, stats: SolverStats | None, margin: float
 ) -> Certificate:
     """Map reduced matrices to the paper's form at `delta` and re-check them."""
     P, Y, P2, P3 = red["P"], red["Y"], red["P2"], red["P3"]
     M1r, M2r = _reduced_lmis(f, delta**2, P, Y, P2, P3)
-    t_red = definiteness_margin([M1r, M2r], [P])
+    _, t_red = verify([M1r, M2r], [P], 0.0)
     if not t_red > 0:
         return Certificate(Status.NOT_VERIFIED, delta, t_red, {}, stats, form=Form.PROP2)
     # U must be positive definite; eps I costs M1 at most delta * eps.
-    n = f.n
-    U = delta * (f.Kt.T @ Y @ f.Kt) + (t_red / (2 * delta)) * np.eye(n)
-    scale = max(np.linalg.norm(P, 2), np.linalg.norm(P2, 2), np.linalg.norm(P3, 2), delta * np.linalg.norm(U, 2))
-    P, U, P2, P3 = P / scale, U / scale, P2 / scale, P3 / scale
-    M1, M2 = fridman_lmis(f.A, f.A1, delta, P, U, P2, P3)
-    got = definiteness_margin([M1, M2], [P, delta * U])
-    status = Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED
-    return Certificate(status, delta, got, {"P": P, "U": U, "P2": P2, "P3": P3}, stats, form=Form.PROP2)
+    U = f.expand(delta * Y, t_red / (2 * delta))
+    return _checked(f.A, f.A1, delta, {"P": P, "U": U, "P2": P2, "P3": P3}, stats, margin)
 
 
-def _delta_free_margin(f: Factored, red: dict) -> float:
+def delta_free_margin(f: Factored, red: dict) -> float:
     """Margin of the parts that do not depend on delta: reduced M2 and P."""
     _, M2 = _reduced_lmis(f, 0.0, red["P"], red["Y"], red["P2"], red["P3"])
-    return definiteness_margin([M2], [red["P"]])
+    return verify([M2], [red["P"]], 0.0)[1]
 
 
 def lk_certificate(
@@ -242,26 +294,17 @@ def lk_certificate(
     name = choose_solver(solver, sys.nstates)
     norm = normalise(sys)
     if sigma > 0:
-        cert = _delayed(norm.system, norm.time(delta), norm.time(sigma), name, margin)
+        cert = delay_certificate(norm.system, norm.time(delta), norm.time(sigma), name, margin)
     else:
-        cert = _solve_fixed(norm.system, norm.time(delta), name, margin)
+        cert = solve_fixed(norm.system, norm.time(delta), name, margin)
     return norm.restore(cert, delta, sigma)
 
 
-def _delayed(sys: SampledDataSystem, delta: float, sigma: float, solver: str, margin: float,
-             forms: tuple[str, ...] = DELAY_FORMS) -> Certificate:
-    """The first certified of the delay forms, else the last attempt."""
-    for form in forms:
-        cert = delay_certificate(sys, delta, sigma, solver, margin, form)
-        if cert.certified:
-            break
-    return cert
-
-
-def _solve_fixed(sys: SampledDataSystem, delta: float, solver: str, margin: float) -> Certificate:
-    problem, s, t, v, f = _fixed_delta_problem(sys)
-    s.value = delta**2
-    failure, stats, t_opt = solve_for_margin(problem, t, solver)
+def solve_fixed(sys: SampledDataSystem, delta: float, solver: str, margin: float) -> Certificate:
+    """One margin-maximising solve of Prop. 2 at `delta`, re-checked (no normalisation here)."""
+    fp = fixed_delta_problem(sys)
+    fp.s.value = delta**2
+    failure, stats, t_opt = solve_for_margin(fp.problem, fp.t, solver)
     if failure is not None:
         return Certificate(failure, delta, t_opt, stats=stats, form=Form.PROP2)
-    return _paper_certificate(f, delta, v.values(), stats, margin)
+    return paper_certificate(fp.factored, delta, fp.variables.values(), stats, margin)

@@ -34,7 +34,6 @@ limit 1.7294 s) but each SDP has a dense n x n LMI per grid point: seconds for
 from __future__ import annotations
 
 import math
-import time
 from typing import Sequence
 
 import cvxpy as cp
@@ -45,16 +44,14 @@ from numpy.typing import ArrayLike, NDArray
 from ..validation import as_matrix, as_positive, sym
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa
-from ..results import Certificate, CertifiedHoldLimit, Form, Probe, Status
+from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import normalise
+from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
-from .limit import grid_bracket, grid_point, lk_hold_limit, nothing_certifiable
-from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
+from .limit import lk_hold_limit
+from .solve import DEFAULT_MARGIN, choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
 
 __all__ = ["lifted_certificate", "lifted_hold_limit", "lifted_lmi"]
-
-#: Default verified margin, for ``P`` scaled to unit norm.
-DEFAULT_MARGIN = 1e-9
 
 #: ``math.exp`` overflows above about 709.
 _EXP_MAX = 700.0
@@ -266,8 +263,10 @@ def lifted_hold_limit(
     h_max: float | None = None,
     solver: str | None = None,
     margin: float = DEFAULT_MARGIN,
+    grid_size: int = 10,
+    rounds: int = 8,
+    budget: int = 4000,
     time_limit: float | None = None,
-    **options,
 ) -> CertifiedHoldLimit:
     """Largest ``delta`` on the grid ``k * resolution`` with a verified lifted certificate.
 
@@ -290,11 +289,11 @@ def lifted_hold_limit(
     solver : {"auto", "CLARABEL", "SCS"}, optional
     margin : float, optional
         Verified margin, as in :func:`lifted_certificate`.
+    grid_size, rounds, budget : int, optional
+        ``grid``, ``rounds`` and ``budget`` of each :func:`lifted_certificate`.
     time_limit : float, optional
         Seconds after which no new probe starts; the best certificate so far
-        is returned and a ``Status.BUDGET_SPENT`` probe records the stop.
-    **options
-        ``grid``, ``rounds``, ``budget`` of :func:`lifted_certificate`.
+        is returned and a ``ProbeKind.BUDGET`` probe records the stop.
 
     Returns
     -------
@@ -303,49 +302,30 @@ def lifted_hold_limit(
         the fallback above) and every probe; with an empty bracket the
         status says why (``UNSTABLE_LOOP`` or ``NO_STABLE_HOLD``).
     """
-    start = time.perf_counter()
     margin = as_positive(margin, "margin")
     lower = None if lower is None else as_positive(lower, "lower", allow_zero=True)
-    deadline = None if time_limit is None else start + as_positive(time_limit, "time_limit")
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max)
+    grid = GridSearch(resolution, time_limit)
     if j_max == 0:
-        return CertifiedHoldLimit(0.0, nothing_certifiable(sys, Form.LIFTED), (), resolution, upper,
-                                  wall_time=time.perf_counter() - start)
-    probes: list[Probe] = []
+        return grid.result(nothing_certifiable(sys, Form.LIFTED), upper)
     candidates: list[NDArray[np.float64]] = []
 
-    def probe(j: int) -> Certificate:
-        cert = lifted_certificate(sys, grid_point(j, resolution), solver=solver, margin=margin,
-                                  candidates=candidates, **options)
-        probes.append(Probe(cert.delta, "solve", cert.status, cert.margin, cert.stats))
-        return cert
-
-    def expired() -> bool:
-        if deadline is None or time.perf_counter() < deadline:
-            return False
-        probes.append(Probe(math.nan, "budget", Status.BUDGET_SPENT))
-        return True
+    def certify(j: int) -> Certificate:
+        return lifted_certificate(sys, grid.delta(j), solver=solver, margin=margin, candidates=candidates,
+                                  grid=grid_size, rounds=rounds, budget=budget)
 
     lo, best = 0, None
-    j0 = 0 if lower is None else min(int(math.floor(lower / resolution + 1e-9)), j_max)
+    j0 = 0 if lower is None else min(grid.top(lower), j_max)
     if j0 >= 1:
-        cert = probe(j0)
+        cert = grid.record(certify(j0))
         lo, best = (j0, cert) if cert.certified else (0, None)
     if best is None:
         lk = lk_hold_limit(sys, resolution, solver=solver, upper=upper, time_limit=time_limit)
-        probes.extend(lk.probes)
+        grid.probes.extend(lk.probes)
         if lk.certified:
             candidates.append(np.asarray(lk.certificate.matrices["P"]))
-            lo = int(round(lk.delta / resolution))
-            cert = probe(lo)
+            lo = grid.index(lk.delta)
+            cert = grid.record(certify(lo))
             best = cert if cert.certified else lk.certificate
-    hi = j_max + 1
-    while hi - lo > 1 and not expired():
-        mid = (lo + hi) // 2
-        cert = probe(mid)
-        if cert.certified:
-            lo, best = mid, cert
-        else:
-            hi = mid
-    best = best or Certificate(Status.NOT_FEASIBLE, 0.0, form=Form.LIFTED)
-    return CertifiedHoldLimit(best.delta, best, tuple(probes), resolution, upper, wall_time=time.perf_counter() - start)
+    best = grid.bisect(certify, lo, j_max + 1) or best
+    return grid.result(best or Certificate(Status.NOT_FEASIBLE, 0.0, form=Form.LIFTED), upper)

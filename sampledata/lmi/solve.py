@@ -18,7 +18,11 @@ from ..validation import sym
 from ..errors import InvalidValueError
 from ..results import SolverStats, Status
 
-__all__ = ["SOLVERS", "choose_solver", "solve", "solve_for_margin", "definiteness_margin", "neg_def", "pos_def"]
+__all__ = ["SOLVERS", "DEFAULT_MARGIN", "choose_solver", "solve", "solve_for_margin", "definiteness_margin",
+           "verify", "neg_def", "pos_def"]
+
+#: Default verified margin of every certificate (its matrices scaled as each form says).
+DEFAULT_MARGIN = 1e-9
 
 #: Solvers known to this module, with the options used for each.
 SOLVERS: dict[str, dict] = {
@@ -129,3 +133,14 @@ def definiteness_margin(
     vals = [-np.linalg.eigvalsh(sym(N))[-1] for N in negative]
     vals += [np.linalg.eigvalsh(sym(P))[0] for P in positive]
     return float(min(vals))
+
+
+def verify(negative: Sequence[NDArray[np.float64]], positive: Sequence[NDArray[np.float64]], margin: float,
+           scale: float = 1.0) -> tuple[Status, float]:
+    """The one re-check every certificate passes: ``(status, margin)`` in numpy.
+
+    The margin is :func:`definiteness_margin` divided by `scale`;
+    ``Status.CERTIFIED`` only when it is at least `margin`.
+    """
+    got = definiteness_margin(negative, positive) / scale
+    return (Status.CERTIFIED if got >= margin else Status.NOT_VERIFIED), got

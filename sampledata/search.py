@@ -1,0 +1,146 @@
+"""One grid search for every certified hold limit: bracket, grid, budget, probes.
+
+A certificate for every hold up to ``delta`` covers every shorter hold too, so
+certifiability is monotone in ``delta`` and the largest certified point of the
+grid ``j * resolution`` below a sound upper bracket is found by bisection.
+:func:`sampledata.lk_hold_limit`, :func:`sampledata.lifted_hold_limit` and
+:func:`sampledata.hinf_hold_limit` each give :class:`GridSearch` a "certify at
+grid index j" callable; it records every probe and stops when its time budget
+is spent.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from .exact import continuous_abscissa, periodic_hold_limit
+from .errors import InvalidValueError
+from .results import Certificate, CertifiedHoldLimit, Form, Probe, ProbeKind, Status
+from .scaling import time_unit
+from .system import SampledDataSystem
+from .validation import as_positive
+
+__all__ = ["GridSearch", "grid_bracket", "grid_point", "default_resolution", "nothing_certifiable"]
+
+
+def grid_point(j: int, resolution: float) -> float:
+    """``j * resolution`` to 12 significant digits (0.01 * 161 is 1.61, not 1.6100000000000001)."""
+    return float(f"{j * resolution:.12g}")
+
+
+def default_resolution(upper: float, sys: SampledDataSystem) -> float:
+    """A hundredth of the decade of `upper` (0.01 s for limits of 1-10 s); of the
+    loop's time unit when there is no bracket. Scales with the unit of time."""
+    ref = upper if upper > 0 else time_unit(sys)
+    return 10.0 ** math.floor(math.log10(ref)) / 100
+
+
+def grid_bracket(sys: SampledDataSystem, resolution: float | None, upper: float | None, h_max: float | None,
+                 reaction_delay: float = 0.0) -> tuple[float, float, int]:
+    """The bracket of a search: ``(upper, resolution, j_max)``.
+
+    ``upper`` is the sound upper bracket (the exact periodic limit unless
+    given; a scan cap is a bound and used as such), ``resolution`` the grid
+    spacing (by default :func:`default_resolution`) and ``j_max`` the top grid
+    index, 0 when nothing is certifiable.
+    """
+    if upper is None:
+        upper = float(periodic_hold_limit(sys, h_max=h_max, reaction_delay=reaction_delay))
+    upper = as_positive(upper, "upper", allow_zero=True)
+    resolution = default_resolution(upper, sys) if resolution is None else as_positive(resolution, "resolution")
+    if continuous_abscissa(sys) >= 0 or upper == 0.0:
+        return upper, resolution, 0
+    j_max = int(math.floor(upper / resolution * (1 + 1e-12)))
+    if j_max < 1:
+        raise InvalidValueError(f"resolution={resolution:g} exceeds the upper bracket {upper:.6g}")
+    return upper, resolution, j_max
+
+
+def nothing_certifiable(sys: SampledDataSystem, form: Form | None, reaction_delay: float = 0.0) -> Certificate:
+    """The certificate of a search with an empty bracket, saying why it is empty.
+
+    ``UNSTABLE_LOOP`` when ``A + A1`` is not Hurwitz, ``NO_STABLE_HOLD`` when it
+    is but no periodic hold is stable (as with a long reaction delay): one
+    policy for every search.
+    """
+    status = Status.UNSTABLE_LOOP if continuous_abscissa(sys) >= 0 else Status.NO_STABLE_HOLD
+    return Certificate(status, 0.0, form=form, reaction_delay=reaction_delay)
+
+
+@dataclass
+class GridSearch:
+    """The state of one search on the grid ``j * resolution``: its budget and every probe.
+
+    Parameters
+    ----------
+    resolution : float
+        Grid spacing.
+    time_limit : float, optional
+        Seconds after which no new probe starts (``None``: no limit).
+    """
+
+    resolution: float
+    time_limit: float | None = None
+    probes: list[Probe] = field(default_factory=list)
+    start: float = field(default_factory=time.perf_counter)
+
+    def __post_init__(self) -> None:
+        self.resolution = as_positive(self.resolution, "resolution")
+        if self.time_limit is not None:
+            self.time_limit = as_positive(self.time_limit, "time_limit")
+
+    def delta(self, j: int) -> float:
+        """The hold length of grid index `j`."""
+        return grid_point(j, self.resolution)
+
+    def index(self, delta: float) -> int:
+        """The grid index of a grid point `delta`."""
+        return int(round(delta / self.resolution))
+
+    def top(self, delta: float) -> int:
+        """The largest grid index at or below `delta`."""
+        return int(math.floor(delta / self.resolution * (1 + 1e-12)))
+
+    def expired(self) -> bool:
+        """True, recorded once as a ``BUDGET`` probe, when the time budget is spent."""
+        if self.time_limit is None or time.perf_counter() - self.start < self.time_limit:
+            return False
+        if not self.probes or self.probes[-1].kind is not ProbeKind.BUDGET:
+            self.probes.append(Probe(math.nan, ProbeKind.BUDGET, Status.BUDGET_SPENT))
+        return True
+
+    def record(self, cert: Certificate, kind: ProbeKind = ProbeKind.SOLVE) -> Certificate:
+        """Append `cert` as a probe and return it."""
+        self.probes.append(Probe(cert.delta, kind, cert.status, cert.margin, cert.stats))
+        return cert
+
+    def bisect(self, certify: Callable[[int], Certificate], lo: int, hi: int,
+               extend: Callable[[int, Certificate, int], tuple[int, Certificate]] | None = None
+               ) -> Certificate | None:
+        """Largest index in ``(lo, hi)`` that `certify` certifies (None if none, or out of budget).
+
+        `certify(j)` returns the certificate at grid index ``j`` (recorded here
+        as a ``SOLVE`` probe). `extend(j, cert, j_hi)` may move a certified point
+        up to ``j_hi`` from the certificate's own matrices and returns the new
+        ``(j, cert)``.
+        """
+        best = None
+        while hi - lo > 1 and not self.expired():
+            mid = (lo + hi) // 2
+            cert = self.record(certify(mid))
+            if not cert.certified:
+                hi = mid
+            elif extend is None:
+                lo, best = mid, cert
+            else:
+                lo, best = extend(mid, cert, hi - 1)
+        return best
+
+    def result(self, best: Certificate, upper: float, supremum: float = math.nan) -> CertifiedHoldLimit:
+        """The search's result with `best` (not certified: ``delta`` 0)."""
+        delta = best.delta if best.certified else 0.0
+        return CertifiedHoldLimit(delta, best, tuple(self.probes), self.resolution, upper, supremum,
+                                  time.perf_counter() - self.start)
