@@ -176,10 +176,8 @@ def hinf_certificate(
     Bdm = _bd(sys, Bd)
     if continuous_abscissa(sys) >= 0:
         return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
-    norm = normalise(sys, balance=False, per_unit=1.0)
-    Bdn = Bdm / norm.c
-    pr = _problems(norm.system, _key(Bdn), Bdn.shape[1])
-    pr.s.value, pr.g_fixed.value = norm.time(delta) ** 2, gamma**2
+    norm, Bdn, pr = _normalised(sys, Bdm, delta)
+    pr.g_fixed.value = gamma**2
     failure, stats, t_opt = solve_for_margin(pr.central, pr.t, choose_solver(solver, sys.nstates))
     if failure is not None:
         return HinfCertificate(failure, delta, t_opt, stats=stats, form=Form.HINF)
@@ -214,15 +212,21 @@ def hinf_min_gamma(
     Bdm = _bd(sys, Bd)
     if continuous_abscissa(sys) >= 0:
         return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
-    norm = normalise(sys, balance=False, per_unit=1.0)
-    Bdn = Bdm / norm.c
-    pr = _problems(norm.system, _key(Bdn), Bdn.shape[1])
-    pr.s.value = norm.time(delta) ** 2
+    _, _, pr = _normalised(sys, Bdm, delta)
     failure, stats = solve(pr.minimum, choose_solver(solver, sys.nstates))
     if failure is not None:
         return HinfCertificate(failure, delta, stats=stats, form=Form.HINF)
     gamma = slack * math.sqrt(max(float(pr.g.value), 0.0))
     return hinf_certificate(sys, delta, gamma, Bdm, solver=solver, margin=margin)
+
+
+def _normalised(sys: SampledDataSystem, Bd: NDArray[np.float64], delta: float):
+    """``(normalisation, Bd, problems)`` of the time-normalised loop with ``s`` set for `delta`."""
+    norm = normalise(sys, balance=False, per_unit=1.0)
+    Bdn = Bd / norm.c
+    pr = _problems(norm.system, _key(Bdn), Bdn.shape[1])
+    pr.s.value = norm.time(delta) ** 2
+    return norm, Bdn, pr
 
 
 def _key(Bd: NDArray[np.float64]) -> bytes:
