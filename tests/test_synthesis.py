@@ -38,3 +38,11 @@ def test_deterministic_objective_is_reproducible():
 def test_bad_input(kw, msg):
     with pytest.raises(ValueError, match=msg):
         sd.lk_state_feedback(PLANT, **kw)
+
+
+def test_a_failed_design_is_a_result_without_a_gain():
+    # An unstable mode no input reaches: no gain exists, and the design says so instead of returning NaN.
+    plant = control.ss([[1.0, 0.0], [0.0, 1.0]], [[1.0], [0.0]], np.eye(2), 0)
+    res = sd.lk_state_feedback(plant, 1.0)
+    assert not res.designed and res.K is None
+    assert not res.certified and res.status is not sd.Status.CERTIFIED

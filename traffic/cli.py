@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import pathlib
@@ -14,13 +15,20 @@ from typing import Sequence
 import sampledata as sd
 from sampledata.errors import InvalidValueError
 
+from . import studies
 from .limits import hold_limits
 from .ovm import OVM
 from .ring import RingRoad
+from ._blocks import GUIDANCE
 from .simulate import SEARCH_UPPER, simulate, simulation_hold_limit
 from .studies import SENSITIVITY_SWEEPS
 
 __all__ = ["main"]
+
+
+def _default(func, name: str):
+    """A keyword's default in the library, so that the command never restates it."""
+    return inspect.signature(func).parameters[name].default
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -29,24 +37,24 @@ def _parser() -> argparse.ArgumentParser:
     scenario = argparse.ArgumentParser(add_help=False)
     d = OVM()
     g = scenario.add_argument_group("scenario (defaults: the paper's Table I)")
-    g.add_argument("--n", type=int, default=20, help="vehicles on the ring")
-    g.add_argument("--length", type=float, default=400.0, help="ring circumference L (m)")
+    g.add_argument("--n", type=int, default=_default(RingRoad, "n"), help="vehicles on the ring")
+    g.add_argument("--length", type=float, default=_default(RingRoad, "length"), help="ring circumference L (m)")
     for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
         g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name)
-    g.add_argument("--guidance", choices=("acceleration", "velocity"), default="acceleration")
-    g.add_argument("--trajectories", type=int, default=50, help="simulated initial perturbations")
-    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--guidance", choices=GUIDANCE, default=_default(RingRoad, "guidance"))
+    g.add_argument("--trajectories", type=int, default=_default(simulate, "trajectories"),
+                   help="simulated initial perturbations")
+    g.add_argument("--seed", type=int, default=_default(simulate, "seed"))
     control = argparse.ArgumentParser(add_help=False)
     c = control.add_argument_group("H2 controller")
-    c.add_argument("--gamma-s", type=float, default=0.03)
-    c.add_argument("--gamma-v", type=float, default=0.15)
-    c.add_argument("--gamma-u", type=float, default=1.0)
-    c.add_argument("--k-mult", type=float, default=1.0)
-    c.add_argument("--convention", choices=("code", "text"), default="code",
+    h2 = RingRoad.h2_controller
+    for name in ("gamma_s", "gamma_v", "gamma_u", "k_mult"):
+        c.add_argument("--" + name.replace("_", "-"), type=float, default=_default(h2, name), dest=name)
+    c.add_argument("--convention", choices=("code", "text"), default=_default(h2, "convention"),
                    help="H2 weights: 'code' Q = diag(gamma) (reproduces the paper), 'text' Q^(1/2) = diag(gamma)")
 
     hl = sub.add_parser("hold-limit", parents=[scenario, control], help="hold limits by every method")
-    hl.add_argument("--resolution", type=float, default=0.01)
+    hl.add_argument("--resolution", type=float, default=_default(hold_limits, "resolution"))
     hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
     hl.add_argument("--json", action="store_true", help="print one JSON object")
     hl.add_argument("--lifted", action="store_true",
@@ -55,28 +63,30 @@ def _parser() -> argparse.ArgumentParser:
     sm = sub.add_parser("simulate", parents=[scenario, control], help="simulate and draw the diagrams")
     sm.add_argument("--hold", type=float, required=True, help="hold length (s)")
     sm.add_argument("--uncontrolled", action="store_true", help="vehicle 1 drives as an OVM driver")
-    sm.add_argument("--horizon", type=float, default=300.0)
+    sm.add_argument("--horizon", type=float, default=_default(simulate, "horizon"))
     sm.add_argument("--out", default="traffic.png", help="figure file")
 
     study = argparse.ArgumentParser(add_help=False)
     s = study.add_argument_group("study output")
     s.add_argument("--out", default="study", help="directory for the rows (JSON lines, resumed) and the figure")
-    s.add_argument("--horizon", type=float, default=300.0, help="simulated time per run (s)")
-    st = sub.add_parser("study", help="the paper's studies: tables, resumable, and figures")
-    which = st.add_subparsers(dest="study", required=True)
+    s.add_argument("--horizon", type=float, default=_default(simulate, "horizon"), help="simulated time per run (s)")
+    sp = sub.add_parser("study", help="the paper's studies: tables, resumable, and figures")
+    which = sp.add_subparsers(dest="study", required=True)
     t3 = which.add_parser("table-iii", parents=[scenario, study], help="Cor. 1 designs (Table III)")
-    t3.add_argument("--deltas", type=float, nargs="+", default=[1, 2, 3, 4, 5, 6, 7, 8])
+    t3.add_argument("--deltas", type=float, nargs="+", default=list(_default(studies.table_iii, "deltas")))
     t3.add_argument("--objectives", nargs="+", choices=("feasibility", "max_margin"),
-                    default=["feasibility", "max_margin"])
+                    default=list(_default(studies.table_iii, "objectives")))
     se = which.add_parser("sensitivity", parents=[scenario, study], help="one parameter at a time (Fig. 4, Table II)")
     se.add_argument("--parameter", nargs="+", choices=list(SENSITIVITY_SWEEPS), default=list(SENSITIVITY_SWEEPS),
                     help="parameters to sweep (default: all ten)")
     se.add_argument("--values", type=float, nargs="+", help="sweep values (one parameter only)")
     he = which.add_parser("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
-    he.add_argument("--d-nv", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.15, 0.2])
-    he.add_argument("--d-v", type=float, nargs="+", default=[0.0, 0.04, 0.08, 0.12, 0.13, 0.14])
-    he.add_argument("--sigma", type=float, nargs="+", default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5])
-    he.add_argument("--hold", type=float, default=1.66, help="hold of the ultimate-bound runs (s)")
+    he.add_argument("--d-nv", type=float, nargs="+", default=list(_default(studies.magnitude_error_study, "levels")))
+    he.add_argument("--d-v", type=float, nargs="+", default=list(_default(studies.vanishing_error_study, "levels")))
+    he.add_argument("--reaction-delay", "--sigma", type=float, nargs="+", dest="reaction_delay",
+                    default=list(_default(studies.reaction_delay_study, "levels")), help="reaction delays Sigma (s)")
+    he.add_argument("--hold", type=float, default=_default(studies.magnitude_error_study, "hold"),
+                    help="hold of the ultimate-bound runs (s)")
     return ap
 
 
@@ -137,9 +147,18 @@ def _hold_limit(args) -> int:
     return 0
 
 
-def _simulate(args) -> int:
+def _figures():
+    """pyplot on the Agg backend: the command only writes files (chosen here, not at import of plots)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _simulate(args) -> int:
+    plt = _figures()
     from .plots import time_space, time_velocity
 
     road = _road(args)
@@ -160,8 +179,8 @@ def _simulate(args) -> int:
 
 
 def _study(args) -> int:
+    _figures()
     from . import plots
-    from . import studies as st
 
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -170,19 +189,19 @@ def _study(args) -> int:
     _progress(f"study {args.study} on n={road.n}, L={road.length} m; rows resume from {out}/", False)
     name = args.study.replace("-", "_")
     if args.study == "table-iii":
-        rows = st.table_iii(road, args.deltas, args.objectives, checkpoint=out / "table_iii.jsonl", **opts)
-        paper = dict(zip(range(1, 9), st.PAPER_TABLE_III)) if _is_default(args) else {}
+        rows = studies.table_iii(road, args.deltas, args.objectives, checkpoint=out / "table_iii.jsonl", **opts)
+        paper = dict(zip(range(1, 9), studies.PAPER_TABLE_III)) if _is_default(args) else {}
         print("Delta_in  objective    certified  simulation  exact periodic  paper")
         for r in rows:
             print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {_sim(r.simulation):>10s}  "
                   f"{r.exact:14.3f}  {_paper(paper, r.delta_in)}")
-        fig, _ = plots.design_figure(rows, st.PAPER_TABLE_III if paper else None)
+        fig, _ = plots.design_figure(rows, studies.PAPER_TABLE_III if paper else None)
     elif args.study == "sensitivity":
         if args.values is not None and len(args.parameter) != 1:
             raise InvalidValueError("--values needs exactly one --parameter")
-        rows = sum((st.sensitivity(p, args.values, road, checkpoint=out / "sensitivity.jsonl", **opts)
+        rows = sum((studies.sensitivity(p, args.values, road, checkpoint=out / "sensitivity.jsonl", **opts)
                     for p in args.parameter), ())
-        paper = st.PAPER_K_MULT if _is_default(args) else {}
+        paper = studies.PAPER_K_MULT if _is_default(args) else {}
         print("parameter  value     simulation  exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  OVM criterion  paper")
         for r in rows:
             exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
@@ -192,16 +211,16 @@ def _study(args) -> int:
         print("(>= 10: stable at the top of the paper's search range; exact 'none <= 100': no loss of "
               "stability up to 100 s, so the LK search stops there)")
         print("Table II (min, max over each sweep): Lyapunov bound | OVM criterion; the paper's in brackets")
-        for p, (lyap, ovm) in st.table_ii(rows).items():
-            ref_l, ref_o = st.PAPER_TABLE_II[p] if paper else (None, None)
+        for p, (lyap, ovm) in studies.table_ii(rows).items():
+            ref_l, ref_o = studies.PAPER_TABLE_II[p] if paper else (None, None)
             print(f"  {p:9s}  ({lyap[0]:.3g}, {lyap[1]:.3g}) [{_pair(ref_l)}] | "
                   f"({ovm[0]:.3g}, {ovm[1]:.3g}) [{_pair(ref_o)}]")
         fig, _ = plots.sensitivity_figure(rows)
     else:
         name = "human_error"
-        mag = st.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
-        van = st.vanishing_error_study(road, args.d_v, checkpoint=out / "vanishing.jsonl", **opts)
-        dly = st.reaction_delay_study(road, args.sigma, checkpoint=out / "reaction_delay.jsonl", **opts)
+        mag = studies.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
+        van = studies.vanishing_error_study(road, args.d_v, checkpoint=out / "vanishing.jsonl", **opts)
+        dly = studies.reaction_delay_study(road, args.reaction_delay, checkpoint=out / "reaction_delay.jsonl", **opts)
         for title, rows, what in (("non-vanishing error d_nv", mag, "ultimate bound"),
                                   ("vanishing error d_v", van, "hold limit (s)"),
                                   ("reaction delay Sigma (s)", dly, "hold limit (s)")):

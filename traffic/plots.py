@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .simulate import Simulation  # noqa: E402
+from .simulate import Simulation
 
 __all__ = ["time_space", "time_velocity", "sweep", "design_figure", "sensitivity_figure", "human_error_figure"]
 

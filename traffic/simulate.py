@@ -240,8 +240,8 @@ class SimulationHoldLimit:
 def simulation_hold_limit(
     road: RingRoad,
     K: ArrayLike,
-    *,
     resolution: float = 0.01,
+    *,
     upper: float = SEARCH_UPPER,
     bracket: tuple[float, float] | str | None = None,
     **sim_options,

@@ -172,7 +172,7 @@ def table_iii(
     def compute(item):
         delta_in, objective = item
         res = sd.lk_state_feedback(plant, delta_in, epsilon, objective=objective)
-        if not np.all(np.isfinite(res.K)):
+        if not res.designed:
             return DesignRow(float(delta_in), objective, False, 0.0, 0.0, ())
         K = road.full_gain(res.K)
         exact = _exact(road.sampled_data(K))

@@ -12,8 +12,9 @@ from numpy.typing import ArrayLike, NDArray
 from ..validation import as_matrix
 from ..validation import as_positive
 from ..errors import InvalidValueError, TimeDomainError, UnstableLoopError
-from ..results import Certificate, SolverStats, Status
+from ..results import Certificate, Form, SolverStats, Status
 from ..system import SampledDataSystem
+from .krasovskii import lk_certificate
 from .solve import choose_solver, neg_def, pos_def, solve
 
 __all__ = ["h2_state_feedback", "lk_state_feedback", "LKSynthesis"]
@@ -109,11 +110,12 @@ class LKSynthesis:
 
     Attributes
     ----------
-    K : ndarray, shape (ninputs, nstates)
-        Gain of ``u = -K x(t_k)``.
+    K : ndarray, shape (ninputs, nstates), or None
+        Gain of ``u = -K x(t_k)``; None when the design failed (``status``
+        says why).
     certificate : Certificate
         Prop. 2 certificate of the closed loop at ``delta`` (re-solved, not
-        taken from the design LMIs).
+        taken from the design LMIs); for a failed design, the design's status.
     delta, epsilon : float
     objective : str
     design_margin : float
@@ -123,7 +125,7 @@ class LKSynthesis:
         Statistics of the design solve.
     """
 
-    K: NDArray[np.float64]
+    K: NDArray[np.float64] | None
     certificate: Certificate
     delta: float
     epsilon: float
@@ -134,6 +136,16 @@ class LKSynthesis:
     @property
     def certified(self) -> bool:
         return self.certificate.certified
+
+    @property
+    def status(self) -> Status:
+        """The certificate's status: why there is no (certified) gain, if there is none."""
+        return self.certificate.status
+
+    @property
+    def designed(self) -> bool:
+        """True when the design LMIs gave a gain (certified or not)."""
+        return self.K is not None
 
 
 def lk_state_feedback(
@@ -178,10 +190,15 @@ def lk_state_feedback(
     Returns
     -------
     LKSynthesis
-        When the design fails, ``K`` is all NaN and the certificate says why.
-    """
-    from .krasovskii import lk_certificate  # noqa: PLC0415 - avoids an import cycle
+        When the design fails, ``K`` is None and ``status`` says why.
 
+    Raises
+    ------
+    TimeDomainError
+        If `plant` is not a continuous-time ``control.StateSpace``.
+    InvalidValueError
+        For an unknown `objective` or a non-positive `delta` or `epsilon`.
+    """
     if not isinstance(plant, control.StateSpace) or not control.isctime(plant):
         raise TimeDomainError("plant must be a continuous-time control.StateSpace")
     if objective not in _OBJECTIVES:
@@ -218,9 +235,8 @@ def lk_state_feedback(
     if failure is None and t is not None and not t.value > 0:
         failure = Status.NOT_FEASIBLE
     if failure is not None or Q.value is None:
-        nan = np.full((m, n), np.nan)
-        return LKSynthesis(nan, Certificate(failure or Status.SOLVER_FAILED, delta, stats=stats), delta, epsilon,
-                           objective, float("nan"), stats)
+        return LKSynthesis(None, Certificate(failure or Status.SOLVER_FAILED, delta, stats=stats, form=Form.PROP2),
+                           delta, epsilon, objective, float("nan"), stats)
     K = -np.linalg.solve(Q.value.T, L.value.T).T
     sys = SampledDataSystem(plant, K)
     cert = lk_certificate(sys, delta, solver=solver)
