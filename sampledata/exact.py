@@ -56,7 +56,17 @@ def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float =
 
 
 def continuous_abscissa(sys: SampledDataSystem) -> float:
-    """Largest real part of the eigenvalues of ``A + A1`` (< 0: Hurwitz)."""
+    """Largest real part of the eigenvalues of ``A + A1``, the loop under continuous feedback.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+
+    Returns
+    -------
+    float
+        Negative exactly when ``A + A1`` is Hurwitz.
+    """
     return float(np.max(np.linalg.eigvals(sys.closed_loop_matrix).real))
 
 

@@ -29,6 +29,13 @@ def lyapunov_matrix(sys: SampledDataSystem, Q: ArrayLike | None = None, *, form:
     makes ``V = x^T P x`` decrease along ``x' = Acl x``. The two coincide when
     ``Acl`` is normal.
 
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    Q : array_like, shape (nstates, nstates), optional
+        Symmetric positive definite right-hand side; the identity by default.
+    form : {"paper", "transposed"}, optional
+
     Returns
     -------
     P, Q : ndarray, shape (nstates, nstates)
@@ -147,6 +154,11 @@ def lyapunov_ultimate_bound(
         The proof's decrease factor, > 1.
     Q, c_prime, form
         As in :func:`lyapunov_hold_bound`.
+
+    Returns
+    -------
+    UltimateBound
+        The bound, with Prop. 1's hold bound it holds under.
     """
     d_nv = as_positive(d_nv, "d_nv", allow_zero=True)
     d = as_positive(d, "d")

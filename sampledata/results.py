@@ -309,15 +309,22 @@ class PeriodicHoldLimit(float):
     a crossing of ``rho = 1``, 0 for a reason, or only a lower bound because the
     scan stopped at ``h_max`` (``bounded`` is then True). Immutable.
 
-    Attributes
+    Parameters
     ----------
     delta : float
-        The value as a plain float.
+        The value (seconds).
     reason : LimitReason
     detail : str
         The reason in words, with the numbers of this case.
     h_max, step : float
         The scan's range and step.
+
+    Attributes
+    ----------
+    delta : float
+        The value as a plain float.
+    reason, detail, h_max, step
+        As given.
     """
 
     __slots__ = ("reason", "detail", "h_max", "step")

@@ -75,28 +75,88 @@ class Normalisation:
     c: float
 
     def time(self, t: float) -> float:
-        """A duration in the normalised time unit (exact)."""
+        """A duration in the normalised time unit (exact).
+
+        Parameters
+        ----------
+        t : float
+            Seconds.
+
+        Returns
+        -------
+        float
+            ``c t``.
+        """
         return t * self.c
 
     def matrix(self, M: NDArray[np.float64], rate_power: int) -> NDArray[np.float64]:
-        """A normalised certificate matrix in the user's coordinates (exact)."""
+        """A normalised certificate matrix in the user's coordinates (exact).
+
+        Parameters
+        ----------
+        M : ndarray, shape (nstates, nstates)
+            In normalised coordinates.
+        rate_power : int
+            Its power of the time scale (:data:`RATE_POWERS`).
+
+        Returns
+        -------
+        ndarray
+            ``c**rate_power D^-1 M D^-1``.
+        """
         return (self.c ** rate_power) * (M / self.d[:, None] / self.d[None, :])
 
     def normalised(self, M: NDArray[np.float64], rate_power: int) -> NDArray[np.float64]:
-        """A user-coordinate certificate matrix in the normalised coordinates (exact);
-        the inverse of :meth:`matrix`."""
+        """A user-coordinate certificate matrix in the normalised coordinates (exact).
+
+        Parameters
+        ----------
+        M : ndarray, shape (nstates, nstates)
+            In the user's coordinates.
+        rate_power : int
+            Its power of the time scale (:data:`RATE_POWERS`).
+
+        Returns
+        -------
+        ndarray
+            The inverse of :meth:`matrix`.
+        """
         return (self.c ** -rate_power) * (M * self.d[:, None] * self.d[None, :])
 
     def normalised_matrices(self, cert: Certificate) -> dict[str, NDArray[np.float64]]:
-        """`cert`'s matrices in the coordinates its margin was verified in."""
+        """A certificate's matrices in the coordinates its margin was verified in.
+
+        Parameters
+        ----------
+        cert : Certificate
+            A certificate of this normalisation's loop, in the user's coordinates.
+
+        Returns
+        -------
+        dict of str to ndarray
+        """
         powers = RATE_POWERS[cert.form]
         return {k: self.normalised(M, powers[k]) for k, M in cert.matrices.items()}
 
     def restore(self, cert: Certificate, delta: float, reaction_delay: float = 0.0) -> Certificate:
-        """`cert` of the normalised loop as a certificate of the user's loop at `delta`.
+        """A certificate of the normalised loop as one of the user's loop.
 
         The margin stays the one verified in normalised coordinates, where it
         means the same for every time unit and state scaling.
+
+        Parameters
+        ----------
+        cert : Certificate
+            Of the normalised loop.
+        delta : float
+            Its hold bound in seconds.
+        reaction_delay : float, optional
+            Its reaction delay in seconds.
+
+        Returns
+        -------
+        Certificate
+            The same certificate with the matrices in the user's coordinates.
         """
         powers = RATE_POWERS.get(cert.form, {})
         mats = {k: self.matrix(M, powers[k]) for k, M in cert.matrices.items() if k in powers}
@@ -105,7 +165,17 @@ class Normalisation:
 
 
 def time_unit(sys: SampledDataSystem) -> float:
-    """The loop's own time unit in seconds, ``1 / c`` (see :func:`normalise`)."""
+    """The loop's own time unit.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+
+    Returns
+    -------
+    float
+        ``1 / c`` seconds (see :func:`normalise`).
+    """
     return 1.0 / normalise(sys).c
 
 
@@ -113,11 +183,20 @@ def time_unit(sys: SampledDataSystem) -> float:
 def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float = 0.25) -> Normalisation:
     """Balanced, time-normalised copy of `sys`, cached per system object.
 
-    ``balance=False`` keeps the states (Prop. 4 measures its gain in the
-    user's states). ``c`` is the largest power of two at most `per_unit`
-    times the larger balanced norm; Prop. 4 uses ``per_unit=1``: its ``+ I``
-    fixes an absolute scale, and at ``c = 1/4`` Clarabel stops inaccurate on
-    the classic example at 1.61 s where it solves at ``c = 1``.
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    balance : bool, optional
+        False keeps the states (Prop. 4 measures its gain in the user's states).
+    per_unit : float, optional
+        ``c`` is the largest power of two at most `per_unit` times the larger
+        balanced norm of ``A`` and ``A1``. Prop. 4 uses 1: its ``+ I`` fixes an
+        absolute scale, and at ``c = 1/4`` Clarabel stops inaccurate on the
+        classic example at 1.61 s where it solves at ``c = 1``.
+
+    Returns
+    -------
+    Normalisation
     """
     n = sys.nstates
     if balance:

@@ -27,25 +27,64 @@ __all__ = ["GridSearch", "grid_bracket", "grid_point", "default_resolution", "no
 
 
 def grid_point(j: int, resolution: float) -> float:
-    """``j * resolution`` to 12 significant digits (0.01 * 161 is 1.61, not 1.6100000000000001)."""
+    """A grid point, to 12 significant digits (0.01 * 161 is 1.61, not 1.6100000000000001).
+
+    Parameters
+    ----------
+    j : int
+        Grid index.
+    resolution : float
+        Grid spacing.
+
+    Returns
+    -------
+    float
+        ``j * resolution``.
+    """
     return float(f"{j * resolution:.12g}")
 
 
 def default_resolution(upper: float, sys: SampledDataSystem) -> float:
-    """A hundredth of the decade of `upper` (0.01 s for limits of 1-10 s); of the
-    loop's time unit when there is no bracket. Scales with the unit of time."""
+    """The default grid spacing of a search; it scales with the unit of time.
+
+    Parameters
+    ----------
+    upper : float
+        The search's upper bracket.
+    sys : SampledDataSystem
+        The loop, whose time unit serves when ``upper`` is 0.
+
+    Returns
+    -------
+    float
+        A hundredth of the decade of `upper` (0.01 s for limits of 1-10 s).
+    """
     ref = upper if upper > 0 else time_unit(sys)
     return 10.0 ** math.floor(math.log10(ref)) / 100
 
 
 def grid_bracket(sys: SampledDataSystem, resolution: float | None, upper: float | None, h_max: float | None,
                  reaction_delay: float = 0.0) -> tuple[float, float, int]:
-    """The bracket of a search: ``(upper, resolution, j_max)``.
+    """The bracket of a search.
 
-    ``upper`` is the sound upper bracket (the exact periodic limit unless
-    given; a scan cap is a bound and used as such), ``resolution`` the grid
-    spacing (by default :func:`default_resolution`) and ``j_max`` the top grid
-    index, 0 when nothing is certifiable.
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    resolution : float or None
+        Grid spacing; None for :func:`default_resolution`.
+    upper : float or None
+        Upper bracket; None for the exact periodic limit (a scan cap is a
+        bound and used as such).
+    h_max : float or None
+        Scan range of the exact periodic limit.
+    reaction_delay : float, optional
+        The delay of the exact periodic limit.
+
+    Returns
+    -------
+    upper, resolution : float
+    j_max : int
+        The top grid index, 0 when nothing is certifiable.
     """
     if upper is None:
         upper = float(periodic_hold_limit(sys, h_max=h_max, reaction_delay=reaction_delay))
@@ -62,9 +101,19 @@ def grid_bracket(sys: SampledDataSystem, resolution: float | None, upper: float 
 def nothing_certifiable(sys: SampledDataSystem, form: Form | None, reaction_delay: float = 0.0) -> Certificate:
     """The certificate of a search with an empty bracket, saying why it is empty.
 
-    ``UNSTABLE_LOOP`` when ``A + A1`` is not Hurwitz, ``NO_STABLE_HOLD`` when it
-    is but no periodic hold is stable (as with a long reaction delay): one
-    policy for every search.
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    form : Form or None
+        The form the search was for.
+    reaction_delay : float, optional
+
+    Returns
+    -------
+    Certificate
+        ``UNSTABLE_LOOP`` when ``A + A1`` is not Hurwitz, ``NO_STABLE_HOLD`` when
+        it is but no periodic hold is stable (as with a long reaction delay):
+        one policy for every search.
     """
     status = Status.UNSTABLE_LOOP if continuous_abscissa(sys) >= 0 else Status.NO_STABLE_HOLD
     return Certificate(status, 0.0, form=form, reaction_delay=reaction_delay)
@@ -93,19 +142,51 @@ class GridSearch:
             self.time_limit = as_positive(self.time_limit, "time_limit")
 
     def delta(self, j: int) -> float:
-        """The hold length of grid index `j`."""
+        """The hold length of a grid index.
+
+        Parameters
+        ----------
+        j : int
+
+        Returns
+        -------
+        float
+        """
         return grid_point(j, self.resolution)
 
     def index(self, delta: float) -> int:
-        """The grid index of a grid point `delta`."""
+        """The grid index of a grid point.
+
+        Parameters
+        ----------
+        delta : float
+
+        Returns
+        -------
+        int
+        """
         return int(round(delta / self.resolution))
 
     def top(self, delta: float) -> int:
-        """The largest grid index at or below `delta`."""
+        """The largest grid index at or below a hold length.
+
+        Parameters
+        ----------
+        delta : float
+
+        Returns
+        -------
+        int
+        """
         return int(math.floor(delta / self.resolution * (1 + 1e-12)))
 
     def expired(self) -> bool:
-        """True, recorded once as a ``BUDGET`` probe, when the time budget is spent."""
+        """Whether the time budget is spent (recorded once as a ``BUDGET`` probe).
+
+        Returns
+        -------
+        bool
+        """
         if self.time_limit is None or time.perf_counter() - self.start < self.time_limit:
             return False
         if not self.probes or self.probes[-1].kind is not ProbeKind.BUDGET:
@@ -113,19 +194,41 @@ class GridSearch:
         return True
 
     def record(self, cert: Certificate, kind: ProbeKind = ProbeKind.SOLVE) -> Certificate:
-        """Append `cert` as a probe and return it."""
+        """Append a certificate attempt as a probe.
+
+        Parameters
+        ----------
+        cert : Certificate
+        kind : ProbeKind, optional
+
+        Returns
+        -------
+        Certificate
+            `cert` itself.
+        """
         self.probes.append(Probe(cert.delta, kind, cert.status, cert.margin, cert.stats))
         return cert
 
     def bisect(self, certify: Callable[[int], Certificate], lo: int, hi: int,
                extend: Callable[[int, Certificate, int], tuple[int, Certificate]] | None = None
                ) -> Certificate | None:
-        """Largest index in ``(lo, hi)`` that `certify` certifies (None if none, or out of budget).
+        """The largest grid index in ``(lo, hi)`` that `certify` certifies.
 
-        `certify(j)` returns the certificate at grid index ``j`` (recorded here
-        as a ``SOLVE`` probe). `extend(j, cert, j_hi)` may move a certified point
-        up to ``j_hi`` from the certificate's own matrices and returns the new
-        ``(j, cert)``.
+        Parameters
+        ----------
+        certify : callable
+            ``certify(j)`` returns the certificate at grid index ``j``
+            (recorded here as a ``SOLVE`` probe).
+        lo, hi : int
+            Open bracket: ``lo`` known certified (or 0), ``hi`` known not.
+        extend : callable, optional
+            ``extend(j, cert, j_hi)`` may move a certified point up to ``j_hi``
+            from the certificate's own matrices; it returns the new ``(j, cert)``.
+
+        Returns
+        -------
+        Certificate or None
+            The best certificate found; None if none was (or the budget ran out first).
         """
         best = None
         while hi - lo > 1 and not self.expired():
@@ -140,7 +243,21 @@ class GridSearch:
         return best
 
     def result(self, best: Certificate, upper: float, supremum: float = math.nan) -> CertifiedHoldLimit:
-        """The search's result with `best` (not certified: ``delta`` 0)."""
+        """The search's result.
+
+        Parameters
+        ----------
+        best : Certificate
+            The best certificate found (not certified: ``delta`` 0).
+        upper : float
+            The bracket used.
+        supremum : float, optional
+            A solver's supremum, if one was solved.
+
+        Returns
+        -------
+        CertifiedHoldLimit
+        """
         delta = best.delta if best.certified else 0.0
         return CertifiedHoldLimit(delta, best, tuple(self.probes), self.resolution, upper, supremum,
                                   time.perf_counter() - self.start)

@@ -108,7 +108,23 @@ class SampledDataSystem:
         return None if self.B is None else self.B.shape[1]
 
     def require_input_data(self, purpose: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Return ``(B, K)`` or raise MissingDataError saying `purpose` needs them."""
+        """The plant's input matrix and the gain, which some analyses need separately.
+
+        Parameters
+        ----------
+        purpose : str
+            What needs them, for the error message.
+
+        Returns
+        -------
+        B : ndarray, shape (nstates, ninputs)
+        K : ndarray, shape (ninputs, nstates)
+
+        Raises
+        ------
+        MissingDataError
+            If the system was built with :meth:`from_matrices`.
+        """
         if self.B is None or self.K is None:
             raise MissingDataError(
                 f"{purpose} needs B and K separately, but this system was built with "
@@ -126,6 +142,10 @@ class SampledDataSystem:
 
         ``r`` is an additive input at the plant input (no input when built
         from matrices).
+
+        Returns
+        -------
+        control.StateSpace
         """
         n = self.nstates
         B = np.zeros((n, 0)) if self.B is None else self.B
@@ -133,7 +153,18 @@ class SampledDataSystem:
                           states=list(self.state_labels))
 
     def lifted_matrix(self, h: float) -> NDArray[np.float64]:
-        """``Phi(h) = e^{A h} + (int_0^h e^{A s} ds) A1``, the map x_k -> x_{k+1}."""
+        """The lifted map of a hold, ``x_k -> x_{k+1}``.
+
+        Parameters
+        ----------
+        h : float
+            Hold length, > 0.
+
+        Returns
+        -------
+        ndarray, shape (nstates, nstates)
+            ``Phi(h) = e^{A h} + (int_0^h e^{A s} ds) A1``.
+        """
         h = as_positive(h, "h")
         return self.phi_from_exp(scipy.linalg.expm(self.augmented() * h))
 
@@ -148,9 +179,23 @@ class SampledDataSystem:
 
         (``e^{A(h-r)} Gamma(r) = Gamma(h) - Gamma(h - r)``). Needs ``B`` and ``K``.
 
+        Parameters
+        ----------
+        h : float
+            Hold length, > 0.
+        reaction_delay : float
+            Constant delay ``sigma >= 0``, at most ``MAX_PENDING * h``.
+
         Returns
         -------
         ndarray, shape (nstates + (d + 1) ninputs, same)
+
+        Raises
+        ------
+        InvalidValueError
+            If ``reaction_delay / h`` exceeds :data:`MAX_PENDING`.
+        MissingDataError
+            For a system built from matrices.
         """
         B, K = self.require_input_data("a reaction delay")
         h = as_positive(h, "h")
@@ -181,7 +226,18 @@ class SampledDataSystem:
         return Phi
 
     def lifted(self, h: float) -> control.StateSpace:
-        """The lifted system ``x_{k+1} = Phi(h) x_k + Gamma(h) B r_k`` with ``dt = h``."""
+        """The lifted system ``x_{k+1} = Phi(h) x_k + Gamma(h) B r_k``.
+
+        Parameters
+        ----------
+        h : float
+            Hold length, > 0.
+
+        Returns
+        -------
+        control.StateSpace
+            Discrete time with ``dt = h``; the state as output.
+        """
         h = as_positive(h, "h")
         n = self.nstates
         E = scipy.linalg.expm(self.augmented() * h)
@@ -191,8 +247,14 @@ class SampledDataSystem:
                           states=list(self.state_labels))
 
     def augmented(self) -> NDArray[np.float64]:
-        """``[[A, I], [0, 0]]``: its exponential at ``h`` holds ``e^{Ah}`` and
-        ``int_0^h e^{As} ds`` and obeys the semigroup law in ``h``."""
+        """The augmented matrix whose exponential holds the lifted map.
+
+        Returns
+        -------
+        ndarray, shape (2 nstates, 2 nstates)
+            ``[[A, I], [0, 0]]``: its exponential at ``h`` holds ``e^{Ah}`` and
+            ``int_0^h e^{As} ds`` and obeys the semigroup law in ``h``.
+        """
         n = self.nstates
         M = np.zeros((2 * n, 2 * n))
         M[:n, :n] = self.A
@@ -200,7 +262,18 @@ class SampledDataSystem:
         return M
 
     def phi_from_exp(self, E: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Lifted map from ``E = expm(augmented() * h)``."""
+        """The lifted map from the augmented exponential.
+
+        Parameters
+        ----------
+        E : ndarray, shape (2 nstates, 2 nstates)
+            ``expm(augmented() * h)``.
+
+        Returns
+        -------
+        ndarray, shape (nstates, nstates)
+            ``Phi(h)``.
+        """
         n = self.nstates
         return E[:n, :n] + E[:n, n:] @ self.A1
 

@@ -25,10 +25,35 @@ def as_matrix(
     square: bool = False,
     context: str = "",
 ) -> NDArray[np.float64]:
-    """Return `x` as a finite, read-only 2-D float array, or raise naming `name`.
+    """Validate a matrix argument, naming it in every error.
 
     A scalar becomes a 1 x 1 matrix and a 1-D array a single row, as in
     python-control's ``_ssmatrix``.
+
+    Parameters
+    ----------
+    x : array_like
+        The user's input.
+    name : str
+        The argument's name, for the messages.
+    rows, cols : int, optional
+        Required shape.
+    square : bool, optional
+        Require a square matrix.
+    context : str, optional
+        Appended to shape errors (what the shape must match).
+
+    Returns
+    -------
+    ndarray
+        A finite, read-only 2-D float array.
+
+    Raises
+    ------
+    DimensionError
+        For a wrong number of dimensions or a wrong shape.
+    InvalidValueError
+        For non-real, NaN or infinite entries.
     """
     arr = as_real_array(x, name)
     if arr.ndim == 0:
@@ -50,10 +75,26 @@ def as_matrix(
 
 
 def as_real_array(x: ArrayLike, name: str) -> NDArray[np.float64]:
-    """Return `x` as a float array (a copy), or raise naming `name`.
+    """Validate a real array argument, naming it in every error.
 
     Only integer and real floating dtypes are accepted: complex input would
     lose its imaginary part and booleans or objects are not numbers here.
+
+    Parameters
+    ----------
+    x : array_like
+    name : str
+        The argument's name, for the messages.
+
+    Returns
+    -------
+    ndarray
+        A float copy of `x`.
+
+    Raises
+    ------
+    InvalidValueError
+        For None or non-real input.
     """
     if x is None:
         raise InvalidValueError(f"{name} is required; got None")
@@ -69,7 +110,27 @@ def as_real_array(x: ArrayLike, name: str) -> NDArray[np.float64]:
 
 
 def as_positive(x: float, name: str, *, allow_inf: bool = False, allow_zero: bool = False) -> float:
-    """Return `x` as a float > 0 (or >= 0), or raise naming `name`."""
+    """Validate a positive number, naming it in every error.
+
+    Parameters
+    ----------
+    x : float
+    name : str
+        The argument's name, for the messages.
+    allow_inf : bool, optional
+        Accept ``inf``.
+    allow_zero : bool, optional
+        Accept 0.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    InvalidValueError
+        For a non-real, NaN, infinite (unless allowed) or too small value.
+    """
     raw = np.asarray(x) if not isinstance(x, (list, tuple, dict, set)) else None
     if raw is None or raw.ndim != 0 or raw.dtype.kind not in "iuf":
         raise InvalidValueError(f"{name} must be a real number; got {x!r}")
@@ -83,5 +144,15 @@ def as_positive(x: float, name: str, *, allow_inf: bool = False, allow_zero: boo
 
 
 def sym(m: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Symmetric part of a square matrix."""
+    """The symmetric part of a square matrix.
+
+    Parameters
+    ----------
+    m : ndarray, shape (n, n)
+
+    Returns
+    -------
+    ndarray
+        ``(m + m^T) / 2``.
+    """
     return (m + m.T) / 2

@@ -253,7 +253,18 @@ def _is_default(args) -> bool:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``traffic`` console script; returns the exit status."""
+    """Entry point of the ``traffic`` console script.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (``sys.argv[1:]`` by default).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 for bad input (the message on stderr).
+    """
     args = _parser().parse_args(argv)
     try:
         with warnings.catch_warnings():

@@ -65,6 +65,10 @@ def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: s
         LMI solver ("auto" by default).
     h_max : float
         Scan range of the exact periodic limit.
+
+    Returns
+    -------
+    HoldLimits
     """
     sys = road.sampled_data(K)
     with warnings.catch_warnings():

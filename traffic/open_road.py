@@ -68,9 +68,18 @@ class OpenRoad(Road):
         return A, B, W
 
     def plant(self, reduced: bool = False, disturbance: bool = False) -> control.StateSpace:
-        """Linearised plant; with ``disturbance=True`` the inputs are ``[u, v~0]``.
+        """Linearised plant.
 
-        `reduced` is accepted for a uniform interface and changes nothing.
+        Parameters
+        ----------
+        reduced : bool, optional
+            Accepted for a uniform interface; changes nothing (no invariant).
+        disturbance : bool, optional
+            Add the head vehicle's velocity error as a second input: ``[u, v~0]``.
+
+        Returns
+        -------
+        control.StateSpace
         """
         A, B, W = self._matrices()
         names = labels(self.n)

@@ -40,21 +40,63 @@ class OVM:
         return np.pi * (np.asarray(s, dtype=float) - self.s_st) / (self.s_go - self.s_st)
 
     def V(self, s: ArrayLike) -> NDArray[np.float64]:
-        """Optimal velocity, clipped to ``[0, v_max]``."""
+        """Optimal velocity, clipped to ``[0, v_max]``.
+
+        Parameters
+        ----------
+        s : array_like
+            Spacing (m).
+
+        Returns
+        -------
+        ndarray
+        """
         s = np.asarray(s, dtype=float)
         mid = self.v_max / 2 * (1 - np.cos(self._phase(s)))
         return np.where(s <= self.s_st, 0.0, np.where(s >= self.s_go, self.v_max, mid))
 
     def dV(self, s: ArrayLike) -> NDArray[np.float64]:
-        """``V'(s)``: zero outside ``(s_st, s_go)``."""
+        """The slope ``V'(s)``: zero outside ``(s_st, s_go)``.
+
+        Parameters
+        ----------
+        s : array_like
+            Spacing (m).
+
+        Returns
+        -------
+        ndarray
+        """
         s = np.asarray(s, dtype=float)
         mid = self.v_max / 2 * np.pi / (self.s_go - self.s_st) * np.sin(self._phase(s))
         return np.where((s <= self.s_st) | (s >= self.s_go), 0.0, mid)
 
     def coefficients(self, s: float) -> tuple[float, float, float]:
-        """Linear coefficients ``(a1, a2, a3) = (alpha V'(s), alpha + beta, beta)``."""
+        """Linearised car-following coefficients.
+
+        Parameters
+        ----------
+        s : float
+            Equilibrium spacing (m).
+
+        Returns
+        -------
+        a1, a2, a3 : float
+            ``(alpha V'(s), alpha + beta, beta)``.
+        """
         return float(self.alpha * self.dV(s)), self.alpha + self.beta, self.beta
 
     def string_stability(self, s: float) -> float:
-        """``alpha + 2 beta - 2 V'(s)`` (Eq. string_ovm); >= 0 means string stable."""
+        """The OVM string-stability criterion (Eq. string_ovm).
+
+        Parameters
+        ----------
+        s : float
+            Equilibrium spacing (m).
+
+        Returns
+        -------
+        float
+            ``alpha + 2 beta - 2 V'(s)``; >= 0 means string stable.
+        """
         return float(self.alpha + 2 * self.beta - 2 * self.dV(s))

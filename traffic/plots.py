@@ -13,6 +13,18 @@ __all__ = ["time_space", "time_velocity", "sweep", "design_figure", "sensitivity
 def time_space(sim: Simulation, length: float, *, trajectory: int = 0, title: str | None = None, ax=None):
     """Time-space diagram coloured by velocity (the paper's Figs. 2a, 3a, 3c).
 
+    Parameters
+    ----------
+    sim : Simulation
+        With recorded trajectories.
+    length : float
+        Ring circumference (m): positions are drawn modulo it.
+    trajectory : int, optional
+        Which simulated trajectory.
+    title : str, optional
+    ax : matplotlib Axes, optional
+        Draw there instead of a new figure.
+
     Returns
     -------
     (fig, ax)
@@ -30,6 +42,18 @@ def time_space(sim: Simulation, length: float, *, trajectory: int = 0, title: st
 
 def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: bool = True, title: str | None = None, ax=None):
     """Velocity of every vehicle over time, the guided one in red (Figs. 2b, 3b, 3d).
+
+    Parameters
+    ----------
+    sim : Simulation
+        With recorded trajectories.
+    trajectory : int, optional
+        Which simulated trajectory.
+    guided : bool, optional
+        Draw vehicle 1 in red as the guided one.
+    title : str, optional
+    ax : matplotlib Axes, optional
+        Draw there instead of a new figure.
 
     Returns
     -------
@@ -52,6 +76,19 @@ def _axes(ax):
 
 def sweep(rows, x: str, ys: tuple[str, ...], *, labels: tuple[str, ...] | None = None, ax=None, logx: bool = False):
     """Fields `ys` of study rows against field `x` (Figs. 4 and 8, Table III).
+
+    Parameters
+    ----------
+    rows : sequence of dataclass rows
+    x : str
+        Field on the horizontal axis.
+    ys : tuple of str
+        Fields drawn (infinite values left out).
+    labels : tuple of str, optional
+        Legend entries (the field names by default).
+    ax : matplotlib Axes, optional
+    logx : bool, optional
+        Logarithmic horizontal axis.
 
     Returns
     -------
@@ -110,6 +147,10 @@ def sensitivity_figure(rows):
     Simulation, exact periodic and LK limits are in seconds; the Lyapunov bound
     and the OVM criterion, on other scales, are drawn min-max rescaled onto each
     panel as in the paper (their scales are Table II: ``studies.table_ii``).
+
+    Parameters
+    ----------
+    rows : sequence of SensitivityRow
 
     Returns
     -------

@@ -22,15 +22,6 @@ class RingRoad(Road):
     The state is ``x = [s~1, v~1, ..., s~n, v~n]`` (spacing and velocity
     errors); vehicle ``i`` follows ``i - 1`` and vehicle 1 follows vehicle n.
 
-    Reduced coordinates
-    -------------------
-    The spacings sum to the circumference, so ``s~1 + ... + s~n`` is invariant:
-    the full closed loop always has an eigenvalue 0 and neither the H2 SDP,
-    the LK LMIs nor LQR is feasible in full coordinates. ``plant(reduced=True)``
-    eliminates ``s~1 = -(s~2 + ... + s~n)`` (the paper's ``A^dagger``), giving
-    2n - 1 states ``z = [v~1, s~2, v~2, ..., s~n, v~n]`` with ``x = T z`` on the
-    invariant subspace and ``z = S x``.
-
     Parameters
     ----------
     n : int
@@ -41,6 +32,15 @@ class RingRoad(Road):
     guidance : {"acceleration", "velocity"}
         What the held instruction sets: the guided vehicle's acceleration, or
         its desired velocity (the paper's C1, C2, B1 for velocity guidance).
+
+    Notes
+    -----
+    Reduced coordinates: the spacings sum to the circumference, so
+    ``s~1 + ... + s~n`` is invariant: the full closed loop always has an eigenvalue 0 and neither the H2 SDP,
+    the LK LMIs nor LQR is feasible in full coordinates. ``plant(reduced=True)``
+    eliminates ``s~1 = -(s~2 + ... + s~n)`` (the paper's ``A^dagger``), giving
+    2n - 1 states ``z = [v~1, s~2, v~2, ..., s~n, v~n]`` with ``x = T z`` on the
+    invariant subspace and ``z = S x``.
     """
 
     def __init__(self, n: int = 20, length: float = 400.0, ovm: OVM = OVM(), guidance: str = "acceleration"):
@@ -76,7 +76,17 @@ class RingRoad(Road):
         return np.eye(2 * self.n)[1:]
 
     def plant(self, reduced: bool = False) -> control.StateSpace:
-        """Linearised plant ``x' = A x + B u`` with labelled states (state output)."""
+        """Linearised plant ``x' = A x + B u`` with labelled states (state output).
+
+        Parameters
+        ----------
+        reduced : bool, optional
+            Without ``s~1`` (the invariant ``sum s~i = 0`` removed).
+
+        Returns
+        -------
+        control.StateSpace
+        """
         A, B = self._full()
         names = labels(self.n)
         if reduced:
@@ -85,18 +95,54 @@ class RingRoad(Road):
         return control.ss(A, B, np.eye(N), np.zeros((N, 1)), states=names, inputs=["u"], outputs=names)
 
     def reduced_gain(self, K: ArrayLike) -> NDArray[np.float64]:
-        """``K T``: the same feedback in reduced coordinates (1 x 2n-1)."""
+        """The same feedback in reduced coordinates.
+
+        Parameters
+        ----------
+        K : array_like, shape (1, 2n)
+
+        Returns
+        -------
+        ndarray, shape (1, 2n - 1)
+            ``K T``.
+        """
         return self.check_gain(K) @ self.T
 
     def full_gain(self, K_reduced: ArrayLike) -> NDArray[np.float64]:
-        """``K_r S``: a reduced gain in full coordinates (zero weight on s~1)."""
+        """A reduced gain in full coordinates (zero weight on s~1).
+
+        Parameters
+        ----------
+        K_reduced : array_like, shape (1, 2n - 1)
+
+        Returns
+        -------
+        ndarray, shape (1, 2n)
+            ``K_r S``.
+        """
         Kr = as_matrix(K_reduced, "K_reduced", rows=1, cols=2 * self.n - 1, context=f"(1, 2n-1) for n={self.n}")
         return Kr @ self.S
 
     def analysis_plant(self) -> control.StateSpace:
+        """The reduced plant: the analyses need a loop without the ring's invariant.
+
+        Returns
+        -------
+        control.StateSpace
+        """
         return self.plant(reduced=True)
 
     def analysis_gain(self, K: ArrayLike) -> NDArray[np.float64]:
+        """A full-coordinate gain in reduced coordinates (:meth:`reduced_gain`).
+
+        Parameters
+        ----------
+        K : array_like, shape (1, 2n)
+
+        Returns
+        -------
+        ndarray, shape (1, 2n - 1)
+        """
         return self.reduced_gain(K)
 
     def _h2(self, Q, R, method):

@@ -25,7 +25,19 @@ H2_CONVENTIONS = ("code", "text")
 
 
 class Road(abc.ABC):
-    """Base of :class:`RingRoad` and :class:`OpenRoad`: n OVM vehicles, one guided."""
+    """Base of :class:`RingRoad` and :class:`OpenRoad`: n OVM vehicles, one guided.
+
+    Parameters
+    ----------
+    n : int
+        Vehicles, >= 2.
+    spacing : float
+        Equilibrium spacing s* (m), inside ``(s_st, s_go)``.
+    ovm : OVM
+        The drivers' model.
+    guidance : {"acceleration", "velocity"}
+        What the held instruction sets.
+    """
 
     def __init__(self, n: int, spacing: float, ovm: OVM, guidance: str) -> None:
         if not isinstance(n, (int, np.integer)) or n < 2:
@@ -58,21 +70,66 @@ class Road(abc.ABC):
 
     @abc.abstractmethod
     def plant(self, reduced: bool = False) -> control.StateSpace:
-        """Linearised plant ``x' = A x + B u`` in full coordinates (or reduced, where defined)."""
+        """Linearised plant ``x' = A x + B u`` in full coordinates (or reduced, where defined).
+
+        Parameters
+        ----------
+        reduced : bool, optional
+            The reduced coordinates (the ring's invariant removed).
+
+        Returns
+        -------
+        control.StateSpace
+        """
 
     def analysis_plant(self) -> control.StateSpace:
-        """The plant in the coordinates the analyses use."""
+        """The plant in the coordinates the analyses use.
+
+        Returns
+        -------
+        control.StateSpace
+        """
         return self.plant()
 
     def analysis_gain(self, K: ArrayLike) -> NDArray[np.float64]:
-        """A full-coordinate gain expressed in the analysis coordinates."""
+        """A full-coordinate gain expressed in the analysis coordinates.
+
+        Parameters
+        ----------
+        K : array_like, shape (1, 2n)
+
+        Returns
+        -------
+        ndarray
+        """
         return self.check_gain(K)
 
     def check_gain(self, K: ArrayLike) -> NDArray[np.float64]:
+        """A validated full-coordinate gain.
+
+        Parameters
+        ----------
+        K : array_like, shape (1, 2n)
+
+        Returns
+        -------
+        ndarray, shape (1, 2n)
+        """
         return as_matrix(K, "K", rows=1, cols=2 * self.n, context=f"(1, 2n) = (1, {2 * self.n}) for n={self.n}")
 
     def sampled_data(self, K: ArrayLike) -> sd.SampledDataSystem:
-        """The held loop ``u = -K x(t_k)`` for a full-coordinate gain ``K`` (1 x 2n)."""
+        """The held loop ``u = -K x(t_k)``.
+
+        Parameters
+        ----------
+        K : array_like, shape (1, 2n)
+            Full-coordinate gain.
+
+        Returns
+        -------
+        sampledata.SampledDataSystem
+            In the analysis coordinates.
+        """
         return sd.SampledDataSystem(self.analysis_plant(), self.analysis_gain(K))
 
     def _weights(self, gamma_s, gamma_v, gamma_u, convention):
@@ -104,6 +161,10 @@ class Road(abc.ABC):
             How the gammas become ``Q`` and ``R``; see :data:`H2_CONVENTIONS`.
         method : {"riccati", "sdp"}
             Passed to :func:`sampledata.h2_state_feedback`.
+
+        Returns
+        -------
+        ndarray, shape (1, 2n)
         """
         k_mult = as_positive(k_mult, "k_mult")
         Q, R = self._weights(gamma_s, gamma_v, gamma_u, convention)

@@ -165,7 +165,28 @@ def table_iii(
     checkpoint=None,
     **sim_options,
 ) -> tuple[DesignRow, ...]:
-    """Cor. 1 designs at each ``Delta_in`` and their simulation hold limits (paper Table III)."""
+    """Cor. 1 designs at each ``Delta_in`` and their simulation hold limits (paper Table III).
+
+    Parameters
+    ----------
+    road : RingRoad, optional
+        Default: Table I's ring.
+    deltas : sequence of float
+        Design hold lengths ``Delta_in`` (s).
+    objectives : sequence of {"feasibility", "max_margin"}
+        Cor. 1 objectives (see :func:`sampledata.lk_state_feedback`).
+    epsilon : float, optional
+        Cor. 1's tuning parameter (the paper: 1).
+    checkpoint : path, optional
+        JSON-lines file of finished rows; a rerun resumes from it.
+    **sim_options
+        Passed to :func:`traffic.simulation_hold_limit`.
+
+    Returns
+    -------
+    tuple of DesignRow
+        One row per ``(delta, objective)``.
+    """
     road = road or RingRoad()
     plant = road.plant(reduced=True)
 
@@ -199,6 +220,12 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
     value : float
     road : RingRoad, optional
         The scenario the others keep (default: Table I).
+
+    Returns
+    -------
+    ring : RingRoad
+    K : ndarray, shape (1, 2n)
+        Its H2 gain (full coordinates).
     """
     _check_parameter(parameter)
     road = road or RingRoad()
@@ -241,6 +268,11 @@ def sensitivity(
     **sim_options
         Passed to :func:`traffic.simulation_hold_limit` (the paper: search
         in ``(0, 10]`` s).
+
+    Returns
+    -------
+    tuple of SensitivityRow
+        One row per value, in order.
     """
     _check_parameter(parameter)
     values = SENSITIVITY_SWEEPS[parameter] if values is None else values
@@ -256,7 +288,17 @@ def sensitivity(
 
 
 def table_ii(rows: Iterable[SensitivityRow]) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
-    """Table II from sensitivity rows: per parameter, (min, max) of the Lyapunov bound and of the OVM criterion."""
+    """Table II from sensitivity rows.
+
+    Parameters
+    ----------
+    rows : iterable of SensitivityRow
+
+    Returns
+    -------
+    dict
+        Per parameter, ``((min, max) of the Lyapunov bound, (min, max) of the OVM criterion)``.
+    """
     out: dict[str, list] = {}
     for r in rows:
         out.setdefault(r.parameter, []).append((r.lyapunov, r.string_stability))
@@ -272,7 +314,26 @@ def _velocity_rows(road: RingRoad) -> np.ndarray:
 
 def magnitude_error_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.05, 0.1, 0.2, 0.3),
                           hold: float = 1.66, *, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
-    """Ultimate bound versus non-vanishing error ``d_nv`` at a fixed hold (Fig. 8 top)."""
+    """Ultimate bound versus non-vanishing error ``d_nv`` at a fixed hold (Fig. 8 top).
+
+    Parameters
+    ----------
+    road : RingRoad, optional
+        Default: Table I's ring, with its H2 gain.
+    levels : sequence of float
+        Error sizes ``d_nv`` (m/s^2).
+    hold : float
+        The hold of every run (s).
+    checkpoint : path, optional
+        JSON-lines file of finished rows; a rerun resumes from it.
+    **sim_options
+        Passed to the simulator (``trajectories``, ``seed``, ``horizon``, ...).
+
+    Returns
+    -------
+    tuple of ErrorRow
+        One row per level, in order.
+    """
     road = road or RingRoad()
     K = road.h2_controller()
     sys = road.sampled_data(K)
@@ -287,7 +348,24 @@ def magnitude_error_study(road: RingRoad | None = None, levels: Sequence[float] 
 
 def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.04, 0.08, 0.12, 0.13, 0.14),
                           *, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
-    """Simulation hold limit versus vanishing error ``d_v`` beside Prop. 3 (Fig. 8 bottom left)."""
+    """Simulation hold limit versus vanishing error ``d_v`` beside Prop. 3 (Fig. 8 bottom left).
+
+    Parameters
+    ----------
+    road : RingRoad, optional
+        Default: Table I's ring, with its H2 gain.
+    levels : sequence of float
+        Error sizes ``d_v`` (relative to ``||x||``).
+    checkpoint : path, optional
+        JSON-lines file of finished rows; a rerun resumes from it.
+    **sim_options
+        Passed to the simulator (``trajectories``, ``seed``, ``horizon``, ...).
+
+    Returns
+    -------
+    tuple of ErrorRow
+        One row per level, in order.
+    """
     road = road or RingRoad()
     K = road.h2_controller()
     sys = road.sampled_data(K)
@@ -302,9 +380,29 @@ def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] 
 
 def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5),
                          *, D_v: float = 1.0, lk: bool = True, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
-    """Simulation hold limit versus reaction delay, beside Prop. 5, the exact delayed limit
-    and (``lk=True``, about a minute per level on the default ring) the LK certificate
-    (Fig. 8 bottom right)."""
+    """Simulation hold limit versus reaction delay, beside Prop. 5 and the exact delayed limit (Fig. 8 bottom right).
+
+    Parameters
+    ----------
+    road : RingRoad, optional
+        Default: Table I's ring, with its H2 gain.
+    levels : sequence of float
+        Reaction delays Sigma (s).
+    D_v : float, optional
+        Prop. 5's smoothness constant.
+    lk : bool, optional
+        Also the LK reaction-delay certificate (about a minute per level on
+        the default ring).
+    checkpoint : path, optional
+        JSON-lines file of finished rows; a rerun resumes from it.
+    **sim_options
+        Passed to the simulator (``trajectories``, ``seed``, ``horizon``, ...).
+
+    Returns
+    -------
+    tuple of ErrorRow
+        One row per level, in order.
+    """
     road = road or RingRoad()
     K = road.h2_controller()
     sys = road.sampled_data(K)

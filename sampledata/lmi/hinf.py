@@ -200,6 +200,19 @@ def hinf_min_gamma(
     then taken at ``slack`` times that minimum (a margin-maximising solve), so
     that its matrices pass the numpy re-check.
 
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    delta : float
+        Largest hold length, > 0.
+    Bd : array_like, shape (nstates, nd), optional
+        Disturbance input matrix (identity by default).
+    solver : {"auto", "CLARABEL", "SCS"}, optional
+    margin : float, optional
+        As in :func:`hinf_certificate`.
+    slack : float, optional
+        Factor > 1 on the solver's minimum at which the level is certified.
+
     Returns
     -------
     HinfCertificate

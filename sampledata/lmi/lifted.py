@@ -67,7 +67,21 @@ def _G(A: NDArray[np.float64], h: float) -> tuple[NDArray[np.float64], NDArray[n
 
 
 def lifted_lmi(A, A1, h: float, P):
-    """``F(h)`` (numpy, or cvxpy in `P`); negative definite on ``[0, Delta]`` certifies Delta."""
+    """The lifted decrease ``F(h) = (Phi(h)^T P Phi(h) - P) / h`` (module notes).
+
+    Parameters
+    ----------
+    A, A1 : array_like, shape (n, n)
+        The loop.
+    h : float
+        Hold length, >= 0 (``F(0)`` is the continuous Lyapunov inequality).
+    P : ndarray or cvxpy expression, shape (n, n)
+
+    Returns
+    -------
+    ndarray or cvxpy expression, shape (n, n)
+        Negative definite for every ``h`` in ``[0, Delta]`` certifies Delta.
+    """
     G, _ = _G(np.asarray(A, dtype=float), h)
     return _F(A + A1, G, P, h)
 
