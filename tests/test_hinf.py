@@ -43,3 +43,12 @@ def test_hold_limit_for_a_level(classic):
 def test_disturbance_matrix_shape_checked(classic):
     with pytest.raises(sd.DimensionError, match="Bd has shape"):
         sd.hinf_min_gamma(classic, 1.0, Bd=np.eye(3))
+
+
+def test_one_policy_for_an_unstable_loop():
+    # Every search says UNSTABLE_LOOP for a loop that is not Hurwitz (H-infinity used to say NOT_FEASIBLE).
+    sys = sd.SampledDataSystem.from_matrices([[0, 1], [-2, 0.1]], [[0, 0], [1, 0]])
+    with pytest.warns(sd.HoldLimitWarning):
+        results = [sd.lk_hold_limit(sys), sd.lifted_hold_limit(sys), sd.hinf_hold_limit(sys, gamma=10.0)]
+    assert [r.certificate.status for r in results] == [sd.Status.UNSTABLE_LOOP] * 3
+    assert all(isinstance(r, sd.CertifiedHoldLimit) and r.delta == 0 for r in results)

@@ -24,9 +24,10 @@ def run_ring(p0, v0, L, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, n
     """Integrate every trajectory; return per-trajectory flags and norms.
 
     mode: 0 uncontrolled (vehicle 1 is an OVM driver), 1 acceleration
-    guidance, 2 velocity guidance. `bias` (T, n) is the non-vanishing
-    magnitude error added to each acceleration, `d_v` scales the vanishing one
-    (times ||x||, with the same Bernoulli signs as `bias` != 0 marks).
+    guidance, 2 velocity guidance. `sigma` (T, n) marks with its non-zero
+    entries the vehicles whose acceleration errs (the paper's Bernoulli(0.5)
+    draws); each of them gets ``d_nv + d_v ||x||`` added (non-vanishing and
+    vanishing magnitude error).
     """
     alpha, beta, s_st, s_go, v_max = ovm[0], ovm[1], ovm[2], ovm[3], ovm[4]
     T, n = p0.shape

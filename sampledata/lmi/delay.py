@@ -95,7 +95,6 @@ def interval_lmis(A, A1, sigma_squared, delta_squared, P, S0, S1, R0, R1, S12, P
     The squares come in as such so that they can be cvxpy Parameters (DPP
     allows no product of parameters).
     """
-    bmat = cp.bmat if isinstance(P, cp.Expression) else np.block
     O = np.zeros(A.shape)
     P11 = P2.T @ A + A.T @ P2 + S0 - R0
     P12 = P - P2.T + A.T @ P3
