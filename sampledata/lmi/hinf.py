@@ -276,21 +276,12 @@ def hinf_hold_limit(
     Parameters
     ----------
     sys : SampledDataSystem
-    resolution : float, optional
-        Grid spacing; by default as in :func:`lk_hold_limit`.
     gamma : float
         Attenuation level, > 0 (keyword).
-    Bd : array_like, shape (nstates, nd), optional
-        Disturbance input matrix (identity by default).
-    solver : {"auto", "CLARABEL", "SCS"}, optional
-    margin : float, optional
+    Bd, solver, margin
         As in :func:`hinf_certificate`.
-    upper : float, optional
-        Upper bracket; by default the exact periodic limit.
-    h_max : float, optional
-        Scan range of the exact periodic limit.
-    time_limit : float, optional
-        Seconds after which no new solve starts (see :func:`lk_hold_limit`).
+    resolution, upper, h_max, time_limit
+        The search's grid, bracket and budget, as in :func:`lk_hold_limit`.
 
     Returns
     -------

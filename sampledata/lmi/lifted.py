@@ -288,26 +288,19 @@ def lifted_hold_limit(
     ----------
     sys : SampledDataSystem
     resolution : float, optional
-        Grid spacing; by default as in :func:`lk_hold_limit`.
+        The grid, as in :func:`lk_hold_limit`.
     lower : float, optional
         A hold length believed certifiable: the search starts there. When it
         is not given, or fails, Prop. 2's limit (:func:`lk_hold_limit`) is
         computed and its ``P`` checked as a lifted certificate, so that the
         answer is never below Prop. 2's: if even that check fails, the Prop.
         2 certificate itself is returned (its ``form`` says so).
-    upper : float, optional
-        Upper bracket; by default the exact periodic limit, which no
-        certificate for aperiodic holds can exceed.
-    h_max : float, optional
-        Scan range of the exact periodic limit.
-    solver : {"auto", "CLARABEL", "SCS"}, optional
-    margin : float, optional
-        Verified margin, as in :func:`lifted_certificate`.
+    solver, margin
+        As in :func:`lifted_certificate`.
     grid_size, rounds, budget : int, optional
         ``grid``, ``rounds`` and ``budget`` of each :func:`lifted_certificate`.
-    time_limit : float, optional
-        Seconds after which no new probe starts; the best certificate so far
-        is returned and a ``ProbeKind.BUDGET`` probe records the stop.
+    upper, h_max, time_limit
+        The search's bracket and budget, as in :func:`lk_hold_limit`.
 
     Returns
     -------
