@@ -1,0 +1,354 @@
+"""Design for a hold: the sampled-data LQ regulator (MATLAB's ``lqrd``) and the exact cost of a held loop.
+
+With ``u(t) = u_k`` held on ``[t_k, t_k + h)`` the continuous cost
+``int x^T Q x + 2 x^T N u + u^T R u dt`` of one hold is a quadratic form in
+``(x_k, u_k)``, and ``x_{k+1} = Phi x_k + Gamma u_k``. Van Loan's block
+exponential gives both exactly (C. F. Van Loan, "Computing integrals involving
+the matrix exponential", IEEE TAC 23(3), 1978)::
+
+    expm([[-M^T, W], [0, M]] h) = [[*, G12], [0, F]],   M = [[A, B], [0, 0]],  W = [[Q, N], [N^T, R]],
+    F = expm(M h) = [[Phi, Gamma], [0, I]],   [[Qd, Nd], [Nd^T, Rd]] = F^T G12 = int_0^h expm(M^T s) W expm(M s) ds.
+
+:func:`lqrd` is the discrete LQ regulator of ``(Phi, Gamma, Qd, Rd, Nd)``: the
+gain that minimises the continuous cost, intersample behaviour included, among
+all inputs held for ``h``. :func:`held_cost` is the exact cost of any gain held
+periodically. :func:`design_for_hold` answers "which gain, certified for every
+hold up to ``hold``, costs least at that hold?".
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import HoldLimitWarning, InvalidValueError, TimeDomainError, UnstableLoopError
+from .exact import periodic_hold_limit
+from .lmi import lifted_certificate, lk_certificate
+from .results import Certificate, Status
+from .system import SampledDataSystem
+from .validation import as_matrix, as_positive, sym
+
+__all__ = ["LQRD", "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold"]
+
+
+def _weights(n: int, m: int, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None):
+    Qm = sym(as_matrix(Q, "Q", rows=n, cols=n, context="(nstates, nstates)"))
+    Rm = sym(as_matrix(R, "R", rows=m, cols=m, context="(ninputs, ninputs)"))
+    Nm = np.zeros((n, m)) if N is None else as_matrix(N, "N", rows=n, cols=m, context="(nstates, ninputs)")
+    W = np.block([[Qm, Nm], [Nm.T, Rm]])
+    if np.linalg.eigvalsh(Rm)[0] <= 0:
+        raise InvalidValueError("R must be symmetric positive definite")
+    if np.linalg.eigvalsh(W)[0] < -1e-12 * max(1.0, np.linalg.norm(W, 2)):
+        raise InvalidValueError("the cost [[Q, N], [N^T, R]] must be positive semidefinite")
+    return W
+
+
+def discretised_weights(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, h: float, N: ArrayLike | None = None
+) -> tuple[NDArray[np.float64], ...]:
+    """The exact discretisation of a plant and its continuous cost under a hold of `h`.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    Q : array_like, shape (n, n)
+        State weight (symmetric).
+    R : array_like, shape (m, m)
+        Input weight (symmetric positive definite).
+    h : float
+        Hold length, > 0.
+    N : array_like, shape (n, m), optional
+        Cross weight of ``2 x^T N u``.
+
+    Returns
+    -------
+    Phi, Gamma, Qd, Rd, Nd : ndarray
+        ``x_{k+1} = Phi x_k + Gamma u_k`` and the cost of one hold,
+        ``x_k^T Qd x_k + 2 x_k^T Nd u_k + u_k^T Rd u_k``.
+    """
+    Am = as_matrix(A, "A", square=True)
+    n = Am.shape[0]
+    Bm = as_matrix(B, "B", rows=n, context=f"to match A {Am.shape}")
+    m = Bm.shape[1]
+    h = as_positive(h, "h")
+    W = _weights(n, m, Q, R, N)
+    k = n + m
+    M = np.zeros((k, k))
+    M[:n, :n], M[:n, n:] = Am, Bm
+    C = scipy.linalg.expm(np.block([[-M.T, W], [np.zeros((k, k)), M]]) * h)
+    F = C[k:, k:]
+    Wd = sym(F.T @ C[:k, k:])
+    return F[:n, :n], F[:n, n:], Wd[:n, :n], Wd[n:, n:], Wd[:n, n:]
+
+
+@dataclass(frozen=True)
+class LQRD:
+    """The sampled-data LQ regulator of a continuous plant and cost (MATLAB's ``lqrd``).
+
+    Attributes
+    ----------
+    K : ndarray, shape (ninputs, nstates)
+        Optimal gain of ``u(t) = -K x(t_k)`` held for `h`.
+    S : ndarray, shape (nstates, nstates)
+        Riccati solution: the optimal cost from ``x_0`` is ``x_0^T S x_0``.
+    E : ndarray, shape (nstates,)
+        Eigenvalues of the held loop's lifted map ``Phi - Gamma K``.
+    h : float
+    Phi, Gamma, Qd, Rd, Nd : ndarray
+        The exact discretisation (see :func:`discretised_weights`).
+    """
+
+    K: NDArray[np.float64]
+    S: NDArray[np.float64]
+    E: NDArray[np.complex128]
+    h: float
+    Phi: NDArray[np.float64]
+    Gamma: NDArray[np.float64]
+    Qd: NDArray[np.float64]
+    Rd: NDArray[np.float64]
+    Nd: NDArray[np.float64]
+
+
+def _plant(plant: control.StateSpace) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    if not isinstance(plant, control.StateSpace) or not control.isctime(plant):
+        raise TimeDomainError("plant must be a continuous-time control.StateSpace")
+    A = as_matrix(plant.A, "plant.A", square=True)
+    return A, as_matrix(plant.B, "plant.B", rows=A.shape[0])
+
+
+def lqrd(plant: control.StateSpace, Q: ArrayLike, R: ArrayLike, h: float, N: ArrayLike | None = None) -> LQRD:
+    """Discrete LQ regulator for a continuous plant and cost under a zero-order hold (MATLAB's ``lqrd``).
+
+    Minimises ``int_0^inf x^T Q x + 2 x^T N u + u^T R u dt`` over inputs held
+    constant for `h`; the cost includes the behaviour between samples.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous-time plant ``x' = A x + B u``.
+    Q : array_like, shape (nstates, nstates)
+        State weight, symmetric positive semidefinite.
+    R : array_like, shape (ninputs, ninputs)
+        Input weight, symmetric positive definite.
+    h : float
+        Hold length (sampling period), > 0.
+    N : array_like, shape (nstates, ninputs), optional
+        Cross weight.
+
+    Returns
+    -------
+    LQRD
+        The gain, the Riccati solution and the discretised weights.
+
+    Raises
+    ------
+    UnstableLoopError
+        If no stabilising held gain exists (the discrete Riccati equation has
+        no stabilising solution).
+
+    See Also
+    --------
+    control.lqr, control.dlqr, held_cost
+    """
+    A, B = _plant(plant)
+    Phi, Gamma, Qd, Rd, Nd = discretised_weights(A, B, Q, R, h, N)
+    try:
+        S = sym(scipy.linalg.solve_discrete_are(Phi, Gamma, Qd, Rd, s=Nd))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise UnstableLoopError(f"no stabilising held LQ gain at h={h:g}: {exc}") from exc
+    K = np.linalg.solve(Rd + Gamma.T @ S @ Gamma, Gamma.T @ S @ Phi + Nd.T)
+    E = np.linalg.eigvals(Phi - Gamma @ K)
+    if np.max(np.abs(E)) >= 1:
+        raise UnstableLoopError(f"the held LQ gain at h={h:g} does not stabilise the held loop")
+    for M in (K, S, Phi, Gamma, Qd, Rd, Nd, E):
+        M.setflags(write=False)
+    return LQRD(K, S, E, float(h), Phi, Gamma, Qd, Rd, Nd)
+
+
+def held_cost(
+    sys: SampledDataSystem,
+    h: float,
+    Q: ArrayLike,
+    R: ArrayLike,
+    X0: ArrayLike | None = None,
+    *,
+    N: ArrayLike | None = None,
+) -> float:
+    """Exact infinite-horizon continuous cost of the loop held periodically for `h`.
+
+    ``J = E int_0^inf x^T Q x + 2 x^T N u + u^T R u dt`` with ``u = -K x(t_k)``,
+    the intersample behaviour included, over initial states of covariance
+    `X0`: ``J = trace(P X0)`` where ``P`` solves the discrete Lyapunov equation
+    of the lifted loop with the discretised weights.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+        Built from a plant and a gain (``B`` and ``K`` are needed).
+    h : float
+        Hold length, > 0.
+    Q, R, N
+        The continuous cost, as in :func:`lqrd`.
+    X0 : array_like, shape (nstates, nstates), optional
+        Covariance of the initial state (identity by default); for a single
+        initial state ``x0`` pass ``x0 x0^T``.
+
+    Returns
+    -------
+    float
+        The cost; ``inf`` where the held loop is unstable (lifted spectral
+        radius >= 1).
+    """
+    B, K = sys.require_input_data("the held cost")
+    n = sys.nstates
+    X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
+    Phi, Gamma, Qd, Rd, Nd = discretised_weights(sys.A, B, Q, R, h, N)
+    Phi_cl = Phi - Gamma @ K
+    if np.max(np.abs(np.linalg.eigvals(Phi_cl))) >= 1:
+        return math.inf
+    Qc = sym(Qd - Nd @ K - K.T @ Nd.T + K.T @ Rd @ K)
+    P = scipy.linalg.solve_discrete_lyapunov(Phi_cl.T, Qc)
+    return float(np.trace(P @ X))
+
+
+@dataclass(frozen=True)
+class HoldDesign:
+    """The lowest-cost certified gain for every hold up to `hold` (:func:`design_for_hold`).
+
+    Attributes
+    ----------
+    K : ndarray or None
+        The gain of ``u = -K x(t_k)``; None when no candidate was certified.
+    hold : float
+        Every hold up to it is certified.
+    cost : float
+        Its held cost (:func:`held_cost`) at the periodic hold `hold`.
+    certificate : Certificate
+        The certificate at `hold` (its ``form`` says which method).
+    exact_periodic : float
+        Its exact periodic hold limit.
+    design_hold, scale : float
+        The candidate: ``scale`` times the :func:`lqrd` gain designed for ``design_hold``.
+    candidates : tuple of tuple
+        Every candidate: ``(design_hold, scale, exact_periodic, cost, status)`` in cost order;
+        status ``EXACT_BELOW_HOLD`` (skipped), a certificate status, or None (never examined:
+        a cheaper one was certified; its exact limit is then nan).
+    """
+
+    K: NDArray[np.float64] | None
+    hold: float
+    cost: float
+    certificate: Certificate
+    exact_periodic: float
+    design_hold: float
+    scale: float
+    candidates: tuple[tuple, ...] = field(default=())
+
+    @property
+    def certified(self) -> bool:
+        return self.certificate.certified
+
+
+def design_for_hold(
+    plant: control.StateSpace,
+    Q: ArrayLike,
+    R: ArrayLike,
+    hold: float,
+    *,
+    design_holds: ArrayLike = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0),
+    scales: ArrayLike = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12, 0.08, 0.05, 0.03, 0.02, 0.01),
+    method: str = "lk",
+    solver: str | None = None,
+    max_certificates: int = 12,
+) -> HoldDesign:
+    """The lowest-cost gain certified for every (aperiodic) hold up to `hold`.
+
+    The search: candidates ``s K_lqrd(d hold)`` for every design-hold factor
+    ``d`` in `design_holds` and scale ``s`` in `scales`. Candidates stable at
+    the periodic hold `hold` are sorted by their held cost there
+    (:func:`held_cost`, identity covariance) and certified in that order,
+    cheapest first, skipping those whose exact periodic limit is below `hold`
+    (no certificate can reach it); the first certified is returned, so no
+    cheaper candidate on the grid is certified. Only gains of this two-parameter family are
+    searched: it is a design heuristic with an exact cost and a verified
+    certificate, not a global optimum.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous-time plant.
+    Q, R : array_like
+        The continuous cost, as in :func:`lqrd`.
+    hold : float
+        Every hold up to this must be certified, > 0.
+    design_holds : sequence of float, optional
+        Factors of `hold` at which :func:`lqrd` designs.
+    scales : sequence of float, optional
+        Gain scales (values <= 1 lengthen the hold the loop tolerates).
+    method : {"lk", "lifted"}, optional
+        The certificate: Prop. 2 (seconds for 39 states) or the lifted maps
+        (tighter, minutes for 39 states).
+    solver : str, optional
+        LMI solver.
+    max_certificates : int, optional
+        Certificate attempts at most (the budget of the search).
+
+    Returns
+    -------
+    HoldDesign
+        ``K`` None (and a certificate saying why) when no candidate within
+        the budget is certified.
+    """
+    hold = as_positive(hold, "hold")
+    if method not in ("lk", "lifted"):
+        raise InvalidValueError(f"method must be 'lk' or 'lifted'; got {method!r}")
+    if not isinstance(max_certificates, (int, np.integer)) or max_certificates < 1:
+        raise InvalidValueError(f"max_certificates must be an integer >= 1; got {max_certificates!r}")
+    factors = [as_positive(d, "design_holds[i]") for d in np.atleast_1d(np.asarray(design_holds, dtype=float))]
+    gains = [as_positive(s, "scales[i]") for s in np.atleast_1d(np.asarray(scales, dtype=float))]
+    found = []
+    for d in factors:
+        try:
+            base = lqrd(plant, Q, R, d * hold).K
+        except UnstableLoopError:
+            continue
+        for s in gains:
+            sys = SampledDataSystem(plant, s * base)
+            cost = held_cost(sys, hold, Q, R)
+            if math.isfinite(cost):
+                found.append((cost, d * hold, s, sys))
+    found.sort(key=lambda c: c[0])
+    tried: list[tuple] = []
+    certify = lk_certificate if method == "lk" else lifted_certificate
+    attempts = 0
+    for i, (cost, d, s, sys) in enumerate(found):
+        if attempts >= max_certificates:
+            break
+        # No certificate for aperiodic holds can exceed the exact periodic limit.
+        exact = _exact_quiet(sys)
+        if exact < hold:
+            tried.append((d, s, exact, cost, "EXACT_BELOW_HOLD"))
+            continue
+        attempts += 1
+        cert = certify(sys, hold, solver=solver)
+        tried.append((d, s, exact, cost, cert.status.name))
+        if cert.certified:
+            rest = tuple((c[1], c[2], math.nan, c[0], None) for c in found[i + 1:])
+            return HoldDesign(np.array(sys.K), hold, cost, cert, exact, d, s, tuple(tried) + rest)
+    none = Certificate(Status.NOT_FEASIBLE, hold)
+    return HoldDesign(None, hold, math.inf, none, math.nan, math.nan, math.nan, tuple(tried))
+
+
+
+def _exact_quiet(sys: SampledDataSystem) -> float:
+    # A candidate's scan cap or zero is expected here, not worth a warning.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HoldLimitWarning)
+        return float(periodic_hold_limit(sys))
