@@ -1,5 +1,6 @@
 """Coarse-grained guidance of traffic: the OVM ring and open road as sampled-data plants."""
 
+from .design import RoadDesign, design_for_hold
 from .limits import HoldLimits, hold_limits
 from .open_road import OpenRoad
 from .ovm import OVM
@@ -16,4 +17,4 @@ from .simulate import (
 
 __all__ = ["OVM", "Road", "RingRoad", "OpenRoad", "H2_CONVENTIONS", "hold_limits", "HoldLimits",
            "simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe",
-           "InitialOverlapWarning"]
+           "InitialOverlapWarning", "design_for_hold", "RoadDesign"]

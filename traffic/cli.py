@@ -12,10 +12,13 @@ import time
 import warnings
 from typing import Sequence
 
+import numpy as np
+
 import sampledata as sd
 from sampledata.errors import InvalidValueError
 
 from . import studies
+from .design import PAPER_DESIGN_LIMITS, design_for_hold, design_study
 from .limits import hold_limits
 from .ovm import OVM
 from .ring import RingRoad
@@ -60,6 +63,11 @@ def _parser() -> argparse.ArgumentParser:
     hl.add_argument("--lifted", action="store_true",
                     help="also the lifted-map certificate (tighter than Prop. 2; minutes for 20 vehicles)")
 
+    dg = sub.add_parser("design", parents=[scenario], help="the cheapest gain certified for every hold up to --hold")
+    dg.add_argument("--hold", type=float, required=True, help="longest hold to certify (s)")
+    dg.add_argument("--lifted", action="store_true", help="certify with the lifted maps (minutes for 20 vehicles)")
+    dg.add_argument("--json", action="store_true", help="print one JSON object")
+
     sm = sub.add_parser("simulate", parents=[scenario, control], help="simulate and draw the diagrams")
     sm.add_argument("--hold", type=float, required=True, help="hold length (s)")
     sm.add_argument("--uncontrolled", action="store_true", help="vehicle 1 drives as an OVM driver")
@@ -80,6 +88,8 @@ def _parser() -> argparse.ArgumentParser:
     se.add_argument("--parameter", nargs="+", choices=list(SENSITIVITY_SWEEPS), default=list(SENSITIVITY_SWEEPS),
                     help="parameters to sweep (default: all ten)")
     se.add_argument("--values", type=float, nargs="+", help="sweep values (one parameter only)")
+    which.add_parser("design", parents=[scenario, study],
+                     help="H2 x k_mult, Cor. 1 and lqrd designs: hold limits and held cost (the front)")
     he = which.add_parser("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
     he.add_argument("--d-nv", type=float, nargs="+", default=list(_default(studies.magnitude_error_study, "levels")))
     he.add_argument("--d-v", type=float, nargs="+", default=list(_default(studies.vanishing_error_study, "levels")))
@@ -157,6 +167,28 @@ def _figures():
     return plt
 
 
+def _design(args) -> int:
+    road = _road(args)
+    _progress(f"designing for every hold up to {args.hold} s (lqrd family, cheapest certified first) ...", args.json)
+    res = design_for_hold(road, args.hold, method="lifted" if args.lifted else "lk", trajectories=args.trajectories,
+                          seed=args.seed)
+    out = res.summary()
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    if not res.certified:
+        print(f"no candidate certified for every hold up to {args.hold} s ({res.design.certificate.message})")
+        return 0
+    print(f"hold {args.hold} s: lqrd designed at {out['lqrd_design_hold']:g} s, scaled by {out['scale']:g}")
+    print(f"  certified      {out['certificate']} (margin {out['margin']:.1e}) for every hold <= {args.hold} s")
+    print(f"  exact periodic {out['exact_periodic']:.3f} s")
+    print(f"  held cost      {out['cost']:.4g} (paper's H2 weights, at the periodic hold {args.hold} s)")
+    verdict = "converges" if out["simulation"] else "does not converge"
+    print(f"  simulation     {verdict} at {args.hold} s, {out['collisions']} trajectories with collisions")
+    print(f"  gain (s~1, v~1, ...): {np.array2string(np.array(out['gain']), precision=3, max_line_width=110)}")
+    return 0
+
+
 def _simulate(args) -> int:
     plt = _figures()
     from .plots import time_space, time_velocity
@@ -216,6 +248,15 @@ def _study(args) -> int:
             print(f"  {p:9s}  ({lyap[0]:.3g}, {lyap[1]:.3g}) [{_pair(ref_l)}] | "
                   f"({ovm[0]:.3g}, {ovm[1]:.3g}) [{_pair(ref_o)}]")
         fig, _ = plots.sensitivity_figure(rows)
+    elif args.study == "design":
+        rows = design_study(road, checkpoint=out / "design.jsonl", **opts)
+        print("family               parameter  exact periodic  certified (P2)  simulation  held cost  |K|")
+        for r in rows:
+            exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
+            print(f"{r.family:20s} {r.parameter:9g}  {exact:>14s}  {r.certified:14.2f}  {_sim(r.simulation):>10s}  "
+                  f"{r.cost:9.4g}  {r.gain_norm:.3g}")
+        print("paper (simulation): " + ", ".join(f"{k} {v} s" for k, v in PAPER_DESIGN_LIMITS.items()))
+        fig, _ = plots.design_front_figure(rows, PAPER_DESIGN_LIMITS)
     else:
         name = "human_error"
         mag = studies.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
@@ -269,7 +310,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sd.HoldLimitWarning)
-            return {"hold-limit": _hold_limit, "simulate": _simulate, "study": _study}[args.command](args)
+            commands = {"hold-limit": _hold_limit, "design": _design, "simulate": _simulate, "study": _study}
+            return commands[args.command](args)
     except ValueError as exc:
         print(f"traffic: error: {exc}", file=sys.stderr)
         return 2

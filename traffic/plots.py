@@ -7,7 +7,8 @@ import numpy as np
 
 from .simulate import Simulation
 
-__all__ = ["time_space", "time_velocity", "sweep", "design_figure", "sensitivity_figure", "human_error_figure"]
+__all__ = ["time_space", "time_velocity", "sweep", "design_figure", "sensitivity_figure", "human_error_figure",
+           "design_front_figure"]
 
 
 def time_space(sim: Simulation, length: float, *, trajectory: int = 0, title: str | None = None, ax=None):
@@ -217,3 +218,30 @@ def human_error_figure(magnitude, vanishing, delay):
         ax.legend(loc="upper left", fontsize=7)
         right.legend(loc="upper right", fontsize=7)
     return fig, axes
+
+
+def design_front_figure(rows, marks: dict[str, float] | None = None):
+    """The front between cost and certified hold: held cost at the certified hold, one line per family.
+
+    Parameters
+    ----------
+    rows : sequence of FrontRow
+        From :func:`traffic.design.design_study`.
+    marks : dict of str to float, optional
+        Hold lengths drawn as vertical lines (the paper's best simulated designs).
+
+    Returns
+    -------
+    (fig, ax)
+    """
+    fig, ax = _axes(None)
+    for family in dict.fromkeys(r.family for r in rows):
+        mine = sorted((r for r in rows if r.family == family and r.certified > 0 and np.isfinite(r.cost)),
+                      key=lambda r: r.certified)
+        ax.plot([r.certified for r in mine], [r.cost for r in mine], marker="o", label=family)
+    for i, (label, hold) in enumerate((marks or {}).items()):
+        ax.axvline(hold, color="0.5", linestyle=("--", ":")[i % 2], label=f"{label}: {hold} s (simulated)")
+    ax.set_yscale("log")
+    ax.set(xlabel="certified hold (Prop. 2, s)", ylabel="held cost at that hold", title="cost against certified hold")
+    ax.legend(fontsize=7)
+    return fig, ax

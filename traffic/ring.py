@@ -145,7 +145,10 @@ class RingRoad(Road):
         """
         return self.reduced_gain(K)
 
-    def _h2(self, Q, R, method):
+    def _analysis_weight(self, Q):
         # The cost x^T Q x on the invariant subspace is z^T (T^T Q T) z.
-        Kr = sd.h2_state_feedback(self.plant(reduced=True), self.T.T @ Q @ self.T, [[R]], method=method)
+        return self.T.T @ Q @ self.T
+
+    def _h2(self, Q, R, method):
+        Kr = sd.h2_state_feedback(self.plant(reduced=True), self._analysis_weight(Q), [[R]], method=method)
         return self.full_gain(Kr)

@@ -104,6 +104,19 @@ class Road(abc.ABC):
         """
         return self.check_gain(K)
 
+    def full_gain(self, K_analysis: ArrayLike) -> NDArray[np.float64]:
+        """A gain of the analysis coordinates in full coordinates (the inverse of :meth:`analysis_gain`).
+
+        Parameters
+        ----------
+        K_analysis : array_like, shape (1, nstates of the analysis plant)
+
+        Returns
+        -------
+        ndarray, shape (1, 2n)
+        """
+        return self.check_gain(K_analysis)
+
     def check_gain(self, K: ArrayLike) -> NDArray[np.float64]:
         """A validated full-coordinate gain.
 
@@ -138,6 +151,30 @@ class Road(abc.ABC):
         g = np.tile([as_positive(gamma_s, "gamma_s"), as_positive(gamma_v, "gamma_v")], self.n)
         r = as_positive(gamma_u, "gamma_u")
         return (np.diag(g), r) if convention == "code" else (np.diag(g**2), r**2)
+
+    def cost_weights(
+        self, gamma_s: float = 0.03, gamma_v: float = 0.15, gamma_u: float = 1.0, *, convention: str = "code"
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The paper's H2 weights as an LQ cost in the analysis coordinates.
+
+        Parameters
+        ----------
+        gamma_s, gamma_v, gamma_u : float
+            Weights on spacing, velocity and control (Table I).
+        convention : {"code", "text"}
+            As in :meth:`h2_controller`.
+
+        Returns
+        -------
+        Q : ndarray, shape (nstates, nstates)
+            State weight in the coordinates of :meth:`analysis_plant`.
+        R : ndarray, shape (1, 1)
+        """
+        Q, r = self._weights(gamma_s, gamma_v, gamma_u, convention)
+        return self._analysis_weight(Q), np.array([[r]])
+
+    def _analysis_weight(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        return Q
 
     def h2_controller(
         self,

@@ -39,6 +39,9 @@ __all__ = [
     "magnitude_error_study",
     "vanishing_error_study",
     "reaction_delay_study",
+    "resume",
+    "PAPER_RESOLUTION",
+    "SCAN_CAP",
 ]
 
 
@@ -129,8 +132,29 @@ class ErrorRow:
     lk: float = math.nan
 
 
-def _resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Callable) -> tuple:
-    """Rows for `keys`, read from `checkpoint` where done, else computed and appended."""
+def resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Callable) -> tuple:
+    """Rows for `keys`, read from a checkpoint where done, else computed and appended at once.
+
+    A long study loses no finished row: each is written as soon as it exists.
+
+    Parameters
+    ----------
+    checkpoint : path or None
+        JSON-lines file of finished rows (None: keep nothing).
+    row_type : type
+        The frozen row dataclass.
+    keys : iterable
+        The rows wanted, in order.
+    key_of : callable
+        ``key_of(row)`` gives a row's key.
+    compute : callable
+        ``compute(key)`` gives a missing row.
+
+    Returns
+    -------
+    tuple
+        The rows for `keys`, in order.
+    """
     path = pathlib.Path(checkpoint) if checkpoint is not None else None
     done = {}
     if path is not None and path.exists():
@@ -201,7 +225,7 @@ def table_iii(
         return DesignRow(float(delta_in), objective, res.certified, exact, sim, tuple(float(v) for v in K[0]))
 
     keys = [(float(d), o) for d in deltas for o in objectives]
-    return _resume(checkpoint, DesignRow, keys, lambda r: (r.delta_in, r.objective), compute)
+    return resume(checkpoint, DesignRow, keys, lambda r: (r.delta_in, r.objective), compute)
 
 
 def _check_parameter(parameter: str) -> None:
@@ -284,7 +308,7 @@ def sensitivity(
         return SensitivityRow(parameter, key[1], sim, lim.exact, lim.lk, lim.lyapunov, lim.string_stability)
 
     keys = [(parameter, float(v)) for v in values]
-    return _resume(checkpoint, SensitivityRow, keys, lambda r: (r.parameter, r.value), compute)
+    return resume(checkpoint, SensitivityRow, keys, lambda r: (r.parameter, r.value), compute)
 
 
 def table_ii(rows: Iterable[SensitivityRow]) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
@@ -343,7 +367,7 @@ def magnitude_error_study(road: RingRoad | None = None, levels: Sequence[float] 
         sim = simulate(road, K, hold, d_nv=level, record_every=None, **sim_options)
         return ErrorRow(float(level), sim.ultimate_bound, sd.lyapunov_ultimate_bound(sys, level, Bd=Bd).bound)
 
-    return _resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
+    return resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
 
 
 def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.04, 0.08, 0.12, 0.13, 0.14),
@@ -375,7 +399,7 @@ def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] 
         sim = simulation_hold_limit(road, K, bracket="exact", d_v=level, **sim_options).delta
         return ErrorRow(float(level), sim, sd.lyapunov_hold_bound(sys, d_v=level, Bd=Bd).delta)
 
-    return _resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
+    return resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
 
 
 def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5),
@@ -418,4 +442,4 @@ def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] =
                                                            reaction_delay=level).delta
         return ErrorRow(float(level), sim, theory, exact, cert)
 
-    return _resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
+    return resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)

@@ -1,0 +1,70 @@
+"""Design for a hold on the ring: the operator's answer, the design study and their commands."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import sampledata as sd
+import traffic
+import traffic.plots
+from traffic import design as road_design
+from traffic.cli import main
+
+SMALL = dict(n=6, length=120.0)
+
+
+@pytest.fixture(scope="module")
+def ring():
+    return traffic.RingRoad(**SMALL)
+
+
+def test_the_answer_is_certified_exact_and_cheapest_among_certified_gains(ring):
+    hold = 3.0
+    res = traffic.design_for_hold(ring, hold, trajectories=5, horizon=200.0)
+    assert res.certified and res.simulation.stable and not res.simulation.collided.any()
+    sys = ring.sampled_data(res.K)
+    assert sd.lk_certificate(sys, hold).certified  # re-check in the user's coordinates
+    assert sd.periodic_hold_limit(sys) >= hold
+    Q, R = ring.cost_weights()
+    assert sd.held_cost(sys, hold, Q, R) == pytest.approx(res.design.cost)
+    # Any other gain certified for every hold up to `hold` costs at least as much there.
+    plant = ring.analysis_plant()
+    others = [k * ring.h2_controller() for k in (1.0, 0.5, 0.2, 0.1)]
+    others += [ring.full_gain(sd.lqrd(plant, Q, R, h).K) for h in (1.0, 2.0, 5.0, 8.0)]
+    for K in others:
+        other = ring.sampled_data(K)
+        if sd.lk_certificate(other, hold).certified:
+            assert sd.held_cost(other, hold, Q, R) >= res.design.cost * (1 - 1e-9)
+
+
+def test_design_command_prints_json(capsys):
+    assert main(["design", "--hold", "3", "--n", "6", "--length", "120", "--trajectories", "5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"gain", "certified", "certificate", "exact_periodic", "simulation", "cost"} <= set(out)
+    assert out["certified"] and out["certificate"] == "PROP2" and out["exact_periodic"] >= 3.0
+    assert len(out["gain"]) == 12 and out["simulation"] is True
+
+
+def test_design_study_rows_resume_and_draw(tmp_path, ring):
+    kw = dict(k_mults=(1.0, 0.2), deltas_in=(3.0,), lqrd_holds=(1.0, 5.0), trajectories=3, horizon=150.0)
+    rows = road_design.design_study(ring, checkpoint=tmp_path / "d.jsonl", **kw)
+    assert [r.family for r in rows] == ["H2 x k_mult"] * 2 + ["Cor. 1 feasibility", "Cor. 1 max_margin"] + ["lqrd"] * 2
+    for r in rows:
+        assert r.certified <= r.exact  # a certificate for aperiodic holds never beats the periodic answer
+        if r.certified > 0:
+            assert math.isfinite(r.cost) and r.cost > 0
+    again = road_design.design_study(ring, checkpoint=tmp_path / "d.jsonl", **kw)
+    assert again == rows  # every row read back from the checkpoint
+    fig, ax = traffic.plots.design_front_figure(rows, road_design.PAPER_DESIGN_LIMITS)
+    assert len(ax.lines) >= 3
+
+
+def test_lqrd_gain_costs_least_at_its_own_hold(ring):
+    # The design study's lqrd rows are optimal at their design hold among all gains.
+    Q, R = ring.cost_weights()
+    res = sd.lqrd(ring.analysis_plant(), Q, R, 2.0)
+    best = sd.held_cost(ring.sampled_data(ring.full_gain(res.K)), 2.0, Q, R)
+    assert best == pytest.approx(np.trace(res.S), rel=1e-9)
+    assert best <= sd.held_cost(ring.sampled_data(0.2 * ring.h2_controller()), 2.0, Q, R)
