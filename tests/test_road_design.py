@@ -68,3 +68,21 @@ def test_lqrd_gain_costs_least_at_its_own_hold(ring):
     best = sd.held_cost(ring.sampled_data(ring.full_gain(res.K)), 2.0, Q, R)
     assert best == pytest.approx(np.trace(res.S), rel=1e-9)
     assert best <= sd.held_cost(ring.sampled_data(0.2 * ring.h2_controller()), 2.0, Q, R)
+
+
+@pytest.mark.slow
+def test_default_ring_design_for_ten_seconds():
+    ring = traffic.RingRoad()
+    hold = 10.0
+    res = traffic.design_for_hold(ring, hold, trajectories=10)
+    assert res.certified and res.simulation.stable and not res.simulation.collided.any()
+    sys = ring.sampled_data(res.K)
+    assert sd.lk_certificate(sys, hold).certified
+    assert sd.periodic_hold_limit(sys) >= hold
+    Q, R = ring.cost_weights()
+    plant = ring.analysis_plant()
+    for K in [k * ring.h2_controller() for k in (0.05, 0.02)] + [ring.full_gain(sd.lqrd(plant, Q, R, h).K)
+                                                                  for h in (15.0, 20.0)]:
+        other = ring.sampled_data(K)
+        if sd.lk_certificate(other, hold).certified:
+            assert sd.held_cost(other, hold, Q, R) >= res.design.cost * (1 - 1e-9)
