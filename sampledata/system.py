@@ -19,6 +19,20 @@ __all__ = ["SampledDataSystem", "MAX_PENDING"]
 MAX_PENDING = 1000
 
 
+def _continuous_plant(plant) -> control.StateSpace:
+    """A continuous-time state-space plant, or a clear error."""
+    if isinstance(plant, control.TransferFunction):
+        plant = control.ss(plant)
+    if not isinstance(plant, control.StateSpace):
+        raise InvalidValueError(
+            f"plant must be a control.StateSpace or control.TransferFunction; got {type(plant).__name__} "
+            "(use SampledDataSystem.from_matrices for bare matrices)"
+        )
+    if not control.isctime(plant):
+        raise TimeDomainError(f"plant must be continuous-time (dt=0); got dt={plant.dt}")
+    return plant
+
+
 @dataclass(frozen=True, init=False, eq=False)
 class SampledDataSystem:
     """A continuous plant under state feedback held constant between updates.
@@ -28,9 +42,12 @@ class SampledDataSystem:
 
     Parameters
     ----------
-    plant : control.StateSpace
+    plant : control.StateSpace or control.TransferFunction
         Continuous-time plant ``x' = A x + B u`` (``dt`` 0 or None). Its
-        ``C`` and ``D`` are not used: the feedback is on the full state.
+        ``C`` and ``D`` are not used: the feedback is on the full state. A
+        transfer function is realised by ``control.ss`` (python-control's
+        state-space realisation of it), and `K` acts on that realisation's
+        states; for feedback on its output use :meth:`from_output_feedback`.
     K : array_like, shape (ninputs, nstates)
         State-feedback gain of ``u = -K x(t_k)``.
 
@@ -61,14 +78,8 @@ class SampledDataSystem:
     K: NDArray[np.float64] | None
     state_labels: tuple[str, ...]
 
-    def __init__(self, plant: control.StateSpace, K: ArrayLike) -> None:
-        if not isinstance(plant, control.StateSpace):
-            raise InvalidValueError(
-                f"plant must be a control.StateSpace; got {type(plant).__name__} "
-                "(use SampledDataSystem.from_matrices for bare matrices)"
-            )
-        if not control.isctime(plant):
-            raise TimeDomainError(f"plant must be continuous-time (dt=0); got dt={plant.dt}")
+    def __init__(self, plant: control.StateSpace | control.TransferFunction, K: ArrayLike) -> None:
+        plant = _continuous_plant(plant)
         A = as_matrix(plant.A, "plant.A", square=True)
         n = A.shape[0]
         B = as_matrix(plant.B, "plant.B", rows=n, context=f"to match plant.A {A.shape}")
@@ -84,6 +95,44 @@ class SampledDataSystem:
         object.__setattr__(self, "B", B)
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "state_labels", tuple(labels))
+
+    @classmethod
+    def from_output_feedback(cls, plant: control.StateSpace | control.TransferFunction,
+                             K: ArrayLike) -> "SampledDataSystem":
+        """The loop under static output feedback ``u(t) = -K y(t_k)`` with ``y = C x + D u``.
+
+        With a feedthrough ``D`` the sampled input solves ``u = -K (C x + D u)``,
+        so the loop is the state feedback ``u = -(I + K D)^{-1} K C x(t_k)``;
+        that equivalent gain is the system's ``K``, and the analyses (reaction
+        delay included) apply unchanged.
+
+        Parameters
+        ----------
+        plant : control.StateSpace or control.TransferFunction
+            Continuous-time plant with outputs ``y = C x + D u``.
+        K : array_like, shape (ninputs, noutputs)
+            Output-feedback gain.
+
+        Returns
+        -------
+        SampledDataSystem
+
+        Raises
+        ------
+        InvalidValueError
+            If the loop is ill posed (``I + K D`` singular).
+        DimensionError
+            If `K` does not have shape (ninputs, noutputs).
+        """
+        plant = _continuous_plant(plant)
+        C = as_matrix(plant.C, "plant.C")
+        D = as_matrix(plant.D, "plant.D", rows=C.shape[0])
+        Ky = as_matrix(K, "K", rows=D.shape[1], cols=C.shape[0], context=f"(ninputs, noutputs) for plant.D {D.shape}")
+        well = np.eye(D.shape[1]) + Ky @ D
+        cond = np.linalg.cond(well)
+        if cond > 1e12:
+            raise InvalidValueError(f"the loop is ill posed: I + K D is singular (condition {cond:.3g})")
+        return cls(plant, np.linalg.solve(well, Ky @ C))
 
     @classmethod
     def from_matrices(cls, A: ArrayLike, A1: ArrayLike) -> "SampledDataSystem":

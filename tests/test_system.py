@@ -59,3 +59,41 @@ def test_bad_input(make, exc, msg):
     with pytest.raises(exc, match=msg):
         make()
     assert issubclass(exc, ValueError)
+
+
+def test_output_feedback_with_full_state_output_is_state_feedback(classic):
+    plant = control.ss([[0, 1], [0, -0.1]], [[0], [0.1]], np.eye(2), 0)
+    sys = sd.SampledDataSystem.from_output_feedback(plant, [[3.75, 11.5]])
+    assert np.array_equal(sys.A1, classic.A1)
+    assert sd.lk_hold_limit(sys).delta == sd.lk_hold_limit(classic).delta
+
+
+def test_output_feedback_with_feedthrough_matches_python_control_feedback():
+    # As h -> 0 the held loop is the continuous one, which control.feedback builds.
+    plant = control.ss([[0, 1], [-1, -0.2]], [[0], [1]], [[1, 0], [0, 1]], [[0.5], [0.0]])
+    K = np.array([[2.0, 1.0]])
+    sys = sd.SampledDataSystem.from_output_feedback(plant, K)
+    loop = control.feedback(plant, control.ss([], [], [], K))
+    np.testing.assert_allclose(sys.closed_loop_matrix, loop.A, atol=1e-12)
+    Phi = sys.lifted_matrix(1e-6)
+    np.testing.assert_allclose((Phi - np.eye(2)) / 1e-6, loop.A, atol=1e-5)
+
+
+@pytest.mark.parametrize("make, msg", [
+    (lambda: sd.SampledDataSystem.from_output_feedback(control.ss([[-1]], [[1]], [[1]], [[1]]), [[-1.0]]),
+     "ill posed"),
+    (lambda: sd.SampledDataSystem.from_output_feedback(control.ss([[-1]], [[1]], [[1]], [[0]]), [[1.0, 2.0]]),
+     r"K has shape \(1, 2\); expected \(1, 1\)"),
+    (lambda: sd.SampledDataSystem(control.tf([1], [1, 1], 0.1), [[1.0]]), "continuous-time"),
+])
+def test_output_feedback_bad_input(make, msg):
+    with pytest.raises(ValueError, match=msg):
+        make()
+
+
+def test_a_transfer_function_plant_is_realised():
+    tf = control.tf([1], [1, 0.1, 0])
+    sys = sd.SampledDataSystem.from_output_feedback(tf, [[0.5]])
+    ss = control.ss(tf)
+    np.testing.assert_allclose(sys.A, ss.A)
+    assert sd.periodic_hold_limit(sys) > 0
