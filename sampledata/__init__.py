@@ -1,6 +1,7 @@
 """Zero-order-hold sampled-data systems: how long may a feedback be held?
 
 * :mod:`~sampledata.system`: :class:`SampledDataSystem` (``x' = A x + A1 x(t_k)``) and its lifted maps;
+* :mod:`~sampledata.digital`: :class:`DigitalLoop`, a discrete (dynamic) controller held on a continuous plant;
 * :mod:`~sampledata.exact`: exact periodic analysis (spectral radius, stability map, the limit, with reaction delay);
 * :mod:`~sampledata.lyapunov`: Props. 1, 3 and 5 of Li, Dong and Wu (Lyapunov bounds);
 * :mod:`~sampledata.lmi`: verified certificates for every (aperiodic) hold up to a length: Prop. 2
@@ -15,8 +16,8 @@
 The public names are the ``__all__`` of those modules, gathered here.
 """
 
-from . import design, errors, exact, lmi, lyapunov, results, scaling, search, system, validation
+from . import design, digital, errors, exact, lmi, lyapunov, results, scaling, search, system, validation
 
-_MODULES = (system, exact, lyapunov, lmi, design, results, errors)
+_MODULES = (system, digital, exact, lyapunov, lmi, design, results, errors)
 globals().update({name: getattr(module, name) for module in _MODULES for name in module.__all__})
 __all__ = [name for module in _MODULES for name in module.__all__] + ["scaling", "search", "validation"]

@@ -22,6 +22,7 @@ from .validation import as_positive, as_real_array
 from .errors import DimensionError, HoldLimitWarning, InvalidValueError
 from .results import LimitReason, PeriodicHoldLimit, StabilityMap
 from .scaling import time_unit
+from .digital import DigitalLoop
 from .system import MAX_PENDING, SampledDataSystem
 
 __all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuous_abscissa"]
@@ -37,7 +38,7 @@ def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float =
 
     Parameters
     ----------
-    sys : SampledDataSystem
+    sys : SampledDataSystem or DigitalLoop
     h : float
         Hold length, > 0.
     reaction_delay : float, optional
@@ -51,6 +52,8 @@ def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float =
         ``max |eig(Phi(h))|``; the periodic loop is stable iff it is < 1.
     """
     if reaction_delay:
+        if isinstance(sys, DigitalLoop):
+            raise InvalidValueError("reaction_delay is not supported for a DigitalLoop (static feedback only)")
         return _rho(sys.delayed_lifted_matrix(h, reaction_delay))
     return _rho(sys.lifted_matrix(h))
 
@@ -66,7 +69,19 @@ def continuous_abscissa(sys: SampledDataSystem) -> float:
     -------
     float
         Negative exactly when ``A + A1`` is Hurwitz.
+
+    Raises
+    ------
+    InvalidValueError
+        For a :class:`DigitalLoop`, which has no continuous loop; every
+        analysis that needs one (the LK, lifted and H-infinity certificates,
+        the Lyapunov bounds) stops here with that reason.
     """
+    if isinstance(sys, DigitalLoop):
+        raise InvalidValueError(
+            "this analysis needs static feedback (a SampledDataSystem): a DigitalLoop's controller has its own "
+            "state, so there is no continuous loop A + A1 and Prop. 1-5's functionals do not apply; its exact "
+            "periodic analysis does (spectral_radius, stability_map, periodic_hold_limit)")
     return float(np.max(np.linalg.eigvals(sys.closed_loop_matrix).real))
 
 
@@ -121,7 +136,7 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float | None = 
 
     Parameters
     ----------
-    sys : SampledDataSystem
+    sys : SampledDataSystem or DigitalLoop
     hs : array_like, shape (N,)
         Strictly increasing hold lengths > 0 (uniform grids are fastest).
     tol : float, optional
@@ -170,7 +185,10 @@ def periodic_hold_limit(
 
     Parameters
     ----------
-    sys : SampledDataSystem
+    sys : SampledDataSystem or DigitalLoop
+        For a :class:`DigitalLoop` the scan starts at the controller's own
+        period ``dt`` (a digital loop need not be stable for shorter holds)
+        and the limit is the end of the stable interval that contains it.
     h_max : float, optional
         Scan up to this hold length; by default ``SCAN_UNITS`` (250) of the
         loop's own time unit (:func:`sampledata.scaling.time_unit`), so that
@@ -208,7 +226,8 @@ def periodic_hold_limit(
     periodic stability for every ``h <= Delta``, so this limit is a sound
     upper bracket for :func:`lk_hold_limit`.
     """
-    unit = time_unit(sys)
+    digital = isinstance(sys, DigitalLoop)
+    unit = sys.time_unit() if digital else time_unit(sys)
     h_max = SCAN_UNITS * unit if h_max is None else as_positive(h_max, "h_max")
     tol = None if tol is None else as_positive(tol, "tol")
     rtol = as_positive(rtol, "rtol")
@@ -222,6 +241,10 @@ def periodic_hold_limit(
             warnings.warn(detail, HoldLimitWarning, stacklevel=3)
         return PeriodicHoldLimit(delta, reason, detail, h_max, step)
 
+    if digital:
+        if delay > 0:
+            raise InvalidValueError("reaction_delay is not supported for a DigitalLoop (static feedback only)")
+        return done(*_digital_scan(sys, step, h_max, rtol, tol))
     alpha = continuous_abscissa(sys)
     if alpha >= 0:
         return done(0.0, LimitReason.UNSTABLE_LOOP, f"the continuous closed loop A + A1 is not Hurwitz "
@@ -248,6 +271,23 @@ def periodic_hold_limit(
     return done(h_max, LimitReason.SCAN_CAP,
                 f"the lifted spectral radius stays below 1 for every scanned hold up to h_max={h_max:g}: "
                 "the limit is at least h_max")
+
+
+def _digital_scan(sys: DigitalLoop, step: float, h_max: float, rtol: float,
+                  tol: float | None) -> tuple[float, LimitReason, str]:
+    first = step if np.isnan(sys.dt) else sys.dt
+    if spectral_radius(sys, first) >= 1.0:
+        return 0.0, LimitReason.UNSTABLE_FROM_START, (
+            f"the digital loop is unstable at its controller's own period {first:g}")
+    grid = first + np.arange(1, int(math.floor((h_max - first) / step)) + 1) * step
+    prev = first
+    for h, r in zip(grid, _walk(sys, grid)):
+        if r >= 1.0:
+            return (_crossing(sys, prev, h, rtol, tol=tol), LimitReason.CROSSING,
+                    "first hold above the controller's period where the lifted spectral radius reaches 1")
+        prev = h
+    return h_max, LimitReason.SCAN_CAP, (f"the lifted spectral radius stays below 1 from the controller's period "
+                                         f"up to h_max={h_max:g}: the limit is at least h_max")
 
 
 def _delayed_scan(sys: SampledDataSystem, step: float, h_max: float, rtol: float, tol: float | None,

@@ -1,0 +1,186 @@
+"""A continuous plant under a digital (dynamic) controller whose output is held between samples.
+
+The controller ``xc_{k+1} = Ac xc_k + Bc e_k``, ``u_k = Cc xc_k + Dc e_k`` runs at
+the sampling instants on the error ``e_k = -y_k`` (negative feedback, as
+``control.feedback``), with ``y = C x + D u``; its output is held until the
+next sample, whose time may vary while ``Ac, Bc, Cc, Dc`` stay fixed, as in a
+real implementation. With ``M = I + Dc D`` (invertible: the loop is well
+posed) the sampled input is ``u_k = Lx x_k + Lc xc_k``, ``Lx = -M^-1 Dc C``,
+``Lc = M^-1 Cc``, and the samples of ``z = (x, xc)`` obey one linear map per hold::
+
+    Phi(h) = [[e^{Ah} + Gamma(h) B Lx, Gamma(h) B Lc],
+              [-Bc (C + D Lx),         Ac - Bc D Lc ]],   Gamma(h) = int_0^h e^{As} ds.
+
+So the exact periodic analysis of :mod:`sampledata.exact` applies unchanged.
+As ``h -> 0`` the plant freezes while the controller keeps stepping, so a
+digital loop need not be stable for short holds: its periodic limit is the end
+of the stable interval that contains the controller's own period ``dt``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from .errors import InvalidValueError, TimeDomainError
+from .system import _continuous_plant
+from .validation import as_matrix, as_positive
+
+__all__ = ["DigitalLoop"]
+
+
+def _discrete_controller(controller) -> control.StateSpace:
+    if isinstance(controller, control.TransferFunction):
+        controller = control.ss(controller)
+    if not isinstance(controller, control.StateSpace):
+        raise InvalidValueError(f"controller must be a control.StateSpace or control.TransferFunction; "
+                                f"got {type(controller).__name__}")
+    if not control.isdtime(controller, strict=True):
+        raise TimeDomainError("controller must be discrete-time (dt > 0 or True, e.g. from control.sample_system); "
+                              f"got dt={controller.dt}")
+    return controller
+
+
+@dataclass(frozen=True, init=False, eq=False)
+class DigitalLoop:
+    """A continuous plant in negative feedback with a discrete-time controller, its output held.
+
+    Parameters
+    ----------
+    plant : control.StateSpace or control.TransferFunction
+        Continuous-time plant ``x' = A x + B u``, ``y = C x + D u``.
+    controller : control.StateSpace or control.TransferFunction
+        Discrete-time controller from ``y``'s error ``e = -y`` to ``u`` (for
+        example ``control.sample_system`` of a PI controller). A transfer
+        function is realised by ``control.ss``.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        The plant.
+    Ac, Bc, Cc, Dc : ndarray
+        The controller.
+    dt : float
+        The controller's own sampling period (``nan`` when its ``dt`` is True).
+
+    Raises
+    ------
+    TimeDomainError
+        If the plant is not continuous-time or the controller not discrete-time.
+    DimensionError
+        If the controller's inputs and outputs do not match the plant's outputs and inputs.
+    InvalidValueError
+        If the loop is ill posed (``I + Dc D`` singular).
+    """
+
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    C: NDArray[np.float64]
+    D: NDArray[np.float64]
+    Ac: NDArray[np.float64]
+    Bc: NDArray[np.float64]
+    Cc: NDArray[np.float64]
+    Dc: NDArray[np.float64]
+    dt: float
+
+    def __init__(self, plant, controller) -> None:
+        plant, controller = _continuous_plant(plant), _discrete_controller(controller)
+        A = as_matrix(plant.A, "plant.A", square=True)
+        n = A.shape[0]
+        B = as_matrix(plant.B, "plant.B", rows=n)
+        C = as_matrix(plant.C, "plant.C", cols=n)
+        D = as_matrix(plant.D, "plant.D", rows=C.shape[0], cols=B.shape[1])
+        nc = controller.nstates
+        ctx = f"for a plant with {B.shape[1]} inputs and {C.shape[0]} outputs"
+        Ac = as_matrix(controller.A, "controller.A", rows=nc, cols=nc) if nc else np.zeros((0, 0))
+        Bc = as_matrix(controller.B, "controller.B", rows=nc, cols=C.shape[0], context=ctx) if nc \
+            else np.zeros((0, C.shape[0]))
+        Cc = as_matrix(controller.C, "controller.C", rows=B.shape[1], cols=nc, context=ctx) if nc \
+            else np.zeros((B.shape[1], 0))
+        Dc = as_matrix(controller.D, "controller.D", rows=B.shape[1], cols=C.shape[0], context=ctx)
+        M = np.eye(B.shape[1]) + Dc @ D
+        cond = np.linalg.cond(M)
+        if cond > 1e12:
+            raise InvalidValueError(f"the loop is ill posed: I + Dc D is singular (condition {cond:.3g})")
+        dt = float("nan") if controller.dt is True else float(controller.dt)
+        for name, value in zip(("A", "B", "C", "D", "Ac", "Bc", "Cc", "Dc", "dt"), (A, B, C, D, Ac, Bc, Cc, Dc, dt)):
+            if isinstance(value, np.ndarray):
+                value = np.array(value)
+                value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        Lx = -np.linalg.solve(M, Dc @ C)
+        Lc = np.linalg.solve(M, Cc)
+        object.__setattr__(self, "_L", (Lx, Lc))
+
+    @property
+    def nstates(self) -> int:
+        """States of the sampled loop: the plant's and the controller's."""
+        return self.A.shape[0] + self.Ac.shape[0]
+
+    def augmented(self) -> NDArray[np.float64]:
+        """The plant's augmented matrix, whose exponential holds ``e^{Ah}`` and ``Gamma(h)``.
+
+        Returns
+        -------
+        ndarray, shape (2 n, 2 n)
+            ``[[A, I], [0, 0]]`` for the plant's ``n`` states.
+        """
+        n = self.A.shape[0]
+        M = np.zeros((2 * n, 2 * n))
+        M[:n, :n], M[:n, n:] = self.A, np.eye(n)
+        return M
+
+    def phi_from_exp(self, E: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The lifted map from the plant's augmented exponential.
+
+        Parameters
+        ----------
+        E : ndarray, shape (2 n, 2 n)
+            ``expm(augmented() * h)``.
+
+        Returns
+        -------
+        ndarray, shape (nstates, nstates)
+            ``Phi(h)`` of the module notes.
+        """
+        n = self.A.shape[0]
+        Lx, Lc = self._L
+        G = E[:n, n:] @ self.B
+        return np.block([[E[:n, :n] + G @ Lx, G @ Lc],
+                         [-self.Bc @ (self.C + self.D @ Lx), self.Ac - self.Bc @ self.D @ Lc]])
+
+    def lifted_matrix(self, h: float) -> NDArray[np.float64]:
+        """The map of the sampled states ``(x_k, xc_k) -> (x_{k+1}, xc_{k+1})`` over a hold.
+
+        Parameters
+        ----------
+        h : float
+            Hold length, > 0.
+
+        Returns
+        -------
+        ndarray, shape (nstates, nstates)
+        """
+        h = as_positive(h, "h")
+        return self.phi_from_exp(scipy.linalg.expm(self.augmented() * h))
+
+    def time_unit(self) -> float:
+        """The loop's time scale: the larger of the controller's period and the plant's.
+
+        Returns
+        -------
+        float
+            ``max(dt, 1 / ||A||)`` in seconds (``dt`` alone for a static plant).
+        """
+        rate = np.linalg.norm(self.A, 2)
+        plant = 1.0 / rate if rate > 0 else 0.0
+        dt = 0.0 if np.isnan(self.dt) else self.dt
+        return max(dt, plant) or 1.0
+
+    def __repr__(self) -> str:
+        return (f"DigitalLoop(plant states={self.A.shape[0]}, controller states={self.Ac.shape[0]}, "
+                f"dt={self.dt:g})")

@@ -1,0 +1,92 @@
+"""Digital (dynamic) controllers held on a continuous plant: the exact lifted maps."""
+
+import pathlib
+import runpy
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg
+
+import sampledata as sd
+
+PLANT = control.tf([1], [1, 1, 0])  # position servo 1/(s(s+1))
+PI = control.sample_system(control.tf([2.0, 1.0], [1, 0]), 0.1, method="tustin")
+
+
+def hybrid(plant, controller, z0, holds, substeps=40):
+    """Direct simulation: the plant by exact discretisation between samples, the controller at the samples."""
+    P, C = control.ss(plant), control.ss(controller)
+    n = P.nstates
+    x, xc = z0[:n].copy(), z0[n:].copy()
+    for h in holds:
+        y = P.C @ x
+        u = np.linalg.solve(np.eye(P.ninputs) + C.D @ P.D, C.C @ xc - C.D @ y)
+        e = -(y + P.D @ u)
+        xc = C.A @ xc + C.B @ e
+        step = scipy.linalg.expm(np.block([[P.A, P.B], [np.zeros((P.ninputs, n + P.ninputs))]]) * (h / substeps))
+        for _ in range(substeps):
+            x = step[:n, :n] @ x + step[:n, n:] @ u
+    return np.concatenate([x, xc])
+
+
+@pytest.mark.parametrize("holds", [[0.3] * 6, [0.05, 0.4, 0.17, 0.9, 0.02, 0.33]], ids=["periodic", "varying"])
+def test_lifted_maps_match_the_hybrid_loop(holds):
+    loop = sd.DigitalLoop(PLANT, PI)
+    rng = np.random.default_rng(3)
+    for z0 in rng.normal(size=(3, loop.nstates)):
+        Phi = np.eye(loop.nstates)
+        for h in holds:
+            Phi = loop.lifted_matrix(h) @ Phi
+        np.testing.assert_allclose(Phi @ z0, hybrid(PLANT, PI, z0, holds), atol=1e-10)
+
+
+def test_feedthrough_in_plant_and_controller_match_the_hybrid_loop():
+    plant = control.ss([[0, 1], [-2, -0.5]], [[0], [1]], [[1, 0]], [[0.3]])
+    controller = control.ss([[0.9]], [[0.1]], [[1.0]], [[0.8]], dt=0.2)
+    loop = sd.DigitalLoop(plant, controller)
+    z0 = np.array([1.0, -0.5, 0.2])
+    np.testing.assert_allclose(loop.lifted_matrix(0.25) @ z0, hybrid(plant, controller, z0, [0.25]), atol=1e-10)
+
+
+def test_a_static_controller_is_output_feedback():
+    static = sd.DigitalLoop(PLANT, control.ss([], [], [], [[2.0]], dt=0.1))
+    ref = sd.SampledDataSystem.from_output_feedback(PLANT, [[2.0]])
+    for h in (0.3, 1.1):
+        assert sd.spectral_radius(static, h) == pytest.approx(sd.spectral_radius(ref, h), rel=1e-12)
+    assert float(sd.periodic_hold_limit(static)) == pytest.approx(float(sd.periodic_hold_limit(ref)), rel=1e-8)
+
+
+def test_periodic_limit_of_a_digital_pi_and_its_stable_interval():
+    loop = sd.DigitalLoop(PLANT, PI)
+    limit = sd.periodic_hold_limit(loop)
+    assert limit.reason is sd.LimitReason.CROSSING and limit > 0.1
+    assert sd.spectral_radius(loop, limit * 0.999) < 1 < sd.spectral_radius(loop, limit * 1.001)
+    # The plant freezes as h -> 0 while the integrator keeps stepping: short holds are unstable.
+    (lo, hi), = sd.stability_map(loop, np.arange(0.005, 2.0, 0.005)).intervals
+    assert lo > 0.005 and hi == pytest.approx(float(limit), rel=1e-6)
+
+
+def test_the_servo_example_runs_and_its_simulation_agrees():
+    out = runpy.run_path(str(pathlib.Path(__file__).parents[1] / "examples" / "digital_servo.py"))["main"]()
+    limit = out["exact periodic limit"]
+    assert out["nominal period"] < limit
+    peaks = [v for k, v in out.items() if k.startswith("simulated peak")]
+    assert peaks[0] < 1 < peaks[1]  # decays below the limit, grows above it
+    assert out["Prop. 2 (LK)"].startswith("not applicable")
+
+
+@pytest.mark.parametrize("make, exc, msg", [
+    (lambda: sd.DigitalLoop(PLANT, control.tf([1], [1, 1])), sd.TimeDomainError, "discrete-time"),
+    (lambda: sd.DigitalLoop(PLANT, control.ss([], [], [], [[1.0, 2.0]], dt=0.1)), sd.DimensionError,
+     r"controller.D has shape \(1, 2\)"),
+    (lambda: sd.DigitalLoop(control.ss([[-1]], [[1]], [[1]], [[1]]), control.ss([], [], [], [[-1.0]], dt=0.1)),
+     sd.InvalidValueError, "ill posed"),
+    (lambda: sd.lk_hold_limit(sd.DigitalLoop(PLANT, PI)), sd.InvalidValueError, "needs static feedback"),
+    (lambda: sd.lifted_certificate(sd.DigitalLoop(PLANT, PI), 0.2), sd.InvalidValueError, "needs static feedback"),
+    (lambda: sd.spectral_radius(sd.DigitalLoop(PLANT, PI), 0.2, reaction_delay=0.1), sd.InvalidValueError,
+     "reaction_delay is not supported"),
+])
+def test_bad_input_and_what_does_not_apply(make, exc, msg):
+    with pytest.raises(exc, match=msg):
+        make()
