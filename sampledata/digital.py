@@ -30,7 +30,7 @@ from .errors import InvalidValueError, TimeDomainError
 from .system import _continuous_plant
 from .validation import as_matrix, as_positive
 
-__all__ = ["DigitalLoop"]
+__all__ = ["DigitalLoop", "require_static"]
 
 
 def _discrete_controller(controller) -> control.StateSpace:
@@ -184,3 +184,25 @@ class DigitalLoop:
     def __repr__(self) -> str:
         return (f"DigitalLoop(plant states={self.A.shape[0]}, controller states={self.Ac.shape[0]}, "
                 f"dt={self.dt:g})")
+
+
+def require_static(sys, purpose: str) -> None:
+    """Refuse a :class:`DigitalLoop` where an analysis needs static feedback.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem or DigitalLoop
+    purpose : str
+        The analysis, for the message.
+
+    Raises
+    ------
+    InvalidValueError
+        For a :class:`DigitalLoop`, saying why and what applies instead.
+    """
+    if isinstance(sys, DigitalLoop):
+        raise InvalidValueError(
+            f"{purpose} needs static feedback (a SampledDataSystem): a DigitalLoop's controller has its own "
+            "state, so there is no continuous loop A + A1 and Prop. 1-5's functionals do not apply; its exact "
+            "periodic analysis (spectral_radius, stability_map, periodic_hold_limit) and lifted_hold_limit do")
+

@@ -22,7 +22,7 @@ from .validation import as_positive, as_real_array
 from .errors import DimensionError, HoldLimitWarning, InvalidValueError
 from .results import LimitReason, PeriodicHoldLimit, StabilityMap
 from .scaling import time_unit
-from .digital import DigitalLoop
+from .digital import DigitalLoop, require_static
 from .system import MAX_PENDING, SampledDataSystem
 
 __all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuous_abscissa"]
@@ -77,11 +77,7 @@ def continuous_abscissa(sys: SampledDataSystem) -> float:
         analysis that needs one (the LK, lifted and H-infinity certificates,
         the Lyapunov bounds) stops here with that reason.
     """
-    if isinstance(sys, DigitalLoop):
-        raise InvalidValueError(
-            "this analysis needs static feedback (a SampledDataSystem): a DigitalLoop's controller has its own "
-            "state, so there is no continuous loop A + A1 and Prop. 1-5's functionals do not apply; its exact "
-            "periodic analysis does (spectral_radius, stability_map, periodic_hold_limit)")
+    require_static(sys, "this analysis")
     return float(np.max(np.linalg.eigvals(sys.closed_loop_matrix).real))
 
 

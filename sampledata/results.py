@@ -64,6 +64,9 @@ class Form(enum.Enum):
             "holds <= delta, no reaction delay")
     LIFTED = ("lifted maps (one quadratic Lyapunov function of the samples): stability for every "
               "sampling pattern with holds <= delta, no reaction delay")
+    LIFTED_DIGITAL = ("lifted maps of a digital loop (one quadratic Lyapunov function of the plant and "
+                      "controller samples): stability for every sampling pattern with holds in "
+                      "[shortest_hold, delta], no reaction delay")
 
     @property
     def claim(self) -> str:
@@ -132,6 +135,8 @@ class Certificate:
         The reaction delay Sigma of a delay form (0 otherwise).
     grid : tuple of float
         Hold lengths the lifted form's SDP used (empty for other forms).
+    shortest_hold : float
+        The shortest hold covered (0 except for ``Form.LIFTED_DIGITAL``).
     """
 
     status: Status
@@ -142,6 +147,7 @@ class Certificate:
     form: Form | None = None
     reaction_delay: float = 0.0
     grid: tuple[float, ...] = ()
+    shortest_hold: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, Status):
@@ -166,7 +172,8 @@ class Certificate:
         """What a certified result covers, with its numbers; the status message otherwise."""
         if not self.certified or self.form is None:
             return self.message
-        text = self.form.claim.replace("reaction_delay", f"{self.reaction_delay:g}")
+        text = self.form.claim.replace("shortest_hold", f"{self.shortest_hold:g}")
+        text = text.replace("reaction_delay", f"{self.reaction_delay:g}")
         return text.replace("delta", f"{self.delta:g}")
 
 

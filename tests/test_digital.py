@@ -83,10 +83,33 @@ def test_the_servo_example_runs_and_its_simulation_agrees():
     (lambda: sd.DigitalLoop(control.ss([[-1]], [[1]], [[1]], [[1]]), control.ss([], [], [], [[-1.0]], dt=0.1)),
      sd.InvalidValueError, "ill posed"),
     (lambda: sd.lk_hold_limit(sd.DigitalLoop(PLANT, PI)), sd.InvalidValueError, "needs static feedback"),
-    (lambda: sd.lifted_certificate(sd.DigitalLoop(PLANT, PI), 0.2), sd.InvalidValueError, "needs static feedback"),
+    (lambda: sd.hinf_min_gamma(sd.DigitalLoop(PLANT, PI), 0.2), sd.InvalidValueError, "needs static feedback"),
     (lambda: sd.spectral_radius(sd.DigitalLoop(PLANT, PI), 0.2, reaction_delay=0.1), sd.InvalidValueError,
      "reaction_delay is not supported"),
 ])
 def test_bad_input_and_what_does_not_apply(make, exc, msg):
     with pytest.raises(exc, match=msg):
         make()
+
+
+def test_lifted_certificate_of_a_digital_loop_covers_every_hold_pattern():
+    loop = sd.DigitalLoop(PLANT, PI)
+    res = sd.lifted_hold_limit(loop)
+    cert = res.certificate
+    assert res.certified and cert.form is sd.Form.LIFTED_DIGITAL
+    assert cert.shortest_hold == pytest.approx(0.1) and res.delta <= sd.periodic_hold_limit(loop)
+    assert f"[{cert.shortest_hold:g}, {res.delta:g}]" in cert.claim
+    P = cert.matrices["P"]
+    assert np.linalg.eigvalsh(P).min() > 0
+    hs = np.linspace(cert.shortest_hold, res.delta, 200)
+    for h in hs:
+        Phi = loop.lifted_matrix(h)
+        assert np.linalg.eigvalsh(Phi.T @ P @ Phi - P).max() < 0
+    # The oracle: no product of lifted maps (pairs and triples on a grid) grows.
+    maps = [loop.lifted_matrix(h) for h in np.linspace(cert.shortest_hold, res.delta, 12)]
+    for k in (2, 3):
+        for idx in np.ndindex(*(len(maps),) * k):
+            M = np.linalg.multi_dot([maps[i] for i in idx])
+            assert np.max(np.abs(np.linalg.eigvals(M))) < 1
+    with pytest.raises(sd.InvalidValueError, match="shortest=0.5 exceeds delta=0.2"):
+        sd.lifted_certificate(loop, 0.2, shortest=0.5)

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..validation import as_matrix, as_positive
 from ..errors import InvalidValueError
+from ..digital import require_static
 from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Form, SolverStats, Status
 from ..scaling import normalise
@@ -290,6 +291,7 @@ def hinf_hold_limit(
         empty bracket gives a certificate whose status says why
         (``UNSTABLE_LOOP`` or ``NO_STABLE_HOLD``), as for :func:`lk_hold_limit`.
     """
+    require_static(sys, "Prop. 4 (hinf_hold_limit)")
     gamma = as_positive(gamma, "gamma")
     Bdm = _bd(sys, Bd)
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max)

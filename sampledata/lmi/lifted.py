@@ -48,6 +48,8 @@ from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
+from ..digital import DigitalLoop
+from .digital import digital_certificate
 from .limit import lk_hold_limit
 from .solve import DEFAULT_MARGIN, choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
 
@@ -190,12 +192,15 @@ def lifted_certificate(
     rounds: int = 8,
     budget: int = 4000,
     candidates: Sequence[ArrayLike] = (),
+    shortest: float | None = None,
 ) -> Certificate:
     """Certificate that every sampling pattern with holds in ``(0, delta]`` is stable.
 
     Parameters
     ----------
-    sys : SampledDataSystem
+    sys : SampledDataSystem or DigitalLoop
+        A :class:`~sampledata.DigitalLoop` is certified for holds in
+        ``[shortest, delta]`` (:mod:`sampledata.lmi.digital`).
     delta : float
         Longest hold, > 0.
     grid : int, optional
@@ -213,7 +218,10 @@ def lifted_certificate(
     candidates : sequence of array_like, shape (nstates, nstates), optional
         Matrices ``P`` checked before any SDP (for instance a Prop. 2
         certificate's ``P``, which is always a lifted certificate at its own
-        delta); the first that verifies is returned.
+        delta); the first that verifies is returned (static feedback only).
+    shortest : float, optional
+        The shortest hold of a :class:`~sampledata.DigitalLoop` (its
+        controller's period by default); not used for static feedback.
 
     Returns
     -------
@@ -228,6 +236,10 @@ def lifted_certificate(
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < least:
             raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
     n = sys.nstates
+    if isinstance(sys, DigitalLoop):
+        a0 = _shortest(sys, shortest, delta)
+        return digital_certificate(sys, delta, a0, grid=grid, solver=solver, margin=margin, rounds=rounds,
+                                   budget=budget)
     Ps = [as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)")
           for i, P in enumerate(candidates)]
     if continuous_abscissa(sys) >= 0:
@@ -238,6 +250,17 @@ def lifted_certificate(
     cert = _certify(nsys, norm.time(delta), [d[:, None] * P * d[None, :] for P in Ps], grid, name, margin,
                     rounds, budget)
     return norm.restore(cert, delta)
+
+
+def _shortest(loop: DigitalLoop, shortest: float | None, delta: float) -> float:
+    if shortest is None:
+        if np.isnan(loop.dt):
+            raise InvalidValueError("shortest is required for a DigitalLoop whose controller has dt=True")
+        shortest = loop.dt
+    shortest = as_positive(shortest, "shortest")
+    if shortest > delta:
+        raise InvalidValueError(f"shortest={shortest:g} exceeds delta={delta:g}")
+    return shortest
 
 
 def _certify(sys, delta, candidates, grid, solver, margin, rounds, budget) -> Certificate:
@@ -281,12 +304,15 @@ def lifted_hold_limit(
     rounds: int = 8,
     budget: int = 4000,
     time_limit: float | None = None,
+    shortest: float | None = None,
 ) -> CertifiedHoldLimit:
     """Largest ``delta`` on the grid ``k * resolution`` with a verified lifted certificate.
 
     Parameters
     ----------
-    sys : SampledDataSystem
+    sys : SampledDataSystem or DigitalLoop
+        A :class:`~sampledata.DigitalLoop` is certified for holds in
+        ``[shortest, delta]``; there is no Prop. 2 to start from.
     resolution : float, optional
         The grid, as in :func:`lk_hold_limit`.
     lower : float, optional
@@ -301,26 +327,34 @@ def lifted_hold_limit(
         ``grid``, ``rounds`` and ``budget`` of each :func:`lifted_certificate`.
     upper, h_max, time_limit
         The search's bracket and budget, as in :func:`lk_hold_limit`.
+    shortest : float, optional
+        A digital loop's shortest hold (its controller's period by default).
 
     Returns
     -------
     CertifiedHoldLimit
-        ``delta`` with its certificate (``Form.LIFTED``, or ``Form.PROP2`` in
-        the fallback above) and every probe; with an empty bracket the
+        ``delta`` with its certificate (``Form.LIFTED``, ``Form.LIFTED_DIGITAL``,
+        or ``Form.PROP2`` in the fallback above) and every probe; with an empty bracket the
         status says why (``UNSTABLE_LOOP`` or ``NO_STABLE_HOLD``).
     """
     margin = as_positive(margin, "margin")
     lower = None if lower is None else as_positive(lower, "lower", allow_zero=True)
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max)
     grid = GridSearch(resolution, time_limit)
+    digital = isinstance(sys, DigitalLoop)
+    form = Form.LIFTED_DIGITAL if digital else Form.LIFTED
     if j_max == 0:
-        return grid.result(nothing_certifiable(sys, Form.LIFTED), upper)
+        return grid.result(nothing_certifiable(sys, form), upper)
     candidates: list[NDArray[np.float64]] = []
+    a0 = _shortest(sys, shortest, upper) if digital else None
 
     def certify(j: int) -> Certificate:
         return lifted_certificate(sys, grid.delta(j), solver=solver, margin=margin, candidates=candidates,
-                                  grid=grid_size, rounds=rounds, budget=budget)
+                                  grid=grid_size, rounds=rounds, budget=budget, shortest=a0)
 
+    if digital:
+        best = grid.bisect(certify, grid.top(a0), j_max + 1)
+        return grid.result(best or Certificate(Status.NOT_FEASIBLE, 0.0, form=form, shortest_hold=a0), upper)
     lo, best = 0, None
     j0 = 0 if lower is None else min(grid.top(lower), j_max)
     if j0 >= 1:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+from ..digital import require_static
 from ..results import Certificate, CertifiedHoldLimit, Form, Probe, ProbeKind, Status
 from ..scaling import Normalisation, normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
@@ -88,6 +89,7 @@ def lk_hold_limit(
     certified solve's matrices re-checked upward to skip grid points. Every
     solve runs on the normalised loop of :mod:`sampledata.scaling`.
     """
+    require_static(sys, "Prop. 2 (lk_hold_limit)")
     margin = as_positive(margin, "margin")
     name = choose_solver(solver, sys.nstates)
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
