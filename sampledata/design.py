@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import HoldLimitWarning, InvalidValueError, TimeDomainError, UnstableLoopError
+from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, TimeDomainError, UnstableLoopError
 from .exact import periodic_hold_limit
 from .lmi import lifted_certificate, lk_certificate
 from .results import Certificate, Status
@@ -82,9 +82,18 @@ def discretised_weights(
     k = n + m
     M = np.zeros((k, k))
     M[:n, :n], M[:n, n:] = Am, Bm
-    C = scipy.linalg.expm(np.block([[-M.T, W], [np.zeros((k, k)), M]]) * h)
+    # Van Loan's formula multiplies e^{-M^T h} by e^{M h}: for an unstable plant held
+    # long that cancels catastrophically (an indefinite "cost" at 45 s on the OVM ring).
+    # So it is used on a short piece only, and the pieces are doubled up:
+    # int_0^{2t} = int_0^t + F(t)^T (int_0^t) F(t), F(2t) = F(t)^2, sums of congruences.
+    doublings = max(0, math.ceil(math.log2(max(h * np.linalg.norm(M, 1), 1e-300))))
+    tau = h / 2.0**doublings
+    C = scipy.linalg.expm(np.block([[-M.T, W], [np.zeros((k, k)), M]]) * tau)
     F = C[k:, k:]
     Wd = sym(F.T @ C[:k, k:])
+    for _ in range(doublings):
+        Wd = sym(Wd + F.T @ Wd @ F)
+        F = F @ F
     return F[:n, :n], F[:n, n:], Wd[:n, :n], Wd[n:, n:], Wd[:n, n:]
 
 
@@ -152,6 +161,9 @@ def lqrd(plant: control.StateSpace, Q: ArrayLike, R: ArrayLike, h: float, N: Arr
     UnstableLoopError
         If no stabilising held gain exists (the discrete Riccati equation has
         no stabilising solution).
+    IllConditionedError
+        If the Riccati solution fails its residual check (an unstable plant
+        held so long that it grows by many orders of magnitude per hold).
 
     See Also
     --------
@@ -163,7 +175,16 @@ def lqrd(plant: control.StateSpace, Q: ArrayLike, R: ArrayLike, h: float, N: Arr
         S = sym(scipy.linalg.solve_discrete_are(Phi, Gamma, Qd, Rd, s=Nd))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise UnstableLoopError(f"no stabilising held LQ gain at h={h:g}: {exc}") from exc
-    K = np.linalg.solve(Rd + Gamma.T @ S @ Gamma, Gamma.T @ S @ Phi + Nd.T)
+    G = Rd + Gamma.T @ S @ Gamma
+    K = np.linalg.solve(G, Gamma.T @ S @ Phi + Nd.T)
+    # The Riccati solver has no error estimate: check its answer.
+    residual = Phi.T @ S @ Phi - S - (Phi.T @ S @ Gamma + Nd) @ K + Qd
+    scale = max(np.linalg.norm(S, 2), np.linalg.norm(Qd, 2), 1e-300)
+    if np.linalg.norm(residual, 2) > 1e-6 * scale or np.linalg.eigvalsh(S)[0] < -1e-8 * scale:
+        raise IllConditionedError(
+            f"the discrete Riccati equation at h={h:g} could not be solved accurately (relative residual "
+            f"{np.linalg.norm(residual, 2) / scale:.2g}): the open-loop plant grows by about "
+            f"{np.max(np.abs(np.linalg.eigvals(Phi))):.3g} over one hold")
     E = np.linalg.eigvals(Phi - Gamma @ K)
     if np.max(np.abs(E)) >= 1:
         raise UnstableLoopError(f"the held LQ gain at h={h:g} does not stabilise the held loop")
@@ -213,9 +234,25 @@ def held_cost(
     Phi_cl = Phi - Gamma @ K
     if np.max(np.abs(np.linalg.eigvals(Phi_cl))) >= 1:
         return math.inf
-    Qc = sym(Qd - Nd @ K - K.T @ Nd.T + K.T @ Rd @ K)
-    P = scipy.linalg.solve_discrete_lyapunov(Phi_cl.T, Qc)
-    return float(np.trace(P @ X))
+    L = np.vstack([np.eye(n), -K])
+    Wd = np.block([[Qd, Nd], [Nd.T, Rd]])
+    return float(np.trace(_lyapunov_sum(Phi_cl, sym(L.T @ Wd @ L)) @ X))
+
+
+def _lyapunov_sum(Phi: NDArray[np.float64], Qc: NDArray[np.float64], max_squarings: int = 128) -> NDArray[np.float64]:
+    """``sum_k (Phi^k)^T Qc Phi^k`` by squaring (Smith's method) for ``rho(Phi) < 1``.
+
+    Every step adds a congruence of a positive semidefinite matrix, so the sum
+    stays positive semidefinite even where ``rho`` is close to 1 (where a direct
+    Lyapunov solver can return an indefinite answer).
+    """
+    P, Pk = Qc, Phi
+    for _ in range(max_squarings):
+        if np.linalg.norm(Pk, 2) < 1e-17:
+            break
+        P = sym(P + Pk.T @ P @ Pk)
+        Pk = Pk @ Pk
+    return P
 
 
 @dataclass(frozen=True)
@@ -317,7 +354,7 @@ def design_for_hold(
     for d in factors:
         try:
             base = lqrd(plant, Q, R, d * hold).K
-        except UnstableLoopError:
+        except (UnstableLoopError, IllConditionedError):
             continue
         for s in gains:
             sys = SampledDataSystem(plant, s * base)

@@ -7,6 +7,7 @@ __all__ = [
     "TimeDomainError",
     "UnstableLoopError",
     "MissingDataError",
+    "IllConditionedError",
     "HoldLimitWarning",
 ]
 
@@ -33,6 +34,10 @@ class UnstableLoopError(SampledDataError, ValueError):
 
 class MissingDataError(SampledDataError, ValueError):
     """An analysis needs data (such as ``B`` and ``K``) that the system lacks."""
+
+
+class IllConditionedError(SampledDataError, ArithmeticError):
+    """A computation could not be carried out accurately in floating point (its residual says so)."""
 
 
 class HoldLimitWarning(UserWarning):

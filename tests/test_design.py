@@ -122,3 +122,28 @@ def test_design_for_a_hold_is_certified_and_cheapest_of_the_certified():
             assert status not in (None, "CERTIFIED")
     costs = [c[3] for c in design.candidates]
     assert costs == sorted(costs)
+
+
+def test_long_holds_of_an_unstable_plant_keep_the_weights_positive():
+    # Van Loan's single exponential cancels catastrophically here (an indefinite cost on
+    # the OVM ring at 45 s); the doubled pieces stay positive semidefinite and accurate.
+    A = np.array([[0.5, 1.0], [0.0, 0.3]])
+    B = np.array([[0.0], [1.0]])
+    h = 40.0
+    _, _, Qd, Rd, Nd = sd.discretised_weights(A, B, Q, R, h)
+    Wd = np.block([[Qd, Nd], [Nd.T, Rd]])
+    assert np.linalg.eigvalsh(Wd).min() > 0
+    M = np.zeros((3, 3))
+    M[:2, :2], M[:2, 2:] = A, B
+    W = scipy.linalg.block_diag(Q, R)
+    ts = np.linspace(0.0, h, 40001)
+    quad = scipy.integrate.simpson([scipy.linalg.expm(M.T * t) @ W @ scipy.linalg.expm(M * t) for t in ts], x=ts,
+                                   axis=0)
+    np.testing.assert_allclose(Wd, quad, rtol=1e-6)
+    plant = control.ss(A, B, np.eye(2), 0)
+    gain = sd.lqrd(plant, Q, R, 20.0)  # the plant grows by e^10 per hold
+    cost = sd.held_cost(sd.SampledDataSystem(plant, gain.K), 20.0, Q, R)
+    assert cost > 0 and cost == pytest.approx(np.trace(gain.S), rel=1e-6)
+    # At e^20 per hold the Riccati solver's answer fails its residual: said, not returned.
+    with pytest.raises(sd.IllConditionedError, match="relative residual"):
+        sd.lqrd(plant, Q, R, h)
