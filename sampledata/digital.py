@@ -27,7 +27,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from .errors import InvalidValueError, TimeDomainError
-from .system import _continuous_plant
+from .system import continuous_plant, augmented_matrix
 from .validation import as_matrix, as_positive
 
 __all__ = ["DigitalLoop", "require_static"]
@@ -88,7 +88,7 @@ class DigitalLoop:
     dt: float
 
     def __init__(self, plant, controller) -> None:
-        plant, controller = _continuous_plant(plant), _discrete_controller(controller)
+        plant, controller = continuous_plant(plant), _discrete_controller(controller)
         A = as_matrix(plant.A, "plant.A", square=True)
         n = A.shape[0]
         B = as_matrix(plant.B, "plant.B", rows=n)
@@ -129,10 +129,7 @@ class DigitalLoop:
         ndarray, shape (2 n, 2 n)
             ``[[A, I], [0, 0]]`` for the plant's ``n`` states.
         """
-        n = self.A.shape[0]
-        M = np.zeros((2 * n, 2 * n))
-        M[:n, :n], M[:n, n:] = self.A, np.eye(n)
-        return M
+        return augmented_matrix(self.A)
 
     def phi_from_exp(self, E: NDArray[np.float64]) -> NDArray[np.float64]:
         """The lifted map from the plant's augmented exponential.

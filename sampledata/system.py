@@ -19,7 +19,24 @@ __all__ = ["SampledDataSystem", "MAX_PENDING"]
 MAX_PENDING = 1000
 
 
-def _continuous_plant(plant) -> control.StateSpace:
+def augmented_matrix(A: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``[[A, I], [0, 0]]``: its exponential at ``h`` holds ``e^{Ah}`` and ``int_0^h e^{As} ds``.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+
+    Returns
+    -------
+    ndarray, shape (2 n, 2 n)
+    """
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n], M[:n, n:] = A, np.eye(n)
+    return M
+
+
+def continuous_plant(plant) -> control.StateSpace:
     """A continuous-time state-space plant, or a clear error."""
     if isinstance(plant, control.TransferFunction):
         plant = control.ss(plant)
@@ -79,7 +96,7 @@ class SampledDataSystem:
     state_labels: tuple[str, ...]
 
     def __init__(self, plant: control.StateSpace | control.TransferFunction, K: ArrayLike) -> None:
-        plant = _continuous_plant(plant)
+        plant = continuous_plant(plant)
         A = as_matrix(plant.A, "plant.A", square=True)
         n = A.shape[0]
         B = as_matrix(plant.B, "plant.B", rows=n, context=f"to match plant.A {A.shape}")
@@ -124,7 +141,7 @@ class SampledDataSystem:
         DimensionError
             If `K` does not have shape (ninputs, noutputs).
         """
-        plant = _continuous_plant(plant)
+        plant = continuous_plant(plant)
         C = as_matrix(plant.C, "plant.C")
         D = as_matrix(plant.D, "plant.D", rows=C.shape[0])
         Ky = as_matrix(K, "K", rows=D.shape[1], cols=C.shape[0], context=f"(ninputs, noutputs) for plant.D {D.shape}")
@@ -304,11 +321,7 @@ class SampledDataSystem:
             ``[[A, I], [0, 0]]``: its exponential at ``h`` holds ``e^{Ah}`` and
             ``int_0^h e^{As} ds`` and obeys the semigroup law in ``h``.
         """
-        n = self.nstates
-        M = np.zeros((2 * n, 2 * n))
-        M[:n, :n] = self.A
-        M[:n, n:] = np.eye(n)
-        return M
+        return augmented_matrix(self.A)
 
     def phi_from_exp(self, E: NDArray[np.float64]) -> NDArray[np.float64]:
         """The lifted map from the augmented exponential.

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from ..digital import DigitalLoop
 from ..results import Certificate, Form, Status
+from ._interval import interval_check
 from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
 
 __all__ = ["digital_certificate"]
@@ -75,23 +76,8 @@ class _DigitalVerifier:
 
     def run(self, a0: float, delta: float, margin: float) -> tuple[float, float | None]:
         """``(verified margin, None)``, or ``(-inf, h)`` with a failing hold (None: budget or resolution)."""
-        worst = float(np.linalg.eigvalsh(self.P)[0])
-        stack, splits = [(a0, delta)], 0
-        while stack:
-            a, b = stack.pop()
-            ub = self.bound(a, b)
-            if ub <= -margin:
-                worst = min(worst, -ub)
-                continue
-            for h in (a, b):
-                if -definiteness_margin([self.at(h)[0]]) > -margin:
-                    return -math.inf, h
-            m = (a + b) / 2
-            if splits >= self.budget or not a < m < b:
-                return -math.inf, None
-            splits += 1
-            stack += [(a, m), (m, b)]
-        return worst, None
+        return interval_check(self.bound, lambda h: -definiteness_margin([self.at(h)[0]]), a0, delta, margin,
+                              self.budget, float(np.linalg.eigvalsh(self.P)[0]))
 
 
 def _sdp(loop: DigitalLoop, grid: list[float], solver: str):

@@ -49,6 +49,7 @@ from ..scaling import normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ..digital import DigitalLoop
+from ._interval import interval_check
 from .digital import digital_certificate
 from .limit import lk_hold_limit
 from .solve import DEFAULT_MARGIN, choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
@@ -144,24 +145,8 @@ class _Verifier:
         exponential), and an interval that float arithmetic cannot halve any
         more ends the check: it always stops, undecided counting as failed.
         """
-        worst = float(np.linalg.eigvalsh(self.P)[0])
-        stack = [(0.0, delta)]
-        splits = 0
-        while stack:
-            a, b = stack.pop()
-            ub = self.bound(a, b)
-            if ub <= -margin:
-                worst = min(worst, -ub)
-                continue
-            for h in (a, b):
-                if _lmax(self.at(h)[0]) > -margin:
-                    return -math.inf, h
-            m = (a + b) / 2
-            if splits >= self.budget or not a < m < b:
-                return -math.inf, None
-            splits += 1
-            stack += [(a, m), (m, b)]
-        return worst, None
+        return interval_check(self.bound, lambda h: _lmax(self.at(h)[0]), 0.0, delta, margin, self.budget,
+                              float(np.linalg.eigvalsh(self.P)[0]))
 
 
 def _cached_G(gs: dict, A, h: float):
