@@ -27,7 +27,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from .errors import InvalidValueError, TimeDomainError
-from .system import continuous_plant, augmented_matrix
+from .system import augmented_matrix, continuous_plant, delayed_map
 from .validation import as_matrix, as_positive
 
 __all__ = ["DigitalLoop", "require_static"]
@@ -164,6 +164,42 @@ class DigitalLoop:
         """
         h = as_positive(h, "h")
         return self.phi_from_exp(scipy.linalg.expm(self.augmented() * h))
+
+    def delayed_lifted_matrix(self, h: float, reaction_delay: float) -> NDArray[np.float64]:
+        """The lifted map of a periodic hold whose controller outputs act `reaction_delay` late.
+
+        The output ``u_k`` computed at ``t_k`` acts on ``[t_k + sigma, t_{k+1} + sigma)``;
+        the sampled state is ``(x, xc)`` and the pending outputs, as for static
+        feedback (:meth:`SampledDataSystem.delayed_lifted_matrix`). Needs a
+        strictly proper plant (``D = 0``): with feedthrough the sampled output
+        would depend on the input acting at the sample.
+
+        Parameters
+        ----------
+        h : float
+            Hold length, > 0.
+        reaction_delay : float
+            Constant delay ``sigma >= 0``.
+
+        Returns
+        -------
+        ndarray
+
+        Raises
+        ------
+        InvalidValueError
+            For a plant with feedthrough.
+        """
+        if np.any(self.D):
+            raise InvalidValueError("a reaction delay needs a strictly proper plant (D = 0) in a DigitalLoop")
+        Lx, Lc = self._L
+        n, nc = self.A.shape[0], self.Ac.shape[0]
+        lower = np.hstack([-self.Bc @ self.C, self.Ac])
+
+        def free(E):
+            return np.vstack([np.hstack([E, np.zeros((n, nc))]), lower])
+
+        return delayed_map(self.A, self.B, free, np.hstack([Lx, Lc]), h, reaction_delay)
 
     def time_unit(self) -> float:
         """The loop's time scale: the larger of the controller's period and the plant's.

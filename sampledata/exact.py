@@ -52,8 +52,6 @@ def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float =
         ``max |eig(Phi(h))|``; the periodic loop is stable iff it is < 1.
     """
     if reaction_delay:
-        if isinstance(sys, DigitalLoop):
-            raise InvalidValueError("reaction_delay is not supported for a DigitalLoop (static feedback only)")
         return _rho(sys.delayed_lifted_matrix(h, reaction_delay))
     return _rho(sys.lifted_matrix(h))
 
@@ -238,9 +236,7 @@ def periodic_hold_limit(
         return PeriodicHoldLimit(delta, reason, detail, h_max, step)
 
     if digital:
-        if delay > 0:
-            raise InvalidValueError("reaction_delay is not supported for a DigitalLoop (static feedback only)")
-        return done(*_digital_scan(sys, step, h_max, rtol, tol))
+        return done(*_digital_scan(sys, step, h_max, rtol, tol, delay))
     alpha = continuous_abscissa(sys)
     if alpha >= 0:
         return done(0.0, LimitReason.UNSTABLE_LOOP, f"the continuous closed loop A + A1 is not Hurwitz "
@@ -269,17 +265,19 @@ def periodic_hold_limit(
                 "the limit is at least h_max")
 
 
-def _digital_scan(sys: DigitalLoop, step: float, h_max: float, rtol: float,
-                  tol: float | None) -> tuple[float, LimitReason, str]:
+def _digital_scan(sys: DigitalLoop, step: float, h_max: float, rtol: float, tol: float | None,
+                  delay: float = 0.0) -> tuple[float, LimitReason, str]:
     first = step if np.isnan(sys.dt) else sys.dt
-    if spectral_radius(sys, first) >= 1.0:
+    if spectral_radius(sys, first, reaction_delay=delay) >= 1.0:
         return 0.0, LimitReason.UNSTABLE_FROM_START, (
             f"the digital loop is unstable at its controller's own period {first:g}")
     grid = first + np.arange(1, int(math.floor((h_max - first) / step)) + 1) * step
+    # The delayed map changes size with h: no semigroup walk then.
+    radii = (spectral_radius(sys, h, reaction_delay=delay) for h in grid) if delay else _walk(sys, grid)
     prev = first
-    for h, r in zip(grid, _walk(sys, grid)):
+    for h, r in zip(grid, radii):
         if r >= 1.0:
-            return (_crossing(sys, prev, h, rtol, tol=tol), LimitReason.CROSSING,
+            return (_crossing(sys, prev, h, rtol, delay, tol), LimitReason.CROSSING,
                     "first hold above the controller's period where the lifted spectral radius reaches 1")
         prev = h
     return h_max, LimitReason.SCAN_CAP, (f"the lifted spectral radius stays below 1 from the controller's period "

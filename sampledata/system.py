@@ -36,6 +36,61 @@ def augmented_matrix(A: NDArray[np.float64]) -> NDArray[np.float64]:
     return M
 
 
+def delayed_map(A: NDArray[np.float64], B: NDArray[np.float64], free, L: NDArray[np.float64], h: float,
+                reaction_delay: float) -> NDArray[np.float64]:
+    """The lifted map of a periodic hold whose instructions act `reaction_delay` late.
+
+    The sampled state ``z`` has the plant's ``n`` states first; the
+    instruction computed at ``t_k`` is ``u_k = L z_k``; `free` maps the plant's
+    ``e^{Ah}`` to the part of ``z_{k+1}`` that does not involve the inputs
+    (``e^{Ah}`` itself for static feedback, with the controller's rows for a
+    digital loop). With ``sigma = d h + r`` (``0 <= r < h``) the map acts on
+    ``z`` and the ``d + 1`` pending instructions (see
+    :meth:`SampledDataSystem.delayed_lifted_matrix`).
+
+    Parameters
+    ----------
+    A, B : ndarray
+        The plant.
+    free : callable
+        ``free(e^{Ah})`` is the input-free map of ``z``.
+    L : ndarray, shape (ninputs, nz)
+        The instruction's gain.
+    h, reaction_delay : float
+        Hold and delay (``reaction_delay / h`` at most :data:`MAX_PENDING`).
+
+    Returns
+    -------
+    ndarray, shape (nz + (d + 1) ninputs, same)
+    """
+    h = as_positive(h, "h")
+    sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+    n, m, nz = A.shape[0], B.shape[1], L.shape[1]
+    if sigma / h > MAX_PENDING:
+        raise InvalidValueError(
+            f"reaction_delay / h = {sigma:g} / {h:g} = {sigma / h:.3g} pending instructions; at most "
+            f"MAX_PENDING = {MAX_PENDING} are supported (the lifted map would have "
+            f"{nz} + ({sigma / h:.3g} + 1) * {m} states): use a longer hold or a shorter delay")
+    d = int(np.floor(sigma / h + 1e-12))
+    r = max(sigma - d * h, 0.0)
+    M = augmented_matrix(A)
+    E = scipy.linalg.expm(M * h)
+    gamma_late = scipy.linalg.expm(M * (h - r))[:n, n:]
+    size = nz + (d + 1) * m
+    Phi = np.zeros((size, size))
+    Phi[:nz, :nz] = free(E[:n, :n])
+    slot = lambda i: slice(nz + i * m, nz + (i + 1) * m)  # noqa: E731 - slot i holds u_{k-1-i}
+    if d == 0:
+        Phi[:n, :nz] += gamma_late @ B @ L
+    else:
+        Phi[:n, slot(d - 1)] = gamma_late @ B
+    Phi[:n, slot(d)] = (E[:n, n:] - gamma_late) @ B
+    Phi[slot(0), :nz] = L
+    for i in range(1, d + 1):
+        Phi[slot(i), slot(i - 1)] = np.eye(m)
+    return Phi
+
+
 def continuous_plant(plant) -> control.StateSpace:
     """A continuous-time state-space plant, or a clear error."""
     if isinstance(plant, control.TransferFunction):
@@ -264,32 +319,7 @@ class SampledDataSystem:
             For a system built from matrices.
         """
         B, K = self.require_input_data("a reaction delay")
-        h = as_positive(h, "h")
-        sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
-        n, m = self.nstates, B.shape[1]
-        if sigma / h > MAX_PENDING:
-            raise InvalidValueError(
-                f"reaction_delay / h = {sigma:g} / {h:g} = {sigma / h:.3g} pending instructions; at most "
-                f"MAX_PENDING = {MAX_PENDING} are supported (the lifted map would have "
-                f"{n} + ({sigma / h:.3g} + 1) * {m} states): use a longer hold or a shorter delay")
-        d = int(np.floor(sigma / h + 1e-12))
-        r = max(sigma - d * h, 0.0)
-        M = self.augmented()
-        E = scipy.linalg.expm(M * h)
-        gamma_late = scipy.linalg.expm(M * (h - r))[:n, n:]
-        size = n + (d + 1) * m
-        Phi = np.zeros((size, size))
-        Phi[:n, :n] = E[:n, :n]
-        slot = lambda i: slice(n + i * m, n + (i + 1) * m)  # noqa: E731 - slot i holds u_{k-1-i}
-        if d == 0:
-            Phi[:n, :n] -= gamma_late @ B @ K
-        else:
-            Phi[:n, slot(d - 1)] = gamma_late @ B
-        Phi[:n, slot(d)] = (E[:n, n:] - gamma_late) @ B
-        Phi[slot(0), :n] = -K
-        for i in range(1, d + 1):
-            Phi[slot(i), slot(i - 1)] = np.eye(m)
-        return Phi
+        return delayed_map(self.A, B, lambda E: E, -K, h, reaction_delay)
 
     def lifted(self, h: float) -> control.StateSpace:
         """The lifted system ``x_{k+1} = Phi(h) x_k + Gamma(h) B r_k``.

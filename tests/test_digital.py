@@ -2,6 +2,7 @@
 
 import pathlib
 import runpy
+import warnings
 
 import control
 import numpy as np
@@ -84,8 +85,8 @@ def test_the_servo_example_runs_and_its_simulation_agrees():
      sd.InvalidValueError, "ill posed"),
     (lambda: sd.lk_hold_limit(sd.DigitalLoop(PLANT, PI)), sd.InvalidValueError, "needs static feedback"),
     (lambda: sd.hinf_min_gamma(sd.DigitalLoop(PLANT, PI), 0.2), sd.InvalidValueError, "needs static feedback"),
-    (lambda: sd.spectral_radius(sd.DigitalLoop(PLANT, PI), 0.2, reaction_delay=0.1), sd.InvalidValueError,
-     "reaction_delay is not supported"),
+    (lambda: sd.spectral_radius(sd.DigitalLoop(control.ss([[-1]], [[1]], [[1]], [[0.5]]), PI), 0.2,
+                                reaction_delay=0.1), sd.InvalidValueError, "strictly proper plant"),
 ])
 def test_bad_input_and_what_does_not_apply(make, exc, msg):
     with pytest.raises(exc, match=msg):
@@ -113,3 +114,41 @@ def test_lifted_certificate_of_a_digital_loop_covers_every_hold_pattern():
             assert np.max(np.abs(np.linalg.eigvals(M))) < 1
     with pytest.raises(sd.InvalidValueError, match="shortest=0.5 exceeds delta=0.2"):
         sd.lifted_certificate(loop, 0.2, shortest=0.5)
+
+
+def hybrid_delayed(plant, controller, z0, h, sigma, holds, substeps=200):
+    """Direct simulation with the controller's outputs acting sigma late (zero before the first one acts)."""
+    P, C = control.ss(plant), control.ss(controller)
+    n, dt = P.nstates, h / substeps
+    step = scipy.linalg.expm(np.block([[P.A, P.B], [np.zeros((1, n + 1))]]) * dt)
+    x, xc = z0[:n].copy(), z0[n:].copy()
+    outputs = []  # (time it starts acting, value)
+    for k in range(holds):
+        e = -(P.C @ x)
+        outputs.append((k * h + sigma, C.C @ xc + C.D @ e))
+        xc = C.A @ xc + C.B @ e
+        for i in range(substeps):
+            t = k * h + (i + 0.5) * dt
+            acting = [u for start, u in outputs if start <= t]
+            x = step[:n, :n] @ x + step[:n, n:] @ (acting[-1] if acting else np.zeros(1))
+    return np.concatenate([x, xc])
+
+
+@pytest.mark.parametrize("h, sigma", [(0.3, 0.06), (0.2, 0.45)])
+def test_delayed_digital_map_matches_the_hybrid_loop(h, sigma):
+    loop = sd.DigitalLoop(PLANT, PI)
+    Phi = loop.delayed_lifted_matrix(h, sigma)
+    z0 = np.array([0.4, -0.3, 0.2])
+    w = np.concatenate([z0, np.zeros(Phi.shape[0] - 3)])
+    for _ in range(6):
+        w = Phi @ w
+    np.testing.assert_allclose(w[:3], hybrid_delayed(PLANT, PI, z0, h, sigma, 6), atol=1e-9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sd.HoldLimitWarning)
+        limit = sd.periodic_hold_limit(loop, reaction_delay=sigma)
+    if limit.reason is sd.LimitReason.UNSTABLE_FROM_START:  # the long delay breaks the loop at its own period
+        assert limit == 0 and sd.spectral_radius(loop, loop.dt, reaction_delay=sigma) >= 1
+    else:
+        assert limit.reason is sd.LimitReason.CROSSING
+        below = sd.spectral_radius(loop, limit * 0.999, reaction_delay=sigma)
+        assert below < 1 < sd.spectral_radius(loop, limit * 1.001, reaction_delay=sigma)
