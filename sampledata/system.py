@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import control
 import numpy as np
@@ -91,6 +92,29 @@ def delayed_map(A: NDArray[np.float64], B: NDArray[np.float64], free, L: NDArray
     return Phi
 
 
+def _input_columns(plant: control.StateSpace, inputs) -> list[int]:
+    """Column indices of the named (or indexed) plant inputs; all by default."""
+    m = plant.ninputs
+    if inputs is None:
+        return list(range(m))
+    if isinstance(inputs, (str, int)):
+        inputs = [inputs]
+    names = list(getattr(plant, "input_labels", []) or [])
+    cols = []
+    for item in inputs:
+        if isinstance(item, str):
+            if item not in names:
+                raise InvalidValueError(f"inputs names {item!r}, which is not one of the plant's inputs {names}")
+            cols.append(names.index(item))
+        elif isinstance(item, (int, np.integer)) and not isinstance(item, bool) and 0 <= item < m:
+            cols.append(int(item))
+        else:
+            raise InvalidValueError(f"inputs must hold input names or indices in [0, {m}); got {item!r}")
+    if not cols or len(set(cols)) != len(cols):
+        raise InvalidValueError(f"inputs must name distinct plant inputs; got {list(inputs)!r}")
+    return cols
+
+
 def continuous_plant(plant) -> control.StateSpace:
     """A continuous-time state-space plant, or a clear error."""
     if isinstance(plant, control.TransferFunction):
@@ -122,12 +146,19 @@ class SampledDataSystem:
         states; for feedback on its output use :meth:`from_output_feedback`.
     K : array_like, shape (ninputs, nstates)
         State-feedback gain of ``u = -K x(t_k)``.
+    inputs : sequence of str or int, optional
+        The plant inputs the feedback drives, by python-control signal name
+        or index (all by default). The others are disturbance inputs ``w``:
+        their columns are ``Bw``, the default ``Bd`` of the H-infinity
+        analyses (Prop. 4).
 
     Attributes
     ----------
     A, A1 : ndarray, shape (nstates, nstates)
     B : ndarray, shape (nstates, ninputs), or None when built from matrices
     K : ndarray, shape (ninputs, nstates), or None when built from matrices
+    Bw : ndarray, shape (nstates, ndisturbances), or None
+        The plant's other inputs (None when there are none).
     state_labels : tuple of str
         The plant's state names (``x[i]`` when built from matrices).
 
@@ -149,19 +180,31 @@ class SampledDataSystem:
     B: NDArray[np.float64] | None
     K: NDArray[np.float64] | None
     state_labels: tuple[str, ...]
+    Bw: NDArray[np.float64] | None
 
-    def __init__(self, plant: control.StateSpace | control.TransferFunction, K: ArrayLike) -> None:
+    def __init__(self, plant: control.StateSpace | control.TransferFunction, K: ArrayLike, *,
+                 inputs: Sequence[str | int] | None = None) -> None:
         plant = continuous_plant(plant)
         A = as_matrix(plant.A, "plant.A", square=True)
         n = A.shape[0]
-        B = as_matrix(plant.B, "plant.B", rows=n, context=f"to match plant.A {A.shape}")
-        Kmat = as_matrix(K, "K", rows=B.shape[1], cols=n, context=f"(ninputs, nstates) for plant.B {B.shape}")
+        B_all = as_matrix(plant.B, "plant.B", rows=n, context=f"to match plant.A {A.shape}")
+        used = _input_columns(plant, inputs)
+        B = np.array(B_all[:, used])
+        rest = [j for j in range(B_all.shape[1]) if j not in used]
+        Kmat = as_matrix(K, "K", rows=B.shape[1], cols=n, context=f"(ninputs, nstates) for the {len(used)} "
+                         f"controlled inputs of plant.B {B_all.shape}")
         A1 = -B @ Kmat
-        A1.setflags(write=False)
+        for M in (A1, B):
+            M.setflags(write=False)
+        Bw = None
+        if rest:
+            Bw = np.array(B_all[:, rest])
+            Bw.setflags(write=False)
         labels = tuple(getattr(plant, "state_labels", None) or (f"x[{i}]" for i in range(n)))
-        self._set(A, A1, B, Kmat, labels)
+        self._set(A, A1, B, Kmat, labels, Bw)
 
-    def _set(self, A, A1, B, K, labels) -> None:
+    def _set(self, A, A1, B, K, labels, Bw=None) -> None:
+        object.__setattr__(self, "Bw", Bw)
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "A1", A1)
         object.__setattr__(self, "B", B)
@@ -170,7 +213,7 @@ class SampledDataSystem:
 
     @classmethod
     def from_output_feedback(cls, plant: control.StateSpace | control.TransferFunction,
-                             K: ArrayLike) -> "SampledDataSystem":
+                             K: ArrayLike, *, inputs: Sequence[str | int] | None = None) -> "SampledDataSystem":
         """The loop under static output feedback ``u(t) = -K y(t_k)`` with ``y = C x + D u``.
 
         With a feedthrough ``D`` the sampled input solves ``u = -K (C x + D u)``,
@@ -184,6 +227,8 @@ class SampledDataSystem:
             Continuous-time plant with outputs ``y = C x + D u``.
         K : array_like, shape (ninputs, noutputs)
             Output-feedback gain.
+        inputs : sequence of str or int, optional
+            The inputs the feedback drives, as for the constructor.
 
         Returns
         -------
@@ -198,13 +243,13 @@ class SampledDataSystem:
         """
         plant = continuous_plant(plant)
         C = as_matrix(plant.C, "plant.C")
-        D = as_matrix(plant.D, "plant.D", rows=C.shape[0])
+        D = as_matrix(plant.D, "plant.D", rows=C.shape[0])[:, _input_columns(plant, inputs)]
         Ky = as_matrix(K, "K", rows=D.shape[1], cols=C.shape[0], context=f"(ninputs, noutputs) for plant.D {D.shape}")
         well = np.eye(D.shape[1]) + Ky @ D
         cond = np.linalg.cond(well)
         if cond > 1e12:
             raise InvalidValueError(f"the loop is ill posed: I + K D is singular (condition {cond:.3g})")
-        return cls(plant, np.linalg.solve(well, Ky @ C))
+        return cls(plant, np.linalg.solve(well, Ky @ C), inputs=inputs)
 
     @classmethod
     def from_matrices(cls, A: ArrayLike, A1: ArrayLike) -> "SampledDataSystem":

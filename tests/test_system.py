@@ -97,3 +97,33 @@ def test_a_transfer_function_plant_is_realised():
     ss = control.ss(tf)
     np.testing.assert_allclose(sys.A, ss.A)
     assert sd.periodic_hold_limit(sys) > 0
+
+
+def test_control_and_disturbance_inputs_by_signal_name():
+    plant = control.ss([[0, 1], [0, -0.1]], [[0, 1], [0.1, 0]], np.eye(2), 0, inputs=["u", "w"])
+    sys = sd.SampledDataSystem(plant, [[3.75, 11.5]], inputs=["u"])
+    classic = sd.SampledDataSystem(control.ss([[0, 1], [0, -0.1]], [[0], [0.1]], np.eye(2), 0), [[3.75, 11.5]])
+    assert np.array_equal(sys.A1, classic.A1) and sys.ninputs == 1
+    np.testing.assert_array_equal(sys.Bw, [[1.0], [0.0]])
+    # Prop. 4 takes the disturbance inputs as its Bd by default.
+    assert sd.hinf_min_gamma(sys, 1.0).gamma == pytest.approx(sd.hinf_min_gamma(classic, 1.0, Bd=[[1], [0]]).gamma,
+                                                               rel=1e-6)
+    assert sd.SampledDataSystem(plant, [[3.75, 11.5]], inputs=[0]).Bw.shape == (2, 1)
+    assert sd.SampledDataSystem(plant, [[3.75, 11.5], [0, 0]]).Bw is None
+
+
+@pytest.mark.parametrize("inputs, msg", [(["v"], "not one of the plant's inputs"), ([2], r"indices in \[0, 2\)"),
+                                         (["u", "u"], "distinct")])
+def test_bad_input_names(inputs, msg):
+    plant = control.ss([[0, 1], [0, -0.1]], [[0, 1], [0.1, 0]], np.eye(2), 0, inputs=["u", "w"])
+    with pytest.raises(sd.InvalidValueError, match=msg):
+        sd.SampledDataSystem(plant, [[3.75, 11.5]], inputs=inputs)
+
+
+def test_open_road_head_velocity_is_the_disturbance():
+    import traffic
+
+    road = traffic.OpenRoad(n=5, guided=3)
+    plant = road.plant(disturbance=True)
+    sys = sd.SampledDataSystem(plant, road.analysis_gain(road.h2_controller()), inputs=["u"])
+    assert sys.Bw.shape == (10, 1) and np.array_equal(sys.A1, road.sampled_data(road.h2_controller()).A1)

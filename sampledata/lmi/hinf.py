@@ -94,8 +94,11 @@ def _lmis(Acl, Bd, P, P2, P3, corner, C, W, g, zero):
 
 
 def _bd(sys: SampledDataSystem, Bd: ArrayLike | None) -> NDArray[np.float64]:
+    # By default the plant's disturbance inputs (SampledDataSystem(..., inputs=...)), else every state.
     n = sys.nstates
-    return np.eye(n) if Bd is None else as_matrix(Bd, "Bd", rows=n, context="(nstates, nd)")
+    if Bd is None:
+        return np.eye(n) if getattr(sys, "Bw", None) is None else sys.Bw
+    return as_matrix(Bd, "Bd", rows=n, context="(nstates, nd)")
 
 
 @dataclass(frozen=True)
@@ -161,7 +164,8 @@ def hinf_certificate(
     gamma : float
         Attenuation level, > 0.
     Bd : array_like, shape (nstates, nd), optional
-        Disturbance input matrix (identity by default).
+        Disturbance input matrix: by default the plant's disturbance inputs
+        ``sys.Bw`` (the inputs not named in ``inputs``), else the identity.
     solver : {"auto", "CLARABEL", "SCS"}, optional
     margin : float, optional
         Eigenvalue margin demanded by the numpy re-check, relative to
@@ -207,7 +211,8 @@ def hinf_min_gamma(
     delta : float
         Largest hold length, > 0.
     Bd : array_like, shape (nstates, nd), optional
-        Disturbance input matrix (identity by default).
+        Disturbance input matrix: by default the plant's disturbance inputs
+        ``sys.Bw`` (the inputs not named in ``inputs``), else the identity.
     solver : {"auto", "CLARABEL", "SCS"}, optional
     margin : float, optional
         As in :func:`hinf_certificate`.
