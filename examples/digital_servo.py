@@ -47,6 +47,7 @@ def main() -> dict:
            "exact periodic limit": float(limit), "stable intervals": smap.intervals,
            f"simulated peak at {below:.3f} s": hybrid_peak(loop, below),
            f"simulated peak at {above:.3f} s": hybrid_peak(loop, above)}
+    out["exact limit, outputs 0.01 s late"] = float(sd.periodic_hold_limit(loop, reaction_delay=0.01))
     lifted = sd.lifted_hold_limit(loop, 0.001)
     out["lifted certificate"] = lifted.certificate.claim if lifted.certified else lifted.certificate.message
     try:
