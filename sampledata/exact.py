@@ -221,7 +221,7 @@ def periodic_hold_limit(
     upper bracket for :func:`lk_hold_limit`.
     """
     digital = isinstance(sys, DigitalLoop)
-    unit = sys.time_unit() if digital else time_unit(sys)
+    unit = time_unit(sys)
     h_max = SCAN_UNITS * unit if h_max is None else as_positive(h_max, "h_max")
     tol = None if tol is None else as_positive(tol, "tol")
     rtol = as_positive(rtol, "rtol")
@@ -253,50 +253,37 @@ def periodic_hold_limit(
                             "the lifted map is unstable for every hold length tried down to 1e-12 * step")
         return done(_crossing(sys, lo, hi, rtol, tol=tol), LimitReason.CROSSING,
                     "first crossing of rho = 1, below the scan step")
-    grid = np.arange(1, int(math.floor(h_max / step)) + 1) * step
-    prev = step
-    for h, r in zip(grid, _walk(sys, grid)):
-        if r >= 1.0:
-            return done(_crossing(sys, prev, h, rtol, tol=tol), LimitReason.CROSSING,
-                        "first hold length where the lifted spectral radius reaches 1")
-        prev = h
-    return done(h_max, LimitReason.SCAN_CAP,
-                f"the lifted spectral radius stays below 1 for every scanned hold up to h_max={h_max:g}: "
-                "the limit is at least h_max")
+    return done(*_scan_from(sys, step, step, h_max, rtol, tol, 0.0, "", known_stable=True))
 
 
-def _digital_scan(sys: DigitalLoop, step: float, h_max: float, rtol: float, tol: float | None,
-                  delay: float = 0.0) -> tuple[float, LimitReason, str]:
-    first = step if np.isnan(sys.dt) else sys.dt
-    if spectral_radius(sys, first, reaction_delay=delay) >= 1.0:
-        return 0.0, LimitReason.UNSTABLE_FROM_START, (
-            f"the digital loop is unstable at its controller's own period {first:g}")
+def _scan_from(sys, first: float, step: float, h_max: float, rtol: float, tol: float | None, delay: float,
+               unstable: str, known_stable: bool = False) -> tuple[float, LimitReason, str]:
+    """The first crossing of ``rho = 1`` scanning up from the hold `first`; `unstable` says why 0 if it is unstable."""
+    if not known_stable and spectral_radius(sys, first, reaction_delay=delay) >= 1.0:
+        return 0.0, LimitReason.UNSTABLE_FROM_START, unstable
     grid = first + np.arange(1, int(math.floor((h_max - first) / step)) + 1) * step
-    # The delayed map changes size with h: no semigroup walk then.
+    # A delayed map changes size with h: no semigroup walk then.
     radii = (spectral_radius(sys, h, reaction_delay=delay) for h in grid) if delay else _walk(sys, grid)
     prev = first
     for h, r in zip(grid, radii):
         if r >= 1.0:
             return (_crossing(sys, prev, h, rtol, delay, tol), LimitReason.CROSSING,
-                    "first hold above the controller's period where the lifted spectral radius reaches 1")
+                    "first hold length where the lifted spectral radius reaches 1")
         prev = h
-    return h_max, LimitReason.SCAN_CAP, (f"the lifted spectral radius stays below 1 from the controller's period "
-                                         f"up to h_max={h_max:g}: the limit is at least h_max")
+    return h_max, LimitReason.SCAN_CAP, (f"the lifted spectral radius stays below 1 for every scanned hold from "
+                                         f"{first:g} up to h_max={h_max:g}: the limit is at least h_max")
+
+
+def _digital_scan(sys: DigitalLoop, step: float, h_max: float, rtol: float, tol: float | None,
+                  delay: float = 0.0) -> tuple[float, LimitReason, str]:
+    first = step if np.isnan(sys.dt) else sys.dt
+    return _scan_from(sys, first, step, h_max, rtol, tol, delay,
+                      f"the digital loop is unstable at its controller's own period {first:g}")
 
 
 def _delayed_scan(sys: SampledDataSystem, step: float, h_max: float, rtol: float, tol: float | None,
                   delay: float) -> tuple[float, LimitReason, str]:
-    # The augmented dimension changes with h, so no semigroup walk here.
     first = max(step, delay / MAX_PENDING)
-    prev = None
-    for h in first + np.arange(0, int(math.floor((h_max - first) / step)) + 1) * step:
-        if spectral_radius(sys, h, reaction_delay=delay) >= 1.0:
-            if prev is None:
-                return 0.0, LimitReason.UNSTABLE_FROM_START, (
-                    f"with reaction delay {delay:g}, the loop is unstable already at the smallest "
-                    f"scanned hold {h:.4g} (no stable periodic hold was found)")
-            return (_crossing(sys, prev, h, rtol, delay, tol), LimitReason.CROSSING,
-                    "first hold length where the delayed lifted spectral radius reaches 1")
-        prev = h
-    return h_max, LimitReason.SCAN_CAP, (f"the delayed lifted spectral radius stays below 1 for every scanned "
-                                         f"hold up to h_max={h_max:g}: the limit is at least h_max")
+    return _scan_from(sys, first, step, h_max, rtol, tol, delay,
+                      f"with reaction delay {delay:g}, the loop is unstable already at the smallest scanned hold "
+                      f"{first:.4g} (no stable periodic hold was found)")
