@@ -66,6 +66,8 @@ class DigitalLoop:
         The controller.
     dt : float
         The controller's own sampling period (``nan`` when its ``dt`` is True).
+    input_gains : tuple of ndarray
+        ``(Lx, Lc)``: the sampled input is ``u_k = Lx x_k + Lc xc_k``.
 
     Raises
     ------
@@ -114,7 +116,9 @@ class DigitalLoop:
             object.__setattr__(self, name, value)
         Lx = -np.linalg.solve(M, Dc @ C)
         Lc = np.linalg.solve(M, Cc)
-        object.__setattr__(self, "_L", (Lx, Lc))
+        Lx.setflags(write=False)
+        Lc.setflags(write=False)
+        object.__setattr__(self, "input_gains", (Lx, Lc))
 
     @property
     def nstates(self) -> int:
@@ -145,7 +149,7 @@ class DigitalLoop:
             ``Phi(h)`` of the module notes.
         """
         n = self.A.shape[0]
-        Lx, Lc = self._L
+        Lx, Lc = self.input_gains
         G = E[:n, n:] @ self.B
         return np.block([[E[:n, :n] + G @ Lx, G @ Lc],
                          [-self.Bc @ (self.C + self.D @ Lx), self.Ac - self.Bc @ self.D @ Lc]])
@@ -192,7 +196,7 @@ class DigitalLoop:
         """
         if np.any(self.D):
             raise InvalidValueError("a reaction delay needs a strictly proper plant (D = 0) in a DigitalLoop")
-        Lx, Lc = self._L
+        Lx, Lc = self.input_gains
         n, nc = self.A.shape[0], self.Ac.shape[0]
         lower = np.hstack([-self.Bc @ self.C, self.Ac])
 

@@ -31,13 +31,11 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from ..digital import DigitalLoop
-from ..results import Certificate, Form, Status
-from ._interval import interval_check
+from ..results import Certificate, Form
+from ._interval import EXP_MAX, cutting_planes, interval_check
 from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
 
 __all__ = ["digital_certificate"]
-
-_EXP_MAX = 700.0
 
 
 class _DigitalVerifier:
@@ -48,7 +46,7 @@ class _DigitalVerifier:
         self.P = P / np.linalg.norm(P, 2)
         self.budget = budget
         n = loop.A.shape[0]
-        Lx, Lc = loop._L
+        Lx, Lc = loop.input_gains
         self.S = np.vstack([np.eye(n), np.zeros((loop.nstates - n, n))])
         self.W = np.hstack([loop.A + loop.B @ Lx, loop.B @ Lc])
         self.nA, self.nW = np.linalg.norm(loop.A, 2), np.linalg.norm(self.W, 2)
@@ -66,7 +64,7 @@ class _DigitalVerifier:
 
     def bound(self, a: float, b: float) -> float:
         """An upper bound of ``lambda_max(D(h))`` on ``[a, b]``."""
-        if self.mu * b > _EXP_MAX:
+        if self.mu * b > EXP_MAX:
             return math.inf
         Da, dDa, nPhi = self.at(a)
         d = b - a
@@ -110,19 +108,14 @@ def digital_certificate(loop: DigitalLoop, delta: float, shortest: float, *, gri
         ``Form.LIFTED_DIGITAL`` with ``P`` and the SDP's hold grid.
     """
     name = choose_solver(solver, loop.nstates)
-    hs = [float(h) for h in np.linspace(shortest, delta, grid)]
-    cert = Certificate(Status.NOT_VERIFIED, delta, form=Form.LIFTED_DIGITAL, shortest_hold=shortest)
-    for _ in range(rounds):
-        failure, stats, t_opt, P = _sdp(loop, hs, name)
-        if failure is not None:
-            return Certificate(failure, delta, t_opt, stats=stats, form=Form.LIFTED_DIGITAL, grid=hs,
-                               shortest_hold=shortest)
-        verifier = _DigitalVerifier(loop, P, budget)
-        got, bad = verifier.run(shortest, delta, margin)
-        status = Status.CERTIFIED if got >= margin else (Status.BUDGET_SPENT if bad is None else Status.NOT_VERIFIED)
-        cert = Certificate(status, delta, got, {"P": verifier.P}, stats, form=Form.LIFTED_DIGITAL, grid=hs,
+
+    def certificate(status, got, mats, stats, hs):
+        return Certificate(status, delta, got, mats, stats, form=Form.LIFTED_DIGITAL, grid=hs,
                            shortest_hold=shortest)
-        if cert.certified or bad is None or bad in hs:
-            break
-        hs = sorted(hs + [bad])
-    return cert
+
+    def check(P):
+        verifier = _DigitalVerifier(loop, P, budget)
+        return (*verifier.run(shortest, delta, margin), verifier.P)
+
+    hs = [float(h) for h in np.linspace(shortest, delta, grid)]
+    return cutting_planes(lambda hs: _sdp(loop, hs, name), check, hs, rounds, margin, certificate)

@@ -49,15 +49,13 @@ from ..scaling import normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ..digital import DigitalLoop
-from ._interval import interval_check
+from ._interval import EXP_MAX, cutting_planes, interval_check
 from .digital import digital_certificate
 from .limit import lk_hold_limit
 from .solve import DEFAULT_MARGIN, choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
 
 __all__ = ["lifted_certificate", "lifted_hold_limit", "lifted_lmi"]
 
-#: ``math.exp`` overflows above about 709.
-_EXP_MAX = 700.0
 
 
 def _G(A: NDArray[np.float64], h: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -125,7 +123,7 @@ class _Verifier:
 
     def second_derivative_bound(self, b: float) -> float:
         """``sup ||F''||`` on ``[0, b]`` for ``||P|| = 1`` (inf where ``e^{mu b}`` overflows)."""
-        if self.mu * b > _EXP_MAX:
+        if self.mu * b > EXP_MAX:
             return math.inf
         E = math.exp(self.mu * b)
         g0, g1, g2 = E, self.nA * E / 2, self.nA**2 * E / 3
@@ -251,29 +249,20 @@ def _shortest(loop: DigitalLoop, shortest: float | None, delta: float) -> float:
 def _certify(sys, delta, candidates, grid, solver, margin, rounds, budget) -> Certificate:
     """:func:`lifted_certificate` on the normalised loop."""
     gs: dict = {}
-    spent = False
-    for P in candidates:
+
+    def certificate(status, got, mats, stats, hs):
+        return Certificate(status, delta, got, mats, stats, form=Form.LIFTED, grid=hs)
+
+    def check(P):
         verifier = _Verifier(sys, sym(P), budget, gs)
-        got, bad = verifier.run(delta, margin)
+        return (*verifier.run(delta, margin), verifier.P)
+
+    for P in candidates:
+        got, _, P = check(P)
         if got >= margin:
-            return Certificate(Status.CERTIFIED, delta, got, {"P": verifier.P}, form=Form.LIFTED)
-        spent = spent or bad is None
+            return certificate(Status.CERTIFIED, got, {"P": P}, None, ())
     hs = [float(h) for h in np.linspace(0.0, delta, grid)]
-    cert = Certificate(Status.NOT_VERIFIED, delta, form=Form.LIFTED)
-    for _ in range(rounds):
-        failure, stats, t_opt, P = _sdp(sys, hs, solver, gs)
-        if failure is not None:
-            return Certificate(failure, delta, t_opt, stats=stats, form=Form.LIFTED, grid=hs)
-        verifier = _Verifier(sys, P, budget, gs)
-        got, bad = verifier.run(delta, margin)
-        if got >= margin:  # includes lambda_min(P)
-            return Certificate(Status.CERTIFIED, delta, got, {"P": verifier.P}, stats, form=Form.LIFTED, grid=hs)
-        status = Status.BUDGET_SPENT if bad is None else Status.NOT_VERIFIED
-        cert = Certificate(status, delta, got, {"P": verifier.P}, stats, form=Form.LIFTED, grid=hs)
-        if bad is None or bad in hs:
-            break
-        hs = sorted(hs + [bad])
-    return cert
+    return cutting_planes(lambda hs: _sdp(sys, hs, solver, gs), check, hs, rounds, margin, certificate)
 
 
 def lifted_hold_limit(
