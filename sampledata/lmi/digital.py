@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 
-import cvxpy as cp
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
@@ -33,7 +32,7 @@ from numpy.typing import NDArray
 from ..digital import DigitalLoop
 from ..results import Certificate, Form
 from ._interval import EXP_MAX, cutting_planes, interval_check
-from .solve import choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
+from .solve import choose_solver, definiteness_margin, solve_congruences
 
 __all__ = ["digital_certificate"]
 
@@ -79,15 +78,9 @@ class _DigitalVerifier:
 
 
 def _sdp(loop: DigitalLoop, grid: list[float], solver: str):
-    N = loop.nstates
-    P = cp.Variable((N, N), symmetric=True)
-    t = cp.Variable()
-    cons = [pos_def(P, t), P << np.eye(N)]
-    for h in grid:
-        Phi = loop.lifted_matrix(h)
-        cons.append(neg_def(Phi.T @ P @ Phi - P, t))
-    failure, stats, t_opt = solve_for_margin(cp.Problem(cp.Maximize(t), cons), t, solver)
-    return failure, stats, t_opt, P.value
+    I = np.eye(loop.nstates)
+    return solve_congruences([[(Phi, Phi, 1.0), (I, I, -1.0)] for Phi in map(loop.lifted_matrix, grid)],
+                             loop.nstates, solver)
 
 
 def digital_certificate(loop: DigitalLoop, delta: float, shortest: float, *, grid: int, solver: str | None,
@@ -107,7 +100,7 @@ def digital_certificate(loop: DigitalLoop, delta: float, shortest: float, *, gri
     Certificate
         ``Form.LIFTED_DIGITAL`` with ``P`` and the SDP's hold grid.
     """
-    name = choose_solver(solver, loop.nstates)
+    name = choose_solver(solver, loop.nstates, dense=True)
 
     def certificate(status, got, mats, stats, hs):
         return Certificate(status, delta, got, mats, stats, form=Form.LIFTED_DIGITAL, grid=hs,

@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-import cvxpy as cp
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
@@ -52,7 +51,7 @@ from ..digital import DigitalLoop
 from ._interval import EXP_MAX, cutting_planes, interval_check
 from .digital import digital_certificate
 from .limit import lk_hold_limit
-from .solve import DEFAULT_MARGIN, choose_solver, definiteness_margin, neg_def, pos_def, solve_for_margin
+from .solve import DEFAULT_MARGIN, DENSE, choose_solver, definiteness_margin, solve_congruences
 
 __all__ = ["lifted_certificate", "lifted_hold_limit", "lifted_lmi"]
 
@@ -154,15 +153,10 @@ def _cached_G(gs: dict, A, h: float):
 
 
 def _sdp(sys: SampledDataSystem, grid: list[float], solver: str, gs: dict):
-    n = sys.nstates
-    P = cp.Variable((n, n), symmetric=True, name="P")
-    t = cp.Variable(name="t")
-    Acl = sys.closed_loop_matrix
-    cons = [pos_def(P, t), P << np.eye(n)]
-    cons += [neg_def(_F(Acl, _cached_G(gs, sys.A, h)[0], P, h), t) for h in grid]
-    problem = cp.Problem(cp.Maximize(t), cons)
-    failure, stats, t_opt = solve_for_margin(problem, t, solver)
-    return failure, stats, t_opt, P.value
+    # F(h) = M^T P N + N^T P M with M = G(h) Acl and N = I + h M / 2
+    n, Acl = sys.nstates, sys.closed_loop_matrix
+    Ms = [_cached_G(gs, sys.A, h)[0] @ Acl for h in grid]
+    return solve_congruences([[(M, np.eye(n) + h / 2 * M, 2.0)] for h, M in zip(grid, Ms)], n, solver)
 
 
 def lifted_certificate(
@@ -188,7 +182,10 @@ def lifted_certificate(
         Longest hold, > 0.
     grid : int, optional
         Hold lengths in the first SDP (equally spaced on ``[0, delta]``).
-    solver : {"auto", "CLARABEL", "SCS"}, optional
+    solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
+        Who proposes ``P``: "auto" is "DENSE", the interior-point method of
+        :mod:`sampledata.lmi.dense` (seconds at 39 states, where Clarabel
+        takes minutes); the interval check decides either way.
     margin : float, optional
         Verified margin: ``F(h) <= -margin I`` on all of ``[0, delta]`` and
         ``P >= margin I``, for ``P`` scaled to unit norm in the normalised
@@ -227,7 +224,7 @@ def lifted_certificate(
           for i, P in enumerate(candidates)]
     if continuous_abscissa(sys) >= 0:
         return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.LIFTED)
-    name = choose_solver(solver, n)
+    name = choose_solver(solver, n, dense=True)
     norm = normalise(sys)
     nsys, d = norm.system, norm.d
     cert = _certify(nsys, norm.time(delta), [d[:, None] * P * d[None, :] for P in Ps], grid, name, margin,
@@ -265,6 +262,10 @@ def _certify(sys, delta, candidates, grid, solver, margin, rounds, budget) -> Ce
     return cutting_planes(lambda hs: _sdp(sys, hs, solver, gs), check, hs, rounds, margin, certificate)
 
 
+#: Probes of the descent from the top of the bracket, at gaps 1, 2, 4, ... grid steps.
+DESCENT_PROBES = 4
+
+
 def lifted_hold_limit(
     sys: SampledDataSystem,
     resolution: float | None = None,
@@ -290,11 +291,14 @@ def lifted_hold_limit(
     resolution : float, optional
         The grid, as in :func:`lk_hold_limit`.
     lower : float, optional
-        A hold length believed certifiable: the search starts there. When it
-        is not given, or fails, Prop. 2's limit (:func:`lk_hold_limit`) is
-        computed and its ``P`` checked as a lifted certificate, so that the
-        answer is never below Prop. 2's: if even that check fails, the Prop.
-        2 certificate itself is returned (its ``form`` says so).
+        A hold length believed certifiable. The search first descends from
+        the top of the bracket (the exact periodic limit by default: the top,
+        then one, three and seven grid steps below it). If the top fails and
+        `lower` is not given or fails too, Prop. 2's limit
+        (:func:`lk_hold_limit`) is computed and its ``P`` checked as a lifted
+        certificate, so that the answer is never below Prop. 2's: if even that
+        check fails, the Prop. 2 certificate itself is returned (its ``form``
+        says so). The answer is then found by bisection.
     solver, margin
         As in :func:`lifted_certificate`.
     grid_size, rounds, budget : int, optional
@@ -329,18 +333,31 @@ def lifted_hold_limit(
     if digital:
         best = grid.bisect(certify, grid.top(a0), j_max + 1)
         return grid.result(best or Certificate(Status.NOT_FEASIBLE, 0.0, form=form, shortest_hold=a0), upper)
-    lo, best = 0, None
-    j0 = 0 if lower is None else min(grid.top(lower), j_max)
-    if j0 >= 1:
+    # The lifted limit is usually within a grid step or two of the exact periodic one: descend from it.
+    lo, best, hi = 0, None, j_max + 1
+    j, gap = j_max, 1
+    while j >= 1 and gap <= 2 ** (DESCENT_PROBES - 1) and not grid.expired():
+        cert = grid.record(certify(j))
+        if cert.certified:
+            lo, best = j, cert
+            break
+        hi, j, gap = j, j - gap, 2 * gap
+    if lo == j_max:
+        return grid.result(best, upper)
+    j0 = 0 if lower is None else min(grid.top(lower), hi - 1)
+    if j0 > lo:
         cert = grid.record(certify(j0))
-        lo, best = (j0, cert) if cert.certified else (0, None)
-    if best is None:
-        lk = lk_hold_limit(sys, resolution, solver=solver, upper=upper, time_limit=time_limit)
+        lo, best = (j0, cert) if cert.certified else (lo, best)
+    if lo < j0 or lower is None:
+        # Prop. 2's P is a lifted certificate at its own delta: the answer is never below it
+        lk_solver = None if choose_solver(solver, sys.nstates, dense=True) == DENSE else solver
+        lk = lk_hold_limit(sys, resolution, solver=lk_solver, upper=upper, time_limit=time_limit)
         grid.probes.extend(lk.probes)
-        if lk.certified:
+        j_lk = grid.index(lk.delta) if lk.certified else 0
+        if j_lk > lo:
             candidates.append(np.asarray(lk.certificate.matrices["P"]))
-            lo = grid.index(lk.delta)
-            cert = grid.record(certify(lo))
-            best = cert if cert.certified else lk.certificate
-    best = grid.bisect(certify, lo, j_max + 1) or best
+            jc = min(j_lk, hi - 1)  # the lifted probe at hi failed, so Prop. 2 may only tie it
+            cert = grid.record(certify(jc))
+            lo, best = (jc, cert) if cert.certified and jc == j_lk else (j_lk, lk.certificate)
+    best = grid.bisect(certify, lo, hi) or best
     return grid.result(best or Certificate(Status.NOT_FEASIBLE, 0.0, form=Form.LIFTED), upper)

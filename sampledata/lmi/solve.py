@@ -17,9 +17,10 @@ from numpy.typing import NDArray
 from ..validation import sym
 from ..errors import InvalidValueError
 from ..results import SolverStats, Status
+from .dense import Congruence, max_margin
 
-__all__ = ["SOLVERS", "DEFAULT_MARGIN", "choose_solver", "solve", "solve_for_margin", "definiteness_margin",
-           "verify", "neg_def", "pos_def"]
+__all__ = ["SOLVERS", "DENSE", "DEFAULT_MARGIN", "choose_solver", "solve", "solve_for_margin",
+           "solve_congruences", "definiteness_margin", "verify", "neg_def", "pos_def"]
 
 #: Default verified margin of every certificate (its matrices scaled as each form says).
 DEFAULT_MARGIN = 1e-9
@@ -37,13 +38,19 @@ SOLVERS: dict[str, dict] = {
 AUTO_CLARABEL_MAX_STATES = 12
 
 
-def choose_solver(solver: str | None, nstates: int) -> str:
-    """Resolve ``solver`` (None or "auto" picks by problem size)."""
+#: The dense interior-point method of :mod:`sampledata.lmi.dense`, for the
+#: lifted forms' one-matrix LMIs only (:func:`solve_congruences`).
+DENSE = "DENSE"
+
+
+def choose_solver(solver: str | None, nstates: int, *, dense: bool = False) -> str:
+    """Resolve ``solver``: None or "auto" picks by problem size, or :data:`DENSE` where `dense` allows it."""
+    names = sorted(SOLVERS) + ([DENSE] if dense else [])
     if solver is None or str(solver).lower() == "auto":
-        return "CLARABEL" if nstates <= AUTO_CLARABEL_MAX_STATES else "SCS"
+        return DENSE if dense else ("CLARABEL" if nstates <= AUTO_CLARABEL_MAX_STATES else "SCS")
     name = str(solver).upper()
-    if name not in SOLVERS:
-        raise InvalidValueError(f"solver must be 'auto' or one of {sorted(SOLVERS)}; got {solver!r}")
+    if name not in names:
+        raise InvalidValueError(f"solver must be 'auto' or one of {names}; got {solver!r}")
     return name
 
 
@@ -85,6 +92,50 @@ def solve_for_margin(problem: cp.Problem, t: cp.Variable, solver: str,
     if failure is None and not t_opt > 0:
         failure = Status.NOT_FEASIBLE
     return failure, stats, t_opt
+
+
+def solve_congruences(
+    blocks: Sequence[Sequence[tuple[NDArray[np.float64], NDArray[np.float64], float]]], n: int, solver: str
+) -> tuple[Status | None, SolverStats, float, NDArray[np.float64] | None]:
+    """Maximise ``t`` over ``P`` with ``t I <= P <= I`` and ``sum_r c_r sym(L_r^T P R_r) <= -t I`` for each block.
+
+    This is the SDP of both lifted certificates, whose ``P`` is then checked
+    on a whole interval of holds in numpy: with :data:`DENSE` an inaccurate
+    end of the interior-point method still proposes its ``P`` (the raw status
+    says so), since that check, not the solver, decides.
+
+    Parameters
+    ----------
+    blocks : sequence of sequences of (L, R, c)
+        Each block's terms, ``L`` and ``R`` of shape (n, n).
+    n : int
+        Size of ``P``.
+    solver : str
+        :data:`DENSE` or a cvxpy solver of :data:`SOLVERS`.
+
+    Returns
+    -------
+    failure : Status or None
+    stats : SolverStats
+    t : float
+        The optimal margin (nan when the solve failed).
+    P : ndarray, shape (n, n), or None
+    """
+    I = np.eye(n)
+    if solver == DENSE:
+        lmis = [Congruence(((I, I, -1.0),), tau=1.0), Congruence(((I, I, 1.0),), C=I)]
+        lmis += [Congruence(tuple(terms), tau=1.0) for terms in blocks]
+        sol = max_margin(lmis)
+        stats = SolverStats(DENSE, sol.status, sol.wall_time, 0.0, sol.iterations, sol.wall_time)
+        if sol.status == "failed" or not np.isfinite(sol.t):
+            return Status.SOLVER_FAILED, stats, float("nan"), None
+        return (None if sol.t > 0 else Status.NOT_FEASIBLE), stats, sol.t, sol.P
+    P = cp.Variable((n, n), symmetric=True, name="P")
+    t = cp.Variable(name="t")
+    cons = [pos_def(P, t), P << I]
+    cons += [neg_def(sum(c * (L.T @ P @ R) for L, R, c in terms), t) for terms in blocks]
+    failure, stats, t_opt = solve_for_margin(cp.Problem(cp.Maximize(t), cons), t, solver)
+    return failure, stats, t_opt, P.value
 
 
 def _solve_once(problem: cp.Problem, solver: str, overrides: dict) -> tuple[Status | None, SolverStats]:
