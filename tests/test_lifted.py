@@ -1,3 +1,4 @@
+import itertools
 import math
 
 import numpy as np
@@ -76,14 +77,18 @@ def test_a_wrong_P_is_not_certified(classic):
 @pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(stabilised_plants())
-def test_lifted_never_beats_the_exact_periodic_limit(sys):
+def test_lifted_lies_between_prop_2_and_the_exact_periodic_limit(sys):
     assume(sys is not None)
     exact = sd.periodic_hold_limit(sys, h_max=20.0)
     res = sd.lifted_hold_limit(sys, resolution=0.05, h_max=20.0)
-    assert res.delta <= exact
+    lk = sd.lk_hold_limit(sys, resolution=0.05, h_max=20.0)
+    assert lk.delta <= res.delta <= exact
     if res.certified:
-        for h in np.linspace(res.delta / 7, res.delta, 7):
-            assert sd.spectral_radius(sys, h) < 1
+        # no pattern of pairs or triples of holds on a grid of (0, delta] destabilises
+        Phis = [sys.lifted_matrix(h) for h in np.linspace(res.delta / 5, res.delta, 5)]
+        for k in (2, 3):
+            for combo in itertools.product(Phis, repeat=k):
+                assert max(abs(np.linalg.eigvals(np.linalg.multi_dot(combo)))) < 1
 
 
 @pytest.mark.slow

@@ -142,6 +142,8 @@ def test_overlapping_initial_positions_are_reported():
 
 
 def test_cli_hold_limit_with_the_lifted_certificate(capsys):
-    assert main(["hold-limit", "--json", "--no-simulation", "--lifted", "--n", "5", "--length", "100"]) == 0
+    assert main(["hold-limit", "--json", "--no-simulation", "--n", "5", "--length", "100"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["lifted_certified"] and out["lk"] <= out["lifted"] <= out["exact_periodic"]
+    assert main(["hold-limit", "--json", "--no-simulation", "--no-lifted", "--n", "5", "--length", "100"]) == 0
+    assert "lifted" not in json.loads(capsys.readouterr().out)

@@ -59,6 +59,7 @@ def test_default_hold_limits():
     assert lim.exact == pytest.approx(1.667, abs=2e-3)
     assert 0 < lim.lk < lim.exact
     assert lim.lk_result.certified
+    assert lim.lifted_result.certified and lim.lk < lim.lifted <= lim.exact
     assert 0 < lim.lyapunov < lim.lk
     assert lim.string_stability == pytest.approx(2.4 - np.pi)
     # The paper's text convention (Q^(1/2) = diag(gamma)) gives a hold limit near 3.1 s.

@@ -60,8 +60,8 @@ def _parser() -> argparse.ArgumentParser:
     hl.add_argument("--resolution", type=float, default=_default(hold_limits, "resolution"))
     hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
     hl.add_argument("--json", action="store_true", help="print one JSON object")
-    hl.add_argument("--lifted", action="store_true",
-                    help="also the lifted-map certificate (tighter than Prop. 2; minutes for 20 vehicles)")
+    hl.add_argument("--no-lifted", action="store_true",
+                    help="skip the lifted-map certificate (tighter than Prop. 2; seconds for 20 vehicles)")
 
     dg = sub.add_parser("design", parents=[scenario], help="the cheapest gain certified for every hold up to --hold")
     dg.add_argument("--hold", type=float, required=True, help="longest hold to certify (s)")
@@ -115,8 +115,9 @@ def _hold_limit(args) -> int:
     quiet = args.json
     road = _road(args)
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
-    t0 = _progress("certifying: exact periodic limit, Prop. 2 LMIs, Prop. 1 bound ...", quiet)
-    lim = hold_limits(road, K, resolution=args.resolution)
+    what = "" if args.no_lifted else ", lifted maps"
+    t0 = _progress(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", quiet)
+    lim = hold_limits(road, K, resolution=args.resolution, lifted=not args.no_lifted)
     out = {
         "exact_periodic": lim.exact,
         "lk": lim.lk,
@@ -126,13 +127,10 @@ def _hold_limit(args) -> int:
         "string_stability": lim.string_stability,
         "seconds_theory": round(time.perf_counter() - t0, 3),
     }
-    if args.lifted:
-        t1 = _progress("certifying: lifted maps, from the Prop. 2 limit up ...", quiet)
-        upper = lim.exact if math.isfinite(lim.exact) else None
-        lifted = sd.lifted_hold_limit(road.sampled_data(K), args.resolution, lower=lim.lk, upper=upper)
-        out["lifted"] = lifted.delta
-        out["lifted_certified"] = lifted.certified
-        out["seconds_lifted"] = round(time.perf_counter() - t1, 3)
+    if lim.lifted_result is not None:
+        out["lifted"] = lim.lifted
+        out["lifted_certified"] = lim.lifted_result.certified
+        out["seconds_lifted"] = round(lim.lifted_result.wall_time, 3)
     if not args.no_simulation:
         t1 = _progress(f"simulating {args.trajectories} trajectories per hold (binary search) ...", quiet)
         sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",

@@ -32,12 +32,17 @@ class HoldLimits:
         :class:`sampledata.PeriodicHoldLimit` is then `h_max`, marked bounded).
     lk : float
         Prop. 2 limit on the resolution grid (certified for aperiodic holds).
+    lifted : float
+        Lifted-map limit on the same grid (certified for aperiodic holds,
+        never below `lk`); ``nan`` when not computed.
     lyapunov : float
         Prop. 1 bound with ``c' = 1`` (a trend, not a certificate).
     string_stability : float
         OVM criterion of the uncontrolled road (negative: unstable).
     lk_result : sampledata.CertifiedHoldLimit
         The certificate and every probe behind `lk`.
+    lifted_result : sampledata.CertifiedHoldLimit or None
+        The same behind `lifted` (None when not computed).
     lyapunov_bound : sampledata.LyapunovBound or None
         The parts of `lyapunov` (None when the continuous loop is unstable).
     """
@@ -48,11 +53,13 @@ class HoldLimits:
     string_stability: float
     lk_result: sd.CertifiedHoldLimit
     lyapunov_bound: sd.LyapunovBound | None
+    lifted: float = math.nan
+    lifted_result: sd.CertifiedHoldLimit | None = None
 
 
 def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: str | None = None,
-                h_max: float = 100.0) -> HoldLimits:
-    """Exact, LK (Prop. 2) and Lyapunov (Prop. 1) hold limits of ``u = -K x(t_k)``.
+                h_max: float = 100.0, lifted: bool = True) -> HoldLimits:
+    """Exact, lifted, LK (Prop. 2) and Lyapunov (Prop. 1) hold limits of ``u = -K x(t_k)``.
 
     Parameters
     ----------
@@ -65,6 +72,9 @@ def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: s
         LMI solver ("auto" by default).
     h_max : float
         Scan range of the exact periodic limit.
+    lifted : bool
+        Also the lifted-map certificate (:func:`sampledata.lifted_hold_limit`,
+        seconds for the default ring's 39 states).
 
     Returns
     -------
@@ -79,5 +89,8 @@ def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: s
         lyap = sd.lyapunov_hold_bound(sys)
     except sd.UnstableLoopError:
         lyap = None
+    lift = None
+    if lifted:
+        lift = sd.lifted_hold_limit(sys, resolution, lower=lk.delta if lk.certified else None, upper=exact)
     return HoldLimits(table_value(exact), lk.delta, 0.0 if lyap is None else lyap.delta, road.string_stability,
-                      lk, lyap)
+                      lk, lyap, math.nan if lift is None else lift.delta, lift)

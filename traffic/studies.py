@@ -303,7 +303,7 @@ def sensitivity(
 
     def compute(key):
         ring, K = scenario(parameter, key[1], road)
-        lim = hold_limits(ring, K)
+        lim = hold_limits(ring, K, lifted=False)
         sim = simulation_hold_limit(ring, K, bracket="exact", **sim_options).delta
         return SensitivityRow(parameter, key[1], sim, lim.exact, lim.lk, lim.lyapunov, lim.string_stability)
 
