@@ -67,6 +67,11 @@ class Form(enum.Enum):
     LIFTED_DIGITAL = ("lifted maps of a digital loop (one quadratic Lyapunov function of the plant and "
                       "controller samples): stability for every sampling pattern with holds in "
                       "[shortest_hold, delta], no reaction delay")
+    LIFTED_DELAY = ("lifted maps with a reaction delay (one quadratic Lyapunov function of the state and "
+                    "the pending instruction at the samples): stability for every sampling pattern with "
+                    "holds in [shortest_hold, delta] whose instructions each act exactly reaction_delay "
+                    "after their sample (shortest_hold >= reaction_delay: one instruction pending at most); "
+                    "it does not cover other delays or shorter holds")
 
     @property
     def claim(self) -> str:
@@ -136,7 +141,7 @@ class Certificate:
     grid : tuple of float
         Hold lengths the lifted form's SDP used (empty for other forms).
     shortest_hold : float
-        The shortest hold covered (0 except for ``Form.LIFTED_DIGITAL``).
+        The shortest hold covered (0 except for ``Form.LIFTED_DIGITAL`` and ``Form.LIFTED_DELAY``).
     """
 
     status: Status

@@ -156,7 +156,7 @@ def test_delayed_digital_map_matches_the_hybrid_loop(h, sigma):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_the_digital_interval_bound_is_an_upper_bound(seed):
-    from sampledata.lmi import digital as lifted_digital
+    from sampledata.lmi import stein
 
     rng = np.random.default_rng(seed)
     plant = control.ss(rng.uniform(-1, 1, (2, 2)), rng.uniform(-1, 1, (2, 1)), rng.uniform(-1, 1, (1, 2)), 0)
@@ -164,7 +164,7 @@ def test_the_digital_interval_bound_is_an_upper_bound(seed):
                             rng.uniform(-1, 1, (1, 1)), dt=0.1)
     loop = sd.DigitalLoop(plant, controller)
     X = rng.normal(size=(3, 3))
-    v = lifted_digital._DigitalVerifier(loop, X @ X.T + 0.1 * np.eye(3), budget=10)
+    v = stein._Verifier(stein.digital_family(loop), X @ X.T + 0.1 * np.eye(3), budget=10)
     for a, b in ((0.1, 0.3), (0.5, 0.9), (1.0, 1.6)):
         ub = v.bound(a, b)
         for h in np.linspace(a, b, 41):

@@ -33,6 +33,7 @@ limit 1.7294 s) but each SDP has a dense n x n LMI per grid point: seconds for
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Sequence
 
@@ -49,7 +50,7 @@ from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ..digital import DigitalLoop
 from ._interval import EXP_MAX, cutting_planes, interval_check
-from .digital import digital_certificate
+from .stein import delayed_family, digital_family, interval_certificate
 from .limit import lk_hold_limit
 from .solve import DEFAULT_MARGIN, DENSE, choose_solver, definiteness_margin, solve_congruences
 
@@ -170,6 +171,7 @@ def lifted_certificate(
     budget: int = 4000,
     candidates: Sequence[ArrayLike] = (),
     shortest: float | None = None,
+    reaction_delay: float = 0.0,
 ) -> Certificate:
     """Certificate that every sampling pattern with holds in ``(0, delta]`` is stable.
 
@@ -177,7 +179,7 @@ def lifted_certificate(
     ----------
     sys : SampledDataSystem or DigitalLoop
         A :class:`~sampledata.DigitalLoop` is certified for holds in
-        ``[shortest, delta]`` (:mod:`sampledata.lmi.digital`).
+        ``[shortest, delta]`` (:mod:`sampledata.lmi.stein`).
     delta : float
         Longest hold, > 0.
     grid : int, optional
@@ -200,15 +202,22 @@ def lifted_certificate(
         certificate's ``P``, which is always a lifted certificate at its own
         delta); the first that verifies is returned (static feedback only).
     shortest : float, optional
-        The shortest hold of a :class:`~sampledata.DigitalLoop` (its
-        controller's period by default); not used for static feedback.
+        The shortest hold covered: of a :class:`~sampledata.DigitalLoop` (its
+        controller's period by default), or with a reaction delay (the delay
+        by default, and never less); not used for static feedback without delay.
+    reaction_delay : float, optional
+        A constant delay ``sigma`` after which each instruction acts (static
+        feedback built from a plant and a gain). The certificate
+        (``Form.LIFTED_DELAY``) then covers every pattern of holds in
+        ``[shortest, delta]`` with exactly this delay; ``P`` acts on the
+        samples of the state and the pending instruction, ``(x_k, u_{k-1})``.
 
     Returns
     -------
     Certificate
-        ``form`` is ``Form.LIFTED``; ``matrices`` holds ``P`` and ``grid`` the
-        SDP's hold lengths. ``certified`` only when the whole interval
-        verified; ``Status.BUDGET_SPENT`` when the check could not decide.
+        ``form`` is ``Form.LIFTED`` (or as above); ``matrices`` holds ``P`` and
+        ``grid`` the SDP's hold lengths. ``certified`` only when the whole
+        interval verified; ``Status.BUDGET_SPENT`` when the check could not decide.
     """
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
@@ -216,10 +225,15 @@ def lifted_certificate(
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < least:
             raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
     n = sys.nstates
+    sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+    options = dict(grid=grid, solver=solver, margin=margin, rounds=rounds, budget=budget)
     if isinstance(sys, DigitalLoop):
-        a0 = _shortest(sys, shortest, delta)
-        return digital_certificate(sys, delta, a0, grid=grid, solver=solver, margin=margin, rounds=rounds,
-                                   budget=budget)
+        if sigma > 0:
+            raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
+        return interval_certificate(digital_family(sys), delta, _shortest(sys, shortest, delta),
+                                    Form.LIFTED_DIGITAL, **options)
+    if sigma > 0:
+        return _delayed_certificate(sys, delta, sigma, _shortest(sys, shortest, delta, sigma), options)
     Ps = [as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)")
           for i, P in enumerate(candidates)]
     if continuous_abscissa(sys) >= 0:
@@ -232,15 +246,40 @@ def lifted_certificate(
     return norm.restore(cert, delta)
 
 
-def _shortest(loop: DigitalLoop, shortest: float | None, delta: float) -> float:
+def _shortest(sys, shortest: float | None, delta: float, reaction_delay: float = 0.0) -> float:
+    """The shortest hold of an interval family: a digital loop's period or the reaction delay by default."""
     if shortest is None:
-        if np.isnan(loop.dt):
+        if reaction_delay > 0:
+            shortest = reaction_delay
+        elif np.isnan(sys.dt):
             raise InvalidValueError("shortest is required for a DigitalLoop whose controller has dt=True")
-        shortest = loop.dt
+        else:
+            shortest = sys.dt
     shortest = as_positive(shortest, "shortest")
+    if shortest < reaction_delay:
+        raise InvalidValueError(
+            f"shortest={shortest:g} is below reaction_delay={reaction_delay:g}: holds shorter than the delay "
+            "(more than one pending instruction) are not covered by the lifted certificate")
     if shortest > delta:
         raise InvalidValueError(f"shortest={shortest:g} exceeds delta={delta:g}")
     return shortest
+
+
+def _delayed_certificate(sys: SampledDataSystem, delta: float, sigma: float, a0: float,
+                         options: dict) -> Certificate:
+    """The ``Form.LIFTED_DELAY`` certificate, computed on the normalised loop."""
+    if continuous_abscissa(sys) >= 0:
+        return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.LIFTED_DELAY, reaction_delay=sigma,
+                           shortest_hold=a0)
+    norm = normalise(sys)
+    fam = delayed_family(norm.system, norm.time(sigma))
+    cert = interval_certificate(fam, norm.time(delta), norm.time(a0), Form.LIFTED_DELAY,
+                                reaction_delay=norm.time(sigma), **options)
+    # the pending instruction keeps its units: only the plant states are balanced
+    d = np.concatenate([norm.d, np.ones(fam.nstates - sys.nstates)])
+    mats = {k: M / d[:, None] / d[None, :] for k, M in cert.matrices.items()}
+    return dataclasses.replace(cert, delta=delta, matrices=mats, reaction_delay=sigma, shortest_hold=a0,
+                               grid=tuple(g / norm.c for g in cert.grid))
 
 
 def _certify(sys, delta, candidates, grid, solver, margin, rounds, budget) -> Certificate:
@@ -280,6 +319,7 @@ def lifted_hold_limit(
     budget: int = 4000,
     time_limit: float | None = None,
     shortest: float | None = None,
+    reaction_delay: float = 0.0,
 ) -> CertifiedHoldLimit:
     """Largest ``delta`` on the grid ``k * resolution`` with a verified lifted certificate.
 
@@ -306,42 +346,51 @@ def lifted_hold_limit(
     upper, h_max, time_limit
         The search's bracket and budget, as in :func:`lk_hold_limit`.
     shortest : float, optional
-        A digital loop's shortest hold (its controller's period by default).
+        The shortest hold covered, as in :func:`lifted_certificate`.
+    reaction_delay : float, optional
+        Certify holds in ``[shortest, delta]`` with this constant delay
+        (``Form.LIFTED_DELAY``); the bracket is then the exact delayed
+        periodic limit, and there is no Prop. 2 to start from.
 
     Returns
     -------
     CertifiedHoldLimit
         ``delta`` with its certificate (``Form.LIFTED``, ``Form.LIFTED_DIGITAL``,
-        or ``Form.PROP2`` in the fallback above) and every probe; with an empty bracket the
-        status says why (``UNSTABLE_LOOP`` or ``NO_STABLE_HOLD``).
+        ``Form.LIFTED_DELAY``, or ``Form.PROP2`` in the fallback above) and
+        every probe; with an empty bracket the status says why
+        (``UNSTABLE_LOOP`` or ``NO_STABLE_HOLD``).
     """
     margin = as_positive(margin, "margin")
     lower = None if lower is None else as_positive(lower, "lower", allow_zero=True)
-    upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max)
+    sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+    upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max, reaction_delay=sigma)
     grid = GridSearch(resolution, time_limit)
     digital = isinstance(sys, DigitalLoop)
-    form = Form.LIFTED_DIGITAL if digital else Form.LIFTED
+    form = Form.LIFTED_DIGITAL if digital else (Form.LIFTED_DELAY if sigma > 0 else Form.LIFTED)
     if j_max == 0:
-        return grid.result(nothing_certifiable(sys, form), upper)
+        return grid.result(nothing_certifiable(sys, form, sigma), upper)
     candidates: list[NDArray[np.float64]] = []
-    a0 = _shortest(sys, shortest, upper) if digital else None
+    a0 = _shortest(sys, shortest, upper, sigma) if digital or sigma > 0 else None
 
     def certify(j: int) -> Certificate:
         return lifted_certificate(sys, grid.delta(j), solver=solver, margin=margin, candidates=candidates,
-                                  grid=grid_size, rounds=rounds, budget=budget, shortest=a0)
+                                  grid=grid_size, rounds=rounds, budget=budget, shortest=a0,
+                                  reaction_delay=sigma)
 
-    if digital:
-        best = grid.bisect(certify, grid.top(a0), j_max + 1)
-        return grid.result(best or Certificate(Status.NOT_FEASIBLE, 0.0, form=form, shortest_hold=a0), upper)
     # The lifted limit is usually within a grid step or two of the exact periodic one: descend from it.
-    lo, best, hi = 0, None, j_max + 1
+    floor = 0 if a0 is None else grid.top(a0)
+    lo, best, hi = floor, None, j_max + 1
     j, gap = j_max, 1
-    while j >= 1 and gap <= 2 ** (DESCENT_PROBES - 1) and not grid.expired():
+    while j > floor and gap <= 2 ** (DESCENT_PROBES - 1) and not grid.expired():
         cert = grid.record(certify(j))
         if cert.certified:
             lo, best = j, cert
             break
         hi, j, gap = j, j - gap, 2 * gap
+    if a0 is not None:
+        best = grid.bisect(certify, lo, hi) or best
+        fallback = Certificate(Status.NOT_FEASIBLE, 0.0, form=form, shortest_hold=a0, reaction_delay=sigma)
+        return grid.result(best or fallback, upper)
     if lo == j_max:
         return grid.result(best, upper)
     j0 = 0 if lower is None else min(grid.top(lower), hi - 1)
@@ -357,7 +406,7 @@ def lifted_hold_limit(
         if j_lk > lo:
             candidates.append(np.asarray(lk.certificate.matrices["P"]))
             jc = min(j_lk, hi - 1)  # the lifted probe at hi failed, so Prop. 2 may only tie it
-            cert = grid.record(certify(jc))
+            cert = grid.record(certify(jc)) if jc >= 1 else lk.certificate
             lo, best = (jc, cert) if cert.certified and jc == j_lk else (j_lk, lk.certificate)
     best = grid.bisect(certify, lo, hi) or best
     return grid.result(best or Certificate(Status.NOT_FEASIBLE, 0.0, form=Form.LIFTED), upper)
