@@ -330,8 +330,8 @@ def design_for_hold(
     scales : sequence of float, optional
         Gain scales (values <= 1 lengthen the hold the loop tolerates).
     method : {"lk", "lifted"}, optional
-        The certificate: Prop. 2 (seconds for 39 states) or the lifted maps
-        (tighter, minutes for 39 states).
+        The certificate: Prop. 2 or the lifted maps (tighter; both seconds
+        for 39 states).
     solver : str, optional
         LMI solver.
     max_certificates : int, optional

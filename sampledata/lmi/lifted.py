@@ -27,8 +27,11 @@ matrix, accurate down to ``h = 0``.
 This is the discrete-time approach to aperiodic sampling (e.g. Fujioka 2009,
 Automatica 45(3)) with the continuum of hold lengths covered rigorously. It
 is far tighter than Prop. 2 (classic example 1.72 s against 1.61 s, periodic
-limit 1.7294 s) but each SDP has a dense n x n LMI per grid point: seconds for
-15 states, minutes for 39.
+limit 1.7294 s). Each SDP has a dense n x n LMI per grid point, every one
+depending on all of ``P``: :mod:`sampledata.lmi.dense` solves it in seconds
+for 39 states where Clarabel takes minutes, and :func:`lifted_hold_limit`
+descends from the exact periodic limit, near which the lifted limit usually
+lies, so that one or two probes usually suffice.
 """
 
 from __future__ import annotations
