@@ -107,8 +107,8 @@ def test_bad_input(ring_and_gain, kw, msg):
     ring, K = ring_and_gain
     with pytest.raises(ValueError, match=msg):
         traffic.simulate(ring, K, **kw)
-    with pytest.raises(ValueError, match="RingRoad"):
-        traffic.simulate(traffic.OpenRoad(), None, 1.0)
+    with pytest.raises(ValueError, match="a RingRoad has none"):
+        traffic.simulate(ring, K, 1.0, head=traffic.HeadBrake())
 
 
 def test_cli_hold_limit_json(capsys):

@@ -7,14 +7,16 @@ from .ovm import OVM
 from .ring import RingRoad
 from .road import H2_CONVENTIONS, Road
 from .simulate import (
+    HeadBrake,
     InitialOverlapWarning,
     Simulation,
     SimulationHoldLimit,
     SimulationProbe,
     simulate,
     simulation_hold_limit,
+    wave_amplification,
 )
 
 __all__ = ["OVM", "Road", "RingRoad", "OpenRoad", "H2_CONVENTIONS", "hold_limits", "HoldLimits",
            "simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe",
-           "InitialOverlapWarning", "design_for_hold", "RoadDesign"]
+           "InitialOverlapWarning", "design_for_hold", "RoadDesign", "HeadBrake", "wave_amplification"]

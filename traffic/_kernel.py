@@ -1,4 +1,4 @@
-"""Compiled forward-Euler kernel of the nonlinear OVM ring (numba)."""
+"""Compiled forward-Euler kernel of the nonlinear OVM roads, ring and open (numba)."""
 
 from __future__ import annotations
 
@@ -17,17 +17,35 @@ def _V(s, s_st, s_go, v_max):
     return v_max / 2 * (1 - math.cos(math.pi * (s - s_st) / (s_go - s_st)))
 
 
+@numba.njit(cache=True, inline="always")
+def _spacings(p, v, s, lead, ring, L, head_p, head_v, k):
+    """Spacings and leaders' velocities: vehicle 1 follows vehicle n on the ring, the head on the open road."""
+    n = p.size
+    if ring:
+        s[0] = p[n - 1] - p[0] + L
+        lead[0] = v[n - 1]
+    else:
+        s[0] = head_p - p[0]
+        lead[0] = head_v[min(k, head_v.size - 1)]
+    for i in range(1, n):
+        s[i] = p[i - 1] - p[i]
+        lead[i] = v[i - 1]
+
+
 @numba.njit(cache=True, parallel=True)
-def run_ring(p0, v0, L, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, nsteps, dt,
+def run_road(p0, v0, L, head_v, guided, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, nsteps, dt,
              a_min, s_d, sigma, d_nv, d_v, settle, diverge, stop_on_failure, rec_every, window_start,
              out_p, out_v):
     """Integrate every trajectory; return per-trajectory flags and norms.
 
-    mode: 0 uncontrolled (vehicle 1 is an OVM driver), 1 acceleration
-    guidance, 2 velocity guidance. `sigma` (T, n) marks with its non-zero
-    entries the vehicles whose acceleration errs (the paper's Bernoulli(0.5)
-    draws); each of them gets ``d_nv + d_v ||x||`` added (non-vanishing and
-    vanishing magnitude error).
+    Ring (``head_v`` empty): vehicle 1 follows vehicle n, ``L`` is the
+    circumference. Open road: vehicle 1 follows a head vehicle at position
+    ``L`` at time 0 with velocity ``head_v[k]`` in step ``k``.
+    mode: 0 uncontrolled (the `guided` vehicle is an OVM driver), 1
+    acceleration guidance, 2 velocity guidance. `sigma` (T, n) marks with its
+    non-zero entries the vehicles whose acceleration errs (the paper's
+    Bernoulli(0.5) draws); each of them gets ``d_nv + d_v ||x||`` added
+    (non-vanishing and vanishing magnitude error).
     """
     alpha, beta, s_st, s_go, v_max = ovm[0], ovm[1], ovm[2], ovm[3], ovm[4]
     T, n = p0.shape
@@ -42,20 +60,22 @@ def run_ring(p0, v0, L, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, n
     clamps = np.zeros(T, dtype=np.int64)
     abort = np.zeros(1, dtype=np.int64)
     n_holds = nsteps // hold_steps + 2
+    ring = head_v.size == 0
+    g = guided
     for j in numba.prange(T):
         p = p0[j].copy()
         v = v0[j].copy()
         s = np.empty(n)
         a = np.empty(n)
+        lead = np.empty(n)
         u_hist = np.zeros(n_holds)
+        head_p = L
         k = 0
         norm = 0.0
         while k < nsteps:
             if stop_on_failure and abort[0] != 0:
                 break
-            s[0] = p[n - 1] - p[0] + L
-            for i in range(1, n):
-                s[i] = p[i - 1] - p[i]
+            _spacings(p, v, s, lead, ring, L, head_p, head_v, k)
             sq = 0.0
             for i in range(n):
                 sq += (s[i] - s_star) ** 2 + (v[i] - v_star) ** 2
@@ -83,35 +103,34 @@ def run_ring(p0, v0, L, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, n
                     u -= K[2 * i] * (s[i] - s_star) + K[2 * i + 1] * (v[i] - v_star)
                 u_hist[k // hold_steps] = u
             for i in range(n):
-                lead = v[i - 1] if i > 0 else v[n - 1]
-                a[i] = alpha * (_V(s[i], s_st, s_go, v_max) - v[i]) + beta * (lead - v[i])
+                a[i] = alpha * (_V(s[i], s_st, s_go, v_max) - v[i]) + beta * (lead[i] - v[i])
             if mode != 0:
                 # Each instruction reaches the driver delay_steps late; none before the first.
                 u = 0.0
                 if k >= delay_steps:
                     u = u_hist[(k - delay_steps) // hold_steps]
                 if mode == 1:
-                    a[0] = u
+                    a[g] = u
                 else:
-                    a[0] = alpha * (v_star + u - v[0]) + beta * (v[n - 1] - v[0])
+                    a[g] = alpha * (v_star + u - v[g]) + beta * (lead[g] - v[g])
             for i in range(n):
                 if sigma[j, i] != 0.0:
                     a[i] += d_nv + d_v * norm
-                lead = v[i - 1] if i > 0 else v[n - 1]
                 # Emergency braking (Zheng et al. 2020), kept sensible at s <= s_d.
-                if v[i] > lead and (s[i] <= s_d or v[i] * v[i] - lead * lead >= 2 * abs(a_min) * (s[i] - s_d)):
+                if v[i] > lead[i] and (s[i] <= s_d
+                                       or v[i] * v[i] - lead[i] * lead[i] >= 2 * abs(a_min) * (s[i] - s_d)):
                     a[i] = a_min
                     brakes[j] += 1
             hit = False
+            if not ring:
+                head_p += head_v[k] * dt
             for i in range(n):
                 p[i] += v[i] * dt
                 v[i] = v[i] + a[i] * dt
                 if v[i] < 0.0:
                     v[i] = 0.0
                     clamps[j] += 1
-            s[0] = p[n - 1] - p[0] + L
-            for i in range(1, n):
-                s[i] = p[i - 1] - p[i]
+            _spacings(p, v, s, lead, ring, L, head_p, head_v, k + 1)
             for i in range(n):
                 if s[i] < 0:
                     hit = True

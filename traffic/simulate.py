@@ -1,4 +1,4 @@
-"""Nonlinear simulation of the OVM ring under held guidance (the paper's experiments).
+"""Nonlinear simulation of the OVM ring and open road under held guidance (the paper's experiments).
 
 Modelling choices the paper leaves open, and what is done here:
 
@@ -28,6 +28,14 @@ Modelling choices the paper leaves open, and what is done here:
 * Magnitude errors: vehicle i errs when ``sigma_i = 1``, ``sigma_i ~
   Bernoulli(0.5)`` drawn once per trajectory and vehicle; it adds
   ``d_nv + d_v ||x(t)||`` to its acceleration.
+* Open road: the same drivers, braking, clipping, collision and error rules
+  (one compiled kernel, :func:`traffic._kernel.run_road`); vehicle 1 follows
+  a head vehicle whose velocity is given (:class:`HeadBrake` by default, or
+  any function of time), starting at 0 m with the platoon at equilibrium
+  behind it. A run then always covers the whole horizon (no early stops:
+  ``||x(0)||`` may be 0), and it converges when the largest ``||x||`` over the
+  last 10 % of the horizon is at most ``tol`` times the larger of ``||x(0)||``
+  and the head's largest velocity deviation (``s*`` when both are 0).
 """
 
 from __future__ import annotations
@@ -43,11 +51,13 @@ import sampledata as sd
 from sampledata.validation import as_positive
 from sampledata.errors import InvalidValueError
 
-from ._kernel import run_ring
+from ._kernel import run_road
+from .open_road import OpenRoad
 from .ring import RingRoad
+from .road import Road
 
-__all__ = ["simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe",
-           "InitialOverlapWarning"]
+__all__ = ["simulate", "Simulation", "HeadBrake", "wave_amplification", "simulation_hold_limit",
+           "SimulationHoldLimit", "SimulationProbe", "InitialOverlapWarning"]
 
 class InitialOverlapWarning(UserWarning):
     """Random initial positions put a vehicle on or behind its leader."""
@@ -58,6 +68,51 @@ SEARCH_UPPER = 10.0
 
 A_MIN = -5.0
 S_D = 0.5
+
+
+@dataclass(frozen=True)
+class HeadBrake:
+    """The head vehicle of an open road brakes and recovers: ``v0(t) = v* - depth (1 - cos(2 pi tau)) / 2``.
+
+    With ``tau = (t - start) / duration`` in ``[0, 1]`` (``v0 = v*`` outside):
+    a smooth dip of `depth` m/s lasting `duration` s.
+
+    Attributes
+    ----------
+    depth : float
+        Largest velocity drop (m/s), >= 0 and at most ``v*``.
+    duration : float
+        Length of the event (s), > 0.
+    start : float
+        When it begins (s), >= 0.
+    """
+
+    depth: float = 2.0
+    duration: float = 10.0
+    start: float = 5.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depth", as_positive(self.depth, "depth", allow_zero=True))
+        object.__setattr__(self, "duration", as_positive(self.duration, "duration"))
+        object.__setattr__(self, "start", as_positive(self.start, "start", allow_zero=True))
+
+    def velocity(self, t: ArrayLike, v_star: float) -> NDArray[np.float64]:
+        """The head's velocity at times `t`.
+
+        Parameters
+        ----------
+        t : array_like
+            Times (s).
+        v_star : float
+            Equilibrium velocity (m/s).
+
+        Returns
+        -------
+        ndarray
+        """
+        tau = (np.asarray(t, dtype=float) - self.start) / self.duration
+        dip = np.where((tau >= 0) & (tau <= 1), (1 - np.cos(2 * np.pi * tau)) / 2, 0.0)
+        return v_star - self.depth * dip
 
 
 @dataclass(frozen=True)
@@ -81,6 +136,10 @@ class Simulation:
         Vehicle-steps with emergency braking, and with a speed clipped at 0:
         evidence of how much a verdict leans on these modelling choices.
     hold, dt, horizon : float
+    head_velocity : ndarray, shape (R,), or None
+        The open road's head velocity at the recorded times (None on the ring).
+    equilibrium : (float, float)
+        ``(s*, v*)`` of the road.
     """
 
     times: NDArray[np.float64]
@@ -95,10 +154,14 @@ class Simulation:
     horizon: float
     braking_steps: NDArray[np.int64]
     clamped_steps: NDArray[np.int64]
+    head_velocity: NDArray[np.float64] | None = None
+    equilibrium: tuple[float, float] = (math.nan, math.nan)
 
     def __post_init__(self) -> None:
         for name in ("times", "positions", "velocities", "converged", "collided", "final_error",
-                     "braking_steps", "clamped_steps"):
+                     "braking_steps", "clamped_steps", "head_velocity"):
+            if getattr(self, name) is None:
+                continue
             arr = np.array(getattr(self, name))
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -110,7 +173,7 @@ class Simulation:
 
 
 def simulate(
-    road: RingRoad,
+    road: Road,
     K: ArrayLike | None,
     hold: float,
     *,
@@ -126,17 +189,18 @@ def simulate(
     d_nv: float = 0.0,
     d_v: float = 0.0,
     reaction_delay: float = 0.0,
-    perturbation: tuple[float, float] = (7.5, 4.5),
+    perturbation: tuple[float, float] | None = None,
     emergency_braking: bool = True,
+    head=None,
 ) -> Simulation:
-    """Simulate the nonlinear ring with the guided vehicle's instruction held for `hold` s.
+    """Simulate the nonlinear road with the guided vehicle's instruction held for `hold` s.
 
     Parameters
     ----------
-    road : RingRoad
+    road : RingRoad or OpenRoad
     K : array_like, shape (1, 2n), or None
-        Full-coordinate gain of ``u = -K x(t_k)``; None: vehicle 1 is an
-        ordinary OVM driver (the uncontrolled ring).
+        Full-coordinate gain of ``u = -K x(t_k)``; None: the guided vehicle
+        is an ordinary OVM driver (the uncontrolled road).
     hold : float
         Hold length (s), rounded to a multiple of `dt`.
     trajectories : int
@@ -155,17 +219,25 @@ def simulate(
         Non-vanishing and vanishing magnitude errors (m/s^2, 1/s^2).
     reaction_delay : float
         Delay Sigma (s) between an instruction and its execution.
-    perturbation : (float, float)
-        Half-widths of the uniform position (m) and velocity (m/s) perturbations.
+    perturbation : (float, float), optional
+        Half-widths of the uniform position (m) and velocity (m/s)
+        perturbations: the paper's (7.5, 4.5) on the ring, none on the open road.
     emergency_braking : bool
         Switch the braking rule off to see whether a verdict depends on it.
+    head : HeadBrake or callable, optional
+        The open road's head velocity: a :class:`HeadBrake` (the default
+        one when None) or ``head(t)`` giving the velocity (m/s) at an array
+        of times, finite and >= 0. Not used on the ring.
 
     Returns
     -------
     Simulation
     """
-    if not isinstance(road, RingRoad):
-        raise InvalidValueError(f"simulate supports RingRoad; got {type(road).__name__}")
+    ring = isinstance(road, RingRoad)
+    if not ring and not isinstance(road, OpenRoad):
+        raise InvalidValueError(f"simulate supports RingRoad and OpenRoad; got {type(road).__name__}")
+    if ring and head is not None:
+        raise InvalidValueError("head is the open road's head vehicle; a RingRoad has none")
     if not isinstance(trajectories, (int, np.integer)) or trajectories < 1:
         raise InvalidValueError(f"trajectories must be an integer >= 1; got {trajectories!r}")
     dt = as_positive(dt, "dt")
@@ -180,11 +252,14 @@ def simulate(
     Kv = np.zeros(2 * n) if K is None else road.check_gain(K)[0].astype(float)
     mode = 0 if K is None else (1 if road.guidance == "acceleration" else 2)
     s_star, v_star = road.equilibrium
+    nsteps = int(round(horizon / dt))
     rng = np.random.default_rng(seed)
-    ds, dv = perturbation
-    p0 = -np.arange(n) * s_star + rng.uniform(-ds, ds, size=(trajectories, n))
+    ds, dv = ((7.5, 4.5) if ring else (0.0, 0.0)) if perturbation is None else perturbation
+    offset = 0 if ring else 1  # the open road's head is at 0 m, vehicle 1 one spacing behind it
+    p0 = -(np.arange(n) + offset) * s_star + rng.uniform(-ds, ds, size=(trajectories, n))
     v0 = v_star + rng.uniform(-dv, dv, size=(trajectories, n))
-    gaps = np.concatenate([(p0[:, -1:] + road.length) - p0[:, :1], p0[:, :-1] - p0[:, 1:]], axis=1)
+    first = (p0[:, -1:] + road.length) if ring else np.zeros((trajectories, 1))
+    gaps = np.concatenate([first - p0[:, :1], p0[:, :-1] - p0[:, 1:]], axis=1)
     if np.any(gaps <= 0):
         # With s* < 2 * ds the paper's perturbation can start vehicles overlapping.
         warnings.warn(f"{int(np.any(gaps <= 0, axis=1).sum())} of {trajectories} trajectories start with a "
@@ -195,7 +270,9 @@ def simulate(
         sigma[:] = 0.0
     else:
         settle = 0.0  # errors never vanish entirely: keep the whole horizon for the ultimate bound
-    nsteps = int(round(horizon / dt))
+    head_v = np.zeros(0) if ring else _head_profile(head, np.arange(nsteps + 1) * dt, v_star)
+    if not ring:
+        settle = diverge = 0.0
     hold_steps = max(1, int(round(hold / dt)))
     rec = 0 if record_every is None else max(1, int(round(as_positive(record_every, "record_every") / dt)))
     nrec = nsteps // rec + 1 if rec else 0
@@ -203,19 +280,77 @@ def simulate(
     out_v = np.full((trajectories, nrec, n), np.nan)
     window_start = int(math.floor(0.9 * nsteps))
     ovm = road.ovm
-    collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_ring(
-        p0, v0, road.length, s_star, v_star,
+    collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_road(
+        p0, v0, road.length if ring else 0.0, head_v, 0 if ring else road.guided - 1, s_star, v_star,
         np.array([ovm.alpha, ovm.beta, ovm.s_st, ovm.s_go, ovm.v_max]), Kv, mode, hold_steps,
         int(round(reaction_delay / dt)), nsteps, dt, A_MIN, S_D if emergency_braking else -math.inf, sigma,
         float(d_nv), float(d_v),
         float(settle), float(diverge), bool(stop_on_failure), rec, window_start, out_p, out_v,
     )
+    if not ring:
+        # the scale of the disturbance; with none at all, the spacing's
+        x0 = np.maximum(x0, np.abs(head_v - v_star).max() or s_star)
     finished = steps >= nsteps
     converged = ~collided & ~diverged & (settled | (finished & (window <= tol * x0)))
     times = np.arange(nrec) * rec * dt
     ub = float(window.max()) if np.any(finished) else math.nan
+    head_rec = None if ring else head_v[::rec][:nrec] if rec else np.zeros(0)
     return Simulation(times, out_p, out_v, converged, collided, final, ub, hold_steps * dt, dt, horizon,
-                      brakes, clamps)
+                      brakes, clamps, head_rec, (s_star, v_star))
+
+
+def _head_profile(head, t: NDArray[np.float64], v_star: float) -> NDArray[np.float64]:
+    """The head's velocity at every step, validated."""
+    if head is None:
+        head = HeadBrake()
+    if isinstance(head, HeadBrake):
+        if head.depth > v_star:
+            raise InvalidValueError(f"head brake depth {head.depth:g} m/s exceeds v* = {v_star:g} m/s")
+        return head.velocity(t, v_star)
+    if not callable(head):
+        raise InvalidValueError(f"head must be a HeadBrake or a function of time; got {type(head).__name__}")
+    v = np.asarray(head(t))
+    if v.shape != t.shape or not np.issubdtype(v.dtype, np.number) or np.iscomplexobj(v):
+        raise InvalidValueError(f"head(t) must return real velocities of shape {t.shape}; got {v.shape}, {v.dtype}")
+    v = v.astype(float)
+    if not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise InvalidValueError("head(t) must be finite and >= 0 at every time step")
+    return v
+
+
+def wave_amplification(sim: Simulation, vehicle: int | None = None) -> tuple[float, float]:
+    """How much the head's velocity perturbation grows down an open-road platoon.
+
+    Parameters
+    ----------
+    sim : Simulation
+        Of an :class:`OpenRoad`, recorded (finely: peaks are read off the record).
+    vehicle : int, optional
+        Vehicle 1..n (default the tail, n).
+
+    Returns
+    -------
+    peak, l2 : float
+        ``max |v_i - v*| / max |v_0 - v*|`` and the ratio of the L2 norms
+        (trapezoidal rule on the record), worst over the trajectories.
+    """
+    if sim.head_velocity is None:
+        raise InvalidValueError("wave_amplification needs an open-road simulation (a head vehicle)")
+    if sim.times.size < 2:
+        raise InvalidValueError("wave_amplification needs a recorded simulation (record_every)")
+    n = sim.velocities.shape[2]
+    i = n if vehicle is None else int(vehicle)
+    if not 1 <= i <= n:
+        raise InvalidValueError(f"vehicle must be in 1..{n}; got {vehicle!r}")
+    v_star = sim.equilibrium[1]
+    d0 = sim.head_velocity - v_star
+    di = sim.velocities[:, :, i - 1] - v_star
+    peak0, l20 = np.abs(d0).max(), np.sqrt(np.trapezoid(d0**2, sim.times))
+    if peak0 == 0:
+        raise InvalidValueError("the head's velocity never leaves v*: no wave to amplify")
+    peak = np.nanmax(np.abs(di), axis=1).max() / peak0
+    l2 = np.sqrt(np.trapezoid(np.nan_to_num(di) ** 2, sim.times, axis=1)).max() / l20
+    return float(peak), float(l2)
 
 
 @dataclass(frozen=True)
@@ -238,7 +373,7 @@ class SimulationHoldLimit:
 
 
 def simulation_hold_limit(
-    road: RingRoad,
+    road: Road,
     K: ArrayLike,
     resolution: float = 0.01,
     *,
