@@ -14,7 +14,8 @@ import pytest
 
 #: Modules whose ``__all__`` is public API.
 MODULES = ["sampledata", "sampledata.scaling", "sampledata.search", "sampledata.validation", "traffic",
-           "traffic.studies", "traffic.plots", "traffic.cli"]
+           "traffic.studies", "traffic.plots", "traffic.cli", "traffic.waves", "sampledata.lmi.dense",
+           "sampledata.lmi.stein"]
 
 #: numpydoc checks enforced: no docstring, undocumented or unknown parameters,
 #: no Returns section.

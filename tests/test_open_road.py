@@ -1,5 +1,8 @@
 """The open road as an application: a platoon behind a braking head vehicle."""
 
+import dataclasses
+import json
+
 import numpy as np
 import pytest
 
@@ -116,3 +119,44 @@ def test_small_waves_stay_below_the_certified_h_infinity_level():
 def test_bad_open_road_input(make, msg):
     with pytest.raises(ValueError, match=msg):
         make()
+
+
+def test_the_wave_study_resumes_and_draws(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from traffic import plots, waves
+
+    road = traffic.OpenRoad(n=4)
+    opts = dict(positions=(1, 4), holds=(0.5, 3.0), horizon=60.0, checkpoint=tmp_path / "w.jsonl")
+    rows = waves.wave_study(road, **opts)
+    assert [(r.position, r.hold) for r in rows] == [(0, 0.0), (1, 0.5), (1, 3.0), (4, 0.5), (4, 3.0)]
+    for r in rows[1:]:
+        assert (r.hold < r.exact) == np.isfinite(r.level)  # Prop. 4 never certifies beyond the exact limit
+        if np.isfinite(r.level):
+            assert r.l2 <= r.level
+    monkeypatch.setattr(waves, "simulate", lambda *a, **k: pytest.fail("a finished row was recomputed"))
+    np.testing.assert_equal([dataclasses.astuple(r) for r in waves.wave_study(road, **opts)],
+                            [dataclasses.astuple(r) for r in rows])  # nan == nan here
+    fig, _ = plots.wave_figure(rows)
+    fig.savefig(tmp_path / "w.png")
+
+
+def test_cli_open_road(tmp_path, capsys):
+    from traffic.cli import main
+
+    small = ["--n", "4", "--length", "80"]
+    assert main(["hold-limit", "--road", "open", "--guided", "2", "--json", "--no-simulation", *small]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["lk"] <= out["lifted"] <= out["exact_periodic"]
+    fig = tmp_path / "open.png"
+    assert main(["simulate", "--road", "open", "--hold", "1.0", "--head-brake", "1,6", "--horizon", "40",
+                 "--trajectories", "1", "--out", str(fig), *small]) == 0
+    assert fig.exists() and "wave at the tail" in capsys.readouterr().out
+    assert main(["study", "open-road", "--holds", "0.5", "--positions", "1", "--horizon", "40",
+                 "--out", str(tmp_path / "s"), *small]) == 0
+    assert (tmp_path / "s" / "open_road.png").exists() and "Prop. 4 level" in capsys.readouterr().out
+    assert main(["hold-limit", "--guided", "3", *small]) == 2
+    assert "--guided is for the open road" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["simulate", "--road", "open", "--hold", "1", "--head-brake", "deep"])

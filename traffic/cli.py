@@ -21,9 +21,12 @@ from . import studies
 from .design import PAPER_DESIGN_LIMITS, design_for_hold, design_study
 from .limits import hold_limits
 from .ovm import OVM
+from .open_road import OpenRoad
 from .ring import RingRoad
+from .road import Road
 from ._blocks import GUIDANCE
-from .simulate import SEARCH_UPPER, simulate, simulation_hold_limit
+from .simulate import SEARCH_UPPER, HeadBrake, simulate, simulation_hold_limit, wave_amplification
+from .waves import wave_study
 from .studies import SENSITIVITY_SWEEPS
 
 __all__ = ["main"]
@@ -40,8 +43,13 @@ def _parser() -> argparse.ArgumentParser:
     scenario = argparse.ArgumentParser(add_help=False)
     d = OVM()
     g = scenario.add_argument_group("scenario (defaults: the paper's Table I)")
-    g.add_argument("--n", type=int, default=_default(RingRoad, "n"), help="vehicles on the ring")
-    g.add_argument("--length", type=float, default=_default(RingRoad, "length"), help="ring circumference L (m)")
+    g.add_argument("--road", choices=("ring", "open"), default="ring",
+                   help="the ring, or an open road behind a head vehicle (spacing L / n)")
+    g.add_argument("--n", type=int, default=_default(RingRoad, "n"), help="vehicles on the road")
+    g.add_argument("--length", type=float, default=_default(RingRoad, "length"),
+                   help="ring circumference L (m); on the open road the spacing is L / n")
+    g.add_argument("--guided", type=int, default=_default(OpenRoad, "guided"),
+                   help="the guided vehicle's position on the open road (1: behind the head)")
     for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
         g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name)
     g.add_argument("--guidance", choices=GUIDANCE, default=_default(RingRoad, "guidance"))
@@ -72,6 +80,8 @@ def _parser() -> argparse.ArgumentParser:
     sm.add_argument("--hold", type=float, required=True, help="hold length (s)")
     sm.add_argument("--uncontrolled", action="store_true", help="vehicle 1 drives as an OVM driver")
     sm.add_argument("--horizon", type=float, default=_default(simulate, "horizon"))
+    sm.add_argument("--head-brake", type=_brake, default=None, metavar="DEPTH,DURATION",
+                    help="open road: the head's braking event, depth (m/s) and duration (s)")
     sm.add_argument("--out", default="traffic.png", help="figure file")
 
     study = argparse.ArgumentParser(add_help=False)
@@ -90,6 +100,10 @@ def _parser() -> argparse.ArgumentParser:
     se.add_argument("--values", type=float, nargs="+", help="sweep values (one parameter only)")
     which.add_parser("design", parents=[scenario, study],
                      help="H2 x k_mult, Cor. 1 and lqrd designs: hold limits and held cost (the front)")
+    wv = which.add_parser("open-road", parents=[scenario, study],
+                          help="wave amplification behind a braking head versus hold and guided position")
+    wv.add_argument("--holds", type=float, nargs="+", default=list(_default(wave_study, "holds")))
+    wv.add_argument("--positions", type=int, nargs="+", help="guided positions (default: 1, n / 2, n)")
     he = which.add_parser("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
     he.add_argument("--d-nv", type=float, nargs="+", default=list(_default(studies.magnitude_error_study, "levels")))
     he.add_argument("--d-v", type=float, nargs="+", default=list(_default(studies.vanishing_error_study, "levels")))
@@ -100,9 +114,30 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _road(args) -> RingRoad:
+def _road(args) -> Road:
     ovm = OVM(args.alpha, args.beta, args.s_st, args.s_go, args.v_max)
+    if args.road == "open":
+        return OpenRoad(args.n, args.length / args.n, args.guided, ovm, args.guidance)
+    if args.guided != 1:
+        raise InvalidValueError("--guided is for the open road: on the ring every position is alike (vehicle 1)")
     return RingRoad(args.n, args.length, ovm, args.guidance)
+
+
+def _where(road: Road) -> str:
+    if isinstance(road, OpenRoad):
+        return f"open road, n={road.n} at {road.equilibrium[0]:g} m, guided vehicle {road.guided}"
+    return f"ring, n={road.n}, L={road.length} m"
+
+
+def _brake(text: str) -> HeadBrake:
+    try:
+        depth, duration = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected DEPTH,DURATION (m/s, s); got {text!r}") from None
+    try:
+        return HeadBrake(depth, duration)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _progress(msg: str, quiet: bool) -> float:
@@ -141,7 +176,7 @@ def _hold_limit(args) -> int:
     if args.json:
         print(json.dumps(out))
         return 0
-    print(f"scenario: n={road.n}, L={road.length} m, {road.ovm}, k_mult={args.k_mult}")
+    print(f"scenario: {_where(road)}, {road.ovm}, k_mult={args.k_mult}")
     if "simulation" in out:
         print(f"  simulation hold limit      {out['simulation']:.2f} s   ({out['simulation_probes']} simulated holds)")
     cert = "certified" if out["lk_certified"] else "not certified"
@@ -151,7 +186,7 @@ def _hold_limit(args) -> int:
         print(f"  lifted maps (aperiodic)    {out['lifted']:.2f} s   ({cert})")
     print(f"  Lyapunov bound (P1, c'=1)  {out['lyapunov']:.3e} s")
     print(f"  exact periodic limit       {out['exact_periodic']:.4f} s")
-    print(f"  OVM string stability       {out['string_stability']:+.4f}  (< 0: the uncontrolled ring forms waves)")
+    print(f"  OVM string stability       {out['string_stability']:+.4f}  (< 0: the uncontrolled road forms waves)")
     return 0
 
 
@@ -195,16 +230,24 @@ def _simulate(args) -> int:
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
                                                           convention=args.convention)
     _progress(f"simulating hold {args.hold} s ...", False)
+    open_road = isinstance(road, OpenRoad)
+    if args.head_brake is not None and not open_road:
+        raise InvalidValueError("--head-brake is for the open road (--road open)")
+    head = {"head": args.head_brake} if open_road else {}
     sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
-                   settle=0.0, diverge=0.0)
+                   settle=0.0, diverge=0.0, record_every=0.1 if open_road else 1.0, **head)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     title = "uncontrolled" if K is None else None
-    time_space(sim, road.length, title=title, ax=a1)
-    time_velocity(sim, guided=K is not None, title=title, ax=a2)
+    guided = None if K is None else (road.guided if open_road else 1)
+    time_space(sim, None if open_road else road.length, title=title, ax=a1)
+    time_velocity(sim, guided=guided, title=title, ax=a2)
     fig.savefig(args.out, dpi=120)
     verdict = "stable" if sim.stable else "unstable"
     print(f"hold {sim.hold:.2f} s: {verdict} ({int(sim.converged.sum())}/{sim.converged.size} converged, "
           f"{int(sim.collided.sum())} collided); figure written to {args.out}")
+    if open_road and not sim.collided.any():
+        peak, l2 = wave_amplification(sim)
+        print(f"wave at the tail: peak ratio {peak:.3f}, L2 ratio {l2:.3f} (> 1: the head's dip grows)")
     return 0
 
 
@@ -214,9 +257,11 @@ def _study(args) -> int:
 
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.study == "open-road":
+        args.road = "open"
     road = _road(args)
     opts = dict(trajectories=args.trajectories, seed=args.seed, horizon=args.horizon)
-    _progress(f"study {args.study} on n={road.n}, L={road.length} m; rows resume from {out}/", False)
+    _progress(f"study {args.study} on the {_where(road)}; rows resume from {out}/", False)
     name = args.study.replace("-", "_")
     if args.study == "table-iii":
         rows = studies.table_iii(road, args.deltas, args.objectives, checkpoint=out / "table_iii.jsonl", **opts)
@@ -255,6 +300,15 @@ def _study(args) -> int:
                   f"{r.cost:9.4g}  {r.gain_norm:.3g}")
         print("paper (simulation): " + ", ".join(f"{k} {v} s" for k, v in PAPER_DESIGN_LIMITS.items()))
         fig, _ = plots.design_front_figure(rows, PAPER_DESIGN_LIMITS)
+    elif args.study == "open-road":
+        rows = wave_study(road, args.positions, args.holds, horizon=args.horizon, checkpoint=out / "open_road.jsonl")
+        print(f"open road, n={road.n} at {road.equilibrium[0]:g} m: the head brakes; amplification at the tail")
+        print("guided  hold   peak ratio  L2 ratio  Prop. 4 level  exact periodic")
+        for r in rows:
+            who = "none" if r.position == 0 else str(r.position)
+            print(f"{who:>6s}  {r.hold:5.2f}  {r.peak:10.3f}  {r.l2:8.3f}  {r.level:13.3f}  {r.exact:14.3f}")
+        print("(guided none: the platoon without guidance; level inf: Prop. 4 certifies no level at that hold)")
+        fig, _ = plots.wave_figure(rows)
     else:
         name = "human_error"
         mag = studies.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)

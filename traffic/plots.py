@@ -8,18 +8,19 @@ import numpy as np
 from .simulate import Simulation
 
 __all__ = ["time_space", "time_velocity", "sweep", "design_figure", "sensitivity_figure", "human_error_figure",
-           "design_front_figure"]
+           "design_front_figure", "wave_figure"]
 
 
-def time_space(sim: Simulation, length: float, *, trajectory: int = 0, title: str | None = None, ax=None):
+def time_space(sim: Simulation, length: float | None, *, trajectory: int = 0, title: str | None = None, ax=None):
     """Time-space diagram coloured by velocity (the paper's Figs. 2a, 3a, 3c).
 
     Parameters
     ----------
     sim : Simulation
         With recorded trajectories.
-    length : float
-        Ring circumference (m): positions are drawn modulo it.
+    length : float or None
+        Ring circumference (m): positions are drawn modulo it; None on the
+        open road, drawn in the frame that moves at the equilibrium velocity.
     trajectory : int, optional
         Which simulated trajectory.
     title : str, optional
@@ -32,16 +33,21 @@ def time_space(sim: Simulation, length: float, *, trajectory: int = 0, title: st
     """
     fig, ax = _axes(ax)
     t = sim.times
-    pos = np.mod(sim.positions[trajectory], length)
+    if length is None:
+        pos = sim.positions[trajectory] - sim.equilibrium[1] * t[:, None]
+    else:
+        pos = np.mod(sim.positions[trajectory], length)
     vel = sim.velocities[trajectory]
     n = pos.shape[1]
     pts = ax.scatter(np.repeat(t, n), pos.ravel(), c=vel.ravel(), s=1.0, cmap="viridis", vmin=0)
-    ax.set(xlabel="time (s)", ylabel="position on the ring (m)", title=title or f"hold {sim.hold:.2f} s")
+    where = "position - v* t (m)" if length is None else "position on the ring (m)"
+    ax.set(xlabel="time (s)", ylabel=where, title=title or f"hold {sim.hold:.2f} s")
     fig.colorbar(pts, ax=ax, label="velocity (m/s)")
     return fig, ax
 
 
-def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: bool = True, title: str | None = None, ax=None):
+def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | None = 1, title: str | None = None,
+                  ax=None):
     """Velocity of every vehicle over time, the guided one in red (Figs. 2b, 3b, 3d).
 
     Parameters
@@ -50,8 +56,9 @@ def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: bool = True, 
         With recorded trajectories.
     trajectory : int, optional
         Which simulated trajectory.
-    guided : bool, optional
-        Draw vehicle 1 in red as the guided one.
+    guided : int or None, optional
+        The guided vehicle (1..n), drawn in red; None: no guided vehicle.
+        An open road's head vehicle is drawn in black.
     title : str, optional
     ax : matplotlib Axes, optional
         Draw there instead of a new figure.
@@ -62,8 +69,12 @@ def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: bool = True, 
     """
     fig, ax = _axes(ax)
     vel = sim.velocities[trajectory]
-    ax.plot(sim.times, vel[:, 1:], color="0.6", lw=0.6)
-    ax.plot(sim.times, vel[:, 0], color="red" if guided else "0.6", lw=1.0, label="vehicle 1")
+    ax.plot(sim.times, vel, color="0.6", lw=0.6)
+    if sim.head_velocity is not None:
+        ax.plot(sim.times, sim.head_velocity, color="black", lw=1.0, label="head")
+    if guided is not None:
+        ax.plot(sim.times, vel[:, guided - 1], color="red", lw=1.0, label=f"vehicle {guided} (guided)")
+        ax.legend(fontsize=7)
     ax.set(xlabel="time (s)", ylabel="velocity (m/s)", title=title or f"hold {sim.hold:.2f} s")
     return fig, ax
 
@@ -245,3 +256,37 @@ def design_front_figure(rows, marks: dict[str, float] | None = None):
     ax.set(xlabel="certified hold (Prop. 2, s)", ylabel="held cost at that hold", title="cost against certified hold")
     ax.legend(fontsize=7)
     return fig, ax
+
+
+def wave_figure(rows):
+    """The open road's wave study: amplification at the tail versus hold, per guided position.
+
+    Parameters
+    ----------
+    rows : sequence of WaveRow
+        From :func:`traffic.waves.wave_study` (position 0: the uncontrolled platoon).
+
+    Returns
+    -------
+    (fig, axes)
+        Left the peak ratio, right the L2 ratio with Prop. 4's certified level.
+    """
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+    free = [r for r in rows if r.position == 0]
+    for p in dict.fromkeys(r.position for r in rows if r.position):
+        mine = sorted((r for r in rows if r.position == p), key=lambda r: r.hold)
+        hs = [r.hold for r in mine]
+        line, = a1.plot(hs, _finite([r.peak for r in mine]), "-o", ms=3, label=f"guided vehicle {p}")
+        a2.plot(hs, _finite([r.l2 for r in mine]), "-o", ms=3, color=line.get_color(), label=f"guided vehicle {p}")
+        a2.plot(hs, _finite([r.level for r in mine]), "--", color=line.get_color(), lw=0.8,
+                label=f"Prop. 4 level, vehicle {p}")
+    for ax, field in ((a1, "peak"), (a2, "l2")):
+        for r in free:
+            ax.axhline(getattr(r, field), color="0.3", ls=":", label="uncontrolled")
+        ax.axhline(1.0, color="0.7", lw=0.6)
+        ax.set(xlabel="hold (s)")
+    a1.set(ylabel="peak |v_n - v*| / peak |v_0 - v*|")
+    a2.set(ylabel="||v_n - v*||_2 / ||v_0 - v*||_2", yscale="log")
+    a1.legend(fontsize=7)
+    a2.legend(fontsize=6)
+    return fig, (a1, a2)

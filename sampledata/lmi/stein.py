@@ -75,7 +75,18 @@ class HoldFamily:
     h0: float = 0.0
 
     def slope_bound(self, b: float) -> float:
-        """``sup ||Phi'||`` on ``[h0, b]`` (inf where the exponential would overflow)."""
+        """``sup ||Phi'||`` on ``[h0, b]``.
+
+        Parameters
+        ----------
+        b : float
+            Right end of the holds.
+
+        Returns
+        -------
+        float
+            ``e^{mu (b - h0)} ||W||``; inf where the exponential would overflow.
+        """
         if self.mu * (b - self.h0) > EXP_MAX:
             return math.inf
         return math.exp(self.mu * (b - self.h0)) * self.norm_W
