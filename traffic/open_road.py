@@ -27,6 +27,13 @@ class OpenRoad(Road):
     ``D1`` are Hurwitz and the guided block is controllable through ``B1``,
     so the full plant is stabilisable and no eigenvalue is stuck at 0.
 
+    :meth:`h2_controller` is the LQR gain of this plant with the paper's
+    weights: with the whole state measured it is also the H2-optimal gain
+    from the head's velocity (or any disturbance) to
+    ``z = [Q^(1/2) x; R^(1/2) u]``. :mod:`traffic.waves` measures what it does
+    to a braking head's wave, and :func:`traffic.simulate` drives the
+    platoon behind a head velocity profile.
+
     Parameters
     ----------
     n : int
