@@ -25,7 +25,8 @@ from .limits import table_value
 from .ring import RingRoad
 from .road import Road
 from .simulate import Simulation, simulate, simulation_hold_limit
-from .studies import PAPER_RESOLUTION, SCAN_CAP, resume
+from .studies import PAPER_RESOLUTION, SCAN_CAP
+from .sweep import resume
 
 __all__ = ["RoadDesign", "FrontRow", "design_for_hold", "design_study", "PAPER_DESIGN_LIMITS"]
 

@@ -8,12 +8,10 @@ so a long run that is interrupted loses nothing it had finished.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import pathlib
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Iterable, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -23,6 +21,7 @@ from sampledata.errors import InvalidValueError
 from .limits import hold_limits, table_value
 from .ring import RingRoad
 from .simulate import simulate, simulation_hold_limit
+from .sweep import resume
 
 __all__ = [
     "PAPER_TABLE_III",
@@ -130,48 +129,6 @@ class ErrorRow:
     theory: float
     exact: float = math.nan
     lk: float = math.nan
-
-
-def resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Callable) -> tuple:
-    """Rows for `keys`, read from a checkpoint where done, else computed and appended at once.
-
-    A long study loses no finished row: each is written as soon as it exists.
-
-    Parameters
-    ----------
-    checkpoint : path or None
-        JSON-lines file of finished rows (None: keep nothing).
-    row_type : type
-        The frozen row dataclass.
-    keys : iterable
-        The rows wanted, in order.
-    key_of : callable
-        ``key_of(row)`` gives a row's key.
-    compute : callable
-        ``compute(key)`` gives a missing row.
-
-    Returns
-    -------
-    tuple
-        The rows for `keys`, in order.
-    """
-    path = pathlib.Path(checkpoint) if checkpoint is not None else None
-    done = {}
-    if path is not None and path.exists():
-        for line in path.read_text().splitlines():
-            if line.strip():
-                data = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(line).items()}
-                row = row_type(**data)
-                done[key_of(row)] = row
-    rows = []
-    for key in keys:
-        if key not in done:
-            done[key] = compute(key)
-            if path is not None:
-                with path.open("a") as fh:
-                    fh.write(json.dumps(dataclasses.asdict(done[key])) + "\n")
-        rows.append(done[key])
-    return tuple(rows)
 
 
 def _exact(sys, reaction_delay: float = 0.0) -> float:

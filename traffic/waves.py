@@ -31,7 +31,7 @@ from sampledata.errors import InvalidValueError
 
 from .open_road import OpenRoad
 from .simulate import HeadBrake, simulate, wave_amplification
-from .studies import resume
+from .sweep import resume
 
 __all__ = ["WaveRow", "wave_study", "wave_system"]
 
