@@ -88,6 +88,11 @@ def _parser() -> argparse.ArgumentParser:
     s = study.add_argument_group("study output")
     s.add_argument("--out", default="study", help="directory for the rows (JSON lines, resumed) and the figure")
     s.add_argument("--horizon", type=float, default=_default(simulate, "horizon"), help="simulated time per run (s)")
+    rp = sub.add_parser("reproduce", help="the paper's whole numerical section: figures, CSV tables, report.md")
+    rp.add_argument("--out", default="reproduce", help="directory (its rows are resumed)")
+    rp.add_argument("--quick", action="store_true", help="coarse grids (a few minutes)")
+    rp.add_argument("--jobs", type=int, default=0, help="local worker processes (default 0: every core)")
+    rp.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
     sp = sub.add_parser("study", help="the paper's studies: tables, resumable, and figures")
     which = sp.add_subparsers(dest="study", required=True)
     t3 = which.add_parser("table-iii", parents=[scenario, study], help="Cor. 1 designs (Table III)")
@@ -326,6 +331,16 @@ def _study(args) -> int:
     return 0
 
 
+def _reproduce(args) -> int:
+    from .reproduce import reproduce
+
+    _progress(f"reproducing the paper's numerical section into {args.out}/ ({'quick' if args.quick else 'full'})",
+              False)
+    report = reproduce(args.out, quick=args.quick, jobs=args.jobs, scheduler=args.scheduler)
+    print(f"report written to {report}")
+    return 0
+
+
 def _sim(value: float) -> str:
     """A simulation hold limit, marked when it is the search's upper end."""
     return f">= {value:.2f}" if value >= SEARCH_UPPER else f"{value:.2f}"
@@ -362,7 +377,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sd.HoldLimitWarning)
-            commands = {"hold-limit": _hold_limit, "design": _design, "simulate": _simulate, "study": _study}
+            commands = {"hold-limit": _hold_limit, "design": _design, "simulate": _simulate, "study": _study,
+                        "reproduce": _reproduce}
             return commands[args.command](args)
     except ValueError as exc:
         print(f"traffic: error: {exc}", file=sys.stderr)

@@ -8,7 +8,8 @@ import numpy as np
 from .simulate import Simulation
 
 __all__ = ["time_space", "time_velocity", "sweep", "design_figure", "sensitivity_figure", "human_error_figure",
-           "design_front_figure", "wave_figure"]
+           "design_front_figure", "wave_figure", "lyapunov_parts_figure", "ov_function_figure",
+           "gain_profile_figure"]
 
 
 def time_space(sim: Simulation, length: float | None, *, trajectory: int = 0, title: str | None = None, ax=None):
@@ -290,3 +291,83 @@ def wave_figure(rows):
     a1.legend(fontsize=7)
     a2.legend(fontsize=6)
     return fig, (a1, a2)
+
+
+def lyapunov_parts_figure(rows):
+    """Fig. 5: the denominator parts of Prop. 1 and its bound along each parameter.
+
+    Parameters
+    ----------
+    rows : sequence of LyapunovPartsRow
+
+    Returns
+    -------
+    (fig, axes)
+        One panel per parameter; the bound on the right axis.
+    """
+    params = list(dict.fromkeys(r.parameter for r in rows))
+    fig, axes = plt.subplots(1, len(params), figsize=(3.4 * len(params), 3.0), constrained_layout=True,
+                             squeeze=False)
+    for ax, name in zip(axes[0], params):
+        mine = sorted((r for r in rows if r.parameter == name), key=lambda r: r.value)
+        xs = [r.value for r in mine]
+        for field, label, style, color in (("sigma_max_P", "sigma_max(P)", "--", "tab:green"),
+                                           ("sigma_max_A", "sigma_max(A)", ":", "tab:red"),
+                                           ("sigma_max_A1", "sigma_max(A1)", "-.", "tab:orange")):
+            ax.plot(xs, [getattr(r, field) for r in mine], style, color=color, label=label)
+        twin = ax.twinx()
+        twin.plot(xs, [r.bound for r in mine], "b-", label="Lyapunov bound (s)")
+        twin.set_ylabel("bound (s)", color="b")
+        ax.set(xlabel=name, yscale="log")
+    axes[0][0].legend(fontsize=6)
+    return fig, axes
+
+
+def ov_function_figure(s, v, equilibrium: tuple[float, float], steepest: tuple[float, float]):
+    """Fig. 6: the optimal velocity function with the equilibrium and its steepest point.
+
+    Parameters
+    ----------
+    s, v : array_like
+        Spacings (m) and ``V(s)`` (m/s).
+    equilibrium : (float, float)
+        ``(s*, V(s*))``.
+    steepest : (float, float)
+        Where ``V`` is steepest.
+
+    Returns
+    -------
+    (fig, ax)
+    """
+    fig, ax = _axes(None)
+    ax.plot(s, v, color="tab:blue", label="V(s)")
+    ax.plot(*steepest, "o", mfc="none", color="black", ms=9, label="steepest point")
+    ax.plot(*equilibrium, "r*", ms=12, label="equilibrium (s*, v*)")
+    ax.set(xlabel="spacing s (m)", ylabel="optimal velocity V(s) (m/s)")
+    ax.legend(fontsize=8)
+    return fig, ax
+
+
+def gain_profile_figure(gains: dict):
+    """Fig. 7: each gain's weights on the spacing and on the velocity errors, vehicle by vehicle.
+
+    Parameters
+    ----------
+    gains : dict of str to array_like, shape (1, 2n)
+        Full-coordinate gains ``[s~1, v~1, ..., s~n, v~n]`` by name.
+
+    Returns
+    -------
+    (fig, axes)
+        Top row spacing weights, bottom row velocity weights; a column per gain.
+    """
+    fig, axes = plt.subplots(2, len(gains), figsize=(3.6 * len(gains), 4.4), constrained_layout=True,
+                             squeeze=False)
+    for j, (name, K) in enumerate(gains.items()):
+        k = np.asarray(K, dtype=float).ravel()
+        vehicles = np.arange(1, k.size // 2 + 1)
+        for i, (part, label) in enumerate(((k[0::2], "weight on s~i"), (k[1::2], "weight on v~i"))):
+            axes[i][j].bar(vehicles, part, color="tab:blue" if i == 0 else "tab:green")
+            axes[i][j].set(xlabel="vehicle i", ylabel=label)
+        axes[0][j].set_title(name, fontsize=9)
+    return fig, axes

@@ -28,8 +28,11 @@ __all__ = [
     "PAPER_K_MULT",
     "PAPER_TABLE_II",
     "SENSITIVITY_SWEEPS",
+    "JOINT_SCENARIOS",
     "DesignRow",
     "SensitivityRow",
+    "LyapunovPartsRow",
+    "lyapunov_parts",
     "ErrorRow",
     "table_iii",
     "scenario",
@@ -95,6 +98,12 @@ SENSITIVITY_SWEEPS = {
     "gamma_s": (0.005, 0.01, 0.03, 0.1, 0.3),
     "gamma_v": (0.05, 0.1, 0.15, 0.3, 0.5),
 }
+
+#: Fig. 4(b): seven joint (alpha, beta, s_st, s_go) scenarios. The paper's values are in an image we
+#: do not have; these follow its text: s_st up, s_go down, alpha down, beta up, s* = 20 m kept inside.
+JOINT_SCENARIOS = tuple(
+    {"alpha": round(0.6 - 0.05 * k, 4), "beta": round(0.9 + 0.05 * k, 4), "s_st": 5.0 + k, "s_go": 35.0 - 1.5 * k}
+    for k in range(7))
 
 _OVM_PARAMETERS = ("alpha", "beta", "s_st", "s_go", "v_max")
 _CONTROL_PARAMETERS = ("k_mult", "gamma_s", "gamma_v")
@@ -186,8 +195,9 @@ def table_iii(
 
 
 def _check_parameter(parameter: str) -> None:
-    if parameter not in SENSITIVITY_SWEEPS:
-        raise InvalidValueError(f"parameter must be one of {sorted(SENSITIVITY_SWEEPS)}; got {parameter!r}")
+    if parameter not in SENSITIVITY_SWEEPS and parameter != "joint":
+        raise InvalidValueError(f"parameter must be 'joint' or one of {sorted(SENSITIVITY_SWEEPS)}; "
+                                f"got {parameter!r}")
 
 
 def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tuple[RingRoad, np.ndarray]:
@@ -197,7 +207,8 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
     ----------
     parameter : str
         A key of :data:`SENSITIVITY_SWEEPS`: ``length``, ``n``, an OVM
-        parameter, ``k_mult``, ``gamma_s`` or ``gamma_v``.
+        parameter, ``k_mult``, ``gamma_s`` or ``gamma_v``; or ``joint``, with
+        `value` the number (1-7) of a :data:`JOINT_SCENARIOS` scenario.
     value : float
     road : RingRoad, optional
         The scenario the others keep (default: Table I).
@@ -220,6 +231,10 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
         length = float(value)
     elif parameter in _OVM_PARAMETERS:
         ovm = dataclasses.replace(ovm, **{parameter: float(value)})
+    elif parameter == "joint":
+        if value not in range(1, len(JOINT_SCENARIOS) + 1):
+            raise InvalidValueError(f"a joint scenario is numbered 1..{len(JOINT_SCENARIOS)}; got {value!r}")
+        ovm = dataclasses.replace(ovm, **JOINT_SCENARIOS[int(value) - 1])
     else:
         weights[parameter] = float(value)
     ring = RingRoad(n, length, ovm, road.guidance)
@@ -256,7 +271,8 @@ def sensitivity(
         One row per value, in order.
     """
     _check_parameter(parameter)
-    values = SENSITIVITY_SWEEPS[parameter] if values is None else values
+    if values is None:
+        values = range(1, len(JOINT_SCENARIOS) + 1) if parameter == "joint" else SENSITIVITY_SWEEPS[parameter]
 
     def compute(key):
         ring, K = scenario(parameter, key[1], road)
@@ -266,6 +282,49 @@ def sensitivity(
 
     keys = [(parameter, float(v)) for v in values]
     return resume(checkpoint, SensitivityRow, keys, lambda r: (r.parameter, r.value), compute)
+
+
+@dataclass(frozen=True)
+class LyapunovPartsRow:
+    """Fig. 5: the parts of Prop. 1's bound with one Table I parameter at `value`."""
+
+    parameter: str
+    value: float
+    sigma_max_P: float
+    sigma_max_A: float
+    sigma_max_A1: float
+    bound: float
+
+
+def lyapunov_parts(parameter: str, values: Sequence[float] | None = None, road: RingRoad | None = None,
+                   *, checkpoint=None) -> tuple[LyapunovPartsRow, ...]:
+    """The denominator parts of Prop. 1 and the bound along one parameter (Fig. 5: L, n, v_max, alpha).
+
+    Parameters
+    ----------
+    parameter : str
+        As in :func:`scenario`.
+    values : sequence of float, optional
+        Default: the parameter's sensitivity sweep.
+    road : RingRoad, optional
+        The scenario the others keep.
+    checkpoint : path, optional
+        JSON-lines file of finished rows.
+
+    Returns
+    -------
+    tuple of LyapunovPartsRow
+    """
+    _check_parameter(parameter)
+    values = SENSITIVITY_SWEEPS[parameter] if values is None else values
+
+    def compute(key):
+        ring, K = scenario(parameter, key[1], road)
+        b = sd.lyapunov_hold_bound(ring.sampled_data(K))
+        return LyapunovPartsRow(parameter, key[1], b.sigma_max_P, b.sigma_max_A, b.sigma_max_A1, b.delta)
+
+    keys = [(parameter, float(v)) for v in values]
+    return resume(checkpoint, LyapunovPartsRow, keys, lambda r: (r.parameter, r.value), compute)
 
 
 def table_ii(rows: Iterable[SensitivityRow]) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
