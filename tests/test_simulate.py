@@ -1,3 +1,4 @@
+import importlib
 import json
 import warnings
 
@@ -6,6 +7,8 @@ import pytest
 
 import traffic
 from traffic.cli import main
+
+sim_module = importlib.import_module("traffic.simulate")  # the module: traffic.simulate is the function
 
 
 @pytest.fixture(scope="module")
@@ -147,3 +150,19 @@ def test_cli_hold_limit_with_the_lifted_certificate(capsys):
     assert out["lifted_certified"] and out["lk"] <= out["lifted"] <= out["exact_periodic"]
     assert main(["hold-limit", "--json", "--no-simulation", "--no-lifted", "--n", "5", "--length", "100"]) == 0
     assert "lifted" not in json.loads(capsys.readouterr().out)
+
+
+def test_the_simulated_limit_never_leaves_the_search_range(ring_and_gain, monkeypatch):
+    # a non-monotone verdict (stable below 0.5 s and again from 1.5 s) with the exact limit (1.667 s)
+    # above the search's upper end once gave a bracket above that end
+    ring, K = ring_and_gain
+
+    class Verdict:
+        def __init__(self, hold):
+            self.stable = hold < 0.5 or hold >= 1.5
+            self.collided = np.zeros(1, dtype=bool)
+            self.final_error = np.zeros(1)
+
+    monkeypatch.setattr(sim_module, "simulate", lambda road, K, hold, **kw: Verdict(hold))
+    res = traffic.simulation_hold_limit(ring, K, 0.05, upper=1.0, bracket="exact")
+    assert res.delta <= 1.0

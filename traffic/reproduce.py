@@ -19,7 +19,7 @@ import numpy as np
 from . import plots, studies, sweep
 from .limits import hold_limits
 from .ring import RingRoad
-from .simulate import simulate, simulation_hold_limit
+from .simulate import SEARCH_UPPER, simulate, simulation_hold_limit
 from .tables import write_csv
 
 __all__ = ["Plan", "FULL", "QUICK", "HeadlineRow", "reproduce"]
@@ -207,8 +207,11 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
     return report
 
 
-def _diff(paper: float, ours: float) -> str:
-    return f"{ours - paper:+.2f}" if math.isfinite(ours) else "-"
+def _sim(paper: float, ours: float) -> str:
+    """``ours | difference`` cells of a simulated limit (the top of the paper's search range is a bound)."""
+    if ours >= SEARCH_UPPER:
+        return f">= {SEARCH_UPPER:.2f} | (top of the search range)"
+    return f"{ours:.2f} | {ours - paper:+.2f}"
 
 
 def _report(plan, head, t3, sens, joint, van, dly, figures, times, jobs, scheduler) -> str:
@@ -224,20 +227,19 @@ def _report(plan, head, t3, sens, joint, van, dly, figures, times, jobs, schedul
         "",
         "| quantity | paper | ours | difference |",
         "|---|---|---|---|",
-        f"| default ring, simulation hold limit (s) | 1.66 | {head.simulation:.2f} | {_diff(1.66, head.simulation)} |",
+        f"| default ring, simulation hold limit (s) | 1.66 | {_sim(1.66, head.simulation)} |",
         f"| Fig. 3: hold 1.59 s is stable | yes | {'yes' if head.stable_at_1_59 else 'no'} | |",
         f"| Fig. 3: hold 2.29 s is unstable | yes | {'yes' if not head.stable_at_2_29 else 'no'} | |",
     ]
     for d, paper in zip(range(1, 9), studies.PAPER_TABLE_III):
         mine = [r for r in t3 if r.delta_in == d and r.objective == "feasibility"]
         if mine:
-            lines.append(f"| Table III, Delta_in = {d} s, simulation (s) | {paper:.2f} | {mine[0].simulation:.2f} "
-                         f"| {_diff(paper, mine[0].simulation)} |")
+            lines.append(f"| Table III, Delta_in = {d} s, simulation (s) | {paper:.2f} | "
+                         f"{_sim(paper, mine[0].simulation)} |")
     kmult = {r.value: r for r in sens if r.parameter == "k_mult"}
     for k, paper in studies.PAPER_K_MULT.items():
         if k in kmult:
-            lines.append(f"| H2 x k_mult = {k:g}, simulation (s) | {paper:.2f} | {kmult[k].simulation:.2f} "
-                         f"| {_diff(paper, kmult[k].simulation)} |")
+            lines.append(f"| H2 x k_mult = {k:g}, simulation (s) | {paper:.2f} | {_sim(paper, kmult[k].simulation)} |")
     for p, (lyap, ovm) in studies.table_ii(sens).items():
         ref_l, ref_o = studies.PAPER_TABLE_II[p]
         lines.append(f"| Table II, {p}: Lyapunov bound (min, max) | {ref_l[0]:.3g}, {ref_l[1]:.3g} "
@@ -273,7 +275,8 @@ def _reasons(plan, head, t3, sens, van, dly) -> list[str]:
     out = [f"* **The Q convention.** With the weights the paper's text writes (Q^(1/2) = diag(gamma)) the "
            f"default ring's exact limit is {head.exact_text_convention:.2f} s; with its code's Q = diag(gamma) it "
            f"is {head.exact:.3f} s, which the paper's 1.66 s matches: its numbers come from the code's convention."]
-    gaps = [r for r in t3 if r.certified and math.isfinite(r.exact) and r.exact - r.simulation > 0.05]
+    gaps = [r for r in t3 if r.certified and math.isfinite(r.exact) and r.exact - r.simulation > 0.05
+            and r.simulation < SEARCH_UPPER]
     if gaps:
         worst = max(gaps, key=lambda r: r.exact - r.simulation)
         what = _failures(RingRoad(), np.array([worst.gain]), worst.simulation, opts)
@@ -284,14 +287,19 @@ def _reasons(plan, head, t3, sens, van, dly) -> list[str]:
     kmult = sorted((r for r in sens if r.parameter == "k_mult"), key=lambda r: r.value)
     if len(kmult) >= 2:
         peak = max(kmult, key=lambda r: r.simulation)
+        capped = [r.value for r in kmult if r.simulation >= SEARCH_UPPER]
+        where = (f"reaches the top of the paper's search range ({SEARCH_UPPER:g} s) for k_mult <= {max(capped):g}"
+                 if capped else f"peaks at k_mult = {peak.value:g} ({peak.simulation:.2f} s)")
+        top = max((r for r in kmult if r.simulation < SEARCH_UPPER), key=lambda r: r.simulation, default=peak)
+        text = (f"* **Where the k_mult curve peaks.** The simulated limit {where}; the paper's peaks at 0.2 "
+                f"(4.78 s), ours below the cap at {top.value:g} ({top.simulation:.2f} s). The exact periodic "
+                f"limit rises as the gain shrinks: " + ", ".join(f"{_fmt(r.exact)} s at {r.value:g}" for r in kmult)
+                + ".")
         low = kmult[0]
-        ring, K = studies.scenario("k_mult", low.value)
-        text = (f"* **Where the k_mult curve peaks.** The simulated limit peaks at k_mult = {peak.value:g} "
-                f"({peak.simulation:.2f} s; the paper: 4.78 s at 0.2).")
-        if low.value < peak.value:
-            text += (f" Below the peak the exact periodic limit keeps rising as the gain shrinks "
-                     f"({_fmt(low.exact)} s at k_mult = {low.value:g}, where the simulation gives "
-                     f"{low.simulation:.2f} s). {_failures(ring, K, low.simulation, opts)}")
+        if low.simulation < SEARCH_UPPER and low.value < top.value:
+            ring, K = studies.scenario("k_mult", low.value)
+            text += (f" At k_mult = {low.value:g} the simulation gives {low.simulation:.2f} s. "
+                     f"{_failures(ring, K, low.simulation, opts)}")
         out.append(text)
     with_delay = [r for r in dly if r.level > 0]
     zero = [r for r in dly if r.level == 0]

@@ -449,8 +449,8 @@ def _exact_bracket(road, K, resolution, j_top, stable, reaction_delay) -> tuple[
         warnings.simplefilter("ignore", sd.HoldLimitWarning)
         exact = sd.periodic_hold_limit(road.sampled_data(K), reaction_delay=reaction_delay)
     full = (0, j_top + 1)
-    if exact == 0 or exact.bounded:
-        return full
+    if exact == 0 or exact.bounded or exact - 0.1 >= j_top * resolution:
+        return full  # no bracket inside the search range (0, upper]
     hi = min(j_top, int(math.ceil((exact + 0.1) / resolution)))
     if stable(hi):
         return full
