@@ -288,12 +288,13 @@ def _reasons(plan, head, t3, sens, van, dly) -> list[str]:
     if len(kmult) >= 2:
         peak = max(kmult, key=lambda r: r.simulation)
         capped = [r.value for r in kmult if r.simulation >= SEARCH_UPPER]
-        where = (f"reaches the top of the paper's search range ({SEARCH_UPPER:g} s) for k_mult <= {max(capped):g}"
-                 if capped else f"peaks at k_mult = {peak.value:g} ({peak.simulation:.2f} s)")
+        where = (f"reaches the top of the paper's search range ({SEARCH_UPPER:g} s) at k_mult = "
+                 + ", ".join(f"{v:g}" for v in capped) if capped
+                 else f"peaks at k_mult = {peak.value:g} ({peak.simulation:.2f} s)")
         top = max((r for r in kmult if r.simulation < SEARCH_UPPER), key=lambda r: r.simulation, default=peak)
         text = (f"* **Where the k_mult curve peaks.** The simulated limit {where}; the paper's peaks at 0.2 "
                 f"(4.78 s), ours below the cap at {top.value:g} ({top.simulation:.2f} s). The exact periodic "
-                f"limit rises as the gain shrinks: " + ", ".join(f"{_fmt(r.exact)} s at {r.value:g}" for r in kmult)
+                f"limit rises as the gain shrinks: " + ", ".join(f"{_fmt(r.exact)} at {r.value:g}" for r in kmult)
                 + ".")
         low = kmult[0]
         if low.simulation < SEARCH_UPPER and low.value < top.value:
@@ -306,7 +307,7 @@ def _reasons(plan, head, t3, sens, van, dly) -> list[str]:
     if with_delay and zero:
         first = min(with_delay, key=lambda r: r.level)
         out.append(f"* **A small reaction delay lengthens the hold limit.** The exact periodic limit goes from "
-                   f"{_fmt(zero[0].exact)} s without delay to {_fmt(first.exact)} s at Sigma = {first.level:g} s, "
+                   f"{_fmt(zero[0].exact)} without delay to {_fmt(first.exact)} at Sigma = {first.level:g} s, "
                    f"and the simulation from {zero[0].simulated:.2f} s to {first.simulated:.2f} s; the paper "
                    f"describes a linear decrease.")
     if len(van) >= 2:
@@ -328,7 +329,8 @@ def _reasons(plan, head, t3, sens, van, dly) -> list[str]:
 
 
 def _fmt(value: float) -> str:
-    return f"{value:.3f}" if math.isfinite(value) else "no crossing below the scan cap"
+    """An exact limit with its unit (inf: no loss of stability up to the scan cap)."""
+    return f"{value:.3f} s" if math.isfinite(value) else f"none below {studies.SCAN_CAP:g} s"
 
 
 def _failures(ring, K, limit: float, opts: dict) -> str:
