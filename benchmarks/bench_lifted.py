@@ -15,14 +15,10 @@ form beside the exact delayed periodic limit and the LK delay certificate.
 from __future__ import annotations
 
 import argparse
-import time
 import warnings
 
-import control
-import numpy as np
-
 import sampledata as sd
-import traffic
+from bench_core import plants, timed
 from sampledata.search import GridSearch, grid_bracket
 
 RES = 0.01
@@ -43,20 +39,6 @@ def before(sys):
     lo = grid.index(lk.delta) if lk.certified else 0
     best = grid.bisect(certify, lo, j_max + 1)
     return best.delta if best is not None else lk.delta
-
-
-def timed(fn, *args, **kw):
-    t = time.perf_counter()
-    out = fn(*args, **kw)
-    return out, time.perf_counter() - t
-
-
-def plants():
-    classic = sd.SampledDataSystem(control.ss([[0, 1], [0, -0.1]], [[0], [0.1]], np.eye(2), 0), [[3.75, 11.5]])
-    yield "classic (2 states)", classic, True
-    for n in (8, 20):
-        ring = traffic.RingRoad(n=n, length=20.0 * n)
-        yield f"OVM ring n={n} ({2 * n - 1} states)", ring.sampled_data(ring.h2_controller()), n < 20
 
 
 def main() -> None:

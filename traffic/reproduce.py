@@ -316,9 +316,8 @@ def _reasons(plan, head, t3, sens, van, dly) -> list[str]:
         if base and cliff:
             c = min(cliff, key=lambda r: r.level)
             out.append(f"* **The vanishing-error cliff.** The simulated hold limit is {base[0].simulated:.2f} s "
-                       f"without error and falls to {c.simulated:.2f} s at d_v = {c.level:g}: the error "
-                       f"d_v ||x|| grows with the state as fast as the held loop damps it. Prop. 3's bound is "
-                       f"{c.theory:.3g} s there (it reaches 0 where its numerator does).")
+                       f"without error and falls to {c.simulated:.2f} s at d_v = {c.level:g}; Prop. 3's bound "
+                       f"is {c.theory:.3g} s there (the paper: a linear decrease up to d_v = 0.07, then the cliff).")
     table2 = studies.table_ii(sens)
     if "s_go" in table2:
         lo, hi = table2["s_go"][0]
