@@ -4,6 +4,7 @@ import pytest
 
 import traffic
 import traffic.studies as st
+from traffic import sweep
 
 
 def test_checkpoint_resumes_without_recomputing(tmp_path, monkeypatch):
@@ -20,10 +21,11 @@ def test_checkpoint_resumes_without_recomputing(tmp_path, monkeypatch):
     monkeypatch.setattr(st, "simulate", boom)
     again = st.magnitude_error_study(**kw)
     assert repr(again) == repr(first)  # (nan != nan, so compare the text)
-    # A new level is computed (and would hit the patched simulator).
-    with pytest.raises(AssertionError, match="recomputed"):
-        st.magnitude_error_study(**{**kw, "levels": (0.0, 0.1, 0.2)})
-    assert len(path.read_text().splitlines()) == 2
+    # A new level is computed (and hits the patched simulator): recorded as failed, the sweep goes on.
+    with pytest.warns(sweep.SweepWarning, match="1 of 1 points failed"):
+        rows = st.magnitude_error_study(**{**kw, "levels": (0.0, 0.1, 0.2)})
+    assert repr(rows) == repr(first)
+    assert sweep.failed_points(path) == {0.2: "AssertionError: recomputed a finished row"}
 
 
 @pytest.mark.slow
@@ -104,7 +106,7 @@ def test_scenario_changes_one_parameter_and_rejects_bad_ones():
     assert ring.n == 16 and K.shape == (1, 32)
     ring, K = st.scenario("k_mult", 0.5)
     assert K == pytest.approx(0.5 * traffic.RingRoad().h2_controller())
-    with pytest.raises(ValueError, match="parameter must be one of"):
+    with pytest.raises(ValueError, match="parameter must be 'joint' or one of"):
         st.scenario("gamma_u", 1.0)
     with pytest.raises(ValueError, match="n must be an integer"):
         st.scenario("n", 20.5)
