@@ -34,6 +34,8 @@ added to the grid.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -213,6 +215,8 @@ def interval_certificate(family: HoldFamily, delta: float, shortest: float, form
         `form` with ``P`` and the SDP's hold grid.
     """
     name = choose_solver(solver, family.nstates, dense=True)
+    # one matrix exponential per hold, shared by the SDP rounds and the interval checks
+    family = dataclasses.replace(family, maps=functools.lru_cache(maxsize=None)(family.maps))
 
     def certificate(status, got, mats, stats, hs):
         return Certificate(status, delta, got, mats, stats, form=form, grid=hs, shortest_hold=shortest,
