@@ -153,7 +153,7 @@ def test_cli_open_road(tmp_path, capsys):
     assert main(["simulate", "--road", "open", "--hold", "1.0", "--head-brake", "1,6", "--horizon", "40",
                  "--trajectories", "1", "--out", str(fig), *small]) == 0
     assert fig.exists() and "wave at the tail" in capsys.readouterr().out
-    assert main(["study", "open-road", "--holds", "0.5", "--positions", "1", "--horizon", "40",
+    assert main(["study", "open-road", "--holds", "0.5", "--positions", "1", "--horizon", "40", "--jobs", "2",
                  "--out", str(tmp_path / "s"), *small]) == 0
     assert (tmp_path / "s" / "open_road.png").exists() and "Prop. 4 level" in capsys.readouterr().out
     assert main(["hold-limit", "--guided", "3", *small]) == 2

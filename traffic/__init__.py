@@ -1,5 +1,6 @@
 """Coarse-grained guidance of traffic: the OVM ring and open road as sampled-data plants."""
 
+from . import studies as studies, sweep as sweep, waves as waves  # submodules, reached as traffic.sweep etc.
 from .design import RoadDesign, design_for_hold
 from .limits import HoldLimits, hold_limits
 from .open_road import OpenRoad

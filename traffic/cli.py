@@ -17,7 +17,7 @@ import numpy as np
 import sampledata as sd
 from sampledata.errors import InvalidValueError
 
-from . import studies
+from . import studies, sweep
 from .design import PAPER_DESIGN_LIMITS, design_for_hold, design_study
 from .limits import hold_limits
 from .ovm import OVM
@@ -88,6 +88,8 @@ def _parser() -> argparse.ArgumentParser:
     s = study.add_argument_group("study output")
     s.add_argument("--out", default="study", help="directory for the rows (JSON lines, resumed) and the figure")
     s.add_argument("--horizon", type=float, default=_default(simulate, "horizon"), help="simulated time per run (s)")
+    s.add_argument("--jobs", type=int, default=1, help="local worker processes for the study's points (0: every core)")
+    s.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
     rp = sub.add_parser("reproduce", help="the paper's whole numerical section: figures, CSV tables, report.md")
     rp.add_argument("--out", default="reproduce", help="directory (its rows are resumed)")
     rp.add_argument("--quick", action="store_true", help="coarse grids (a few minutes)")
@@ -257,6 +259,11 @@ def _simulate(args) -> int:
 
 
 def _study(args) -> int:
+    with sweep.config(args.jobs, args.scheduler):
+        return _run_study(args)
+
+
+def _run_study(args) -> int:
     _figures()
     from . import plots
 
