@@ -8,11 +8,12 @@ works on the normalised loop ``x = D z``, ``s = c t``::
     z' = (D^-1 A D / c) z + (D^-1 A1 D / c) z_k,    holds c * h,
 
 with ``D`` diagonal (LAPACK's balancing of ``|A| + |A1|``) and ``c`` the
-largest power of two at most a quarter of the larger of the balanced matrices'
-norms (``D`` is a power of two too). The quarter is measured, not derived:
-SCS solves the Prop. 2 supremum SDP of the 39-state ring in 1.6 s at c = 0.5
-and stops inaccurate after 15 s at c = 4; the classic example is as fast at
-0.25 as at 1. Such
+largest power of two at most an eighth of the larger of the balanced matrices'
+norms (``D`` is a power of two too). The eighth is measured, not derived:
+SCS stops inaccurate on the Prop. 2 supremum SDP of the 39-state ring after
+15 s at c = 4; at an eighth rather than a quarter it needs 1,600 iterations
+instead of 2,250 on the 199-state ring (164 s against 250 s), 400 instead of
+475 on the 39-state ring, with the same limits. Such
 scalings are exact in floating point: the normalised LMIs are, entry by entry,
 exactly a diagonal congruence of the user's, so a certificate verified in one
 set of coordinates is verified in the other, and the matrices are handed back
@@ -183,7 +184,7 @@ def time_unit(sys: SampledDataSystem) -> float:
 
 
 @functools.lru_cache(maxsize=32)
-def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float = 0.25) -> Normalisation:
+def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float = 0.125) -> Normalisation:
     """Balanced, time-normalised copy of `sys`, cached per system object.
 
     Parameters
@@ -193,7 +194,7 @@ def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float =
         False keeps the states (Prop. 4 measures its gain in the user's states).
     per_unit : float, optional
         ``c`` is the largest power of two at most `per_unit` times the larger
-        balanced norm of ``A`` and ``A1``. Prop. 4 uses 1: its ``+ I`` fixes an
+        balanced norm of ``A`` and ``A1`` (module notes). Prop. 4 uses 1: its ``+ I`` fixes an
         absolute scale, and at ``c = 1/4`` Clarabel stops inaccurate on the
         classic example at 1.61 s where it solves at ``c = 1``.
 
