@@ -243,6 +243,37 @@ class GridSearch:
                 lo, best = extend(mid, cert, hi - 1)
         return best
 
+    def descend(self, certify: Callable[[int], Certificate], top: int, floor: int, probes: int
+                ) -> tuple[int, Certificate | None, int]:
+        """Probe ``top``, then 1, 3, 7, ... grid steps below it, until one certifies.
+
+        Parameters
+        ----------
+        certify : callable
+            ``certify(j)`` as in :meth:`bisect` (recorded here).
+        top : int
+            The first index probed.
+        floor : int
+            No index at or below it is probed.
+        probes : int
+            Probes at most (gaps 1, 2, 4, ...).
+
+        Returns
+        -------
+        lo : int
+            The certified index, or `floor` if none was.
+        best : Certificate or None
+        hi : int
+            The lowest index that failed (``top + 1`` if none did): a bracket ``(lo, hi)`` for :meth:`bisect`.
+        """
+        hi, j, gap = top + 1, top, 1
+        while j > floor and gap <= 2 ** (probes - 1) and not self.expired():
+            cert = self.record(certify(j))
+            if cert.certified:
+                return j, cert, hi
+            hi, j, gap = j, j - gap, 2 * gap
+        return floor, None, hi
+
     def result(self, best: Certificate, upper: float, supremum: float = math.nan) -> CertifiedHoldLimit:
         """The search's result.
 

@@ -381,15 +381,7 @@ def lifted_hold_limit(
                                   reaction_delay=sigma)
 
     # The lifted limit is usually within a grid step or two of the exact periodic one: descend from it.
-    floor = 0 if a0 is None else grid.top(a0)
-    lo, best, hi = floor, None, j_max + 1
-    j, gap = j_max, 1
-    while j > floor and gap <= 2 ** (DESCENT_PROBES - 1) and not grid.expired():
-        cert = grid.record(certify(j))
-        if cert.certified:
-            lo, best = j, cert
-            break
-        hi, j, gap = j, j - gap, 2 * gap
+    lo, best, hi = grid.descend(certify, j_max, 0 if a0 is None else grid.top(a0), DESCENT_PROBES)
     if a0 is not None:
         best = grid.bisect(certify, lo, hi) or best
         fallback = Certificate(Status.NOT_FEASIBLE, 0.0, form=form, shortest_hold=a0, reaction_delay=sigma)
