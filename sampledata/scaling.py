@@ -50,6 +50,7 @@ RATE_POWERS: dict[Form, dict[str, int]] = {
     Form.INTERVAL_DELAY: {"P": 0, "S0": 1, "S1": 1, "R0": 1, "R1": 1, "S12": 1, "P2": 0, "P3": -1},
     Form.HINF: {"P": -1, "U": -1, "P2": -1, "P3": -2},
     Form.LIFTED: {"P": 0},
+    Form.LIFTED_DELAY: {"P": 0},
 }
 
 
@@ -95,8 +96,9 @@ class Normalisation:
 
         Parameters
         ----------
-        M : ndarray, shape (nstates, nstates)
-            In normalised coordinates.
+        M : ndarray, shape (N, N), N >= nstates
+            In normalised coordinates (states past the plant's, such as a
+            pending instruction, are not rescaled).
         rate_power : int
             Its power of the time scale (:data:`RATE_POWERS`).
 
@@ -105,15 +107,16 @@ class Normalisation:
         ndarray
             ``c**rate_power D^-1 M D^-1``.
         """
-        return (self.c ** rate_power) * (M / self.d[:, None] / self.d[None, :])
+        d = self._padded(M)
+        return (self.c ** rate_power) * (M / d[:, None] / d[None, :])
 
     def normalised(self, M: NDArray[np.float64], rate_power: int) -> NDArray[np.float64]:
         """A user-coordinate certificate matrix in the normalised coordinates (exact).
 
         Parameters
         ----------
-        M : ndarray, shape (nstates, nstates)
-            In the user's coordinates.
+        M : ndarray, shape (N, N), N >= nstates
+            In the user's coordinates (as in :meth:`matrix`).
         rate_power : int
             Its power of the time scale (:data:`RATE_POWERS`).
 
@@ -122,7 +125,12 @@ class Normalisation:
         ndarray
             The inverse of :meth:`matrix`.
         """
-        return (self.c ** -rate_power) * (M * self.d[:, None] * self.d[None, :])
+        d = self._padded(M)
+        return (self.c ** -rate_power) * (M * d[:, None] * d[None, :])
+
+    def _padded(self, M: NDArray[np.float64]) -> NDArray[np.float64]:
+        # states beyond the plant's (a pending instruction) keep their units: only the plant is balanced
+        return np.concatenate([self.d, np.ones(M.shape[0] - self.d.size)])
 
     def normalised_matrices(self, cert: Certificate) -> dict[str, NDArray[np.float64]]:
         """A certificate's matrices in the coordinates its margin was verified in.
@@ -162,7 +170,7 @@ class Normalisation:
         powers = RATE_POWERS.get(cert.form, {})
         mats = {k: self.matrix(M, powers[k]) for k, M in cert.matrices.items() if k in powers}
         return dataclasses.replace(cert, delta=delta, matrices=mats, reaction_delay=reaction_delay,
-                                   grid=tuple(g / self.c for g in cert.grid))
+                                   grid=tuple(g / self.c for g in cert.grid), shortest_hold=cert.shortest_hold / self.c)
 
 
 def time_unit(sys: SampledDataSystem) -> float:

@@ -36,7 +36,6 @@ lies, so that one or two probes usually suffice.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Sequence
 
@@ -278,11 +277,7 @@ def _delayed_certificate(sys: SampledDataSystem, delta: float, sigma: float, a0:
     fam = delayed_family(norm.system, norm.time(sigma))
     cert = interval_certificate(fam, norm.time(delta), norm.time(a0), Form.LIFTED_DELAY,
                                 reaction_delay=norm.time(sigma), **options)
-    # the pending instruction keeps its units: only the plant states are balanced
-    d = np.concatenate([norm.d, np.ones(fam.nstates - sys.nstates)])
-    mats = {k: M / d[:, None] / d[None, :] for k, M in cert.matrices.items()}
-    return dataclasses.replace(cert, delta=delta, matrices=mats, reaction_delay=sigma, shortest_hold=a0,
-                               grid=tuple(g / norm.c for g in cert.grid))
+    return norm.restore(cert, delta, sigma)
 
 
 def _certify(sys, delta, candidates, grid, solver, margin, rounds, budget) -> Certificate:
