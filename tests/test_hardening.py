@@ -149,7 +149,7 @@ def test_prop_2s_P_is_a_lifted_certificate(classic):
 def test_lifted_is_never_below_prop_2(sys):
     assume(sys is not None)
     upper = sd.periodic_hold_limit(sys, h_max=20.0)
-    assume(upper > 0)
+    assume(upper >= 0.05)  # a limit below the grid is refused ("resolution exceeds the upper bracket")
     lk = sd.lk_hold_limit(sys, 0.05, upper=upper)
     res = sd.lifted_hold_limit(sys, 0.05, upper=upper)
     assert res.delta >= lk.delta

@@ -155,6 +155,7 @@ def test_fallback_retries_with_scs_and_says_so():
 def test_lk_never_beats_the_exact_periodic_limit(sys):
     assume(sys is not None)
     exact = sd.periodic_hold_limit(sys, h_max=20.0)
+    assume(exact >= 0.02)  # a limit below the grid is refused ("resolution exceeds the upper bracket")
     res = sd.lk_hold_limit(sys, resolution=0.02, h_max=20.0)
     assert res.delta <= exact
     if res.certified:
@@ -172,6 +173,7 @@ def test_delay_lk_never_beats_the_exact_delayed_limit(sys, sigma):
     # covers the periodic holds, whose exact answer is the delayed lifted map.
     assume(sys is not None)
     exact = sd.periodic_hold_limit(sys, h_max=20.0, reaction_delay=sigma)
+    assume(exact == 0 or exact >= 0.02)  # a limit below the grid is refused
     res = sd.lk_hold_limit(sys, resolution=0.02, upper=min(exact, 20.0), reaction_delay=sigma)
     assert res.delta <= exact
     if not res.certified:

@@ -80,6 +80,7 @@ def test_a_wrong_P_is_not_certified(classic):
 def test_lifted_lies_between_prop_2_and_the_exact_periodic_limit(sys):
     assume(sys is not None)
     exact = sd.periodic_hold_limit(sys, h_max=20.0)
+    assume(exact >= 0.05)  # a limit below the grid is refused ("resolution exceeds the upper bracket")
     res = sd.lifted_hold_limit(sys, resolution=0.05, h_max=20.0)
     lk = sd.lk_hold_limit(sys, resolution=0.05, h_max=20.0)
     assert lk.delta <= res.delta <= exact
