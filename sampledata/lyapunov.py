@@ -165,8 +165,10 @@ def lyapunov_ultimate_bound(
     if d <= 1:
         raise InvalidValueError(f"d must be > 1; got {d}")
     base = lyapunov_hold_bound(sys, Q=Q, c_prime=c_prime, form=form, Bd=Bd)
-    bound = 10 * d * base.sigma_max_BdP * d_nv / base.sigma_min_Q
-    return UltimateBound(bound, d_nv, d, base.sigma_max_BdP, base)
+    # Prop. 1's bound leaves sigma_max(Bd P + P Bd^T) undefined when no error enters it.
+    s_bdp = _sigma_bdp(base.P, Bd, sys.nstates)
+    bound = 10 * d * s_bdp * d_nv / base.sigma_min_Q
+    return UltimateBound(bound, d_nv, d, s_bdp, base)
 
 
 def _sigma_bdp(P, Bd, n) -> float:

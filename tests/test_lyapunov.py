@@ -59,6 +59,10 @@ def test_prop3_ultimate_bound_is_linear_in_the_error(classic):
     P = b1.hold_bound.P
     assert b1.sigma_max_BdP == pytest.approx(np.linalg.norm(Bd @ P + P @ Bd.T, 2))
     assert b1.bound == pytest.approx(10 * 2.0 * b1.sigma_max_BdP * 0.1)
+    # The documented default Bd is the identity (it once gave nan: Prop. 1 leaves the norm undefined).
+    default = sd.lyapunov_ultimate_bound(classic, 0.1)
+    assert default.bound == pytest.approx(sd.lyapunov_ultimate_bound(classic, 0.1, Bd=np.eye(2)).bound)
+    assert default.sigma_max_BdP == pytest.approx(2 * np.linalg.norm(P, 2))
     with pytest.raises(ValueError, match="d must be > 1"):
         sd.lyapunov_ultimate_bound(classic, 0.1, d=1.0)
     with pytest.raises(ValueError, match=r"Bd has shape"):
