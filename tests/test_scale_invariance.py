@@ -4,6 +4,8 @@ The classic benchmark (Fridman 2010; Prop. 2 1.61 s, periodic 1.7294 s) in time
 scaled by 1e-8 .. 1e8 and in states scaled by up to 1e8.
 """
 
+import warnings
+
 import control
 import numpy as np
 import pytest
@@ -93,3 +95,16 @@ def test_normalisation_is_exact_powers_of_two(classic):
     assert np.log2(norm.c) == round(np.log2(norm.c))
     M = np.arange(4.0).reshape(2, 2)
     assert np.array_equal(norm.normalised(norm.matrix(M, -1), -1), M)
+
+
+def test_a_badly_conditioned_shear_stays_sound_and_quiet():
+    # The balancing is diagonal, so a shear (cond 1090) is not undone and the certificates may
+    # come out lower (docs/theory.md shows how much); they must still be sound, and the interval
+    # check's Taylor bound, which overflows there, must come out as inf without a RuntimeWarning.
+    sys = transformed(np.array([[10.0, 0.0], [3.0, 0.01]]))
+    exact = float(sd.periodic_hold_limit(sys))
+    assert exact == pytest.approx(1.7294, abs=1e-4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        lifted, lk = sd.lifted_hold_limit(sys), sd.lk_hold_limit(sys)
+    assert lifted.delta <= exact and lk.delta <= exact

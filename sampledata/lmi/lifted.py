@@ -111,8 +111,9 @@ class _Verifier:
         self.A, self.Acl = sys.A, sys.closed_loop_matrix
         self.P = P / np.linalg.norm(P, 2)
         self.budget = budget
-        self.nA = np.linalg.norm(self.A, 2)
-        self.c = np.linalg.norm(self.Acl, 2)
+        # Python floats: a bound too large for a float is inf, silently and soundly.
+        self.nA = float(np.linalg.norm(self.A, 2))
+        self.c = float(np.linalg.norm(self.Acl, 2))
         self.mu = max(0.0, float(np.linalg.eigvalsh((self.A + self.A.T) / 2)[-1]))
         self.gs = {} if gs is None else gs  # h -> (G, G'), shared with the SDP rounds
         self.cache: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}

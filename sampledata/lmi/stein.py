@@ -119,7 +119,8 @@ def digital_family(loop: DigitalLoop) -> HoldFamily:
         E = scipy.linalg.expm(aug * h)
         return loop.phi_from_exp(E), S @ E[:n, :n] @ W
 
-    return HoldFamily(loop.nstates, maps, np.linalg.norm(loop.A, 2), np.linalg.norm(W, 2), _log_norm(loop.A))
+    return HoldFamily(loop.nstates, maps, float(np.linalg.norm(loop.A, 2)), float(np.linalg.norm(W, 2)),
+                      _log_norm(loop.A))
 
 
 def delayed_family(sys: SampledDataSystem, reaction_delay: float) -> HoldFamily:
@@ -150,7 +151,7 @@ def delayed_family(sys: SampledDataSystem, reaction_delay: float) -> HoldFamily:
         E = scipy.linalg.expm(Abar * (h - reaction_delay))
         return E @ Phi_sigma, S @ E[:n, :n] @ W
 
-    return HoldFamily(n + m, maps, np.linalg.norm(sys.A, 2), np.linalg.norm(W, 2), _log_norm(sys.A),
+    return HoldFamily(n + m, maps, float(np.linalg.norm(sys.A, 2)), float(np.linalg.norm(W, 2)), _log_norm(sys.A),
                       reaction_delay)
 
 
@@ -167,7 +168,7 @@ class _Verifier:
         if h not in self.cache:
             Phi, dPhi = self.family.maps(h)
             X = dPhi.T @ self.P @ Phi
-            self.cache[h] = (Phi.T @ self.P @ Phi - self.P, X + X.T, np.linalg.norm(Phi, 2))
+            self.cache[h] = (Phi.T @ self.P @ Phi - self.P, X + X.T, float(np.linalg.norm(Phi, 2)))
         return self.cache[h]
 
     def bound(self, a: float, b: float) -> float:
