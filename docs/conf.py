@@ -13,6 +13,7 @@ folder of the npm package ``mathjax@3``) for offline pages.
 
 import os
 import pathlib
+import shutil
 
 project = "holdlimit"
 author = "holdlimit developers"
@@ -56,13 +57,25 @@ html_theme_options = {
     "navigation_with_keys": False,
     "show_toc_level": 2,
     "secondary_sidebar_items": ["page-toc"],
+    "header_links_before_dropdown": 4,
 }
-html_static_path = []
+html_static_path = ["_static"]
+html_css_files = ["custom.css"]
 
+# Offline math: MathJax copied into _static/mathjax instead of loaded from its CDN.
 _mathjax = os.environ.get("HOLDLIMIT_MATHJAX")
 if _mathjax:
     _mathjax = pathlib.Path(_mathjax).resolve()
     if not (_mathjax / "tex-mml-chtml.js").is_file():
         raise RuntimeError(f"HOLDLIMIT_MATHJAX={_mathjax} holds no tex-mml-chtml.js")
-    html_static_path.append(str(_mathjax))
-    mathjax_path = "tex-mml-chtml.js"
+    mathjax_path = "mathjax/tex-mml-chtml.js"  # relative to _static
+
+
+def _copy_mathjax(app, exception):
+    if exception is None and app.builder.format == "html":
+        shutil.copytree(_mathjax, pathlib.Path(app.outdir) / "_static" / "mathjax", dirs_exist_ok=True)
+
+
+def setup(app):
+    if _mathjax:
+        app.connect("build-finished", _copy_mathjax)

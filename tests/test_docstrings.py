@@ -12,10 +12,7 @@ import inspect
 import numpydoc.validate
 import pytest
 
-#: Modules whose ``__all__`` is public API.
-MODULES = ["sampledata", "sampledata.scaling", "sampledata.search", "sampledata.validation", "traffic",
-           "traffic.studies", "traffic.plots", "traffic.cli", "traffic.waves", "sampledata.lmi.dense",
-           "sampledata.lmi.stein"]
+from public_api import MODULES
 
 #: numpydoc checks enforced: no docstring, undocumented or unknown parameters,
 #: no Returns section.

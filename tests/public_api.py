@@ -1,0 +1,5 @@
+"""The modules whose ``__all__`` is the public API (checked for docstrings and API reference pages)."""
+
+MODULES = ["sampledata", "sampledata.scaling", "sampledata.search", "sampledata.validation", "sampledata.lmi.dense",
+           "sampledata.lmi.stein", "traffic", "traffic.studies", "traffic.plots", "traffic.cli", "traffic.waves",
+           "traffic.sweep", "traffic.tables", "traffic.reproduce"]
