@@ -11,6 +11,7 @@ rendered by MathJax 3 from its CDN, or from a local copy: set
 folder of the npm package ``mathjax@3``) for offline pages.
 """
 
+import importlib.metadata
 import os
 import pathlib
 import shutil
@@ -18,7 +19,7 @@ import shutil
 project = "holdlimit"
 author = "holdlimit developers"
 copyright = "2026, holdlimit developers"
-release = version = "0.1.0"
+release = version = importlib.metadata.version("holdlimit")
 
 extensions = [
     "sphinx.ext.autodoc",
@@ -36,10 +37,8 @@ templates_path = ["_templates"]
 # API reference: one page per public name, from its numpydoc docstring.
 autosummary_generate = True
 autodoc_typehints = "none"
-autodoc_default_options = {"members": False}
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
-numpydoc_xref_param_type = False
 default_role = "code"
 
 # Executed tutorials: errors fail the build; outputs are cached between builds.
@@ -48,7 +47,7 @@ nb_execution_raise_on_error = True
 nb_execution_timeout = 900
 nb_execution_show_tb = True
 nb_merge_streams = True
-myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
+myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3
 
 html_theme = "pydata_sphinx_theme"
