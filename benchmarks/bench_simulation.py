@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 import warnings
 
 import numpy as np
 
 import traffic
+from bench_core import timed
 
 
 def plain_simulate(ring, K, hold, trajectories=50, horizon=300.0, dt=0.01, seed=0, tol=0.01):
@@ -62,12 +62,6 @@ def plain_search(ring, K, res=0.01, upper=10.0):
         mid = (lo + hi) // 2
         lo, hi = (mid, hi) if plain_simulate(ring, K, mid * res) else (lo, mid)
     return lo * res
-
-
-def timed(fn, *a, **k):
-    t = time.perf_counter()
-    out = fn(*a, **k)
-    return out, time.perf_counter() - t
 
 
 def main() -> None:
