@@ -53,7 +53,8 @@ def test_the_platoon_matches_plain_numpy(guided):
     road = traffic.OpenRoad(n=6, guided=3)
     K = road.h2_controller() if guided else None
     brake = traffic.HeadBrake(depth=1.0, duration=8.0, start=1.0)
-    sim = traffic.simulate(road, K, 0.7, trajectories=1, horizon=20.0, dt=0.01, record_every=0.01, head=brake)
+    sim = traffic.simulate(road, K, 0.7, trajectories=1, horizon=20.0, dt=0.01, record_every=0.01, head=brake,
+                           perturbation=(0.0, 0.0))
     head_v = brake.velocity(np.arange(2001) * 0.01, road.equilibrium[1])
     ps, vs = _numpy_platoon(road, K, 70, head_v, 0.01, 2000)
     assert sim.braking_steps[0] == 0 and sim.clamped_steps[0] == 0
@@ -65,7 +66,7 @@ def test_at_equilibrium_with_a_steady_head_nothing_moves():
     road = traffic.OpenRoad(n=5, guided=2)
     v_star = road.equilibrium[1]
     sim = traffic.simulate(road, road.h2_controller(), 1.0, trajectories=2, horizon=30.0,
-                           head=lambda t: np.full_like(t, v_star))
+                           head=lambda t: np.full_like(t, v_star), perturbation=(0.0, 0.0))
     assert np.abs(sim.velocities - v_star).max() < 1e-9 and sim.stable  # round-off only
 
 
@@ -98,7 +99,8 @@ def test_small_waves_stay_below_the_certified_h_infinity_level():
     level = sd.hinf_min_gamma(sys, hold)
     assert level.certified
     brake = traffic.HeadBrake(depth=0.05, duration=8.0, start=1.0)
-    sim = traffic.simulate(road, K, hold, trajectories=1, horizon=120.0, record_every=0.05, head=brake)
+    sim = traffic.simulate(road, K, hold, trajectories=1, horizon=120.0, record_every=0.05, head=brake,
+                           perturbation=(0.0, 0.0))
     _, l2 = traffic.wave_amplification(sim)
     assert l2 <= level.gamma
     assert 0 < l2
@@ -151,7 +153,7 @@ def test_cli_open_road(tmp_path, capsys):
     assert out["lk"] <= out["lifted"] <= out["exact_periodic"]
     fig = tmp_path / "open.png"
     assert main(["simulate", "--road", "open", "--hold", "1.0", "--head-brake", "1,6", "--horizon", "40",
-                 "--trajectories", "1", "--out", str(fig), *small]) == 0
+                 "--trajectories", "1", "--perturbation", "0,0", "--out", str(fig), *small]) == 0
     assert fig.exists() and "wave at the tail" in capsys.readouterr().out
     assert main(["study", "open-road", "--holds", "0.5", "--positions", "1", "--horizon", "40", "--jobs", "2",
                  "--out", str(tmp_path / "s"), *small]) == 0

@@ -162,6 +162,9 @@ def test_the_simulated_limit_never_leaves_the_search_range(ring_and_gain, monkey
             self.stable = hold < 0.5 or hold >= 1.5
             self.collided = np.zeros(1, dtype=bool)
             self.final_error = np.zeros(1)
+            self.verdict = traffic.Verdict.CONVERGED if self.stable else traffic.Verdict.DIVERGING
+            self.counts = {v: int(v is self.verdict) for v in traffic.Verdict}
+            self.growth_rate = np.zeros(1)
 
     monkeypatch.setattr(sim_module, "simulate", lambda road, K, hold, **kw: Verdict(hold))
     res = traffic.simulation_hold_limit(ring, K, 0.05, upper=1.0, bracket="exact")

@@ -13,6 +13,7 @@ from .simulate import (
     Simulation,
     SimulationHoldLimit,
     SimulationProbe,
+    Verdict,
     simulate,
     simulation_hold_limit,
     wave_amplification,
@@ -20,4 +21,4 @@ from .simulate import (
 
 __all__ = ["OVM", "Road", "RingRoad", "OpenRoad", "H2_CONVENTIONS", "hold_limits", "HoldLimits",
            "simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe",
-           "InitialOverlapWarning", "design_for_hold", "RoadDesign", "HeadBrake", "wave_amplification"]
+           "Verdict", "InitialOverlapWarning", "design_for_hold", "RoadDesign", "HeadBrake", "wave_amplification"]

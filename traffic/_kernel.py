@@ -35,7 +35,7 @@ def _spacings(p, v, s, lead, ring, L, head_p, head_v, k):
 @numba.njit(cache=True, parallel=True)
 def run_road(p0, v0, L, head_v, guided, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, nsteps, dt,
              a_min, s_d, sigma, d_nv, d_v, settle, diverge, stop_on_failure, rec_every, window_start,
-             out_p, out_v):
+             out_p, out_v, sampled):
     """Integrate every trajectory; return per-trajectory flags and norms.
 
     Ring (``head_v`` empty): vehicle 1 follows vehicle n, ``L`` is the
@@ -45,7 +45,9 @@ def run_road(p0, v0, L, head_v, guided, s_star, v_star, ovm, K, mode, hold_steps
     acceleration guidance, 2 velocity guidance. `sigma` (T, n) marks with its
     non-zero entries the vehicles whose acceleration errs (the paper's
     Bernoulli(0.5) draws); each of them gets ``d_nv + d_v ||x||`` added
-    (non-vanishing and vanishing magnitude error).
+    (non-vanishing and vanishing magnitude error). ``sampled[j, i]`` receives
+    ``||x||`` at step ``i * hold_steps`` (the sampled state norm, whose growth
+    rate decides a verdict).
     """
     alpha, beta, s_st, s_go, v_max = ovm[0], ovm[1], ovm[2], ovm[3], ovm[4]
     T, n = p0.shape
@@ -82,6 +84,8 @@ def run_road(p0, v0, L, head_v, guided, s_star, v_star, ovm, K, mode, hold_steps
             norm = math.sqrt(sq)
             if k == 0:
                 x0_norm[j] = norm
+            if k % hold_steps == 0 and k // hold_steps < sampled.shape[1]:
+                sampled[j, k // hold_steps] = norm
             if k >= window_start and norm > window_max[j]:
                 window_max[j] = norm
             if rec_every > 0 and k % rec_every == 0:

@@ -1,4 +1,4 @@
-"""The ``traffic`` command: hold limits of a guided OVM ring, its diagrams, and the paper's studies."""
+"""The traffic command: hold limits of a guided OVM ring or open road, its diagrams, and the paper's studies."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
 from ._blocks import GUIDANCE
-from .simulate import SEARCH_UPPER, HeadBrake, simulate, simulation_hold_limit, wave_amplification
+from .simulate import PAPER_PERTURBATION, SEARCH_UPPER, HeadBrake, simulate, simulation_hold_limit, wave_amplification
 from .waves import wave_study
 from .studies import SENSITIVITY_SWEEPS
 
@@ -37,9 +37,32 @@ def _default(func, name: str):
     return inspect.signature(func).parameters[name].default
 
 
+#: Help of the OVM's and the H2 controller's parameters (the paper's Table I), with their units.
+_PARAMETER_HELP = {
+    "alpha": "OVM sensitivity to the optimal velocity, alpha (1/s)",
+    "beta": "OVM sensitivity to the leader's velocity, beta (1/s)",
+    "s_st": "spacing below which the optimal velocity is 0, s_st (m)",
+    "s_go": "spacing above which the optimal velocity is v_max, s_go (m)",
+    "v_max": "largest optimal velocity, v_max (m/s)",
+    "gamma_s": "H2 weight on the spacing errors, gamma_s (1/m)",
+    "gamma_v": "H2 weight on the velocity errors, gamma_v (s/m)",
+    "gamma_u": "H2 weight on the instruction, gamma_u (s^2/m)",
+    "k_mult": "factor on the H2 gain, k_mult (1: the H2 gain itself)",
+}
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's help ends with its default (flags and required options excepted)."""
+
+    def _get_help_string(self, action):
+        if action.required or isinstance(action.default, bool) or action.default is None:
+            return action.help
+        return super()._get_help_string(action)
+
+
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="traffic", description=__doc__)
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap = argparse.ArgumentParser(prog="traffic", description=__doc__, formatter_class=_Formatter)
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     scenario = argparse.ArgumentParser(add_help=False)
     d = OVM()
     g = scenario.add_argument_group("scenario (defaults: the paper's Table I)")
@@ -51,38 +74,54 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--guided", type=int, default=_default(OpenRoad, "guided"),
                    help="the guided vehicle's position on the open road (1: behind the head)")
     for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
-        g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name)
-    g.add_argument("--guidance", choices=GUIDANCE, default=_default(RingRoad, "guidance"))
+        g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name,
+                       help=_PARAMETER_HELP[name])
+    g.add_argument("--guidance", choices=GUIDANCE, default=_default(RingRoad, "guidance"),
+                   help="what the instruction sets: the acceleration, or a velocity the driver tracks")
     g.add_argument("--trajectories", type=int, default=_default(simulate, "trajectories"),
-                   help="simulated initial perturbations")
-    g.add_argument("--seed", type=int, default=_default(simulate, "seed"))
+                   help="simulated runs per hold, each from its own random initial perturbation")
+    g.add_argument("--seed", type=int, default=_default(simulate, "seed"),
+                   help="seed of the random initial perturbations")
     control = argparse.ArgumentParser(add_help=False)
     c = control.add_argument_group("H2 controller")
     h2 = RingRoad.h2_controller
     for name in ("gamma_s", "gamma_v", "gamma_u", "k_mult"):
-        c.add_argument("--" + name.replace("_", "-"), type=float, default=_default(h2, name), dest=name)
+        c.add_argument("--" + name.replace("_", "-"), type=float, default=_default(h2, name), dest=name,
+                       help=_PARAMETER_HELP[name])
     c.add_argument("--convention", choices=("code", "text"), default=_default(h2, "convention"),
                    help="H2 weights: 'code' Q = diag(gamma) (reproduces the paper), 'text' Q^(1/2) = diag(gamma)")
 
-    hl = sub.add_parser("hold-limit", parents=[scenario, control], help="hold limits by every method")
-    hl.add_argument("--resolution", type=float, default=_default(hold_limits, "resolution"))
+    def command(name, **kw):
+        return sub.add_parser(name, formatter_class=_Formatter, **kw)
+
+    hl = command("hold-limit", parents=[scenario, control], help="hold limits by every method")
+    hl.add_argument("--resolution", type=float, default=_default(hold_limits, "resolution"),
+                    help="grid of the certified and simulated limits (s)")
     hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
     hl.add_argument("--json", action="store_true", help="print one JSON object")
     hl.add_argument("--no-lifted", action="store_true",
                     help="skip the lifted-map certificate (tighter than Prop. 2; seconds for 20 vehicles)")
 
-    dg = sub.add_parser("design", parents=[scenario], help="the cheapest gain certified for every hold up to --hold")
+    dg = command("design", parents=[scenario], help="the cheapest gain certified for every hold up to --hold")
     dg.add_argument("--hold", type=float, required=True, help="longest hold to certify (s)")
     dg.add_argument("--lifted", action="store_true", help="certify with the lifted maps (minutes for 20 vehicles)")
     dg.add_argument("--json", action="store_true", help="print one JSON object")
 
-    sm = sub.add_parser("simulate", parents=[scenario, control], help="simulate and draw the diagrams")
-    sm.add_argument("--hold", type=float, required=True, help="hold length (s)")
-    sm.add_argument("--uncontrolled", action="store_true", help="vehicle 1 drives as an OVM driver")
-    sm.add_argument("--horizon", type=float, default=_default(simulate, "horizon"))
+    sm = command("simulate", parents=[scenario, control], help="simulate and draw the diagrams")
+    sm.add_argument("--hold", type=float, required=True,
+                    help="hold of the instruction (s); with --uncontrolled, the interval at which the state is "
+                         "sampled for the verdict")
+    sm.add_argument("--uncontrolled", action="store_true",
+                    help="no guidance: the guided vehicle drives as an OVM driver")
+    sm.add_argument("--horizon", type=float, default=_default(simulate, "horizon"), help="simulated time (s)")
     sm.add_argument("--head-brake", type=_brake, default=None, metavar="DEPTH,DURATION",
-                    help="open road: the head's braking event, depth (m/s) and duration (s)")
-    sm.add_argument("--out", default="traffic.png", help="figure file")
+                    help="open road: the head's braking event, depth (m/s) and duration (s) "
+                         "(default: 2,10 from 5 s)")
+    sm.add_argument("--perturbation", type=_pair_of_floats, default=",".join(f"{v:g}" for v in PAPER_PERTURBATION),
+                    metavar="DS,DV",
+                    help="half-widths of the uniform random initial perturbation of positions (m) and velocities "
+                         "(m/s); 0,0 starts at equilibrium (on the open road: the head's wave alone)")
+    sm.add_argument("--out", default="traffic.png", help="figure file (time-space and time-velocity diagrams)")
 
     study = argparse.ArgumentParser(add_help=False)
     s = study.add_argument_group("study output")
@@ -90,30 +129,39 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--horizon", type=float, default=_default(simulate, "horizon"), help="simulated time per run (s)")
     s.add_argument("--jobs", type=int, default=1, help="local worker processes for the study's points (0: every core)")
     s.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
-    rp = sub.add_parser("reproduce", help="the paper's whole numerical section: figures, CSV tables, report.md")
+    rp = command("reproduce", help="the paper's whole numerical section: figures, CSV tables, report.md")
     rp.add_argument("--out", default="reproduce", help="directory (its rows are resumed)")
     rp.add_argument("--quick", action="store_true", help="coarse grids (a few minutes)")
     rp.add_argument("--jobs", type=int, default=0, help="local worker processes (default 0: every core)")
     rp.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
-    sp = sub.add_parser("study", help="the paper's studies: tables, resumable, and figures")
-    which = sp.add_subparsers(dest="study", required=True)
-    t3 = which.add_parser("table-iii", parents=[scenario, study], help="Cor. 1 designs (Table III)")
-    t3.add_argument("--deltas", type=float, nargs="+", default=list(_default(studies.table_iii, "deltas")))
+    sp = command("study", help="the paper's studies: tables, resumable, and figures")
+    which = sp.add_subparsers(dest="study", required=True, metavar="STUDY")
+
+    def study_command(name, **kw):
+        return which.add_parser(name, formatter_class=_Formatter, **kw)
+
+    t3 = study_command("table-iii", parents=[scenario, study], help="Cor. 1 designs (Table III)")
+    t3.add_argument("--deltas", type=float, nargs="+", default=list(_default(studies.table_iii, "deltas")),
+                    help="design holds Delta_in (s)")
     t3.add_argument("--objectives", nargs="+", choices=("feasibility", "max_margin"),
-                    default=list(_default(studies.table_iii, "objectives")))
-    se = which.add_parser("sensitivity", parents=[scenario, study], help="one parameter at a time (Fig. 4, Table II)")
+                    default=list(_default(studies.table_iii, "objectives")),
+                    help="Cor. 1 objectives: any feasible gain, or the largest margin")
+    se = study_command("sensitivity", parents=[scenario, study], help="one parameter at a time (Fig. 4, Table II)")
     se.add_argument("--parameter", nargs="+", choices=list(SENSITIVITY_SWEEPS), default=list(SENSITIVITY_SWEEPS),
                     help="parameters to sweep (default: all ten)")
-    se.add_argument("--values", type=float, nargs="+", help="sweep values (one parameter only)")
-    which.add_parser("design", parents=[scenario, study],
-                     help="H2 x k_mult, Cor. 1 and lqrd designs: hold limits and held cost (the front)")
-    wv = which.add_parser("open-road", parents=[scenario, study],
-                          help="wave amplification behind a braking head versus hold and guided position")
-    wv.add_argument("--holds", type=float, nargs="+", default=list(_default(wave_study, "holds")))
+    se.add_argument("--values", type=float, nargs="+",
+                    help="sweep values, in the parameter's unit (one parameter only; default: its paper sweep)")
+    study_command("design", parents=[scenario, study],
+                  help="H2 x k_mult, Cor. 1 and lqrd designs: hold limits and held cost (the front)")
+    wv = study_command("open-road", parents=[scenario, study],
+                       help="wave amplification behind a braking head versus hold and guided position")
+    wv.add_argument("--holds", type=float, nargs="+", default=list(_default(wave_study, "holds")), help="holds (s)")
     wv.add_argument("--positions", type=int, nargs="+", help="guided positions (default: 1, n / 2, n)")
-    he = which.add_parser("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
-    he.add_argument("--d-nv", type=float, nargs="+", default=list(_default(studies.magnitude_error_study, "levels")))
-    he.add_argument("--d-v", type=float, nargs="+", default=list(_default(studies.vanishing_error_study, "levels")))
+    he = study_command("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
+    he.add_argument("--d-nv", type=float, nargs="+", default=list(_default(studies.magnitude_error_study, "levels")),
+                    help="non-vanishing magnitude errors d_nv (m/s^2)")
+    he.add_argument("--d-v", type=float, nargs="+", default=list(_default(studies.vanishing_error_study, "levels")),
+                    help="vanishing magnitude errors d_v (1/s^2, times ||x||)")
     he.add_argument("--reaction-delay", "--sigma", type=float, nargs="+", dest="reaction_delay",
                     default=list(_default(studies.reaction_delay_study, "levels")), help="reaction delays Sigma (s)")
     he.add_argument("--hold", type=float, default=_default(studies.magnitude_error_study, "hold"),
@@ -134,6 +182,16 @@ def _where(road: Road) -> str:
     if isinstance(road, OpenRoad):
         return f"open road, n={road.n} at {road.equilibrium[0]:g} m, guided vehicle {road.guided}"
     return f"ring, n={road.n}, L={road.length} m"
+
+
+def _pair_of_floats(text: str) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two numbers A,B; got {text!r}") from None
+    if not (a >= 0 and b >= 0):
+        raise argparse.ArgumentTypeError(f"expected two numbers >= 0; got {text!r}")
+    return a, b
 
 
 def _brake(text: str) -> HeadBrake:
@@ -178,6 +236,7 @@ def _hold_limit(args) -> int:
         sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",
                                     trajectories=args.trajectories, seed=args.seed)
         out["simulation"] = sim.delta
+        out["simulation_above"] = sim.above
         out["simulation_probes"] = len(sim.probes)
         out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
     if args.json:
@@ -185,7 +244,11 @@ def _hold_limit(args) -> int:
         return 0
     print(f"scenario: {_where(road)}, {road.ovm}, k_mult={args.k_mult}")
     if "simulation" in out:
-        print(f"  simulation hold limit      {out['simulation']:.2f} s   ({out['simulation_probes']} simulated holds)")
+        above = {"capped": f"stable up to the search's top, {SEARCH_UPPER:g} s",
+                 "diverging": "diverging one step above",
+                 "inconclusive": "one step above neither converged nor diverging within the horizon"}
+        print(f"  simulation hold limit      {out['simulation']:.2f} s   (all {args.trajectories} runs converge; "
+              f"{above[out['simulation_above']]}; {out['simulation_probes']} simulated holds)")
     cert = "certified" if out["lk_certified"] else "not certified"
     print(f"  Lyapunov-Krasovskii (P2)   {out['lk']:.2f} s   ({cert}, verified margin {out['lk_margin']:.1e})")
     if "lifted" in out:
@@ -236,25 +299,28 @@ def _simulate(args) -> int:
     road = _road(args)
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
                                                           convention=args.convention)
-    _progress(f"simulating hold {args.hold} s ...", False)
+    _progress("simulating the uncontrolled road ..." if K is None else f"simulating hold {args.hold} s ...", False)
     open_road = isinstance(road, OpenRoad)
     if args.head_brake is not None and not open_road:
         raise InvalidValueError("--head-brake is for the open road (--road open)")
     head = {"head": args.head_brake} if open_road else {}
     sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
-                   settle=0.0, diverge=0.0, record_every=0.1 if open_road else 1.0, **head)
+                   settle=0.0, diverge=0.0, record_every=0.1 if open_road else 1.0,
+                   perturbation=args.perturbation, **head)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     title = "uncontrolled" if K is None else None
-    guided = None if K is None else (road.guided if open_road else 1)
     time_space(sim, None if open_road else road.length, title=title, ax=a1)
-    time_velocity(sim, guided=guided, title=title, ax=a2)
+    time_velocity(sim, guided=sim.guided, title=title, ax=a2)
     fig.savefig(args.out, dpi=120)
-    verdict = "stable" if sim.stable else "unstable"
-    print(f"hold {sim.hold:.2f} s: {verdict} ({int(sim.converged.sum())}/{sim.converged.size} converged, "
-          f"{int(sim.collided.sum())} collided); figure written to {args.out}")
+    print(sim.summary())
+    print(f"figure written to {args.out} (trajectory 0)")
     if open_road and not sim.collided.any():
-        peak, l2 = wave_amplification(sim)
-        print(f"wave at the tail: peak ratio {peak:.3f}, L2 ratio {l2:.3f} (> 1: the head's dip grows)")
+        if args.perturbation == (0.0, 0.0):
+            peak, l2 = wave_amplification(sim)
+            print(f"wave at the tail: peak ratio {peak:.3f}, L2 ratio {l2:.3f} (> 1: the head's dip grows)")
+        else:
+            print("wave at the tail: not measured, the random start dominates it (--perturbation 0,0 shows "
+                  "the head's wave alone)")
     return 0
 
 

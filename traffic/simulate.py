@@ -13,6 +13,18 @@ Modelling choices the paper leaves open, and what is done here:
   rules act; the tests check that the default verdicts (1.59, 1.66, 1.67,
   2.29 s) are the same with braking switched off and that no speed is ever
   clipped in a stable run.
+* Three verdicts per trajectory (:class:`Verdict`): *converged* (the
+  convergence test below, no collision), *diverging* (a collision, the early
+  stop at ``diverge ||x(0)||``, or a run that misses the test and whose
+  sampled state norm still grows over the second half of the run, measured
+  growth rate > 0, or ends above ``||x(0)||``: a limit cycle) or *inconclusive*
+  (neither within the horizon: decaying, but too slowly, or stopped because
+  another trajectory failed). The paper's criterion, "stable" when every run
+  converges without collision, is :attr:`Simulation.stable`, the same as the
+  verdict *converged*; an inconclusive run is never counted as either.
+* Growth rate: the sampled norms ``||x(t_k)||`` over the second half of a run,
+  split in two windows; ``ln(max of the later / max of the earlier) / shift``
+  (1/s), so an oscillating mode is measured by its envelope.
 * Convergence: the largest ``||x||`` over the last 10 % of the horizon is at
   most ``tol`` times ``||x(0)||`` (default 0.01: with 0.1 the default ring
   at hold 1.67 s, linearly unstable with lifted spectral radius 1.0066,
@@ -31,15 +43,19 @@ Modelling choices the paper leaves open, and what is done here:
 * Open road: the same drivers, braking, clipping, collision and error rules
   (one compiled kernel, :func:`traffic._kernel.run_road`); vehicle 1 follows
   a head vehicle whose velocity is given (:class:`HeadBrake` by default, or
-  any function of time), starting at 0 m with the platoon at equilibrium
-  behind it. A run then always covers the whole horizon (no early stops:
-  ``||x(0)||`` may be 0), and it converges when the largest ``||x||`` over the
-  last 10 % of the horizon is at most ``tol`` times the larger of ``||x(0)||``
-  and the head's largest velocity deviation (``s*`` when both are 0).
+  any function of time), starting at 0 m with the platoon behind it, perturbed
+  as on the ring by default (so that every mode is excited: a head's brake from
+  equilibrium alone can miss a growing mode for the whole horizon, and call
+  a linearly unstable hold stable). A run then always covers the whole horizon
+  (no early stops: ``||x(0)||`` may be 0), and it converges when the largest
+  ``||x||`` over the last 10 % of the horizon is at most ``tol`` times the
+  larger of ``||x(0)||`` and the head's largest velocity deviation (``s*``
+  when both are 0).
 """
 
 from __future__ import annotations
 
+import enum
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -56,8 +72,32 @@ from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
 
-__all__ = ["simulate", "Simulation", "HeadBrake", "wave_amplification", "simulation_hold_limit",
-           "SimulationHoldLimit", "SimulationProbe", "InitialOverlapWarning"]
+__all__ = ["simulate", "Simulation", "Verdict", "HeadBrake", "wave_amplification", "simulation_hold_limit",
+           "SimulationHoldLimit", "SimulationProbe", "InitialOverlapWarning", "PAPER_PERTURBATION"]
+
+
+class Verdict(enum.Enum):
+    """What a simulated run (or a set of runs) shows; ``verdict.message`` explains it."""
+
+    CONVERGED = "converged: within the convergence tolerance by the end of the horizon, without collision"
+    DIVERGING = ("diverging: a collision, or a run that misses the tolerance and whose sampled state norm "
+                 "still grows at its end (growth rate > 0) or ends above where it started")
+    INCONCLUSIVE = ("inconclusive: neither converged nor diverging within the horizon (decaying too slowly "
+                    "to meet the tolerance, or stopped early because another run failed)")
+
+    @property
+    def message(self) -> str:
+        return self.value
+
+    @property
+    def label(self) -> str:
+        """The verdict in one word."""
+        return self.name.lower()
+
+
+#: The paper's uniform initial perturbation: half-widths of position (m) and velocity (m/s).
+PAPER_PERTURBATION = (7.5, 4.5)
+
 
 class InitialOverlapWarning(UserWarning):
     """Random initial positions put a vehicle on or behind its leader."""
@@ -136,10 +176,20 @@ class Simulation:
         Vehicle-steps with emergency braking, and with a speed clipped at 0:
         evidence of how much a verdict leans on these modelling choices.
     hold, dt, horizon : float
+        ``hold`` is the instruction's hold (s), rounded to `dt`; for an
+        uncontrolled road (`guided` None) it is only the interval at which
+        the state norm is sampled.
     head_velocity : ndarray, shape (R,), or None
         The open road's head velocity at the recorded times (None on the ring).
     equilibrium : (float, float)
         ``(s*, v*)`` of the road.
+    verdicts : tuple of Verdict
+        Each trajectory's verdict (see the module notes).
+    growth_rate : ndarray, shape (trajectories,)
+        Measured growth rate (1/s) of each trajectory's sampled state norm
+        over the second half of its run (nan when too short to measure).
+    guided : int or None
+        The guided vehicle (1..n), None on an uncontrolled road.
     """
 
     times: NDArray[np.float64]
@@ -156,10 +206,14 @@ class Simulation:
     clamped_steps: NDArray[np.int64]
     head_velocity: NDArray[np.float64] | None = None
     equilibrium: tuple[float, float] = (math.nan, math.nan)
+    verdicts: tuple[Verdict, ...] = ()
+    growth_rate: NDArray[np.float64] | None = None
+    guided: int | None = 1
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "verdicts", tuple(Verdict(v) for v in self.verdicts))
         for name in ("times", "positions", "velocities", "converged", "collided", "final_error",
-                     "braking_steps", "clamped_steps", "head_velocity"):
+                     "braking_steps", "clamped_steps", "head_velocity", "growth_rate"):
             if getattr(self, name) is None:
                 continue
             arr = np.array(getattr(self, name))
@@ -168,8 +222,78 @@ class Simulation:
 
     @property
     def stable(self) -> bool:
-        """Every trajectory converged and none collided."""
+        """The paper's criterion: every trajectory converged and none collided."""
         return bool(np.all(self.converged) and not np.any(self.collided))
+
+    @property
+    def verdict(self) -> Verdict:
+        """Diverging if any run diverges, converged if every run converges, inconclusive otherwise."""
+        return _overall(self.verdicts)
+
+    @property
+    def counts(self) -> dict[Verdict, int]:
+        """How many trajectories have each verdict."""
+        return {v: sum(1 for w in self.verdicts if w is v) for v in Verdict}
+
+    def summary(self) -> str:
+        """What was simulated and what it shows, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        what = f"hold {self.hold:.2f} s" if self.controlled else "uncontrolled"
+        counts = ", ".join(f"{n} {v.label}" for v, n in self.counts.items() if n)
+        lines = [f"Simulation: {what}, {len(self.verdicts)} trajectories of {self.horizon:g} s (dt {self.dt:g} s)",
+                 f"  verdict: {self.verdict.label} ({counts}; {int(self.collided.sum())} collided)"]
+        rate = self.growth_rate
+        if rate is not None and np.any(np.isfinite(rate)):
+            lines.append(f"  growth rate of ||x(t_k)||: {np.nanmin(rate):+.3g} to {np.nanmax(rate):+.3g} 1/s")
+        lines.append(f"  paper's criterion (all converge, none collide): {'stable' if self.stable else 'not stable'}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return _html(self.summary())
+
+    def plot(self, ax=None, *, trajectory: int = 0):
+        """Velocities of one trajectory over time, the guided vehicle highlighted.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Draw there instead of a new figure.
+        trajectory : int, optional
+            Which simulated trajectory.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
+        from .plots import time_velocity
+
+        return time_velocity(self, trajectory=trajectory, guided=self.guided, ax=ax)[1]
+
+    @property
+    def controlled(self) -> bool:
+        """Whether a held instruction drives the guided vehicle."""
+        return self.guided is not None
+
+
+def _overall(verdicts) -> Verdict:
+    if any(v is Verdict.DIVERGING for v in verdicts):
+        return Verdict.DIVERGING
+    if verdicts and all(v is Verdict.CONVERGED for v in verdicts):
+        return Verdict.CONVERGED
+    return Verdict.INCONCLUSIVE
+
+
+def _html(text: str) -> str:
+    import html
+
+    return f"<pre>{html.escape(text)}</pre>"
 
 
 def simulate(
@@ -221,7 +345,8 @@ def simulate(
         Delay Sigma (s) between an instruction and its execution.
     perturbation : (float, float), optional
         Half-widths of the uniform position (m) and velocity (m/s)
-        perturbations: the paper's (7.5, 4.5) on the ring, none on the open road.
+        perturbations: the paper's (7.5, 4.5) by default on both roads (the
+        open road's head brakes as well); ``(0, 0)`` starts at equilibrium.
     emergency_braking : bool
         Switch the braking rule off to see whether a verdict depends on it.
     head : HeadBrake or callable, optional
@@ -254,7 +379,7 @@ def simulate(
     s_star, v_star = road.equilibrium
     nsteps = int(round(horizon / dt))
     rng = np.random.default_rng(seed)
-    ds, dv = ((7.5, 4.5) if ring else (0.0, 0.0)) if perturbation is None else perturbation
+    ds, dv = PAPER_PERTURBATION if perturbation is None else perturbation
     offset = 0 if ring else 1  # the open road's head is at 0 m, vehicle 1 one spacing behind it
     p0 = -(np.arange(n) + offset) * s_star + rng.uniform(-ds, ds, size=(trajectories, n))
     v0 = v_star + rng.uniform(-dv, dv, size=(trajectories, n))
@@ -279,24 +404,61 @@ def simulate(
     out_p = np.full((trajectories, nrec, n), np.nan)
     out_v = np.full((trajectories, nrec, n), np.nan)
     window_start = int(math.floor(0.9 * nsteps))
+    sampled = np.full((trajectories, nsteps // hold_steps + 1), np.nan)
     ovm = road.ovm
+    guided = 1 if ring else road.guided
     collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_road(
-        p0, v0, road.length if ring else 0.0, head_v, 0 if ring else road.guided - 1, s_star, v_star,
+        p0, v0, road.length if ring else 0.0, head_v, guided - 1, s_star, v_star,
         np.array([ovm.alpha, ovm.beta, ovm.s_st, ovm.s_go, ovm.v_max]), Kv, mode, hold_steps,
         int(round(reaction_delay / dt)), nsteps, dt, A_MIN, S_D if emergency_braking else -math.inf, sigma,
         float(d_nv), float(d_v),
-        float(settle), float(diverge), bool(stop_on_failure), rec, window_start, out_p, out_v,
+        float(settle), float(diverge), bool(stop_on_failure), rec, window_start, out_p, out_v, sampled,
     )
     if not ring:
         # the scale of the disturbance; with none at all, the spacing's
         x0 = np.maximum(x0, np.abs(head_v - v_star).max() or s_star)
     finished = steps >= nsteps
     converged = ~collided & ~diverged & (settled | (finished & (window <= tol * x0)))
+    rate = _growth_rates(sampled, hold_steps * dt)
+    diverging = collided | diverged | (finished & ~converged & ((rate > 0) | (window >= x0)))
+    verdicts = tuple(Verdict.CONVERGED if c else Verdict.DIVERGING if d else Verdict.INCONCLUSIVE
+                     for c, d in zip(converged, diverging))
     times = np.arange(nrec) * rec * dt
     ub = float(window.max()) if np.any(finished) else math.nan
     head_rec = None if ring else head_v[::rec][:nrec] if rec else np.zeros(0)
     return Simulation(times, out_p, out_v, converged, collided, final, ub, hold_steps * dt, dt, horizon,
-                      brakes, clamps, head_rec, (s_star, v_star))
+                      brakes, clamps, head_rec, (s_star, v_star), verdicts, rate, None if K is None else guided)
+
+
+def _growth_rates(sampled: NDArray[np.float64], interval: float) -> NDArray[np.float64]:
+    """Growth rate (1/s) of each row of sampled norms over the second half of its samples.
+
+    The second half is split into two windows of ``w`` samples; the rate is
+    ``ln(max of the later window / max of the earlier) / (w interval)``, which
+    an oscillation does not disturb as long as a window spans its period.
+    Rows end at their first nan (a run stopped early); rows with fewer than 8
+    samples, or all zero, give nan.
+
+    Parameters
+    ----------
+    sampled : ndarray, shape (trajectories, samples)
+    interval : float
+        Time between samples (s).
+
+    Returns
+    -------
+    ndarray, shape (trajectories,)
+    """
+    out = np.full(sampled.shape[0], np.nan)
+    for j, row in enumerate(sampled):
+        m = int(np.argmax(np.isnan(row))) if np.isnan(row).any() else row.size
+        w = m // 4
+        if w < 2:
+            continue
+        early, late = row[m - 2 * w:m - w].max(), row[m - w:m].max()
+        if early > 0 and late > 0:
+            out[j] = math.log(late / early) / (w * interval)
+    return out
 
 
 def _head_profile(head, t: NDArray[np.float64], v_star: float) -> NDArray[np.float64]:
@@ -355,21 +517,143 @@ def wave_amplification(sim: Simulation, vehicle: int | None = None) -> tuple[flo
 
 @dataclass(frozen=True)
 class SimulationProbe:
-    """One simulated hold of a search."""
+    """One simulated hold of a search.
+
+    Attributes
+    ----------
+    hold : float
+    stable : bool
+        The paper's criterion (every run converged, none collided).
+    collided : bool
+    final_error : float
+        Largest ``||x||`` when the runs stopped.
+    verdict : Verdict
+        Of the runs together (:attr:`Simulation.verdict`).
+    converged, diverging, inconclusive : int
+        How many runs have each verdict.
+    growth_rate : float
+        The largest measured growth rate (1/s) of the runs' sampled norms
+        (nan when none could be measured).
+    """
 
     hold: float
     stable: bool
     collided: bool
     final_error: float
+    verdict: Verdict = Verdict.INCONCLUSIVE
+    converged: int = 0
+    diverging: int = 0
+    inconclusive: int = 0
+    growth_rate: float = math.nan
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "verdict", Verdict(self.verdict))
+
+    def describe(self) -> str:
+        """The probe in a phrase: its verdict, counts and growth rate.
+
+        Returns
+        -------
+        str
+        """
+        counts = f"{self.converged} converged, {self.diverging} diverging, {self.inconclusive} inconclusive"
+        rate = "" if math.isnan(self.growth_rate) else f", growth rate up to {self.growth_rate:+.2g} 1/s"
+        hit = ", collision" if self.collided else ""
+        return f"{self.hold:.2f} s {self.verdict.label} ({counts}{rate}{hit})"
 
 
 @dataclass(frozen=True)
 class SimulationHoldLimit:
-    """Longest hold found stable in simulation, on the grid ``k * resolution``."""
+    """Longest hold whose runs all converge in simulation, on the grid ``k * resolution``.
+
+    The search counts a hold as stable by the paper's criterion (every run
+    converges within the horizon without collision); what failed one grid
+    step above is :attr:`limiting`, whose verdict says whether the runs there
+    diverge (the limit is where stability is lost) or are inconclusive (they
+    neither converge nor diverge within the horizon: the simulation cannot
+    place the limit, and `delta` is only where it stopped deciding).
+
+    Attributes
+    ----------
+    delta : float
+        The longest such hold (0 when even the shortest fails).
+    probes : tuple of SimulationProbe
+        Every simulated hold, in order.
+    resolution : float
+        Grid spacing (s).
+    upper : float
+        The top of the search range (s); ``delta == upper`` means no failure was found.
+    """
 
     delta: float
     probes: tuple[SimulationProbe, ...] = field(default=())
     resolution: float = 0.01
+    upper: float = SEARCH_UPPER
+
+    @property
+    def capped(self) -> bool:
+        """True when the top of the search range is stable (the limit lies beyond it)."""
+        return self.delta >= self.upper - self.resolution / 2
+
+    @property
+    def limiting(self) -> SimulationProbe | None:
+        """The shortest failing probe above `delta` (None when capped)."""
+        above = [p for p in self.probes if p.hold > self.delta + self.resolution / 2 and not p.stable]
+        return min(above, key=lambda p: p.hold, default=None)
+
+    @property
+    def verdict(self) -> Verdict | None:
+        """The verdict just above the limit: diverging or inconclusive (None when capped)."""
+        probe = self.limiting
+        return None if probe is None else probe.verdict
+
+    @property
+    def above(self) -> str:
+        """What is just above the limit in a word: ``capped``, ``diverging`` or ``inconclusive``."""
+        verdict = self.verdict
+        return "capped" if verdict is None else verdict.label
+
+    def summary(self) -> str:
+        """The limit, what fails above it and how the search went, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        if self.capped:
+            head = f"stable at the top of the search range ({self.upper:g} s): the limit is beyond it"
+        else:
+            head = f"{self.delta:.2f} s (the longest hold on the {self.resolution:g} s grid whose runs all converge)"
+        lines = [f"SimulationHoldLimit: {head}"]
+        probe = self.limiting
+        if probe is not None:
+            lines.append(f"  above it: {probe.describe()}")
+            if probe.verdict is Verdict.INCONCLUSIVE:
+                lines.append("  the simulation cannot place the limit: the runs above neither converge nor diverge")
+        lines.append(f"  {len(self.probes)} simulated holds")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return _html(self.summary())
+
+    def plot(self, ax=None):
+        """Every probe of the search: hold against its verdict.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Draw there instead of a new figure.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
+        from .plots import search_figure
+
+        return search_figure(self, ax=ax)[1]
 
 
 def simulation_hold_limit(
@@ -417,8 +701,12 @@ def simulation_hold_limit(
         if j not in cache:
             sim = simulate(road, K, round(j * resolution, 12), **sim_options)
             cache[j] = sim.stable
-            probes.append(SimulationProbe(round(j * resolution, 12), sim.stable, bool(sim.collided.any()),
-                                          float(sim.final_error.max())))
+            counts = sim.counts
+            rates = sim.growth_rate
+            probes.append(SimulationProbe(
+                round(j * resolution, 12), sim.stable, bool(sim.collided.any()), float(sim.final_error.max()),
+                sim.verdict, counts[Verdict.CONVERGED], counts[Verdict.DIVERGING], counts[Verdict.INCONCLUSIVE],
+                float(np.nanmax(rates)) if np.any(np.isfinite(rates)) else math.nan))
         return cache[j]
 
     j_top = int(math.floor(upper / resolution + 1e-9))
@@ -432,15 +720,16 @@ def simulation_hold_limit(
         b = min(j_top, int(math.ceil(bracket[1] / resolution)))
         if a < b and stable(a) and not stable(b):
             lo, hi = a, b
+    top = round(j_top * resolution, 12)
     if hi == j_top + 1 and stable(j_top):
-        return SimulationHoldLimit(round(j_top * resolution, 12), tuple(probes), resolution)
+        return SimulationHoldLimit(top, tuple(probes), resolution, top)
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if stable(mid):
             lo = mid
         else:
             hi = mid
-    return SimulationHoldLimit(round(lo * resolution, 12), tuple(probes), resolution)
+    return SimulationHoldLimit(round(lo * resolution, 12), tuple(probes), resolution, top)
 
 
 def _exact_bracket(road, K, resolution, j_top, stable, reaction_delay) -> tuple[int, int]:

@@ -67,6 +67,9 @@ class DesignRow:
     exact: float
     simulation: float
     gain: tuple[float, ...]
+    #: What the simulation finds one grid step above `simulation`: "diverging", "inconclusive"
+    #: (neither within the horizon) or "capped" (stable at the top of the search range); "" if not recorded.
+    simulation_verdict: str = ""
 
 
 #: Li, Dong & Wu, Table II: (min, max) of the Lyapunov bound (s) and of the OVM
@@ -106,7 +109,6 @@ JOINT_SCENARIOS = tuple(
     for k in range(7))
 
 _OVM_PARAMETERS = ("alpha", "beta", "s_st", "s_go", "v_max")
-_CONTROL_PARAMETERS = ("k_mult", "gamma_s", "gamma_v")
 
 
 @dataclass(frozen=True)
@@ -120,6 +122,8 @@ class SensitivityRow:
     lk: float
     lyapunov: float
     string_stability: float
+    #: What the simulation finds one grid step above `simulation` (see :class:`DesignRow`).
+    simulation_verdict: str = ""
 
 
 @dataclass(frozen=True)
@@ -130,7 +134,9 @@ class ErrorRow:
     simulation hold limit (vanishing error, reaction delay); ``theory`` the
     matching Lyapunov quantity (Prop. 3 or 5, c' = c'' = 1); ``exact`` the
     exact periodic limit and ``lk`` the Lyapunov-Krasovskii certificate where
-    they exist (reaction delay), else nan.
+    they exist (reaction delay), else nan. ``verdict`` is the verdict of the
+    runs (ultimate bound) or what the simulation finds one grid step above the
+    hold limit ("diverging", "inconclusive", "capped"); "" if not recorded.
     """
 
     level: float
@@ -138,6 +144,7 @@ class ErrorRow:
     theory: float
     exact: float = math.nan
     lk: float = math.nan
+    verdict: str = ""
 
 
 def _exact(sys, reaction_delay: float = 0.0) -> float:
@@ -184,11 +191,12 @@ def table_iii(
         delta_in, objective = item
         res = sd.lk_state_feedback(plant, delta_in, epsilon, objective=objective)
         if not res.designed:
-            return DesignRow(float(delta_in), objective, False, 0.0, 0.0, ())
+            return DesignRow(float(delta_in), objective, False, 0.0, 0.0, (), "not designed")
         K = road.full_gain(res.K)
         exact = _exact(road.sampled_data(K))
-        sim = simulation_hold_limit(road, K, bracket="exact", **sim_options).delta
-        return DesignRow(float(delta_in), objective, res.certified, exact, sim, tuple(float(v) for v in K[0]))
+        sim = simulation_hold_limit(road, K, bracket="exact", **sim_options)
+        return DesignRow(float(delta_in), objective, res.certified, exact, sim.delta, tuple(float(v) for v in K[0]),
+                         sim.above)
 
     keys = [(float(d), o) for d in deltas for o in objectives]
     return resume(checkpoint, DesignRow, keys, lambda r: (r.delta_in, r.objective), compute)
@@ -277,8 +285,9 @@ def sensitivity(
     def compute(key):
         ring, K = scenario(parameter, key[1], road)
         lim = hold_limits(ring, K, lifted=False)
-        sim = simulation_hold_limit(ring, K, bracket="exact", **sim_options).delta
-        return SensitivityRow(parameter, key[1], sim, lim.exact, lim.lk, lim.lyapunov, lim.string_stability)
+        sim = simulation_hold_limit(ring, K, bracket="exact", **sim_options)
+        return SensitivityRow(parameter, key[1], sim.delta, lim.exact, lim.lk, lim.lyapunov, lim.string_stability,
+                              sim.above)
 
     keys = [(parameter, float(v)) for v in values]
     return resume(checkpoint, SensitivityRow, keys, lambda r: (r.parameter, r.value), compute)
@@ -381,7 +390,8 @@ def magnitude_error_study(road: RingRoad | None = None, levels: Sequence[float] 
 
     def compute(level):
         sim = simulate(road, K, hold, d_nv=level, record_every=None, **sim_options)
-        return ErrorRow(float(level), sim.ultimate_bound, sd.lyapunov_ultimate_bound(sys, level, Bd=Bd).bound)
+        return ErrorRow(float(level), sim.ultimate_bound, sd.lyapunov_ultimate_bound(sys, level, Bd=Bd).bound,
+                        verdict=sim.verdict.label)
 
     return resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
 
@@ -412,8 +422,9 @@ def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] 
     Bd = _velocity_rows(road)
 
     def compute(level):
-        sim = simulation_hold_limit(road, K, bracket="exact", d_v=level, **sim_options).delta
-        return ErrorRow(float(level), sim, sd.lyapunov_hold_bound(sys, d_v=level, Bd=Bd).delta)
+        sim = simulation_hold_limit(road, K, bracket="exact", d_v=level, **sim_options)
+        return ErrorRow(float(level), sim.delta, sd.lyapunov_hold_bound(sys, d_v=level, Bd=Bd).delta,
+                        verdict=sim.above)
 
     return resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
 
@@ -449,13 +460,13 @@ def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] =
 
     def compute(level):
         exact = _exact(sys, level)
-        sim = simulation_hold_limit(road, K, bracket="exact", reaction_delay=level, **sim_options).delta
+        sim = simulation_hold_limit(road, K, bracket="exact", reaction_delay=level, **sim_options)
         theory = sd.lyapunov_hold_bound(sys, reaction_delay=level, D_v=D_v).delta
         cert = math.nan
         if lk:
             upper = exact if 0 < exact < math.inf else None
             cert = 0.0 if exact == 0 else sd.lk_hold_limit(sys, PAPER_RESOLUTION, upper=upper,
                                                            reaction_delay=level).delta
-        return ErrorRow(float(level), sim, theory, exact, cert)
+        return ErrorRow(float(level), sim.delta, theory, exact, cert, sim.above)
 
     return resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)

@@ -124,7 +124,9 @@ def wave_study(
         return OpenRoad(n, road.equilibrium[0], p, road.ovm, road.guidance)
 
     roads = {p: placed(p) for p in positions}  # validates every position
-    sim_options = dict(trajectories=1, horizon=horizon, record_every=record_every, head=brake)
+    # from equilibrium: the wave is the head's alone, not a random start's
+    sim_options = dict(trajectories=1, horizon=horizon, record_every=record_every, head=brake,
+                       perturbation=(0.0, 0.0))
 
     def amplification(r: OpenRoad, K, hold: float) -> tuple[float, float]:
         sim = simulate(r, K, hold, **sim_options)
