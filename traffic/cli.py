@@ -348,7 +348,7 @@ def _run_study(args) -> int:
         for r in rows:
             print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {_sim(r.simulation):>10s}  "
                   f"{r.exact:14.3f}  {_paper(paper, r.delta_in)}")
-        fig, _ = plots.design_figure(rows, studies.PAPER_TABLE_III if paper else None)
+        fig, _ = plots.design_figure(rows, paper or None)
     elif args.study == "sensitivity":
         if args.values is not None and len(args.parameter) != 1:
             raise InvalidValueError("--values needs exactly one --parameter")

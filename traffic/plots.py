@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import NullFormatter
 
 from .simulate import Simulation
 
-__all__ = ["time_space", "time_velocity", "sweep", "design_figure", "sensitivity_figure", "human_error_figure",
+__all__ = ["time_space", "time_velocity", "sweep", "search_figure", "PARAMETER_LABELS",
+           "design_figure", "sensitivity_figure", "human_error_figure",
            "design_front_figure", "wave_figure", "lyapunov_parts_figure", "ov_function_figure",
            "gain_profile_figure"]
 
@@ -40,11 +42,36 @@ def time_space(sim: Simulation, length: float | None, *, trajectory: int = 0, ti
         pos = np.mod(sim.positions[trajectory], length)
     vel = sim.velocities[trajectory]
     n = pos.shape[1]
-    pts = ax.scatter(np.repeat(t, n), pos.ravel(), c=vel.ravel(), s=1.0, cmap="viridis", vmin=0)
+    lo, hi = _span(vel)
+    pts = ax.scatter(np.repeat(t, n), pos.ravel(), c=vel.ravel(), s=1.0, cmap="viridis", vmin=lo, vmax=hi)
     where = "position - v* t (m)" if length is None else "position on the ring (m)"
-    ax.set(xlabel="time (s)", ylabel=where, title=title or f"hold {sim.hold:.2f} s")
+    ax.set(xlabel="time (s)", ylabel=where, title=title or _title(sim))
+    if length is None:
+        ax.set_xlim(0, _transient_end(sim, trajectory))
     fig.colorbar(pts, ax=ax, label="velocity (m/s)")
     return fig, ax
+
+
+def _title(sim: Simulation) -> str:
+    return f"hold {sim.hold:.2f} s" if sim.controlled else "uncontrolled"
+
+
+def _span(values) -> tuple[float, float]:
+    """The colour scale of the data itself (a small dip must show), padded when it is flat."""
+    lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
+    pad = 0.05 * (hi - lo) or 0.5
+    return lo - pad, hi + pad
+
+
+def _transient_end(sim: Simulation, trajectory: int) -> float:
+    """Where the open road's motion has died down: the time axis fits the transient, not the whole horizon."""
+    v_star = sim.equilibrium[1]
+    dev = np.nanmax(np.abs(sim.velocities[trajectory] - v_star), axis=1)
+    if sim.head_velocity is not None and sim.head_velocity.size == dev.size:
+        dev = np.maximum(dev, np.abs(sim.head_velocity - v_star))
+    active = np.flatnonzero(dev > 0.02 * np.nanmax(dev)) if np.nanmax(dev) > 0 else np.zeros(0, int)
+    end = sim.times[active[-1]] if active.size else sim.times[-1]
+    return float(min(sim.times[-1], max(1.2 * end, 0.1 * sim.times[-1])))
 
 
 def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | None = 1, title: str | None = None,
@@ -73,10 +100,12 @@ def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | None = 
     ax.plot(sim.times, vel, color="0.6", lw=0.6)
     if sim.head_velocity is not None:
         ax.plot(sim.times, sim.head_velocity, color="black", lw=1.0, label="head")
+        ax.set_xlim(0, _transient_end(sim, trajectory))
     if guided is not None:
         ax.plot(sim.times, vel[:, guided - 1], color="red", lw=1.0, label=f"vehicle {guided} (guided)")
+    if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
-    ax.set(xlabel="time (s)", ylabel="velocity (m/s)", title=title or f"hold {sim.hold:.2f} s")
+    ax.set(xlabel="time (s)", ylabel="velocity (m/s)", title=title or _title(sim))
     return fig, ax
 
 
@@ -112,10 +141,24 @@ def sweep(rows, x: str, ys: tuple[str, ...], *, labels: tuple[str, ...] | None =
     for i, y in enumerate(ys):
         ax.plot(xs, _finite([getattr(r, y) for r in rows]), marker="o", label=labels[i] if labels else y)
     if logx:
-        ax.set_xscale("log")
+        _log_ticks(ax, xs)
     ax.set(xlabel=x)
     ax.legend()
     return fig, ax
+
+
+def _log_ticks(ax, xs) -> None:
+    """A logarithmic x axis labelled at the data's values, at least a factor 3 apart (no crowding)."""
+    from matplotlib.ticker import NullLocator
+
+    ax.set_xscale("log")
+    marks: list[float] = []
+    for x in sorted(v for v in xs if v > 0):
+        if not marks or x >= 3 * marks[-1]:
+            marks.append(x)
+    ax.set_xticks(marks, [f"{x:g}" for x in marks])
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.xaxis.set_minor_formatter(NullFormatter())
 
 
 def _finite(values) -> np.ndarray:
@@ -124,15 +167,16 @@ def _finite(values) -> np.ndarray:
     return np.where(np.isfinite(v), v, np.nan)
 
 
-def design_figure(rows, reference: tuple[float, ...] | None = None):
+def design_figure(rows, reference: dict[float, float] | None = None):
     """Table III as a figure: simulation and exact hold limits of Cor. 1 designs against ``delta_in``.
 
     Parameters
     ----------
     rows : sequence of DesignRow
-    reference : tuple of float, optional
-        Simulation hold limits reported elsewhere (the paper's row), one per
-        ``delta_in`` in increasing order.
+    reference : dict of float to float, optional
+        Simulation hold limits reported elsewhere (the paper's row) by
+        ``delta_in``; each is drawn at its own ``delta_in``, those of
+        ``delta_in`` values the rows lack are left out.
 
     Returns
     -------
@@ -147,11 +191,21 @@ def design_figure(rows, reference: tuple[float, ...] | None = None):
                 label=f"{objective}: exact periodic")
     deltas = sorted({r.delta_in for r in rows})
     if reference is not None:
-        ax.plot(deltas, reference[: len(deltas)], marker="s", color="k", label="paper: simulation")
+        mine = [d for d in deltas if d in reference]
+        ax.plot(mine, [reference[d] for d in mine], marker="s", ls="none", color="k", label="paper: simulation")
     ax.plot(deltas, deltas, color="0.7", lw=0.8, label="hold = design hold")
-    ax.set(xlabel="design hold Delta_in (s)", ylabel="hold limit (s)", yscale="log")
+    ax.set(xlabel="design hold Delta_in (s)", ylabel="hold limit (s)", yscale="log",
+           title="Table III: Cor. 1 designs")
     ax.legend(fontsize=7)
     return fig, ax
+
+
+#: Axis labels, with units, of the parameters the studies vary.
+PARAMETER_LABELS = {
+    "length": "ring length L (m)", "n": "vehicles n", "s_st": "s_st (m)", "s_go": "s_go (m)",
+    "v_max": "v_max (m/s)", "alpha": "alpha (1/s)", "beta": "beta (1/s)", "k_mult": "k_mult (gain factor)",
+    "gamma_s": "gamma_s (1/m)", "gamma_v": "gamma_v (s/m)", "joint": "joint scenario",
+}
 
 
 def sensitivity_figure(rows):
@@ -172,7 +226,8 @@ def sensitivity_figure(rows):
     params = list(dict.fromkeys(r.parameter for r in rows))
     cols = min(5, len(params))
     nrows = -(-len(params) // cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.8 * nrows), constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.8 * nrows + 0.6), constrained_layout=True,
+                             squeeze=False)
     for ax in axes.flat[len(params):]:
         ax.set_visible(False)
     for ax, name in zip(axes.flat, params):
@@ -192,10 +247,24 @@ def sensitivity_figure(rows):
                 ax.plot(xs, (ys - ys.min()) / span * top, style, ms=3,
                         color="0.45" if field == "lyapunov" else "tab:purple", label=label)
         if name in ("k_mult", "gamma_s"):
-            ax.set_xscale("log")
-        ax.set(xlabel=name, ylabel="hold limit (s)")
-    axes.flat[0].legend(fontsize=6)
+            _log_ticks(ax, xs)
+        if name == "joint":
+            ax.set_xticks(xs)
+        ax.set(xlabel=PARAMETER_LABELS.get(name, name), ylabel="hold limit (s)", title=f"varying {name}")
+    _figure_legend(fig, axes.flat)
     return fig, axes
+
+
+def _figure_legend(fig, axes) -> None:
+    """One legend for the figure, below its panels, with every entry once."""
+    entries: dict = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    # as many columns as fit the figure's width (about 2.3 inches an entry)
+    ncol = max(1, min(len(entries), int(fig.get_figwidth() / 2.3)))
+    fig.legend(list(entries.values()), list(entries), loc="outside lower center", ncol=ncol, fontsize=7,
+               frameon=False)
 
 
 def human_error_figure(magnitude, vanishing, delay):
@@ -212,11 +281,13 @@ def human_error_figure(magnitude, vanishing, delay):
     -------
     (fig, axes)
     """
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
-    panels = ((magnitude, "non-vanishing error d_nv (m/s^2)", "ultimate bound ||x||", "Prop. 3 bound"),
-              (vanishing, "vanishing error d_v (1/s^2)", "simulation hold limit (s)", "Prop. 3 hold bound (s)"),
-              (delay, "reaction delay Sigma (s)", "hold limit (s)", "Prop. 5 hold bound (s)"))
-    for ax, (rows, xlabel, ylabel, theory) in zip(axes, panels):
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), constrained_layout=True)
+    panels = ((magnitude, "non-vanishing error d_nv (m/s^2)", "ultimate bound ||x|| (m, m/s)", "Prop. 3 bound",
+               "non-vanishing magnitude error"),
+              (vanishing, "vanishing error d_v (1/s^2)", "simulation hold limit (s)", "Prop. 3 hold bound (s)",
+               "vanishing magnitude error"),
+              (delay, "reaction delay Sigma (s)", "hold limit (s)", "Prop. 5 hold bound (s)", "reaction delay"))
+    for ax, (rows, xlabel, ylabel, theory, title) in zip(axes, panels):
         xs = [r.level for r in rows]
         ax.plot(xs, [r.simulated for r in rows], marker="o", label="simulation")
         if any(np.isfinite(r.exact) for r in rows):
@@ -226,9 +297,11 @@ def human_error_figure(magnitude, vanishing, delay):
         right = ax.twinx()
         right.plot(xs, [r.theory for r in rows], color="0.4", ls=":", marker="x", label=theory)
         right.set_ylabel(theory)
-        ax.set(xlabel=xlabel, ylabel=ylabel)
-        ax.legend(loc="upper left", fontsize=7)
-        right.legend(loc="upper right", fontsize=7)
+        ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
+        handles, labels = ax.get_legend_handles_labels()
+        more, names = right.get_legend_handles_labels()
+        ax.legend(handles + more, labels + names, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2,
+                  fontsize=7, frameon=False)
     return fig, axes
 
 
@@ -286,10 +359,9 @@ def wave_figure(rows):
             ax.axhline(getattr(r, field), color="0.3", ls=":", label="uncontrolled")
         ax.axhline(1.0, color="0.7", lw=0.6)
         ax.set(xlabel="hold (s)")
-    a1.set(ylabel="peak |v_n - v*| / peak |v_0 - v*|")
-    a2.set(ylabel="||v_n - v*||_2 / ||v_0 - v*||_2", yscale="log")
-    a1.legend(fontsize=7)
-    a2.legend(fontsize=6)
+    a1.set(ylabel="peak |v_n - v*| / peak |v_0 - v*|", title="peak amplification at the tail")
+    a2.set(ylabel="||v_n - v*||_2 / ||v_0 - v*||_2", yscale="log", title="L2 amplification at the tail")
+    _figure_legend(fig, (a1, a2))
     return fig, (a1, a2)
 
 
@@ -308,6 +380,7 @@ def lyapunov_parts_figure(rows):
     params = list(dict.fromkeys(r.parameter for r in rows))
     fig, axes = plt.subplots(1, len(params), figsize=(3.4 * len(params), 3.0), constrained_layout=True,
                              squeeze=False)
+    twins = []
     for ax, name in zip(axes[0], params):
         mine = sorted((r for r in rows if r.parameter == name), key=lambda r: r.value)
         xs = [r.value for r in mine]
@@ -316,10 +389,13 @@ def lyapunov_parts_figure(rows):
                                            ("sigma_max_A1", "sigma_max(A1)", "-.", "tab:orange")):
             ax.plot(xs, [getattr(r, field) for r in mine], style, color=color, label=label)
         twin = ax.twinx()
+        twins.append(twin)
         twin.plot(xs, [r.bound for r in mine], "b-", label="Lyapunov bound (s)")
         twin.set_ylabel("bound (s)", color="b")
-        ax.set(xlabel=name, yscale="log")
-    axes[0][0].legend(fontsize=6)
+        ax.set(xlabel=PARAMETER_LABELS.get(name, name), ylabel="singular value", yscale="log",
+               title=f"varying {name}")
+        ax.yaxis.set_minor_formatter(NullFormatter())  # the minor labels of a short log axis crowd it
+    _figure_legend(fig, [*axes[0], *twins])
     return fig, axes
 
 
@@ -343,7 +419,7 @@ def ov_function_figure(s, v, equilibrium: tuple[float, float], steepest: tuple[f
     ax.plot(s, v, color="tab:blue", label="V(s)")
     ax.plot(*steepest, "o", mfc="none", color="black", ms=9, label="steepest point")
     ax.plot(*equilibrium, "r*", ms=12, label="equilibrium (s*, v*)")
-    ax.set(xlabel="spacing s (m)", ylabel="optimal velocity V(s) (m/s)")
+    ax.set(xlabel="spacing s (m)", ylabel="optimal velocity V(s) (m/s)", title="the optimal velocity function")
     ax.legend(fontsize=8)
     return fig, ax
 
@@ -366,8 +442,37 @@ def gain_profile_figure(gains: dict):
     for j, (name, K) in enumerate(gains.items()):
         k = np.asarray(K, dtype=float).ravel()
         vehicles = np.arange(1, k.size // 2 + 1)
-        for i, (part, label) in enumerate(((k[0::2], "weight on s~i"), (k[1::2], "weight on v~i"))):
+        for i, (part, label) in enumerate(((k[0::2], "weight on s~i (1/s^2)"), (k[1::2], "weight on v~i (1/s)"))):
             axes[i][j].bar(vehicles, part, color="tab:blue" if i == 0 else "tab:green")
             axes[i][j].set(xlabel="vehicle i", ylabel=label)
-        axes[0][j].set_title(name, fontsize=9)
+            axes[i][j].set_title(f"{name}: {('spacing', 'velocity')[i]} weights", fontsize=9)
     return fig, axes
+
+
+def search_figure(limit, ax=None):
+    """A simulated hold-limit search: each probed hold and its verdict.
+
+    Parameters
+    ----------
+    limit : SimulationHoldLimit
+    ax : matplotlib Axes, optional
+        Draw there instead of a new figure.
+
+    Returns
+    -------
+    (fig, ax)
+    """
+    from .simulate import Verdict
+
+    fig, ax = _axes(ax)
+    rows = {v: i for i, v in enumerate(Verdict)}
+    for verdict, marker, color in ((Verdict.CONVERGED, "o", "tab:green"), (Verdict.INCONCLUSIVE, "s", "tab:orange"),
+                                   (Verdict.DIVERGING, "x", "tab:red")):
+        hs = [p.hold for p in limit.probes if p.verdict is verdict]
+        ax.plot(hs, [rows[verdict]] * len(hs), marker, color=color, ls="none", label=verdict.label)
+    ax.axvline(limit.delta, color="0.3", ls="--", lw=0.8, label=f"limit {limit.delta:.2f} s")
+    ax.set_yticks(list(rows.values()), [v.label for v in rows])
+    ax.set_ylim(-0.5, len(rows) - 0.5)
+    ax.set(xlabel="hold (s)", ylabel="verdict", title="simulated holds of the search")
+    ax.legend(fontsize=7, loc="best")
+    return fig, ax

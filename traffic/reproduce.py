@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -69,7 +70,12 @@ QUICK = Plan(10, 150.0, (1, 3), {"alpha": (0.4, 0.6, 0.8), "v_max": (26.0, 30.0,
 
 @dataclass(frozen=True)
 class HeadlineRow:
-    """The default ring's hold limits (s) by every method, with the paper's text convention beside them."""
+    """The default ring's hold limits (s) by every method, with the paper's text convention beside them.
+
+    ``stable_at_*`` are the paper's criterion at Fig. 3's holds, ``verdict_at_*`` the three-verdict
+    reading of the same runs, ``simulation_verdict`` what the simulation finds one grid step above
+    its limit.
+    """
 
     exact: float
     lifted: float
@@ -80,6 +86,9 @@ class HeadlineRow:
     string_stability: float
     stable_at_1_59: bool
     stable_at_2_29: bool
+    simulation_verdict: str = ""
+    verdict_at_1_59: str = ""
+    verdict_at_2_29: str = ""
 
 
 def _headline(out: pathlib.Path, plan: Plan) -> HeadlineRow:
@@ -88,10 +97,11 @@ def _headline(out: pathlib.Path, plan: Plan) -> HeadlineRow:
         K = ring.h2_controller()
         lim = hold_limits(ring, K)
         opts = dict(trajectories=plan.trajectories, horizon=plan.horizon)
-        sim = simulation_hold_limit(ring, K, bracket="exact", **opts).delta
+        sim = simulation_hold_limit(ring, K, bracket="exact", **opts)
         text = hold_limits(ring, ring.h2_controller(convention="text"), lifted=False).exact
-        verdicts = [simulate(ring, K, h, record_every=None, **opts).stable for h in (1.59, 2.29)]
-        return HeadlineRow(lim.exact, lim.lifted, lim.lk, lim.lyapunov, sim, text, lim.string_stability, *verdicts)
+        runs = [simulate(ring, K, h, record_every=None, **opts) for h in (1.59, 2.29)]
+        return HeadlineRow(lim.exact, lim.lifted, lim.lk, lim.lyapunov, sim.delta, text, lim.string_stability,
+                           *(r.stable for r in runs), sim.above, *(r.verdict.label for r in runs))
 
     return sweep.resume(out / "headline.jsonl", HeadlineRow, ["default"], lambda r: "default", compute)[0]
 
@@ -155,11 +165,15 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
     ring = RingRoad()
     opts = dict(trajectories=plan.trajectories, horizon=plan.horizon)
     times: dict[str, float] = {}
+    start = time.perf_counter()
+    bars = progress if progress is not None else sys.stderr.isatty()
 
     def stage(name, fn):
         t0 = time.perf_counter()
         value = fn()
         times[name] = time.perf_counter() - t0
+        if not bars:  # a bar per sweep on a terminal; a line per stage otherwise (logs, CI)
+            print(f"[{time.perf_counter() - start:7.1f} s] {name}: {times[name]:.1f} s", file=sys.stderr, flush=True)
         return value
 
     with sweep.config(jobs, scheduler, progress):
@@ -186,7 +200,8 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
                        ("lyapunov_parts", parts), ("magnitude_error", mag), ("vanishing_error", van),
                        ("reaction_delay", dly)):
         write_csv(rows, out / f"{name}.csv")
-    figures["table_iii"] = _save(plots.design_figure(t3, studies.PAPER_TABLE_III)[0], out, "table_iii")
+    paper_iii = dict(zip(range(1, 9), studies.PAPER_TABLE_III))
+    figures["table_iii"] = _save(plots.design_figure(t3, paper_iii)[0], out, "table_iii")
     figures["fig4a"] = _save(plots.sensitivity_figure(sens)[0], out, "fig4a_sensitivity")
     figures["fig4b"] = _save(plots.sensitivity_figure(joint)[0], out, "fig4b_joint")
     figures["fig5"] = _save(plots.lyapunov_parts_figure(parts)[0], out, "fig5_lyapunov_parts")
@@ -203,19 +218,53 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
     figures["fig8"] = _save(plots.human_error_figure(mag, van, dly)[0], out, "fig8_human_error")
     times["figures and tables"] = time.perf_counter() - t0
     report = out / "report.md"
-    report.write_text(_report(plan, head, t3, sens, joint, van, dly, figures, times, jobs, scheduler))
+    report.write_text(_report(plan, head, t3, sens, joint, van, dly, mag, figures, times, jobs, scheduler))
     return report
 
 
-def _sim(paper: float, ours: float) -> str:
-    """``ours | difference`` cells of a simulated limit (the top of the paper's search range is a bound)."""
-    if ours >= SEARCH_UPPER:
-        return f">= {SEARCH_UPPER:.2f} | (top of the search range)"
-    return f"{ours:.2f} | {ours - paper:+.2f}"
+def _exact_cell(value: float) -> str:
+    return f"{value:.3f} s" if math.isfinite(value) else f"none below {studies.SCAN_CAP:g} s"
 
 
-def _report(plan, head, t3, sens, joint, van, dly, figures, times, jobs, scheduler) -> str:
+class _Simulated:
+    """The cells of one simulated hold limit beside the paper's value, with the reason measured in this run."""
+
+    def __init__(self, plan: Plan, ring: RingRoad | None = None, gain=None):
+        self.plan, self.ring, self.gain = plan, ring, gain
+
+    def cells(self, paper: float, ours: float, exact: float, above: str) -> str:
+        if above == "capped" or ours >= SEARCH_UPPER:
+            return (f"{paper:.2f} | >= {SEARCH_UPPER:.2f} | | stable at the top of the paper's search range "
+                    f"({SEARCH_UPPER:g} s); exact periodic limit {_exact_cell(exact)} |")
+        return f"{paper:.2f} | {ours:.2f} | {ours - paper:+.2f} | {self.why(paper, ours, exact, above)} |"
+
+    def why(self, paper: float, ours: float, exact: float, above: str) -> str:
+        near = f"exact periodic limit of our loop {_exact_cell(exact)}"
+        if abs(ours - paper) <= 2 * studies.PAPER_RESOLUTION + 1e-9:
+            return f"agrees within two grid steps; {near}"
+        if ours < paper and exact < paper:
+            return (f"our loop is linearly unstable at the paper's value ({near}), so no simulation of it can be "
+                    "stable there")
+        if ours < paper:
+            return f"{near}; one step above ours: {self.above(ours, above)}"
+        return (f"ours is {exact - ours:.2f} s below the {near}; why the paper's runs stopped earlier is "
+                "not explained")
+
+    def above(self, ours: float, above: str) -> str:
+        if self.ring is None:
+            return {"diverging": "diverging", "inconclusive": "inconclusive"}.get(above, "not recorded")
+        return _failures(self.ring, self.gain, ours, self.plan)
+
+
+def _ratio(ratio) -> str:
+    return "ours/paper " + ", ".join(f"x{r:.2g}" if math.isfinite(r) else "-" for r in ratio)
+
+
+def _report(plan, head, t3, sens, joint, van, dly, mag, figures, times, jobs, scheduler) -> str:
     where = f"Dask scheduler {scheduler}" if scheduler else f"{jobs or 'every'} local process(es)"
+    criterion = (f"simulation, paper's criterion: all {plan.trajectories} runs of {plan.horizon:g} s converge, "
+                 "none collides")
+    ring = RingRoad()
     lines = [
         "# The paper's numerical section, reproduced",
         "",
@@ -223,35 +272,79 @@ def _report(plan, head, t3, sens, joint, van, dly, figures, times, jobs, schedul
         "Every number below was computed by this run (`traffic reproduce`); the rows are in the CSV files",
         "beside this report and resume on the next run.",
         "",
+        "A simulated hold limit is the longest hold on the paper's 0.01 s grid whose runs all converge (the",
+        "largest ||x|| over the last 10 % of the horizon at most 0.01 ||x(0)||) without collision: the paper's",
+        "criterion. One grid step above it the runs are *diverging* (a collision, or a sampled state norm",
+        "still growing at the end) or *inconclusive* (neither within the horizon); the `why` column says which",
+        "and what it implies.",
+        "",
         "## Paper against ours",
         "",
-        "| quantity | paper | ours | difference |",
-        "|---|---|---|---|",
-        f"| default ring, simulation hold limit (s) | 1.66 | {_sim(1.66, head.simulation)} |",
-        f"| Fig. 3: hold 1.59 s is stable | yes | {'yes' if head.stable_at_1_59 else 'no'} | |",
-        f"| Fig. 3: hold 2.29 s is unstable | yes | {'yes' if not head.stable_at_2_29 else 'no'} | |",
+        "| quantity | method and criterion | paper | ours | difference | why |",
+        "|---|---|---|---|---|---|",
     ]
+    default = _Simulated(plan, ring, ring.h2_controller())
+    lines.append(f"| default ring (H2 gain), simulation hold limit (s) | {criterion} | "
+                 f"{default.cells(1.66, head.simulation, head.exact, head.simulation_verdict)}")
+    for hold, stable, verdict, paper in ((1.59, head.stable_at_1_59, head.verdict_at_1_59, True),
+                                         (2.29, head.stable_at_2_29, head.verdict_at_2_29, False)):
+        agree = "agrees" if stable == paper else "not explained"
+        lines.append(f"| Fig. 3: hold {hold} s stable? | {criterion} | {'yes' if paper else 'no'} | "
+                     f"{'yes' if stable else 'no'} ({verdict or 'verdict not recorded'}) | | {agree} |")
     for d, paper in zip(range(1, 9), studies.PAPER_TABLE_III):
-        mine = [r for r in t3 if r.delta_in == d and r.objective == "feasibility"]
-        if mine:
-            lines.append(f"| Table III, Delta_in = {d} s, simulation (s) | {paper:.2f} | "
-                         f"{_sim(paper, mine[0].simulation)} |")
+        for r in (r for r in t3 if r.delta_in == d):
+            if not r.gain:
+                lines.append(f"| Table III, Delta_in = {d} s, Cor. 1 {r.objective} | Cor. 1 design | {paper:.2f} | "
+                             "no design | | Cor. 1 infeasible at this Delta_in |")
+                continue
+            sim = _Simulated(plan, ring, np.array([r.gain]))
+            lines.append(f"| Table III, Delta_in = {d} s, Cor. 1 {r.objective}: simulation hold limit (s) | "
+                         f"{criterion} | {sim.cells(paper, r.simulation, r.exact, r.simulation_verdict)}")
     kmult = {r.value: r for r in sens if r.parameter == "k_mult"}
     for k, paper in studies.PAPER_K_MULT.items():
         if k in kmult:
-            lines.append(f"| H2 x k_mult = {k:g}, simulation (s) | {paper:.2f} | {_sim(paper, kmult[k].simulation)} |")
+            r = kmult[k]
+            sim = _Simulated(plan, *studies.scenario("k_mult", k))
+            lines.append(f"| H2 x k_mult = {k:g}: simulation hold limit (s) | {criterion} | "
+                         f"{sim.cells(paper, r.simulation, r.exact, r.simulation_verdict)}")
     for p, (lyap, ovm) in studies.table_ii(sens).items():
         ref_l, ref_o = studies.PAPER_TABLE_II[p]
-        lines.append(f"| Table II, {p}: Lyapunov bound (min, max) | {ref_l[0]:.3g}, {ref_l[1]:.3g} "
-                     f"| {lyap[0]:.3g}, {lyap[1]:.3g} | |")
+        values = ", ".join(f"{r.value:g}" for r in sens if r.parameter == p)
+        ratio = [ours / paper if paper > 0 else math.inf for ours, paper in zip(lyap, ref_l)]
+        if ref_l[0] == 0:
+            why = ("the paper's minimum is 0 (Prop. 1 gives 0 only when A + A1 is not Hurwitz); ours is positive "
+                   f"at every value of our sweep ({values}): not explained")
+        elif max(ratio) <= 1.25 * min(ratio):
+            why = (f"a near-constant factor ({ratio[0]:.2g}, {ratio[1]:.2g}), as a different c' would give; the "
+                   "paper's c' is not given")
+        else:
+            why = (f"ours/paper {ratio[0]:.2g} (min) and {ratio[1]:.2g} (max) are not one factor: not explained "
+                   f"beyond the sweep values, which the paper does not list (ours: {values})")
+        lines.append(f"| Table II, {p}: Lyapunov bound (min, max) (s) | Prop. 1, c' = 1 | {ref_l[0]:.3g}, "
+                     f"{ref_l[1]:.3g} | {lyap[0]:.3g}, {lyap[1]:.3g} | {_ratio(ratio)} | {why} |")
         if ref_o is not None:
-            lines.append(f"| Table II, {p}: OVM criterion (min, max) | {ref_o[0]:.3g}, {ref_o[1]:.3g} "
-                         f"| {ovm[0]:.3g}, {ovm[1]:.3g} | |")
+            lines.append(f"| Table II, {p}: OVM criterion (min, max) (1/s) | alpha + 2 beta - 2 V'(s*) | "
+                         f"{ref_o[0]:.3g}, {ref_o[1]:.3g} | {ovm[0]:.3g}, {ovm[1]:.3g} | "
+                         f"{ovm[0] - ref_o[0]:+.3g}, {ovm[1] - ref_o[1]:+.3g} | the criterion is a formula of the "
+                         f"parameters, so the range is the sweep's: the paper's sweep values are not listed "
+                         f"(ours: {values}) |")
     lines += ["", "Beyond the paper, the default ring's limits by every method (s):", "",
               f"exact periodic {head.exact:.4f}, lifted-map certificate {head.lifted:.2f}, Prop. 2 (LK) "
               f"{head.lk:.2f}, Prop. 1 Lyapunov bound {head.lyapunov:.3e}, simulation {head.simulation:.2f}.",
-              "", "## Where and why they differ", ""]
-    lines += _reasons(plan, head, t3, sens, van, dly)
+              "", "## Verdicts one grid step above each simulated limit", "",
+              "| study | diverging | inconclusive | capped | not recorded |", "|---|---|---|---|---|"]
+    for name, rows in (("headline", [head]), ("Table III", t3), ("Fig. 4(a)", sens), ("Fig. 4(b)", joint),
+                       ("Fig. 8 d_v", van), ("Fig. 8 Sigma", dly)):
+        got = [getattr(r, "simulation_verdict", getattr(r, "verdict", "")) for r in rows]
+        got = [g for g in got if g != "not designed"]
+        lines.append(f"| {name} | " + " | ".join(str(got.count(k)) for k in ("diverging", "inconclusive", "capped", ""))
+                     + " |")
+    runs = [r.verdict for r in mag]
+    lines += ["", "Fig. 8's ultimate-bound runs (non-vanishing error, never converging by design): "
+              + ", ".join(f"{k} {runs.count(k)}" for k in ("converged", "diverging", "inconclusive") if runs.count(k))
+              + "."]
+    lines += ["", "## Where and why they differ", ""]
+    lines += _reasons(plan, head, sens, van, dly)
     lines += ["", "## Figures", ""]
     captions = {"fig2": "Fig. 2: the uncontrolled ring", "fig3a": "Fig. 3: hold 1.59 s",
                 "fig3b": "Fig. 3: hold 2.29 s", "table_iii": "Table III: Cor. 1 designs",
@@ -270,54 +363,41 @@ def _report(plan, head, t3, sens, joint, van, dly, figures, times, jobs, schedul
     return "\n".join(lines) + "\n"
 
 
-def _reasons(plan, head, t3, sens, van, dly) -> list[str]:
-    opts = dict(trajectories=plan.trajectories, horizon=plan.horizon)
+def _reasons(plan, head, sens, van, dly) -> list[str]:
     out = [f"* **The Q convention.** With the weights the paper's text writes (Q^(1/2) = diag(gamma)) the "
            f"default ring's exact limit is {head.exact_text_convention:.2f} s; with its code's Q = diag(gamma) it "
            f"is {head.exact:.3f} s, which the paper's 1.66 s matches: its numbers come from the code's convention."]
-    gaps = [r for r in t3 if r.certified and math.isfinite(r.exact) and r.exact - r.simulation > 0.05
-            and r.simulation < SEARCH_UPPER]
-    if gaps:
-        worst = max(gaps, key=lambda r: r.exact - r.simulation)
-        what = _failures(RingRoad(), np.array([worst.gain]), worst.simulation, opts)
-        out.append(f"* **Braking and collisions in Table III.** For Delta_in = {worst.delta_in:g} s "
-                   f"({worst.objective}) the linearised loop's exact periodic limit is {worst.exact:.2f} s but the "
-                   f"simulation stops at {worst.simulation:.2f} s. {what} The linear analysis models neither "
-                   "(the paper: collisions).")
     kmult = sorted((r for r in sens if r.parameter == "k_mult"), key=lambda r: r.value)
     if len(kmult) >= 2:
-        peak = max(kmult, key=lambda r: r.simulation)
-        capped = [r.value for r in kmult if r.simulation >= SEARCH_UPPER]
-        where = (f"reaches the top of the paper's search range ({SEARCH_UPPER:g} s) at k_mult = "
-                 + ", ".join(f"{v:g}" for v in capped) if capped
-                 else f"peaks at k_mult = {peak.value:g} ({peak.simulation:.2f} s)")
-        top = max((r for r in kmult if r.simulation < SEARCH_UPPER), key=lambda r: r.simulation, default=peak)
-        text = (f"* **Where the k_mult curve peaks.** The simulated limit {where}; the paper's peaks at 0.2 "
-                f"(4.78 s), ours below the cap at {top.value:g} ({top.simulation:.2f} s). The exact periodic "
-                f"limit rises as the gain shrinks: " + ", ".join(f"{_fmt(r.exact)} at {r.value:g}" for r in kmult)
-                + ".")
-        low = kmult[0]
-        if low.simulation < SEARCH_UPPER and low.value < top.value:
-            ring, K = studies.scenario("k_mult", low.value)
-            text += (f" At k_mult = {low.value:g} the simulation gives {low.simulation:.2f} s. "
-                     f"{_failures(ring, K, low.simulation, opts)}")
+        below = [r for r in kmult if r.simulation < SEARCH_UPPER]
+        capped = [f"{r.value:g}" for r in kmult if r.simulation >= SEARCH_UPPER]
+        text = "* **Where the k_mult curve peaks.** "
+        if below:
+            peak = max(below, key=lambda r: r.simulation)
+            text += (f"Below the search range's top, our simulated limit peaks at k_mult = {peak.value:g} "
+                     f"({peak.simulation:.2f} s)")
+            text += f", and it reaches the top ({SEARCH_UPPER:g} s) at k_mult = {', '.join(capped)}" if capped else ""
+        else:
+            text += f"Our simulated limit reaches the top of the search range ({SEARCH_UPPER:g} s) at every k_mult"
+        text += ("; the paper's peaks at 0.2 (4.78 s). The exact periodic limit rises as the gain shrinks: "
+                 + ", ".join(f"{_exact_cell(r.exact)} at {r.value:g}" for r in kmult) + ".")
         out.append(text)
     with_delay = [r for r in dly if r.level > 0]
     zero = [r for r in dly if r.level == 0]
     if with_delay and zero:
         first = min(with_delay, key=lambda r: r.level)
-        out.append(f"* **A small reaction delay lengthens the hold limit.** The exact periodic limit goes from "
-                   f"{_fmt(zero[0].exact)} without delay to {_fmt(first.exact)} at Sigma = {first.level:g} s, "
-                   f"and the simulation from {zero[0].simulated:.2f} s to {first.simulated:.2f} s; the paper "
-                   f"describes a linear decrease.")
-    if len(van) >= 2:
-        base = [r for r in van if r.level == 0]
-        cliff = [r for r in van if base and r.simulated < 0.5 * base[0].simulated]
-        if base and cliff:
-            c = min(cliff, key=lambda r: r.level)
-            out.append(f"* **The vanishing-error cliff.** The simulated hold limit is {base[0].simulated:.2f} s "
-                       f"without error and falls to {c.simulated:.2f} s at d_v = {c.level:g}; Prop. 3's bound "
-                       f"is {c.theory:.3g} s there (the paper: a linear decrease up to d_v = 0.07, then the cliff).")
+        out.append(f"* **A small reaction delay lengthens the exact limit.** The exact periodic limit goes from "
+                   f"{_exact_cell(zero[0].exact)} without delay to {_exact_cell(first.exact)} at Sigma = "
+                   f"{first.level:g} s, and the simulated one from {zero[0].simulated:.2f} s to {first.simulated:.2f} "
+                   f"s (one step above: {first.verdict or 'not recorded'}); the paper describes a linear decrease.")
+    base = [r for r in van if r.level == 0]
+    cliff = [r for r in van if base and r.simulated < 0.5 * base[0].simulated]
+    if base and cliff:
+        c = min(cliff, key=lambda r: r.level)
+        out.append(f"* **The vanishing-error cliff.** The simulated hold limit is {base[0].simulated:.2f} s "
+                   f"without error and falls to {c.simulated:.2f} s at d_v = {c.level:g} (one step above: "
+                   f"{c.verdict or 'not recorded'}); Prop. 3's bound is {c.theory:.3g} s there (the paper: a linear "
+                   "decrease up to d_v = 0.07, then the cliff).")
     table2 = studies.table_ii(sens)
     if "s_go" in table2:
         lo, hi = table2["s_go"][0]
@@ -327,18 +407,18 @@ def _reasons(plan, head, t3, sens, van, dly) -> list[str]:
     return out
 
 
-def _fmt(value: float) -> str:
-    """An exact limit with its unit (inf: no loss of stability up to the scan cap)."""
-    return f"{value:.3f} s" if math.isfinite(value) else f"none below {studies.SCAN_CAP:g} s"
-
-
-def _failures(ring, K, limit: float, opts: dict) -> str:
-    """What fails one grid step above a simulated limit, in a sentence."""
+def _failures(ring, K, limit: float, plan: Plan) -> str:
+    """What the runs one grid step above a simulated limit do, in a phrase measured now."""
     hold = round(limit + studies.PAPER_RESOLUTION, 2)
-    sim = simulate(ring, K, hold, record_every=None, **opts)
-    failed, collided, braking = int((~sim.converged).sum()), int(sim.collided.sum()), int(sim.braking_steps.sum())
-    runs = f"At {hold:.2f} s, {failed} of {sim.converged.size} runs fail"
-    if collided:
-        return f"{runs}, {collided} of them by collision, with {braking} vehicle-steps of emergency braking."
-    return (f"{runs}, none by collision ({braking} vehicle-steps of emergency braking): they miss the "
-            f"convergence test within the {opts['horizon']:g} s horizon.")
+    sim = simulate(ring, K, hold, record_every=None, trajectories=plan.trajectories, horizon=plan.horizon)
+    counts = {v.label: n for v, n in sim.counts.items()}
+    collided = int(sim.collided.sum())
+    rate = np.nanmax(sim.growth_rate) if np.any(np.isfinite(sim.growth_rate)) else math.nan
+    parts = [f"at {hold:.2f} s, {counts['diverging']} of {sim.converged.size} runs diverge"
+             + (f" ({collided} by collision)" if collided else ""),
+             f"{counts['inconclusive']} are inconclusive", f"{counts['converged']} converge"]
+    text = ", ".join(parts) + (f" (largest growth rate {rate:+.2g} 1/s)" if math.isfinite(rate) else "")
+    if counts["diverging"] == 0:
+        text += (f": the runs neither converge nor diverge within {plan.horizon:g} s, so the simulation cannot "
+                 "place the limit here")
+    return text

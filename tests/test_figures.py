@@ -1,0 +1,150 @@
+"""Every figure the project draws: titled panels, labelled axes, and no text on top of other text.
+
+The check measures each text's extent through matplotlib's renderer, so a figure whose tick
+labels, legends, titles or axis labels collide (or leave the canvas) fails here.
+"""
+
+import itertools
+import math
+
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+import traffic  # noqa: E402
+from traffic import plots, studies  # noqa: E402
+from traffic.design import FrontRow  # noqa: E402
+from traffic.waves import WaveRow  # noqa: E402
+
+
+def _in_view(loc, lim):
+    lo, hi = sorted(lim)
+    tol = 1e-9 * max(abs(lo), abs(hi), 1.0)
+    return lo - tol <= loc <= hi + tol
+
+
+def _boxes(fig):
+    """(name, extent) of every visible text outside a legend, and of every legend."""
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    out = []
+    for ax in fig.axes:
+        if not ax.get_visible():
+            continue
+        texts = [("title", t) for t in (ax.title, ax._left_title, ax._right_title)]
+        texts += [("xlabel", ax.xaxis.label), ("ylabel", ax.yaxis.label)]
+        if ax.xaxis.get_visible():
+            texts += [("xtick", t) for t in ax.get_xticklabels(which="both")
+                      if _in_view(t.get_position()[0], ax.get_xlim())]
+        if ax.yaxis.get_visible():
+            texts += [("ytick", t) for t in ax.get_yticklabels(which="both")
+                      if _in_view(t.get_position()[1], ax.get_ylim())]
+        for kind, t in texts:
+            if t.get_visible() and t.get_text().strip():
+                out.append((f"{kind} {t.get_text()!r}", t.get_window_extent(r)))
+        if ax.get_legend() is not None:
+            out.append(("legend", ax.get_legend().get_window_extent(r)))
+    out += [("figure legend", leg.get_window_extent(r)) for leg in fig.legends]
+    return out
+
+
+def assert_readable(fig):
+    boxes = _boxes(fig)
+    canvas = fig.bbox
+    for name, box in boxes:
+        assert box.x0 >= canvas.x0 - 1 and box.x1 <= canvas.x1 + 1 and box.y0 >= canvas.y0 - 1 \
+            and box.y1 <= canvas.y1 + 1, f"{name} leaves the figure"
+    for (a, ba), (b, bb) in itertools.combinations(boxes, 2):
+        w = min(ba.x1, bb.x1) - max(ba.x0, bb.x0)
+        h = min(ba.y1, bb.y1) - max(ba.y0, bb.y0)
+        assert w <= 1 or h <= 1, f"{a} overlaps {b}"
+    for ax in fig.axes:
+        if ax.get_visible() and ax.get_label() != "<colorbar>" and ax.get_xlabel():
+            assert ax.get_title() or any(o.get_title() for o in fig.axes if o.bbox.overlaps(ax.bbox)), \
+                f"the panel of {ax.get_xlabel()!r} has no title"
+            assert ax.get_ylabel() or ax.get_yticklabels() == [] or ax.get_label() == "twin", "a y axis without label"
+    plt.close(fig)
+
+
+def test_the_checker_sees_an_overlap():
+    fig, ax = plt.subplots(figsize=(2, 2), constrained_layout=True)
+    ax.set_xticks(np.linspace(0, 1, 30))
+    ax.set(title="t", xlabel="x (s)", ylabel="y (s)")
+    with pytest.raises(AssertionError, match="overlaps"):
+        assert_readable(fig)
+
+
+@pytest.fixture(scope="module")
+def sims():
+    ring = traffic.RingRoad(8, 160.0)
+    K = ring.h2_controller()
+    open_road = traffic.OpenRoad(n=6, guided=3)
+    return {
+        "ring": traffic.simulate(ring, K, 1.0, trajectories=1, horizon=60.0, settle=0.0, diverge=0.0),
+        "uncontrolled": traffic.simulate(ring, None, 1.0, trajectories=1, horizon=60.0, settle=0.0, diverge=0.0),
+        "open": traffic.simulate(open_road, open_road.h2_controller(), 1.0, trajectories=1, horizon=200.0,
+                                 record_every=0.1, head=traffic.HeadBrake(2.0, 10.0), perturbation=(0.0, 0.0)),
+    }
+
+
+def test_diagrams(sims):
+    for name, sim in sims.items():
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+        plots.time_space(sim, None if name == "open" else 160.0, ax=a1)
+        plots.time_velocity(sim, guided=sim.guided, ax=a2)
+        assert_readable(fig)
+
+
+def test_an_open_road_diagram_shows_a_small_dip_and_fits_the_transient(sims):
+    sim = sims["open"]
+    fig, ax = plots.time_space(sim, None)
+    lo, hi = ax.collections[0].get_clim()
+    v_star = sim.equilibrium[1]
+    assert lo > v_star - 3 and hi < v_star + 1  # a 2 m/s dip spans most of the colour scale
+    assert ax.get_xlim()[1] < 0.6 * sim.times[-1]  # the wave has passed long before the horizon
+    plt.close(fig)
+
+
+def test_simulation_and_search_plot_methods(sims):
+    ax = sims["ring"].plot()
+    assert ax.get_ylabel() == "velocity (m/s)"
+    assert_readable(ax.figure)
+    ring = traffic.RingRoad(8, 160.0)
+    lim = traffic.simulation_hold_limit(ring, ring.h2_controller(), 0.05, trajectories=2, horizon=60.0)
+    ax = lim.plot()
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["converged", "diverging", "inconclusive"]
+    assert_readable(ax.figure)
+
+
+def _sensitivity_rows(parameters):
+    return [studies.SensitivityRow(p, v, 1.0 + 0.1 * i, 1.5 + 0.1 * i, 0.8, 1e-3 * (i + 1), -0.1 * i, "diverging")
+            for p in parameters for i, v in enumerate(studies.SENSITIVITY_SWEEPS.get(p, (1, 2, 3, 4, 5, 6, 7)))]
+
+
+def test_study_figures():
+    assert_readable(plots.sensitivity_figure(_sensitivity_rows(studies.SENSITIVITY_SWEEPS))[0])
+    assert_readable(plots.sensitivity_figure(_sensitivity_rows(["joint"]))[0])
+    design = [studies.DesignRow(d, o, True, 2.0 + d, 1.5 + d, (1.0,), "diverging")
+              for d in (1, 3) for o in ("feasibility", "max_margin")]
+    fig, ax = plots.design_figure(design, dict(zip(range(1, 9), studies.PAPER_TABLE_III)))
+    paper = [line for line in ax.get_lines() if line.get_label() == "paper: simulation"][0]
+    # the paper's values at their own Delta_in: 2.71 at 1 s and 4.55 at 3 s (not 3.33, its 2 s value)
+    assert list(paper.get_xdata()) == [1, 3] and list(paper.get_ydata()) == [2.71, 4.55]
+    assert_readable(fig)
+    errors = [studies.ErrorRow(v, 1.0 + v, 2.0 + v, 1.6 - v, 1.0 - v) for v in (0.0, 0.1, 0.2)]
+    assert_readable(plots.human_error_figure(errors, errors, errors)[0])
+    parts = [studies.LyapunovPartsRow(p, v, 10.0 + v, 2.0, 1.0, 1e-3) for p in ("length", "n", "v_max", "alpha")
+             for v in studies.SENSITIVITY_SWEEPS[p]]
+    assert_readable(plots.lyapunov_parts_figure(parts)[0])
+    s = np.linspace(0, 40, 100)
+    assert_readable(plots.ov_function_figure(s, np.clip(s - 5, 0, 30), (20, 15), (20, 15))[0])
+    assert_readable(plots.gain_profile_figure({"H2": np.ones((1, 40)), "Cor. 1": np.ones((1, 40))})[0])
+    waves = [WaveRow(0, 0.0, 1.2, 1.1, math.inf, math.nan)] + [
+        WaveRow(p, h, 0.5 + h / 10, 0.6, 5.0 + h, 2.0) for p in (1, 5, 10) for h in (0.5, 1.0, 1.5)]
+    assert_readable(plots.wave_figure(waves)[0])
+    front = [FrontRow(f, x, 2.0 + x, 1.0 + x, 1.5 + x, 10.0 * (x + 1), 1.0) for f in ("H2 x k_mult", "lqrd")
+             for x in (0.1, 0.5, 1.0)]
+    assert_readable(plots.design_front_figure(front, {"H2 x 0.2": 4.78, "Cor. 1": 4.55})[0])
