@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, TimeDomainError, UnstableLoopError
 from .exact import periodic_hold_limit
 from .lmi import lifted_certificate, lk_certificate
-from .results import Certificate, Status
+from .results import Certificate, Status, Summarised
 from .system import SampledDataSystem
 from .validation import as_matrix, as_positive, sym
 
@@ -97,8 +97,8 @@ def discretised_weights(
     return F[:n, :n], F[:n, n:], Wd[:n, :n], Wd[n:, n:], Wd[:n, n:]
 
 
-@dataclass(frozen=True)
-class LQRD:
+@dataclass(frozen=True, repr=False)
+class LQRD(Summarised):
     """The sampled-data LQ regulator of a continuous plant and cost (MATLAB's ``lqrd``).
 
     Attributes
@@ -123,6 +123,17 @@ class LQRD:
     Qd: NDArray[np.float64]
     Rd: NDArray[np.float64]
     Nd: NDArray[np.float64]
+
+    def summary(self) -> str:
+        """The regulator's hold, gain and closed-loop spectral radius, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        return (f"LQRD: sampled-data LQ regulator for the hold h = {self.h:g}\n"
+                f"  K: shape {self.K.shape}, largest entry {np.abs(self.K).max():.4g}; "
+                f"spectral radius of the held loop {np.abs(self.E).max():.4g}")
 
 
 def _plant(plant: control.StateSpace) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -255,8 +266,8 @@ def _lyapunov_sum(Phi: NDArray[np.float64], Qc: NDArray[np.float64], max_squarin
     return P
 
 
-@dataclass(frozen=True)
-class HoldDesign:
+@dataclass(frozen=True, repr=False)
+class HoldDesign(Summarised):
     """The lowest-cost certified gain for every hold up to `hold` (:func:`design_for_hold`).
 
     Attributes
@@ -291,6 +302,22 @@ class HoldDesign:
     @property
     def certified(self) -> bool:
         return self.certificate.certified
+
+    def summary(self) -> str:
+        """The design asked for, the cheapest certified candidate and its cost, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        if not self.certified:
+            return (f"HoldDesign for every hold up to {self.hold:g}: no candidate certified "
+                    f"({len(self.candidates)} candidates)\n  status: {self.certificate.message}")
+        return "\n".join([
+            f"HoldDesign for every hold up to {self.hold:g}: {self.scale:g} x lqrd gain of the hold "
+            f"{self.design_hold:g}, held cost {self.cost:.4g}",
+            f"  claim: {self.certificate.claim}",
+            f"  exact periodic limit {self.exact_periodic:.4g}; {len(self.candidates)} candidates"])
 
 
 def design_for_hold(

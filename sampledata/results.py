@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import html
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -12,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "Summarised",
     "Status",
     "Form",
     "LimitReason",
@@ -25,6 +27,35 @@ __all__ = [
     "PeriodicHoldLimit",
     "UltimateBound",
 ]
+
+
+class Summarised:
+    """A result that prints as a summary of a few lines; its evidence stays in its attributes.
+
+    ``str()`` and ``repr()`` give :meth:`summary`; notebooks show it as HTML.
+    """
+
+    def summary(self) -> str:
+        """What was asked, the answer, its status and claim, and the time spent, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        raise NotImplementedError
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def __repr__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return f"<pre>{html.escape(self.summary())}</pre>"
+
+
+def _seconds(value: float | None) -> str:
+    return "" if value is None or not math.isfinite(value) else f"{value:.3g} s"
 
 
 class Status(enum.Enum):
@@ -77,6 +108,11 @@ class Form(enum.Enum):
     def claim(self) -> str:
         return self.value
 
+    @property
+    def title(self) -> str:
+        """The form's name, as its claim opens."""
+        return self.value.split(":")[0]
+
 
 class LimitReason(enum.Enum):
     """Why an exact periodic hold limit has its value."""
@@ -100,8 +136,8 @@ def _frozen_arrays(mats: Mapping[str, NDArray[np.float64]]) -> Mapping[str, NDAr
     return MappingProxyType(out)
 
 
-@dataclass(frozen=True)
-class SolverStats:
+@dataclass(frozen=True, repr=False)
+class SolverStats(Summarised):
     """What the solver reported, as cvxpy's ``SolverStats`` plus the raw status."""
 
     solver: str
@@ -111,9 +147,23 @@ class SolverStats:
     num_iters: int | None = None
     wall_time: float | None = None
 
+    def summary(self) -> str:
+        """The solver, its status, iterations and time in one line.
 
-@dataclass(frozen=True)
-class Certificate:
+        Returns
+        -------
+        str
+        """
+        parts = [f"{self.solver} {self.raw_status}"]
+        if self.num_iters is not None:
+            parts.append(f"{self.num_iters} iterations")
+        if self.wall_time is not None or self.solve_time is not None:
+            parts.append(_seconds(self.wall_time if self.wall_time is not None else self.solve_time))
+        return "SolverStats(" + ", ".join(parts) + ")"
+
+
+@dataclass(frozen=True, repr=False)
+class Certificate(Summarised):
     """A certificate attempt at one hold length: Prop. 2, a reaction-delay form, Prop. 4 or the lifted maps.
 
     Attributes
@@ -181,6 +231,27 @@ class Certificate:
         text = text.replace("reaction_delay", f"{self.reaction_delay:g}")
         return text.replace("delta", f"{self.delta:g}")
 
+    def summary(self) -> str:
+        """The form, the hold, the status and claim, the verified margin and the solve, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        name = self.form.title if self.form is not None else "no form"
+        verdict = "certified" if self.certified else "not certified"
+        lines = [f"{type(self).__name__} ({name}) at delta = {self.delta:g}: {verdict}"]
+        lines.append(f"  {'claim' if self.certified else 'status'}: {self.claim}")
+        evidence = [f"verified margin {self.margin:.3g}"] if math.isfinite(self.margin) else []
+        if self.matrices:
+            evidence.append("matrices " + ", ".join(f"{k} {v.shape[0]}x{v.shape[1]}" if v.ndim == 2 else k
+                                                    for k, v in self.matrices.items()))
+        if self.stats is not None:
+            evidence.append(self.stats.summary())
+        if evidence:
+            lines.append("  " + "; ".join(evidence))
+        return "\n".join(lines)
+
 
 class ProbeKind(str, enum.Enum):
     """What one step of a hold-limit search did (compares equal to its value)."""
@@ -191,8 +262,8 @@ class ProbeKind(str, enum.Enum):
     BUDGET = "budget"      # the search's time budget ran out here
 
 
-@dataclass(frozen=True)
-class Probe:
+@dataclass(frozen=True, repr=False)
+class Probe(Summarised):
     """One step of a hold-limit search; ``kind`` says which (a :class:`ProbeKind`)."""
 
     delta: float
@@ -204,9 +275,19 @@ class Probe:
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", ProbeKind(self.kind))
 
+    def summary(self) -> str:
+        """The probe in one line.
 
-@dataclass(frozen=True)
-class CertifiedHoldLimit:
+        Returns
+        -------
+        str
+        """
+        margin = f", margin {self.margin:.3g}" if math.isfinite(self.margin) else ""
+        return f"Probe({self.kind.value} at {self.delta:g}: {self.status.name.lower()}{margin})"
+
+
+@dataclass(frozen=True, repr=False)
+class CertifiedHoldLimit(Summarised):
     """Largest hold length with a verified certificate (Prop. 2, its delay forms, or the lifted maps) on a grid.
 
     Attributes
@@ -241,9 +322,64 @@ class CertifiedHoldLimit:
     def certified(self) -> bool:
         return self.certificate.certified
 
+    def summary(self) -> str:
+        """The limit, its claim, the search's bracket, probes and time, in a few lines.
 
-@dataclass(frozen=True)
-class LyapunovBound:
+        Returns
+        -------
+        str
+        """
+        cert = self.certificate
+        name = cert.form.title if cert.form is not None else "no form"
+        if self.certified:
+            head = f"{self.delta:g} certified ({name}) on the {self.resolution:g} grid"
+            claim = f"  claim: {cert.claim}"
+        else:
+            head = f"nothing certified ({name})"
+            claim = f"  status: {cert.message}"
+        kinds = {}
+        for p in self.probes:
+            kinds[p.kind.value] = kinds.get(p.kind.value, 0) + 1
+        steps = ", ".join(f"{k} {n}" for k, n in kinds.items())
+        time = f"; {_seconds(self.wall_time)}" if math.isfinite(self.wall_time) else ""
+        return "\n".join([f"{type(self).__name__}: {head}", claim,
+                          f"  upper bracket (exact periodic limit) {self.upper:g}; {len(self.probes)} probes "
+                          f"({steps}){time}"])
+
+    def plot(self, ax=None):
+        """Every probe of the search: hold length against its verified margin, certified or not.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Draw there instead of a new figure.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
+        ax = _new_axes(ax)
+        ok = [p for p in self.probes if p.status.certified and math.isfinite(p.margin)]
+        bad = [p for p in self.probes if not p.status.certified]
+        ax.plot([p.delta for p in ok], [p.margin for p in ok], "o", color="tab:green", label="certified")
+        ax.plot([p.delta for p in bad], [0.0] * len(bad), "x", color="tab:red", label="not certified")
+        ax.axvline(self.delta, color="0.3", ls="--", lw=0.8, label=f"limit {self.delta:g}")
+        ax.axvline(self.upper, color="0.6", ls=":", lw=0.8, label=f"exact periodic {self.upper:.4g}")
+        ax.set(xlabel="hold length delta", ylabel="verified margin", title="certified hold limit: the search")
+        ax.legend(fontsize=7)
+        return ax
+
+
+def _new_axes(ax):
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        _, ax = plt.subplots(figsize=(5, 3.5), constrained_layout=True)
+    return ax
+
+
+@dataclass(frozen=True, repr=False)
+class LyapunovBound(Summarised):
     """Props. 1, 3 and 5: a Lyapunov hold bound and its parts.
 
     ``delta = c' (sigma_min(Q) - 5 sigma_max(Bd P + P Bd^T) d_v) / den - c'' D_v Sigma``
@@ -275,9 +411,27 @@ class LyapunovBound:
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
+    def summary(self) -> str:
+        """The bound with its constants and its parts, in a few lines.
 
-@dataclass(frozen=True)
-class UltimateBound:
+        Returns
+        -------
+        str
+        """
+        which = "Prop. 1"
+        if self.d_v:
+            which = f"Prop. 3 (vanishing error d_v = {self.d_v:g})"
+        if self.reaction_delay:
+            which = f"Prop. 5 (reaction delay {self.reaction_delay:g}, D_v = {self.D_v:g})"
+        return "\n".join([
+            f"LyapunovBound ({which}, c' = {self.c_prime:g}): delta = {self.delta:.4g}, a trend up to the "
+            "unknown constant c', not a certificate",
+            f"  sigma_min(Q) = {self.sigma_min_Q:.4g}, sigma_max(P) = {self.sigma_max_P:.4g}, "
+            f"sigma_max(A) = {self.sigma_max_A:.4g}, sigma_max(A1) = {self.sigma_max_A1:.4g}"])
+
+
+@dataclass(frozen=True, repr=False)
+class UltimateBound(Summarised):
     """Prop. 3, non-vanishing error: ``||x|| <= 10 d sigma_max(Bd P + P Bd^T) d_nv / sigma_min(Q)``.
 
     It holds for holds up to ``hold_bound.delta`` (Prop. 1's bound), "for some
@@ -290,9 +444,20 @@ class UltimateBound:
     sigma_max_BdP: float
     hold_bound: LyapunovBound
 
+    def summary(self) -> str:
+        """The ultimate bound and the holds it holds for, in a few lines.
 
-@dataclass(frozen=True)
-class StabilityMap:
+        Returns
+        -------
+        str
+        """
+        return (f"UltimateBound (Prop. 3, d_nv = {self.d_nv:g}, d = {self.d:g}): ||x|| <= {self.bound:.4g} "
+                f"eventually\n  for holds up to Prop. 1's {self.hold_bound.delta:.4g} (c' = "
+                f"{self.hold_bound.c_prime:g}); sigma_max(Bd P + P Bd^T) = {self.sigma_max_BdP:.4g}")
+
+
+@dataclass(frozen=True, repr=False)
+class StabilityMap(Summarised):
     """Spectral radius of the lifted map over a grid of periodic hold lengths.
 
     ``intervals`` lists every maximal stable interval ``(lo, hi)`` found on
@@ -312,6 +477,42 @@ class StabilityMap:
     @property
     def stable(self) -> NDArray[np.bool_]:
         return self.radii < 1.0
+
+    def summary(self) -> str:
+        """The grid, the stable intervals and the smallest spectral radius, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        if self.hs.size == 0:
+            return "StabilityMap: no holds"
+        i = int(np.argmin(self.radii))
+        spans = ", ".join(f"({lo:.4g}, {hi:.4g})" for lo, hi in self.intervals) or "none"
+        return (f"StabilityMap: {self.hs.size} periodic holds in [{self.hs[0]:.4g}, {self.hs[-1]:.4g}]\n"
+                f"  stable intervals: {spans}\n"
+                f"  smallest spectral radius {self.radii[i]:.4g} at hold {self.hs[i]:.4g}")
+
+    def plot(self, ax=None):
+        """The spectral radius against the hold, with ``rho = 1`` and the stable intervals shaded.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Draw there instead of a new figure.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
+        ax = _new_axes(ax)
+        ax.plot(self.hs, self.radii, color="tab:blue", lw=1.2, label="spectral radius of the lifted map")
+        ax.axhline(1.0, color="0.3", ls="--", lw=0.8, label="rho = 1")
+        for k, (lo, hi) in enumerate(self.intervals):
+            ax.axvspan(lo, hi, color="tab:green", alpha=0.12, label="stable" if k == 0 else None)
+        ax.set(xlabel="periodic hold h", ylabel="rho(Phi(h))", title="stability map", yscale="log")
+        ax.legend(fontsize=7)
+        return ax
 
 
 class PeriodicHoldLimit(float):

@@ -1,5 +1,6 @@
 """traffic reproduce on a reduced grid: every figure, every table, a report with the paper beside ours."""
 
+import csv
 import re
 
 import matplotlib
@@ -28,9 +29,27 @@ def test_reproduce_writes_every_figure_table_and_the_report(tmp_path):
     for name in ("headline", "table_iii", "sensitivity", "joint", "lyapunov_parts", "magnitude_error",
                  "vanishing_error", "reaction_delay"):
         assert (tmp_path / f"{name}.csv").read_text().count("\n") >= 2
-    row = re.search(r"\| default ring, simulation hold limit \(s\) \| 1\.66 \| (\d\.\d\d) \|", text)
+    row = re.search(r"\| default ring \(H2 gain\), simulation hold limit \(s\) \| [^|]+ \| 1\.66 \| (\d\.\d\d) \|",
+                    text)
     assert row and abs(float(row.group(1)) - 1.66) < 0.1
     assert "The Q convention" in text and "Wall time" in text
+    # every row of the comparison names its method and criterion and gives a reason
+    table = text.split("## Paper against ours")[1].split("\n\n")[1].splitlines()[2:]
+    assert len(table) >= 8
+    for line in table:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert len(cells) == 6 and cells[1] and cells[5], line
+    assert "Cor. 1 feasibility" in text and "Cor. 1 max_margin" in text
+    sentences = [x.strip() for x in re.split(r"(?<=[.;])\s", text.split("## Where and why")[1].split("## Figures")[0])
+                 if len(x.strip()) > 30]
+    assert len(sentences) == len(set(sentences)), "a generated sentence repeats itself"
+    assert "## Verdicts one grid step above" in text
+    # a simulated limit never exceeds the exact periodic limit of the same loop
+    for name, sim, exact in (("table_iii", "simulation", "exact"), ("sensitivity", "simulation", "exact"),
+                             ("joint", "simulation", "exact"), ("reaction_delay", "simulated", "exact")):
+        with (tmp_path / f"{name}.csv").open() as fh:
+            for r in csv.DictReader(fh):
+                assert float(r[sim]) <= float(r[exact]), (name, r)
     # a second run resumes every study from disk
     rows_before = (tmp_path / "sensitivity.jsonl").read_text()
     reproduce(tmp_path, plan=TINY)

@@ -275,7 +275,7 @@ def _design(args) -> int:
     _progress(f"designing for every hold up to {args.hold} s (lqrd family, cheapest certified first) ...", args.json)
     res = design_for_hold(road, args.hold, method="lifted" if args.lifted else "lk", trajectories=args.trajectories,
                           seed=args.seed)
-    out = res.summary()
+    out = res.as_dict()
     if args.json:
         print(json.dumps(out))
         return 0

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import sampledata as sd
+from sampledata.results import Summarised
 
 from .limits import table_value
 from .ring import RingRoad
@@ -35,8 +36,8 @@ __all__ = ["RoadDesign", "FrontRow", "design_for_hold", "design_study", "PAPER_D
 PAPER_DESIGN_LIMITS = {"Cor. 1, Delta_in = 3 (Table III)": 4.55, "H2 x 0.2 (Fig. 4)": 4.78}
 
 
-@dataclass(frozen=True)
-class RoadDesign:
+@dataclass(frozen=True, repr=False)
+class RoadDesign(Summarised):
     """The cheapest gain certified for every hold up to `hold`, checked in simulation.
 
     Attributes
@@ -59,7 +60,21 @@ class RoadDesign:
     def certified(self) -> bool:
         return self.design.certified
 
-    def summary(self) -> dict:
+    def summary(self) -> str:
+        """The design, its certificate and the simulation check, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        first, *rest = self.design.summary().splitlines()
+        lines = [f"RoadDesign for every hold up to {self.hold:g} s: " + first.split(": ", 1)[1], *rest]
+        if self.simulation is not None:
+            lines.append(f"  simulation at the periodic hold {self.hold:g} s: {self.simulation.verdict.label} "
+                         f"({int(self.simulation.collided.sum())} collided)")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict:
         """The answer as plain data (the CLI's JSON).
 
         Returns

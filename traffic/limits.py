@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from numpy.typing import ArrayLike
 
 import sampledata as sd
+from sampledata.results import Summarised
 
 from .road import Road
 
@@ -20,8 +21,8 @@ def table_value(limit: sd.PeriodicHoldLimit) -> float:
     return math.inf if limit.bounded else float(limit)
 
 
-@dataclass(frozen=True)
-class HoldLimits:
+@dataclass(frozen=True, repr=False)
+class HoldLimits(Summarised):
     """Hold limits (s) of one road and gain.
 
     Attributes
@@ -55,6 +56,27 @@ class HoldLimits:
     lyapunov_bound: sd.LyapunovBound | None
     lifted: float = math.nan
     lifted_result: sd.CertifiedHoldLimit | None = None
+
+    def summary(self) -> str:
+        """Every method's limit, what it claims, and the time spent, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        def cert(result) -> str:
+            state = "certified" if result.certified else "not certified"
+            return f"{state}, every hold pattern, {result.wall_time:.2g} s" if math.isfinite(result.wall_time) \
+                else state
+
+        exact = f"{self.exact:.4f} s" if math.isfinite(self.exact) else "none below the scan cap"
+        lines = [f"HoldLimits: exact periodic {exact} (lifted spectral radius, periodic holds)",
+                 f"  Prop. 2 (LK)      {self.lk:.2f} s ({cert(self.lk_result)})"]
+        if self.lifted_result is not None:
+            lines.append(f"  lifted maps       {self.lifted:.2f} s ({cert(self.lifted_result)})")
+        lines += [f"  Prop. 1 bound     {self.lyapunov:.3e} s (c' = 1: a trend, not a certificate)",
+                  f"  OVM string stability {self.string_stability:+.4f} (< 0: the uncontrolled road forms waves)"]
+        return "\n".join(lines)
 
 
 def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: str | None = None,

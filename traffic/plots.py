@@ -8,7 +8,7 @@ from matplotlib.ticker import NullFormatter
 
 from .simulate import Simulation
 
-__all__ = ["time_space", "time_velocity", "sweep", "search_figure", "PARAMETER_LABELS",
+__all__ = ["time_space", "time_velocity", "sweep", "search_figure",
            "design_figure", "sensitivity_figure", "human_error_figure",
            "design_front_figure", "wave_figure", "lyapunov_parts_figure", "ov_function_figure",
            "gain_profile_figure"]
@@ -201,7 +201,7 @@ def design_figure(rows, reference: dict[float, float] | None = None):
 
 
 #: Axis labels, with units, of the parameters the studies vary.
-PARAMETER_LABELS = {
+_PARAMETER_LABELS = {
     "length": "ring length L (m)", "n": "vehicles n", "s_st": "s_st (m)", "s_go": "s_go (m)",
     "v_max": "v_max (m/s)", "alpha": "alpha (1/s)", "beta": "beta (1/s)", "k_mult": "k_mult (gain factor)",
     "gamma_s": "gamma_s (1/m)", "gamma_v": "gamma_v (s/m)", "joint": "joint scenario",
@@ -250,7 +250,7 @@ def sensitivity_figure(rows):
             _log_ticks(ax, xs)
         if name == "joint":
             ax.set_xticks(xs)
-        ax.set(xlabel=PARAMETER_LABELS.get(name, name), ylabel="hold limit (s)", title=f"varying {name}")
+        ax.set(xlabel=_PARAMETER_LABELS.get(name, name), ylabel="hold limit (s)", title=f"varying {name}")
     _figure_legend(fig, axes.flat)
     return fig, axes
 
@@ -392,7 +392,7 @@ def lyapunov_parts_figure(rows):
         twins.append(twin)
         twin.plot(xs, [r.bound for r in mine], "b-", label="Lyapunov bound (s)")
         twin.set_ylabel("bound (s)", color="b")
-        ax.set(xlabel=PARAMETER_LABELS.get(name, name), ylabel="singular value", yscale="log",
+        ax.set(xlabel=_PARAMETER_LABELS.get(name, name), ylabel="singular value", yscale="log",
                title=f"varying {name}")
         ax.yaxis.set_minor_formatter(NullFormatter())  # the minor labels of a short log axis crowd it
     _figure_legend(fig, [*axes[0], *twins])

@@ -64,8 +64,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 import sampledata as sd
-from sampledata.validation import as_positive
 from sampledata.errors import InvalidValueError
+from sampledata.results import Summarised
+from sampledata.validation import as_positive
 
 from ._kernel import run_road
 from .open_road import OpenRoad
@@ -155,8 +156,8 @@ class HeadBrake:
         return v_star - self.depth * dip
 
 
-@dataclass(frozen=True)
-class Simulation:
+@dataclass(frozen=True, repr=False)
+class Simulation(Summarised):
     """Outcome of `trajectories` nonlinear runs from random perturbations.
 
     Attributes
@@ -252,12 +253,6 @@ class Simulation:
         lines.append(f"  paper's criterion (all converge, none collide): {'stable' if self.stable else 'not stable'}")
         return "\n".join(lines)
 
-    def __repr__(self) -> str:
-        return self.summary()
-
-    def _repr_html_(self) -> str:
-        return _html(self.summary())
-
     def plot(self, ax=None, *, trajectory: int = 0):
         """Velocities of one trajectory over time, the guided vehicle highlighted.
 
@@ -288,12 +283,6 @@ def _overall(verdicts) -> Verdict:
     if verdicts and all(v is Verdict.CONVERGED for v in verdicts):
         return Verdict.CONVERGED
     return Verdict.INCONCLUSIVE
-
-
-def _html(text: str) -> str:
-    import html
-
-    return f"<pre>{html.escape(text)}</pre>"
 
 
 def simulate(
@@ -515,8 +504,8 @@ def wave_amplification(sim: Simulation, vehicle: int | None = None) -> tuple[flo
     return float(peak), float(l2)
 
 
-@dataclass(frozen=True)
-class SimulationProbe:
+@dataclass(frozen=True, repr=False)
+class SimulationProbe(Summarised):
     """One simulated hold of a search.
 
     Attributes
@@ -561,9 +550,18 @@ class SimulationProbe:
         hit = ", collision" if self.collided else ""
         return f"{self.hold:.2f} s {self.verdict.label} ({counts}{rate}{hit})"
 
+    def summary(self) -> str:
+        """The probe in one line.
 
-@dataclass(frozen=True)
-class SimulationHoldLimit:
+        Returns
+        -------
+        str
+        """
+        return f"SimulationProbe({self.describe()})"
+
+
+@dataclass(frozen=True, repr=False)
+class SimulationHoldLimit(Summarised):
     """Longest hold whose runs all converge in simulation, on the grid ``k * resolution``.
 
     The search counts a hold as stable by the paper's criterion (every run
@@ -632,12 +630,6 @@ class SimulationHoldLimit:
                 lines.append("  the simulation cannot place the limit: the runs above neither converge nor diverge")
         lines.append(f"  {len(self.probes)} simulated holds")
         return "\n".join(lines)
-
-    def __repr__(self) -> str:
-        return self.summary()
-
-    def _repr_html_(self) -> str:
-        return _html(self.summary())
 
     def plot(self, ax=None):
         """Every probe of the search: hold against its verdict.

@@ -41,19 +41,37 @@ from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve, solve
 __all__ = ["HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class HinfCertificate(Certificate):
     """A Prop. 4 certificate: `gamma` is the verified attenuation level (inf if none)."""
 
     gamma: float = math.inf
 
+    def summary(self) -> str:
+        """The certificate's summary with its attenuation level.
 
-@dataclass(frozen=True)
+        Returns
+        -------
+        str
+        """
+        return super().summary() + f"\n  attenuation level gamma = {self.gamma:.4g}"
+
+
+@dataclass(frozen=True, repr=False)
 class HinfHoldLimit(CertifiedHoldLimit):
     """Largest grid delta with a verified Prop. 4 certificate at level `gamma`: a
     :class:`CertifiedHoldLimit` with the level."""
 
     gamma: float = math.nan
+
+    def summary(self) -> str:
+        """The limit's summary with the level it certifies.
+
+        Returns
+        -------
+        str
+        """
+        return super().summary() + f"\n  at attenuation level gamma = {self.gamma:.4g}"
 
 
 def hinf_lmis(A, A1, Bd, delta, gamma, P, U, P2, P3):

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..validation import as_matrix
 from ..validation import as_positive
 from ..errors import InvalidValueError, TimeDomainError, UnstableLoopError
-from ..results import Certificate, Form, SolverStats, Status
+from ..results import Certificate, Form, SolverStats, Status, Summarised
 from ..system import SampledDataSystem
 from .krasovskii import lk_certificate
 from .solve import choose_solver, neg_def, pos_def, solve
@@ -104,8 +104,8 @@ def h2_state_feedback(
 _OBJECTIVES = ("max_margin", "feasibility")
 
 
-@dataclass(frozen=True)
-class LKSynthesis:
+@dataclass(frozen=True, repr=False)
+class LKSynthesis(Summarised):
     """A gain designed by Cor. 1 and its Prop. 2 re-certification.
 
     Attributes
@@ -136,6 +136,21 @@ class LKSynthesis:
     @property
     def certified(self) -> bool:
         return self.certificate.certified
+
+    def summary(self) -> str:
+        """The design asked for, its outcome and the re-certification, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        head = (f"LKSynthesis (Cor. 1, {self.objective}, epsilon = {self.epsilon:g}) for holds up to "
+                f"{self.delta:g}: " + ("gain designed" if self.K is not None else "no gain"))
+        lines = [head]
+        if self.K is not None:
+            lines.append(f"  K: shape {self.K.shape}, largest entry {np.abs(self.K).max():.4g}")
+        lines.append("  re-certified: " + self.certificate.summary().replace("\n", "\n  "))
+        return "\n".join(lines)
 
     @property
     def status(self) -> Status:
