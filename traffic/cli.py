@@ -286,8 +286,8 @@ def _design(args) -> int:
     print(f"  certified      {out['certificate']} (margin {out['margin']:.1e}) for every hold <= {args.hold} s")
     print(f"  exact periodic {out['exact_periodic']:.3f} s")
     print(f"  held cost      {out['cost']:.4g} (paper's H2 weights, at the periodic hold {args.hold} s)")
-    verdict = "converges" if out["simulation"] else "does not converge"
-    print(f"  simulation     {verdict} at {args.hold} s, {out['collisions']} trajectories with collisions")
+    print(f"  simulation     {out['simulation_verdict']} at the periodic hold {args.hold} s (paper's criterion: "
+          f"{'stable' if out['simulation'] else 'not stable'}), {out['collisions']} trajectories with collisions")
     print(f"  gain (s~1, v~1, ...): {np.array2string(np.array(out['gain']), precision=3, max_line_width=110)}")
     return 0
 
@@ -339,15 +339,16 @@ def _run_study(args) -> int:
         args.road = "open"
     road = _road(args)
     opts = dict(trajectories=args.trajectories, seed=args.seed, horizon=args.horizon)
-    _progress(f"study {args.study} on the {_where(road)}; rows resume from {out}/", False)
+    t0 = _progress(f"study {args.study} on the {_where(road)}; rows resume from {out}/", False)
     name = args.study.replace("-", "_")
     if args.study == "table-iii":
         rows = studies.table_iii(road, args.deltas, args.objectives, checkpoint=out / "table_iii.jsonl", **opts)
         paper = dict(zip(range(1, 9), studies.PAPER_TABLE_III)) if _is_default(args) else {}
-        print("Delta_in  objective    certified  simulation  exact periodic  paper")
+        print("Delta_in  objective    certified  simulation  above         exact periodic  paper")
         for r in rows:
             print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {_sim(r.simulation):>10s}  "
-                  f"{r.exact:14.3f}  {_paper(paper, r.delta_in)}")
+                  f"{r.simulation_verdict:12s}  {r.exact:14.3f}  {_paper(paper, r.delta_in)}")
+        print(_ABOVE)
         fig, _ = plots.design_figure(rows, paper or None)
     elif args.study == "sensitivity":
         if args.values is not None and len(args.parameter) != 1:
@@ -355,12 +356,14 @@ def _run_study(args) -> int:
         rows = sum((studies.sensitivity(p, args.values, road, checkpoint=out / "sensitivity.jsonl", **opts)
                     for p in args.parameter), ())
         paper = studies.PAPER_K_MULT if _is_default(args) else {}
-        print("parameter  value     simulation  exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  OVM criterion  paper")
+        print("parameter  value     simulation  above         exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  "
+              "OVM criterion  paper")
         for r in rows:
             exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
             quoted = _paper(paper, r.value) if r.parameter == "k_mult" else "-"
-            print(f"{r.parameter:9s}  {r.value:8g}  {_sim(r.simulation):>10s}  {exact:>14s}  {r.lk:12.2f}  "
-                  f"{r.lyapunov:18.3e}  {r.string_stability:13.4f}  {quoted}")
+            print(f"{r.parameter:9s}  {r.value:8g}  {_sim(r.simulation):>10s}  {r.simulation_verdict:12s}  "
+                  f"{exact:>14s}  {r.lk:12.2f}  {r.lyapunov:18.3e}  {r.string_stability:13.4f}  {quoted}")
+        print(_ABOVE)
         print("(>= 10: stable at the top of the paper's search range; exact 'none <= 100': no loss of "
               "stability up to 100 s, so the LK search stops there)")
         print("Table II (min, max over each sweep): Lyapunov bound | OVM criterion; the paper's in brackets")
@@ -371,11 +374,13 @@ def _run_study(args) -> int:
         fig, _ = plots.sensitivity_figure(rows)
     elif args.study == "design":
         rows = design_study(road, checkpoint=out / "design.jsonl", **opts)
-        print("family               parameter  exact periodic  certified (P2)  simulation  held cost  |K|")
+        print("family               parameter  exact periodic  certified (P2)  simulation  above         "
+              "held cost  |K|")
         for r in rows:
             exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
             print(f"{r.family:20s} {r.parameter:9g}  {exact:>14s}  {r.certified:14.2f}  {_sim(r.simulation):>10s}  "
-                  f"{r.cost:9.4g}  {r.gain_norm:.3g}")
+                  f"{r.simulation_verdict:12s}  {r.cost:9.4g}  {r.gain_norm:.3g}")
+        print(_ABOVE)
         print("paper (simulation): " + ", ".join(f"{k} {v} s" for k, v in PAPER_DESIGN_LIMITS.items()))
         fig, _ = plots.design_front_figure(rows, PAPER_DESIGN_LIMITS)
     elif args.study == "open-road":
@@ -395,12 +400,16 @@ def _run_study(args) -> int:
         for title, rows, what in (("non-vanishing error d_nv", mag, "ultimate bound"),
                                   ("vanishing error d_v", van, "hold limit (s)"),
                                   ("reaction delay Sigma (s)", dly, "hold limit (s)")):
-            print(f"{title}: level, simulated {what}, Lyapunov theory, exact periodic, LK certificate")
+            verdict = "verdict of the runs" if rows is mag else "above the limit"
+            print(f"{title}: level, simulated {what}, {verdict}, Lyapunov theory, exact periodic, LK certificate")
             for r in rows:
-                print(f"  {r.level:6g}  {r.simulated:10.4g}  {r.theory:10.4g}  {r.exact:10.4g}  {r.lk:10.4g}")
+                print(f"  {r.level:6g}  {r.simulated:10.4g}  {r.verdict:12s}  {r.theory:10.4g}  {r.exact:10.4g}  "
+                      f"{r.lk:10.4g}")
+        print(_ABOVE)
         fig, _ = plots.human_error_figure(mag, van, dly)
     fig.savefig(out / f"{name}.png", dpi=120)
     print(f"figure written to {out / (name + '.png')}")
+    _progress(f"study {args.study}: {time.perf_counter() - t0:.1f} s", False)
     return 0
 
 
@@ -412,6 +421,10 @@ def _reproduce(args) -> int:
     report = reproduce(args.out, quick=args.quick, jobs=args.jobs, scheduler=args.scheduler)
     print(f"report written to {report}")
     return 0
+
+
+_ABOVE = ("(simulation: the longest hold whose runs all converge without collision, the paper's criterion; "
+          "above: what the runs one grid step higher do, diverging or inconclusive, neither within the horizon)")
 
 
 def _sim(value: float) -> str:

@@ -92,6 +92,7 @@ class RoadDesign(Summarised):
             "margin": self.design.certificate.margin,
             "exact_periodic": self.design.exact_periodic,
             "simulation": None if sim is None else bool(sim.stable),
+            "simulation_verdict": None if sim is None else sim.verdict.label,
             "collisions": None if sim is None else int(sim.collided.sum()),
             "cost": self.design.cost,
             "lqrd_design_hold": self.design.design_hold,
@@ -148,6 +149,9 @@ class FrontRow:
         Simulation hold limit (s) in the paper's search range.
     cost : float
         Held cost at the certified hold (inf when nothing is certified).
+    simulation_verdict : str
+        What the simulation finds one grid step above `simulation` ("diverging", "inconclusive",
+        "capped"; "" if not recorded).
     gain_norm : float
         Norm of the full-coordinate gain.
     """
@@ -159,6 +163,7 @@ class FrontRow:
     simulation: float
     cost: float
     gain_norm: float
+    simulation_verdict: str = ""
 
 
 def design_study(
@@ -208,13 +213,14 @@ def design_study(
         family, parameter = key
         K = gain(family, parameter)
         if K is None:
-            return FrontRow(family, parameter, 0.0, 0.0, 0.0, math.inf, math.nan)
+            return FrontRow(family, parameter, 0.0, 0.0, 0.0, math.inf, math.nan, "not designed")
         sys = road.sampled_data(K)
         exact = sd.periodic_hold_limit(sys, h_max=SCAN_CAP)
         lk = sd.lk_hold_limit(sys, PAPER_RESOLUTION, upper=exact)
         cost = sd.held_cost(sys, lk.delta, Q, R) if lk.delta > 0 else math.inf
-        sim = simulation_hold_limit(road, K, bracket="exact", **sim_options).delta
-        return FrontRow(family, float(parameter), table_value(exact), lk.delta, sim, cost, float(np.linalg.norm(K)))
+        sim = simulation_hold_limit(road, K, bracket="exact", **sim_options)
+        return FrontRow(family, float(parameter), table_value(exact), lk.delta, sim.delta, cost,
+                        float(np.linalg.norm(K)), sim.above)
 
     keys = [("H2 x k_mult", float(k)) for k in k_mults]
     keys += [(f"Cor. 1 {o}", float(d)) for o in ("feasibility", "max_margin") for d in deltas_in]
