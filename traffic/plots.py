@@ -327,6 +327,7 @@ def design_front_figure(rows, marks: dict[str, float] | None = None):
     for i, (label, hold) in enumerate((marks or {}).items()):
         ax.axvline(hold, color="0.5", linestyle=("--", ":")[i % 2], label=f"{label}: {hold} s (simulated)")
     ax.set_yscale("log")
+    ax.yaxis.set_minor_formatter(NullFormatter())
     ax.set(xlabel="certified hold (Prop. 2, s)", ylabel="held cost at that hold", title="cost against certified hold")
     ax.legend(fontsize=7)
     return fig, ax
@@ -361,6 +362,7 @@ def wave_figure(rows):
         ax.set(xlabel="hold (s)")
     a1.set(ylabel="peak |v_n - v*| / peak |v_0 - v*|", title="peak amplification at the tail")
     a2.set(ylabel="||v_n - v*||_2 / ||v_0 - v*||_2", yscale="log", title="L2 amplification at the tail")
+    a2.yaxis.set_minor_formatter(NullFormatter())
     _figure_legend(fig, (a1, a2))
     return fig, (a1, a2)
 
