@@ -23,11 +23,10 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
-from .errors import InvalidValueError, TimeDomainError
-from .system import augmented_matrix, continuous_plant, delayed_map
+from .errors import DimensionError, InvalidValueError, TimeDomainError
+from .system import augmented_matrix, continuous_plant, delayed_map, hold_exponential
 from .validation import as_matrix, as_positive
 
 __all__ = ["DigitalLoop", "require_static"]
@@ -97,6 +96,9 @@ class DigitalLoop:
         C = as_matrix(plant.C, "plant.C", cols=n)
         D = as_matrix(plant.D, "plant.D", rows=C.shape[0], cols=B.shape[1])
         nc = controller.nstates
+        if n + nc == 0:
+            raise DimensionError("the loop has no states (neither the plant nor the controller has any): a static "
+                                 "loop has no dynamics to analyse")
         ctx = f"for a plant with {B.shape[1]} inputs and {C.shape[0]} outputs"
         Ac = as_matrix(controller.A, "controller.A", rows=nc, cols=nc) if nc else np.zeros((0, 0))
         Bc = as_matrix(controller.B, "controller.B", rows=nc, cols=C.shape[0], context=ctx) if nc \
@@ -167,7 +169,7 @@ class DigitalLoop:
         ndarray, shape (nstates, nstates)
         """
         h = as_positive(h, "h")
-        return self.phi_from_exp(scipy.linalg.expm(self.augmented() * h))
+        return self.phi_from_exp(hold_exponential(self.augmented(), h))
 
     def delayed_lifted_matrix(self, h: float, reaction_delay: float) -> NDArray[np.float64]:
         """The lifted map of a periodic hold whose controller outputs act `reaction_delay` late.

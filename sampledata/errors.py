@@ -4,6 +4,7 @@ __all__ = [
     "SampledDataError",
     "DimensionError",
     "InvalidValueError",
+    "MapOverflowError",
     "TimeDomainError",
     "UnstableLoopError",
     "MissingDataError",
@@ -22,6 +23,10 @@ class DimensionError(SampledDataError, ValueError):
 
 class InvalidValueError(SampledDataError, ValueError):
     """A value is NaN, infinite, or outside its admissible range."""
+
+
+class MapOverflowError(InvalidValueError):
+    """A hold is so long against the loop's time scale that its lifted map overflows in floating point."""
 
 
 class TimeDomainError(SampledDataError, ValueError):

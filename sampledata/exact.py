@@ -9,12 +9,12 @@ exponentials plus one matrix product per point (re-anchored every
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 from typing import Iterator
 
 import numpy as np
-import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
@@ -23,14 +23,18 @@ from .errors import DimensionError, HoldLimitWarning, InvalidValueError
 from .results import LimitReason, PeriodicHoldLimit, StabilityMap
 from .scaling import time_unit
 from .digital import DigitalLoop, require_static
-from .system import MAX_PENDING, SampledDataSystem
+from .system import MAX_PENDING, SampledDataSystem, hold_exponential
 
 __all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuous_abscissa"]
 
 _REANCHOR = 256
 
-#: Default scan range of :func:`periodic_hold_limit`, in the loop's own time units.
+#: Default scan range of :func:`periodic_hold_limit`, in the loop's own time units, and, past it, in
+#: units of its slowest closed-loop mode (a stiff loop's time unit is set by its fastest mode).
 SCAN_UNITS = 250.0
+
+#: Past ``SCAN_UNITS`` time units the default scan steps by this factor (1 % of the hold).
+SLOW_SCAN_RATIO = 1.01
 
 
 def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float = 0.0) -> float:
@@ -92,11 +96,11 @@ def _walk(sys: SampledDataSystem, hs: NDArray[np.float64]) -> Iterator[float]:
     for i, h in enumerate(hs):
         d = h - prev
         if E is None or i % _REANCHOR == 0:
-            E = scipy.linalg.expm(M * h)
+            E = hold_exponential(M, h)
         else:
             key = round(d, 12)
             if key not in steps:
-                steps[key] = scipy.linalg.expm(M * d)
+                steps[key] = hold_exponential(M, d)
             E = E @ steps[key]
         prev = h
         yield _rho(sys.phi_from_exp(E))
@@ -184,15 +188,19 @@ def periodic_hold_limit(
         period ``dt`` (a digital loop need not be stable for shorter holds)
         and the limit is the end of the stable interval that contains it.
     h_max : float, optional
-        Scan up to this hold length; by default ``SCAN_UNITS`` (250) of the
+        Scan up to this hold length. By default ``SCAN_UNITS`` (250) of the
         loop's own time unit (:func:`sampledata.scaling.time_unit`), so that
-        the answer does not depend on the unit of time. If the radius stays
-        below 1 up to it, `h_max` is returned as a lower bound
-        (``reason is LimitReason.SCAN_CAP``), never infinity.
+        the answer does not depend on the unit of time, and on a static loop
+        further, to 250 times its slowest closed-loop mode ``1 / min |eig(A +
+        A1)|`` (rounded up to a power of two of the time unit): a stiff loop's
+        time unit is set by its fastest mode, and its slow modes cross later.
+        If the radius stays below 1 up to it, `h_max` is returned as a lower
+        bound (``reason is LimitReason.SCAN_CAP``), never infinity.
     step : float, optional
         Scan step; by default a fortieth of the loop's time unit, at least
-        ``h_max / 1e5``. A stable-unstable-stable excursion narrower than the
-        step can be missed.
+        ``h_max / 1e5``, and past 250 time units of the default scan 1 % of the
+        hold (:data:`SLOW_SCAN_RATIO`). A stable-unstable-stable excursion
+        narrower than the step can be missed.
     tol : float, optional
         Absolute accuracy of a crossing, if wanted on top of `rtol`.
     rtol : float, optional
@@ -222,13 +230,17 @@ def periodic_hold_limit(
     """
     digital = isinstance(sys, DigitalLoop)
     unit = time_unit(sys)
-    h_max = SCAN_UNITS * unit if h_max is None else as_positive(h_max, "h_max")
+    default = h_max is None
+    h_max = SCAN_UNITS * unit if default else as_positive(h_max, "h_max")
     tol = None if tol is None else as_positive(tol, "tol")
     rtol = as_positive(rtol, "rtol")
     if step is None:
         step = max(min(h_max / 200, 0.025 * unit), h_max / 1e5)
     step = as_positive(step, "step")
     delay = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+    uniform = h_max
+    if default and not digital:
+        h_max = max(h_max, _slow_horizon(sys, unit))
 
     def done(delta: float, reason: LimitReason, detail: str) -> PeriodicHoldLimit:
         if reason is not LimitReason.CROSSING:
@@ -242,7 +254,7 @@ def periodic_hold_limit(
         return done(0.0, LimitReason.UNSTABLE_LOOP, f"the continuous closed loop A + A1 is not Hurwitz "
                     f"(max Re eig = {alpha:.3g}); holds of every small length are unstable")
     if delay > 0:
-        return done(*_delayed_scan(sys, step, h_max, rtol, tol, delay))
+        return done(*_delayed_scan(sys, step, uniform, h_max, rtol, tol, delay))
     # The radius must be < 1 at the first grid point; if not, halve towards 0.
     if spectral_radius(sys, step) >= 1.0:
         hi, lo = step, step / 2
@@ -253,17 +265,36 @@ def periodic_hold_limit(
                             "the lifted map is unstable for every hold length tried down to 1e-12 * step")
         return done(_crossing(sys, lo, hi, rtol, tol=tol), LimitReason.CROSSING,
                     "first crossing of rho = 1, below the scan step")
-    return done(*_scan_from(sys, step, step, h_max, rtol, tol, 0.0, "", known_stable=True))
+    return done(*_scan_from(sys, step, step, uniform, h_max, rtol, tol, 0.0, "", known_stable=True))
 
 
-def _scan_from(sys, first: float, step: float, h_max: float, rtol: float, tol: float | None, delay: float,
-               unstable: str, known_stable: bool = False) -> tuple[float, LimitReason, str]:
-    """The first crossing of ``rho = 1`` scanning up from the hold `first`; `unstable` says why 0 if it is unstable."""
+def _slow_horizon(sys: SampledDataSystem, unit: float) -> float:
+    """``SCAN_UNITS`` slowest closed-loop time constants, as the time unit times a power of two."""
+    rates = np.abs(np.linalg.eigvals(sys.closed_loop_matrix))
+    slowest = float(rates.min()) if rates.size else 0.0
+    if not slowest > 0:
+        return 0.0
+    return unit * 2.0 ** math.ceil(math.log2(SCAN_UNITS / (slowest * unit)))
+
+
+def _scan_from(sys, first: float, step: float, uniform: float, h_max: float, rtol: float, tol: float | None,
+               delay: float, unstable: str, known_stable: bool = False) -> tuple[float, LimitReason, str]:
+    """The first crossing of ``rho = 1`` scanning up from the hold `first`; `unstable` says why 0 if it is unstable.
+
+    The grid steps by `step` up to `uniform`, then by :data:`SLOW_SCAN_RATIO` up to `h_max`.
+    """
     if not known_stable and spectral_radius(sys, first, reaction_delay=delay) >= 1.0:
         return 0.0, LimitReason.UNSTABLE_FROM_START, unstable
-    grid = first + np.arange(1, int(math.floor((h_max - first) / step)) + 1) * step
-    # A delayed map changes size with h: no semigroup walk then.
-    radii = (spectral_radius(sys, h, reaction_delay=delay) for h in grid) if delay else _walk(sys, grid)
+    grid = first + np.arange(1, int(math.floor((min(uniform, h_max) - first) / step)) + 1) * step
+    start = grid[-1] if grid.size else first
+    count = math.ceil(math.log(h_max / start) / math.log(SLOW_SCAN_RATIO)) if h_max > start else 0
+    slow = np.minimum(start * SLOW_SCAN_RATIO ** np.arange(1, count + 1), h_max)
+    # A delayed map changes size with h: no semigroup walk then; nor on the slow grid, whose steps all differ.
+    if delay:
+        radii = (spectral_radius(sys, h, reaction_delay=delay) for h in itertools.chain(grid, slow))
+    else:
+        radii = itertools.chain(_walk(sys, grid), (spectral_radius(sys, h) for h in slow))
+    grid = np.concatenate([grid, slow])
     prev = first
     for h, r in zip(grid, radii):
         if r >= 1.0:
@@ -277,13 +308,13 @@ def _scan_from(sys, first: float, step: float, h_max: float, rtol: float, tol: f
 def _digital_scan(sys: DigitalLoop, step: float, h_max: float, rtol: float, tol: float | None,
                   delay: float = 0.0) -> tuple[float, LimitReason, str]:
     first = step if np.isnan(sys.dt) else sys.dt
-    return _scan_from(sys, first, step, h_max, rtol, tol, delay,
+    return _scan_from(sys, first, step, h_max, h_max, rtol, tol, delay,
                       f"the digital loop is unstable at its controller's own period {first:g}")
 
 
-def _delayed_scan(sys: SampledDataSystem, step: float, h_max: float, rtol: float, tol: float | None,
-                  delay: float) -> tuple[float, LimitReason, str]:
+def _delayed_scan(sys: SampledDataSystem, step: float, uniform: float, h_max: float, rtol: float,
+                  tol: float | None, delay: float) -> tuple[float, LimitReason, str]:
     first = max(step, delay / MAX_PENDING)
-    return _scan_from(sys, first, step, h_max, rtol, tol, delay,
+    return _scan_from(sys, first, step, uniform, h_max, rtol, tol, delay,
                       f"with reaction delay {delay:g}, the loop is unstable already at the smallest scanned hold "
                       f"{first:.4g} (no stable periodic hold was found)")

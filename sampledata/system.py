@@ -11,7 +11,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .validation import as_matrix, as_positive
-from .errors import InvalidValueError, MissingDataError, TimeDomainError
+from .errors import DimensionError, InvalidValueError, MapOverflowError, MissingDataError, TimeDomainError
 
 __all__ = ["SampledDataSystem", "MAX_PENDING"]
 
@@ -35,6 +35,35 @@ def augmented_matrix(A: NDArray[np.float64]) -> NDArray[np.float64]:
     M = np.zeros((2 * n, 2 * n))
     M[:n, :n], M[:n, n:] = A, np.eye(n)
     return M
+
+
+def hold_exponential(M: NDArray[np.float64], h: float) -> NDArray[np.float64]:
+    """``expm(M h)`` of an augmented matrix, or a clear error when it overflows.
+
+    Parameters
+    ----------
+    M : ndarray, shape (k, k)
+        An augmented matrix (:func:`augmented_matrix`).
+    h : float
+        Hold length, > 0.
+
+    Returns
+    -------
+    ndarray, shape (k, k)
+
+    Raises
+    ------
+    MapOverflowError
+        If the exponential is not finite: the hold is far beyond the loop's time scale.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        E = scipy.linalg.expm(M * h)
+    if not np.all(np.isfinite(E)):
+        raise MapOverflowError(
+            f"the lifted map of the hold h = {h:g} overflows in floating point (||A|| h = "
+            f"{np.linalg.norm(M[: M.shape[0] // 2, : M.shape[0] // 2], 2) * h:.3g}): the hold is far beyond "
+            "the loop's time scale")
+    return E
 
 
 def delayed_map(A: NDArray[np.float64], B: NDArray[np.float64], free, L: NDArray[np.float64], h: float,
@@ -75,8 +104,8 @@ def delayed_map(A: NDArray[np.float64], B: NDArray[np.float64], free, L: NDArray
     d = int(np.floor(sigma / h + 1e-12))
     r = max(sigma - d * h, 0.0)
     M = augmented_matrix(A)
-    E = scipy.linalg.expm(M * h)
-    gamma_late = scipy.linalg.expm(M * (h - r))[:n, n:]
+    E = hold_exponential(M, h)
+    gamma_late = hold_exponential(M, h - r)[:n, n:]
     size = nz + (d + 1) * m
     Phi = np.zeros((size, size))
     Phi[:nz, :nz] = free(E[:n, :n])
@@ -90,6 +119,13 @@ def delayed_map(A: NDArray[np.float64], B: NDArray[np.float64], free, L: NDArray
     for i in range(1, d + 1):
         Phi[slot(i), slot(i - 1)] = np.eye(m)
     return Phi
+
+
+def _states(A: NDArray[np.float64], name: str) -> NDArray[np.float64]:
+    """Refuse a loop without states: a held static gain has no dynamics to analyse."""
+    if A.shape[0] == 0:
+        raise DimensionError(f"{name} has no states (A has shape {A.shape}); a sampled-data loop needs at least one")
+    return A
 
 
 def _input_columns(plant: control.StateSpace, inputs) -> list[int]:
@@ -185,7 +221,7 @@ class SampledDataSystem:
     def __init__(self, plant: control.StateSpace | control.TransferFunction, K: ArrayLike, *,
                  inputs: Sequence[str | int] | None = None) -> None:
         plant = continuous_plant(plant)
-        A = as_matrix(plant.A, "plant.A", square=True)
+        A = _states(as_matrix(plant.A, "plant.A", square=True), "plant")
         n = A.shape[0]
         B_all = as_matrix(plant.B, "plant.B", rows=n, context=f"to match plant.A {A.shape}")
         used = _input_columns(plant, inputs)
@@ -258,7 +294,7 @@ class SampledDataSystem:
         Analyses that need ``B`` and ``K`` separately (reaction delay) raise
         :class:`~sampledata.errors.MissingDataError` on such a system.
         """
-        Am = as_matrix(A, "A", square=True)
+        Am = _states(as_matrix(A, "A", square=True), "A")
         A1m = as_matrix(A1, "A1", rows=Am.shape[0], cols=Am.shape[0], context=f"to match A {Am.shape}")
         obj = cls.__new__(cls)
         obj._set(Am, A1m, None, None, (f"x[{i}]" for i in range(Am.shape[0])))
@@ -332,7 +368,7 @@ class SampledDataSystem:
             ``Phi(h) = e^{A h} + (int_0^h e^{A s} ds) A1``.
         """
         h = as_positive(h, "h")
-        return self.phi_from_exp(scipy.linalg.expm(self.augmented() * h))
+        return self.phi_from_exp(hold_exponential(self.augmented(), h))
 
     def delayed_lifted_matrix(self, h: float, reaction_delay: float) -> NDArray[np.float64]:
         """Lifted map of a periodic hold `h` whose instructions act `reaction_delay` late.
@@ -381,7 +417,7 @@ class SampledDataSystem:
         """
         h = as_positive(h, "h")
         n = self.nstates
-        E = scipy.linalg.expm(self.augmented() * h)
+        E = hold_exponential(self.augmented(), h)
         Phi = self.phi_from_exp(E)
         B = np.zeros((n, 0)) if self.B is None else E[:n, n:] @ self.B
         return control.ss(Phi, B, np.eye(n), np.zeros((n, B.shape[1])), dt=h,
