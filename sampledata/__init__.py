@@ -13,11 +13,81 @@
 * :mod:`~sampledata.scaling`: the normalised loop that makes answers unit- and coordinate-free;
 * :mod:`~sampledata.results`, :mod:`~sampledata.errors`, :mod:`~sampledata.validation`.
 
-The public names are the ``__all__`` of those modules, gathered here.
+The public names are the ``__all__`` of those modules, re-exported here by name.
 """
 
-from . import design, digital, errors, exact, lmi, lyapunov, results, scaling, search, system, validation
+from . import (  # submodules, reached as sampledata.design etc.
+    design as design,
+    digital as digital,
+    errors as errors,
+    exact as exact,
+    lmi as lmi,
+    lyapunov as lyapunov,
+    results as results,
+    scaling as scaling,
+    search as search,
+    system as system,
+    validation as validation,
+)
+from .design import LQRD, HoldDesign, design_for_hold, discretised_weights, held_cost, lqrd
+from .digital import DigitalLoop, require_static
+from .errors import (
+    DimensionError,
+    HoldLimitWarning,
+    IllConditionedError,
+    InvalidValueError,
+    MapOverflowError,
+    MissingDataError,
+    SampledDataError,
+    TimeDomainError,
+    UnstableLoopError,
+)
+from .exact import continuous_abscissa, periodic_hold_limit, spectral_radius, stability_map
+from .lmi import (
+    HinfCertificate,
+    HinfHoldLimit,
+    LKSynthesis,
+    delay_lmis,
+    fridman_lmis,
+    h2_state_feedback,
+    hinf_certificate,
+    hinf_hold_limit,
+    hinf_lmis,
+    hinf_min_gamma,
+    lifted_certificate,
+    lifted_hold_limit,
+    lifted_lmi,
+    lk_certificate,
+    lk_hold_limit,
+    lk_state_feedback,
+)
+from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bound
+from .results import (
+    Certificate,
+    CertifiedHoldLimit,
+    Form,
+    LimitReason,
+    LyapunovBound,
+    PeriodicHoldLimit,
+    Probe,
+    ProbeKind,
+    SolverStats,
+    StabilityMap,
+    Status,
+    Summarised,
+    UltimateBound,
+)
+from .system import MAX_PENDING, SampledDataSystem
 
-_MODULES = (system, digital, exact, lyapunov, lmi, design, results, errors)
-globals().update({name: getattr(module, name) for module in _MODULES for name in module.__all__})
-__all__ = [name for module in _MODULES for name in module.__all__] + ["scaling", "search", "validation"]
+__all__ = [
+    "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
+    "periodic_hold_limit", "continuous_abscissa", "lyapunov_hold_bound", "lyapunov_matrix",
+    "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
+    "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",
+    "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
+    "LQRD", "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold", "Summarised", "Status",
+    "Form", "LimitReason", "ProbeKind", "SolverStats", "Certificate", "Probe", "CertifiedHoldLimit",
+    "LyapunovBound", "StabilityMap", "PeriodicHoldLimit", "UltimateBound", "SampledDataError", "DimensionError",
+    "InvalidValueError", "MapOverflowError", "TimeDomainError", "UnstableLoopError", "MissingDataError",
+    "IllConditionedError", "HoldLimitWarning", "scaling", "search", "validation",
+]

@@ -44,7 +44,7 @@ def _weights(n: int, m: int, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None):
     W = np.block([[Qm, Nm], [Nm.T, Rm]])
     if np.linalg.eigvalsh(Rm)[0] <= 0:
         raise InvalidValueError("R must be symmetric positive definite")
-    if np.linalg.eigvalsh(W)[0] < -1e-12 * max(1.0, np.linalg.norm(W, 2)):
+    if np.linalg.eigvalsh(W)[0] < -1e-12 * max(1.0, float(np.linalg.norm(W, 2))):
         raise InvalidValueError("the cost [[Q, N], [N^T, R]] must be positive semidefinite")
     return W
 
@@ -86,7 +86,7 @@ def discretised_weights(
     # long that cancels catastrophically (an indefinite "cost" at 45 s on the OVM ring).
     # So it is used on a short piece only, and the pieces are doubled up:
     # int_0^{2t} = int_0^t + F(t)^T (int_0^t) F(t), F(2t) = F(t)^2, sums of congruences.
-    doublings = max(0, math.ceil(math.log2(max(h * np.linalg.norm(M, 1), 1e-300))))
+    doublings = max(0, math.ceil(math.log2(max(h * float(np.linalg.norm(M, 1)), 1e-300))))
     tau = h / 2.0**doublings
     C = scipy.linalg.expm(np.block([[-M.T, W], [np.zeros((k, k)), M]]) * tau)
     F = C[k:, k:]
@@ -187,16 +187,16 @@ def lqrd(plant: control.StateSpace, Q: ArrayLike, R: ArrayLike, h: float, N: Arr
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise UnstableLoopError(f"no stabilising held LQ gain at h={h:g}: {exc}") from exc
     G = Rd + Gamma.T @ S @ Gamma
-    K = np.linalg.solve(G, Gamma.T @ S @ Phi + Nd.T)
+    K = np.asarray(np.linalg.solve(G, Gamma.T @ S @ Phi + Nd.T), dtype=np.float64)
     # The Riccati solver has no error estimate: check its answer.
     residual = Phi.T @ S @ Phi - S - (Phi.T @ S @ Gamma + Nd) @ K + Qd
-    scale = max(np.linalg.norm(S, 2), np.linalg.norm(Qd, 2), 1e-300)
+    scale = max(float(np.linalg.norm(S, 2)), float(np.linalg.norm(Qd, 2)), 1e-300)
     if np.linalg.norm(residual, 2) > 1e-6 * scale or np.linalg.eigvalsh(S)[0] < -1e-8 * scale:
         raise IllConditionedError(
             f"the discrete Riccati equation at h={h:g} could not be solved accurately (relative residual "
             f"{np.linalg.norm(residual, 2) / scale:.2g}): the open-loop plant grows by about "
             f"{np.max(np.abs(np.linalg.eigvals(Phi))):.3g} over one hold")
-    E = np.linalg.eigvals(Phi - Gamma @ K)
+    E = np.linalg.eigvals(Phi - Gamma @ K).astype(complex)
     if np.max(np.abs(E)) >= 1:
         raise UnstableLoopError(f"the held LQ gain at h={h:g} does not stabilise the held loop")
     for M in (K, S, Phi, Gamma, Qd, Rd, Nd, E):

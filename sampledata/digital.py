@@ -87,6 +87,7 @@ class DigitalLoop:
     Cc: NDArray[np.float64]
     Dc: NDArray[np.float64]
     dt: float
+    input_gains: tuple[NDArray[np.float64], NDArray[np.float64]]
 
     def __init__(self, plant, controller) -> None:
         plant, controller = continuous_plant(plant), _discrete_controller(controller)
@@ -215,7 +216,7 @@ class DigitalLoop:
         float
             ``max(dt, 1 / ||A||)`` in seconds (``dt`` alone for a static plant).
         """
-        rate = np.linalg.norm(self.A, 2)
+        rate = float(np.linalg.norm(self.A, 2))
         plant = 1.0 / rate if rate > 0 else 0.0
         dt = 0.0 if np.isnan(self.dt) else self.dt
         return max(dt, plant) or 1.0

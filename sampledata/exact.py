@@ -87,7 +87,7 @@ def _rho(Phi: NDArray[np.float64]) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(Phi))))
 
 
-def _walk(sys: SampledDataSystem, hs: NDArray[np.float64]) -> Iterator[float]:
+def _walk(sys: SampledDataSystem, hs: NDArray[np.floating]) -> Iterator[float]:
     """Yield ``rho(Phi(h))`` for increasing ``hs`` by the semigroup law."""
     M = sys.augmented()
     steps: dict[float, NDArray[np.float64]] = {}
@@ -231,7 +231,7 @@ def periodic_hold_limit(
     digital = isinstance(sys, DigitalLoop)
     unit = time_unit(sys)
     default = h_max is None
-    h_max = SCAN_UNITS * unit if default else as_positive(h_max, "h_max")
+    h_max = SCAN_UNITS * unit if h_max is None else as_positive(h_max, "h_max")
     tol = None if tol is None else as_positive(tol, "tol")
     rtol = as_positive(rtol, "rtol")
     if step is None:
@@ -247,7 +247,7 @@ def periodic_hold_limit(
             warnings.warn(detail, HoldLimitWarning, stacklevel=3)
         return PeriodicHoldLimit(delta, reason, detail, h_max, step)
 
-    if digital:
+    if isinstance(sys, DigitalLoop):
         return done(*_digital_scan(sys, step, h_max, rtol, tol, delay))
     alpha = continuous_abscissa(sys)
     if alpha >= 0:
@@ -290,6 +290,7 @@ def _scan_from(sys, first: float, step: float, uniform: float, h_max: float, rto
     count = math.ceil(math.log(h_max / start) / math.log(SLOW_SCAN_RATIO)) if h_max > start else 0
     slow = np.minimum(start * SLOW_SCAN_RATIO ** np.arange(1, count + 1), h_max)
     # A delayed map changes size with h: no semigroup walk then; nor on the slow grid, whose steps all differ.
+    radii: Iterator[float]
     if delay:
         radii = (spectral_radius(sys, h, reaction_delay=delay) for h in itertools.chain(grid, slow))
     else:

@@ -337,7 +337,7 @@ class CertifiedHoldLimit(Summarised):
         else:
             head = f"nothing certified ({name})"
             claim = f"  status: {cert.message}"
-        kinds = {}
+        kinds: dict[str, int] = {}
         for p in self.probes:
             kinds[p.kind.value] = kinds.get(p.kind.value, 0) + 1
         steps = ", ".join(f"{k} {n}" for k, n in kinds.items())
@@ -541,6 +541,10 @@ class PeriodicHoldLimit(float):
     """
 
     __slots__ = ("reason", "detail", "h_max", "step")
+    reason: LimitReason
+    detail: str
+    h_max: float
+    step: float
 
     def __new__(cls, delta: float, reason: LimitReason, detail: str, h_max: float, step: float):
         if not isinstance(reason, LimitReason):

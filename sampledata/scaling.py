@@ -31,6 +31,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from .errors import InvalidValueError
 from .results import Certificate, Form
 from .system import SampledDataSystem
 
@@ -52,6 +53,17 @@ RATE_POWERS: dict[Form, dict[str, int]] = {
     Form.LIFTED: {"P": 0},
     Form.LIFTED_DELAY: {"P": 0},
 }
+
+
+def _powers(cert: Certificate) -> dict[str, int]:
+    """The rate powers of a certificate's matrices; an unknown form or matrix is an error, never dropped."""
+    powers = RATE_POWERS.get(cert.form) if cert.form is not None else None
+    if powers is None:
+        raise InvalidValueError(f"no rate powers are known for the form {cert.form}: add them to RATE_POWERS")
+    missing = sorted(set(cert.matrices) - set(powers))
+    if missing:
+        raise InvalidValueError(f"the form {cert.form} has no rate power for the matrices {missing}")
+    return powers
 
 
 def _rate_scale(norm: float, per_unit: float) -> float:
@@ -144,7 +156,7 @@ class Normalisation:
         -------
         dict of str to ndarray
         """
-        powers = RATE_POWERS[cert.form]
+        powers = _powers(cert)
         return {k: self.normalised(M, powers[k]) for k, M in cert.matrices.items()}
 
     def restore(self, cert: Certificate, delta: float, reaction_delay: float = 0.0) -> Certificate:
@@ -167,8 +179,8 @@ class Normalisation:
         Certificate
             The same certificate with the matrices in the user's coordinates.
         """
-        powers = RATE_POWERS.get(cert.form, {})
-        mats = {k: self.matrix(M, powers[k]) for k, M in cert.matrices.items() if k in powers}
+        powers = _powers(cert) if cert.matrices else {}
+        mats = {k: self.matrix(M, powers[k]) for k, M in cert.matrices.items()}
         return dataclasses.replace(cert, delta=delta, matrices=mats, reaction_delay=reaction_delay,
                                    grid=tuple(g / self.c for g in cert.grid), shortest_hold=cert.shortest_hold / self.c)
 
@@ -221,7 +233,7 @@ def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float =
         return M / d[:, None] * d[None, :]
 
     A_b, A1_b = similar(sys.A), similar(sys.A1)
-    c = _rate_scale(max(np.linalg.norm(A_b, 2), np.linalg.norm(A1_b, 2)), per_unit)
+    c = _rate_scale(max(float(np.linalg.norm(A_b, 2)), float(np.linalg.norm(A1_b, 2))), per_unit)
     A_n, A1_n = A_b / c, A1_b / c
     B_n = None if sys.B is None else sys.B / d[:, None] / c
     K_n = None if sys.K is None else sys.K * d[None, :]

@@ -93,3 +93,25 @@ def test_pages_are_executed_notebooks(name):
     text = (DOCS / "tutorials" / f"{name}.md").resolve().read_text()
     assert text.startswith("---\nfile_format: mystnb\n"), "myst-nb executes only pages with its front matter"
     assert len(re.findall(r"^```\{code-cell\} ipython3$", text, flags=re.M)) >= 3
+
+
+def test_the_package_namespaces_are_explicit():
+    # every public name is imported by name (IDEs and type checkers can follow it), none is missing
+    import ast
+    import pathlib
+
+    import sampledata
+
+    for path, package in ((pathlib.Path(sampledata.__file__), sampledata), (
+            pathlib.Path(sampledata.lmi.__file__), sampledata.lmi)):
+        tree = ast.parse(path.read_text())
+        imported = {alias.asname or alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+                    for alias in node.names}
+        assert "globals" not in path.read_text()
+        assert set(package.__all__) <= imported, set(package.__all__) - imported
+    # and the lists are each module's __all__, in order (nothing added or forgotten by hand)
+    mods = ("system", "digital", "exact", "lyapunov", "lmi", "design", "results", "errors")
+    assert sampledata.__all__ == [n for m in mods for n in getattr(sampledata, m).__all__] + [
+        "scaling", "search", "validation"]
+    lmi = ("krasovskii", "limit", "delay", "lifted", "hinf", "synthesis")
+    assert sampledata.lmi.__all__ == [n for m in lmi for n in getattr(sampledata.lmi, m).__all__]

@@ -1,11 +1,26 @@
 """LMI certificates; :mod:`sampledata.lmi.solve` alone talks to the solver.
 
-The public names are each module's ``__all__``, gathered here and re-exported
+The public names are each module's ``__all__``, re-exported here by name and
 by :mod:`sampledata`.
 """
 
-from . import delay, hinf, krasovskii, lifted, limit, synthesis
+from . import (  # submodules, reached as sampledata.design etc.
+    delay as delay,
+    hinf as hinf,
+    krasovskii as krasovskii,
+    lifted as lifted,
+    limit as limit,
+    synthesis as synthesis,
+)
+from .delay import delay_lmis
+from .hinf import HinfCertificate, HinfHoldLimit, hinf_certificate, hinf_hold_limit, hinf_lmis, hinf_min_gamma
+from .krasovskii import fridman_lmis, lk_certificate
+from .lifted import lifted_certificate, lifted_hold_limit, lifted_lmi
+from .limit import lk_hold_limit
+from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 
-_MODULES = (krasovskii, limit, delay, lifted, hinf, synthesis)
-globals().update({name: getattr(module, name) for module in _MODULES for name in module.__all__})
-__all__ = [name for module in _MODULES for name in module.__all__]
+__all__ = [
+    "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis", "lifted_certificate", "lifted_hold_limit",
+    "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit",
+    "hinf_lmis", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
+]

@@ -226,7 +226,10 @@ def _form_certificate(sys, delta, sigma, solver, margin, form: Form) -> Certific
     failure, stats, t_opt = solve_for_margin(mp.problem, mp.t, solver)
     if failure is not None:
         return Certificate(failure, delta, t_opt, stats=stats, form=form, reaction_delay=sigma)
-    found = {k: var.value for k, var in mp.variables.items()}
+    values = {k: var.value for k, var in mp.variables.items()}
+    if any(v is None for v in values.values()):
+        return Certificate(Status.SOLVER_FAILED, delta, t_opt, stats=stats, form=form, reaction_delay=sigma)
+    found = {k: np.asarray(v, dtype=float) for k, v in values.items()}
     if form is Form.SAWTOOTH_DELAY:
         return _sawtooth_verified(sys, delta, sigma, found, stats, margin)
     return _verified(sys, delta, sigma, found, stats, margin, form)

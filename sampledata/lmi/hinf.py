@@ -115,7 +115,8 @@ def _bd(sys: SampledDataSystem, Bd: ArrayLike | None) -> NDArray[np.float64]:
     # By default the plant's disturbance inputs (SampledDataSystem(..., inputs=...)), else every state.
     n = sys.nstates
     if Bd is None:
-        return np.eye(n) if getattr(sys, "Bw", None) is None else sys.Bw
+        Bw = getattr(sys, "Bw", None)  # a DigitalLoop has none: its refusal comes after
+        return np.eye(n) if Bw is None else Bw
     return as_matrix(Bd, "Bd", rows=n, context="(nstates, nd)")
 
 
@@ -277,7 +278,7 @@ def _verified(f: Factored, Bd, delta, gamma, red, t_red, stats: SolverStats, mar
     candidate, the numpy check alone decides.
     """
     mats = {"P": red["P"], "U": f.expand(delta * red["Y"], t_red / (2 * delta)), "P2": red["P2"], "P3": red["P3"]}
-    scale = max(1.0, *(np.linalg.norm(m, 2) for m in mats.values()))
+    scale = max(1.0, *(float(np.linalg.norm(m, 2)) for m in mats.values()))
     status, got = verify(hinf_lmis(f.A, f.A1, Bd, delta, gamma, **mats), [mats["P"], mats["U"]], margin, scale)
     return HinfCertificate(status, delta, got, mats, stats, form=Form.HINF,
                            gamma=gamma if status is Status.CERTIFIED else math.inf)

@@ -156,7 +156,9 @@ class _Variables:
     def values(self) -> dict[str, NDArray[np.float64]] | None:
         vals = {"P": self.P.value, "P2": self.P2.value, "P3": self.P3.value,
                 "Y": self.Y if isinstance(self.Y, np.ndarray) else self.Y.value}
-        return None if any(v is None for v in vals.values()) else vals
+        if any(v is None for v in vals.values()):
+            return None
+        return {k: np.asarray(v, dtype=float) for k, v in vals.items()}
 
 
 @dataclass(frozen=True)
@@ -186,7 +188,7 @@ def fixed_delta_problem(sys: SampledDataSystem) -> FixedDeltaProblem:
     s = cp.Parameter(nonneg=True, name="s")
     t = cp.Variable(name="t")
     M1, M2 = _reduced_lmis(f, s, v.P, v.Y, v.P2, v.P3)
-    cons = [neg_def(M1, t), neg_def(M2, t), pos_def(v.P, t), v.Y << np.eye(f.r)]
+    cons = [neg_def(M1, t), neg_def(M2, t), pos_def(v.P, t), v.Y << np.eye(f.r)]  # type: ignore[operator]
     return FixedDeltaProblem(cp.Problem(cp.Maximize(t), cons), s, t, v, f)
 
 
@@ -305,6 +307,7 @@ def solve_fixed(sys: SampledDataSystem, delta: float, solver: str, margin: float
     fp = fixed_delta_problem(sys)
     fp.s.value = delta**2
     failure, stats, t_opt = solve_for_margin(fp.problem, fp.t, solver)
-    if failure is not None:
-        return Certificate(failure, delta, t_opt, stats=stats, form=Form.PROP2)
-    return paper_certificate(fp.factored, delta, fp.variables.values(), stats, margin)
+    found = fp.variables.values()
+    if failure is not None or found is None:
+        return Certificate(failure or Status.SOLVER_FAILED, delta, t_opt, stats=stats, form=Form.PROP2)
+    return paper_certificate(fp.factored, delta, found, stats, margin)

@@ -37,7 +37,7 @@ lies, so that one or two probes usually suffice.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -229,7 +229,7 @@ def lifted_certificate(
             raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
     n = sys.nstates
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
-    options = dict(grid=grid, solver=solver, margin=margin, rounds=rounds, budget=budget)
+    options: dict[str, Any] = dict(grid=grid, solver=solver, margin=margin, rounds=rounds, budget=budget)
     if isinstance(sys, DigitalLoop):
         if sigma > 0:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
@@ -382,7 +382,7 @@ def lifted_hold_limit(
         best = grid.bisect(certify, lo, hi) or best
         fallback = Certificate(Status.NOT_FEASIBLE, 0.0, form=form, shortest_hold=a0, reaction_delay=sigma)
         return grid.result(best or fallback, upper)
-    if lo == j_max:
+    if lo == j_max and best is not None:
         return grid.result(best, upper)
     j0 = 0 if lower is None else min(grid.top(lower), hi - 1)
     if j0 > lo:

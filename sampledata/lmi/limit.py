@@ -11,6 +11,7 @@ to skip grid points. The grid, the budget and the probes are
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from ..digital import require_static
 from ..results import Certificate, CertifiedHoldLimit, Form, Probe, ProbeKind, Status
@@ -116,7 +117,8 @@ class _Search:
 
     def __init__(self, norm: Normalisation, grid: GridSearch, solver: str, margin: float, sigma: float = 0.0):
         self.norm, self.sys, self.grid = norm, norm.system, grid
-        self.solver, self.margin, self.sigma, self.forms = solver, margin, sigma, DELAY_FORMS
+        self.forms: tuple[Form, ...] = DELAY_FORMS
+        self.solver, self.margin, self.sigma = solver, margin, sigma
         self.f = factor(self.sys)
         self.red: dict | None = None  # reduced matrices of the last certified fixed-delta solve
 
@@ -183,7 +185,7 @@ class _Search:
     def from_supremum(self, upper: float) -> tuple[float, Certificate | None]:
         """Solve the supremum SDP, then certify on the grid just below it."""
         sp = supremum_problem(self.f, self.norm.time(upper) ** 2, self.solver)
-        cap = {"max_iters": SUPREMUM_SCS_ITERS} if self.solver == "SCS" else {}
+        cap: dict[str, Any] = {"max_iters": SUPREMUM_SCS_ITERS} if self.solver == "SCS" else {}
         failure, stats = solve(sp.problem, self.solver, **cap)
         probes = self.grid.probes
         if failure is not None or sp.s.value is None:

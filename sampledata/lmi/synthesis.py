@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import cvxpy as cp
@@ -88,11 +89,14 @@ def h2_state_feedback(
         cons = [neg_def(AX + AX.T + Hm @ Hm.T, 0.0), pos_def(cp.bmat([[Y, Z], [Z.T, X]]), 0.0), pos_def(X, 1e-9)]
         problem = cp.Problem(cp.Minimize(cp.trace(Qm @ X) + cp.trace(Rm @ Y)), cons)
         # The gain is Z X^{-1}: tight tolerances keep it within 1e-6 of Riccati's.
-        tight = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "CLARABEL" else {}
+        tight: dict[str, Any] = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} \
+            if solver == "CLARABEL" else {}
         failure, stats = solve(problem, solver, **tight)
+        if failure is None and (X.value is None or Z.value is None):
+            failure = Status.SOLVER_FAILED
         if failure is not None:
             raise UnstableLoopError(f"the H2 SDP gave no gain: {failure.message} ({stats.raw_status})")
-        K = np.linalg.solve(X.value.T, Z.value.T).T
+        K = np.linalg.solve(np.asarray(X.value).T, np.asarray(Z.value).T).T
     else:
         raise InvalidValueError(f"method must be 'riccati' or 'sdp'; got {method!r}")
     alpha = np.max(np.linalg.eigvals(A - B @ K).real)
@@ -247,12 +251,13 @@ def lk_state_feedback(
         cons = [neg_def(N1, eps), neg_def(N2, eps), pos_def(Pb, eps), pos_def(Ub, eps)]
         problem = cp.Problem(cp.Minimize(0), cons)
     failure, stats = solve(problem, choose_solver(solver, n))
-    if failure is None and t is not None and not t.value > 0:
+    if failure is None and t is not None and not (t.value is not None and t.value > 0):
         failure = Status.NOT_FEASIBLE
-    if failure is not None or Q.value is None:
+    if failure is not None or Q.value is None or L.value is None:
         return LKSynthesis(None, Certificate(failure or Status.SOLVER_FAILED, delta, stats=stats, form=Form.PROP2),
                            delta, epsilon, objective, float("nan"), stats)
     K = -np.linalg.solve(Q.value.T, L.value.T).T
     sys = SampledDataSystem(plant, K)
     cert = lk_certificate(sys, delta, solver=solver)
-    return LKSynthesis(K, cert, delta, epsilon, objective, float(t.value) if t is not None else float("nan"), stats)
+    margin = float(t.value) if t is not None and t.value is not None else float("nan")
+    return LKSynthesis(K, cert, delta, epsilon, objective, margin, stats)
