@@ -234,8 +234,9 @@ class _Simulated:
 
     def cells(self, paper: float, ours: float, exact: float, above: str) -> str:
         if above == "capped" or ours >= SEARCH_UPPER:
-            return (f"{paper:.2f} | >= {SEARCH_UPPER:.2f} | | stable at the top of the paper's search range "
-                    f"({SEARCH_UPPER:g} s); exact periodic limit {_exact_cell(exact)} |")
+            return (f"{paper:.2f} | >= {SEARCH_UPPER:.2f} | >= {SEARCH_UPPER - paper:+.2f} | our runs are stable at "
+                    f"the top of the paper's search range ({SEARCH_UPPER:g} s), below the exact periodic limit "
+                    f"{_exact_cell(exact)}; why the paper's runs stopped earlier is not explained |")
         return f"{paper:.2f} | {ours:.2f} | {ours - paper:+.2f} | {self.why(paper, ours, exact, above)} |"
 
     def why(self, paper: float, ours: float, exact: float, above: str) -> str:
