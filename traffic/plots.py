@@ -46,8 +46,7 @@ def time_space(sim: Simulation, length: float | None, *, trajectory: int = 0, ti
     pts = ax.scatter(np.repeat(t, n), pos.ravel(), c=vel.ravel(), s=1.0, cmap="viridis", vmin=lo, vmax=hi)
     where = "position - v* t (m)" if length is None else "position on the ring (m)"
     ax.set(xlabel="time (s)", ylabel=where, title=title or _title(sim))
-    if length is None:
-        ax.set_xlim(0, _transient_end(sim, trajectory))
+    ax.set_xlim(0, _transient_end(sim, trajectory))
     fig.colorbar(pts, ax=ax, label="velocity (m/s)")
     return fig, ax
 
@@ -64,7 +63,7 @@ def _span(values) -> tuple[float, float]:
 
 
 def _transient_end(sim: Simulation, trajectory: int) -> float:
-    """Where the open road's motion has died down: the time axis fits the transient, not the whole horizon."""
+    """Where the motion has died down (the whole horizon if it never does): the time axis fits the transient."""
     v_star = sim.equilibrium[1]
     dev = np.nanmax(np.abs(sim.velocities[trajectory] - v_star), axis=1)
     if sim.head_velocity is not None and sim.head_velocity.size == dev.size:
@@ -100,7 +99,7 @@ def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | None = 
     ax.plot(sim.times, vel, color="0.6", lw=0.6)
     if sim.head_velocity is not None:
         ax.plot(sim.times, sim.head_velocity, color="black", lw=1.0, label="head")
-        ax.set_xlim(0, _transient_end(sim, trajectory))
+    ax.set_xlim(0, _transient_end(sim, trajectory))
     if guided is not None:
         ax.plot(sim.times, vel[:, guided - 1], color="red", lw=1.0, label=f"vehicle {guided} (guided)")
     if ax.get_legend_handles_labels()[0]:
