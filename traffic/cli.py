@@ -227,6 +227,7 @@ def _hold_limit(args) -> int:
         "string_stability": lim.string_stability,
         "seconds_theory": round(time.perf_counter() - t0, 3),
     }
+    _progress(f"  certified in {out['seconds_theory']:.1f} s", quiet)
     if lim.lifted_result is not None:
         out["lifted"] = lim.lifted
         out["lifted_certified"] = lim.lifted_result.certified
@@ -239,6 +240,7 @@ def _hold_limit(args) -> int:
         out["simulation_above"] = sim.above
         out["simulation_probes"] = len(sim.probes)
         out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
+        _progress(f"  simulated in {out['seconds_simulation']:.1f} s", quiet)
     if args.json:
         print(json.dumps(out))
         return 0
