@@ -194,6 +194,40 @@ class GridSearch:
             self.probes.append(Probe(math.nan, ProbeKind.BUDGET, Status.BUDGET_SPENT))
         return True
 
+    @property
+    def spent(self) -> bool:
+        """Whether the budget stopped the search (a ``BUDGET`` probe is recorded)."""
+        return any(p.kind is ProbeKind.BUDGET for p in self.probes)
+
+    def remaining(self) -> float | None:
+        """Seconds left of the budget, for a nested search: one deadline for both.
+
+        Returns
+        -------
+        float or None
+            None without a limit; at most 0 once spent.
+        """
+        if self.time_limit is None:
+            return None
+        return self.time_limit - (time.perf_counter() - self.start)
+
+    def nothing(self, cls: type[Certificate] = Certificate, **fields) -> Certificate:
+        """The certificate of a search that certified nothing, saying whether its budget stopped it.
+
+        Parameters
+        ----------
+        cls : type, optional
+            The certificate class (a subclass for Prop. 4).
+        **fields
+            Its other fields (``form``, ``reaction_delay``, ...).
+
+        Returns
+        -------
+        Certificate
+            ``BUDGET_SPENT`` when the budget stopped the search, ``NOT_FEASIBLE`` otherwise.
+        """
+        return cls(Status.BUDGET_SPENT if self.spent else Status.NOT_FEASIBLE, 0.0, **fields)
+
     def record(self, cert: Certificate, kind: ProbeKind = ProbeKind.SOLVE) -> Certificate:
         """Append a certificate attempt as a probe.
 

@@ -324,9 +324,10 @@ def hinf_hold_limit(
     if j_max > 0:
         best = grid.bisect(lambda j: hinf_certificate(sys, grid.delta(j), gamma, Bdm, solver=solver, margin=margin),
                            0, j_max + 1)
-    if best is None:
-        empty = nothing_certifiable(sys, Form.HINF) if j_max == 0 else None
-        best = HinfCertificate(empty.status if empty else Status.NOT_FEASIBLE, 0.0, form=Form.HINF)
+    if best is None and j_max == 0:
+        best = HinfCertificate(nothing_certifiable(sys, Form.HINF).status, 0.0, form=Form.HINF)
+    elif best is None:
+        best = grid.nothing(HinfCertificate, form=Form.HINF)
     res = grid.result(best, upper)
     return HinfHoldLimit(res.delta, res.certificate, res.probes, res.resolution, res.upper, res.supremum,
                          res.wall_time, gamma)

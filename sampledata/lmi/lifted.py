@@ -380,18 +380,19 @@ def lifted_hold_limit(
     lo, best, hi = grid.descend(certify, j_max, 0 if a0 is None else grid.top(a0), DESCENT_PROBES)
     if a0 is not None:
         best = grid.bisect(certify, lo, hi) or best
-        fallback = Certificate(Status.NOT_FEASIBLE, 0.0, form=form, shortest_hold=a0, reaction_delay=sigma)
-        return grid.result(best or fallback, upper)
+        return grid.result(best or grid.nothing(form=form, shortest_hold=a0, reaction_delay=sigma), upper)
     if lo == j_max and best is not None:
         return grid.result(best, upper)
     j0 = 0 if lower is None else min(grid.top(lower), hi - 1)
     if j0 > lo:
         cert = grid.record(certify(j0))
         lo, best = (j0, cert) if cert.certified else (lo, best)
-    if lo < j0 or lower is None:
-        # Prop. 2's P is a lifted certificate at its own delta: the answer is never below it
+    left = grid.remaining()
+    if (lo < j0 or lower is None) and not grid.expired() and (left is None or left > 0):
+        # Prop. 2's P is a lifted certificate at its own delta: the answer is never below it.
+        # It runs on what is left of this search's budget: one deadline for both.
         lk_solver = None if choose_solver(solver, sys.nstates, dense=True) == DENSE else solver
-        lk = lk_hold_limit(sys, resolution, solver=lk_solver, upper=upper, time_limit=time_limit)
+        lk = lk_hold_limit(sys, resolution, solver=lk_solver, upper=upper, time_limit=left)
         grid.probes.extend(lk.probes)
         j_lk = grid.index(lk.delta) if lk.certified else 0
         if j_lk > lo:
@@ -400,4 +401,4 @@ def lifted_hold_limit(
             cert = grid.record(certify(jc)) if jc >= 1 else lk.certificate
             lo, best = (jc, cert) if cert.certified and jc == j_lk else (j_lk, lk.certificate)
     best = grid.bisect(certify, lo, hi) or best
-    return grid.result(best or Certificate(Status.NOT_FEASIBLE, 0.0, form=Form.LIFTED), upper)
+    return grid.result(best or grid.nothing(form=Form.LIFTED), upper)

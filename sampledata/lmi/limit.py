@@ -108,7 +108,7 @@ def lk_hold_limit(
     elif best is not None:
         best = search.bisect(grid.index(best.delta), min(grid.top(supremum), j_max) + 1) or best
     if best is None:
-        best = Certificate(Status.NOT_FEASIBLE, 0.0, form=form, reaction_delay=sigma)
+        best = grid.nothing(form=form, reaction_delay=sigma)
     return grid.result(best, upper, supremum)
 
 
