@@ -27,11 +27,11 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, TimeDomainError, UnstableLoopError
+from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, UnstableLoopError
 from .exact import periodic_hold_limit
 from .lmi import lifted_certificate, lk_certificate
 from .results import Certificate, Status, Summarised
-from .system import SampledDataSystem
+from .system import SampledDataSystem, continuous_plant
 from .validation import as_matrix, as_positive, sym
 
 __all__ = ["LQRD", "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold"]
@@ -136,9 +136,8 @@ class LQRD(Summarised):
                 f"spectral radius of the held loop {np.abs(self.E).max():.4g}")
 
 
-def _plant(plant: control.StateSpace) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    if not isinstance(plant, control.StateSpace) or not control.isctime(plant):
-        raise TimeDomainError("plant must be a continuous-time control.StateSpace")
+def _plant(plant: control.StateSpace | control.TransferFunction) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    plant = continuous_plant(plant)  # a transfer function as SampledDataSystem realises it (control.ss)
     A = as_matrix(plant.A, "plant.A", square=True)
     return A, as_matrix(plant.B, "plant.B", rows=A.shape[0])
 

@@ -126,7 +126,7 @@ def _crossing(sys: SampledDataSystem, lo: float, hi: float, rtol: float, delay: 
 
 
 def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float | None = None,
-                  rtol: float = 1e-9) -> StabilityMap:
+                  rtol: float = 1e-9, reaction_delay: float = 0.0) -> StabilityMap:
     """Stability of periodic holds over a grid, with every stable interval.
 
     Stability need not be monotone in ``h``: a loop may be unstable for small
@@ -141,6 +141,9 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float | None = 
         Absolute endpoint accuracy, if wanted on top of `rtol`.
     rtol : float, optional
         Relative endpoint accuracy of the intervals, refined by bisection.
+    reaction_delay : float, optional
+        Constant delay between an update and its action, as in
+        :func:`spectral_radius` (needs a plant's ``B`` and ``K``).
 
     Returns
     -------
@@ -151,7 +154,10 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float | None = 
     grid = _grid(hs)
     tol = None if tol is None else as_positive(tol, "tol")
     rtol = as_positive(rtol, "rtol")
-    radii = np.fromiter(_walk(sys, grid), dtype=float, count=grid.size)
+    delay = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+    # a delayed map changes size with h: no semigroup walk then
+    radii = np.fromiter((spectral_radius(sys, h, reaction_delay=delay) for h in grid) if delay else _walk(sys, grid),
+                        dtype=float, count=grid.size)
     stable = radii < 1.0
     intervals = []
     i = 0
@@ -162,8 +168,8 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float | None = 
         j = i
         while j + 1 < grid.size and stable[j + 1]:
             j += 1
-        lo = grid[0] if i == 0 else _crossing(sys, grid[i - 1], grid[i], rtol, tol=tol)
-        hi = grid[-1] if j == grid.size - 1 else _crossing(sys, grid[j], grid[j + 1], rtol, tol=tol)
+        lo = grid[0] if i == 0 else _crossing(sys, grid[i - 1], grid[i], rtol, delay, tol=tol)
+        hi = grid[-1] if j == grid.size - 1 else _crossing(sys, grid[j], grid[j + 1], rtol, delay, tol=tol)
         intervals.append((float(lo), float(hi)))
         i = j + 1
     return StabilityMap(hs=grid, radii=radii, intervals=tuple(intervals))
@@ -206,7 +212,8 @@ def periodic_hold_limit(
     rtol : float, optional
         Relative accuracy of a crossing (bisection on ``rho = 1``).
     full_output : bool, optional
-        Accepted for compatibility: the result always carries its reason.
+        Deprecated, and ignored (a ``DeprecationWarning``): the result always
+        carries its reason.
     reaction_delay : float, optional
         Constant delay between an update and its action (needs ``B`` and
         ``K``). The scan then starts at the larger of `step` and
@@ -228,6 +235,9 @@ def periodic_hold_limit(
     periodic stability for every ``h <= Delta``, so this limit is a sound
     upper bracket for :func:`lk_hold_limit`.
     """
+    if full_output:
+        warnings.warn("full_output is deprecated and ignored: the limit always carries its reason "
+                      "(limit.reason, limit.detail)", DeprecationWarning, stacklevel=2)
     digital = isinstance(sys, DigitalLoop)
     unit = time_unit(sys)
     default = h_max is None

@@ -55,3 +55,30 @@ def test_a_loop_stable_for_every_hold_is_still_a_bound_not_infinity():
     with pytest.warns(sd.HoldLimitWarning, match="h_max"):
         limit = sd.periodic_hold_limit(sys)
     assert limit.bounded and limit.h_max >= 250 / 1.5  # 250 of its slowest closed-loop time constants
+
+
+def test_transfer_function_plants_wherever_a_system_takes_them():
+    # design.py and synthesis.py refused a TransferFunction that SampledDataSystem accepts
+    tf = control.tf([0.1], [1, 0.1, 0])
+    realised = control.ss(tf)  # the realisation (and state order) every function uses
+    Q, R = np.eye(2), [[1.0]]
+    np.testing.assert_array_equal(sd.lqrd(tf, Q, R, 1.0).K, sd.lqrd(realised, Q, R, 1.0).K)
+    np.testing.assert_allclose(sd.h2_state_feedback(tf, Q, R), sd.h2_state_feedback(realised, Q, R))
+    assert sd.lk_state_feedback(tf, 1.0, 1.0).certified
+    design = sd.design_for_hold(tf, Q, R, 1.0)
+    assert design.certified
+    assert sd.SampledDataSystem(tf, design.K).A.tolist() == realised.A.tolist()
+
+
+def test_stability_map_takes_a_reaction_delay(classic):
+    m = sd.stability_map(classic, np.linspace(0.05, 3, 60), reaction_delay=0.3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sd.HoldLimitWarning)
+        limit = sd.periodic_hold_limit(classic, reaction_delay=0.3)
+    assert m.intervals[0][1] == pytest.approx(float(limit), rel=1e-6)
+    assert m.radii[0] == pytest.approx(sd.spectral_radius(classic, 0.05, reaction_delay=0.3))
+
+
+def test_full_output_is_deprecated(classic):
+    with pytest.warns(DeprecationWarning, match="full_output"):
+        sd.periodic_hold_limit(classic, full_output=True)

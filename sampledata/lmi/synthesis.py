@@ -12,9 +12,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..validation import as_matrix
 from ..validation import as_positive
-from ..errors import InvalidValueError, TimeDomainError, UnstableLoopError
+from ..errors import InvalidValueError, UnstableLoopError
 from ..results import Certificate, Form, SolverStats, Status, Summarised
-from ..system import SampledDataSystem
+from ..system import SampledDataSystem, continuous_plant
 from .krasovskii import lk_certificate
 from .solve import choose_solver, neg_def, pos_def, solve
 
@@ -66,8 +66,7 @@ def h2_state_feedback(
         If the SDP is infeasible or the gain does not stabilise the plant
         (for instance an uncontrollable marginal mode).
     """
-    if not isinstance(plant, control.StateSpace) or not control.isctime(plant):
-        raise TimeDomainError("plant must be a continuous-time control.StateSpace")
+    plant = continuous_plant(plant)  # a transfer function as SampledDataSystem realises it (control.ss)
     A = as_matrix(plant.A, "plant.A", square=True)
     n = A.shape[0]
     B = as_matrix(plant.B, "plant.B", rows=n)
@@ -214,12 +213,11 @@ def lk_state_feedback(
     Raises
     ------
     TimeDomainError
-        If `plant` is not a continuous-time ``control.StateSpace``.
+        If `plant` is not continuous-time.
     InvalidValueError
         For an unknown `objective` or a non-positive `delta` or `epsilon`.
     """
-    if not isinstance(plant, control.StateSpace) or not control.isctime(plant):
-        raise TimeDomainError("plant must be a continuous-time control.StateSpace")
+    plant = continuous_plant(plant)  # a transfer function as SampledDataSystem realises it (control.ss)
     if objective not in _OBJECTIVES:
         raise InvalidValueError(f"objective must be one of {_OBJECTIVES}; got {objective!r}")
     delta, epsilon = as_positive(delta, "delta"), as_positive(epsilon, "epsilon")
