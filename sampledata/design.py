@@ -221,12 +221,15 @@ def held_cost(
 
     Parameters
     ----------
-    sys : SampledDataSystem
-        Built from a plant and a gain (``B`` and ``K`` are needed).
+    sys : SampledDataSystem or DigitalLoop
+        Built from a plant and a gain (``B`` and ``K`` are needed). For a
+        :class:`DigitalLoop` the cost weighs the plant's state and the held
+        controller output (``u_k = Lx x_k + Lc xc_k``), and the initial state is
+        the plant's and the controller's.
     h : float
         Hold length, > 0.
     Q, R, N
-        The continuous cost, as in :func:`lqrd`.
+        The continuous cost, as in :func:`lqrd` (of the plant's states and inputs).
     X0 : array_like, shape (nstates, nstates), optional
         Covariance of the initial state (identity by default); for a single
         initial state ``x0`` pass ``x0 x0^T``.
@@ -237,16 +240,17 @@ def held_cost(
         The cost; ``inf`` where the held loop is unstable (lifted spectral
         radius >= 1).
     """
-    B, K = sys.require_input_data("the held cost")
-    n = sys.nstates
-    X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
+    B, L = sys.held_input("the held cost")
+    nz, n = sys.nstates, B.shape[0]
+    X = np.eye(nz) if X0 is None else sym(as_matrix(X0, "X0", rows=nz, cols=nz, context="(nstates, nstates)"))
     Phi, Gamma, Qd, Rd, Nd = discretised_weights(sys.A, B, Q, R, h, N)
-    Phi_cl = Phi - Gamma @ K
+    Phi_cl = sys.closed_map(Phi, Gamma)
     if np.max(np.abs(np.linalg.eigvals(Phi_cl))) >= 1:
         return math.inf
-    L = np.vstack([np.eye(n), -K])
+    # (x_k, u_k) from the sampled state: the cost of a hold is a quadratic form of it
+    E = np.vstack([np.eye(n, nz), L])
     Wd = np.block([[Qd, Nd], [Nd.T, Rd]])
-    return float(np.trace(_lyapunov_sum(Phi_cl, sym(L.T @ Wd @ L)) @ X))
+    return float(np.trace(_lyapunov_sum(Phi_cl, sym(E.T @ Wd @ E)) @ X))
 
 
 def _lyapunov_sum(Phi: NDArray[np.float64], Qc: NDArray[np.float64], max_squarings: int = 128) -> NDArray[np.float64]:

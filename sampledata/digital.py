@@ -157,6 +157,39 @@ class DigitalLoop:
         return np.block([[E[:n, :n] + G @ Lx, G @ Lc],
                          [-self.Bc @ (self.C + self.D @ Lx), self.Ac - self.Bc @ self.D @ Lc]])
 
+    def held_input(self, purpose: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The plant's input matrix and the map from the sampled state to the held input.
+
+        Parameters
+        ----------
+        purpose : str
+            What needs them (unused: a digital loop always has them).
+
+        Returns
+        -------
+        B : ndarray, shape (n, ninputs)
+        L : ndarray, shape (ninputs, nstates)
+            ``u_k = L (x_k, xc_k)``, that is ``[Lx, Lc]``.
+        """
+        return self.B, np.hstack(self.input_gains)
+
+    def closed_map(self, Phi: NDArray[np.float64], Gamma: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The sampled loop's map from the plant's discretisation over one hold.
+
+        Parameters
+        ----------
+        Phi, Gamma : ndarray
+            ``e^{Ah}`` and ``(int_0^h e^{As} ds) B`` of the plant.
+
+        Returns
+        -------
+        ndarray, shape (nstates, nstates)
+            The map of ``(x_k, xc_k)``, as :meth:`phi_from_exp`.
+        """
+        Lx, Lc = self.input_gains
+        return np.block([[Phi + Gamma @ Lx, Gamma @ Lc],
+                         [-self.Bc @ (self.C + self.D @ Lx), self.Ac - self.Bc @ self.D @ Lc]])
+
     def lifted_matrix(self, h: float) -> NDArray[np.float64]:
         """The map of the sampled states ``(x_k, xc_k) -> (x_{k+1}, xc_{k+1})`` over a hold.
 

@@ -334,6 +334,44 @@ class SampledDataSystem:
             )
         return self.B, self.K
 
+    def held_input(self, purpose: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The plant's input matrix and the map from the sampled state to the held input.
+
+        Parameters
+        ----------
+        purpose : str
+            What needs them, for the error message.
+
+        Returns
+        -------
+        B : ndarray, shape (nstates, ninputs)
+        L : ndarray, shape (ninputs, nstates)
+            ``u_k = L x_k``, that is ``-K``.
+
+        Raises
+        ------
+        MissingDataError
+            If the system was built with :meth:`from_matrices`.
+        """
+        B, K = self.require_input_data(purpose)
+        return B, -K
+
+    def closed_map(self, Phi: NDArray[np.float64], Gamma: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The sampled loop's map from the plant's discretisation over one hold.
+
+        Parameters
+        ----------
+        Phi, Gamma : ndarray
+            ``e^{Ah}`` and ``(int_0^h e^{As} ds) B``.
+
+        Returns
+        -------
+        ndarray, shape (nstates, nstates)
+            ``Phi - Gamma K``.
+        """
+        _, K = self.require_input_data("the closed map")
+        return Phi - Gamma @ K
+
     @property
     def closed_loop_matrix(self) -> NDArray[np.float64]:
         """``A + A1``, the loop under continuous (unheld) feedback."""

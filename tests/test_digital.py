@@ -1,5 +1,6 @@
 """Digital (dynamic) controllers held on a continuous plant: the exact lifted maps."""
 
+import math
 import pathlib
 import runpy
 import warnings
@@ -170,3 +171,33 @@ def test_the_digital_interval_bound_is_an_upper_bound(seed):
         for h in np.linspace(a, b, 41):
             Phi = loop.lifted_matrix(h)
             assert np.linalg.eigvalsh(Phi.T @ v.P @ Phi - v.P).max() <= ub + 1e-12
+
+
+def test_held_cost_of_a_digital_loop_matches_a_hybrid_simulation():
+    # the audit: held_cost(DigitalLoop) raised AttributeError 'require_input_data'
+    import scipy.integrate
+
+    J, b, Km, R_, L_ = 0.01, 0.1, 0.01, 1.0, 0.5  # the DC motor of examples/digital_servo.py
+    plant = control.ss(control.tf([Km], [J * L_, J * R_ + b * L_, b * R_ + Km**2]))
+    pi = control.ss(control.sample_system(control.tf([100.0, 200.0], [1.0, 0.0]), 0.05, method="tustin"))
+    loop = sd.DigitalLoop(plant, pi)
+    Q, R = np.diag([1.0, 0.5]), np.array([[0.01]])
+    z0 = np.array([0.3, -0.2, 0.1])
+    h = 0.08
+    n = plant.nstates
+
+    def rhs(t, y, u):
+        x = y[:n]
+        return np.concatenate([plant.A @ x + plant.B @ u, [x @ Q @ x + u @ R @ u]])
+
+    x, xc, cost = z0[:n].copy(), z0[n:].copy(), 0.0
+    for _ in range(400):  # 32 s: the loop settles in about 2 s
+        e = -(plant.C @ x)
+        u = pi.C @ xc + pi.D @ e
+        xc = pi.A @ xc + pi.B @ e
+        sol = scipy.integrate.solve_ivp(rhs, (0.0, h), np.concatenate([x, [0.0]]), args=(u,), rtol=1e-11,
+                                        atol=1e-13)
+        x, cost = sol.y[:n, -1], cost + sol.y[n, -1]
+    exact = sd.held_cost(loop, h, Q, R, np.outer(z0, z0))
+    assert exact == pytest.approx(cost, rel=1e-6)
+    assert sd.held_cost(loop, 0.19, Q, R) == math.inf  # beyond the stable interval (0.0085, 0.1832)
