@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import scipy.linalg
+
 import control
 import numpy as np
 from numpy.typing import NDArray
@@ -189,6 +191,36 @@ class DigitalLoop:
         Lx, Lc = self.input_gains
         return np.block([[Phi + Gamma @ Lx, Gamma @ Lc],
                          [-self.Bc @ (self.C + self.D @ Lx), self.Ac - self.Bc @ self.D @ Lc]])
+
+    def balanced(self) -> tuple["DigitalLoop", NDArray[np.float64]]:
+        """The loop in diagonally balanced coordinates: ``(x, xc) = d * (x_b, xc_b)``.
+
+        ``d`` holds powers of two (``scipy.linalg.matrix_balance`` of the
+        loop's coupling pattern), so the scaled matrices are exact and the
+        loop is exactly similar to this one: what is certified for it holds
+        here with ``P = P_b / (d d^T)``. The inputs and outputs keep their units.
+
+        Returns
+        -------
+        loop : DigitalLoop
+        d : ndarray, shape (nstates,)
+        """
+        n = self.A.shape[0]
+        Lx, Lc = self.input_gains
+        u = self.time_unit()  # the plant's rates per time unit: the balance does not depend on the unit
+        G = np.block([[np.abs(self.A * u) + np.abs(self.B @ Lx * u), np.abs(self.B @ Lc * u)],
+                      [np.abs(self.Bc @ (self.C + self.D @ Lx)), np.abs(self.Ac - self.Bc @ self.D @ Lc)]])
+        _, (d, _) = scipy.linalg.matrix_balance(G, permute=False, separate=True)
+        d = np.asarray(d, dtype=float)
+        dx, dc = d[:n], d[n:]
+        out = DigitalLoop.__new__(DigitalLoop)
+        parts = {"A": self.A / dx[:, None] * dx[None, :], "B": self.B / dx[:, None], "C": self.C * dx[None, :],
+                 "D": self.D, "Ac": self.Ac / dc[:, None] * dc[None, :], "Bc": self.Bc / dc[:, None],
+                 "Cc": self.Cc * dc[None, :], "Dc": self.Dc, "dt": self.dt,
+                 "input_gains": (Lx * dx[None, :], Lc * dc[None, :])}
+        for name, value in parts.items():
+            object.__setattr__(out, name, value)
+        return out, d
 
     def lifted_matrix(self, h: float) -> NDArray[np.float64]:
         """The map of the sampled states ``(x_k, xc_k) -> (x_{k+1}, xc_{k+1})`` over a hold.

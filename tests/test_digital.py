@@ -201,3 +201,26 @@ def test_held_cost_of_a_digital_loop_matches_a_hybrid_simulation():
     exact = sd.held_cost(loop, h, Q, R, np.outer(z0, z0))
     assert exact == pytest.approx(cost, rel=1e-6)
     assert sd.held_cost(loop, 0.19, Q, R) == math.inf  # beyond the stable interval (0.0085, 0.1832)
+
+
+@pytest.mark.parametrize("T", [np.diag([1e3, 1.0]), np.diag([1e-3, 1e3]), np.diag([3e-5, 7e2])],
+                         ids=lambda T: f"diag{tuple(T.diagonal())}")
+def test_digital_answers_do_not_depend_on_the_state_coordinates_or_the_time_unit(T):
+    # the lifted certificate of a DigitalLoop solved in the user's coordinates: diag(1e3, 1) gave nothing
+    plant = control.ss(control.tf([0.01], [0.005, 0.06, 0.1001]))
+    pi = control.ss(control.sample_system(control.tf([100.0, 200.0], [1.0, 0.0]), 0.05, method="tustin"))
+    ref = sd.lifted_hold_limit(sd.DigitalLoop(plant, pi), shortest=0.05)
+    Ti = np.linalg.inv(T)
+    loop = sd.DigitalLoop(control.ss(T @ plant.A @ Ti, T @ plant.B, plant.C @ Ti, plant.D), pi)
+    res = sd.lifted_hold_limit(loop, shortest=0.05)
+    assert res.certified and res.delta == pytest.approx(ref.delta, abs=res.resolution)
+    P = res.certificate.matrices["P"]  # in the user's coordinates
+    for h in np.linspace(0.05, res.delta, 40):
+        Phi = loop.lifted_matrix(h)
+        assert np.linalg.eigvalsh(Phi.T @ P @ Phi - P).max() < 0
+    for f in (1e-3, 1e3):  # the time unit: the same limits times the scale
+        timed = sd.DigitalLoop(control.ss(plant.A / f, plant.B / f, plant.C, plant.D),
+                               control.ss(pi.A, pi.B, pi.C, pi.D, 0.05 * f))
+        assert float(sd.periodic_hold_limit(timed)) == pytest.approx(f * float(sd.periodic_hold_limit(
+            sd.DigitalLoop(plant, pi))), rel=1e-9)
+        assert sd.lifted_hold_limit(timed, shortest=0.05 * f).delta == pytest.approx(f * ref.delta, rel=1e-9)

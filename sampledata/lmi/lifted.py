@@ -36,6 +36,7 @@ lies, so that one or two probes usually suffice.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Sequence
 
@@ -233,8 +234,13 @@ def lifted_certificate(
     if isinstance(sys, DigitalLoop):
         if sigma > 0:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
-        return interval_certificate(digital_family(sys), delta, _shortest(sys, shortest, delta),
+        # in balanced coordinates (exact powers of two), so that the answer does not depend on the user's
+        scaled, d = sys.balanced()
+        cert = interval_certificate(digital_family(scaled), delta, _shortest(sys, shortest, delta),
                                     Form.LIFTED_DIGITAL, **options)
+        if "P" not in cert.matrices:
+            return cert
+        return dataclasses.replace(cert, matrices={"P": cert.matrices["P"] / d[:, None] / d[None, :]})
     if sigma > 0:
         return _delayed_certificate(sys, delta, sigma, _shortest(sys, shortest, delta, sigma), options)
     Ps = [as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)")
