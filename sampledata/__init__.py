@@ -1,5 +1,6 @@
 """Zero-order-hold sampled-data systems: how long may a feedback be held?
 
+* :mod:`~sampledata.loop`: :class:`HeldLoop`, what every held loop gives the analyses;
 * :mod:`~sampledata.system`: :class:`SampledDataSystem` (``x' = A x + A1 x(t_k)``) and its lifted maps;
 * :mod:`~sampledata.digital`: :class:`DigitalLoop`, a discrete (dynamic) controller held on a continuous plant;
 * :mod:`~sampledata.exact`: exact periodic analysis (spectral radius, stability map, the limit, with reaction delay);
@@ -22,6 +23,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     errors as errors,
     exact as exact,
     lmi as lmi,
+    loop as loop,
     lyapunov as lyapunov,
     results as results,
     scaling as scaling,
@@ -61,6 +63,7 @@ from .lmi import (
     lk_hold_limit,
     lk_state_feedback,
 )
+from .loop import HeldLoop
 from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bound
 from .results import (
     Certificate,
@@ -80,7 +83,7 @@ from .results import (
 from .system import MAX_PENDING, SampledDataSystem
 
 __all__ = [
-    "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
+    "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
     "periodic_hold_limit", "continuous_abscissa", "lyapunov_hold_bound", "lyapunov_matrix",
     "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
     "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",

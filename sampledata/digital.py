@@ -28,8 +28,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import DimensionError, InvalidValueError, TimeDomainError
-from .system import augmented_matrix, continuous_plant, delayed_map, hold_exponential
-from .validation import as_matrix, as_positive
+from .loop import HeldLoop, delayed_map
+from .system import continuous_plant
+from .validation import as_matrix
 
 __all__ = ["DigitalLoop", "require_static"]
 
@@ -47,7 +48,7 @@ def _discrete_controller(controller) -> control.StateSpace:
 
 
 @dataclass(frozen=True, init=False, eq=False)
-class DigitalLoop:
+class DigitalLoop(HeldLoop):
     """A continuous plant in negative feedback with a discrete-time controller, its output held.
 
     Parameters
@@ -129,16 +130,6 @@ class DigitalLoop:
     def nstates(self) -> int:
         """States of the sampled loop: the plant's and the controller's."""
         return self.A.shape[0] + self.Ac.shape[0]
-
-    def augmented(self) -> NDArray[np.float64]:
-        """The plant's augmented matrix, whose exponential holds ``e^{Ah}`` and ``Gamma(h)``.
-
-        Returns
-        -------
-        ndarray, shape (2 n, 2 n)
-            ``[[A, I], [0, 0]]`` for the plant's ``n`` states.
-        """
-        return augmented_matrix(self.A)
 
     def phi_from_exp(self, E: NDArray[np.float64]) -> NDArray[np.float64]:
         """The lifted map from the plant's augmented exponential.
@@ -222,21 +213,6 @@ class DigitalLoop:
             object.__setattr__(out, name, value)
         return out, d
 
-    def lifted_matrix(self, h: float) -> NDArray[np.float64]:
-        """The map of the sampled states ``(x_k, xc_k) -> (x_{k+1}, xc_{k+1})`` over a hold.
-
-        Parameters
-        ----------
-        h : float
-            Hold length, > 0.
-
-        Returns
-        -------
-        ndarray, shape (nstates, nstates)
-        """
-        h = as_positive(h, "h")
-        return self.phi_from_exp(hold_exponential(self.augmented(), h))
-
     def delayed_lifted_matrix(self, h: float, reaction_delay: float) -> NDArray[np.float64]:
         """The lifted map of a periodic hold whose controller outputs act `reaction_delay` late.
 
@@ -286,6 +262,15 @@ class DigitalLoop:
         dt = 0.0 if np.isnan(self.dt) else self.dt
         return max(dt, plant) or 1.0
 
+    def shortest_hold(self) -> float | None:
+        """The controller's own period, where its analyses start (None when its ``dt`` is True).
+
+        Returns
+        -------
+        float or None
+        """
+        return None if np.isnan(self.dt) else self.dt
+
     def __repr__(self) -> str:
         return (f"DigitalLoop(plant states={self.A.shape[0]}, controller states={self.Ac.shape[0]}, "
                 f"dt={self.dt:g})")
@@ -305,9 +290,24 @@ def require_static(sys, purpose: str) -> None:
     InvalidValueError
         For a :class:`DigitalLoop`, saying why and what applies instead.
     """
-    if isinstance(sys, DigitalLoop):
-        raise InvalidValueError(
-            f"{purpose} needs static feedback (a SampledDataSystem): a DigitalLoop's controller has its own "
-            "state, so there is no continuous loop A + A1 and Prop. 1-5's functionals do not apply; its exact "
-            "periodic analysis (spectral_radius, stability_map, periodic_hold_limit) and lifted_hold_limit do")
+    if sys.continuous_abscissa() is None:
+        raise static_only(purpose)
+
+
+def static_only(purpose: str) -> InvalidValueError:
+    """The error of an analysis that needs a continuous loop ``A + A1`` on a loop without one.
+
+    Parameters
+    ----------
+    purpose : str
+        The analysis, for the message.
+
+    Returns
+    -------
+    InvalidValueError
+    """
+    return InvalidValueError(
+        f"{purpose} needs static feedback (a SampledDataSystem): a DigitalLoop's controller has its own "
+        "state, so there is no continuous loop A + A1 and Prop. 1-5's functionals do not apply; its exact "
+        "periodic analysis (spectral_radius, stability_map, periodic_hold_limit) and lifted_hold_limit do")
 

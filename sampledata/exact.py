@@ -21,9 +21,8 @@ from numpy.typing import ArrayLike, NDArray
 from .validation import as_positive, as_real_array
 from .errors import DimensionError, HoldLimitWarning, InvalidValueError
 from .results import LimitReason, PeriodicHoldLimit, StabilityMap
-from .scaling import time_unit
-from .digital import DigitalLoop, require_static
-from .system import MAX_PENDING, SampledDataSystem, hold_exponential
+from .digital import static_only
+from .loop import MAX_PENDING, HeldLoop, hold_exponential
 
 __all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuous_abscissa"]
 
@@ -37,7 +36,7 @@ SCAN_UNITS = 250.0
 SLOW_SCAN_RATIO = 1.01
 
 
-def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float = 0.0) -> float:
+def spectral_radius(sys: HeldLoop, h: float, *, reaction_delay: float = 0.0) -> float:
     """Spectral radius of the lifted map ``Phi(h)`` of a periodic hold ``h``.
 
     Parameters
@@ -60,7 +59,7 @@ def spectral_radius(sys: SampledDataSystem, h: float, *, reaction_delay: float =
     return _rho(sys.lifted_matrix(h))
 
 
-def continuous_abscissa(sys: SampledDataSystem) -> float:
+def continuous_abscissa(sys: HeldLoop) -> float:
     """Largest real part of the eigenvalues of ``A + A1``, the loop under continuous feedback.
 
     Parameters
@@ -79,15 +78,17 @@ def continuous_abscissa(sys: SampledDataSystem) -> float:
         analysis that needs one (the LK, lifted and H-infinity certificates,
         the Lyapunov bounds) stops here with that reason.
     """
-    require_static(sys, "this analysis")
-    return float(np.max(np.linalg.eigvals(sys.closed_loop_matrix).real))
+    alpha = sys.continuous_abscissa()
+    if alpha is None:
+        raise static_only("this analysis")
+    return alpha
 
 
 def _rho(Phi: NDArray[np.float64]) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(Phi))))
 
 
-def _walk(sys: SampledDataSystem, hs: NDArray[np.floating]) -> Iterator[float]:
+def _walk(sys: HeldLoop, hs: NDArray[np.floating]) -> Iterator[float]:
     """Yield ``rho(Phi(h))`` for increasing ``hs`` by the semigroup law."""
     M = sys.augmented()
     steps: dict[float, NDArray[np.float64]] = {}
@@ -117,7 +118,7 @@ def _grid(hs: ArrayLike) -> NDArray[np.float64]:
     return arr
 
 
-def _crossing(sys: SampledDataSystem, lo: float, hi: float, rtol: float, delay: float = 0.0,
+def _crossing(sys: HeldLoop, lo: float, hi: float, rtol: float, delay: float = 0.0,
               tol: float | None = None) -> float:
     """Bisect ``rho(h) = 1`` between grid points of opposite stability, to ``tol + rtol * h``."""
     f = lambda h: spectral_radius(sys, h, reaction_delay=delay) - 1.0  # noqa: E731
@@ -125,7 +126,7 @@ def _crossing(sys: SampledDataSystem, lo: float, hi: float, rtol: float, delay: 
     return float(scipy.optimize.brentq(f, lo, hi, xtol=xtol, rtol=max(rtol, 4 * np.finfo(float).eps)))
 
 
-def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float | None = None,
+def stability_map(sys: HeldLoop, hs: ArrayLike, *, tol: float | None = None,
                   rtol: float = 1e-9, reaction_delay: float = 0.0) -> StabilityMap:
     """Stability of periodic holds over a grid, with every stable interval.
 
@@ -176,7 +177,7 @@ def stability_map(sys: SampledDataSystem, hs: ArrayLike, *, tol: float | None = 
 
 
 def periodic_hold_limit(
-    sys: SampledDataSystem,
+    sys: HeldLoop,
     *,
     h_max: float | None = None,
     step: float | None = None,
@@ -238,8 +239,8 @@ def periodic_hold_limit(
     if full_output:
         warnings.warn("full_output is deprecated and ignored: the limit always carries its reason "
                       "(limit.reason, limit.detail)", DeprecationWarning, stacklevel=2)
-    digital = isinstance(sys, DigitalLoop)
-    unit = time_unit(sys)
+    alpha = sys.continuous_abscissa()  # None: no continuous loop, the scan starts at the loop's shortest hold
+    unit = sys.time_unit()
     default = h_max is None
     h_max = SCAN_UNITS * unit if h_max is None else as_positive(h_max, "h_max")
     tol = None if tol is None else as_positive(tol, "tol")
@@ -249,7 +250,7 @@ def periodic_hold_limit(
     step = as_positive(step, "step")
     delay = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     uniform = h_max
-    if default and not digital:
+    if default and alpha is not None:
         h_max = max(h_max, _slow_horizon(sys, unit))
 
     def done(delta: float, reason: LimitReason, detail: str) -> PeriodicHoldLimit:
@@ -257,9 +258,8 @@ def periodic_hold_limit(
             warnings.warn(detail, HoldLimitWarning, stacklevel=3)
         return PeriodicHoldLimit(delta, reason, detail, h_max, step)
 
-    if isinstance(sys, DigitalLoop):
-        return done(*_digital_scan(sys, step, h_max, rtol, tol, delay))
-    alpha = continuous_abscissa(sys)
+    if alpha is None:
+        return done(*_own_scan(sys, step, h_max, rtol, tol, delay))
     if alpha >= 0:
         return done(0.0, LimitReason.UNSTABLE_LOOP, f"the continuous closed loop A + A1 is not Hurwitz "
                     f"(max Re eig = {alpha:.3g}); holds of every small length are unstable")
@@ -278,9 +278,10 @@ def periodic_hold_limit(
     return done(*_scan_from(sys, step, step, uniform, h_max, rtol, tol, 0.0, "", known_stable=True))
 
 
-def _slow_horizon(sys: SampledDataSystem, unit: float) -> float:
+def _slow_horizon(sys: HeldLoop, unit: float) -> float:
     """``SCAN_UNITS`` slowest closed-loop time constants, as the time unit times a power of two."""
-    rates = np.abs(np.linalg.eigvals(sys.closed_loop_matrix))
+    eig = sys.continuous_eigenvalues()
+    rates = np.abs(eig) if eig is not None else np.zeros(0)
     slowest = float(rates.min()) if rates.size else 0.0
     if not slowest > 0:
         return 0.0
@@ -316,14 +317,17 @@ def _scan_from(sys, first: float, step: float, uniform: float, h_max: float, rto
                                          f"{first:g} up to h_max={h_max:g}: the limit is at least h_max")
 
 
-def _digital_scan(sys: DigitalLoop, step: float, h_max: float, rtol: float, tol: float | None,
-                  delay: float = 0.0) -> tuple[float, LimitReason, str]:
-    first = step if np.isnan(sys.dt) else sys.dt
+def _own_scan(sys: HeldLoop, step: float, h_max: float, rtol: float, tol: float | None,
+              delay: float = 0.0) -> tuple[float, LimitReason, str]:
+    """The scan of a loop without a continuous counterpart, from its own shortest hold."""
+    own = sys.shortest_hold()
+    first = step if own is None else own
     return _scan_from(sys, first, step, h_max, h_max, rtol, tol, delay,
-                      f"the digital loop is unstable at its controller's own period {first:g}")
+                      f"the loop is unstable at its own shortest hold {first:g} (a digital loop: its "
+                      "controller's period)")
 
 
-def _delayed_scan(sys: SampledDataSystem, step: float, uniform: float, h_max: float, rtol: float,
+def _delayed_scan(sys: HeldLoop, step: float, uniform: float, h_max: float, rtol: float,
                   tol: float | None, delay: float) -> tuple[float, LimitReason, str]:
     first = max(step, delay / MAX_PENDING)
     return _scan_from(sys, first, step, uniform, h_max, rtol, tol, delay,

@@ -198,9 +198,7 @@ def time_unit(sys: SampledDataSystem) -> float:
         ``1 / c`` seconds (see :func:`normalise`); a :class:`~sampledata.DigitalLoop`
         gives its own (``DigitalLoop.time_unit``).
     """
-    if not isinstance(sys, SampledDataSystem):
-        return sys.time_unit()
-    return 1.0 / normalise(sys).c
+    return sys.time_unit()
 
 
 @functools.lru_cache(maxsize=32)

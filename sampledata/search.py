@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-from .exact import continuous_abscissa, periodic_hold_limit
+from .exact import periodic_hold_limit
 from .errors import InvalidValueError
 from .results import Certificate, CertifiedHoldLimit, Form, Probe, ProbeKind, Status
 from .scaling import time_unit
@@ -90,7 +90,8 @@ def grid_bracket(sys: SampledDataSystem, resolution: float | None, upper: float 
         upper = float(periodic_hold_limit(sys, h_max=h_max, reaction_delay=reaction_delay))
     upper = as_positive(upper, "upper", allow_zero=True)
     resolution = default_resolution(upper, sys) if resolution is None else as_positive(resolution, "resolution")
-    if upper == 0.0 or (isinstance(sys, SampledDataSystem) and continuous_abscissa(sys) >= 0):
+    alpha = sys.continuous_abscissa()
+    if upper == 0.0 or (alpha is not None and alpha >= 0):
         return upper, resolution, 0
     j_max = int(math.floor(upper / resolution * (1 + 1e-12)))
     if j_max < 1:
@@ -115,8 +116,8 @@ def nothing_certifiable(sys: SampledDataSystem, form: Form | None, reaction_dela
         it is but no periodic hold is stable (as with a long reaction delay):
         one policy for every search.
     """
-    static = isinstance(sys, SampledDataSystem)
-    status = Status.UNSTABLE_LOOP if static and continuous_abscissa(sys) >= 0 else Status.NO_STABLE_HOLD
+    alpha = sys.continuous_abscissa()
+    status = Status.UNSTABLE_LOOP if alpha is not None and alpha >= 0 else Status.NO_STABLE_HOLD
     return Certificate(status, 0.0, form=form, reaction_delay=reaction_delay)
 
 

@@ -7,118 +7,13 @@ from typing import Sequence
 
 import control
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import DimensionError, InvalidValueError, MissingDataError, TimeDomainError
+from .loop import MAX_PENDING, HeldLoop, delayed_map, hold_exponential
 from .validation import as_matrix, as_positive
-from .errors import DimensionError, InvalidValueError, MapOverflowError, MissingDataError, TimeDomainError
 
 __all__ = ["SampledDataSystem", "MAX_PENDING"]
-
-#: Most pending instructions (``reaction_delay / h``) a delayed lifted map may
-#: hold: its size is ``nstates + (pending + 1) ninputs``.
-MAX_PENDING = 1000
-
-
-def augmented_matrix(A: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``[[A, I], [0, 0]]``: its exponential at ``h`` holds ``e^{Ah}`` and ``int_0^h e^{As} ds``.
-
-    Parameters
-    ----------
-    A : ndarray, shape (n, n)
-
-    Returns
-    -------
-    ndarray, shape (2 n, 2 n)
-    """
-    n = A.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n], M[:n, n:] = A, np.eye(n)
-    return M
-
-
-def hold_exponential(M: NDArray[np.float64], h: float) -> NDArray[np.float64]:
-    """``expm(M h)`` of an augmented matrix, or a clear error when it overflows.
-
-    Parameters
-    ----------
-    M : ndarray, shape (k, k)
-        An augmented matrix (:func:`augmented_matrix`).
-    h : float
-        Hold length, > 0.
-
-    Returns
-    -------
-    ndarray, shape (k, k)
-
-    Raises
-    ------
-    MapOverflowError
-        If the exponential is not finite: the hold is far beyond the loop's time scale.
-    """
-    with np.errstate(over="ignore", invalid="ignore"):
-        E = scipy.linalg.expm(M * h)
-    if not np.all(np.isfinite(E)):
-        raise MapOverflowError(
-            f"the lifted map of the hold h = {h:g} overflows in floating point (||A|| h = "
-            f"{np.linalg.norm(M[: M.shape[0] // 2, : M.shape[0] // 2], 2) * h:.3g}): the hold is far beyond "
-            "the loop's time scale")
-    return E
-
-
-def delayed_map(A: NDArray[np.float64], B: NDArray[np.float64], free, L: NDArray[np.float64], h: float,
-                reaction_delay: float) -> NDArray[np.float64]:
-    """The lifted map of a periodic hold whose instructions act `reaction_delay` late.
-
-    The sampled state ``z`` has the plant's ``n`` states first; the
-    instruction computed at ``t_k`` is ``u_k = L z_k``; `free` maps the plant's
-    ``e^{Ah}`` to the part of ``z_{k+1}`` that does not involve the inputs
-    (``e^{Ah}`` itself for static feedback, with the controller's rows for a
-    digital loop). With ``sigma = d h + r`` (``0 <= r < h``) the map acts on
-    ``z`` and the ``d + 1`` pending instructions (see
-    :meth:`SampledDataSystem.delayed_lifted_matrix`).
-
-    Parameters
-    ----------
-    A, B : ndarray
-        The plant.
-    free : callable
-        ``free(e^{Ah})`` is the input-free map of ``z``.
-    L : ndarray, shape (ninputs, nz)
-        The instruction's gain.
-    h, reaction_delay : float
-        Hold and delay (``reaction_delay / h`` at most :data:`MAX_PENDING`).
-
-    Returns
-    -------
-    ndarray, shape (nz + (d + 1) ninputs, same)
-    """
-    h = as_positive(h, "h")
-    sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
-    n, m, nz = A.shape[0], B.shape[1], L.shape[1]
-    if sigma / h > MAX_PENDING:
-        raise InvalidValueError(
-            f"reaction_delay / h = {sigma:g} / {h:g} = {sigma / h:.3g} pending instructions; at most "
-            f"MAX_PENDING = {MAX_PENDING} are supported (the lifted map would have "
-            f"{nz} + ({sigma / h:.3g} + 1) * {m} states): use a longer hold or a shorter delay")
-    d = int(np.floor(sigma / h + 1e-12))
-    r = max(sigma - d * h, 0.0)
-    M = augmented_matrix(A)
-    E = hold_exponential(M, h)
-    gamma_late = hold_exponential(M, h - r)[:n, n:]
-    size = nz + (d + 1) * m
-    Phi = np.zeros((size, size))
-    Phi[:nz, :nz] = free(E[:n, :n])
-    slot = lambda i: slice(nz + i * m, nz + (i + 1) * m)  # noqa: E731 - slot i holds u_{k-1-i}
-    if d == 0:
-        Phi[:n, :nz] += gamma_late @ B @ L
-    else:
-        Phi[:n, slot(d - 1)] = gamma_late @ B
-    Phi[:n, slot(d)] = (E[:n, n:] - gamma_late) @ B
-    Phi[slot(0), :nz] = L
-    for i in range(1, d + 1):
-        Phi[slot(i), slot(i - 1)] = np.eye(m)
-    return Phi
 
 
 def _states(A: NDArray[np.float64], name: str) -> NDArray[np.float64]:
@@ -166,7 +61,7 @@ def continuous_plant(plant) -> control.StateSpace:
 
 
 @dataclass(frozen=True, init=False, eq=False)
-class SampledDataSystem:
+class SampledDataSystem(HeldLoop):
     """A continuous plant under state feedback held constant between updates.
 
     The feedback ``u(t) = -K x(t_k)`` for ``t in [t_k, t_{k+1})`` gives
@@ -392,21 +287,26 @@ class SampledDataSystem:
         return control.ss(self.closed_loop_matrix, B, np.eye(n), np.zeros((n, B.shape[1])),
                           states=list(self.state_labels))
 
-    def lifted_matrix(self, h: float) -> NDArray[np.float64]:
-        """The lifted map of a hold, ``x_k -> x_{k+1}``.
-
-        Parameters
-        ----------
-        h : float
-            Hold length, > 0.
+    def time_unit(self) -> float:
+        """The loop's own time unit (:func:`sampledata.scaling.time_unit`).
 
         Returns
         -------
-        ndarray, shape (nstates, nstates)
-            ``Phi(h) = e^{A h} + (int_0^h e^{A s} ds) A1``.
+        float
+            ``1 / c`` seconds of its normalisation.
         """
-        h = as_positive(h, "h")
-        return self.phi_from_exp(hold_exponential(self.augmented(), h))
+        from .scaling import normalise  # scaling builds on this module
+
+        return 1.0 / normalise(self).c
+
+    def continuous_eigenvalues(self) -> NDArray[np.complex128]:
+        """Eigenvalues of ``A + A1``, the loop under continuous feedback.
+
+        Returns
+        -------
+        ndarray, shape (nstates,)
+        """
+        return np.linalg.eigvals(self.closed_loop_matrix).astype(complex)
 
     def delayed_lifted_matrix(self, h: float, reaction_delay: float) -> NDArray[np.float64]:
         """Lifted map of a periodic hold `h` whose instructions act `reaction_delay` late.
@@ -460,17 +360,6 @@ class SampledDataSystem:
         B = np.zeros((n, 0)) if self.B is None else E[:n, n:] @ self.B
         return control.ss(Phi, B, np.eye(n), np.zeros((n, B.shape[1])), dt=h,
                           states=list(self.state_labels))
-
-    def augmented(self) -> NDArray[np.float64]:
-        """The augmented matrix whose exponential holds the lifted map.
-
-        Returns
-        -------
-        ndarray, shape (2 nstates, 2 nstates)
-            ``[[A, I], [0, 0]]``: its exponential at ``h`` holds ``e^{Ah}`` and
-            ``int_0^h e^{As} ds`` and obeys the semigroup law in ``h``.
-        """
-        return augmented_matrix(self.A)
 
     def phi_from_exp(self, E: NDArray[np.float64]) -> NDArray[np.float64]:
         """The lifted map from the augmented exponential.

@@ -51,7 +51,6 @@ from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
-from ..digital import DigitalLoop
 from ._interval import EXP_MAX, cutting_planes, interval_check
 from .stein import delayed_family, digital_family, interval_certificate
 from .limit import lk_hold_limit
@@ -231,7 +230,7 @@ def lifted_certificate(
     n = sys.nstates
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     options: dict[str, Any] = dict(grid=grid, solver=solver, margin=margin, rounds=rounds, budget=budget)
-    if isinstance(sys, DigitalLoop):
+    if sys.continuous_abscissa() is None:  # a loop analysed from its own shortest hold: a digital loop
         if sigma > 0:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
         # in balanced coordinates (exact powers of two), so that the answer does not depend on the user's
@@ -370,7 +369,7 @@ def lifted_hold_limit(
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max, reaction_delay=sigma)
     grid = GridSearch(resolution, time_limit)
-    digital = isinstance(sys, DigitalLoop)
+    digital = sys.continuous_abscissa() is None
     form = Form.LIFTED_DIGITAL if digital else (Form.LIFTED_DELAY if sigma > 0 else Form.LIFTED)
     if j_max == 0:
         return grid.result(nothing_certifiable(sys, form, sigma), upper)

@@ -44,7 +44,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from ..digital import DigitalLoop
+from ..loop import HeldLoop
 from ..results import Certificate, Form
 from ..system import SampledDataSystem
 from ._interval import EXP_MAX, cutting_planes, interval_check
@@ -98,21 +98,23 @@ def _log_norm(A: NDArray[np.float64]) -> float:
     return max(0.0, float(np.linalg.eigvalsh((A + A.T) / 2)[-1]))
 
 
-def digital_family(loop: DigitalLoop) -> HoldFamily:
-    """The lifted maps of a digital loop (plant and controller samples).
+def digital_family(loop: HeldLoop) -> HoldFamily:
+    """The lifted maps of a loop analysed from its own shortest hold: a digital loop's plant and controller samples.
 
     Parameters
     ----------
-    loop : DigitalLoop
+    loop : HeldLoop
+        A :class:`DigitalLoop`, or any loop whose sampled state starts with
+        the plant's and whose held input is ``u_k = L z_k``.
 
     Returns
     -------
     HoldFamily
     """
     n = loop.A.shape[0]
-    Lx, Lc = loop.input_gains
-    S = np.vstack([np.eye(n), np.zeros((loop.nstates - n, n))])
-    W = np.hstack([loop.A + loop.B @ Lx, loop.B @ Lc])
+    B, L = loop.held_input("the lifted maps")
+    S = np.eye(loop.nstates, n)
+    W = loop.A @ np.eye(n, loop.nstates) + B @ L
     aug = loop.augmented()
 
     def maps(h):
