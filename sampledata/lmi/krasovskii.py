@@ -158,7 +158,7 @@ class _Variables:
                 "Y": self.Y if isinstance(self.Y, np.ndarray) else self.Y.value}
         if any(v is None for v in vals.values()):
             return None
-        return {k: np.asarray(v, dtype=float) for k, v in vals.items()}
+        return {k: np.array(v, dtype=float) for k, v in vals.items()}  # copies: the problem is re-solved
 
 
 @dataclass(frozen=True)
@@ -304,10 +304,20 @@ def lk_certificate(
 
 def solve_fixed(sys: SampledDataSystem, delta: float, solver: str, margin: float) -> Certificate:
     """One margin-maximising solve of Prop. 2 at `delta`, re-checked (no normalisation here)."""
+    return solve_fixed_reduced(sys, delta, solver, margin)[0]
+
+
+def solve_fixed_reduced(sys: SampledDataSystem, delta: float, solver: str, margin: float
+                        ) -> tuple[Certificate, dict[str, NDArray[np.float64]] | None]:
+    """:func:`solve_fixed` with the reduced matrices its certificate was built from.
+
+    They are read right after the solve and copied (None when it failed): the
+    problem is cached and re-solved by the next call, so nothing may read them later.
+    """
     fp = fixed_delta_problem(sys)
     fp.s.value = delta**2
     failure, stats, t_opt = solve_for_margin(fp.problem, fp.t, solver)
     found = fp.variables.values()
     if failure is not None or found is None:
-        return Certificate(failure or Status.SOLVER_FAILED, delta, t_opt, stats=stats, form=Form.PROP2)
-    return paper_certificate(fp.factored, delta, found, stats, margin)
+        return Certificate(failure or Status.SOLVER_FAILED, delta, t_opt, stats=stats, form=Form.PROP2), None
+    return paper_certificate(fp.factored, delta, found, stats, margin), found

@@ -25,9 +25,8 @@ from .delay import delay_certificate
 from .krasovskii import (
     SUPREMUM_SCS_ITERS,
     delta_free_margin,
-    fixed_delta_problem,
     paper_certificate,
-    solve_fixed,
+    solve_fixed_reduced,
     supremum_problem,
 )
 from .solve import DEFAULT_MARGIN, choose_solver, solve
@@ -117,24 +116,26 @@ class _Search:
 
     def __init__(self, norm: Normalisation, grid: GridSearch, solver: str, margin: float, sigma: float = 0.0):
         self.norm, self.sys, self.grid = norm, norm.system, grid
-        self.forms: tuple[Form, ...] = DELAY_FORMS
         self.solver, self.margin, self.sigma = solver, margin, sigma
         self.f = factor(self.sys)
-        self.red: dict | None = None  # reduced matrices of the last certified fixed-delta solve
+        # the reduced matrices of each certified fixed-delta solve, by grid index (for re-checks above it)
+        self.reduced: dict[int, dict] = {}
 
     def _user(self, cert: Certificate) -> Certificate:
         return self.norm.restore(cert, cert.delta / self.norm.c, self.sigma)
 
-    def certify(self, j: int) -> Certificate:
-        """A fixed-delta solve at grid index `j` (not recorded; :meth:`GridSearch.bisect` records)."""
+    def certify(self, j: int, forms: tuple[Form, ...] = DELAY_FORMS) -> Certificate:
+        """A solve at grid index `j` (not recorded; :meth:`GridSearch.bisect` records).
+
+        Without a delay, one fixed-delta Prop. 2 solve; with one, the delay `forms` tried in order.
+        """
         delta = self.norm.time(self.grid.delta(j))
-        self.red = None
         if self.sigma > 0:
             return self._user(delay_certificate(self.sys, delta, self.norm.time(self.sigma), self.solver,
-                                                self.margin, self.forms))
-        cert = solve_fixed(self.sys, delta, self.solver, self.margin)
-        if cert.certified:
-            self.red = fixed_delta_problem(self.sys).variables.values()
+                                                self.margin, forms))
+        cert, red = solve_fixed_reduced(self.sys, delta, self.solver, self.margin)
+        if cert.certified and red is not None:
+            self.reduced[j] = red
         return self._user(cert)
 
     def recheck(self, j: int, red: dict, stats) -> Certificate:
@@ -143,8 +144,8 @@ class _Search:
                                 ProbeKind.RECHECK)
 
     def extend(self, j: int, cert: Certificate, j_hi: int, red: dict | None = None) -> tuple[int, Certificate]:
-        """Largest grid point in ``[j, j_hi]`` where the reduced matrices still verify."""
-        red = self.red if red is None else red
+        """Largest grid point in ``[j, j_hi]`` where the reduced matrices (of the solve at `j`) still verify."""
+        red = self.reduced.get(j) if red is None else red
         if red is None:
             return j, cert
         lo, hi = j, j_hi + 1
@@ -157,8 +158,8 @@ class _Search:
                 hi = mid
         return lo, cert
 
-    def bisect(self, lo: int, hi: int) -> Certificate | None:
-        return self.grid.bisect(self.certify, lo, hi, self.extend)
+    def bisect(self, lo: int, hi: int, forms: tuple[Form, ...] = DELAY_FORMS) -> Certificate | None:
+        return self.grid.bisect(lambda j: self.certify(j, forms), lo, hi, self.extend)
 
     def delayed(self, j_max: int) -> Certificate | None:
         """Bisect with the sawtooth form; the interval form then tries above it.
@@ -168,18 +169,16 @@ class _Search:
         is at least the sawtooth limit: below that it has lost in every case
         measured (classic example, OVM ring), above it it can win.
         """
-        self.forms = (Form.SAWTOOTH_DELAY,)
-        best = self.bisect(0, j_max + 1)
+        best = self.bisect(0, j_max + 1, (Form.SAWTOOTH_DELAY,))
         lo = 0 if best is None else self.grid.index(best.delta)
         if lo < j_max and (best is None or self.sigma >= best.delta):
-            self.forms = (Form.INTERVAL_DELAY,)
+            interval = (Form.INTERVAL_DELAY,)
             if lo == 0:
-                best = self.bisect(0, j_max + 1)
+                best = self.bisect(0, j_max + 1, interval)
             elif not self.grid.expired():
-                cert = self.grid.record(self.certify(lo + 1))
+                cert = self.grid.record(self.certify(lo + 1, interval))
                 if cert.certified:
-                    best = self.bisect(lo + 1, j_max + 1) or cert
-        self.forms = DELAY_FORMS
+                    best = self.bisect(lo + 1, j_max + 1, interval) or cert
         return best
 
     def from_supremum(self, upper: float) -> tuple[float, Certificate | None]:
