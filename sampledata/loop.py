@@ -122,8 +122,8 @@ def delayed_map(A: NDArray[np.float64], B: NDArray[np.float64], free: Callable, 
         Phi[:n, slot(d - 1)] = gamma_late @ B
     Phi[:n, slot(d)] = (E[:n, n:] - gamma_late) @ B
     Phi[slot(0), :nz] = L
-    for i in range(1, d + 1):
-        Phi[slot(i), slot(i - 1)] = np.eye(m)
+    # the pending instructions shift down one slot: one identity block, not d of them
+    Phi[nz + m:, nz:nz + d * m] = np.eye(d * m)
     return Phi
 
 
