@@ -13,12 +13,12 @@ from numpy.typing import ArrayLike
 from .validation import as_matrix, as_positive, sym
 from .errors import InvalidValueError, UnstableLoopError
 from .exact import continuous_abscissa
-from .results import LyapunovBound, UltimateBound
+from .results import LyapunovBound, LyapunovForm, UltimateBound
 from .system import SampledDataSystem
 
 __all__ = ["lyapunov_hold_bound", "lyapunov_matrix", "lyapunov_ultimate_bound"]
 
-_FORMS = ("paper", "transposed")
+_FORMS = tuple(f.value for f in LyapunovForm)
 
 
 def lyapunov_matrix(sys: SampledDataSystem, Q: ArrayLike | None = None, *, form: str = "paper"):
@@ -123,7 +123,7 @@ def lyapunov_hold_bound(
     s_bdp = _sigma_bdp(P, Bd, sys.nstates) if (d_v > 0 or Bd is not None) else float("nan")
     numerator = s_min_q - (5 * s_bdp * d_v if d_v > 0 else 0.0)
     delta = c_prime * numerator / (s_max_p * (s_max_a + s_max_a1) ** 2) - c_second * D_v * sigma
-    return LyapunovBound(max(delta, 0.0), s_min_q, s_max_p, s_max_a, s_max_a1, c_prime, form, P, Qm,
+    return LyapunovBound(max(delta, 0.0), s_min_q, s_max_p, s_max_a, s_max_a1, c_prime, LyapunovForm(form), P, Qm,
                          s_bdp, d_v, sigma, D_v, c_second if sigma > 0 else 0.0)
 
 

@@ -16,6 +16,7 @@ __all__ = [
     "Summarised",
     "Status",
     "Form",
+    "LyapunovForm",
     "LimitReason",
     "ProbeKind",
     "SolverStats",
@@ -112,6 +113,18 @@ class Form(enum.Enum):
     def title(self) -> str:
         """The form's name, as its claim opens."""
         return self.value.split(":")[0]
+
+
+class LyapunovForm(str, enum.Enum):
+    """Which Lyapunov equation Prop. 1's ``P`` solves (compares equal to its value, ``"paper"`` or ``"transposed"``)."""
+
+    PAPER = "paper"
+    TRANSPOSED = "transposed"
+
+    @property
+    def message(self) -> str:
+        return {"paper": "Acl P + P Acl^T = -Q, as the paper writes it",
+                "transposed": "Acl^T P + P Acl = -Q, for which V(x) = x^T P x decreases along Acl"}[self.value]
 
 
 class LimitReason(enum.Enum):
@@ -394,7 +407,7 @@ class LyapunovBound(Summarised):
     sigma_max_A: float
     sigma_max_A1: float
     c_prime: float
-    form: str
+    form: LyapunovForm
     P: NDArray[np.float64]
     Q: NDArray[np.float64]
     sigma_max_BdP: float = math.nan
@@ -404,8 +417,10 @@ class LyapunovBound(Summarised):
     c_second: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.form not in ("paper", "transposed"):
-            raise ValueError(f"form must be 'paper' or 'transposed'; got {self.form!r}")
+        try:
+            object.__setattr__(self, "form", LyapunovForm(self.form))
+        except ValueError:
+            raise ValueError(f"form must be 'paper' or 'transposed'; got {self.form!r}") from None
         for name in ("P", "Q"):
             arr = np.array(getattr(self, name), dtype=float)
             arr.setflags(write=False)

@@ -36,7 +36,7 @@ from ..scaling import normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ._factor import Factored, bmat, descriptor_blocks, factor
-from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve, solve_for_margin, verify
+from .solve import DEFAULT_MARGIN, HINF_EPS, choose_solver, neg_def, pos_def, solve, solve_for_margin, verify
 
 __all__ = ["HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis"]
 
@@ -153,7 +153,7 @@ def _problems(sys: SampledDataSystem, Bd_key: bytes, nd: int) -> _Problems:
                      np.zeros((r, nd)))
 
     g = cp.Variable(nonneg=True)
-    eps = 1e-7
+    eps = HINF_EPS
     M1, M2 = lmis(g)
     minimum = cp.Problem(cp.Minimize(g), [neg_def(M1, eps), neg_def(M2, eps), pos_def(v["P"], eps),
                                           pos_def(v["Y"], eps)])

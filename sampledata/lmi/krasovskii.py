@@ -44,7 +44,16 @@ from ..system import SampledDataSystem
 from ..validation import as_positive
 from ._factor import Factored, bmat, descriptor_blocks, factor
 from .delay import delay_certificate
-from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve, solve_for_margin, verify
+from .solve import (
+    DEFAULT_MARGIN,
+    FEASIBILITY_EPS,
+    choose_solver,
+    neg_def,
+    pos_def,
+    solve,
+    solve_for_margin,
+    verify,
+)
 
 # Public; the other unprefixed names serve the package's own modules (limit.py).
 __all__ = ["lk_certificate", "fridman_lmis"]
@@ -104,7 +113,7 @@ def paper_lmi_feasible(sys: SampledDataSystem, delta: float, *, solver: str = "C
     U = cp.Variable((n, n), symmetric=True)
     P2, P3 = cp.Variable((n, n)), cp.Variable((n, n))
     M1, M2 = _paper_expressions(sys.A, sys.A1, delta, P, U, P2, P3)
-    eps = 1e-6
+    eps = FEASIBILITY_EPS
     problem = cp.Problem(cp.Minimize(0), [neg_def(M1, eps), neg_def(M2, eps), pos_def(P, eps), pos_def(U, eps)])
     failure, stats = solve(problem, choose_solver(solver, n), fallback=False)
     if failure is not None:

@@ -19,11 +19,18 @@ from ..errors import InvalidValueError
 from ..results import SolverStats, Status
 from .dense import Congruence, max_margin
 
-__all__ = ["SOLVERS", "DENSE", "DEFAULT_MARGIN", "choose_solver", "solve", "solve_for_margin",
-           "solve_congruences", "definiteness_margin", "verify", "neg_def", "pos_def"]
+__all__ = ["SOLVERS", "DENSE", "DEFAULT_MARGIN", "FEASIBILITY_EPS", "HINF_EPS", "H2_EPS", "choose_solver", "solve",
+           "solve_for_margin", "solve_congruences", "definiteness_margin", "verify", "neg_def", "pos_def"]
 
 #: Default verified margin of every certificate (its matrices scaled as each form says).
 DEFAULT_MARGIN = 1e-9
+
+#: Strictness the feasibility forms ask of the solver (``M <= -eps I``, ``P >= eps I``): it only shapes the
+#: candidate, the numpy re-check with the verified margin decides. Prop. 2 and Cor. 1 at 1e-6; Prop. 4's
+#: level search at 1e-7 (a tighter level); the H2 SDP's ``X > 0`` at 1e-9.
+FEASIBILITY_EPS = 1e-6
+HINF_EPS = 1e-7
+H2_EPS = 1e-9
 
 #: Solvers known to this module, with the options used for each.
 SOLVERS: dict[str, dict] = {

@@ -16,7 +16,7 @@ from ..errors import InvalidValueError, UnstableLoopError
 from ..results import Certificate, Form, SolverStats, Status, Summarised
 from ..system import SampledDataSystem, continuous_plant
 from .krasovskii import lk_certificate
-from .solve import choose_solver, neg_def, pos_def, solve
+from .solve import FEASIBILITY_EPS, H2_EPS, choose_solver, neg_def, pos_def, solve
 
 __all__ = ["h2_state_feedback", "lk_state_feedback", "LKSynthesis"]
 
@@ -85,7 +85,7 @@ def h2_state_feedback(
         Y = cp.Variable((m, m), symmetric=True)
         Z = cp.Variable((m, n))
         AX = A @ X - B @ Z
-        cons = [neg_def(AX + AX.T + Hm @ Hm.T, 0.0), pos_def(cp.bmat([[Y, Z], [Z.T, X]]), 0.0), pos_def(X, 1e-9)]
+        cons = [neg_def(AX + AX.T + Hm @ Hm.T, 0.0), pos_def(cp.bmat([[Y, Z], [Z.T, X]]), 0.0), pos_def(X, H2_EPS)]
         problem = cp.Problem(cp.Minimize(cp.trace(Qm @ X) + cp.trace(Rm @ Y)), cons)
         # The gain is Z X^{-1}: tight tolerances keep it within 1e-6 of Riccati's.
         tight: dict[str, Any] = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} \
@@ -245,7 +245,7 @@ def lk_state_feedback(
         problem = cp.Problem(cp.Maximize(t), cons)
     else:
         t = None
-        eps = 1e-6
+        eps = FEASIBILITY_EPS
         cons = [neg_def(N1, eps), neg_def(N2, eps), pos_def(Pb, eps), pos_def(Ub, eps)]
         problem = cp.Problem(cp.Minimize(0), cons)
     failure, stats = solve(problem, choose_solver(solver, n))
