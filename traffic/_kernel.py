@@ -3,9 +3,33 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
+
+
+class Settings(NamedTuple):
+    """The scalars of one call of :func:`run_road` (numba takes a NamedTuple as one argument)."""
+
+    length: float  # the ring's circumference; on the open road the head's position at time 0
+    guided: int  # the guided vehicle's index (0-based)
+    s_star: float
+    v_star: float
+    mode: int  # 0 uncontrolled (the guided vehicle is an OVM driver), 1 acceleration, 2 velocity guidance
+    hold_steps: int
+    delay_steps: int
+    nsteps: int
+    dt: float
+    a_min: float
+    s_d: float  # the braking rule's spacing; -inf switches braking off
+    d_nv: float
+    d_v: float
+    settle: float
+    diverge: float
+    stop_on_failure: bool
+    rec_every: int
+    window_start: int
 
 
 @numba.njit(cache=True, inline="always")
@@ -33,16 +57,13 @@ def _spacings(p, v, s, lead, ring, L, head_p, head_v, k):
 
 
 @numba.njit(cache=True, parallel=True)
-def run_road(p0, v0, L, head_v, guided, s_star, v_star, ovm, K, mode, hold_steps, delay_steps, nsteps, dt,
-             a_min, s_d, sigma, d_nv, d_v, settle, diverge, stop_on_failure, rec_every, window_start,
-             out_p, out_v, sampled):
+def run_road(p0, v0, head_v, ovm, K, sigma, cfg, out_p, out_v, sampled):
     """Integrate every trajectory; return per-trajectory flags and norms.
 
-    Ring (``head_v`` empty): vehicle 1 follows vehicle n, ``L`` is the
-    circumference. Open road: vehicle 1 follows a head vehicle at position
-    ``L`` at time 0 with velocity ``head_v[k]`` in step ``k``.
-    mode: 0 uncontrolled (the `guided` vehicle is an OVM driver), 1
-    acceleration guidance, 2 velocity guidance. `sigma` (T, n) marks with its
+    `cfg` holds the scalars (:class:`Settings`). Ring (``head_v`` empty):
+    vehicle 1 follows vehicle n, ``cfg.length`` is the circumference. Open
+    road: vehicle 1 follows a head vehicle at position ``cfg.length`` at time
+    0 with velocity ``head_v[k]`` in step ``k``. `sigma` (T, n) marks with its
     non-zero entries the vehicles whose acceleration errs (the paper's
     Bernoulli(0.5) draws); each of them gets ``d_nv + d_v ||x||`` added
     (non-vanishing and vanishing magnitude error). ``sampled[j, i]`` receives
@@ -50,6 +71,10 @@ def run_road(p0, v0, L, head_v, guided, s_star, v_star, ovm, K, mode, hold_steps
     rate decides a verdict).
     """
     alpha, beta, s_st, s_go, v_max = ovm[0], ovm[1], ovm[2], ovm[3], ovm[4]
+    L, guided, s_star, v_star, mode = cfg.length, cfg.guided, cfg.s_star, cfg.v_star, cfg.mode
+    hold_steps, delay_steps, nsteps, dt = cfg.hold_steps, cfg.delay_steps, cfg.nsteps, cfg.dt
+    a_min, s_d, d_nv, d_v, settle, diverge = cfg.a_min, cfg.s_d, cfg.d_nv, cfg.d_v, cfg.settle, cfg.diverge
+    stop_on_failure, rec_every, window_start = cfg.stop_on_failure, cfg.rec_every, cfg.window_start
     T, n = p0.shape
     collided = np.zeros(T, dtype=np.bool_)
     settled = np.zeros(T, dtype=np.bool_)

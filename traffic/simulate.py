@@ -68,7 +68,7 @@ from sampledata.errors import InvalidValueError
 from sampledata.results import Summarised
 from sampledata.validation import as_positive
 
-from ._kernel import run_road
+from ._kernel import Settings, run_road
 from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
@@ -396,13 +396,12 @@ def simulate(
     sampled = np.full((trajectories, nsteps // hold_steps + 1), np.nan)
     ovm = road.ovm
     guided = 1 if ring else road.guided
+    cfg = Settings(float(road.length) if ring else 0.0, guided - 1, float(s_star), float(v_star), mode, hold_steps,
+                   int(round(reaction_delay / dt)), nsteps, float(dt), A_MIN, S_D if emergency_braking else -math.inf,
+                   float(d_nv), float(d_v), float(settle), float(diverge), bool(stop_on_failure), rec, window_start)
     collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_road(
-        p0, v0, road.length if ring else 0.0, head_v, guided - 1, s_star, v_star,
-        np.array([ovm.alpha, ovm.beta, ovm.s_st, ovm.s_go, ovm.v_max]), Kv, mode, hold_steps,
-        int(round(reaction_delay / dt)), nsteps, dt, A_MIN, S_D if emergency_braking else -math.inf, sigma,
-        float(d_nv), float(d_v),
-        float(settle), float(diverge), bool(stop_on_failure), rec, window_start, out_p, out_v, sampled,
-    )
+        p0, v0, head_v, np.array([ovm.alpha, ovm.beta, ovm.s_st, ovm.s_go, ovm.v_max]), Kv, sigma, cfg,
+        out_p, out_v, sampled)
     if not ring:
         # the scale of the disturbance; with none at all, the spacing's
         x0 = np.maximum(x0, np.abs(head_v - v_star).max() or s_star)
