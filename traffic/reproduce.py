@@ -229,7 +229,7 @@ def _exact_cell(value: float) -> str:
 class _Simulated:
     """The cells of one simulated hold limit beside the paper's value, with the reason measured in this run."""
 
-    def __init__(self, plan: Plan, ring: RingRoad | None = None, gain=None):
+    def __init__(self, plan: Plan, ring: RingRoad, gain):
         self.plan, self.ring, self.gain = plan, ring, gain
 
     def cells(self, paper: float, ours: float, exact: float, above: str) -> str:
@@ -237,9 +237,9 @@ class _Simulated:
             return (f"{paper:.2f} | >= {SEARCH_UPPER:.2f} | >= {SEARCH_UPPER - paper:+.2f} | our runs are stable at "
                     f"the top of the paper's search range ({SEARCH_UPPER:g} s), below the exact periodic limit "
                     f"{_exact_cell(exact)}; why the paper's runs stopped earlier is not explained |")
-        return f"{paper:.2f} | {ours:.2f} | {ours - paper:+.2f} | {self.why(paper, ours, exact, above)} |"
+        return f"{paper:.2f} | {ours:.2f} | {ours - paper:+.2f} | {self.why(paper, ours, exact)} |"
 
-    def why(self, paper: float, ours: float, exact: float, above: str) -> str:
+    def why(self, paper: float, ours: float, exact: float) -> str:
         near = f"exact periodic limit of our loop {_exact_cell(exact)}"
         if abs(ours - paper) <= 2 * studies.PAPER_RESOLUTION + 1e-9:
             return f"agrees within two grid steps; {near}"
@@ -247,14 +247,9 @@ class _Simulated:
             return (f"our loop is linearly unstable at the paper's value ({near}), so no simulation of it can be "
                     "stable there")
         if ours < paper:
-            return f"{near}; one step above ours: {self.above(ours, above)}"
+            return f"{near}; one step above ours: {_failures(self.ring, self.gain, ours, self.plan)}"
         return (f"ours is {exact - ours:.2f} s below the {near}; why the paper's runs stopped earlier is "
                 "not explained")
-
-    def above(self, ours: float, above: str) -> str:
-        if self.ring is None:
-            return {"diverging": "diverging", "inconclusive": "inconclusive"}.get(above, "not recorded")
-        return _failures(self.ring, self.gain, ours, self.plan)
 
 
 def _ratio(ratio) -> str:
