@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import NullFormatter
+from matplotlib.ticker import NullFormatter, NullLocator
 
 from .simulate import Simulation
 
@@ -148,8 +148,6 @@ def sweep(rows, x: str, ys: tuple[str, ...], *, labels: tuple[str, ...] | None =
 
 def _log_ticks(ax, xs) -> None:
     """A logarithmic x axis labelled at the data's values, at least a factor 3 apart (no crowding)."""
-    from matplotlib.ticker import NullLocator
-
     ax.set_xscale("log")
     marks: list[float] = []
     for x in sorted(v for v in xs if v > 0):
