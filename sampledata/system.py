@@ -92,6 +92,10 @@ class SampledDataSystem(HeldLoop):
         The plant's other inputs (None when there are none).
     state_labels : tuple of str
         The plant's state names (``x[i]`` when built from matrices).
+    plant : control.StateSpace or None
+        The state-space plant the gain acts on: for a transfer function, the
+        realisation ``control.ss`` gave it (its states in this order); None
+        when built from matrices.
 
     See Also
     --------
@@ -112,6 +116,7 @@ class SampledDataSystem(HeldLoop):
     K: NDArray[np.float64] | None
     state_labels: tuple[str, ...]
     Bw: NDArray[np.float64] | None
+    plant: control.StateSpace | None
 
     def __init__(self, plant: control.StateSpace | control.TransferFunction, K: ArrayLike, *,
                  inputs: Sequence[str | int] | None = None) -> None:
@@ -132,9 +137,10 @@ class SampledDataSystem(HeldLoop):
             Bw = np.array(B_all[:, rest])
             Bw.setflags(write=False)
         labels = tuple(getattr(plant, "state_labels", None) or (f"x[{i}]" for i in range(n)))
-        self._set(A, A1, B, Kmat, labels, Bw)
+        self._set(A, A1, B, Kmat, labels, Bw, plant)
 
-    def _set(self, A, A1, B, K, labels, Bw=None) -> None:
+    def _set(self, A, A1, B, K, labels, Bw=None, plant=None) -> None:
+        object.__setattr__(self, "plant", plant)
         object.__setattr__(self, "Bw", Bw)
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "A1", A1)

@@ -67,7 +67,9 @@ def test_transfer_function_plants_wherever_a_system_takes_them():
     assert sd.lk_state_feedback(tf, 1.0, 1.0).certified
     design = sd.design_for_hold(tf, Q, R, 1.0)
     assert design.certified
-    assert sd.SampledDataSystem(tf, design.K).A.tolist() == realised.A.tolist()
+    sys = sd.SampledDataSystem(tf, design.K)
+    assert sys.A.tolist() == realised.A.tolist()
+    assert sys.plant.A.tolist() == realised.A.tolist()  # the realisation the gain acts on, for the user
 
 
 def test_stability_map_takes_a_reaction_delay(classic):
