@@ -307,7 +307,7 @@ def _simulate(args) -> int:
         raise InvalidValueError("--head-brake is for the open road (--road open)")
     head = {"head": args.head_brake} if open_road else {}
     sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
-                   settle=0.0, diverge=0.0, record_every=0.1 if open_road else 1.0,
+                   settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
                    perturbation=args.perturbation, **head)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     title = "uncontrolled" if K is None else None

@@ -43,10 +43,14 @@ def time_space(sim: Simulation, length: float | None, *, trajectory: int = 0, ti
     vel = sim.velocities[trajectory]
     n = pos.shape[1]
     lo, hi = _span(vel)
+    end = _transient_end(sim, trajectory)
+    # about 400 instants in view, however finely the run was recorded: dots, not a smear
+    every = max(1, int(np.searchsorted(t, end)) // 400)
+    t, pos, vel = t[::every], pos[::every], vel[::every]
     pts = ax.scatter(np.repeat(t, n), pos.ravel(), c=vel.ravel(), s=1.0, cmap="viridis", vmin=lo, vmax=hi)
     where = "position - v* t (m)" if length is None else "position on the ring (m)"
     ax.set(xlabel="time (s)", ylabel=where, title=title or _title(sim))
-    ax.set_xlim(0, _transient_end(sim, trajectory))
+    ax.set_xlim(0, end)
     fig.colorbar(pts, ax=ax, label="velocity (m/s)")
     return fig, ax
 

@@ -115,7 +115,9 @@ def _diagrams(out: pathlib.Path, plan: Plan) -> list[str]:
     names = []
     runs = (("fig2_uncontrolled", None, 1.0), ("fig3_hold_1.59", K, 1.59), ("fig3_hold_2.29", K, 2.29))
     for name, gain, hold in runs:
-        sim = simulate(ring, gain, hold, trajectories=1, horizon=plan.horizon, settle=0.0, diverge=0.0)
+        # recorded finely: the time axis fits the transient, which may be a tenth of the horizon
+        sim = simulate(ring, gain, hold, trajectories=1, horizon=plan.horizon, settle=0.0, diverge=0.0,
+                       record_every=0.25)
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
         title = "uncontrolled" if gain is None else None
         plots.time_space(sim, ring.length, title=title, ax=a1)
