@@ -145,10 +145,7 @@ class DigitalLoop(HeldLoop):
             ``Phi(h)`` of the module notes.
         """
         n = self.A.shape[0]
-        Lx, Lc = self.input_gains
-        G = E[:n, n:] @ self.B
-        return np.block([[E[:n, :n] + G @ Lx, G @ Lc],
-                         [-self.Bc @ (self.C + self.D @ Lx), self.Ac - self.Bc @ self.D @ Lc]])
+        return self.closed_map(E[:n, :n], E[:n, n:] @ self.B)
 
     def held_input(self, purpose: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The plant's input matrix and the map from the sampled state to the held input.
@@ -180,8 +177,12 @@ class DigitalLoop(HeldLoop):
             The map of ``(x_k, xc_k)``, as :meth:`phi_from_exp`.
         """
         Lx, Lc = self.input_gains
-        return np.block([[Phi + Gamma @ Lx, Gamma @ Lc],
-                         [-self.Bc @ (self.C + self.D @ Lx), self.Ac - self.Bc @ self.D @ Lc]])
+        return np.block([[Phi + Gamma @ Lx, Gamma @ Lc], list(self._controller_rows())])
+
+    def _controller_rows(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The controller's update from the sampled state: ``xc_{k+1} = Fx x_k + Fc xc_k``."""
+        Lx, Lc = self.input_gains
+        return -self.Bc @ (self.C + self.D @ Lx), self.Ac - self.Bc @ self.D @ Lc
 
     def balanced(self) -> tuple["DigitalLoop", NDArray[np.float64]]:
         """The loop in diagonally balanced coordinates: ``(x, xc) = d * (x_b, xc_b)``.
@@ -199,8 +200,9 @@ class DigitalLoop(HeldLoop):
         n = self.A.shape[0]
         Lx, Lc = self.input_gains
         u = self.time_unit()  # the plant's rates per time unit: the balance does not depend on the unit
+        Fx, Fc = self._controller_rows()
         G = np.block([[np.abs(self.A * u) + np.abs(self.B @ Lx * u), np.abs(self.B @ Lc * u)],
-                      [np.abs(self.Bc @ (self.C + self.D @ Lx)), np.abs(self.Ac - self.Bc @ self.D @ Lc)]])
+                      [np.abs(Fx), np.abs(Fc)]])
         _, (d, _) = scipy.linalg.matrix_balance(G, permute=False, separate=True)
         d = np.asarray(d, dtype=float)
         dx, dc = d[:n], d[n:]

@@ -107,6 +107,13 @@ def _walk(sys: HeldLoop, hs: NDArray[np.floating]) -> Iterator[float]:
         yield _rho(sys.phi_from_exp(E))
 
 
+def _radii(sys: HeldLoop, hs: NDArray[np.floating], delay: float) -> Iterator[float]:
+    """``rho(Phi(h))`` along increasing holds: the semigroup walk, or one map per hold with a delay."""
+    if delay:  # a delayed map changes size with h: no semigroup walk then
+        return (spectral_radius(sys, h, reaction_delay=delay) for h in hs)
+    return _walk(sys, hs)
+
+
 def _grid(hs: ArrayLike) -> NDArray[np.float64]:
     arr = as_real_array(hs, "hs")
     if arr.ndim != 1 or arr.size == 0:
@@ -156,9 +163,7 @@ def stability_map(sys: HeldLoop, hs: ArrayLike, *, tol: float | None = None,
     tol = None if tol is None else as_positive(tol, "tol")
     rtol = as_positive(rtol, "rtol")
     delay = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
-    # a delayed map changes size with h: no semigroup walk then
-    radii = np.fromiter((spectral_radius(sys, h, reaction_delay=delay) for h in grid) if delay else _walk(sys, grid),
-                        dtype=float, count=grid.size)
+    radii = np.fromiter(_radii(sys, grid, delay), dtype=float, count=grid.size)
     stable = radii < 1.0
     intervals = []
     i = 0
@@ -300,12 +305,8 @@ def _scan_from(sys, first: float, step: float, uniform: float, h_max: float, rto
     start = grid[-1] if grid.size else first
     count = math.ceil(math.log(h_max / start) / math.log(SLOW_SCAN_RATIO)) if h_max > start else 0
     slow = np.minimum(start * SLOW_SCAN_RATIO ** np.arange(1, count + 1), h_max)
-    # A delayed map changes size with h: no semigroup walk then; nor on the slow grid, whose steps all differ.
-    radii: Iterator[float]
-    if delay:
-        radii = (spectral_radius(sys, h, reaction_delay=delay) for h in itertools.chain(grid, slow))
-    else:
-        radii = itertools.chain(_walk(sys, grid), (spectral_radius(sys, h) for h in slow))
+    # no semigroup walk on the slow grid, whose steps all differ
+    radii = itertools.chain(_radii(sys, grid, delay), (spectral_radius(sys, h, reaction_delay=delay) for h in slow))
     grid = np.concatenate([grid, slow])
     prev = first
     for h, r in zip(grid, radii):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import abc
 import enum
 import html
 import math
@@ -30,12 +31,13 @@ __all__ = [
 ]
 
 
-class Summarised:
+class Summarised(abc.ABC):
     """A result that prints as a summary of a few lines; its evidence stays in its attributes.
 
     ``str()`` and ``repr()`` give :meth:`summary`; notebooks show it as HTML.
     """
 
+    @abc.abstractmethod
     def summary(self) -> str:
         """What was asked, the answer, its status and claim, and the time spent, in a few lines.
 
@@ -43,7 +45,6 @@ class Summarised:
         -------
         str
         """
-        raise NotImplementedError
 
     def __str__(self) -> str:
         return self.summary()

@@ -392,8 +392,8 @@ def lifted_hold_limit(
     if j0 > lo:
         cert = grid.record(certify(j0))
         lo, best = (j0, cert) if cert.certified else (lo, best)
-    left = grid.remaining()
-    if (lo < j0 or lower is None) and not grid.expired() and (left is None or left > 0):
+    left = grid.remaining()  # read before expired(): if it is spent, expired() is True
+    if (lo < j0 or lower is None) and not grid.expired():
         # Prop. 2's P is a lifted certificate at its own delta: the answer is never below it.
         # It runs on what is left of this search's budget: one deadline for both.
         lk_solver = None if choose_solver(solver, sys.nstates, dense=True) == DENSE else solver
