@@ -11,6 +11,7 @@
 * :mod:`~sampledata.design`: design for a hold: the sampled-data LQ regulator (``lqrd``), the exact held
   cost, the cheapest gain certified for every hold up to a length;
 * :mod:`~sampledata.search`: the one grid search behind every certified hold limit;
+* :mod:`~sampledata.forms`: the table of certificate forms (:class:`Form`), one specification per form;
 * :mod:`~sampledata.scaling`: the normalised loop that makes answers unit- and coordinate-free;
 * :mod:`~sampledata.results`, :mod:`~sampledata.errors`, :mod:`~sampledata.validation`.
 
@@ -22,6 +23,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     digital as digital,
     errors as errors,
     exact as exact,
+    forms as forms,
     lmi as lmi,
     loop as loop,
     lyapunov as lyapunov,
@@ -42,6 +44,7 @@ from .errors import (
     MissingDataError,
     SampledDataError,
     TimeDomainError,
+    UnknownFormError,
     UnstableLoopError,
 )
 from .exact import continuous_abscissa, periodic_hold_limit, spectral_radius, stability_map
@@ -62,6 +65,7 @@ from .lmi import (
     lk_certificate,
     lk_hold_limit,
     lk_state_feedback,
+    verify_certificate,
 )
 from .loop import HeldLoop
 from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bound
@@ -89,9 +93,11 @@ __all__ = [
     "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
     "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",
     "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
-    "LQRD", "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold", "Summarised", "Status",
+    "verify_certificate", "LQRD", "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold",
+    "Summarised", "Status",
     "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats", "Certificate", "Probe", "CertifiedHoldLimit",
     "LyapunovBound", "StabilityMap", "PeriodicHoldLimit", "UltimateBound", "SampledDataError", "DimensionError",
     "InvalidValueError", "MapOverflowError", "TimeDomainError", "UnstableLoopError", "MissingDataError",
-    "IllConditionedError", "HoldLimitWarning", "scaling", "search", "validation",
+    "IllConditionedError", "UnknownFormError", "HoldLimitWarning", "scaling", "search",
+    "validation",
 ]

@@ -9,6 +9,7 @@ __all__ = [
     "UnstableLoopError",
     "MissingDataError",
     "IllConditionedError",
+    "UnknownFormError",
     "HoldLimitWarning",
 ]
 
@@ -43,6 +44,13 @@ class MissingDataError(SampledDataError, ValueError):
 
 class IllConditionedError(SampledDataError, ArithmeticError):
     """A computation could not be carried out accurately in floating point (its residual says so)."""
+
+
+class UnknownFormError(InvalidValueError, KeyError):
+    """A certificate form name that no module registered (:class:`~sampledata.Form`)."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
 
 
 class HoldLimitWarning(UserWarning):

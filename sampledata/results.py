@@ -13,6 +13,8 @@ from typing import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from .forms import Form
+
 __all__ = [
     "Summarised",
     "Status",
@@ -80,40 +82,6 @@ class Status(enum.Enum):
     @property
     def certified(self) -> bool:
         return self is Status.CERTIFIED
-
-
-class Form(enum.Enum):
-    """Which certificate a :class:`Certificate` is; ``form.claim`` says exactly what it covers."""
-
-    PROP2 = ("Prop. 2 (Fridman's functional): stability for every sampling pattern with holds "
-             "t_{k+1} - t_k <= delta, no reaction delay")
-    SAWTOOTH_DELAY = ("sawtooth reaction-delay functional: stability for every sampling pattern with holds "
-                      "<= delta and any constant reaction delay in [0, reaction_delay]")
-    INTERVAL_DELAY = ("interval-delay functional: stability for every sampling pattern with holds <= delta "
-                      "and the constant reaction delay reaction_delay exactly (more generally any "
-                      "time-varying delay whose acting instruction is between reaction_delay and "
-                      "reaction_delay + delta old); it does not cover other constant delays")
-    HINF = ("Prop. 4: stability and L2 gain ||x||_2 <= gamma ||d||_2 for every sampling pattern with "
-            "holds <= delta, no reaction delay")
-    LIFTED = ("lifted maps (one quadratic Lyapunov function of the samples): stability for every "
-              "sampling pattern with holds <= delta, no reaction delay")
-    LIFTED_DIGITAL = ("lifted maps of a digital loop (one quadratic Lyapunov function of the plant and "
-                      "controller samples): stability for every sampling pattern with holds in "
-                      "[shortest_hold, delta], no reaction delay")
-    LIFTED_DELAY = ("lifted maps with a reaction delay (one quadratic Lyapunov function of the state and "
-                    "the pending instruction at the samples): stability for every sampling pattern with "
-                    "holds in [shortest_hold, delta] whose instructions each act exactly reaction_delay "
-                    "after their sample (shortest_hold >= reaction_delay: one instruction pending at most); "
-                    "it does not cover other delays or shorter holds")
-
-    @property
-    def claim(self) -> str:
-        return self.value
-
-    @property
-    def title(self) -> str:
-        """The form's name, as its claim opens."""
-        return self.value.split(":")[0]
 
 
 class LyapunovForm(str, enum.Enum):

@@ -26,57 +26,41 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
+from typing import Generic, Mapping, TypeVar
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
 from .errors import InvalidValueError
-from .results import Certificate, Form
+from .digital import require_static
+from .loop import HeldLoop
+from .results import Certificate
 from .system import SampledDataSystem
 
 __all__ = ["Normalisation", "normalise", "time_unit"]
 
-#: How each certificate matrix scales with the time unit: the matrix in the
-#: user's coordinates is ``c**k D^-1 M D^-1`` for the normalised ``M``. From the
-#: functionals: ``x^T P x`` is unchanged; ``(Delta - tau) int xdot^T U xdot`` has
-#: one factor ``c`` from the time and ``1/c`` from ``xdot^T xdot dt``, so k = 0;
-#: double integrals and ``int x^T S x`` carry one ``c`` more; the descriptor
-#: multiplier of ``xdot`` (``P3``) one ``1/c``. Prop. 4 weighs ``|x|^2`` and
-#: ``|d|^2`` per unit time, so it is only time-normalised and its matrices carry
-#: one ``1/c`` more than Prop. 2's.
-RATE_POWERS: dict[Form, dict[str, int]] = {
-    Form.PROP2: {"P": 0, "U": 0, "P2": 0, "P3": -1},
-    Form.SAWTOOTH_DELAY: {"P": 0, "U": 0, "R": 1, "P2": 0, "P3": -1},
-    Form.INTERVAL_DELAY: {"P": 0, "S0": 1, "S1": 1, "R0": 1, "R1": 1, "S12": 1, "P2": 0, "P3": -1},
-    Form.HINF: {"P": -1, "U": -1, "P2": -1, "P3": -2},
-    Form.LIFTED: {"P": 0},
-    Form.LIFTED_DELAY: {"P": 0},
-}
-
-
-def _powers(cert: Certificate) -> dict[str, int]:
-    """The rate powers of a certificate's matrices; an unknown form or matrix is an error, never dropped."""
-    powers = RATE_POWERS.get(cert.form) if cert.form is not None else None
-    if powers is None:
-        raise InvalidValueError(f"no rate powers are known for the form {cert.form}: add them to RATE_POWERS")
-    missing = sorted(set(cert.matrices) - set(powers))
-    if missing:
-        raise InvalidValueError(f"the form {cert.form} has no rate power for the matrices {missing}")
-    return powers
+def _powers(cert: Certificate) -> Mapping[str, int]:
+    """The rate powers of a certificate's matrices, from its form; no form or an unknown matrix is an error."""
+    if cert.form is None:
+        raise InvalidValueError("a certificate without a form has no rate powers: its matrices cannot be rescaled")
+    return cert.form.powers(cert.matrices)
 
 
 def _rate_scale(norm: float, per_unit: float) -> float:
     return 2.0 ** math.floor(math.log2(norm * per_unit)) if norm > 0 else 1.0
 
 
+Loop = TypeVar("Loop", bound=HeldLoop)
+
+
 @dataclass(frozen=True, eq=False)
-class Normalisation:
+class Normalisation(Generic[Loop]):
     """The loop in balanced coordinates and its own time unit.
 
     Attributes
     ----------
-    system : SampledDataSystem
+    system : HeldLoop
         The normalised loop in ``z = D^-1 x`` and ``s = c t``.
     d : ndarray, shape (nstates,)
         Diagonal of ``D`` (powers of two).
@@ -84,7 +68,7 @@ class Normalisation:
         Rate scale (a power of two): a hold of ``h`` seconds is ``c h`` units.
     """
 
-    system: SampledDataSystem
+    system: Loop
     d: NDArray[np.float64]
     c: float
 
@@ -112,7 +96,7 @@ class Normalisation:
             In normalised coordinates (states past the plant's, such as a
             pending instruction, are not rescaled).
         rate_power : int
-            Its power of the time scale (:data:`RATE_POWERS`).
+            Its power of the time scale (``Form.rate_powers``).
 
         Returns
         -------
@@ -130,7 +114,7 @@ class Normalisation:
         M : ndarray, shape (N, N), N >= nstates
             In the user's coordinates (as in :meth:`matrix`).
         rate_power : int
-            Its power of the time scale (:data:`RATE_POWERS`).
+            Its power of the time scale (``Form.rate_powers``).
 
         Returns
         -------
@@ -202,7 +186,8 @@ def time_unit(sys: SampledDataSystem) -> float:
 
 
 @functools.lru_cache(maxsize=32)
-def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float = 0.125) -> Normalisation:
+def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float = 0.125
+              ) -> Normalisation[SampledDataSystem]:
     """Balanced, time-normalised copy of `sys`, cached per system object.
 
     Parameters
@@ -220,6 +205,7 @@ def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float =
     -------
     Normalisation
     """
+    require_static(sys, "the normalised loop of a static-gain form")
     n = sys.nstates
     if balance:
         _, (d, _) = scipy.linalg.matrix_balance(np.abs(sys.A) + np.abs(sys.A1), permute=False, separate=True)

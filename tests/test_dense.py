@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sampledata as sd
-from sampledata.lmi import lifted
+from sampledata.lmi import _interval, lifted
 from sampledata.lmi.dense import Congruence, _Stack, _Svec, max_margin
 from sampledata.lmi.solve import DENSE, solve_congruences
 from sampledata.results import Status
@@ -83,14 +83,14 @@ def test_nothing_certifiable_is_not_feasible(classic):
 
 
 def test_an_inaccurate_or_perturbed_proposal_is_never_certified(classic, monkeypatch):
-    real = lifted.solve_congruences
+    real = _interval.solve_congruences
 
     def perturbed(blocks, n, solver):
         failure, stats, t, P = real(blocks, n, solver)
         return failure, stats, t, P + np.diag([0.0, 5.0])  # fails F(h) < 0 somewhere on [0, delta]
 
     assert sd.lifted_certificate(classic, 1.7).certified
-    monkeypatch.setattr(lifted, "solve_congruences", perturbed)
+    monkeypatch.setattr(_interval, "solve_congruences", perturbed)
     cert = sd.lifted_certificate(classic, 1.7, rounds=2)
     assert cert.status is Status.NOT_VERIFIED and not cert.certified
 

@@ -11,6 +11,7 @@ import pytest
 import scipy.linalg
 
 import sampledata as sd
+from sampledata.lmi._interval import Verifier
 
 PLANT = control.tf([1], [1, 1, 0])  # position servo 1/(s(s+1))
 PI = control.sample_system(control.tf([2.0, 1.0], [1, 0]), 0.1, method="tustin")
@@ -165,7 +166,7 @@ def test_the_digital_interval_bound_is_an_upper_bound(seed):
                             rng.uniform(-1, 1, (1, 1)), dt=0.1)
     loop = sd.DigitalLoop(plant, controller)
     X = rng.normal(size=(3, 3))
-    v = stein._Verifier(stein.digital_family(loop), X @ X.T + 0.1 * np.eye(3), budget=10)
+    v = Verifier(stein.digital_family(loop), X @ X.T + 0.1 * np.eye(3), budget=10)
     for a, b in ((0.1, 0.3), (0.5, 0.9), (1.0, 1.6)):
         ub = v.bound(a, b)
         for h in np.linspace(a, b, 41):

@@ -13,6 +13,7 @@ import sampledata as sd
 from sampledata.lmi import lifted
 
 from strategies import stabilised_plants
+from sampledata.lmi._interval import Verifier
 
 CLASSIC_A = np.array([[0, 1], [0, -0.1]])
 CLASSIC_B = np.array([[0], [0.1]])
@@ -32,12 +33,12 @@ def stiff():
 
 def test_the_lifted_check_always_ends_within_its_budget(stiff):
     start = time.perf_counter()
-    cert = sd.lifted_certificate(stiff, 10.0, budget=100, rounds=1)
+    cert = sd.lifted_certificate(stiff, 10.0, budget=20, rounds=1)  # 100 splits certify 10 s (modal bound)
     assert time.perf_counter() - start < 60
     assert not cert.certified and cert.status is sd.Status.BUDGET_SPENT
     # The verifier stops on its split budget and on intervals float arithmetic cannot halve.
-    v = lifted._Verifier(stiff, np.eye(2), budget=50)
-    assert v.run(10.0, 1e-9) == (-math.inf, None) or v.run(10.0, 1e-9)[1] is not None
+    v = Verifier(lifted._StaticFamily.of(stiff), np.eye(2), budget=50)
+    assert v.run(0.0, 10.0, 1e-9) == (-math.inf, None) or v.run(0.0, 10.0, 1e-9)[1] is not None
     assert len(v.cache) <= 2 * 50 + 2
 
 
@@ -55,8 +56,8 @@ def test_no_overflow_in_badly_scaled_coordinates():
     Ti = np.linalg.inv(T)
     sys = plant_system(T @ CLASSIC_A @ Ti, T @ CLASSIC_B, CLASSIC_K @ Ti)
     # The plain log-norm of A is about 5e3 here: exp(mu * delta) overflowed before.
-    v = lifted._Verifier(sys, np.eye(2), budget=10)
-    assert v.second_derivative_bound(1.0) == math.inf
+    bound = lifted._Curvature(sys.A, sys.closed_loop_matrix)
+    assert bound.norm_bounds(1.0)[0] == math.inf
     cert = sd.lifted_certificate(sys, 1.0)
     assert cert.certified and cert.form is sd.Form.LIFTED
 

@@ -14,6 +14,7 @@ import sampledata as sd
 from sampledata.lmi import stein
 
 from test_scale_invariance import timed
+from sampledata.lmi._interval import Verifier
 
 
 def _worst_pattern(sys, sigma, delta, npts=6, lengths=(2, 3)):
@@ -42,7 +43,7 @@ def test_the_delayed_interval_bound_is_an_upper_bound(seed):
     plant = control.ss(rng.uniform(-1, 1, (2, 2)), rng.uniform(-1, 1, (2, 1)), np.eye(2), 0)
     sys = sd.SampledDataSystem(plant, rng.uniform(-1, 1, (1, 2)))
     X = rng.normal(size=(3, 3))
-    v = stein._Verifier(stein.delayed_family(sys, 0.2), X @ X.T + 0.1 * np.eye(3), budget=10)
+    v = Verifier(stein.delayed_family(sys, 0.2), X @ X.T + 0.1 * np.eye(3), budget=10)
     for a, b in ((0.2, 0.3), (0.5, 0.9), (1.0, 1.6)):
         ub = v.bound(a, b)
         for h in np.linspace(a, b, 41):

@@ -10,6 +10,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     krasovskii as krasovskii,
     lifted as lifted,
     limit as limit,
+    recheck as recheck,
     synthesis as synthesis,
 )
 from .delay import delay_lmis
@@ -17,10 +18,11 @@ from .hinf import HinfCertificate, HinfHoldLimit, hinf_certificate, hinf_hold_li
 from .krasovskii import fridman_lmis, lk_certificate
 from .lifted import lifted_certificate, lifted_hold_limit, lifted_lmi
 from .limit import lk_hold_limit
+from .recheck import verify_certificate
 from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 
 __all__ = [
     "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis", "lifted_certificate", "lifted_hold_limit",
     "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit",
-    "hinf_lmis", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
+    "hinf_lmis", "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "verify_certificate",
 ]

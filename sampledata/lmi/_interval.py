@@ -1,14 +1,136 @@
-"""What both lifted certificates share: the interval check and the cutting-plane rounds around it."""
+"""The one lifted verifier: a family of inequalities on an interval of holds, checked rigorously in numpy.
+
+Every lifted certificate (static, digital, delayed) proves ``X_P(h) < -margin I``
+for every hold ``h`` of an interval, where ``X_P(h)`` is linear in ``P`` and
+smooth in ``h``. A :class:`Family` says what ``X_P`` is: its terms for the
+SDP that proposes ``P``, its value and slope at a hold, and a bound of its
+curvature on an interval. Everything else is written once here: the Taylor
+bound on ``[a, b]``,
+
+    lambda_max(X(h)) <= max(lambda_max(X(a)), lambda_max(X(a) + (b - a) X'(a))) + (b - a)^2 sup ||X''|| / 2
+
+(``lambda_max`` of an affine family is convex, so its ends bound it), the
+halving of intervals where it is not below ``-margin``, the cache of
+evaluations, the SDP on a grid of holds and the cutting-plane rounds that add
+a failing hold to that grid.
+"""
 
 from __future__ import annotations
 
+import abc
 import math
-from typing import Callable
+from typing import Callable, Sequence
 
-from ..results import Certificate, Status
+import numpy as np
+from numpy.typing import NDArray
+
+from ..results import Certificate, Form, Status
+from .solve import choose_solver, definiteness_margin, solve_congruences
 
 #: ``math.exp`` overflows above about 709: a Taylor bound needing more is infinite.
 EXP_MAX = 700.0
+
+Term = tuple[NDArray[np.float64], NDArray[np.float64], float]
+
+
+class Family(abc.ABC):
+    """A family of lifted inequalities ``X_P(h) = sum_r c_r (L_r^T P R_r + R_r^T P L_r) / 2 < 0``."""
+
+    nstates: int
+
+    @abc.abstractmethod
+    def terms(self, h: float) -> list[Term]:
+        """The terms ``(L_r, R_r, c_r)`` of ``X_P(h)``, the SDP's congruences at `h`.
+
+        Parameters
+        ----------
+        h : float
+            A hold of the family's interval.
+
+        Returns
+        -------
+        list of (ndarray, ndarray, float)
+        """
+
+    @abc.abstractmethod
+    def value(self, h: float, P: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``X_P(h)`` and its derivative in ``h``.
+
+        Parameters
+        ----------
+        h : float
+        P : ndarray, shape (nstates, nstates)
+
+        Returns
+        -------
+        X, dX : ndarray, shape (nstates, nstates)
+        """
+
+    @abc.abstractmethod
+    def curvature(self, P: NDArray[np.float64]) -> Sequence[Callable[[float, float], float]]:
+        """Bounds of ``sup ||X_P''||`` on ``[a, b]``, each a function of ``(a, b)``, cheapest first.
+
+        Parameters
+        ----------
+        P : ndarray, shape (nstates, nstates)
+            Of unit 2-norm.
+
+        Returns
+        -------
+        sequence of callable
+            ``(a, b) -> float``, inf where a bound would overflow. The check
+            tries the next only where the ones before do not prove the interval.
+        """
+
+    @abc.abstractmethod
+    def cached(self) -> "Family":
+        """The same family with every matrix exponential computed once per hold.
+
+        Returns
+        -------
+        Family
+        """
+
+
+def _lmax(X: NDArray[np.float64]) -> float:
+    return -definiteness_margin([X])
+
+
+class Verifier:
+    """The interval check of a family for one ``P`` (scaled to unit norm), every evaluation cached."""
+
+    def __init__(self, family: Family, P: NDArray[np.float64], budget: int):
+        self.family = family
+        self.P = P / np.linalg.norm(P, 2)
+        self.budget = budget
+        self.curvatures = family.curvature(self.P)
+        self.margin = 0.0  # the one being proved (run); the later curvature bounds are tried only below it
+        self.cache: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+
+    def at(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if h not in self.cache:
+            self.cache[h] = self.family.value(h, self.P)
+        return self.cache[h]
+
+    def bound(self, a: float, b: float) -> float:
+        """An upper bound of ``lambda_max(X(h))`` on ``[a, b]``: the first curvature bound proving it, or the least."""
+        Xa, dXa = self.at(a)
+        d = b - a
+        linear = max(_lmax(Xa), _lmax(Xa + d * dXa))
+        best = math.inf
+        for curvature in self.curvatures:
+            bound = curvature(a, b)
+            if math.isfinite(bound):
+                best = min(best, linear + d * d * bound / 2)
+                if best <= -self.margin:
+                    break
+        return best
+
+    def run(self, start: float, end: float, margin: float) -> tuple[float, float | None]:
+        """``(verified margin, None)``, or ``(-inf, h)`` with a failing hold (None: budget or resolution)."""
+        self.margin = margin
+        return interval_check(self.bound, lambda h: _lmax(self.at(h)[0]), start, end, margin, self.budget,
+                              float(np.linalg.eigvalsh(self.P)[0]))
 
 
 def interval_check(bound: Callable[[float, float], float], lmax_at: Callable[[float], float], start: float,
@@ -64,3 +186,49 @@ def cutting_planes(sdp: Callable, check: Callable, hs: list[float], rounds: int,
         hs = sorted(hs + [bad])
     return cert
 
+
+def interval_certificate(family: Family, delta: float, shortest: float, form: Form, *, grid: int,
+                         solver: str | None, margin: float, rounds: int, budget: int,
+                         reaction_delay: float = 0.0,
+                         candidates: Sequence[NDArray[np.float64]] = ()) -> Certificate:
+    """A lifted certificate for holds in ``[shortest, delta]`` (arguments validated by the caller).
+
+    Parameters
+    ----------
+    family : Family
+    delta, shortest : float
+        The interval of holds, ``0 <= shortest <= delta``.
+    form : Form
+        Recorded on the certificate.
+    grid, solver, margin, rounds, budget
+        As in :func:`sampledata.lifted_certificate`.
+    reaction_delay : float, optional
+        Recorded on the certificate.
+    candidates : sequence of ndarray, optional
+        Matrices ``P`` checked before any SDP; the first that verifies is returned.
+
+    Returns
+    -------
+    Certificate
+        `form` with ``P`` and the SDP's hold grid (empty for a candidate).
+    """
+    name = choose_solver(solver, family.nstates, dense=True)
+    family = family.cached()  # one matrix exponential per hold, shared by the SDP rounds and the checks
+
+    def certificate(status, got, mats, stats, hs):
+        return Certificate(status, delta, got, mats, stats, form=form, grid=hs, shortest_hold=shortest,
+                           reaction_delay=reaction_delay)
+
+    def check(P):
+        verifier = Verifier(family, (P + P.T) / 2, budget)
+        return (*verifier.run(shortest, delta, margin), verifier.P)
+
+    def sdp(hs):
+        return solve_congruences([family.terms(h) for h in hs], family.nstates, name)
+
+    for P in candidates:
+        got, _, P = check(P)
+        if got >= margin:
+            return certificate(Status.CERTIFIED, got, {"P": P}, None, ())
+    hs = [float(h) for h in np.linspace(shortest, delta, grid)]
+    return cutting_planes(sdp, check, hs, rounds, margin, certificate)

@@ -65,6 +65,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..results import Certificate, Form, SolverStats, Status
+from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
 from ._factor import Factored, bmat, descriptor_blocks, factor
 from .solve import neg_def, pos_def, solve_for_margin, verify
@@ -73,7 +74,32 @@ from .solve import neg_def, pos_def, solve_for_margin, verify
 __all__ = ["delay_lmis"]
 
 #: The delay forms in the order they are tried.
-FORMS = (Form.SAWTOOTH_DELAY, Form.INTERVAL_DELAY)
+def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
+            budget: int) -> tuple[Status, float]:
+    assert cert.form is not None
+    checked = _verified(norm.system, norm.time(cert.delta), norm.time(cert.reaction_delay), dict(mats), None,
+                        margin, cert.form)
+    return checked.status, checked.margin
+
+
+# Double integrals and int x^T S x carry one factor c more than Prop. 2's matrices.
+SAWTOOTH_DELAY = Form.register(Form(
+    "SAWTOOTH_DELAY",
+    claim="sawtooth reaction-delay functional: stability for every sampling pattern with holds <= delta and any "
+          "constant reaction delay in [0, reaction_delay]",
+    rate_powers={"P": 0, "U": 0, "R": 1, "P2": 0, "P3": -1},
+    applies_to="a static gain (SampledDataSystem) with a reaction delay",
+    certificate="lk_certificate", search="lk_hold_limit", verify=_verify, normalise=normalise))
+INTERVAL_DELAY = Form.register(Form(
+    "INTERVAL_DELAY",
+    claim="interval-delay functional: stability for every sampling pattern with holds <= delta and the constant "
+          "reaction delay reaction_delay exactly (more generally any time-varying delay whose acting instruction is "
+          "between reaction_delay and reaction_delay + delta old); it does not cover other constant delays",
+    rate_powers={"P": 0, "S0": 1, "S1": 1, "R0": 1, "R1": 1, "S12": 1, "P2": 0, "P3": -1},
+    applies_to="a static gain (SampledDataSystem) with a reaction delay, where the sawtooth form fails",
+    certificate="lk_certificate", search="lk_hold_limit", verify=_verify, normalise=normalise))
+
+FORMS = (SAWTOOTH_DELAY, INTERVAL_DELAY)
 
 
 def sawtooth_lmis(A, A1, delta, sigma, P, U, R, P2, P3):
@@ -251,7 +277,7 @@ def _sawtooth_verified(sys, delta, sigma, red: dict, stats, margin) -> Certifica
     return _verified(sys, delta, sigma, mats, stats, margin, Form.SAWTOOTH_DELAY)
 
 
-def _verified(sys, delta, sigma, mats: dict[str, NDArray[np.float64]], stats: SolverStats, margin,
+def _verified(sys, delta, sigma, mats: dict[str, NDArray[np.float64]], stats: SolverStats | None, margin,
               form: Form) -> Certificate:
     scale = max(np.linalg.norm(m, 2) for m in mats.values())
     mats = {k: m / scale for k, m in mats.items()}

@@ -19,6 +19,7 @@ rescaled, which leaves gamma unchanged).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -32,7 +33,7 @@ from ..errors import InvalidValueError
 from ..digital import require_static
 from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Form, SolverStats, Status
-from ..scaling import normalise
+from ..scaling import Normalisation, normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ._factor import Factored, bmat, descriptor_blocks, factor
@@ -43,9 +44,19 @@ __all__ = ["HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gam
 
 @dataclass(frozen=True, repr=False)
 class HinfCertificate(Certificate):
-    """A Prop. 4 certificate: `gamma` is the verified attenuation level (inf if none)."""
+    """A Prop. 4 certificate: `gamma` is the verified attenuation level (inf if none).
+
+    Attributes
+    ----------
+    gamma : float
+        The verified attenuation level, inf when nothing is certified.
+    disturbance : ndarray, shape (nstates, nd), or None
+        The disturbance input ``Bd`` the level is for, in the user's
+        coordinates (None when nothing is certified).
+    """
 
     gamma: float = math.inf
+    disturbance: NDArray[np.float64] | None = None
 
     def summary(self) -> str:
         """The certificate's summary with its attenuation level.
@@ -199,14 +210,15 @@ def hinf_certificate(
     margin = as_positive(margin, "margin")
     Bdm = _bd(sys, Bd)
     if continuous_abscissa(sys) >= 0:
-        return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
+        return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=HINF)
     norm, Bdn, pr = _normalised(sys, Bdm, delta)
     pr.g_fixed.value = gamma**2
     failure, stats, t_opt = solve_for_margin(pr.central, pr.t, choose_solver(solver, sys.nstates))
     if failure is not None:
-        return HinfCertificate(failure, delta, t_opt, stats=stats, form=Form.HINF)
+        return HinfCertificate(failure, delta, t_opt, stats=stats, form=HINF)
     red = {k: var.value for k, var in pr.variables.items()}
-    return norm.restore(_verified(pr.factored, Bdn, norm.time(delta), gamma, red, t_opt, stats, margin), delta)
+    cert = norm.restore(_verified(pr.factored, Bdn, norm.time(delta), gamma, red, t_opt, stats, margin), delta)
+    return dataclasses.replace(cert, disturbance=Bdm) if cert.certified else cert
 
 
 def hinf_min_gamma(
@@ -249,11 +261,11 @@ def hinf_min_gamma(
         raise InvalidValueError(f"slack must be > 1; got {slack}")
     Bdm = _bd(sys, Bd)
     if continuous_abscissa(sys) >= 0:
-        return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=Form.HINF)
+        return HinfCertificate(Status.UNSTABLE_LOOP, delta, form=HINF)
     _, _, pr = _normalised(sys, Bdm, delta)
     failure, stats = solve(pr.minimum, choose_solver(solver, sys.nstates))
     if failure is not None:
-        return HinfCertificate(failure, delta, stats=stats, form=Form.HINF)
+        return HinfCertificate(failure, delta, stats=stats, form=HINF)
     gamma = slack * math.sqrt(max(float(pr.g.value), 0.0))
     return hinf_certificate(sys, delta, gamma, Bdm, solver=solver, margin=margin)
 
@@ -278,10 +290,35 @@ def _verified(f: Factored, Bd, delta, gamma, red, t_red, stats: SolverStats, mar
     candidate, the numpy check alone decides.
     """
     mats = {"P": red["P"], "U": f.expand(delta * red["Y"], t_red / (2 * delta)), "P2": red["P2"], "P3": red["P3"]}
-    scale = max(1.0, *(float(np.linalg.norm(m, 2)) for m in mats.values()))
-    status, got = verify(hinf_lmis(f.A, f.A1, Bd, delta, gamma, **mats), [mats["P"], mats["U"]], margin, scale)
-    return HinfCertificate(status, delta, got, mats, stats, form=Form.HINF,
+    status, got = _check(f.A, f.A1, Bd, delta, gamma, mats, margin)
+    return HinfCertificate(status, delta, got, mats, stats, form=HINF,
                            gamma=gamma if status is Status.CERTIFIED else math.inf)
+
+
+def _check(A, A1, Bd, delta, gamma, mats, margin) -> tuple[Status, float]:
+    """The paper's Prop. 4 LMIs at `gamma` in numpy, the margin relative to ``max(1, largest matrix norm)``."""
+    scale = max(1.0, *(float(np.linalg.norm(m, 2)) for m in mats.values()))
+    return verify(hinf_lmis(A, A1, Bd, delta, gamma, **mats), [mats["P"], mats["U"]], margin, scale)
+
+
+def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
+            budget: int) -> tuple[Status, float]:
+    gamma, Bd = getattr(cert, "gamma", math.inf), getattr(cert, "disturbance", None)
+    if not math.isfinite(gamma) or Bd is None:
+        return Status.NOT_VERIFIED, -math.inf
+    Bdn = Bd / norm.d[:, None] / norm.c
+    return _check(norm.system.A, norm.system.A1, Bdn, norm.time(cert.delta), gamma, dict(mats), margin)
+
+
+#: Prop. 4 weighs |x|^2 and |d|^2 per unit time: its matrices carry one 1/c more than Prop. 2's.
+HINF = Form.register(Form(
+    "HINF",
+    claim="Prop. 4: stability and L2 gain ||x||_2 <= gamma ||d||_2 for every sampling pattern with holds <= delta, "
+          "no reaction delay",
+    rate_powers={"P": -1, "U": -1, "P2": -1, "P3": -2},
+    applies_to="a static gain (SampledDataSystem) without reaction delay, with a disturbance input Bd",
+    certificate="hinf_certificate", search="hinf_hold_limit", verify=_verify,
+    normalise=functools.partial(normalise, balance=False, per_unit=1.0)))
 
 
 def hinf_hold_limit(
@@ -325,9 +362,9 @@ def hinf_hold_limit(
         best = grid.bisect(lambda j: hinf_certificate(sys, grid.delta(j), gamma, Bdm, solver=solver, margin=margin),
                            0, j_max + 1)
     if best is None and j_max == 0:
-        best = HinfCertificate(nothing_certifiable(sys, Form.HINF).status, 0.0, form=Form.HINF)
+        best = HinfCertificate(nothing_certifiable(sys, HINF).status, 0.0, form=HINF)
     elif best is None:
-        best = grid.nothing(HinfCertificate, form=Form.HINF)
+        best = grid.nothing(HinfCertificate, form=HINF)
     res = grid.result(best, upper)
     return HinfHoldLimit(res.delta, res.certificate, res.probes, res.resolution, res.upper, res.supremum,
                          res.wall_time, gamma)

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from ..exact import continuous_abscissa
 from ..results import Certificate, Form, SolverStats, Status
-from ..scaling import normalise
+from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
 from ..validation import as_positive
 from ._factor import Factored, bmat, descriptor_blocks, factor
@@ -57,6 +57,23 @@ from .solve import (
 
 # Public; the other unprefixed names serve the package's own modules (limit.py).
 __all__ = ["lk_certificate", "fridman_lmis"]
+
+
+def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
+            budget: int) -> tuple[Status, float]:
+    checked = _checked(norm.system.A, norm.system.A1, norm.time(cert.delta), dict(mats), None, margin)
+    return checked.status, checked.margin
+
+
+#: x^T P x is unchanged by the time unit; (Delta - tau) int xdot^T U xdot has one factor c from the time and 1/c
+#: from xdot^T xdot dt; the descriptor multiplier of xdot (P3) one 1/c.
+PROP2 = Form.register(Form(
+    "PROP2",
+    claim="Prop. 2 (Fridman's functional): stability for every sampling pattern with holds t_{k+1} - t_k <= delta, "
+          "no reaction delay",
+    rate_powers={"P": 0, "U": 0, "P2": 0, "P3": -1},
+    applies_to="a static gain (SampledDataSystem) without reaction delay",
+    certificate="lk_certificate", search="lk_hold_limit", verify=_verify, normalise=normalise))
 
 
 def fridman_lmis(

@@ -16,13 +16,25 @@ interval in numpy. On ``[a, b]`` Taylor's theorem with ``F'(a)`` exact and
 
     lambda_max(F(h)) <= max(lambda_max(F(a)), lambda_max(F(a) + (b - a) F'(a))) + (b - a)^2 M2(b) / 2
 
-(``lambda_max`` of an affine family is convex, so its ends bound it), with
-``M2`` from ``||e^{A t}|| <= e^{mu t}`` (``mu`` the logarithmic 2-norm of
-``A``, clipped at 0). Intervals where the bound is not below ``-margin`` are
-halved; a point with ``F(h)`` not negative definite is added to the SDP grid
-and the SDP solved again. Whatever cannot be verified within the budget is
-not certified. ``G`` and ``G'`` come from one exponential of a 3n x 3n block
-matrix, accurate down to ``h = 0``.
+(``lambda_max`` of an affine family is convex, so its ends bound it; the
+check is the one of :mod:`sampledata.lmi._interval`, shared with the digital
+and delayed families). ``M2`` comes from bounds of ``||G^(k)||``, k <= 2, tried
+in turn where the one before does not prove an interval:
+
+* the norm bound ``||A||^k e^{mu h} / (k + 1)`` (``mu`` the logarithmic 2-norm
+  of ``A``, clipped at 0);
+* the modal bound ``kappa(V) max_i |lambda_i|^k int_0^1 u^k e^{Re(lambda_i) h u} du``
+  for ``A = V diag(lambda) V^-1``, taken where it is smaller; it stays small
+  for a fast stable mode at long holds, where ``||A||^k`` does not;
+* both again in the coordinates ``P^(1/2) x``, where ``F`` is ``P^(1/2)``
+  times the inequality with ``P = I`` on each side (the P-relative bound).
+
+Intervals where the bound is not below ``-margin`` are halved; a point with
+``F(h)`` not negative definite is added to the SDP grid and the SDP solved
+again. Whatever cannot be verified within the budget is not certified. ``G``
+and ``G'`` come from one exponential of a 3n x 3n block matrix, accurate
+down to ``h = 0``. ``benchmarks/bench_verifier.py`` measures the bounds against
+the norm bound alone.
 
 This is the discrete-time approach to aperiodic sampling (e.g. Fujioka 2009,
 Automatica 45(3)) with the continuum of hold lengths covered rigorously. It
@@ -37,24 +49,26 @@ lies, so that one or two probes usually suffice.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from typing import Any, Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from ..validation import as_matrix, as_positive, sym
+from ..validation import as_matrix, as_positive
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Form, Status
-from ..scaling import normalise
+from ..scaling import Normalisation, normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
-from ._interval import EXP_MAX, cutting_planes, interval_check
-from .stein import delayed_family, digital_family, interval_certificate
+from ._interval import EXP_MAX, Family, Term, Verifier, interval_certificate
+from .stein import balanced_normalisation, delayed_family, digital_family, verified
 from .limit import lk_hold_limit
-from .solve import DEFAULT_MARGIN, DENSE, choose_solver, definiteness_margin, solve_congruences
+from .solve import DEFAULT_MARGIN, DENSE, choose_solver
 
 __all__ = ["lifted_certificate", "lifted_hold_limit", "lifted_lmi"]
 
@@ -100,67 +114,130 @@ def _dF(Acl, G, G1, P, h):
     return X + X.T + (G @ Acl).T @ P @ (G @ Acl) + h * (Y + Y.T)
 
 
-def _lmax(X: NDArray[np.float64]) -> float:
-    return -definiteness_margin([X])
+class _Curvature:
+    """``sup ||F''||`` on ``[a, b]`` for ``P = I``, in given coordinates (module notes).
 
+    ``||F''|| <= 2 c g2 + 4 c^2 g0 g1 + h c^2 (2 g0 g2 + 2 g1^2)`` with
+    ``c = ||Acl||`` and ``g_k`` bounds of ``||G^(k)||``; of two bounds of each
+    ``g_k`` the smaller is taken: ``||A||^k e^{mu h} / (k + 1)``, and the
+    modal ``kappa(V) max_i |lambda_i|^k int_0^1 u^k e^{Re(lambda_i) h u} du``
+    (``A = V diag(lambda) V^-1``), which does not grow with a fast stable mode.
+    """
 
-class _Verifier:
-    """The rigorous interval check of the module notes, with every evaluation cached."""
-
-    def __init__(self, sys: SampledDataSystem, P: NDArray[np.float64], budget: int, gs: dict | None = None):
-        self.A, self.Acl = sys.A, sys.closed_loop_matrix
-        self.P = P / np.linalg.norm(P, 2)
-        self.budget = budget
+    def __init__(self, A: NDArray[np.float64], Acl: NDArray[np.float64]):
         # Python floats: a bound too large for a float is inf, silently and soundly.
-        self.nA = float(np.linalg.norm(self.A, 2))
-        self.c = float(np.linalg.norm(self.Acl, 2))
-        self.mu = max(0.0, float(np.linalg.eigvalsh((self.A + self.A.T) / 2)[-1]))
-        self.gs = {} if gs is None else gs  # h -> (G, G'), shared with the SDP rounds
-        self.cache: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        self.nA = float(np.linalg.norm(A, 2))
+        self.c = float(np.linalg.norm(Acl, 2))
+        self.mu = max(0.0, float(np.linalg.eigvalsh((A + A.T) / 2)[-1]))
+        lam, V = np.linalg.eig(A)
+        kappa = float(np.linalg.cond(V))
+        # an eigenbasis too ill-conditioned to trust (a defective A) leaves the norm bound alone
+        self.modal = (lam, kappa) if math.isfinite(kappa) and kappa < MODAL_KAPPA_MAX and np.allclose(
+            (V * lam) @ np.linalg.inv(V), A, rtol=0, atol=1e-12 * max(self.nA, 1.0)) else None
 
-    def at(self, h: float):
-        if h not in self.cache:
-            G, G1 = _cached_G(self.gs, self.A, h)
-            self.cache[h] = (_F(self.Acl, G, self.P, h), _dF(self.Acl, G, G1, self.P, h))
-        return self.cache[h]
-
-    def second_derivative_bound(self, b: float) -> float:
-        """``sup ||F''||`` on ``[0, b]`` for ``||P|| = 1`` (inf where ``e^{mu b}`` overflows)."""
+    def norm_bounds(self, b: float) -> tuple[float, float, float]:
+        """``g_0, g_1, g_2`` from ``||A||`` and the log-norm on ``[0, b]`` (inf where ``e^{mu b}`` overflows)."""
         if self.mu * b > EXP_MAX:
-            return math.inf
+            return math.inf, math.inf, math.inf
         E = math.exp(self.mu * b)
-        g0, g1, g2 = E, self.nA * E / 2, self.nA**2 * E / 3
+        return E, self.nA * E / 2, self.nA**2 * E / 3
+
+    def modal_bounds(self, a: float, b: float) -> tuple[float, float, float]:
+        """``g_0, g_1, g_2`` on ``[a, b]`` from the eigenvalues (inf without a trusted eigenbasis)."""
+        if self.modal is None:
+            return math.inf, math.inf, math.inf
+        lam, kappa = self.modal
+        # each integral decreases in h for a stable mode and increases for an unstable one
+        s = lam.real * np.where(lam.real <= 0, a, b)
+        g = kappa * np.max(np.abs(lam)[None, :] ** _K * _moments(s), axis=1)
+        return float(g[0]), float(g[1]), float(g[2])
+
+    def norm(self, a: float, b: float) -> float:
+        """The bound from ``||A||`` and the log-norm alone."""
+        return self._combine(b, self.norm_bounds(b))
+
+    def best(self, a: float, b: float) -> float:
+        """The bound from the smaller of the two bounds of each ``g_k``."""
+        return self._combine(b, tuple(min(x, y) for x, y in zip(self.norm_bounds(b), self.modal_bounds(a, b))))
+
+    def _combine(self, b: float, g: tuple[float, ...]) -> float:
+        g0, g1, g2 = g
+        if not math.isfinite(g0 + g1 + g2):
+            return math.inf
         c = self.c
         return 2 * c * g2 + 4 * c * c * g0 * g1 + b * c * c * (2 * g0 * g2 + 2 * g1 * g1)
 
-    def bound(self, a: float, b: float) -> float:
-        """An upper bound of ``lambda_max(F(h))`` on ``[a, b]``."""
-        Fa, dFa = self.at(a)
-        d = b - a
-        return max(_lmax(Fa), _lmax(Fa + d * dFa)) + d * d * self.second_derivative_bound(b) / 2
 
-    def run(self, delta: float, margin: float) -> tuple[float, float | None]:
-        """``(verified margin, None)``, or ``(-inf, h)`` with ``h`` a failing hold (None: budget spent).
-
-        Every split costs one unit of the budget (at most one new matrix
-        exponential), and an interval that float arithmetic cannot halve any
-        more ends the check: it always stops, undecided counting as failed.
-        """
-        return interval_check(self.bound, lambda h: _lmax(self.at(h)[0]), 0.0, delta, margin, self.budget,
-                              float(np.linalg.eigvalsh(self.P)[0]))
+#: Above this condition number of the eigenvectors the modal bound is not used.
+MODAL_KAPPA_MAX = 1e8
 
 
-def _cached_G(gs: dict, A, h: float):
-    if h not in gs:
-        gs[h] = _G(A, h)
-    return gs[h]
+_K = np.arange(3.0)[:, None]
+_FACTORIAL = np.array([[1.0], [1.0], [2.0]])
 
 
-def _sdp(sys: SampledDataSystem, grid: list[float], solver: str, gs: dict):
-    # F(h) = M^T P N + N^T P M with M = G(h) Acl and N = I + h M / 2
-    n, Acl = sys.nstates, sys.closed_loop_matrix
-    Ms = [_cached_G(gs, sys.A, h)[0] @ Acl for h in grid]
-    return solve_congruences([[(M, np.eye(n) + h / 2 * M, 2.0)] for h, M in zip(grid, Ms)], n, solver)
+def _moments(s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Upper bounds of ``int_0^1 u^k e^{s u} du`` for k = 0, 1, 2 (rows) and each ``s``.
+
+    ``e^{max(s, 0)} / (k + 1)``, and for ``s < 0`` also ``k! / |s|^(k+1)``
+    (the integral to infinity): within a factor 2 of the integral.
+    """
+    out = np.exp(np.minimum(np.maximum(s, 0.0), EXP_MAX))[None, :] / (_K + 1)
+    out[:, s > EXP_MAX] = math.inf
+    with np.errstate(divide="ignore"):
+        tail = _FACTORIAL / np.where(s < 0, -s, 0.0)[None, :] ** (_K + 1)
+    return np.minimum(out, tail)
+
+
+def _scaled(scale: float, bound: Callable[[float, float], float], a: float, b: float) -> float:
+    return scale * bound(a, b)
+
+
+@dataclass(frozen=True, eq=False)
+class _StaticFamily(Family):
+    """``F(h) = (Phi(h)^T P Phi(h) - P) / h`` on ``[0, delta]`` for a static gain (module notes)."""
+
+    A: NDArray[np.float64]
+    Acl: NDArray[np.float64]
+    G: Callable[[float], tuple[NDArray[np.float64], NDArray[np.float64]]]
+
+    @property
+    def nstates(self) -> int:  # type: ignore[override]
+        return self.A.shape[0]
+
+    @classmethod
+    def of(cls, sys: SampledDataSystem) -> "_StaticFamily":
+        A = sys.A
+        return cls(A, sys.closed_loop_matrix, functools.partial(_G, A))
+
+    def terms(self, h: float) -> list[Term]:
+        # F(h) = M^T P N + N^T P M with M = G(h) Acl and N = I + h M / 2
+        M = self.G(h)[0] @ self.Acl
+        return [(M, np.eye(self.nstates) + h / 2 * M, 2.0)]
+
+    def value(self, h: float, P: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        G, G1 = self.G(h)
+        return _F(self.Acl, G, P, h), _dF(self.Acl, G, G1, P, h)
+
+    @functools.cached_property
+    def _curvature(self) -> _Curvature:
+        return _Curvature(self.A, self.Acl)
+
+    def curvature(self, P: NDArray[np.float64]) -> list[Callable[[float, float], float]]:
+        # F_P = T F_I T in the coordinates y = T x, T = P^(1/2): ||F_P''|| <= ||P|| sup ||F_I''|| there (P-relative)
+        w, Q = np.linalg.eigh(P)
+        scale = float(w[-1])
+        if not scale > 0:
+            return []
+        here = self._curvature
+        bounds = [here.norm, here.best]
+        if w[0] > 0:
+            T, Ti = (Q * np.sqrt(w)) @ Q.T, (Q / np.sqrt(w)) @ Q.T
+            bounds.append(_Curvature(T @ self.A @ Ti, T @ self.Acl @ Ti).best)
+        return [functools.partial(_scaled, scale, bound) for bound in bounds]
+
+    def cached(self) -> "_StaticFamily":
+        return dataclasses.replace(self, G=functools.lru_cache(maxsize=None)(self.G))
 
 
 def lifted_certificate(
@@ -234,12 +311,10 @@ def lifted_certificate(
         if sigma > 0:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
         # in balanced coordinates (exact powers of two), so that the answer does not depend on the user's
-        scaled, d = sys.balanced()
-        cert = interval_certificate(digital_family(scaled), delta, _shortest(sys, shortest, delta),
+        balanced = balanced_normalisation(sys)
+        cert = interval_certificate(digital_family(balanced.system), delta, _shortest(sys, shortest, delta),
                                     Form.LIFTED_DIGITAL, **options)
-        if "P" not in cert.matrices:
-            return cert
-        return dataclasses.replace(cert, matrices={"P": cert.matrices["P"] / d[:, None] / d[None, :]})
+        return balanced.restore(cert, delta)
     if sigma > 0:
         return _delayed_certificate(sys, delta, sigma, _shortest(sys, shortest, delta, sigma), options)
     Ps = [as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)")
@@ -288,21 +363,24 @@ def _delayed_certificate(sys: SampledDataSystem, delta: float, sigma: float, a0:
 
 def _certify(sys, delta, candidates, grid, solver, margin, rounds, budget) -> Certificate:
     """:func:`lifted_certificate` on the normalised loop."""
-    gs: dict = {}
+    return interval_certificate(_StaticFamily.of(sys), delta, 0.0, Form.LIFTED, grid=grid, solver=solver,
+                                margin=margin, rounds=rounds, budget=budget, candidates=candidates)
 
-    def certificate(status, got, mats, stats, hs):
-        return Certificate(status, delta, got, mats, stats, form=Form.LIFTED, grid=hs)
 
-    def check(P):
-        verifier = _Verifier(sys, sym(P), budget, gs)
-        return (*verifier.run(delta, margin), verifier.P)
+def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
+            budget: int) -> tuple[Status, float]:
+    family = _StaticFamily.of(norm.system)
+    return verified(Verifier(family, mats["P"], budget), 0.0, norm.time(cert.delta), margin)
 
-    for P in candidates:
-        got, _, P = check(P)
-        if got >= margin:
-            return certificate(Status.CERTIFIED, got, {"P": P}, None, ())
-    hs = [float(h) for h in np.linspace(0.0, delta, grid)]
-    return cutting_planes(lambda hs: _sdp(sys, hs, solver, gs), check, hs, rounds, margin, certificate)
+
+# One quadratic form of the samples: x^T P x does not depend on the time unit.
+LIFTED = Form.register(Form(
+    "LIFTED",
+    claim="lifted maps (one quadratic Lyapunov function of the samples): stability for every sampling pattern with "
+          "holds <= delta, no reaction delay",
+    rate_powers={"P": 0},
+    applies_to="a static gain (SampledDataSystem) without reaction delay",
+    certificate="lifted_certificate", search="lifted_hold_limit", verify=_verify, normalise=normalise))
 
 
 #: Probes of the descent from the top of the bracket, at gaps 1, 2, 4, ... grid steps.

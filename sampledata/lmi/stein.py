@@ -27,9 +27,10 @@ logarithmic norm of ``A``, clipped at 0). On ``[a, b]``
     lambda_max(D(h)) <= max(lambda_max(D(a)), lambda_max(D(a) + (b - a) D'(a))) + (b - a)^2 M2 / 2,
     M2 = 2 ||Phi''|| (||Phi(a)|| + (b - a) ||Phi'||) + 2 ||Phi'||^2   (sup over [a, b], ||P|| = 1),
 
-as in :mod:`sampledata.lmi.lifted`: an SDP on a grid of holds proposes ``P``,
-this bound checks it on the whole interval in numpy, and failing holds are
-added to the grid.
+by the one interval check of :mod:`sampledata.lmi._interval`, shared with
+:mod:`sampledata.lmi.lifted`: an SDP on a grid of holds proposes ``P``, this
+bound checks it on the whole interval in numpy, and failing holds are added to
+the grid. (The modal bound of :mod:`sampledata.lmi.lifted` is not used here.)
 """
 
 from __future__ import annotations
@@ -45,16 +46,17 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from ..loop import HeldLoop
-from ..results import Certificate, Form
+from ..results import Certificate, Form, Status
+from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
-from ._interval import EXP_MAX, cutting_planes, interval_check
-from .solve import choose_solver, definiteness_margin, solve_congruences
+from ._interval import EXP_MAX, Family, Term, Verifier, interval_certificate
 
-__all__ = ["HoldFamily", "digital_family", "delayed_family", "interval_certificate"]
+__all__ = ["HoldFamily", "digital_family", "delayed_family", "interval_certificate", "balanced_normalisation",
+           "verified"]
 
 
 @dataclass(frozen=True)
-class HoldFamily:
+class HoldFamily(Family):
     """The lifted maps ``Phi(h)`` of a loop on an interval of holds, with what the interval check needs.
 
     Attributes
@@ -92,6 +94,65 @@ class HoldFamily:
         if self.mu * (b - self.h0) > EXP_MAX:
             return math.inf
         return math.exp(self.mu * (b - self.h0)) * self.norm_W
+
+    def terms(self, h: float) -> list[Term]:
+        """``D(h) = Phi(h)^T P Phi(h) - P`` as congruences.
+
+        Parameters
+        ----------
+        h : float
+
+        Returns
+        -------
+        list of (ndarray, ndarray, float)
+        """
+        Phi = self.maps(h)[0]
+        return [(Phi, Phi, 1.0), (np.eye(self.nstates), np.eye(self.nstates), -1.0)]
+
+    def value(self, h: float, P: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``D(h)`` and ``D'(h) = Phi'^T P Phi + Phi^T P Phi'``.
+
+        Parameters
+        ----------
+        h : float
+        P : ndarray, shape (nstates, nstates)
+
+        Returns
+        -------
+        D, dD : ndarray, shape (nstates, nstates)
+        """
+        Phi, dPhi = self.maps(h)
+        X = dPhi.T @ P @ Phi
+        return Phi.T @ P @ Phi - P, X + X.T
+
+    def curvature(self, P: NDArray[np.float64]) -> list[Callable[[float, float], float]]:
+        """``sup ||D''||`` on ``[a, b]`` for ``||P|| = 1`` (module notes).
+
+        Parameters
+        ----------
+        P : ndarray, shape (nstates, nstates)
+
+        Returns
+        -------
+        list of one callable
+            ``(a, b) -> 2 ||Phi''|| (||Phi(a)|| + (b - a) ||Phi'||) + 2 ||Phi'||^2``.
+        """
+        def bound(a: float, b: float) -> float:
+            g1 = self.slope_bound(b)
+            if not math.isfinite(g1):
+                return math.inf
+            nPhi = float(np.linalg.norm(self.maps(a)[0], 2))
+            return 2 * g1 * self.norm_A * (nPhi + (b - a) * g1) + 2 * g1 * g1
+        return [bound]
+
+    def cached(self) -> "HoldFamily":
+        """The family with ``maps`` computed once per hold.
+
+        Returns
+        -------
+        HoldFamily
+        """
+        return dataclasses.replace(self, maps=functools.lru_cache(maxsize=None)(self.maps))
 
 
 def _log_norm(A: NDArray[np.float64]) -> float:
@@ -157,77 +218,72 @@ def delayed_family(sys: SampledDataSystem, reaction_delay: float) -> HoldFamily:
                       reaction_delay)
 
 
-class _Verifier:
-    """The interval check of the module notes, every evaluation cached."""
+def balanced_normalisation(loop: HeldLoop) -> Normalisation[HeldLoop]:
+    """A loop's own balanced coordinates (:meth:`HeldLoop.balanced`) as a :class:`~sampledata.scaling.Normalisation`.
 
-    def __init__(self, family: HoldFamily, P: NDArray[np.float64], budget: int):
-        self.family = family
-        self.P = P / np.linalg.norm(P, 2)
-        self.budget = budget
-        self.cache: dict[float, tuple] = {}
-
-    def at(self, h: float):
-        if h not in self.cache:
-            Phi, dPhi = self.family.maps(h)
-            X = dPhi.T @ self.P @ Phi
-            self.cache[h] = (Phi.T @ self.P @ Phi - self.P, X + X.T, float(np.linalg.norm(Phi, 2)))
-        return self.cache[h]
-
-    def bound(self, a: float, b: float) -> float:
-        """An upper bound of ``lambda_max(D(h))`` on ``[a, b]``."""
-        g1 = self.family.slope_bound(b)
-        if not math.isfinite(g1):
-            return math.inf
-        Da, dDa, nPhi = self.at(a)
-        d = b - a
-        M2 = 2 * g1 * self.family.norm_A * (nPhi + d * g1) + 2 * g1 * g1
-        return max(-definiteness_margin([Da]), -definiteness_margin([Da + d * dDa])) + d * d * M2 / 2
-
-    def run(self, a0: float, delta: float, margin: float) -> tuple[float, float | None]:
-        """``(verified margin, None)``, or ``(-inf, h)`` with a failing hold (None: budget or resolution)."""
-        return interval_check(self.bound, lambda h: -definiteness_margin([self.at(h)[0]]), a0, delta, margin,
-                              self.budget, float(np.linalg.eigvalsh(self.P)[0]))
-
-
-def _sdp(family: HoldFamily, grid: list[float], solver: str):
-    I = np.eye(family.nstates)
-    Phis = [family.maps(h)[0] for h in grid]
-    return solve_congruences([[(Phi, Phi, 1.0), (I, I, -1.0)] for Phi in Phis], family.nstates, solver)
-
-
-def interval_certificate(family: HoldFamily, delta: float, shortest: float, form: Form, *, grid: int,
-                         solver: str | None, margin: float, rounds: int, budget: int,
-                         reaction_delay: float = 0.0) -> Certificate:
-    """The certificate of the module notes for holds in ``[shortest, delta]`` (arguments validated by the caller).
+    The time unit stays the second: the digital family's bounds already use
+    the loop's rates in its own unit.
 
     Parameters
     ----------
-    family : HoldFamily
-    delta, shortest : float
-        The interval of holds, ``0 < shortest <= delta`` (and ``shortest >= h0``).
-    form : Form
-        ``Form.LIFTED_DIGITAL`` or ``Form.LIFTED_DELAY``.
-    grid, solver, margin, rounds, budget
-        As in :func:`sampledata.lifted_certificate`.
-    reaction_delay : float, optional
-        Recorded on the certificate.
+    loop : HeldLoop
 
     Returns
     -------
-    Certificate
-        `form` with ``P`` and the SDP's hold grid.
+    Normalisation
     """
-    name = choose_solver(solver, family.nstates, dense=True)
-    # one matrix exponential per hold, shared by the SDP rounds and the interval checks
-    family = dataclasses.replace(family, maps=functools.lru_cache(maxsize=None)(family.maps))
+    scaled, d = loop.balanced()
+    d.setflags(write=False)
+    return Normalisation(scaled, d, 1.0)
 
-    def certificate(status, got, mats, stats, hs):
-        return Certificate(status, delta, got, mats, stats, form=form, grid=hs, shortest_hold=shortest,
-                           reaction_delay=reaction_delay)
 
-    def check(P):
-        verifier = _Verifier(family, P, budget)
-        return (*verifier.run(shortest, delta, margin), verifier.P)
+def verified(verifier: Verifier, start: float, end: float, margin: float) -> tuple[Status, float]:
+    """The status and margin of one interval check (undecided: ``BUDGET_SPENT``).
 
-    hs = [float(h) for h in np.linspace(shortest, delta, grid)]
-    return cutting_planes(lambda hs: _sdp(family, hs, name), check, hs, rounds, margin, certificate)
+    Parameters
+    ----------
+    verifier : Verifier
+    start, end : float
+        The holds, in the verifier's time unit.
+    margin : float
+
+    Returns
+    -------
+    status : Status
+    margin : float
+    """
+    got, bad = verifier.run(start, end, margin)
+    if got >= margin:
+        return Status.CERTIFIED, got
+    return (Status.BUDGET_SPENT if bad is None else Status.NOT_VERIFIED), got
+
+
+def _verify_digital(norm: Normalisation, cert: Certificate, mats, margin: float,
+                    budget: int) -> tuple[Status, float]:
+    return verified(Verifier(digital_family(norm.system), mats["P"], budget), cert.shortest_hold, cert.delta, margin)
+
+
+def _verify_delayed(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
+                    budget: int) -> tuple[Status, float]:
+    family = delayed_family(norm.system, norm.time(cert.reaction_delay))
+    return verified(Verifier(family, mats["P"], budget), norm.time(cert.shortest_hold), norm.time(cert.delta), margin)
+
+
+# One quadratic form of the samples: x^T P x does not depend on the time unit.
+LIFTED_DIGITAL = Form.register(Form(
+    "LIFTED_DIGITAL",
+    claim="lifted maps of a digital loop (one quadratic Lyapunov function of the plant and controller samples): "
+          "stability for every sampling pattern with holds in [shortest_hold, delta], no reaction delay",
+    rate_powers={"P": 0},
+    applies_to="a DigitalLoop (a plant under a discrete-time controller), holds from the controller's period",
+    certificate="lifted_certificate", search="lifted_hold_limit", verify=_verify_digital,
+    normalise=balanced_normalisation))
+LIFTED_DELAY = Form.register(Form(
+    "LIFTED_DELAY",
+    claim="lifted maps with a reaction delay (one quadratic Lyapunov function of the state and the pending "
+          "instruction at the samples): stability for every sampling pattern with holds in [shortest_hold, delta] "
+          "whose instructions each act exactly reaction_delay after their sample (shortest_hold >= reaction_delay: "
+          "one instruction pending at most); it does not cover other delays or shorter holds",
+    rate_powers={"P": 0},
+    applies_to="a static gain (SampledDataSystem built from a plant and a gain) with a reaction delay",
+    certificate="lifted_certificate", search="lifted_hold_limit", verify=_verify_delayed, normalise=normalise))
