@@ -13,10 +13,14 @@ Kronecker algebra (``_Stack.schur`` of :mod:`sampledata.lmi.dense`):
 
 * ours: :func:`sampledata.lmi.dense.max_margin` (Mehrotra predictor-corrector,
   the Nesterov-Todd scaling);
-* CVXOPT: ``cvxopt.solvers.conelp`` with ``G`` as a function and a
-  ``kktsolver`` that builds the same Schur complement with cvxopt's scaling
-  ``W_j = (r_j r_j^T)^-1`` and solves it by Cholesky; cvxopt's own path
-  following, its own steps and its default tolerances.
+* CVXOPT with our KKT: ``cvxopt.solvers.conelp`` with ``G`` as a function and
+  a ``kktsolver`` that builds the same Schur complement with cvxopt's scaling
+  (``(W^T W)^-1 u = S u S``, ``S = rti rti^T``) and solves it by Cholesky,
+  with four steps of cvxopt's iterative refinement (with none or one it
+  stalls or fails: the normal equations lose accuracy near the optimum);
+  cvxopt's own path following and its default tolerances;
+* CVXOPT alone: conelp with its own QR-based KKT solver, which needs ``G`` as
+  a dense matrix (k n^2 x n(n+1)/2: 2.4 GB at 99 states, not run).
 
 The table gives each solve's time, its iterations and the verified margin of
 its P (the lifted interval check on the whole hold interval), and the ratio
@@ -57,7 +61,7 @@ def captured_blocks(sys: sd.SampledDataSystem, delta: float) -> list[dense.Congr
     return got[0]
 
 
-def cvxopt_margin(blocks: list[dense.Congruence], structured: bool = True):
+def cvxopt_margin(blocks: list[dense.Congruence], structured: bool = True, refinement: int = 4):
     """``max t`` s.t. every block ``C_j - A_j(P) - tau_j t I >= 0`` by cvxopt's conelp with a structured KKT."""
     import cvxopt
     from cvxopt import matrix, solvers
@@ -105,7 +109,9 @@ def cvxopt_margin(blocks: list[dense.Congruence], structured: bool = True):
 
     c = matrix(np.append(np.zeros(m), -1.0))
     dims = {"l": 0, "q": [], "s": [n] * k}
-    solvers.options.update({"show_progress": SHOW})
+    # the normal equations lose accuracy near the optimum: without refinement steps cvxopt stalls (status
+    # "unknown" after 100 iterations at 39 states) or its scaling update fails (15 states)
+    solvers.options.update({"show_progress": SHOW, "refinement": refinement if structured else 1})
     if structured:
         G_used, h, kkt = G, block_vectors(st.C), kktsolver
     else:  # cvxopt's own QR-based KKT needs G as a dense matrix (lower triangles of the blocks)

@@ -205,14 +205,21 @@ def lqrd(plant: control.StateSpace, Q: ArrayLike, R: ArrayLike, h: float, N: Arr
 
 def held_cost(
     sys: SampledDataSystem,
-    h: float,
     Q: ArrayLike,
     R: ArrayLike,
+    h: float,
     X0: ArrayLike | None = None,
     *,
     N: ArrayLike | None = None,
 ) -> float:
     """Exact infinite-horizon continuous cost of the loop held periodically for `h`.
+
+    The arguments are in :func:`lqrd`'s order, ``(sys, Q, R, h)``. The order
+    of 0.1, ``held_cost(sys, h, Q, R)``, still works for one release with a
+    :class:`DeprecationWarning` where the shapes tell the two apart (a scalar
+    second argument, and a matrix or a plant of more than one state behind
+    it); a one-state plant with a scalar `Q` and a scalar `h` cannot be told
+    apart, and the call is refused.
 
     ``J = E int_0^inf x^T Q x + 2 x^T N u + u^T R u dt`` with ``u = -K x(t_k)``,
     the intersample behaviour included, over initial states of covariance
@@ -240,6 +247,7 @@ def held_cost(
         The cost; ``inf`` where the held loop is unstable (lifted spectral
         radius >= 1).
     """
+    Q, R, h = _lqrd_order(sys, Q, R, h)
     B, L = sys.held_input("the held cost")
     nz, n = sys.nstates, B.shape[0]
     X = np.eye(nz) if X0 is None else sym(as_matrix(X0, "X0", rows=nz, cols=nz, context="(nstates, nstates)"))
@@ -251,6 +259,19 @@ def held_cost(
     E = np.vstack([np.eye(n, nz), L])
     Wd = np.block([[Qd, Nd], [Nd.T, Rd]])
     return float(np.trace(_lyapunov_sum(Phi_cl, sym(E.T @ Wd @ E)) @ X))
+
+
+def _lqrd_order(sys, Q, R, h):
+    """``(Q, R, h)`` of a call in either order: 0.1's ``(h, Q, R)`` warns, an undecidable one is refused."""
+    scalar = [np.ndim(x) == 0 for x in (Q, R, h)]
+    if not scalar[0]:
+        return Q, R, h
+    if not scalar[2] or sys.A.shape[0] > 1:  # the old (sys, h, Q, R): h first, then matrices
+        warnings.warn("held_cost(sys, h, Q, R) is deprecated: the order is now held_cost(sys, Q, R, h), as in lqrd",
+                      DeprecationWarning, stacklevel=3)
+        return R, h, Q
+    raise InvalidValueError("held_cost(sys, Q, R, h) with a scalar Q and a scalar h is ambiguous with the "
+                            "deprecated order (sys, h, Q, R): pass Q as a 1 x 1 array")
 
 
 def _lyapunov_sum(Phi: NDArray[np.float64], Qc: NDArray[np.float64], max_squarings: int = 128) -> NDArray[np.float64]:
@@ -306,6 +327,11 @@ class HoldDesign(Summarised):
     def certified(self) -> bool:
         return self.certificate.certified
 
+    @property
+    def delta(self) -> float:
+        """The longest hold certified, as on a certificate (the field `hold`)."""
+        return self.hold
+
     def summary(self) -> str:
         """The design asked for, the cheapest certified candidate and its cost, in a few lines.
 
@@ -327,15 +353,16 @@ def design_for_hold(
     plant: control.StateSpace,
     Q: ArrayLike,
     R: ArrayLike,
-    hold: float,
+    delta: float | None = None,
     *,
     design_holds: ArrayLike = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0),
     scales: ArrayLike = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12, 0.08, 0.05, 0.03, 0.02, 0.01),
     method: str = "lk",
     solver: str | None = None,
     max_certificates: int = 12,
+    hold: float | None = None,
 ) -> HoldDesign:
-    """The lowest-cost gain certified for every (aperiodic) hold up to `hold`.
+    """The lowest-cost gain certified for every (aperiodic) hold up to `delta`.
 
     The search: candidates ``s K_lqrd(d hold)`` for every design-hold factor
     ``d`` in `design_holds` and scale ``s`` in `scales`. Candidates stable at
@@ -353,8 +380,9 @@ def design_for_hold(
         Continuous-time plant.
     Q, R : array_like
         The continuous cost, as in :func:`lqrd`.
-    hold : float
-        Every hold up to this must be certified, > 0.
+    delta : float
+        Every hold up to this must be certified, > 0 (the longest hold, as a
+        certificate's ``delta``); the cost is measured at the periodic hold `delta`.
     design_holds : sequence of float, optional
         Factors of `hold` at which :func:`lqrd` designs.
     scales : sequence of float, optional
@@ -366,6 +394,8 @@ def design_for_hold(
         LMI solver.
     max_certificates : int, optional
         Certificate attempts at most (the budget of the search).
+    hold : float, optional
+        Deprecated spelling of `delta` (0.1); warns.
 
     Returns
     -------
@@ -373,7 +403,15 @@ def design_for_hold(
         ``K`` None (and a certificate saying why) when no candidate within
         the budget is certified.
     """
-    hold = as_positive(hold, "hold")
+    if hold is not None:
+        warnings.warn("design_for_hold(..., hold=) is deprecated: the longest hold is delta, as on a certificate",
+                      DeprecationWarning, stacklevel=2)
+        if delta is not None:
+            raise InvalidValueError("pass delta or its deprecated spelling hold, not both")
+        delta = hold
+    if delta is None:
+        raise InvalidValueError("delta, the longest hold to certify, is required")
+    hold = as_positive(delta, "delta")
     if method not in ("lk", "lifted"):
         raise InvalidValueError(f"method must be 'lk' or 'lifted'; got {method!r}")
     if not isinstance(max_certificates, (int, np.integer)) or max_certificates < 1:
@@ -388,7 +426,7 @@ def design_for_hold(
             continue
         for s in gains:
             sys = SampledDataSystem(plant, s * base)
-            cost = held_cost(sys, hold, Q, R)
+            cost = held_cost(sys, Q, R, hold)
             if math.isfinite(cost):
                 found.append((cost, d * hold, s, sys))
     found.sort(key=lambda c: c[0])

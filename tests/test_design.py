@@ -66,7 +66,7 @@ def simulated_cost(sys, h, x0, horizon=120.0, substeps=400):
 @pytest.mark.parametrize("h", [0.4, 1.5])
 def test_held_cost_matches_a_fine_simulation(h):
     sys = sd.SampledDataSystem(PLANT, sd.lqrd(PLANT, Q, R, 1.0).K)
-    exact = sd.held_cost(sys, h, Q, R)
+    exact = sd.held_cost(sys, Q, R, h)
     sim = sum(simulated_cost(sys, h, e) for e in np.eye(2))
     assert exact == pytest.approx(sim, rel=1e-6)
 
@@ -76,13 +76,13 @@ def test_lqrd_gain_is_the_cheapest_held_gain():
     h = 1.2
     best = sd.lqrd(PLANT, Q, R, h)
     sys = sd.SampledDataSystem(PLANT, best.K)
-    assert sd.held_cost(sys, h, Q, R) == pytest.approx(np.trace(best.S), rel=1e-9)
+    assert sd.held_cost(sys, Q, R, h) == pytest.approx(np.trace(best.S), rel=1e-9)
     rng = np.random.default_rng(1)
     others = [control.lqr(PLANT, Q, R)[0], sd.lqrd(PLANT, Q, R, 0.3).K]
     others += [best.K * (1 + 0.2 * rng.normal(size=best.K.shape)) for _ in range(20)]
     for K in others:
         for X0 in (np.eye(2), np.diag([1.0, 0.0]), np.diag([0.0, 1.0])):
-            assert sd.held_cost(sys, h, Q, R, X0) <= sd.held_cost(sd.SampledDataSystem(PLANT, K), h, Q, R, X0) + 1e-9
+            assert sd.held_cost(sys, Q, R, h, X0) <= sd.held_cost(sd.SampledDataSystem(PLANT, K), Q, R, h, X0) + 1e-9
 
 
 def test_optimal_held_cost_grows_under_coarser_holds():
@@ -95,8 +95,8 @@ def test_optimal_held_cost_grows_under_coarser_holds():
 
 
 def test_held_cost_is_infinite_where_the_held_loop_is_unstable(classic):
-    assert sd.held_cost(classic, 1.8, Q, R) == math.inf  # beyond the periodic limit 1.7294 s
-    assert math.isfinite(sd.held_cost(classic, 1.7, Q, R))
+    assert sd.held_cost(classic, Q, R, 1.8) == math.inf  # beyond the periodic limit 1.7294 s
+    assert math.isfinite(sd.held_cost(classic, Q, R, 1.7))
 
 
 @pytest.mark.parametrize("kwargs, msg", [({"R": np.zeros((1, 1))}, "R must be symmetric positive definite"),
@@ -115,7 +115,7 @@ def test_design_for_a_hold_is_certified_and_cheapest_of_the_certified():
     sys = sd.SampledDataSystem(PLANT, design.K)
     assert sd.lk_certificate(sys, hold).certified  # re-check
     assert sd.periodic_hold_limit(sys) >= hold
-    assert design.cost == pytest.approx(sd.held_cost(sys, hold, Q, R))
+    assert design.cost == pytest.approx(sd.held_cost(sys, Q, R, hold))
     # Every cheaper candidate was examined and not certified.
     for d, s, exact, cost, status in design.candidates:
         if cost < design.cost:
@@ -142,8 +142,30 @@ def test_long_holds_of_an_unstable_plant_keep_the_weights_positive():
     np.testing.assert_allclose(Wd, quad, rtol=1e-6)
     plant = control.ss(A, B, np.eye(2), 0)
     gain = sd.lqrd(plant, Q, R, 20.0)  # the plant grows by e^10 per hold
-    cost = sd.held_cost(sd.SampledDataSystem(plant, gain.K), 20.0, Q, R)
+    cost = sd.held_cost(sd.SampledDataSystem(plant, gain.K), Q, R, 20.0)
     assert cost > 0 and cost == pytest.approx(np.trace(gain.S), rel=1e-6)
     # At e^20 per hold the Riccati solver's answer fails its residual: said, not returned.
     with pytest.raises(sd.IllConditionedError, match="relative residual"):
         sd.lqrd(plant, Q, R, h)
+
+
+def test_the_old_spellings_warn_and_agree(classic):
+    # issue 21: held_cost takes lqrd's order (sys, Q, R, h); 0.1's (sys, h, Q, R) warns for one release
+    Q, R = np.eye(2), np.eye(1)
+    new = sd.held_cost(classic, Q, R, 1.2)
+    with pytest.warns(DeprecationWarning, match="held_cost"):
+        assert sd.held_cost(classic, 1.2, Q, R) == new
+    one = sd.SampledDataSystem(control.ss([[-1.0]], [[1.0]], [[1.0]], 0), [[0.5]])
+    assert sd.held_cost(one, [[2.0]], 1.0, 0.5) == sd.held_cost(one, np.eye(1) * 2, np.eye(1), 0.5)
+    with pytest.raises(sd.InvalidValueError, match="ambiguous"):
+        sd.held_cost(one, 2.0, 1.0, 0.5)
+    with pytest.warns(DeprecationWarning, match="grid_size"):
+        old = sd.lifted_certificate(classic, 1.6, grid=6)
+    assert old.grid == sd.lifted_certificate(classic, 1.6, grid_size=6).grid and len(old.grid) >= 6
+    with pytest.raises(ValueError, match="grid_size must be an integer >= 2"):
+        sd.lifted_certificate(classic, 1.0, grid_size=1)
+    with pytest.warns(DeprecationWarning, match="delta"):
+        design = sd.design_for_hold(PLANT, Q, R, hold=1.0, max_certificates=1)
+    assert design.delta == design.hold == 1.0
+    with pytest.raises(sd.InvalidValueError, match="delta, the longest hold"):
+        sd.design_for_hold(PLANT, Q, R)

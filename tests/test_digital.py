@@ -199,9 +199,9 @@ def test_held_cost_of_a_digital_loop_matches_a_hybrid_simulation():
         sol = scipy.integrate.solve_ivp(rhs, (0.0, h), np.concatenate([x, [0.0]]), args=(u,), rtol=1e-11,
                                         atol=1e-13)
         x, cost = sol.y[:n, -1], cost + sol.y[n, -1]
-    exact = sd.held_cost(loop, h, Q, R, np.outer(z0, z0))
+    exact = sd.held_cost(loop, Q, R, h, np.outer(z0, z0))
     assert exact == pytest.approx(cost, rel=1e-6)
-    assert sd.held_cost(loop, 0.19, Q, R) == math.inf  # beyond the stable interval (0.0085, 0.1832)
+    assert sd.held_cost(loop, Q, R, 0.19) == math.inf  # beyond the stable interval (0.0085, 0.1832)
 
 
 @pytest.mark.parametrize("T", [np.diag([1e3, 1.0]), np.diag([1e-3, 1e3]), np.diag([3e-5, 7e2])],

@@ -72,8 +72,8 @@ def test_a_wrong_P_is_not_certified(classic):
     got, bad = v.run(0.0, 1.7, 1e-9)
     assert got == -math.inf and bad is not None
     assert not sd.lifted_certificate(classic, 1.74).certified  # beyond the periodic limit
-    with pytest.raises(ValueError, match="grid must be an integer >= 2"):
-        sd.lifted_certificate(classic, 1.0, grid=1)
+    with pytest.raises(ValueError, match="grid must be an integer >= 2"), pytest.warns(DeprecationWarning):
+        sd.lifted_certificate(classic, 1.0, grid=1)  # the deprecated spelling is validated under its own name
 
 
 @pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")

@@ -28,7 +28,7 @@ def test_the_answer_is_certified_exact_and_cheapest_among_certified_gains(ring):
     assert sd.lk_certificate(sys, hold).certified  # re-check in the user's coordinates
     assert sd.periodic_hold_limit(sys) >= hold
     Q, R = ring.cost_weights()
-    assert sd.held_cost(sys, hold, Q, R) == pytest.approx(res.design.cost)
+    assert sd.held_cost(sys, Q, R, hold) == pytest.approx(res.design.cost)
     # Any other gain certified for every hold up to `hold` costs at least as much there.
     plant = ring.analysis_plant()
     others = [k * ring.h2_controller() for k in (1.0, 0.5, 0.2, 0.1)]
@@ -36,7 +36,7 @@ def test_the_answer_is_certified_exact_and_cheapest_among_certified_gains(ring):
     for K in others:
         other = ring.sampled_data(K)
         if sd.lk_certificate(other, hold).certified:
-            assert sd.held_cost(other, hold, Q, R) >= res.design.cost * (1 - 1e-9)
+            assert sd.held_cost(other, Q, R, hold) >= res.design.cost * (1 - 1e-9)
 
 
 def test_design_command_prints_json(capsys):
@@ -65,9 +65,9 @@ def test_lqrd_gain_costs_least_at_its_own_hold(ring):
     # The design study's lqrd rows are optimal at their design hold among all gains.
     Q, R = ring.cost_weights()
     res = sd.lqrd(ring.analysis_plant(), Q, R, 2.0)
-    best = sd.held_cost(ring.sampled_data(ring.full_gain(res.K)), 2.0, Q, R)
+    best = sd.held_cost(ring.sampled_data(ring.full_gain(res.K)), Q, R, 2.0)
     assert best == pytest.approx(np.trace(res.S), rel=1e-9)
-    assert best <= sd.held_cost(ring.sampled_data(0.2 * ring.h2_controller()), 2.0, Q, R)
+    assert best <= sd.held_cost(ring.sampled_data(0.2 * ring.h2_controller()), Q, R, 2.0)
 
 
 @pytest.mark.slow
@@ -85,4 +85,4 @@ def test_default_ring_design_for_ten_seconds():
                                                                   for h in (15.0, 20.0)]:
         other = ring.sampled_data(K)
         if sd.lk_certificate(other, hold).certified:
-            assert sd.held_cost(other, hold, Q, R) >= res.design.cost * (1 - 1e-9)
+            assert sd.held_cost(other, Q, R, hold) >= res.design.cost * (1 - 1e-9)

@@ -217,7 +217,7 @@ def design_study(
         sys = road.sampled_data(K)
         exact = sd.periodic_hold_limit(sys, h_max=SCAN_CAP)
         lk = sd.lk_hold_limit(sys, PAPER_RESOLUTION, upper=exact)
-        cost = sd.held_cost(sys, lk.delta, Q, R) if lk.delta > 0 else math.inf
+        cost = sd.held_cost(sys, Q, R, lk.delta) if lk.delta > 0 else math.inf
         sim = simulation_hold_limit(road, K, bracket="exact", **sim_options)
         return FrontRow(family, float(parameter), table_value(exact), lk.delta, sim.delta, cost,
                         float(np.linalg.norm(K)), sim.above)

@@ -187,7 +187,7 @@ def cutting_planes(sdp: Callable, check: Callable, hs: list[float], rounds: int,
     return cert
 
 
-def interval_certificate(family: Family, delta: float, shortest: float, form: Form, *, grid: int,
+def interval_certificate(family: Family, delta: float, shortest: float, form: Form, *, grid_size: int,
                          solver: str | None, margin: float, rounds: int, budget: int,
                          reaction_delay: float = 0.0,
                          candidates: Sequence[NDArray[np.float64]] = ()) -> Certificate:
@@ -200,7 +200,7 @@ def interval_certificate(family: Family, delta: float, shortest: float, form: Fo
         The interval of holds, ``0 <= shortest <= delta``.
     form : Form
         Recorded on the certificate.
-    grid, solver, margin, rounds, budget
+    grid_size, solver, margin, rounds, budget
         As in :func:`sampledata.lifted_certificate`.
     reaction_delay : float, optional
         Recorded on the certificate.
@@ -230,5 +230,5 @@ def interval_certificate(family: Family, delta: float, shortest: float, form: Fo
         got, _, P = check(P)
         if got >= margin:
             return certificate(Status.CERTIFIED, got, {"P": P}, None, ())
-    hs = [float(h) for h in np.linspace(shortest, delta, grid)]
+    hs = [float(h) for h in np.linspace(shortest, delta, grid_size)]
     return cutting_planes(sdp, check, hs, rounds, margin, certificate)

@@ -51,6 +51,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
@@ -244,7 +245,7 @@ def lifted_certificate(
     sys: SampledDataSystem,
     delta: float,
     *,
-    grid: int = 10,
+    grid_size: int = 10,
     solver: str | None = None,
     margin: float = DEFAULT_MARGIN,
     rounds: int = 8,
@@ -252,6 +253,7 @@ def lifted_certificate(
     candidates: Sequence[ArrayLike] = (),
     shortest: float | None = None,
     reaction_delay: float = 0.0,
+    grid: int | None = None,
 ) -> Certificate:
     """Certificate that every sampling pattern with holds in ``(0, delta]`` is stable.
 
@@ -262,8 +264,9 @@ def lifted_certificate(
         ``[shortest, delta]`` (:mod:`sampledata.lmi.stein`).
     delta : float
         Longest hold, > 0.
-    grid : int, optional
-        Hold lengths in the first SDP (equally spaced on ``[0, delta]``).
+    grid_size : int, optional
+        Hold lengths in the first SDP (equally spaced on ``[0, delta]``), as
+        in :func:`lifted_hold_limit`; the certificate's ``grid`` holds them.
     solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
         Who proposes ``P``: "auto" is "DENSE", the interior-point method of
         :mod:`sampledata.lmi.dense` (seconds at 39 states, where Clarabel
@@ -291,6 +294,8 @@ def lifted_certificate(
         (``Form.LIFTED_DELAY``) then covers every pattern of holds in
         ``[shortest, delta]`` with exactly this delay; ``P`` acts on the
         samples of the state and the pending instruction, ``(x_k, u_{k-1})``.
+    grid : int, optional
+        Deprecated spelling of `grid_size` (0.1); warns.
 
     Returns
     -------
@@ -301,12 +306,18 @@ def lifted_certificate(
     """
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
-    for name, value, least in (("grid", grid, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
+    size_name = "grid_size"
+    if grid is not None:
+        warnings.warn("lifted_certificate(..., grid=) is deprecated: the count is grid_size (as in "
+                      "lifted_hold_limit); a certificate's grid is its tuple of holds", DeprecationWarning,
+                      stacklevel=2)
+        grid_size, size_name = grid, "grid"
+    for name, value, least in ((size_name, grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < least:
             raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
     n = sys.nstates
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
-    options: dict[str, Any] = dict(grid=grid, solver=solver, margin=margin, rounds=rounds, budget=budget)
+    options: dict[str, Any] = dict(grid_size=grid_size, solver=solver, margin=margin, rounds=rounds, budget=budget)
     if sys.continuous_abscissa() is None:  # a loop analysed from its own shortest hold: a digital loop
         if sigma > 0:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
@@ -324,7 +335,7 @@ def lifted_certificate(
     name = choose_solver(solver, n, dense=True)
     norm = normalise(sys)
     nsys, d = norm.system, norm.d
-    cert = _certify(nsys, norm.time(delta), [d[:, None] * P * d[None, :] for P in Ps], grid, name, margin,
+    cert = _certify(nsys, norm.time(delta), [d[:, None] * P * d[None, :] for P in Ps], grid_size, name, margin,
                     rounds, budget)
     return norm.restore(cert, delta)
 
@@ -361,9 +372,9 @@ def _delayed_certificate(sys: SampledDataSystem, delta: float, sigma: float, a0:
     return norm.restore(cert, delta, sigma)
 
 
-def _certify(sys, delta, candidates, grid, solver, margin, rounds, budget) -> Certificate:
+def _certify(sys, delta, candidates, grid_size, solver, margin, rounds, budget) -> Certificate:
     """:func:`lifted_certificate` on the normalised loop."""
-    return interval_certificate(_StaticFamily.of(sys), delta, 0.0, Form.LIFTED, grid=grid, solver=solver,
+    return interval_certificate(_StaticFamily.of(sys), delta, 0.0, Form.LIFTED, grid_size=grid_size, solver=solver,
                                 margin=margin, rounds=rounds, budget=budget, candidates=candidates)
 
 
@@ -424,7 +435,7 @@ def lifted_hold_limit(
     solver, margin
         As in :func:`lifted_certificate`.
     grid_size, rounds, budget : int, optional
-        ``grid``, ``rounds`` and ``budget`` of each :func:`lifted_certificate`.
+        ``grid_size``, ``rounds`` and ``budget`` of each :func:`lifted_certificate`.
     upper, h_max, time_limit
         The search's bracket and budget, as in :func:`lk_hold_limit`.
     shortest : float, optional
@@ -456,7 +467,7 @@ def lifted_hold_limit(
 
     def certify(j: int) -> Certificate:
         return lifted_certificate(sys, grid.delta(j), solver=solver, margin=margin, candidates=candidates,
-                                  grid=grid_size, rounds=rounds, budget=budget, shortest=a0,
+                                  grid_size=grid_size, rounds=rounds, budget=budget, shortest=a0,
                                   reaction_delay=sigma)
 
     # The lifted limit is usually within a grid step or two of the exact periodic one: descend from it.
