@@ -39,3 +39,28 @@ def test_a_nested_search_runs_on_what_is_left():
 def test_an_ample_budget_changes_nothing():
     sys = _random_loop(4, inputs=2)
     assert sd.lk_hold_limit(sys, time_limit=600).delta == sd.lk_hold_limit(sys).delta
+
+
+def _random_digital_loop(seed: int) -> sd.DigitalLoop:
+    rng = np.random.default_rng(seed)
+    plant = control.ss(rng.uniform(-1, 1, (2, 2)), rng.uniform(-1, 1, (2, 1)), rng.uniform(-1, 1, (1, 2)), 0)
+    controller = control.ss(rng.uniform(-0.5, 0.5, (1, 1)), rng.uniform(-1, 1, (1, 1)), rng.uniform(-1, 1, (1, 1)),
+                            rng.uniform(-1, 1, (1, 1)), dt=0.1)
+    return sd.DigitalLoop(plant, controller)
+
+
+@pytest.mark.filterwarnings("ignore::sampledata.HoldLimitWarning")
+@pytest.mark.parametrize("seed", [2, 3, 6])
+def test_random_digital_loops_have_a_budget_too(seed):
+    # the random digital loops with a stable hold interval (seeds 2, 3, 6 of this generator)
+    loop = _random_digital_loop(seed)
+    exact = sd.periodic_hold_limit(loop)
+    assert exact > 0
+    spent = sd.lifted_hold_limit(loop, time_limit=1e-6)
+    assert [p.kind for p in spent.probes] == [sd.ProbeKind.BUDGET]
+    assert spent.certificate.status is sd.Status.BUDGET_SPENT and spent.delta == 0
+    # a small budget stops the search with a sound answer, never above the exact periodic limit
+    res = sd.lifted_hold_limit(loop, time_limit=0.3)
+    assert res.delta <= float(exact)
+    assert res.certified or res.certificate.status in (sd.Status.BUDGET_SPENT, sd.Status.NOT_VERIFIED,
+                                                       sd.Status.NOT_FEASIBLE)
