@@ -1,5 +1,6 @@
 """The solver decision of issue 21: CVXOPT's conelp with our structured KKT solver against dense.py.
 
+    pip install cvxopt                             # not a dependency of the package
     python benchmarks/bench_solver.py              # 15 and 39 states
     python benchmarks/bench_solver.py --large      # also 99 states (several minutes)
 
@@ -22,6 +23,12 @@ Kronecker algebra (``_Stack.schur`` of :mod:`sampledata.lmi.dense`):
 * CVXOPT alone: conelp with its own QR-based KKT solver, which needs ``G`` as
   a dense matrix (k n^2 x n(n+1)/2: 2.4 GB at 99 states, not run).
 
+* Clarabel through cvxpy (:func:`sampledata.lmi.solve.solve_congruences`): it
+  stops inaccurate at 15 and 39 states, and SCS, the fallback, solves; the
+  iterations are SCS's. Not run at 99 states (hours).
+
+SDPA, about 40 s for one 39-state solve, was measured before dense.py was
+written (issue 11); it is not on the package registries this project uses.
 The table gives each solve's time, its iterations and the verified margin of
 its P (the lifted interval check on the whole hold interval), and the ratio
 CVXOPT / ours. The issue's rule: within 1.5 times, use the library.
@@ -37,28 +44,35 @@ import numpy as np
 
 import sampledata as sd
 import traffic
-from sampledata.lmi import dense, lifted, solve
+from sampledata.lmi import _interval, dense, lifted, solve
 from sampledata.lmi._interval import Verifier
 from sampledata.scaling import normalise
 
 SHOW = False
 
 
-def captured_blocks(sys: sd.SampledDataSystem, delta: float) -> list[dense.Congruence]:
-    """The blocks the lifted certificate's first SDP hands to dense.py."""
+def captured_blocks(sys: sd.SampledDataSystem, delta: float) -> tuple[list, int]:
+    """The congruence blocks and the size of the lifted certificate's first SDP."""
     got: list = []
-    real = solve.max_margin
+    real = _interval.solve_congruences
 
-    def capture(blocks, **kw):
-        got.append(list(blocks))
-        return real(blocks, **kw)
+    def capture(blocks, n, solver):
+        got.append((list(blocks), n))
+        return real(blocks, n, solver)
 
-    solve.max_margin = capture
+    _interval.solve_congruences = capture
     try:
         sd.lifted_certificate(sys, delta, rounds=1, budget=2)
     finally:
-        solve.max_margin = real
+        _interval.solve_congruences = real
     return got[0]
+
+
+def as_congruences(blocks: list, n: int) -> list[dense.Congruence]:
+    """The LMIs as :func:`sampledata.lmi.solve.solve_congruences` hands them to dense.py."""
+    I = np.eye(n)
+    return ([dense.Congruence(((I, I, -1.0),), tau=1.0), dense.Congruence(((I, I, 1.0),), C=I)]
+            + [dense.Congruence(tuple(terms), tau=1.0) for terms in blocks])
 
 
 def cvxopt_margin(blocks: list[dense.Congruence], structured: bool = True, refinement: int = 4):
@@ -137,6 +151,13 @@ def verified_margin(sys, delta, P) -> float:
     return v.run(0.0, norm.time(delta), 1e-9)[0]
 
 
+def clarabel(blocks: list, n: int):
+    start = time.perf_counter()
+    failure, stats, t, P = solve.solve_congruences(blocks, n, "CLARABEL")
+    status = "optimal" if failure is None else failure.name.lower()
+    return status, stats.num_iters if stats.num_iters is not None else -1, time.perf_counter() - start, P
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--large", action="store_true", help="also the 99-state ring (several minutes)")
@@ -145,20 +166,22 @@ def main() -> None:
     sizes = (8, 20, 50) if args.large else (8, 20)
     print(f"{'plant':26s} {'blocks':>6s}  solver                              status  iterations     time   "
           f"verified margin of its P   ratio to ours")
+    version = "?"
     for vehicles in sizes:
         ring = traffic.RingRoad(n=vehicles, length=20.0 * vehicles)
         sys = ring.sampled_data(ring.h2_controller())
         delta = 0.95 * sd.periodic_hold_limit(sys)
-        blocks = captured_blocks(sys, delta)
+        terms, n = captured_blocks(sys, delta)
+        blocks = as_congruences(terms, n)
         name = f"OVM ring n={vehicles} ({sys.nstates} states)"
         ours = dense.max_margin(blocks)
         rows = [("dense.py (ours)", ours.status, ours.iterations, ours.wall_time, ours.P)]
-        solvers = [("CVXOPT conelp + structured KKT", True)]
-        if vehicles < 50:  # the dense G of the 99-state ring is 59,400 x 4,951: 2.4 GB
-            solvers.append(("CVXOPT conelp, its own KKT", False))
-        for label, structured in solvers:
+        for label, structured in [("CVXOPT conelp + structured KKT", True)] + (
+                [("CVXOPT conelp, its own KKT", False)] if vehicles < 50 else []):  # 99 states: a 2.4 GB G
             status, P, _, iters, elapsed, version = cvxopt_margin(blocks, structured)
             rows.append((label, status, iters, elapsed, P))
+        if vehicles < 50:  # about 100 s at 39 states; hours at 99
+            rows.append(("Clarabel via cvxpy (SCS after it)", *clarabel(terms, n)))
         for label, status, iters, elapsed, P in rows:
             got = verified_margin(sys, delta, P) if P is not None else float("nan")
             print(f"{name:26s} {len(blocks):6d}  {label:34s} {status:>10s} {iters:6d} {elapsed:10.2f} s "

@@ -211,6 +211,7 @@ def held_cost(
     X0: ArrayLike | None = None,
     *,
     N: ArrayLike | None = None,
+    reaction_delay: float = 0.0,
 ) -> float:
     """Exact infinite-horizon continuous cost of the loop held periodically for `h`.
 
@@ -240,6 +241,11 @@ def held_cost(
     X0 : array_like, shape (nstates, nstates), optional
         Covariance of the initial state (identity by default); for a single
         initial state ``x0`` pass ``x0 x0^T``.
+    reaction_delay : float, optional
+        Each instruction acts this long after its sample (as in
+        :func:`~sampledata.spectral_radius`); the input is zero until the first
+        one acts. The cost of a hold then has two pieces, one per acting
+        instruction, and the loop runs on the delayed lifted map.
 
     Returns
     -------
@@ -248,17 +254,56 @@ def held_cost(
         radius >= 1).
     """
     Q, R, h = _lqrd_order(sys, Q, R, h)
+    sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     B, L = sys.held_input("the held cost")
     nz, n = sys.nstates, B.shape[0]
     X = np.eye(nz) if X0 is None else sym(as_matrix(X0, "X0", rows=nz, cols=nz, context="(nstates, nstates)"))
+    if sigma > 0:
+        return _delayed_held_cost(sys, B, L, Q, R, N, h, sigma, X)
     Phi, Gamma, Qd, Rd, Nd = discretised_weights(sys.A, B, Q, R, h, N)
     Phi_cl = sys.closed_map(Phi, Gamma)
     if np.max(np.abs(np.linalg.eigvals(Phi_cl))) >= 1:
         return math.inf
     # (x_k, u_k) from the sampled state: the cost of a hold is a quadratic form of it
     E = np.vstack([np.eye(n, nz), L])
-    Wd = np.block([[Qd, Nd], [Nd.T, Rd]])
-    return float(np.trace(_lyapunov_sum(Phi_cl, sym(E.T @ Wd @ E)) @ X))
+    return float(np.trace(_lyapunov_sum(Phi_cl, sym(E.T @ _block_weight(Qd, Rd, Nd) @ E)) @ X))
+
+
+def _block_weight(Qd, Rd, Nd) -> NDArray[np.float64]:
+    return np.block([[Qd, Nd], [Nd.T, Rd]])
+
+
+def _delayed_held_cost(sys, B, L, Q, R, N, h: float, sigma: float, X) -> float:
+    """:func:`held_cost` with instructions acting `sigma` late, on the delayed lifted map.
+
+    With ``sigma = d h + r`` the sampled state is ``z_k`` and the pending
+    instructions ``u_{k-1}, ..., u_{k-d-1}`` (:func:`~sampledata.loop.delayed_map`);
+    ``u_{k-d-1}`` acts on ``[t_k, t_k + r)`` and ``u_{k-d}`` (``L z_k`` when
+    ``d = 0``) on ``[t_k + r, t_{k+1})``.
+    """
+    Phi_d = sys.delayed_lifted_matrix(h, sigma)
+    if np.max(np.abs(np.linalg.eigvals(Phi_d))) >= 1:
+        return math.inf
+    nz, (n, m) = sys.nstates, B.shape
+    size = Phi_d.shape[0]
+    d = (size - nz) // m - 1
+    r = max(sigma - d * h, 0.0)
+    Ex = np.eye(n, size)
+    slot = [np.eye(m, size, nz + i * m) for i in range(d + 1)]  # slot i holds u_{k-1-i}
+    late = np.hstack([L, np.zeros((m, size - nz))]) if d == 0 else slot[d - 1]
+    x_r = Ex
+    C = np.zeros((size, size))
+    if r > 0:  # the first piece, [t_k, t_k + r), under the oldest pending instruction
+        Phi_r, Gamma_r, Qr, Rr, Nr = discretised_weights(sys.A, B, Q, R, r, N)
+        E1 = np.vstack([Ex, slot[d]])
+        C += E1.T @ _block_weight(Qr, Rr, Nr) @ E1
+        x_r = Phi_r @ Ex + Gamma_r @ slot[d]
+    _, _, Qh, Rh, Nh = discretised_weights(sys.A, B, Q, R, h - r, N)
+    E2 = np.vstack([x_r, late])
+    C += E2.T @ _block_weight(Qh, Rh, Nh) @ E2
+    X_full = np.zeros((size, size))
+    X_full[:nz, :nz] = X  # nothing pending at the start: the input is zero until the first instruction acts
+    return float(np.trace(_lyapunov_sum(Phi_d, sym(C)) @ X_full))
 
 
 def _lqrd_order(sys, Q, R, h):

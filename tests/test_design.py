@@ -169,3 +169,34 @@ def test_the_old_spellings_warn_and_agree(classic):
     assert design.delta == design.hold == 1.0
     with pytest.raises(sd.InvalidValueError, match="delta, the longest hold"):
         sd.design_for_hold(PLANT, Q, R)
+
+
+@pytest.mark.parametrize("sigma", [0.3, 0.5, 0.7])
+def test_the_held_cost_with_a_reaction_delay_matches_a_hybrid_simulation(classic, sigma):
+    # instructions u_k = -K x(k h) act on [k h + sigma, (k + 1) h + sigma); the input is 0 before the first
+    import scipy.integrate
+
+    h, x0, T = 0.5, np.array([1.0, -0.5]), 80.0
+    Q, R = np.diag([1.0, 0.5]), np.array([[2.0]])
+    A, B, K = classic.A, np.array([[0.0], [0.1]]), np.array([[3.75, 11.5]])
+    assert sd.spectral_radius(classic, h, reaction_delay=sigma) < 1
+    events = sorted({k * h for k in range(int(T / h) + 1)} | {k * h + sigma for k in range(int(T / h))})
+    events = [t for t in events if t <= T]
+    x, J, u, pending = x0.copy(), 0.0, np.zeros(1), {}
+    for t0, t1 in zip(events[:-1], events[1:]):
+        k = round(t0 / h)
+        if abs(t0 - k * h) < 1e-12:
+            pending[round((k * h + sigma) / h * 1e6)] = -K @ x
+        key = round(t0 / h * 1e6)
+        if key in pending:
+            u = pending.pop(key)
+
+        def rhs(t, y, u=u):
+            xs = y[:2]
+            return np.concatenate([A @ xs + B @ u, [xs @ Q @ xs + u @ R @ u]])
+
+        sol = scipy.integrate.solve_ivp(rhs, (t0, t1), np.concatenate([x, [0.0]]), rtol=1e-11, atol=1e-13)
+        x, J = sol.y[:2, -1], J + sol.y[2, -1]
+    exact = sd.held_cost(classic, Q, R, h, np.outer(x0, x0), reaction_delay=sigma)
+    assert exact == pytest.approx(J, rel=1e-6)
+    assert exact != pytest.approx(sd.held_cost(classic, Q, R, h, np.outer(x0, x0)), rel=1e-3)  # the delay costs

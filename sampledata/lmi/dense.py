@@ -19,6 +19,17 @@ all ``m^2`` entries: about ``n^4`` flops a term instead of ``m n^3`` for a
 column-by-column adjoint. The method is the infeasible primal-dual
 path-following method with Mehrotra's predictor-corrector (SDPT3's form). Its
 answer only ever *proposes* ``P``: the callers verify it in numpy.
+
+Why a hand-written method (issue 21, ``benchmarks/bench_solver.py``, recorded in
+``benchmarks/RESULTS-solver.txt``): on the lifted SDP of the OVM ring, one solve
+takes 0.08 s at 15 states, 2.7 s at 39 and 50 s at 99 (stopped inaccurate
+there, its ``P`` verified). CVXOPT's ``conelp`` with a KKT solver built on this
+same Schur complement takes 2.2 times as long at 15 and 39 states, needs four
+iterative-refinement steps to converge at all, and fails at 99 states after
+565 s; with its own QR-based KKT it needs ``G`` dense (6.1 times as long at 39
+states, 2.4 GB at 99). Clarabel through cvxpy stops inaccurate at 15 and 39
+states (its SCS fallback: 0.95 s and 328 s); SDPA took about 40 s at 39
+states. The rule was to use a library within 1.5 times: none is.
 """
 
 from __future__ import annotations
