@@ -4,6 +4,7 @@
 * :mod:`~sampledata.system`: :class:`SampledDataSystem` (``x' = A x + A1 x(t_k)``) and its lifted maps;
 * :mod:`~sampledata.digital`: :class:`DigitalLoop`, a discrete (dynamic) controller held on a continuous plant;
 * :mod:`~sampledata.exact`: exact periodic analysis (spectral radius, stability map, the limit, with reaction delay);
+* :mod:`~sampledata.timing`: responses for any holds and delays; mean-square stability and cost under random holds;
 * :mod:`~sampledata.lyapunov`: Props. 1, 3 and 5 of Li, Dong and Wu (Lyapunov bounds);
 * :mod:`~sampledata.lmi`: verified certificates for every (aperiodic) hold up to a length: Prop. 2
   (Fridman's LK LMIs), its sound reaction-delay forms, Prop. 4 (H-infinity), the lifted maps, and
@@ -31,6 +32,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     scaling as scaling,
     search as search,
     system as system,
+    timing as timing,
     validation as validation,
 )
 from .design import LQRD, HoldDesign, design_for_hold, discretised_weights, held_cost, lqrd
@@ -86,10 +88,12 @@ from .results import (
     UltimateBound,
 )
 from .system import MAX_PENDING, SampledDataSystem
+from .timing import expected_cost, hold_distribution, mean_square_hold_limit, mean_square_radius, simulate
 
 __all__ = [
     "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
-    "periodic_hold_limit", "continuous_abscissa", "lyapunov_hold_bound", "lyapunov_matrix",
+    "periodic_hold_limit", "continuous_abscissa", "simulate", "hold_distribution", "mean_square_radius",
+    "mean_square_hold_limit", "expected_cost", "lyapunov_hold_bound", "lyapunov_matrix",
     "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
     "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",
     "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",

@@ -1,0 +1,356 @@
+"""Timing as it is: time responses for any sequence of holds, and holds drawn at random.
+
+A held loop samples at ``t_k``, computes ``u_k = L z_k`` and holds it; with a
+reaction delay ``tau_k`` the instruction acts from ``t_k + tau_k`` until a
+later one acts. :func:`simulate` gives the exact response (intersample
+included) for any holds and delays, as python-control's ``TimeResponseData``.
+
+With holds drawn independently from a distribution the samples obey
+``z_{k+1} = Phi(h_k) z_k`` with ``h_k`` random, and the second moment
+``X_k = E[z_k z_k^T]`` obeys ``X_{k+1} = E[Phi(h) X_k Phi(h)^T]``. The loop is
+*mean-square stable* iff that linear map (``E[Phi (x) Phi]``) has spectral
+radius below 1. The map preserves the cone of positive semidefinite matrices,
+so its spectral radius is the one of its restriction to symmetric matrices
+(Krein-Rutman): it is computed on ``svec`` coordinates, ``n (n + 1) / 2`` of
+them. The expectation is exact for a discrete distribution (values with
+probabilities, or the equal-weight samples of an empirical one), and
+Gauss-Legendre quadrature on panels between quantiles for a continuous
+``scipy.stats`` distribution (:func:`hold_distribution`).
+
+Mean-square stability is not the worst-case claim of the certificates: a loop
+can be mean-square stable with holds that are unstable when repeated, and a
+certified loop's second moment can still decay slowly. It promises that
+``E |z_k|^2 -> 0`` for independent holds of that distribution, nothing about one
+unlucky sequence.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import control
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from .design import _block_weight, discretised_weights
+from .errors import InvalidValueError
+from .lmi.dense import _Svec
+from .loop import HeldLoop, augmented_matrix
+from .validation import as_matrix, as_positive, as_real_array, sym
+
+__all__ = ["simulate", "hold_distribution", "mean_square_radius", "mean_square_hold_limit", "expected_cost"]
+
+#: Gauss-Legendre nodes per panel for a continuous distribution.
+DEFAULT_NODES = 6
+
+
+def simulate(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay: ArrayLike = 0.0,
+             points_per_hold: int = 16) -> control.TimeResponseData:
+    """The exact response of a held loop to a sequence of holds and reaction delays.
+
+    The loop samples at ``t_0 = 0`` and ``t_{k+1} = t_k + holds[k]``; the
+    instruction ``u_k = L z(t_k)`` acts from ``t_k + reaction_delay[k]`` until
+    a later instruction acts (the latest computed one that has acted); the
+    input is zero before the first acts. A digital controller's state steps at
+    every sample.
+
+    Parameters
+    ----------
+    loop : SampledDataSystem or DigitalLoop
+        Built from a plant (its ``B`` is needed).
+    holds : array_like, shape (K,)
+        The holds, each > 0.
+    x0 : array_like, shape (nstates,)
+        The sampled state at ``t_0`` (plant states, then a controller's).
+    reaction_delay : float or array_like, shape (K,), optional
+        Each instruction's delay, >= 0.
+    points_per_hold : int, optional
+        Output instants per piece of constant input (at least 2).
+
+    Returns
+    -------
+    control.TimeResponseData
+        ``time``, ``outputs`` and ``states`` the plant's states, ``inputs`` the
+        acting input; the samples ``t_k`` are among the instants.
+    """
+    h = as_real_array(holds, "holds").ravel()
+    if h.size == 0 or not np.all(np.isfinite(h)) or np.any(h <= 0):
+        raise InvalidValueError(f"holds must be a non-empty sequence of finite values > 0; got {holds!r}")
+    K = h.size
+    tau = np.broadcast_to(as_real_array(reaction_delay, "reaction_delay"), (K,)).copy() if np.ndim(
+        reaction_delay) == 0 else as_real_array(reaction_delay, "reaction_delay").ravel()
+    if tau.shape != (K,) or not np.all(np.isfinite(tau)) or np.any(tau < 0):
+        raise InvalidValueError(f"reaction_delay must be >= 0, a scalar or one per hold (shape ({K},)); "
+                                f"got shape {np.shape(reaction_delay)}")
+    if isinstance(points_per_hold, bool) or not isinstance(points_per_hold, (int, np.integer)) or points_per_hold < 2:
+        raise InvalidValueError(f"points_per_hold must be an integer >= 2; got {points_per_hold!r}")
+    B, L = loop.held_input("a simulation")
+    n, m = B.shape
+    z = as_real_array(x0, "x0").ravel()
+    if z.shape != (loop.nstates,):
+        raise InvalidValueError(f"x0 has shape {np.shape(x0)}; expected ({loop.nstates},)")
+    update = loop.closed_map(np.eye(n), np.zeros((n, m)))  # the controller's step at a sample; x unchanged
+    samples = np.concatenate([[0.0], np.cumsum(h)])
+    acts = samples[:K] + tau
+    M = augmented_matrix(loop.A)
+    events = np.unique(np.concatenate([samples, acts[acts < samples[-1]]]))
+    instructions: list[NDArray[np.float64]] = []
+    u, acting = np.zeros(m), -1
+    times, xs, us = [], [], []
+    for t0, t1 in zip(events[:-1], events[1:]):
+        if len(instructions) < K and samples[len(instructions)] == t0:  # a sample: the instruction, the step
+            instructions.append(L @ z)
+            z = update @ z
+        # the latest computed instruction whose action time has come acts
+        due = [j for j in range(len(instructions)) if acts[j] <= t0]
+        if due and due[-1] > acting:
+            acting = due[-1]
+            u = instructions[acting]
+        Bu = B @ u
+        for s in np.linspace(0.0, t1 - t0, points_per_hold, endpoint=False):
+            times.append(t0 + s)
+            xs.append(_flow(M, s, z[:n], Bu))
+            us.append(u)
+        z = np.concatenate([_flow(M, t1 - t0, z[:n], Bu), z[n:]])
+    times.append(samples[-1])
+    xs.append(z[:n])
+    us.append(u)
+    X = np.array(xs).T
+    names = list(getattr(loop, "state_labels", ()) or [])
+    labels = names[:n] if len(names) >= n else [f"x[{i}]" for i in range(n)]
+    return control.TimeResponseData(np.array(times), X, X, np.array(us).T, output_labels=labels,
+                                    state_labels=labels, input_labels=[f"u[{i}]" for i in range(m)],
+                                    title="held loop", sysname="held loop")
+
+
+def _flow(M: NDArray[np.float64], s: float, x: NDArray[np.float64], Bu: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``x(s)`` from ``x(0)`` under the constant input ``B u``: ``e^{As} x + int_0^s e^{At} dt B u``."""
+    E = scipy.linalg.expm(M * s)
+    n = x.size
+    return E[:n, :n] @ x + E[:n, n:] @ Bu
+
+
+def hold_distribution(holds: Any, *, nodes: int = DEFAULT_NODES) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Holds and probabilities that give the expectations over a hold distribution.
+
+    Parameters
+    ----------
+    holds : scipy.stats frozen distribution, (values, probabilities), or array_like
+        A continuous or discrete ``scipy.stats`` distribution (``.ppf`` is
+        used); a pair of a sequence of holds and their probabilities (exact);
+        or a 1-D array of observed holds, each with the same weight (the
+        empirical distribution, exact). Holds must be > 0.
+    nodes : int, optional
+        Gauss-Legendre nodes per panel for a continuous ``scipy.stats``
+        distribution: the panels lie between its quantiles (halving the
+        probability towards an unbounded end, down to ``2^-44``), and each node
+        weighs the density. A discrete ``scipy.stats`` distribution is summed
+        over its support.
+
+    Returns
+    -------
+    h : ndarray, shape (N,)
+    w : ndarray, shape (N,)
+        Holds and weights summing to 1.
+    """
+    if hasattr(holds, "ppf") and hasattr(holds, "cdf"):
+        if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or nodes < 2:
+            raise InvalidValueError(f"nodes must be an integer >= 2; got {nodes!r}")
+        h, w = _panels(holds, int(nodes)) if hasattr(holds, "pdf") else _support(holds)
+    elif isinstance(holds, tuple) and len(holds) == 2:
+        h = as_real_array(holds[0], "holds[0]").ravel()
+        w = as_real_array(holds[1], "holds[1]").ravel()
+        if w.shape != h.shape or np.any(w < 0) or not math.isclose(float(w.sum()), 1.0, rel_tol=1e-9):
+            raise InvalidValueError(f"holds[1] must be {h.size} probabilities >= 0 summing to 1; got {holds[1]!r}")
+    else:
+        h = as_real_array(holds, "holds").ravel()
+        w = np.full(h.size, 1.0 / max(h.size, 1))
+    if h.size == 0 or not np.all(np.isfinite(h)) or np.any(h <= 0):
+        raise InvalidValueError("holds must be a distribution of finite holds > 0 (a scipy.stats distribution, "
+                                "(values, probabilities) or an array of observed holds)")
+    return h, w
+
+
+#: Probability left out in each tail of a distribution on an unbounded support.
+TAIL = 2.0**-44
+#: Most points of a discrete scipy.stats distribution's support.
+MAX_SUPPORT = 100_000
+
+
+def _panels(dist: Any, nodes: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Gauss-Legendre in the hold on panels between quantiles, weighted by the density.
+
+    Towards an unbounded end the panels halve the probability (quantiles
+    ``2^-j`` or ``1 - 2^-j``, j <= 44), so a long tail (an exponential's) gets
+    panels about as wide as its own scale; a bounded side has four panels of
+    equal probability.
+    """
+    lo, hi = dist.support()
+    j = np.arange(1, 45)
+    even = np.linspace(0.0, 0.5, 5)[1:-1]  # a bounded side needs no tail panels
+    low = 2.0**-j if not np.isfinite(lo) else even
+    high = 1 - 2.0**-j if not np.isfinite(hi) else 1 - even
+    q = np.unique(np.concatenate([[0.0], low, [0.5], high, [1.0]]))
+    edges = np.asarray(dist.ppf(q), dtype=float)
+    edges[0] = lo if np.isfinite(lo) else float(dist.ppf(TAIL))
+    edges[-1] = hi if np.isfinite(hi) else float(dist.ppf(1 - TAIL))
+    edges = np.unique(edges[np.isfinite(edges)])
+    x, g = np.polynomial.legendre.leggauss(nodes)
+    a, b = edges[:-1, None], edges[1:, None]
+    h = ((b - a) * (x[None, :] + 1) / 2 + a).ravel()
+    w = ((b - a) / 2 * g[None, :]).ravel() * np.asarray(dist.pdf(h), dtype=float)
+    keep = w > 0
+    return h[keep], w[keep] / w[keep].sum()
+
+
+def _support(dist: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The support of a discrete distribution up to its ``1 - TAIL`` quantile, with its probabilities."""
+    lo, hi = float(dist.support()[0]), float(dist.ppf(1 - TAIL))
+    if not hi - lo <= MAX_SUPPORT:
+        raise InvalidValueError(f"the discrete distribution's support has more than {MAX_SUPPORT} points")
+    h = np.arange(lo, hi + 1)
+    w = np.asarray(dist.pmf(h), dtype=float)
+    return h, w / w.sum()
+
+
+def _second_moment_map(loop: HeldLoop, h: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``X -> E[Phi(h)^T X Phi(h)]`` in ``svec`` coordinates (its transpose is the map of ``E[z z^T]``)."""
+    sv = _Svec(loop.nstates)
+    Phis = np.array([loop.lifted_matrix(float(x)) for x in h])
+    V = Phis.transpose(0, 2, 1) * w[:, None, None]
+    return sv.kron_gather(V, Phis.transpose(0, 2, 1))
+
+
+def mean_square_radius(loop: HeldLoop, holds: Any, *, nodes: int = DEFAULT_NODES) -> float:
+    """Spectral radius of ``E[Phi(h) (x) Phi(h)]`` for independent holds from `holds`.
+
+    Below 1 iff the loop is mean-square stable (``E |z_k|^2 -> 0``).
+
+    Parameters
+    ----------
+    loop : SampledDataSystem or DigitalLoop
+    holds
+        The hold distribution, as in :func:`hold_distribution`.
+    nodes : int, optional
+        Quadrature nodes for a ``scipy.stats`` distribution.
+
+    Returns
+    -------
+    float
+    """
+    h, w = hold_distribution(holds, nodes=nodes)
+    return float(np.max(np.abs(np.linalg.eigvals(_second_moment_map(loop, h, w)))))
+
+
+def _family(family: Any, spread: float) -> Callable[[float], Any]:
+    import scipy.stats
+
+    if callable(family):
+        return family
+    if family == "uniform":  # on [(1 - spread) a, a]
+        return lambda a: scipy.stats.uniform((1 - spread) * a, spread * a)
+    if family == "exponential":  # mean a
+        return lambda a: scipy.stats.expon(scale=a)
+    raise InvalidValueError(f"family must be 'uniform', 'exponential' or a callable a -> distribution; "
+                            f"got {family!r}")
+
+
+def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: float = 1.0,
+                           upper: float | None = None, scan: int = 40, rtol: float = 1e-6,
+                           nodes: int = DEFAULT_NODES) -> float:
+    """The first parameter ``a`` of a family of hold distributions where mean-square stability is lost.
+
+    Parameters
+    ----------
+    loop : SampledDataSystem or DigitalLoop
+    family : {"uniform", "exponential"} or callable, optional
+        ``"uniform"``: holds uniform on ``[(1 - spread) a, a]``;
+        ``"exponential"``: exponential holds of mean ``a`` (updates at the
+        events of a Poisson process); or any ``a -> distribution``.
+    spread : float, optional
+        The uniform family's relative width, in ``(0, 1]``.
+    upper : float, optional
+        The scan's end: 4 times the exact periodic limit by default.
+    scan : int, optional
+        Scan points on ``(0, upper]`` before the bisection of the first crossing.
+    rtol : float, optional
+        Relative accuracy of the bisection.
+    nodes : int, optional
+        Quadrature nodes per distribution.
+
+    Returns
+    -------
+    float
+        ``a`` where the mean-square radius first reaches 1 (``upper`` if it does not on the scan).
+    """
+    from .exact import periodic_hold_limit
+
+    spread = as_positive(spread, "spread")
+    if spread > 1:
+        raise InvalidValueError(f"spread must be in (0, 1]; got {spread}")
+    dist = _family(family, spread)
+    if upper is None:
+        upper = 4.0 * float(periodic_hold_limit(loop))
+    upper = as_positive(upper, "upper")
+
+    def unstable(a: float) -> bool:
+        return mean_square_radius(loop, dist(a), nodes=nodes) >= 1.0
+
+    grid = np.linspace(upper / scan, upper, scan)
+    lo = 0.0
+    for a in grid:  # a budget of `scan` points, then the bisection's log2(1 / rtol)
+        if unstable(float(a)):
+            hi = float(a)
+            break
+        lo = float(a)
+    else:
+        return float(upper)
+    while hi - lo > rtol * hi:
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+    return (lo + hi) / 2
+
+
+def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: ArrayLike | None = None, *,
+                  N: ArrayLike | None = None, nodes: int = DEFAULT_NODES) -> float:
+    """Expected infinite-horizon cost ``E int x^T Q x + 2 x^T N u + u^T R u dt`` under independent random holds.
+
+    ``J = trace(S X0)`` with ``S = E[C(h) + Phi(h)^T S Phi(h)]``, ``C(h)`` the
+    exact cost of one hold (:func:`held_cost`), since each hold is
+    independent of the state it starts from. For a point mass it is
+    :func:`held_cost`.
+
+    Parameters
+    ----------
+    loop : SampledDataSystem or DigitalLoop
+    holds
+        The hold distribution, as in :func:`hold_distribution`.
+    Q, R, N
+        The continuous cost, as in :func:`lqrd`.
+    X0 : array_like, shape (nstates, nstates), optional
+        Covariance of the initial state (identity by default).
+    nodes : int, optional
+        Quadrature nodes for a ``scipy.stats`` distribution.
+
+    Returns
+    -------
+    float
+        ``inf`` when the loop is not mean-square stable.
+    """
+    h, w = hold_distribution(holds, nodes=nodes)
+    B, L = loop.held_input("the expected cost")
+    nz, n = loop.nstates, B.shape[0]
+    X = np.eye(nz) if X0 is None else sym(as_matrix(X0, "X0", rows=nz, cols=nz, context="(nstates, nstates)"))
+    M = _second_moment_map(loop, h, w)
+    if np.max(np.abs(np.linalg.eigvals(M))) >= 1:
+        return math.inf
+    E = np.vstack([np.eye(n, nz), L])
+    C = np.zeros((nz, nz))
+    for x, p in zip(h, w):
+        _, _, Qd, Rd, Nd = discretised_weights(loop.A, B, Q, R, float(x), N)
+        C += p * sym(E.T @ _block_weight(Qd, Rd, Nd) @ E)
+    sv = _Svec(nz)
+    S = sv.mat(np.asarray(np.linalg.solve(np.eye(sv.m) - M, sv.vec(C)), dtype=float))
+    return float(np.trace(S @ X))

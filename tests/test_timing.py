@@ -1,0 +1,141 @@
+"""Timing as it is: responses for any holds, and mean-square stability and cost under random holds."""
+
+import control
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.stats
+
+import sampledata as sd
+
+from test_digital import PI, PLANT
+
+
+def _lifted_samples(loop, holds, z0):
+    z, out = np.asarray(z0, dtype=float), []
+    for h in holds:
+        z = loop.lifted_matrix(h) @ z
+        out.append(z.copy())
+    return np.array(out)
+
+
+def test_a_response_agrees_with_the_lifted_maps_at_the_samples(classic):
+    holds = np.random.default_rng(0).uniform(0.1, 1.6, 12)
+    res = sd.simulate(classic, holds, [1.0, -0.5])
+    assert isinstance(res, control.TimeResponseData)
+    at = np.searchsorted(res.time, np.cumsum(holds) - 1e-12)
+    assert np.allclose(res.states[:, at].T, _lifted_samples(classic, holds, [1.0, -0.5]), rtol=1e-9, atol=1e-12)
+    # between samples: the held input, against a quadrature of the ODE over the first hold
+    t = res.time[(res.time > 0) & (res.time < holds[0])][3]
+    u = -np.array([[3.75, 11.5]]) @ np.array([1.0, -0.5])
+    sol = scipy.integrate.solve_ivp(lambda s, x: classic.A @ x + np.array([0.0, 0.1]) * u[0], (0, t), [1.0, -0.5],
+                                    rtol=1e-12, atol=1e-14)
+    assert np.allclose(res.states[:, res.time == t].ravel(), sol.y[:, -1], atol=1e-9)
+
+
+def test_a_digital_loop_and_a_constant_delay_agree_with_their_maps(classic):
+    loop = sd.DigitalLoop(PLANT, PI)
+    holds = [0.1, 0.15, 0.12, 0.2, 0.1]
+    z0 = np.array([1.0, 0.5, -0.2])
+    res = sd.simulate(loop, holds, z0)
+    at = np.searchsorted(res.time, np.cumsum(holds) - 1e-12)
+    assert np.allclose(res.states[:, at].T, _lifted_samples(loop, holds, z0)[:, :2], atol=1e-10)
+    # a constant delay of 0.3 s with periodic holds of 0.5 s: the delayed lifted map, nothing pending at first
+    res = sd.simulate(classic, [0.5] * 8, [1.0, -0.5], reaction_delay=0.3)
+    Phi = classic.delayed_lifted_matrix(0.5, 0.3)
+    z = np.array([1.0, -0.5, 0.0])
+    for k in range(8):
+        z = Phi @ z
+        t = 0.5 * (k + 1)
+        assert np.allclose(res.states[:, np.argmin(abs(res.time - t))], z[:2], atol=1e-10)
+    # per-update delays: a late instruction overtaken by the next one never acts
+    res = sd.simulate(classic, [0.5, 0.5], [1.0, -0.5], reaction_delay=[0.8, 0.1])
+    assert np.allclose(res.inputs[:, res.time < 0.6], 0.0)  # nothing acted before 0.6
+    first = -np.array([3.75, 11.5]) @ np.array([1.0, -0.5])
+    assert not np.any(np.isclose(res.inputs.ravel(), first)) and np.any(res.inputs != 0)
+
+
+def test_bad_timing_is_refused(classic):
+    with pytest.raises(sd.InvalidValueError, match="holds must be"):
+        sd.simulate(classic, [0.5, -1.0], [1.0, 0.0])
+    with pytest.raises(sd.InvalidValueError, match="reaction_delay must be >= 0"):
+        sd.simulate(classic, [0.5, 0.5], [1.0, 0.0], reaction_delay=[0.1])
+    with pytest.raises(sd.InvalidValueError, match=r"x0 has shape \(3,\)"):
+        sd.simulate(classic, [0.5], [1.0, 0.0, 0.0])
+    with pytest.raises(sd.InvalidValueError, match="probabilities >= 0 summing to 1"):
+        sd.mean_square_radius(classic, ([0.5, 1.0], [0.5, 0.6]))
+    with pytest.raises(sd.InvalidValueError, match="finite holds > 0"):
+        sd.mean_square_radius(classic, scipy.stats.randint(0, 3))  # a hold of 0
+    with pytest.raises(sd.InvalidValueError, match="family must be"):
+        sd.mean_square_hold_limit(classic, "gamma")
+    with pytest.raises(sd.InvalidValueError, match=r"spread must be in \(0, 1\]"):
+        sd.mean_square_hold_limit(classic, spread=1.5)
+
+
+def test_a_point_mass_is_the_periodic_hold(classic):
+    Q, R = np.eye(2), np.eye(1)
+    for h in (0.5, 1.5):
+        assert sd.mean_square_radius(classic, ([h], [1.0])) == pytest.approx(sd.spectral_radius(classic, h) ** 2,
+                                                                              rel=1e-10)
+        assert sd.expected_cost(classic, ([h], [1.0]), Q, R) == pytest.approx(sd.held_cost(classic, Q, R, h),
+                                                                               rel=1e-9)
+    assert sd.expected_cost(classic, ([1.8], [1.0]), Q, R) == np.inf  # beyond the periodic limit
+
+
+def test_the_classic_loops_mean_square_limits():
+    # Issue 23's figures, measured there with an independent quadrature of E[Phi (x) Phi]: uniform on [0, a] about
+    # 2.47 s, on [a/2, a] about 2.19 s, exponential holds of mean about 0.73 s (the worst case is 1.729 s)
+    classic = sd.SampledDataSystem(control.ss([[0, 1], [0, -0.1]], [[0], [0.1]], np.eye(2), 0), [[3.75, 11.5]])
+    assert sd.mean_square_hold_limit(classic, "uniform") == pytest.approx(2.47, abs=0.01)
+    assert sd.mean_square_hold_limit(classic, "uniform", spread=0.5) == pytest.approx(2.19, abs=0.01)
+    assert sd.mean_square_hold_limit(classic, "exponential") == pytest.approx(0.73, abs=0.01)
+
+
+@pytest.mark.parametrize("dist", [scipy.stats.uniform(0.0, 2.4), scipy.stats.expon(scale=0.7),
+                                  scipy.stats.truncnorm(-2, 2, loc=1.0, scale=0.3)])
+def test_the_quadrature_has_converged(classic, dist):
+    coarse, fine = (sd.mean_square_radius(classic, dist, nodes=k) for k in (6, 16))
+    assert coarse == pytest.approx(fine, rel=1e-9)
+
+
+@pytest.mark.parametrize("holds, probs", [((0.5, 2.0), (0.6, 0.4)), ((0.5, 2.0), (0.3, 0.7))])
+def test_the_second_moment_and_the_cost_against_monte_carlo(classic, holds, probs):
+    rng = np.random.default_rng(1)
+    runs, steps = 10_000, 12
+    Phis = np.array([classic.lifted_matrix(h) for h in holds])
+    radius = sd.mean_square_radius(classic, (holds, probs))
+    x0 = np.array([1.0, -0.5])
+    X = np.outer(x0, x0)
+    for _ in range(steps):  # the exact second moment
+        X = sum(p * P @ X @ P.T for p, P in zip(probs, Phis))
+    picks = rng.choice(len(holds), size=(steps, runs), p=probs)
+    Z = np.tile(x0, (runs, 1))
+    for k in range(steps):
+        Z = np.einsum("rij,rj->ri", Phis[picks[k]], Z)
+    sq = np.sum(Z**2, axis=1)
+    assert abs(sq.mean() - np.trace(X)) <= 5 * sq.std() / np.sqrt(runs)
+    # the exact second moment grows, in the long run, at the rate of the mean-square radius
+    traces = []
+    for _ in range(120):
+        X = sum(p * P @ X @ P.T for p, P in zip(probs, Phis))
+        traces.append(np.trace(X))
+    assert traces[-1] / traces[-2] == pytest.approx(radius, rel=1e-3)
+    assert (traces[-1] > x0 @ x0) == (radius > 1)
+    if radius < 1:  # the expected cost, every hold's exact cost summed until the state has died out
+        Q, R = np.eye(2), np.eye(1)
+        B, L = np.array([[0.0], [0.1]]), -np.array([[3.75, 11.5]])
+        E = np.vstack([np.eye(2), L])
+        C = []
+        for h in holds:
+            _, _, Qd, Rd, Nd = sd.discretised_weights(classic.A, B, Q, R, h)
+            C.append(E.T @ np.block([[Qd, Nd], [Nd.T, Rd]]) @ E)
+        C = np.array(C)
+        picks = rng.choice(len(holds), size=(200, runs), p=probs)
+        Z, J = np.tile(x0, (runs, 1)), np.zeros(runs)
+        for k in range(200):
+            J += np.einsum("ri,rij,rj->r", Z, C[picks[k]], Z)
+            Z = np.einsum("rij,rj->ri", Phis[picks[k]], Z)
+        exact = sd.expected_cost(classic, (holds, probs), Q, R, np.outer(x0, x0))
+        assert abs(J.mean() - exact) <= 5 * J.std() / np.sqrt(runs)
+    else:
+        assert sd.expected_cost(classic, (holds, probs), np.eye(2), np.eye(1)) == np.inf
