@@ -88,13 +88,21 @@ from .results import (
     UltimateBound,
 )
 from .system import MAX_PENDING, SampledDataSystem
-from .timing import expected_cost, hold_distribution, mean_square_hold_limit, mean_square_radius, simulate
+from .timing import (
+    HoldPattern,
+    destabilising_pattern,
+    expected_cost,
+    hold_distribution,
+    mean_square_hold_limit,
+    mean_square_radius,
+    simulate,
+)
 
 __all__ = [
     "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
     "periodic_hold_limit", "continuous_abscissa", "simulate", "hold_distribution", "mean_square_radius",
-    "mean_square_hold_limit", "expected_cost", "lyapunov_hold_bound", "lyapunov_matrix",
-    "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
+    "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern", "lyapunov_hold_bound",
+    "lyapunov_matrix", "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
     "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",
     "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
     "verify_certificate", "LQRD", "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold",

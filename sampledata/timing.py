@@ -26,7 +26,9 @@ unlucky sequence.
 
 from __future__ import annotations
 
+import itertools
 import math
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import control
@@ -37,10 +39,13 @@ from numpy.typing import ArrayLike, NDArray
 from .design import _block_weight, discretised_weights
 from .errors import InvalidValueError
 from .lmi.dense import _Svec
+from .lmi.stein import delayed_family
 from .loop import HeldLoop, augmented_matrix
+from .results import Summarised
 from .validation import as_matrix, as_positive, as_real_array, sym
 
-__all__ = ["simulate", "hold_distribution", "mean_square_radius", "mean_square_hold_limit", "expected_cost"]
+__all__ = ["simulate", "hold_distribution", "mean_square_radius", "mean_square_hold_limit", "expected_cost",
+           "HoldPattern", "destabilising_pattern"]
 
 #: Gauss-Legendre nodes per panel for a continuous distribution.
 DEFAULT_NODES = 6
@@ -354,3 +359,167 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     sv = _Svec(nz)
     S = sv.mat(np.asarray(np.linalg.solve(np.eye(sv.m) - M, sv.vec(C)), dtype=float))
     return float(np.trace(S @ X))
+
+
+@dataclass(frozen=True, repr=False)
+class HoldPattern(Summarised):
+    """The most destabilising repeated pattern of holds a search found (:func:`destabilising_pattern`).
+
+    Attributes
+    ----------
+    holds : tuple of float
+        One repetition of the pattern.
+    radius : float
+        Spectral radius of the lifted maps' product over one repetition.
+    growth : float
+        ``radius ** (1 / len(holds))``: the growth per sample when the pattern
+        repeats; at least 1 means the repeated pattern is unstable.
+    reaction_delay : float
+        The constant delay of every instruction.
+    shortest, delta : float
+        The box searched, ``[shortest, delta]``.
+    searched : int
+        Products evaluated.
+    """
+
+    holds: tuple[float, ...]
+    radius: float
+    growth: float
+    reaction_delay: float
+    shortest: float
+    delta: float
+    searched: int
+
+    @property
+    def destabilising(self) -> bool:
+        """True when repeating the pattern makes the loop unstable (``growth >= 1``)."""
+        return self.growth >= 1.0
+
+    def summary(self) -> str:
+        """The pattern, its growth per sample and the box searched.
+
+        Returns
+        -------
+        str
+        """
+        verdict = "destabilising" if self.destabilising else "no destabilising pattern found"
+        pattern = ", ".join(f"{h:.4g}" for h in self.holds)
+        delay = f", reaction delay {self.reaction_delay:g}" if self.reaction_delay else ""
+        return (f"HoldPattern in [{self.shortest:g}, {self.delta:g}]{delay}: {verdict}\n"
+                f"  repeated holds ({pattern}): growth {self.growth:.6g} per sample "
+                f"(radius {self.radius:.6g} per repetition); {self.searched} products searched")
+
+
+def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | None = None,
+                          reaction_delay: float = 0.0, length: int = 4, grid: int = 16,
+                          max_products: int = 100_000, refine: int = 3) -> HoldPattern:
+    """Search for a repeated pattern of holds in ``[shortest, delta]`` that makes the loop unstable.
+
+    Every pattern of up to `length` holds from an equally spaced grid of the
+    box is tried (one of each cyclic rotation), the one whose repetition grows
+    fastest is refined by golden-section search on each hold in turn, and it is
+    returned with its growth per sample. A growth of 1 or more is a
+    counterexample to any claim of stability for every pattern in the box:
+    the periodic repetition of those holds is unstable. Below 1 it is only
+    what the search found, not a proof.
+
+    Parameters
+    ----------
+    loop : SampledDataSystem or DigitalLoop
+    delta : float
+        The longest hold, > 0.
+    shortest : float, optional
+        The shortest hold: the loop's own (a digital loop's period), the
+        reaction delay, or ``delta / grid`` by default.
+    reaction_delay : float, optional
+        A constant delay of every instruction; the holds must then be at least
+        the delay (one pending instruction, as the lifted delayed certificate).
+    length : int, optional
+        Longest pattern tried on the grid.
+    grid : int, optional
+        Grid holds in the box.
+    max_products : int, optional
+        Products of maps evaluated at most (the search's budget).
+    refine : int, optional
+        Sweeps of the golden-section refinement.
+
+    Returns
+    -------
+    HoldPattern
+    """
+    delta = as_positive(delta, "delta")
+    sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+    for name, value, least in (("length", length, 1), ("grid", grid, 1), ("max_products", max_products, 1),
+                               ("refine", refine, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+            raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
+    if shortest is None:
+        own = loop.shortest_hold()
+        shortest = max(sigma, own if own is not None else delta / grid)
+    shortest = as_positive(shortest, "shortest")
+    if shortest > delta or shortest < sigma:
+        raise InvalidValueError(f"shortest must be in [reaction_delay, delta] = [{sigma:g}, {delta:g}]; "
+                                f"got {shortest:g}")
+
+    # with a delay, the maps of (x_k, u_{k-1}) for holds >= the delay, as the lifted delayed certificate's
+    delayed = delayed_family(loop, sigma).maps if sigma > 0 else None  # type: ignore[arg-type]
+
+    def phi(h: float) -> NDArray[np.float64]:
+        return delayed(h)[0] if delayed is not None else loop.lifted_matrix(h)
+
+    def growth(holds: tuple[float, ...]) -> float:
+        product = np.eye(phi(holds[0]).shape[0])
+        for h in holds:
+            product = phi(h) @ product
+        return float(np.max(np.abs(np.linalg.eigvals(product)))) ** (1.0 / len(holds))
+
+    hs = np.linspace(shortest, delta, grid)
+    maps = [phi(float(h)) for h in hs]
+    best: tuple[float, ...] = (float(hs[-1]),)
+    best_growth, searched = -1.0, 0
+    for L in range(1, length + 1):
+        for word in itertools.product(range(grid), repeat=L):
+            if searched >= max_products:
+                break
+            if any(word[i:] + word[:i] < word for i in range(1, L)) or any(
+                    L % p == 0 and word == word[:p] * (L // p) for p in range(1, L)):
+                continue  # a rotation, or a repetition, of a pattern already tried
+            product = maps[word[0]]
+            for i in word[1:]:
+                product = maps[i] @ product
+            searched += 1
+            g = float(np.max(np.abs(np.linalg.eigvals(product)))) ** (1.0 / L)
+            if g > best_growth:
+                best, best_growth = tuple(float(hs[i]) for i in word), g
+    pattern = list(best)
+    for _ in range(refine):  # golden-section ascent on each hold in turn
+        for i in range(len(pattern)):
+            def at(h: float, i: int = i) -> float:
+                return growth(tuple(pattern[:i] + [h] + pattern[i + 1:]))
+            step = (delta - shortest) / grid
+            pattern[i] = _golden_max(at, max(shortest, pattern[i] - step), min(delta, pattern[i] + step), pattern[i])
+            searched += 1
+    final = tuple(pattern)
+    g = growth(final)
+    if g < best_growth:  # the refinement never loses what the grid found
+        final, g = best, best_growth
+    return HoldPattern(final, g ** len(final), g, sigma, shortest, delta, searched)
+
+
+def _golden_max(f: Callable[[float], float], lo: float, hi: float, start: float, iterations: int = 30) -> float:
+    """A maximiser of `f` on ``[lo, hi]`` by golden-section search, never worse than `start`."""
+    r = (math.sqrt(5) - 1) / 2
+    a, b = lo, hi
+    c, d = b - r * (b - a), a + r * (b - a)
+    fc, fd = f(c), f(d)
+    for _ in range(iterations):
+        if fc >= fd:
+            b, d, fd = d, c, fc
+            c = b - r * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + r * (b - a)
+            fd = f(d)
+    x = c if fc >= fd else d
+    return x if f(x) >= f(start) else start

@@ -139,3 +139,40 @@ def test_the_second_moment_and_the_cost_against_monte_carlo(classic, holds, prob
         assert abs(J.mean() - exact) <= 5 * J.std() / np.sqrt(runs)
     else:
         assert sd.expected_cost(classic, (holds, probs), np.eye(2), np.eye(1)) == np.inf
+
+
+def test_a_destabilising_pattern_is_found_where_no_periodic_hold_fails(classic):
+    # The robustness tutorial's hand-found pattern, found by the search: with a delay of 0.3 s every periodic hold up
+    # to 2.46 s is stable, yet holds in [0.3, 1.5] repeated as a pattern are not.
+    pattern = sd.destabilising_pattern(classic, 1.5, reaction_delay=0.3)
+    assert pattern.destabilising and all(0.3 <= h <= 1.5 for h in pattern.holds) and len(pattern.holds) > 1
+    assert all(sd.spectral_radius(classic, h, reaction_delay=0.3) < 1 for h in pattern.holds)
+    beyond = sd.destabilising_pattern(classic, 1.8)
+    assert beyond.destabilising and beyond.holds == (1.8,)  # beyond the periodic limit one hold suffices
+    assert beyond.radius == pytest.approx(sd.spectral_radius(classic, 1.8), rel=1e-12)
+    assert "destabilising" in str(pattern)
+
+
+@pytest.mark.parametrize("case", ["static", "delayed", "digital"])
+def test_no_pattern_in_a_certified_box_destabilises(classic, case):
+    # every certificate claims every pattern of holds in its box: the search is an independent check of the claim
+    if case == "static":
+        loop, kw = classic, {}
+    elif case == "delayed":
+        loop, kw = classic, {"reaction_delay": 0.3}
+    else:
+        loop, kw = sd.DigitalLoop(PLANT, PI), {}
+    res = sd.lifted_hold_limit(loop, **kw)
+    assert res.certified
+    cert = res.certificate
+    pattern = sd.destabilising_pattern(loop, res.delta, shortest=cert.shortest_hold or None, **kw)
+    assert not pattern.destabilising
+
+
+def test_the_pattern_search_keeps_its_budget_and_refuses_bad_boxes(classic):
+    small = sd.destabilising_pattern(classic, 1.6, max_products=10, refine=0)
+    assert small.searched == 10
+    with pytest.raises(sd.InvalidValueError, match=r"shortest must be in \[reaction_delay, delta\]"):
+        sd.destabilising_pattern(classic, 1.0, reaction_delay=0.3, shortest=0.2)
+    with pytest.raises(sd.InvalidValueError, match="length must be an integer >= 1"):
+        sd.destabilising_pattern(classic, 1.0, length=0)
