@@ -90,6 +90,7 @@ from .results import (
 from .system import MAX_PENDING, SampledDataSystem
 from .timing import (
     HoldPattern,
+    TimingModes,
     destabilising_pattern,
     expected_cost,
     hold_distribution,
@@ -100,7 +101,7 @@ from .timing import (
 
 __all__ = [
     "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
-    "periodic_hold_limit", "continuous_abscissa", "simulate", "hold_distribution", "mean_square_radius",
+    "periodic_hold_limit", "continuous_abscissa", "simulate", "hold_distribution", "TimingModes", "mean_square_radius",
     "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern", "lyapunov_hold_bound",
     "lyapunov_matrix", "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
     "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",

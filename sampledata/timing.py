@@ -44,8 +44,8 @@ from .loop import HeldLoop, augmented_matrix
 from .results import Summarised
 from .validation import as_matrix, as_positive, as_real_array, sym
 
-__all__ = ["simulate", "hold_distribution", "mean_square_radius", "mean_square_hold_limit", "expected_cost",
-           "HoldPattern", "destabilising_pattern"]
+__all__ = ["simulate", "hold_distribution", "TimingModes", "mean_square_radius", "mean_square_hold_limit",
+           "expected_cost", "HoldPattern", "destabilising_pattern"]
 
 #: Gauss-Legendre nodes per panel for a continuous distribution.
 DEFAULT_NODES = 6
@@ -220,6 +220,55 @@ def _support(dist: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return h, w / w.sum()
 
 
+@dataclass(frozen=True, eq=False)
+class TimingModes:
+    """Holds driven by a Markov chain of timing modes (Jitterbug's model).
+
+    In mode ``i`` the next hold is drawn from ``modes[i]``; then the chain moves
+    to mode ``j`` with probability ``transition[i, j]``.
+
+    Attributes
+    ----------
+    modes : tuple
+        One hold distribution per mode, each as in :func:`hold_distribution`.
+    transition : ndarray, shape (M, M)
+        Row-stochastic.
+    initial : ndarray, shape (M,)
+        Mode probabilities at the first sample (equal by default).
+    """
+
+    modes: tuple
+    transition: NDArray[np.float64]
+    initial: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        M = len(self.modes)
+        P = as_matrix(self.transition, "transition", rows=M, cols=M, context="(one row and column per mode)")
+        if np.any(P < 0) or not np.allclose(P.sum(axis=1), 1.0, rtol=0, atol=1e-12):
+            raise InvalidValueError("transition must have rows of probabilities >= 0 summing to 1")
+        pi = np.full(M, 1.0 / M) if self.initial is None else as_real_array(self.initial, "initial").ravel()
+        if pi.shape != (M,) or np.any(pi < 0) or not math.isclose(float(pi.sum()), 1.0, rel_tol=1e-12):
+            raise InvalidValueError(f"initial must be {M} probabilities >= 0 summing to 1; got {self.initial!r}")
+        object.__setattr__(self, "modes", tuple(self.modes))
+        object.__setattr__(self, "transition", P)
+        object.__setattr__(self, "initial", pi)
+
+
+def _timing(holds: Any, nodes: int) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+                                              NDArray[np.float64], NDArray[np.float64]]:
+    """Each mode's holds and weights, the transition matrix and the initial mode probabilities."""
+    if isinstance(holds, TimingModes):
+        assert holds.initial is not None
+        return [hold_distribution(d, nodes=nodes) for d in holds.modes], holds.transition, holds.initial
+    return [hold_distribution(holds, nodes=nodes)], np.ones((1, 1)), np.ones(1)
+
+
+def _mode_map(loop: HeldLoop, modes, P: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(S_i) -> (E_i[Phi^T (sum_j P_ij S_j) Phi])`` in ``svec`` coordinates, one block per mode."""
+    H = [_second_moment_map(loop, h, w) for h, w in modes]
+    return np.block([[P[i, j] * H[i] for j in range(len(H))] for i in range(len(H))])
+
+
 def _second_moment_map(loop: HeldLoop, h: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
     """``X -> E[Phi(h)^T X Phi(h)]`` in ``svec`` coordinates (its transpose is the map of ``E[z z^T]``)."""
     sv = _Svec(loop.nstates)
@@ -231,13 +280,15 @@ def _second_moment_map(loop: HeldLoop, h: NDArray[np.float64], w: NDArray[np.flo
 def mean_square_radius(loop: HeldLoop, holds: Any, *, nodes: int = DEFAULT_NODES) -> float:
     """Spectral radius of ``E[Phi(h) (x) Phi(h)]`` for independent holds from `holds`.
 
-    Below 1 iff the loop is mean-square stable (``E |z_k|^2 -> 0``).
+    Below 1 iff the loop is mean-square stable (``E |z_k|^2 -> 0``). For
+    :class:`TimingModes` it is the radius of the coupled second moments of the
+    modes (a Markov jump linear system's test).
 
     Parameters
     ----------
     loop : SampledDataSystem or DigitalLoop
     holds
-        The hold distribution, as in :func:`hold_distribution`.
+        The hold distribution, as in :func:`hold_distribution`, or :class:`TimingModes`.
     nodes : int, optional
         Quadrature nodes for a ``scipy.stats`` distribution.
 
@@ -245,8 +296,8 @@ def mean_square_radius(loop: HeldLoop, holds: Any, *, nodes: int = DEFAULT_NODES
     -------
     float
     """
-    h, w = hold_distribution(holds, nodes=nodes)
-    return float(np.max(np.abs(np.linalg.eigvals(_second_moment_map(loop, h, w)))))
+    modes, P, _ = _timing(holds, nodes)
+    return float(np.max(np.abs(np.linalg.eigvals(_mode_map(loop, modes, P)))))
 
 
 def _family(family: Any, spread: float) -> Callable[[float], Any]:
@@ -324,14 +375,17 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
 
     ``J = trace(S X0)`` with ``S = E[C(h) + Phi(h)^T S Phi(h)]``, ``C(h)`` the
     exact cost of one hold (:func:`held_cost`), since each hold is
-    independent of the state it starts from. For a point mass it is
+    independent of the state it starts from; with :class:`TimingModes`, one
+    ``S_i`` per mode, ``S_i = E_i[C(h) + Phi(h)^T (sum_j P_ij S_j) Phi(h)]``,
+    and ``J = sum_i initial_i trace(S_i X0)``. For a point mass it is
     :func:`held_cost`.
 
     Parameters
     ----------
     loop : SampledDataSystem or DigitalLoop
     holds
-        The hold distribution, as in :func:`hold_distribution`.
+        The hold distribution, as in :func:`hold_distribution`, or
+        :class:`TimingModes`.
     Q, R, N
         The continuous cost, as in :func:`lqrd`.
     X0 : array_like, shape (nstates, nstates), optional
@@ -344,21 +398,24 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     float
         ``inf`` when the loop is not mean-square stable.
     """
-    h, w = hold_distribution(holds, nodes=nodes)
+    modes, P, initial = _timing(holds, nodes)
     B, L = loop.held_input("the expected cost")
     nz, n = loop.nstates, B.shape[0]
     X = np.eye(nz) if X0 is None else sym(as_matrix(X0, "X0", rows=nz, cols=nz, context="(nstates, nstates)"))
-    M = _second_moment_map(loop, h, w)
-    if np.max(np.abs(np.linalg.eigvals(M))) >= 1:
+    G = _mode_map(loop, modes, P)
+    if np.max(np.abs(np.linalg.eigvals(G))) >= 1:
         return math.inf
     E = np.vstack([np.eye(n, nz), L])
-    C = np.zeros((nz, nz))
-    for x, p in zip(h, w):
-        _, _, Qd, Rd, Nd = discretised_weights(loop.A, B, Q, R, float(x), N)
-        C += p * sym(E.T @ _block_weight(Qd, Rd, Nd) @ E)
     sv = _Svec(nz)
-    S = sv.mat(np.asarray(np.linalg.solve(np.eye(sv.m) - M, sv.vec(C)), dtype=float))
-    return float(np.trace(S @ X))
+    c = []
+    for h, w in modes:  # each mode's expected cost of one hold
+        C = np.zeros((nz, nz))
+        for x, p in zip(h, w):
+            _, _, Qd, Rd, Nd = discretised_weights(loop.A, B, Q, R, float(x), N)
+            C += p * sym(E.T @ _block_weight(Qd, Rd, Nd) @ E)
+        c.append(sv.vec(C))
+    S = np.asarray(np.linalg.solve(np.eye(G.shape[0]) - G, np.concatenate(c)), dtype=float).reshape(len(modes), -1)
+    return float(sum(p * np.trace(sv.mat(S_i) @ X) for p, S_i in zip(initial, S)))
 
 
 @dataclass(frozen=True, repr=False)

@@ -176,3 +176,35 @@ def test_the_pattern_search_keeps_its_budget_and_refuses_bad_boxes(classic):
         sd.destabilising_pattern(classic, 1.0, reaction_delay=0.3, shortest=0.2)
     with pytest.raises(sd.InvalidValueError, match="length must be an integer >= 1"):
         sd.destabilising_pattern(classic, 1.0, length=0)
+
+
+def test_markov_timing_modes(classic):
+    # Jitterbug's model: a chain of timing modes, each with its hold distribution
+    Q, R = np.eye(2), np.eye(1)
+    mix = ((0.5, 1.9), (0.7, 0.3))
+    iid = sd.TimingModes(([0.5], [1.9]), [[0.7, 0.3], [0.7, 0.3]], initial=[0.7, 0.3])
+    # rows all equal: the modes are drawn independently, which is the mixture
+    assert sd.mean_square_radius(classic, iid) == pytest.approx(sd.mean_square_radius(classic, mix), rel=1e-9)
+    assert sd.expected_cost(classic, iid, Q, R) == pytest.approx(sd.expected_cost(classic, mix, Q, R), rel=1e-9)
+    # strict alternation of two holds: the periodic pattern (h1, h2), its radius per sample and its exact cost
+    alt = sd.TimingModes(([0.5], [1.9]), [[0.0, 1.0], [1.0, 0.0]], initial=[1.0, 0.0])
+    P1, P2 = classic.lifted_matrix(0.5), classic.lifted_matrix(1.9)
+    per_pair = max(abs(np.linalg.eigvals(P2 @ P1)))
+    assert sd.mean_square_radius(classic, alt) == pytest.approx(per_pair, rel=1e-9)
+    B, L = np.array([[0.0], [0.1]]), -np.array([[3.75, 11.5]])
+    E = np.vstack([np.eye(2), L])
+    C = {}
+    for h in (0.5, 1.9):
+        _, _, Qd, Rd, Nd = sd.discretised_weights(classic.A, B, Q, R, h)
+        C[h] = E.T @ np.block([[Qd, Nd], [Nd.T, Rd]]) @ E
+    x0 = np.array([1.0, -0.5])
+    z, J = x0.copy(), 0.0
+    for k in range(400):
+        h = 0.5 if k % 2 == 0 else 1.9
+        J += z @ C[h] @ z
+        z = classic.lifted_matrix(h) @ z
+    assert sd.expected_cost(classic, alt, Q, R, np.outer(x0, x0)) == pytest.approx(J, rel=1e-9)
+    with pytest.raises(sd.InvalidValueError, match="transition must have rows"):
+        sd.TimingModes(([0.5], [1.9]), [[0.5, 0.6], [1.0, 0.0]])
+    with pytest.raises(sd.DimensionError, match=r"transition has shape \(1, 1\); expected \(2, 2\)"):
+        sd.TimingModes(([0.5], [1.9]), [[1.0]])
