@@ -102,17 +102,21 @@ def simulate(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay:
     M = augmented_matrix(loop.A)
     events = np.unique(np.concatenate([samples, acts[acts < samples[-1]]]))
     instructions: list[NDArray[np.float64]] = []
+    pending: list[int] = []  # computed, not yet acting
     u, acting = np.zeros(m), -1
     times, xs, us = [], [], []
     for t0, t1 in zip(events[:-1], events[1:]):
         if len(instructions) < K and samples[len(instructions)] == t0:  # a sample: the instruction, the step
+            pending.append(len(instructions))
             instructions.append(L @ z)
             z = update @ z
-        # the latest computed instruction whose action time has come acts
-        due = [j for j in range(len(instructions)) if acts[j] <= t0]
-        if due and due[-1] > acting:
-            acting = due[-1]
-            u = instructions[acting]
+        # the latest computed instruction whose action time has come acts; an overtaken one never does
+        due = [j for j in pending if acts[j] <= t0]
+        if due:
+            pending = [j for j in pending if acts[j] > t0]
+            if max(due) > acting:
+                acting = max(due)
+                u = instructions[acting]
         Bu = B @ u
         for s in np.linspace(0.0, t1 - t0, points_per_hold, endpoint=False):
             times.append(t0 + s)
