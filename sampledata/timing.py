@@ -309,12 +309,17 @@ def _family(family: Any, spread: float) -> Callable[[float], Any]:
 
     if callable(family):
         return family
+    if not isinstance(family, str):  # observed holds, scaled so that their mean is a
+        samples = as_real_array(family, "family").ravel()
+        if samples.size == 0 or not np.all(np.isfinite(samples)) or np.any(samples <= 0):
+            raise InvalidValueError("family as observed holds must be a non-empty array of finite holds > 0")
+        return lambda a: samples * (a / float(samples.mean()))
     if family == "uniform":  # on [(1 - spread) a, a]
         return lambda a: scipy.stats.uniform((1 - spread) * a, spread * a)
     if family == "exponential":  # mean a
         return lambda a: scipy.stats.expon(scale=a)
-    raise InvalidValueError(f"family must be 'uniform', 'exponential' or a callable a -> distribution; "
-                            f"got {family!r}")
+    raise InvalidValueError(f"family must be 'uniform', 'exponential', observed holds or a callable a -> "
+                            f"distribution; got {family!r}")
 
 
 def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: float = 1.0,
@@ -325,10 +330,12 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
     Parameters
     ----------
     loop : SampledDataSystem or DigitalLoop
-    family : {"uniform", "exponential"} or callable, optional
+    family : {"uniform", "exponential"}, array_like or callable, optional
         ``"uniform"``: holds uniform on ``[(1 - spread) a, a]``;
         ``"exponential"``: exponential holds of mean ``a`` (updates at the
-        events of a Poisson process); or any ``a -> distribution``.
+        events of a Poisson process); an array of observed holds, scaled so
+        that their mean is ``a`` (their empirical distribution); or any
+        ``a -> distribution``.
     spread : float, optional
         The uniform family's relative width, in ``(0, 1]``.
     upper : float, optional

@@ -208,3 +208,15 @@ def test_markov_timing_modes(classic):
         sd.TimingModes(([0.5], [1.9]), [[0.5, 0.6], [1.0, 0.0]])
     with pytest.raises(sd.DimensionError, match=r"transition has shape \(1, 1\); expected \(2, 2\)"):
         sd.TimingModes(([0.5], [1.9]), [[1.0]])
+
+
+def test_observed_holds_scaled_to_a_mean(classic):
+    # one observed hold scaled to mean a is the periodic hold a: its mean-square limit is the periodic limit
+    exact = float(sd.periodic_hold_limit(classic))
+    assert sd.mean_square_hold_limit(classic, [0.7]) == pytest.approx(exact, rel=1e-5)
+    # observed holds with a spread: the limit of their mean lies where the scaled sample set reaches radius 1
+    observed = np.array([0.6, 1.0, 1.4])
+    a = sd.mean_square_hold_limit(classic, observed)
+    assert sd.mean_square_radius(classic, observed * (a / observed.mean())) == pytest.approx(1.0, abs=1e-4)
+    with pytest.raises(sd.InvalidValueError, match="family as observed holds"):
+        sd.mean_square_hold_limit(classic, [0.5, -1.0])
