@@ -60,10 +60,10 @@ def check(sys: sd.SampledDataSystem, delta: float, verifier) -> tuple[str, int, 
     splits = 0
     bound = v.bound
 
-    def counted(a, b):
+    def counted(a, b, margin=0.0):
         nonlocal splits
         splits += 1
-        return bound(a, b)
+        return bound(a, b, margin)
 
     v.bound = counted
     t = time.perf_counter()

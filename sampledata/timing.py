@@ -84,8 +84,9 @@ def simulate(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay:
     if h.size == 0 or not np.all(np.isfinite(h)) or np.any(h <= 0):
         raise InvalidValueError(f"holds must be a non-empty sequence of finite values > 0; got {holds!r}")
     K = h.size
-    tau = np.broadcast_to(as_real_array(reaction_delay, "reaction_delay"), (K,)).copy() if np.ndim(
-        reaction_delay) == 0 else as_real_array(reaction_delay, "reaction_delay").ravel()
+    tau = as_real_array(reaction_delay, "reaction_delay").ravel()
+    if np.ndim(reaction_delay) == 0:
+        tau = np.full(K, tau[0])
     if tau.shape != (K,) or not np.all(np.isfinite(tau)) or np.any(tau < 0):
         raise InvalidValueError(f"reaction_delay must be >= 0, a scalar or one per hold (shape ({K},)); "
                                 f"got shape {np.shape(reaction_delay)}")
@@ -267,18 +268,20 @@ def _timing(holds: Any, nodes: int) -> tuple[list[tuple[NDArray[np.float64], NDA
     return [hold_distribution(holds, nodes=nodes)], np.ones((1, 1)), np.ones(1)
 
 
-def _mode_map(loop: HeldLoop, modes, P: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``(S_i) -> (E_i[Phi^T (sum_j P_ij S_j) Phi])`` in ``svec`` coordinates, one block per mode."""
-    H = [_second_moment_map(loop, h, w) for h, w in modes]
+def _mode_map(maps: list[tuple[NDArray[np.float64], NDArray[np.float64]]], P: NDArray[np.float64]
+              ) -> NDArray[np.float64]:
+    """``(S_i) -> (E_i[Phi^T (sum_j P_ij S_j) Phi])`` in ``svec`` coordinates, one block per mode.
+
+    `maps` holds each mode's lifted maps at its holds, shape (N, n, n), and their weights.
+    """
+    H = [_second_moment_map(Phis, w) for Phis, w in maps]
     return np.block([[P[i, j] * H[i] for j in range(len(H))] for i in range(len(H))])
 
 
-def _second_moment_map(loop: HeldLoop, h: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``X -> E[Phi(h)^T X Phi(h)]`` in ``svec`` coordinates (its transpose is the map of ``E[z z^T]``)."""
-    sv = _Svec(loop.nstates)
-    Phis = np.array([loop.lifted_matrix(float(x)) for x in h])
-    V = Phis.transpose(0, 2, 1) * w[:, None, None]
-    return sv.kron_gather(V, Phis.transpose(0, 2, 1))
+def _second_moment_map(Phis: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``X -> sum_i w_i Phi_i^T X Phi_i`` in ``svec`` coordinates (its transpose is the map of ``E[z z^T]``)."""
+    Phit = Phis.transpose(0, 2, 1)
+    return _Svec(Phis.shape[1]).kron_gather(Phit * w[:, None, None], Phit)
 
 
 def mean_square_radius(loop: HeldLoop, holds: Any, *, nodes: int = DEFAULT_NODES) -> float:
@@ -301,7 +304,8 @@ def mean_square_radius(loop: HeldLoop, holds: Any, *, nodes: int = DEFAULT_NODES
     float
     """
     modes, P, _ = _timing(holds, nodes)
-    return float(np.max(np.abs(np.linalg.eigvals(_mode_map(loop, modes, P)))))
+    maps = [(np.array([loop.lifted_matrix(float(x)) for x in h]), w) for h, w in modes]
+    return float(np.max(np.abs(np.linalg.eigvals(_mode_map(maps, P)))))
 
 
 def _family(family: Any, spread: float) -> Callable[[float], Any]:
@@ -413,18 +417,20 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     B, L = loop.held_input("the expected cost")
     nz, n = loop.nstates, B.shape[0]
     X = np.eye(nz) if X0 is None else sym(as_matrix(X0, "X0", rows=nz, cols=nz, context="(nstates, nstates)"))
-    G = _mode_map(loop, modes, P)
-    if np.max(np.abs(np.linalg.eigvals(G))) >= 1:
-        return math.inf
     E = np.vstack([np.eye(n, nz), L])
     sv = _Svec(nz)
-    c = []
-    for h, w in modes:  # each mode's expected cost of one hold
-        C = np.zeros((nz, nz))
+    c, maps = [], []
+    for h, w in modes:  # each mode's expected cost of one hold, and its lifted maps from the same exponentials
+        C, Phis = np.zeros((nz, nz)), []
         for x, p in zip(h, w):
-            _, _, Qd, Rd, Nd = discretised_weights(loop.A, B, Q, R, float(x), N)
+            Phi, Gamma, Qd, Rd, Nd = discretised_weights(loop.A, B, Q, R, float(x), N)
             C += p * sym(E.T @ _block_weight(Qd, Rd, Nd) @ E)
+            Phis.append(loop.closed_map(Phi, Gamma))
         c.append(sv.vec(C))
+        maps.append((np.array(Phis), w))
+    G = _mode_map(maps, P)
+    if np.max(np.abs(np.linalg.eigvals(G))) >= 1:
+        return math.inf
     S = np.asarray(np.linalg.solve(np.eye(G.shape[0]) - G, np.concatenate(c)), dtype=float).reshape(len(modes), -1)
     return float(sum(p * np.trace(sv.mat(S_i) @ X) for p, S_i in zip(initial, S)))
 
@@ -535,14 +541,15 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
     def phi(h: float) -> NDArray[np.float64]:
         return delayed(h)[0] if delayed is not None else loop.lifted_matrix(h)
 
+    hs = np.linspace(shortest, delta, grid)
+    maps = [phi(float(h)) for h in hs]
+
     def growth(holds: tuple[float, ...]) -> float:
-        product = np.eye(phi(holds[0]).shape[0])
+        product = np.eye(maps[0].shape[0])
         for h in holds:
             product = phi(h) @ product
         return float(np.max(np.abs(np.linalg.eigvals(product)))) ** (1.0 / len(holds))
 
-    hs = np.linspace(shortest, delta, grid)
-    maps = [phi(float(h)) for h in hs]
     best: tuple[float, ...] = (float(hs[-1]),)
     best_growth, searched = -1.0, 0
     for L in range(1, length + 1):

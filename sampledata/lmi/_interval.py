@@ -92,6 +92,11 @@ class Family(abc.ABC):
         """
 
 
+def log_norm(A: NDArray[np.float64]) -> float:
+    """The logarithmic 2-norm of `A` clipped at 0: ``||e^{At}|| <= e^{mu t}`` for ``t >= 0``."""
+    return max(0.0, float(np.linalg.eigvalsh((A + A.T) / 2)[-1]))
+
+
 def _lmax(X: NDArray[np.float64]) -> float:
     return -definiteness_margin([X])
 
@@ -104,7 +109,6 @@ class Verifier:
         self.P = P / np.linalg.norm(P, 2)
         self.budget = budget
         self.curvatures = family.curvature(self.P)
-        self.margin = 0.0  # the one being proved (run); the later curvature bounds are tried only below it
         self.cache: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
     def at(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -112,8 +116,8 @@ class Verifier:
             self.cache[h] = self.family.value(h, self.P)
         return self.cache[h]
 
-    def bound(self, a: float, b: float) -> float:
-        """An upper bound of ``lambda_max(X(h))`` on ``[a, b]``: the first curvature bound proving it, or the least."""
+    def bound(self, a: float, b: float, margin: float = 0.0) -> float:
+        """An upper bound of ``lambda_max(X(h))`` on ``[a, b]``: the first bound below ``-margin``, or the least."""
         Xa, dXa = self.at(a)
         d = b - a
         linear = max(_lmax(Xa), _lmax(Xa + d * dXa))
@@ -122,15 +126,14 @@ class Verifier:
             bound = curvature(a, b)
             if math.isfinite(bound):
                 best = min(best, linear + d * d * bound / 2)
-                if best <= -self.margin:
+                if best <= -margin:
                     break
         return best
 
     def run(self, start: float, end: float, margin: float) -> tuple[float, float | None]:
         """``(verified margin, None)``, or ``(-inf, h)`` with a failing hold (None: budget or resolution)."""
-        self.margin = margin
-        return interval_check(self.bound, lambda h: _lmax(self.at(h)[0]), start, end, margin, self.budget,
-                              float(np.linalg.eigvalsh(self.P)[0]))
+        return interval_check(lambda a, b: self.bound(a, b, margin), lambda h: _lmax(self.at(h)[0]), start, end,
+                              margin, self.budget, float(np.linalg.eigvalsh(self.P)[0]))
 
 
 def interval_check(bound: Callable[[float, float], float], lmax_at: Callable[[float], float], start: float,
@@ -164,6 +167,36 @@ def interval_check(bound: Callable[[float, float], float], lmax_at: Callable[[fl
     return worst, None
 
 
+def _status(got: float, bad: float | None, margin: float) -> Status:
+    """A check's verdict: certified at the margin, undecided within its budget, or failing at a hold."""
+    if got >= margin:
+        return Status.CERTIFIED
+    return Status.BUDGET_SPENT if bad is None else Status.NOT_VERIFIED
+
+
+def verified(family: Family, P: NDArray[np.float64], budget: int, start: float, end: float,
+             margin: float) -> tuple[Status, float]:
+    """The status and margin of one interval check of `P` on ``[start, end]`` (undecided: ``BUDGET_SPENT``).
+
+    Parameters
+    ----------
+    family : Family
+    P : ndarray, shape (nstates, nstates)
+    budget : int
+        Interval splits at most.
+    start, end : float
+        The holds, in the family's time unit.
+    margin : float
+
+    Returns
+    -------
+    status : Status
+    margin : float
+    """
+    got, bad = Verifier(family.cached(), (P + P.T) / 2, budget).run(start, end, margin)
+    return _status(got, bad, margin), got
+
+
 def cutting_planes(sdp: Callable, check: Callable, hs: list[float], rounds: int, margin: float,
                    certificate: Callable[..., Certificate]) -> Certificate:
     """Propose ``P`` by an SDP on the holds `hs`, check it on the whole interval, add the failing hold, repeat.
@@ -179,8 +212,7 @@ def cutting_planes(sdp: Callable, check: Callable, hs: list[float], rounds: int,
         if failure is not None:
             return certificate(failure, t_opt, {}, stats, hs)
         got, bad, P = check(P)
-        status = Status.CERTIFIED if got >= margin else (Status.BUDGET_SPENT if bad is None else Status.NOT_VERIFIED)
-        cert = certificate(status, got, {"P": P}, stats, hs)
+        cert = certificate(_status(got, bad, margin), got, {"P": P}, stats, hs)
         if cert.certified or bad is None or bad in hs:
             break
         hs = sorted(hs + [bad])

@@ -66,8 +66,8 @@ from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
-from ._interval import EXP_MAX, Family, Term, Verifier, interval_certificate
-from .stein import balanced_normalisation, delayed_family, digital_family, verified
+from ._interval import EXP_MAX, Family, Term, interval_certificate, log_norm, verified
+from .stein import balanced_normalisation, delayed_family, digital_family
 from .limit import lk_hold_limit
 from .solve import DEFAULT_MARGIN, DENSE, choose_solver
 
@@ -129,7 +129,7 @@ class _Curvature:
         # Python floats: a bound too large for a float is inf, silently and soundly.
         self.nA = float(np.linalg.norm(A, 2))
         self.c = float(np.linalg.norm(Acl, 2))
-        self.mu = max(0.0, float(np.linalg.eigvalsh((A + A.T) / 2)[-1]))
+        self.mu = log_norm(A)
         lam, V = np.linalg.eig(A)
         kappa = float(np.linalg.cond(V))
         # an eigenbasis too ill-conditioned to trust (a defective A) leaves the norm bound alone
@@ -181,7 +181,8 @@ def _moments(s: NDArray[np.float64]) -> NDArray[np.float64]:
     """Upper bounds of ``int_0^1 u^k e^{s u} du`` for k = 0, 1, 2 (rows) and each ``s``.
 
     ``e^{max(s, 0)} / (k + 1)``, and for ``s < 0`` also ``k! / |s|^(k+1)``
-    (the integral to infinity): within a factor 2 of the integral.
+    (the integral to infinity). For ``s <= 0`` they exceed the integral by at
+    most 1.6, 2.4 and 3.6 times for k = 0, 1, 2 (near ``|s| = k + 1``).
     """
     out = np.exp(np.minimum(np.maximum(s, 0.0), EXP_MAX))[None, :] / (_K + 1)
     out[:, s > EXP_MAX] = math.inf
@@ -381,7 +382,7 @@ def _certify(sys, delta, candidates, grid_size, solver, margin, rounds, budget) 
 def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
             budget: int) -> tuple[Status, float]:
     family = _StaticFamily.of(norm.system)
-    return verified(Verifier(family, mats["P"], budget), 0.0, norm.time(cert.delta), margin)
+    return verified(family, mats["P"], budget, 0.0, norm.time(cert.delta), margin)
 
 
 # One quadratic form of the samples: x^T P x does not depend on the time unit.

@@ -49,7 +49,7 @@ from ..loop import HeldLoop
 from ..results import Certificate, Form, Status
 from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
-from ._interval import EXP_MAX, Family, Term, Verifier, interval_certificate
+from ._interval import EXP_MAX, Family, Term, interval_certificate, log_norm, verified
 
 __all__ = ["HoldFamily", "digital_family", "delayed_family", "interval_certificate", "balanced_normalisation",
            "verified"]
@@ -155,10 +155,6 @@ class HoldFamily(Family):
         return dataclasses.replace(self, maps=functools.lru_cache(maxsize=None)(self.maps))
 
 
-def _log_norm(A: NDArray[np.float64]) -> float:
-    return max(0.0, float(np.linalg.eigvalsh((A + A.T) / 2)[-1]))
-
-
 def digital_family(loop: HeldLoop) -> HoldFamily:
     """The lifted maps of a loop analysed from its own shortest hold: a digital loop's plant and controller samples.
 
@@ -183,7 +179,7 @@ def digital_family(loop: HeldLoop) -> HoldFamily:
         return loop.phi_from_exp(E), S @ E[:n, :n] @ W
 
     return HoldFamily(loop.nstates, maps, float(np.linalg.norm(loop.A, 2)), float(np.linalg.norm(W, 2)),
-                      _log_norm(loop.A))
+                      log_norm(loop.A))
 
 
 def delayed_family(sys: SampledDataSystem, reaction_delay: float) -> HoldFamily:
@@ -214,7 +210,7 @@ def delayed_family(sys: SampledDataSystem, reaction_delay: float) -> HoldFamily:
         E = scipy.linalg.expm(Abar * (h - reaction_delay))
         return E @ Phi_sigma, S @ E[:n, :n] @ W
 
-    return HoldFamily(n + m, maps, float(np.linalg.norm(sys.A, 2)), float(np.linalg.norm(W, 2)), _log_norm(sys.A),
+    return HoldFamily(n + m, maps, float(np.linalg.norm(sys.A, 2)), float(np.linalg.norm(W, 2)), log_norm(sys.A),
                       reaction_delay)
 
 
@@ -237,36 +233,15 @@ def balanced_normalisation(loop: HeldLoop) -> Normalisation[HeldLoop]:
     return Normalisation(scaled, d, 1.0)
 
 
-def verified(verifier: Verifier, start: float, end: float, margin: float) -> tuple[Status, float]:
-    """The status and margin of one interval check (undecided: ``BUDGET_SPENT``).
-
-    Parameters
-    ----------
-    verifier : Verifier
-    start, end : float
-        The holds, in the verifier's time unit.
-    margin : float
-
-    Returns
-    -------
-    status : Status
-    margin : float
-    """
-    got, bad = verifier.run(start, end, margin)
-    if got >= margin:
-        return Status.CERTIFIED, got
-    return (Status.BUDGET_SPENT if bad is None else Status.NOT_VERIFIED), got
-
-
 def _verify_digital(norm: Normalisation, cert: Certificate, mats, margin: float,
                     budget: int) -> tuple[Status, float]:
-    return verified(Verifier(digital_family(norm.system), mats["P"], budget), cert.shortest_hold, cert.delta, margin)
+    return verified(digital_family(norm.system), mats["P"], budget, cert.shortest_hold, cert.delta, margin)
 
 
 def _verify_delayed(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
                     budget: int) -> tuple[Status, float]:
     family = delayed_family(norm.system, norm.time(cert.reaction_delay))
-    return verified(Verifier(family, mats["P"], budget), norm.time(cert.shortest_hold), norm.time(cert.delta), margin)
+    return verified(family, mats["P"], budget, norm.time(cert.shortest_hold), norm.time(cert.delta), margin)
 
 
 # One quadratic form of the samples: x^T P x does not depend on the time unit.
