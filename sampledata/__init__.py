@@ -4,6 +4,7 @@
 * :mod:`~sampledata.system`: :class:`SampledDataSystem` (``x' = A x + A1 x(t_k)``) and its lifted maps;
 * :mod:`~sampledata.digital`: :class:`DigitalLoop`, a discrete (dynamic) controller held on a continuous plant;
 * :mod:`~sampledata.exact`: exact periodic analysis (spectral radius, stability map, the limit, with reaction delay);
+* :mod:`~sampledata.staggered`: :class:`StaggeredLoop`, groups of inputs refreshed one after another;
 * :mod:`~sampledata.timing`: responses for any holds and delays; mean-square stability and cost under random holds;
 * :mod:`~sampledata.jitter`: the jitter margin (certified, Kao and Lincoln's test, and the exact bound);
 * :mod:`~sampledata.lyapunov`: Props. 1, 3 and 5 of Li, Dong and Wu (Lyapunov bounds);
@@ -33,6 +34,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     results as results,
     scaling as scaling,
     search as search,
+    staggered as staggered,
     system as system,
     timing as timing,
     validation as validation,
@@ -71,6 +73,7 @@ from .lmi import (
     lk_certificate,
     lk_hold_limit,
     lk_state_feedback,
+    staggered_certificate,
     verify_certificate,
 )
 from .loop import HeldLoop
@@ -91,6 +94,7 @@ from .results import (
     Summarised,
     UltimateBound,
 )
+from .staggered import StaggeredLoop
 from .system import MAX_PENDING, SampledDataSystem
 from .timing import (
     HoldPattern,
@@ -105,12 +109,13 @@ from .timing import (
 
 __all__ = [
     "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
-    "periodic_hold_limit", "continuous_abscissa", "simulate", "hold_distribution", "TimingModes", "mean_square_radius",
+    "periodic_hold_limit", "continuous_abscissa", "StaggeredLoop", "simulate", "hold_distribution", "TimingModes",
+    "mean_square_radius",
     "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern", "JitterMargin", "jitter_margin",
     "lyapunov_hold_bound",
     "lyapunov_matrix", "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
     "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",
-    "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis", "JitterCertificate", "h2_state_feedback",
+    "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis", "JitterCertificate", "staggered_certificate", "h2_state_feedback",
     "lk_state_feedback", "LKSynthesis",
     "verify_certificate", "LQRD", "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold",
     "Summarised", "Status",

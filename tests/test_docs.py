@@ -110,8 +110,9 @@ def test_the_package_namespaces_are_explicit():
         assert "globals" not in path.read_text()
         assert set(package.__all__) <= imported, set(package.__all__) - imported
     # and the lists are each module's __all__, in order (nothing added or forgotten by hand)
-    mods = ("loop", "system", "digital", "exact", "timing", "jitter", "lyapunov", "lmi", "design", "results", "errors")
+    mods = ("loop", "system", "digital", "exact", "staggered", "timing", "jitter", "lyapunov", "lmi", "design",
+            "results", "errors")
     assert sampledata.__all__ == [n for m in mods for n in getattr(sampledata, m).__all__] + [
         "scaling", "search", "validation"]
-    lmi = ("krasovskii", "limit", "delay", "lifted", "hinf", "jitter", "synthesis", "recheck")
+    lmi = ("krasovskii", "limit", "delay", "lifted", "hinf", "jitter", "staggered", "synthesis", "recheck")
     assert sampledata.lmi.__all__ == [n for m in lmi for n in getattr(sampledata.lmi, m).__all__]

@@ -17,7 +17,7 @@ def _V(ovm, s):
 
 def _rhs(road, s, v, lead_head, u):
     """The nonlinear right-hand side: OVM drivers, the guided one following its instruction ``u``."""
-    ovm, g = road.ovm, road.guided - 1
+    ovm, g = road.ovm, road.guided[0] - 1
     lead = np.concatenate([[lead_head], v[:-1]])
     a = ovm.alpha * (_V(ovm, s) - v) + ovm.beta * (lead - v)
     if u is not None:

@@ -13,10 +13,8 @@ class Settings(NamedTuple):
     """The scalars of one call of :func:`run_road` (numba takes a NamedTuple as one argument)."""
 
     length: float  # the ring's circumference; on the open road the head's position at time 0
-    guided: int  # the guided vehicle's index (0-based)
-    s_star: float
     v_star: float
-    mode: int  # 0 uncontrolled (the guided vehicle is an OVM driver), 1 acceleration, 2 velocity guidance
+    mode: int  # 0 uncontrolled (the guided vehicles are OVM drivers), 1 acceleration, 2 velocity guidance
     hold_steps: int  # steps between the recorded samples of ||x|| (the hold, or the mean hold)
     nsteps: int
     dt: float
@@ -56,13 +54,18 @@ def _spacings(p, v, s, lead, ring, L, head_p, head_v, k):
 
 
 @numba.njit(cache=True, parallel=True)
-def run_road(p0, v0, head_v, ovm, K, sigma, updates, acts, cfg, out_p, out_v, sampled):
+def run_road(p0, v0, head_v, ovm, s_star, K, guided, sigma, updates, acts, channels, cfg, out_p, out_v, sampled):
     """Integrate every trajectory; return per-trajectory flags and norms.
 
-    ``updates[j]`` are the steps at which trajectory j's instructions are
-    computed (increasing, from 0; padded past ``nsteps``) and ``acts[j]`` the
-    steps from which each acts: the latest computed instruction whose step
-    has come acts, none before the first (an overtaken one never does).
+    `ovm` (n, 5) holds each driver's ``alpha, beta, s_st, s_go, v_max`` and
+    `s_star` (n,) the equilibrium spacings; the guided vehicles' indices
+    (0-based) are `guided` (m,), their instructions ``u = -K x`` (K of shape
+    (m, 2n)). ``updates[j]`` are the steps at which trajectory j's
+    instructions are computed (non-decreasing, from 0; padded past
+    ``nsteps``), ``channels[j]`` which input each computes (-1: every input)
+    and ``acts[j]`` the steps from which each acts: per input, the latest
+    computed instruction whose step has come acts, none before the first (an
+    overtaken one never does).
 
     `cfg` holds the scalars (:class:`Settings`). Ring (``head_v`` empty):
     vehicle 1 follows vehicle n, ``cfg.length`` is the circumference. Open
@@ -74,8 +77,7 @@ def run_road(p0, v0, head_v, ovm, K, sigma, updates, acts, cfg, out_p, out_v, sa
     ``||x||`` at step ``i * hold_steps`` (the sampled state norm, whose growth
     rate decides a verdict).
     """
-    alpha, beta, s_st, s_go, v_max = ovm[0], ovm[1], ovm[2], ovm[3], ovm[4]
-    L, guided, s_star, v_star, mode = cfg.length, cfg.guided, cfg.s_star, cfg.v_star, cfg.mode
+    L, v_star, mode = cfg.length, cfg.v_star, cfg.mode
     hold_steps, nsteps, dt = cfg.hold_steps, cfg.nsteps, cfg.dt
     a_min, s_d, d_nv, d_v, settle, diverge = cfg.a_min, cfg.s_d, cfg.d_nv, cfg.d_v, cfg.settle, cfg.diverge
     stop_on_failure, rec_every, window_start = cfg.stop_on_failure, cfg.rec_every, cfg.window_start
@@ -91,15 +93,16 @@ def run_road(p0, v0, head_v, ovm, K, sigma, updates, acts, cfg, out_p, out_v, sa
     clamps = np.zeros(T, dtype=np.int64)
     abort = np.zeros(1, dtype=np.int64)
     ring = head_v.size == 0
-    g = guided
+    m = guided.size
     for j in numba.prange(T):
         p = p0[j].copy()
         v = v0[j].copy()
         s = np.empty(n)
         a = np.empty(n)
         lead = np.empty(n)
-        u_hist = np.zeros(updates.shape[1])
-        computed, acting = 0, -1
+        u_hist = np.zeros((updates.shape[1], m))
+        acting = np.full(m, -1)
+        computed = 0
         head_p = L
         k = 0
         norm = 0.0
@@ -109,7 +112,7 @@ def run_road(p0, v0, head_v, ovm, K, sigma, updates, acts, cfg, out_p, out_v, sa
             _spacings(p, v, s, lead, ring, L, head_p, head_v, k)
             sq = 0.0
             for i in range(n):
-                sq += (s[i] - s_star) ** 2 + (v[i] - v_star) ** 2
+                sq += (s[i] - s_star[i]) ** 2 + (v[i] - v_star) ** 2
             norm = math.sqrt(sq)
             if k == 0:
                 x0_norm[j] = norm
@@ -130,24 +133,28 @@ def run_road(p0, v0, head_v, ovm, K, sigma, updates, acts, cfg, out_p, out_v, sa
                 if stop_on_failure:
                     abort[0] = 1
                 break
-            if computed < updates.shape[1] and k == updates[j, computed]:
-                u = 0.0
-                for i in range(n):
-                    u -= K[2 * i] * (s[i] - s_star) + K[2 * i + 1] * (v[i] - v_star)
-                u_hist[computed] = u
+            while computed < updates.shape[1] and k == updates[j, computed]:
+                for c in range(m):
+                    if channels[j, computed] < 0 or channels[j, computed] == c:
+                        u = 0.0
+                        for i in range(n):
+                            u -= K[c, 2 * i] * (s[i] - s_star[i]) + K[c, 2 * i + 1] * (v[i] - v_star)
+                        u_hist[computed, c] = u
                 computed += 1
             for i in range(n):
-                a[i] = alpha * (_V(s[i], s_st, s_go, v_max) - v[i]) + beta * (lead[i] - v[i])
+                a[i] = ovm[i, 0] * (_V(s[i], ovm[i, 2], ovm[i, 3], ovm[i, 4]) - v[i]) + ovm[i, 1] * (lead[i] - v[i])
             if mode != 0:
-                for c in range(computed - 1, acting, -1):
-                    if acts[j, c] <= k:
-                        acting = c
-                        break
-                u = u_hist[acting] if acting >= 0 else 0.0
-                if mode == 1:
-                    a[g] = u
-                else:
-                    a[g] = alpha * (v_star + u - v[g]) + beta * (lead[g] - v[g])
+                for c in range(m):
+                    for e in range(computed - 1, acting[c], -1):
+                        if acts[j, e] <= k and (channels[j, e] < 0 or channels[j, e] == c):
+                            acting[c] = e
+                            break
+                    u = u_hist[acting[c], c] if acting[c] >= 0 else 0.0
+                    g = guided[c]
+                    if mode == 1:
+                        a[g] = u
+                    else:
+                        a[g] = ovm[g, 0] * (v_star + u - v[g]) + ovm[g, 1] * (lead[g] - v[g])
             for i in range(n):
                 if sigma[j, i] != 0.0:
                     a[i] += d_nv + d_v * norm

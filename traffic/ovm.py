@@ -71,6 +71,29 @@ class OVM:
         mid = self.v_max / 2 * np.pi / (self.s_go - self.s_st) * np.sin(self._phase(s))
         return np.where((s <= self.s_st) | (s >= self.s_go), 0.0, mid)
 
+    def spacing(self, v: ArrayLike) -> NDArray[np.float64]:
+        """The spacing whose optimal velocity is `v`: the inverse of :meth:`V` on ``[s_st, s_go]``.
+
+        Parameters
+        ----------
+        v : array_like
+            Velocity (m/s), in ``[0, v_max]``.
+
+        Returns
+        -------
+        ndarray
+            ``s_st + (s_go - s_st) arccos(1 - 2 v / v_max) / pi``.
+
+        Raises
+        ------
+        InvalidValueError
+            For a velocity outside ``[0, v_max]``.
+        """
+        v = np.asarray(v, dtype=float)
+        if np.any(~np.isfinite(v)) or np.any(v < 0) or np.any(v > self.v_max):
+            raise InvalidValueError(f"v must lie in [0, v_max={self.v_max:g}]; got {v!r}")
+        return self.s_st + (self.s_go - self.s_st) * np.arccos(1 - 2 * v / self.v_max) / np.pi
+
     def coefficients(self, s: float) -> tuple[float, float, float]:
         """Linearised car-following coefficients.
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import NullFormatter, NullLocator
@@ -77,9 +79,9 @@ def _transient_end(sim: Simulation, trajectory: int) -> float:
     return float(min(sim.times[-1], max(1.2 * end, 0.1 * sim.times[-1])))
 
 
-def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | None = 1, title: str | None = None,
-                  ax=None):
-    """Velocity of every vehicle over time, the guided one in red (Figs. 2b, 3b, 3d).
+def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | Sequence[int] | None = 1,
+                  title: str | None = None, ax=None):
+    """Velocity of every vehicle over time, the guided ones in red (Figs. 2b, 3b, 3d).
 
     Parameters
     ----------
@@ -87,8 +89,8 @@ def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | None = 
         With recorded trajectories.
     trajectory : int, optional
         Which simulated trajectory.
-    guided : int or None, optional
-        The guided vehicle (1..n), drawn in red; None: no guided vehicle.
+    guided : int, sequence of int or None, optional
+        The guided vehicles (1..n), drawn in red; None: no guided vehicle.
         An open road's head vehicle is drawn in black.
     title : str, optional
     ax : matplotlib Axes, optional
@@ -104,8 +106,10 @@ def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | None = 
     if sim.head_velocity is not None:
         ax.plot(sim.times, sim.head_velocity, color="black", lw=1.0, label="head")
     ax.set_xlim(0, _transient_end(sim, trajectory))
-    if guided is not None:
-        ax.plot(sim.times, vel[:, guided - 1], color="red", lw=1.0, label=f"vehicle {guided} (guided)")
+    marked = () if guided is None else (guided,) if isinstance(guided, (int, np.integer)) else tuple(guided)
+    for i, g in enumerate(marked):
+        label = f"vehicle {g} (guided)" if len(marked) == 1 else "guided vehicles" if i == 0 else None
+        ax.plot(sim.times, vel[:, g - 1], color="red", lw=1.0, label=label)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
     ax.set(xlabel="time (s)", ylabel="velocity (m/s)", title=title or _title(sim))

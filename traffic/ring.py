@@ -1,6 +1,8 @@
-"""The single-lane ring road of Zheng et al. (2020) with one guided vehicle."""
+"""The single-lane ring road of Zheng et al. (2020) with one or several guided vehicles."""
 
 from __future__ import annotations
+
+from typing import Sequence
 
 import control
 import numpy as np
@@ -17,7 +19,7 @@ __all__ = ["RingRoad"]
 
 
 class RingRoad(Road):
-    """``n`` vehicles on a ring of circumference `length`; vehicle 1 is guided.
+    """``n`` vehicles on a ring of circumference `length`; vehicle 1 (or the vehicles `guided`) guided.
 
     The state is ``x = [s~1, v~1, ..., s~n, v~n]`` (spacing and velocity
     errors); vehicle ``i`` follows ``i - 1`` and vehicle 1 follows vehicle n.
@@ -27,11 +29,15 @@ class RingRoad(Road):
     n : int
         Number of vehicles, >= 2.
     length : float
-        Circumference (m); the equilibrium spacing is ``length / n``.
-    ovm : OVM
+        Circumference (m); the mean equilibrium spacing is ``length / n``.
+    ovm : OVM or sequence of OVM
+        The drivers, alike or one per vehicle (their spacings then differ:
+        :func:`traffic.drivers.common_equilibrium`).
     guidance : {"acceleration", "velocity"}
         What the held instruction sets: the guided vehicle's acceleration, or
         its desired velocity (the paper's C1, C2, B1 for velocity guidance).
+    guided : int or sequence of int, optional
+        The guided vehicles, one input each (vehicle 1 by default).
 
     Notes
     -----
@@ -43,22 +49,19 @@ class RingRoad(Road):
     invariant subspace and ``z = S x``.
     """
 
-    def __init__(self, n: int = 20, length: float = 400.0, ovm: OVM = OVM(), guidance: str = "acceleration"):
+    def __init__(self, n: int = 20, length: float = 400.0, ovm: OVM | Sequence[OVM] = OVM(),
+                 guidance: str = "acceleration", guided: int | Sequence[int] = 1):
         self.length = as_positive(length, "length")
-        super().__init__(n, self.length / n if isinstance(n, (int, np.integer)) and n > 0 else 1.0, ovm, guidance)
+        super().__init__(n, self.length / n if isinstance(n, (int, np.integer)) and n > 0 else 1.0, ovm, guidance,
+                         guided)
 
     def __repr__(self) -> str:
-        return f"RingRoad(n={self.n}, length={self.length}, ovm={self.ovm!r}, guidance={self.guidance!r})"
+        guided = "" if self.guided == (1,) else f", guided={list(self.guided)}"
+        return f"RingRoad(n={self.n}, length={self.length}, ovm={self.ovm!r}, guidance={self.guidance!r}{guided})"
 
     def _full(self):
-        n, N = self.n, 2 * self.n
-        D1, D2, C1, C2, B1 = self._blocks()
-        A = np.zeros((N, N))
-        B = np.zeros((N, 1))
-        A[0:2, 0:2], A[0:2, N - 2:N], B[0:2] = C1, C2, B1
-        for i in range(1, n):
-            A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = D1
-            A[2 * i:2 * i + 2, 2 * i - 2:2 * i] = D2
+        A, B, lead = self._chain()
+        A[0:2, -2:] = lead  # vehicle 1 follows vehicle n
         return A, B
 
     @property
@@ -92,18 +95,19 @@ class RingRoad(Road):
         if reduced:
             A, B, names = self.S @ A @ self.T, self.S @ B, names[1:]
         N = A.shape[0]
-        return control.ss(A, B, np.eye(N), np.zeros((N, 1)), states=names, inputs=["u"], outputs=names)
+        return control.ss(A, B, np.eye(N), np.zeros((N, B.shape[1])), states=names, inputs=self._inputs(),
+                          outputs=names)
 
     def reduced_gain(self, K: ArrayLike) -> NDArray[np.float64]:
         """The same feedback in reduced coordinates.
 
         Parameters
         ----------
-        K : array_like, shape (1, 2n)
+        K : array_like, shape (ninputs, 2n)
 
         Returns
         -------
-        ndarray, shape (1, 2n - 1)
+        ndarray, shape (ninputs, 2n - 1)
             ``K T``.
         """
         return self.check_gain(K) @ self.T
@@ -113,14 +117,15 @@ class RingRoad(Road):
 
         Parameters
         ----------
-        K_reduced : array_like, shape (1, 2n - 1)
+        K_reduced : array_like, shape (ninputs, 2n - 1)
 
         Returns
         -------
-        ndarray, shape (1, 2n)
+        ndarray, shape (ninputs, 2n)
             ``K_r S``.
         """
-        Kr = as_matrix(K_reduced, "K_reduced", rows=1, cols=2 * self.n - 1, context=f"(1, 2n-1) for n={self.n}")
+        Kr = as_matrix(K_reduced, "K_reduced", rows=self.ninputs, cols=2 * self.n - 1,
+                       context=f"(ninputs, 2n-1) for n={self.n} and guided={list(self.guided)}")
         return Kr @ self.S
 
     def analysis_plant(self) -> control.StateSpace:
@@ -137,11 +142,11 @@ class RingRoad(Road):
 
         Parameters
         ----------
-        K : array_like, shape (1, 2n)
+        K : array_like, shape (ninputs, 2n)
 
         Returns
         -------
-        ndarray, shape (1, 2n - 1)
+        ndarray, shape (ninputs, 2n - 1)
         """
         return self.reduced_gain(K)
 
@@ -150,5 +155,5 @@ class RingRoad(Road):
         return self.T.T @ Q @ self.T
 
     def _h2(self, Q, R, method):
-        Kr = sd.h2_state_feedback(self.plant(reduced=True), self._analysis_weight(Q), [[R]], method=method)
+        Kr = sd.h2_state_feedback(self.plant(reduced=True), self._analysis_weight(Q), R, method=method)
         return self.full_gain(Kr)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+from typing import Sequence
 
 import control
 import numpy as np
@@ -10,9 +11,10 @@ from numpy.typing import ArrayLike, NDArray
 
 import sampledata as sd
 from sampledata.validation import as_matrix, as_positive
-from sampledata.errors import InvalidValueError
+from sampledata.errors import DimensionError, InvalidValueError
 
 from ._blocks import GUIDANCE, blocks
+from .drivers import as_drivers, common_equilibrium
 from .ovm import OVM
 
 __all__ = ["Road", "H2_CONVENTIONS"]
@@ -25,48 +27,90 @@ H2_CONVENTIONS = ("code", "text")
 
 
 class Road(abc.ABC):
-    """Base of :class:`RingRoad` and :class:`OpenRoad`: n OVM vehicles, one guided.
+    """Base of :class:`RingRoad` and :class:`OpenRoad`: n OVM vehicles, some of them guided.
 
     Parameters
     ----------
     n : int
         Vehicles, >= 2.
     spacing : float
-        Equilibrium spacing s* (m), inside ``(s_st, s_go)``.
-    ovm : OVM
-        The drivers' model.
+        Mean equilibrium spacing (m). With one driver model it is every
+        vehicle's spacing s* and must lie inside ``(s_st, s_go)``; with a
+        driver per vehicle the spacings are those of the common equilibrium
+        (:func:`traffic.drivers.common_equilibrium`).
+    ovm : OVM or sequence of OVM
+        The drivers' model, or one per vehicle (:func:`traffic.drivers.drivers`).
     guidance : {"acceleration", "velocity"}
-        What the held instruction sets.
+        What the held instructions set.
+    guided : int or sequence of int
+        The guided vehicles (1..n, distinct), one input each, in increasing
+        order of position.
     """
 
-    def __init__(self, n: int, spacing: float, ovm: OVM, guidance: str) -> None:
+    def __init__(self, n: int, spacing: float, ovm: OVM | Sequence[OVM], guidance: str,
+                 guided: int | Sequence[int] = 1) -> None:
         if not isinstance(n, (int, np.integer)) or n < 2:
             raise InvalidValueError(f"n must be an integer >= 2; got {n!r}")
-        if not isinstance(ovm, OVM):
-            raise InvalidValueError(f"ovm must be a traffic.OVM; got {type(ovm).__name__}")
+        population = as_drivers(ovm, int(n))
         if guidance not in GUIDANCE:
             raise InvalidValueError(f"guidance must be one of {GUIDANCE}; got {guidance!r}")
         spacing = as_positive(spacing, "spacing")
-        if not ovm.s_st < spacing < ovm.s_go:
-            raise InvalidValueError(
-                f"equilibrium spacing {spacing:.6g} m lies outside (s_st, s_go) = ({ovm.s_st}, {ovm.s_go}); "
-                "there V'(s*) = 0 and the linearised drivers ignore spacing"
-            )
-        self.n, self.ovm, self.guidance, self._spacing = int(n), ovm, guidance, spacing
+        self.n, self.guidance, self.drivers = int(n), guidance, population
+        self.guided = _guided(guided, self.n)
+        self.ovm = population[0] if self.homogeneous else population
+        if self.homogeneous:
+            first = population[0]
+            if not first.s_st < spacing < first.s_go:
+                raise InvalidValueError(
+                    f"equilibrium spacing {spacing:.6g} m lies outside (s_st, s_go) = ({first.s_st}, {first.s_go}); "
+                    "there V'(s*) = 0 and the linearised drivers ignore spacing"
+                )
+            self.spacings, self._velocity = np.full(self.n, spacing), float(first.V(spacing))
+        else:
+            self.spacings, self._velocity = common_equilibrium(population, self.n * spacing)
+        self.spacings.setflags(write=False)
+        self._spacing = spacing
+
+    @property
+    def homogeneous(self) -> bool:
+        """Whether every driver has the same OVM parameters."""
+        return all(d == self.drivers[0] for d in self.drivers)
+
+    @property
+    def ninputs(self) -> int:
+        """Guided vehicles: the plant's inputs."""
+        return len(self.guided)
 
     @property
     def equilibrium(self) -> tuple[float, float]:
-        """``(s*, v*)``: equilibrium spacing (m) and velocity ``V(s*)`` (m/s)."""
-        return self._spacing, float(self.ovm.V(self._spacing))
+        """``(s*, v*)``: mean equilibrium spacing (m) and the common velocity (m/s); per vehicle: :attr:`spacings`."""
+        return self._spacing, self._velocity
 
     @property
     def string_stability(self) -> float:
-        """OVM criterion ``alpha + 2 beta - 2 V'(s*)`` (negative: stop-and-go waves)."""
-        return self.ovm.string_stability(self._spacing)
+        """OVM criterion ``alpha + 2 beta - 2 V'(s*)`` of the worst driver (negative: stop-and-go waves)."""
+        return min(d.string_stability(s) for d, s in zip(self.drivers, self.spacings))
 
-    def _blocks(self):
-        a1, a2, a3 = self.ovm.coefficients(self._spacing)
-        return blocks(a1, a2, a3, self.ovm.alpha, self.guidance)
+    def _chain(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``A`` and ``B`` of the vehicles in a line, and vehicle 1's block on its leader's state."""
+        N = 2 * self.n
+        A, B = np.zeros((N, N)), np.zeros((N, self.ninputs))
+        lead = np.zeros((2, 2))
+        for i, (driver, s) in enumerate(zip(self.drivers, self.spacings)):
+            D1, D2, C1, C2, B1 = blocks(*driver.coefficients(float(s)), driver.alpha, self.guidance)
+            guided = i + 1 in self.guided
+            diag, sub = (C1, C2) if guided else (D1, D2)
+            A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = diag
+            if i > 0:
+                A[2 * i:2 * i + 2, 2 * i - 2:2 * i] = sub
+            else:
+                lead = sub
+            if guided:
+                B[2 * i:2 * i + 2, self.guided.index(i + 1)] = B1[:, 0]
+        return A, B, lead
+
+    def _inputs(self) -> list[str]:
+        return ["u"] if self.ninputs == 1 else [f"u{g}" for g in self.guided]
 
     @abc.abstractmethod
     def plant(self, reduced: bool = False) -> control.StateSpace:
@@ -96,7 +140,7 @@ class Road(abc.ABC):
 
         Parameters
         ----------
-        K : array_like, shape (1, 2n)
+        K : array_like, shape (ninputs, 2n)
 
         Returns
         -------
@@ -109,11 +153,11 @@ class Road(abc.ABC):
 
         Parameters
         ----------
-        K_analysis : array_like, shape (1, nstates of the analysis plant)
+        K_analysis : array_like, shape (ninputs, nstates of the analysis plant)
 
         Returns
         -------
-        ndarray, shape (1, 2n)
+        ndarray, shape (ninputs, 2n)
         """
         return self.check_gain(K_analysis)
 
@@ -122,20 +166,22 @@ class Road(abc.ABC):
 
         Parameters
         ----------
-        K : array_like, shape (1, 2n)
+        K : array_like, shape (ninputs, 2n)
 
         Returns
         -------
-        ndarray, shape (1, 2n)
+        ndarray, shape (ninputs, 2n)
         """
-        return as_matrix(K, "K", rows=1, cols=2 * self.n, context=f"(1, 2n) = (1, {2 * self.n}) for n={self.n}")
+        m = self.ninputs
+        return as_matrix(K, "K", rows=m, cols=2 * self.n,
+                         context=f"(ninputs, 2n) = ({m}, {2 * self.n}) for n={self.n} and guided={list(self.guided)}")
 
     def sampled_data(self, K: ArrayLike) -> sd.SampledDataSystem:
         """The held loop ``u = -K x(t_k)``.
 
         Parameters
         ----------
-        K : array_like, shape (1, 2n)
+        K : array_like, shape (ninputs, 2n)
             Full-coordinate gain.
 
         Returns
@@ -149,8 +195,12 @@ class Road(abc.ABC):
         if convention not in H2_CONVENTIONS:
             raise InvalidValueError(f"convention must be one of {H2_CONVENTIONS}; got {convention!r}")
         g = np.tile([as_positive(gamma_s, "gamma_s"), as_positive(gamma_v, "gamma_v")], self.n)
-        r = as_positive(gamma_u, "gamma_u")
-        return (np.diag(g), r) if convention == "code" else (np.diag(g**2), r**2)
+        r = np.asarray(gamma_u, dtype=float) if np.ndim(gamma_u) else np.full(self.ninputs, gamma_u, dtype=float)
+        if r.shape != (self.ninputs,):
+            raise DimensionError(f"gamma_u has shape {r.shape}; expected a number or one per guided vehicle, "
+                                 f"shape ({self.ninputs},)")
+        r = np.array([as_positive(x, "gamma_u") for x in r])
+        return (np.diag(g), np.diag(r)) if convention == "code" else (np.diag(g**2), np.diag(r**2))
 
     def cost_weights(
         self, gamma_s: float = 0.03, gamma_v: float = 0.15, gamma_u: float = 1.0, *, convention: str = "code"
@@ -159,8 +209,10 @@ class Road(abc.ABC):
 
         Parameters
         ----------
-        gamma_s, gamma_v, gamma_u : float
-            Weights on spacing, velocity and control (Table I).
+        gamma_s, gamma_v : float
+            Weights on spacing and velocity (Table I).
+        gamma_u : float or array_like, shape (ninputs,)
+            Weight on control, one per guided vehicle or the same for all.
         convention : {"code", "text"}
             As in :meth:`h2_controller`.
 
@@ -168,10 +220,10 @@ class Road(abc.ABC):
         -------
         Q : ndarray, shape (nstates, nstates)
             State weight in the coordinates of :meth:`analysis_plant`.
-        R : ndarray, shape (1, 1)
+        R : ndarray, shape (ninputs, ninputs)
         """
-        Q, r = self._weights(gamma_s, gamma_v, gamma_u, convention)
-        return self._analysis_weight(Q), np.array([[r]])
+        Q, R = self._weights(gamma_s, gamma_v, gamma_u, convention)
+        return self._analysis_weight(Q), R
 
     def _analysis_weight(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
         return Q
@@ -186,12 +238,14 @@ class Road(abc.ABC):
         convention: str = "code",
         method: str = "riccati",
     ) -> NDArray[np.float64]:
-        """The paper's H2-optimal gain ``K`` (1 x 2n, full coordinates), times `k_mult`.
+        """The paper's H2-optimal gain ``K`` (ninputs x 2n, full coordinates), times `k_mult`.
 
         Parameters
         ----------
-        gamma_s, gamma_v, gamma_u : float
-            Weights on spacing, velocity and control (Table I).
+        gamma_s, gamma_v : float
+            Weights on spacing and velocity (Table I).
+        gamma_u : float or array_like, shape (ninputs,)
+            Weight on each guided vehicle's control (Table I's, the same for all by default).
         k_mult : float
             Scale of the gain (Table I's ``k_mult``), > 0.
         convention : {"code", "text"}
@@ -201,7 +255,7 @@ class Road(abc.ABC):
 
         Returns
         -------
-        ndarray, shape (1, 2n)
+        ndarray, shape (ninputs, 2n)
         """
         k_mult = as_positive(k_mult, "k_mult")
         Q, R = self._weights(gamma_s, gamma_v, gamma_u, convention)
@@ -209,4 +263,20 @@ class Road(abc.ABC):
         return k_mult * K
 
     def _h2(self, Q, R, method):
-        return sd.h2_state_feedback(self.plant(), Q, [[R]], method=method)
+        return sd.h2_state_feedback(self.plant(), Q, R, method=method)
+
+
+def _guided(guided: int | Sequence[int], n: int) -> tuple[int, ...]:
+    """The guided positions, validated and sorted."""
+    items = [guided] if isinstance(guided, (int, np.integer)) and not isinstance(guided, bool) else guided
+    try:
+        positions = list(items)  # type: ignore[arg-type]
+    except TypeError:
+        positions = [None]
+    if not positions or not all(isinstance(g, (int, np.integer)) and not isinstance(g, bool) and 1 <= g <= n
+                                for g in positions):
+        raise InvalidValueError(f"guided must be an integer in [1, n={n}] or a non-empty sequence of them; "
+                                f"got {guided!r}")
+    if len(set(positions)) != len(positions):
+        raise InvalidValueError(f"guided lists a vehicle twice: {guided!r}")
+    return tuple(sorted(int(g) for g in positions))

@@ -197,8 +197,8 @@ class Simulation(Summarised):
     growth_rate : ndarray, shape (trajectories,)
         Measured growth rate (1/s) of each trajectory's sampled state norm
         over the second half of its run (nan when too short to measure).
-    guided : int or None
-        The guided vehicle (1..n), None on an uncontrolled road.
+    guided : tuple of int or None
+        The guided vehicles (1..n), None on an uncontrolled road.
     """
 
     times: NDArray[np.float64]
@@ -217,7 +217,7 @@ class Simulation(Summarised):
     equilibrium: tuple[float, float] = (math.nan, math.nan)
     verdicts: tuple[Verdict, ...] = ()
     growth_rate: NDArray[np.float64] | None = None
-    guided: int | None = 1
+    guided: tuple[int, ...] | None = (1,)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "verdicts", tuple(Verdict(v) for v in self.verdicts))
@@ -262,7 +262,7 @@ class Simulation(Summarised):
         return "\n".join(lines)
 
     def plot(self, ax=None, *, trajectory: int = 0):
-        """Velocities of one trajectory over time, the guided vehicle highlighted.
+        """Velocities of one trajectory over time, the guided vehicles highlighted.
 
         Parameters
         ----------
@@ -281,7 +281,7 @@ class Simulation(Summarised):
 
     @property
     def controlled(self) -> bool:
-        """Whether a held instruction drives the guided vehicle."""
+        """Whether held instructions drive the guided vehicles."""
         return self.guided is not None
 
 
@@ -313,15 +313,16 @@ def simulate(
     perturbation: tuple[float, float] | None = None,
     emergency_braking: bool = True,
     head=None,
+    offsets: ArrayLike | None = None,
 ) -> Simulation:
     """Simulate the nonlinear road with the guided vehicle's instruction held for `hold` s.
 
     Parameters
     ----------
     road : RingRoad or OpenRoad
-    K : array_like, shape (1, 2n), or None
-        Full-coordinate gain of ``u = -K x(t_k)``; None: the guided vehicle
-        is an ordinary OVM driver (the uncontrolled road).
+    K : array_like, shape (ninputs, 2n), or None
+        Full-coordinate gain of ``u = -K x(t_k)``, one row per guided vehicle;
+        None: the guided vehicles are ordinary OVM drivers (the uncontrolled road).
     hold : float or scipy.stats distribution
         Hold length (s), rounded to a multiple of `dt`; or a distribution of
         positive holds, drawn independently per trajectory and instruction
@@ -353,6 +354,10 @@ def simulate(
         The open road's head velocity: a :class:`HeadBrake` (the default
         one when None) or ``head(t)`` giving the velocity (m/s) at an array
         of times, finite and >= 0. Not used on the ring.
+    offsets : array_like, shape (ninputs,), optional
+        Staggered instructions: guided vehicle ``i`` gets its instruction at
+        ``offsets[i] + k hold`` (s, each in ``[0, hold)``, rounded to `dt`)
+        instead of every vehicle at ``k hold``; a periodic `hold` only.
 
     Returns
     -------
@@ -378,14 +383,18 @@ def simulate(
     for name, val in (("tol", tol), ("settle", settle), ("diverge", diverge), ("d_nv", d_nv), ("d_v", d_v)):
         as_positive(val, name, allow_zero=True)
     n = road.n
-    Kv = np.zeros(2 * n) if K is None else road.check_gain(K)[0].astype(float)
+    Kv = np.zeros((road.ninputs, 2 * n)) if K is None else np.array(road.check_gain(K), dtype=float)
     mode = 0 if K is None else (1 if road.guidance == "acceleration" else 2)
     s_star, v_star = road.equilibrium
     nsteps = int(round(horizon / dt))
     rng = np.random.default_rng(seed)
     ds, dv = PAPER_PERTURBATION if perturbation is None else perturbation
-    offset = 0 if ring else 1  # the open road's head is at 0 m, vehicle 1 one spacing behind it
-    p0 = -(np.arange(n) + offset) * s_star + rng.uniform(-ds, ds, size=(trajectories, n))
+    if road.homogeneous:
+        offset = 0 if ring else 1  # the open road's head is at 0 m, vehicle 1 one spacing behind it
+        places = -(np.arange(n) + offset) * s_star
+    else:
+        places = -np.cumsum(road.spacings) + (road.spacings[0] if ring else 0.0)
+    p0 = places + rng.uniform(-ds, ds, size=(trajectories, n))
     v0 = v_star + rng.uniform(-dv, dv, size=(trajectories, n))
     first = (p0[:, -1:] + road.length) if ring else np.zeros((trajectories, 1))
     gaps = np.concatenate([first - p0[:, :1], p0[:, :-1] - p0[:, 1:]], axis=1)
@@ -403,21 +412,21 @@ def simulate(
     if not ring:
         settle = diverge = 0.0
     hold_steps = max(1, int(round(mean_hold / dt)))
-    updates, acts = _timing(hold, reaction_delay, trajectories, nsteps, dt, hold_steps, seed)
+    starts = _offsets(offsets, road, random_hold, hold_steps * dt, dt)
+    updates, acts, channels = _timing(hold, reaction_delay, trajectories, nsteps, dt, hold_steps, seed, starts)
     rec = 0 if record_every is None else max(1, int(round(as_positive(record_every, "record_every") / dt)))
     nrec = nsteps // rec + 1 if rec else 0
     out_p = np.full((trajectories, nrec, n), np.nan)
     out_v = np.full((trajectories, nrec, n), np.nan)
     window_start = int(math.floor(0.9 * nsteps))
     sampled = np.full((trajectories, nsteps // hold_steps + 1), np.nan)
-    ovm = road.ovm
-    guided = 1 if ring else road.guided
-    cfg = Settings(float(road.length) if ring else 0.0, guided - 1, float(s_star), float(v_star), mode, hold_steps,
+    drivers = np.array([[d.alpha, d.beta, d.s_st, d.s_go, d.v_max] for d in road.drivers])
+    cfg = Settings(float(road.length) if ring else 0.0, float(v_star), mode, hold_steps,
                    nsteps, float(dt), A_MIN, S_D if emergency_braking else -math.inf,
                    float(d_nv), float(d_v), float(settle), float(diverge), bool(stop_on_failure), rec, window_start)
     collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_road(
-        p0, v0, head_v, np.array([ovm.alpha, ovm.beta, ovm.s_st, ovm.s_go, ovm.v_max]), Kv, sigma, updates, acts,
-        cfg, out_p, out_v, sampled)
+        p0, v0, head_v, drivers, np.array(road.spacings, dtype=float), Kv,
+        np.array(road.guided, dtype=np.int64) - 1, sigma, updates, acts, channels, cfg, out_p, out_v, sampled)
     if not ring:
         # the scale of the disturbance; with none at all, the spacing's
         x0 = np.maximum(x0, np.abs(head_v - v_star).max() or s_star)
@@ -431,7 +440,7 @@ def simulate(
     ub = float(window.max()) if np.any(finished) else math.nan
     head_rec = None if ring else head_v[::rec][:nrec] if rec else np.zeros(0)
     return Simulation(times, out_p, out_v, converged, collided, final, ub, hold_steps * dt, dt, horizon,
-                      brakes, clamps, head_rec, (s_star, v_star), verdicts, rate, None if K is None else guided)
+                      brakes, clamps, head_rec, (s_star, v_star), verdicts, rate, None if K is None else road.guided)
 
 
 def _is_distribution(x: Any) -> bool:
@@ -447,11 +456,28 @@ def _mean(dist: Any, name: str, *, positive: bool) -> float:
     return mean
 
 
-def _timing(hold: Any, delay: Any, trajectories: int, nsteps: int, dt: float, hold_steps: int,
-            seed: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """The steps at which each trajectory's instructions are computed, and from which each acts.
+def _offsets(offsets: ArrayLike | None, road: Road, random_hold: bool, hold: float,
+             dt: float) -> NDArray[np.int64] | None:
+    """Staggered offsets in steps (None: every input at once), validated."""
+    if offsets is None:
+        return None
+    if random_hold:
+        raise InvalidValueError("offsets stagger a periodic hold; hold is a distribution")
+    o = np.asarray(offsets, dtype=float) if np.ndim(offsets) else np.full(1, float(offsets))  # type: ignore[arg-type]
+    if o.shape != (road.ninputs,) or not np.all(np.isfinite(o)) or np.any(o < 0) or np.any(o >= hold):
+        raise InvalidValueError(f"offsets must be one time in [0, hold={hold:g}) s per guided vehicle, shape "
+                                f"({road.ninputs},); got {offsets!r}")
+    return np.rint(o / dt).astype(np.int64)
 
-    Periodic: every `hold_steps` steps, each acting ``round(delay / dt)`` later.
+
+def _timing(hold: Any, delay: Any, trajectories: int, nsteps: int, dt: float, hold_steps: int,
+            seed: int, starts: NDArray[np.int64] | None = None
+            ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """The steps at which each trajectory's instructions are computed, from which each acts, and their inputs.
+
+    Periodic: every `hold_steps` steps, each acting ``round(delay / dt)`` later;
+    with `starts`, input ``c``'s instructions from step ``starts[c]`` on (the
+    channel of each event; -1: every input at once).
     Random: holds drawn per trajectory until the horizon is covered (at least
     one step each), delays per instruction, from their own stream of `seed`.
     The rows are padded past the horizon.
@@ -468,14 +494,22 @@ def _timing(hold: Any, delay: Any, trajectories: int, nsteps: int, dt: float, ho
         updates = np.concatenate([np.zeros((trajectories, 1), dtype=np.int64), np.cumsum(steps, axis=1)], axis=1)
         count = int(np.max(np.sum(updates <= nsteps, axis=1)))
         updates = updates[:, :count + 1]
+        chan = np.full(updates.shape[1], -1, dtype=np.int64)
     else:
         row = np.arange(nsteps // hold_steps + 2, dtype=np.int64) * hold_steps
+        chan = np.full(row.size, -1, dtype=np.int64)
+        if starts is not None:
+            row = (starts[:, None] + row[None, :]).ravel()
+            chan = np.repeat(np.arange(starts.size), chan.size)
+            order = np.argsort(row, kind="stable")
+            row, chan = row[order], chan[order]
         updates = np.broadcast_to(row, (trajectories, row.size)).copy()
+    channels = np.broadcast_to(chan, updates.shape).copy()
     if _is_distribution(delay):  # its support is in [0, inf) (checked by the caller)
         lags = np.rint(np.asarray(delay.rvs(size=updates.shape, random_state=rng)) / dt).astype(np.int64)
     else:
         lags = np.full(updates.shape, int(round(delay / dt)), dtype=np.int64)
-    return updates, updates + lags
+    return updates, updates + lags, channels
 
 
 def _growth_rates(sampled: NDArray[np.float64], interval: float) -> NDArray[np.float64]:

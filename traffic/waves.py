@@ -70,14 +70,15 @@ def wave_system(road: OpenRoad, K) -> sd.SampledDataSystem:
     Parameters
     ----------
     road : OpenRoad
-    K : array_like, shape (1, 2n)
+    K : array_like, shape (ninputs, 2n)
 
     Returns
     -------
     sampledata.SampledDataSystem
         ``sys.Bw`` is the head's input column.
     """
-    return sd.SampledDataSystem(road.plant(disturbance=True), road.check_gain(K), inputs=["u"])
+    plant = road.plant(disturbance=True)
+    return sd.SampledDataSystem(plant, road.check_gain(K), inputs=list(plant.input_labels[:-1]))
 
 
 def wave_study(

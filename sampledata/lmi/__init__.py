@@ -12,6 +12,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     lifted as lifted,
     limit as limit,
     recheck as recheck,
+    staggered as staggered,
     synthesis as synthesis,
 )
 from .delay import delay_lmis
@@ -21,10 +22,12 @@ from .krasovskii import fridman_lmis, lk_certificate
 from .lifted import lifted_certificate, lifted_hold_limit, lifted_lmi
 from .limit import lk_hold_limit
 from .recheck import verify_certificate
+from .staggered import staggered_certificate
 from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 
 __all__ = [
     "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis", "lifted_certificate", "lifted_hold_limit",
     "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit",
-    "hinf_lmis", "JitterCertificate", "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "verify_certificate",
+    "hinf_lmis", "JitterCertificate", "staggered_certificate",
+    "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "verify_certificate",
 ]

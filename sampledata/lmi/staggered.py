@@ -1,0 +1,200 @@
+"""Staggered updates: one Lyapunov matrix per phase of the cycle, for every gap in ``[shortest, delta]``.
+
+With the sampled state ``z = (x, u)`` and the event maps ``M_i(h) = F(h) J_i``
+of :mod:`sampledata.staggered` (group ``i``'s update, then ``h`` seconds
+until the next), if ``P_1, ..., P_p > 0`` and
+
+    D_i(h) = M_i(h)^T P_(i+1) M_i(h) - P_i < -eps I   for every h in [shortest, delta], i = 1..p  (P_(p+1) = P_1),
+
+then ``V = z^T P_i z``, taken at each update of group ``i``, decreases by the
+factor ``1 - eps / lambda_max`` from one update to the next: exponential
+stability for every sequence of updates in the cyclic order whose gaps lie in
+the interval. ``shortest > 0`` is needed: at ``h = 0``, ``M_i = J_i`` is a
+projection and no decrease can be strict.
+
+The check is the lifted one (:class:`~sampledata.lmi.stein.HoldFamily`) on a
+bigger map: with ``P = diag(P_1, ..., P_p)`` and ``Pi(h)`` the cyclic block
+shift with blocks ``M_i(h)`` (block ``(i + 1, i)``),
+``Pi^T P Pi - P = diag(D_1, ..., D_p)``, so one interval check of the family
+``Pi`` proves every phase. Only the plant rows of ``M_i`` move,
+``M_i'(h) = S e^{Ah} W_i`` with ``W_i = [A, B] J_i``, so the family's bounds
+apply with ``||W|| = max_i ||W_i||``. The SDP that proposes the ``P_i`` has
+one block per phase and hold of its grid (cvxpy; the structured solver of
+:mod:`sampledata.lmi.dense` takes one matrix).
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+import scipy.linalg
+
+from ..errors import InvalidValueError
+from ..exact import continuous_abscissa
+from ..results import Certificate, Form, Status
+from ..scaling import Normalisation, normalise
+from ..staggered import StaggeredLoop
+from ..validation import as_positive
+from ._interval import cutting_planes, log_norm, verified, Verifier
+from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve_for_margin
+from .stein import HoldFamily
+
+__all__ = ["staggered_certificate"]
+
+
+def staggered_family(loop: StaggeredLoop) -> HoldFamily:
+    """The cyclic block shift of the event maps, as one lifted family (module notes).
+
+    Parameters
+    ----------
+    loop : StaggeredLoop
+
+    Returns
+    -------
+    HoldFamily
+        Of size ``ngroups * nstates``.
+    """
+    n, N, p = loop.system.nstates, loop.nstates, loop.ngroups
+    Abar = loop.Abar
+    jumps = [loop.jump(i) for i in range(p)]
+    W = [Abar[:n] @ J for J in jumps]
+    S = np.eye(N, n)
+
+    def maps(h):
+        E = scipy.linalg.expm(Abar * h)
+        Pi, dPi = np.zeros((p * N, p * N)), np.zeros((p * N, p * N))
+        for i, J in enumerate(jumps):
+            rows, cols = slice(((i + 1) % p) * N, ((i + 1) % p + 1) * N), slice(i * N, (i + 1) * N)
+            Pi[rows, cols] = E @ J
+            dPi[rows, cols] = S @ E[:n, :n] @ W[i]
+        return Pi, dPi
+
+    return HoldFamily(p * N, maps, float(np.linalg.norm(loop.A, 2)), max(float(np.linalg.norm(w, 2)) for w in W),
+                      log_norm(loop.A))
+
+
+def staggered_normalisation(loop: StaggeredLoop) -> Normalisation[StaggeredLoop]:
+    """The staggered loop of the normalised synchronous loop; each phase's matrix scaled like ``(x, u)``.
+
+    Parameters
+    ----------
+    loop : StaggeredLoop
+
+    Returns
+    -------
+    Normalisation
+    """
+    norm = normalise(loop.system)
+    scaled = StaggeredLoop(norm.system, loop.phases, loop.groups)
+    d = np.tile(np.concatenate([norm.d, np.ones(loop.ninputs)]), loop.ngroups)
+    d.setflags(write=False)
+    return Normalisation(scaled, d, norm.c)
+
+
+def staggered_certificate(
+    loop: StaggeredLoop,
+    delta: float,
+    *,
+    shortest: float,
+    grid_size: int = 6,
+    solver: str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    rounds: int = 8,
+    budget: int = 4000,
+) -> Certificate:
+    """Certificate that every cycle of updates with gaps in ``[shortest, delta]`` is stable.
+
+    The groups are updated in their cyclic order (:attr:`StaggeredLoop.groups`),
+    consecutive updates (of any two groups) at least `shortest` and at most
+    `delta` apart; the phases of `loop` play no part.
+
+    Parameters
+    ----------
+    loop : StaggeredLoop
+    delta : float
+        Longest gap between consecutive updates, > 0.
+    shortest : float
+        Shortest gap, in ``(0, delta]`` (module notes: not 0).
+    grid_size : int, optional
+        Gaps in the first SDP, equally spaced on the interval.
+    solver : {"auto", "CLARABEL", "SCS"}, optional
+        The cvxpy solver that proposes the matrices; the interval check decides.
+    margin : float, optional
+        Verified margin (``D_i(h) <= -margin I`` and ``P_i >= margin I`` for
+        ``P`` of unit norm, in normalised coordinates).
+    rounds : int, optional
+        SDP solves at most (each adds the gaps where the last matrices failed).
+    budget : int, optional
+        Interval splits of the check.
+
+    Returns
+    -------
+    Certificate
+        ``Form.STAGGERED`` with ``P = diag(P_1, ..., P_p)`` (one block of the
+        state and the held inputs per phase), ``grid`` the SDP's gaps and
+        ``shortest_hold`` the shortest gap.
+    """
+    if not isinstance(loop, StaggeredLoop):
+        raise InvalidValueError(f"loop must be a sampledata.StaggeredLoop; got {type(loop).__name__}")
+    delta = as_positive(delta, "delta")
+    shortest = as_positive(shortest, "shortest")
+    margin = as_positive(margin, "margin")
+    if shortest > delta:
+        raise InvalidValueError(f"shortest={shortest:g} exceeds delta={delta:g}")
+    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+            raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
+    if continuous_abscissa(loop.system) >= 0:
+        return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.STAGGERED, shortest_hold=shortest)
+    norm = staggered_normalisation(loop)
+    scaled = norm.system
+    family = staggered_family(scaled).cached()
+    a, b = norm.time(shortest), norm.time(delta)
+    name = choose_solver(solver, scaled.nstates)
+    N, p = scaled.nstates, scaled.ngroups
+
+    def certificate(status, got, mats, stats, hs):
+        return Certificate(status, b, got, mats, stats, form=Form.STAGGERED, grid=hs, shortest_hold=a)
+
+    def check(P):
+        verifier = Verifier(family, (P + P.T) / 2, budget)
+        return (*verifier.run(a, b, margin), verifier.P)
+
+    def sdp(hs):
+        Ps = [cp.Variable((N, N), symmetric=True, name=f"P{i + 1}") for i in range(p)]
+        t = cp.Variable(name="t")
+        cons = [c for P in Ps for c in (pos_def(P, t), P << np.eye(N))]
+        for h in hs:
+            for i in range(p):
+                M = scaled.event_map(i, h)
+                cons.append(neg_def(M.T @ Ps[(i + 1) % p] @ M - Ps[i], t))
+        failure, stats, t_opt = solve_for_margin(cp.Problem(cp.Maximize(t), cons), t, name)
+        P = None if failure is not None else scipy.linalg.block_diag(*[X.value for X in Ps])
+        return failure, stats, t_opt, P
+
+    hs = [float(h) for h in np.linspace(a, b, grid_size)]
+    return norm.restore(cutting_planes(sdp, check, hs, rounds, margin, certificate), delta)
+
+
+def _verify(norm: Normalisation[StaggeredLoop], cert: Certificate, mats, margin: float,
+            budget: int) -> tuple[Status, float]:
+    return verified(staggered_family(norm.system), mats["P"], budget, norm.time(cert.shortest_hold),
+                    norm.time(cert.delta), margin)
+
+
+def _normalise(loop) -> Normalisation[StaggeredLoop]:
+    if not isinstance(loop, StaggeredLoop):
+        raise InvalidValueError(f"a STAGGERED certificate is checked on a StaggeredLoop; got {type(loop).__name__}")
+    return staggered_normalisation(loop)
+
+
+# One quadratic form per phase of the sampled state: z^T P_i z does not depend on the time unit.
+STAGGERED = Form.register(Form(
+    "STAGGERED",
+    claim="staggered updates (one quadratic Lyapunov function of the state and the held inputs per phase of the "
+          "cycle): stability for every sequence of updates of the input groups in their fixed cyclic order, "
+          "consecutive updates between shortest_hold and delta apart, no reaction delay",
+    rate_powers={"P": 0},
+    applies_to="a StaggeredLoop (a static gain whose groups of inputs are refreshed one after another)",
+    certificate="staggered_certificate", search="none (one interval of gaps at a time)", verify=_verify,
+    normalise=_normalise))
