@@ -213,18 +213,36 @@ def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float =
     else:
         d = np.ones(n)
 
+    A_b, A1_b = (M / d[:, None] * d[None, :] for M in (sys.A, sys.A1))
+    c = _rate_scale(max(float(np.linalg.norm(A_b, 2)), float(np.linalg.norm(A1_b, 2))), per_unit)
+    d.setflags(write=False)
+    return Normalisation(rescaled(sys, d, c), d, c)
+
+
+def rescaled(sys: SampledDataSystem, d: NDArray[np.float64], c: float) -> SampledDataSystem:
+    """`sys` in the coordinates ``z = D^-1 x`` and the time ``s = c t`` (exact for powers of two).
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    d : ndarray, shape (nstates,)
+        Diagonal of ``D``.
+    c : float
+        Rate scale.
+
+    Returns
+    -------
+    SampledDataSystem
+    """
     def similar(M):
         return M / d[:, None] * d[None, :]
 
-    A_b, A1_b = similar(sys.A), similar(sys.A1)
-    c = _rate_scale(max(float(np.linalg.norm(A_b, 2)), float(np.linalg.norm(A1_b, 2))), per_unit)
-    A_n, A1_n = A_b / c, A1_b / c
+    A_n, A1_n = similar(sys.A) / c, similar(sys.A1) / c
     B_n = None if sys.B is None else sys.B / d[:, None] / c
     K_n = None if sys.K is None else sys.K * d[None, :]
     for M in (A_n, A1_n, B_n, K_n):
         if M is not None:
             M.setflags(write=False)
     out = SampledDataSystem.__new__(SampledDataSystem)
-    out._set(A_n, A1_n, B_n, K_n, sys.state_labels if len(sys.state_labels) == n else ())
-    d.setflags(write=False)
-    return Normalisation(out, d, c)
+    out._set(A_n, A1_n, B_n, K_n, sys.state_labels if len(sys.state_labels) == sys.nstates else ())
+    return out

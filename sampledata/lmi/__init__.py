@@ -12,6 +12,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     lifted as lifted,
     limit as limit,
     recheck as recheck,
+    robust as robust,
     staggered as staggered,
     synthesis as synthesis,
 )
@@ -22,12 +23,13 @@ from .krasovskii import fridman_lmis, lk_certificate
 from .lifted import lifted_certificate, lifted_hold_limit, lifted_lmi
 from .limit import lk_hold_limit
 from .recheck import verify_certificate
+from .robust import LoopSet, robust_certificate, robust_hold_limit
 from .staggered import staggered_certificate
 from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 
 __all__ = [
     "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis", "lifted_certificate", "lifted_hold_limit",
     "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit",
-    "hinf_lmis", "JitterCertificate", "staggered_certificate",
+    "hinf_lmis", "JitterCertificate", "LoopSet", "robust_certificate", "robust_hold_limit", "staggered_certificate",
     "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "verify_certificate",
 ]
