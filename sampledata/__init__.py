@@ -77,6 +77,7 @@ from .lmi import (
     robust_certificate,
     robust_hold_limit,
     staggered_certificate,
+    staggered_hold_limit,
     verify_certificate,
 )
 from .loop import HeldLoop
@@ -119,7 +120,7 @@ __all__ = [
     "lyapunov_matrix", "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
     "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",
     "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis", "JitterCertificate", "LoopSet", "robust_certificate",
-    "robust_hold_limit", "staggered_certificate", "h2_state_feedback",
+    "robust_hold_limit", "staggered_certificate", "staggered_hold_limit", "h2_state_feedback",
     "lk_state_feedback", "LKSynthesis",
     "verify_certificate", "LQRD", "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold",
     "Summarised", "Status",

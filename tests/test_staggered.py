@@ -108,3 +108,21 @@ def test_the_certificate_does_not_depend_on_the_time_unit(two_inputs):
 def test_bad_input(two_inputs, make, msg):
     with pytest.raises(ValueError, match=msg):
         make(two_inputs)
+
+
+def test_the_ring_s_rotation_proposes_what_every_phase_verifies():
+    import traffic
+
+    ring = traffic.RingRoad(n=8, length=160.0, guided=[2, 6])
+    loop = sd.StaggeredLoop(ring.sampled_data(ring.h2_controller()))
+    R = ring.rotation()
+    by_symmetry = sd.staggered_certificate(loop, 0.5, shortest=0.25, symmetry=R)
+    general = sd.staggered_certificate(loop, 0.5, shortest=0.25)
+    assert by_symmetry.certified and general.certified and by_symmetry.stats.solver == "DENSE"
+    assert sd.verify_certificate(loop, by_symmetry).certified
+    limit = sd.staggered_hold_limit(loop, 0.01, symmetry=R)
+    assert limit.certified and limit.delta <= limit.upper == pytest.approx(sd.periodic_hold_limit(loop) / 2)
+    # not a symmetry: of a ring whose guided vehicles are not evenly spaced, or of drivers who differ
+    assert traffic.RingRoad(n=8, length=160.0, guided=[2, 5]).rotation() is None
+    with pytest.raises(ValueError, match="it is not a symmetry of the cycle"):
+        sd.staggered_certificate(loop, 0.5, shortest=0.25, symmetry=np.eye(loop.nstates)[::-1])

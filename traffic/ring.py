@@ -150,6 +150,29 @@ class RingRoad(Road):
         """
         return self.reduced_gain(K)
 
+    def rotation(self) -> NDArray[np.float64] | None:
+        """The ring's symmetry from one guided vehicle to the next, on the staggered loop's ``(z, u)``.
+
+        With alike drivers and guided vehicles evenly spaced, ``k = n / ninputs``
+        apart, turning the ring by ``k`` vehicles and the inputs by one maps the
+        evenly staggered cycle's phase ``i`` onto phase ``i + 1``
+        (:func:`sampledata.staggered_certificate`'s `symmetry`).
+
+        Returns
+        -------
+        ndarray, shape (2n - 1 + ninputs, same), or None
+            None when the road has no such symmetry.
+        """
+        n, m = self.n, self.ninputs
+        if not self.homogeneous or n % m or any(g != self.guided[0] + i * (n // m) for i, g in enumerate(self.guided)):
+            return None
+        k = n // m
+        turn = np.roll(np.eye(2 * n), 2 * k, axis=0)  # vehicle j's state becomes vehicle j + k's
+        R = np.zeros((2 * n - 1 + m, 2 * n - 1 + m))
+        R[:2 * n - 1, :2 * n - 1] = self.S @ turn @ self.T
+        R[2 * n - 1:, 2 * n - 1:] = np.roll(np.eye(m), 1, axis=0)
+        return R
+
     def _analysis_weight(self, Q):
         # The cost x^T Q x on the invariant subspace is z^T (T^T Q T) z.
         return self.T.T @ Q @ self.T

@@ -21,25 +21,41 @@ shift with blocks ``M_i(h)`` (block ``(i + 1, i)``),
 apply with ``||W|| = max_i ||W_i||``. The SDP that proposes the ``P_i`` has
 one block per phase and hold of its grid (cvxpy; the structured solver of
 :mod:`sampledata.lmi.dense` takes one matrix).
+
+A *symmetry* of the cycle makes that SDP one of a single matrix: if
+``M_(i+1)(h) = R M_i(h) R^-1`` for every phase (and ``R^p = I``), as for
+evenly spaced guided vehicles on a ring of alike drivers with ``R`` the
+rotation by one spacing of them, then ``P_i = R^-iT P_0 R^-i`` turns every
+phase's condition into the one Stein inequality of ``R^-1 M_1(h)``:
+
+    (R^-1 M_1(h))^T P_0 (R^-1 M_1(h)) - P_0 < -eps' I,
+
+which the structured solver proposes in seconds. The interval check of every
+phase is the same either way: the symmetry only proposes.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import cvxpy as cp
 import numpy as np
 import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InvalidValueError
-from ..exact import continuous_abscissa
-from ..results import Certificate, Form, Status
+from ..errors import HoldLimitWarning, InvalidValueError
+from ..exact import continuous_abscissa, periodic_hold_limit
+from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise
+from ..search import GridSearch, default_resolution
 from ..staggered import StaggeredLoop
-from ..validation import as_positive
+from ..validation import as_matrix, as_positive
 from ._interval import cutting_planes, log_norm, verified, Verifier
-from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve_for_margin
+from .lifted import DESCENT_PROBES
+from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve_congruences, solve_for_margin
 from .stein import HoldFamily
 
-__all__ = ["staggered_certificate"]
+__all__ = ["staggered_certificate", "staggered_hold_limit"]
 
 
 def staggered_family(loop: StaggeredLoop) -> HoldFamily:
@@ -101,6 +117,7 @@ def staggered_certificate(
     margin: float = DEFAULT_MARGIN,
     rounds: int = 8,
     budget: int = 4000,
+    symmetry: ArrayLike | None = None,
 ) -> Certificate:
     """Certificate that every cycle of updates with gaps in ``[shortest, delta]`` is stable.
 
@@ -117,8 +134,9 @@ def staggered_certificate(
         Shortest gap, in ``(0, delta]`` (module notes: not 0).
     grid_size : int, optional
         Gaps in the first SDP, equally spaced on the interval.
-    solver : {"auto", "CLARABEL", "SCS"}, optional
-        The cvxpy solver that proposes the matrices; the interval check decides.
+    solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
+        Who proposes the matrices: a cvxpy solver, or with a `symmetry` the
+        structured solver ("DENSE", the default then); the interval check decides.
     margin : float, optional
         Verified margin (``D_i(h) <= -margin I`` and ``P_i >= margin I`` for
         ``P`` of unit norm, in normalised coordinates).
@@ -126,6 +144,10 @@ def staggered_certificate(
         SDP solves at most (each adds the gaps where the last matrices failed).
     budget : int, optional
         Interval splits of the check.
+    symmetry : array_like, shape (nstates, nstates), optional
+        A map ``R`` of the sampled state ``(x, u)`` with ``M_(i+1) = R M_i R^-1``
+        for every phase and ``R^ngroups = I`` (module notes); checked, and an
+        error if it is not one.
 
     Returns
     -------
@@ -150,8 +172,9 @@ def staggered_certificate(
     scaled = norm.system
     family = staggered_family(scaled).cached()
     a, b = norm.time(shortest), norm.time(delta)
-    name = choose_solver(solver, scaled.nstates)
     N, p = scaled.nstates, scaled.ngroups
+    R = None if symmetry is None else _symmetry(loop, symmetry, norm, (shortest, delta))
+    name = choose_solver(solver, N, dense=R is not None)
 
     def certificate(status, got, mats, stats, hs):
         return Certificate(status, b, got, mats, stats, form=Form.STAGGERED, grid=hs, shortest_hold=a)
@@ -160,7 +183,19 @@ def staggered_certificate(
         verifier = Verifier(family, (P + P.T) / 2, budget)
         return (*verifier.run(a, b, margin), verifier.P)
 
+    def symmetric_sdp(hs):
+        Ri = np.linalg.inv(R)
+        I = np.eye(N)
+        blocks = [[(Ri @ scaled.event_map(0, h), Ri @ scaled.event_map(0, h), 1.0), (I, I, -1.0)] for h in hs]
+        failure, stats, t_opt, P0 = solve_congruences(blocks, N, name)
+        if P0 is None:
+            return failure, stats, t_opt, None
+        powers = [np.linalg.matrix_power(Ri, i) for i in range(p)]
+        return failure, stats, t_opt, scipy.linalg.block_diag(*[Q.T @ P0 @ Q for Q in powers])
+
     def sdp(hs):
+        if R is not None:
+            return symmetric_sdp(hs)
         Ps = [cp.Variable((N, N), symmetric=True, name=f"P{i + 1}") for i in range(p)]
         t = cp.Variable(name="t")
         cons = [c for P in Ps for c in (pos_def(P, t), P << np.eye(N))]
@@ -174,6 +209,89 @@ def staggered_certificate(
 
     hs = [float(h) for h in np.linspace(a, b, grid_size)]
     return norm.restore(cutting_planes(sdp, check, hs, rounds, margin, certificate), delta)
+
+
+def staggered_hold_limit(
+    loop: StaggeredLoop,
+    resolution: float | None = None,
+    *,
+    spread: float = 0.5,
+    upper: float | None = None,
+    symmetry: ArrayLike | None = None,
+    solver: str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    grid_size: int = 6,
+    rounds: int = 8,
+    budget: int = 4000,
+    time_limit: float | None = None,
+) -> CertifiedHoldLimit:
+    """The longest gap ``delta`` on the grid ``k * resolution`` certified for gaps in ``[(1 - spread) delta, delta]``.
+
+    Parameters
+    ----------
+    loop : StaggeredLoop
+    resolution : float, optional
+        The grid (a hundredth of the decade of `upper` by default).
+    spread : float, optional
+        How far each gap may fall below the longest, as a fraction in ``(0, 1)``.
+    upper : float, optional
+        Upper bracket; by default the exact limit of equal gaps, the evenly
+        staggered period's limit over ``ngroups`` (equal gaps of ``delta``
+        are among those certified, so no certificate exceeds it).
+    symmetry, solver, margin, grid_size, rounds, budget
+        As in :func:`staggered_certificate`.
+    time_limit : float, optional
+        Seconds after which no new probe starts.
+
+    Returns
+    -------
+    CertifiedHoldLimit
+        Its ``delta`` is the longest gap (a cycle of updates takes at most
+        ``ngroups * delta``); the certificate is ``Form.STAGGERED``.
+    """
+    if not isinstance(loop, StaggeredLoop):
+        raise InvalidValueError(f"loop must be a sampledata.StaggeredLoop; got {type(loop).__name__}")
+    if not (isinstance(spread, (int, float, np.floating)) and 0 < spread < 1):
+        raise InvalidValueError(f"spread must be a number in (0, 1); got {spread!r}")
+    if upper is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", HoldLimitWarning)
+            even = StaggeredLoop(loop.system, groups=loop.groups)
+            upper = float(periodic_hold_limit(even)) / loop.ngroups
+    upper = as_positive(upper, "upper", allow_zero=True)
+    resolution = default_resolution(upper, loop.system) if resolution is None else as_positive(
+        resolution, "resolution")
+    grid = GridSearch(resolution, time_limit)
+    j_max = grid.top(upper)
+    if continuous_abscissa(loop.system) >= 0 or j_max == 0:
+        status = Status.UNSTABLE_LOOP if continuous_abscissa(loop.system) >= 0 else Status.NO_STABLE_HOLD
+        return grid.result(Certificate(status, 0.0, form=Form.STAGGERED), upper)
+
+    def certify(j: int) -> Certificate:
+        delta = grid.delta(j)
+        return staggered_certificate(loop, delta, shortest=(1 - spread) * delta, grid_size=grid_size, solver=solver,
+                                     margin=margin, rounds=rounds, budget=budget, symmetry=symmetry)
+
+    lo, best, hi = grid.descend(certify, j_max, 0, DESCENT_PROBES)
+    best = grid.bisect(certify, lo, hi) or best
+    return grid.result(best or grid.nothing(form=Form.STAGGERED), upper)
+
+
+def _symmetry(loop: StaggeredLoop, symmetry: ArrayLike, norm: Normalisation, holds) -> NDArray[np.float64]:
+    """A symmetry of the cycle in normalised coordinates, checked at the ends of the gaps."""
+    N, p = loop.nstates, loop.ngroups
+    R = as_matrix(symmetry, "symmetry", rows=N, cols=N, context="(nstates, nstates) of the sampled state (x, u)")
+    if abs(np.linalg.det(R)) < 1e-12 or not np.allclose(np.linalg.matrix_power(R, p), np.eye(N), atol=1e-9):
+        raise InvalidValueError(f"symmetry must be invertible with symmetry^{p} = I (one step per phase)")
+    Ri = np.linalg.inv(R)
+    for h in holds:
+        for i in range(p):
+            M, nxt = loop.event_map(i, h), loop.event_map((i + 1) % p, h)
+            if not np.allclose(R @ M @ Ri, nxt, rtol=0, atol=1e-9 * max(1.0, float(np.linalg.norm(M)))):
+                raise InvalidValueError(f"symmetry does not map phase {i + 1}'s event map to phase "
+                                        f"{(i + 1) % p + 1}'s at the gap {h:g}: it is not a symmetry of the cycle")
+    d = norm.d[:N]
+    return R * d[None, :] / d[:, None]
 
 
 def _verify(norm: Normalisation[StaggeredLoop], cert: Certificate, mats, margin: float,
@@ -196,5 +314,5 @@ STAGGERED = Form.register(Form(
           "consecutive updates between shortest_hold and delta apart, no reaction delay",
     rate_powers={"P": 0},
     applies_to="a StaggeredLoop (a static gain whose groups of inputs are refreshed one after another)",
-    certificate="staggered_certificate", search="none (one interval of gaps at a time)", verify=_verify,
+    certificate="staggered_certificate", search="staggered_hold_limit", verify=_verify,
     normalise=_normalise))
