@@ -1,5 +1,8 @@
 """Several guided vehicles, drivers who differ, and instructions refreshed out of step, on both roads."""
 
+import json
+import math
+
 import numpy as np
 import pytest
 
@@ -128,3 +131,51 @@ def test_the_simulator_follows_the_staggered_linear_loop():
 def test_bad_input(make, msg):
     with pytest.raises(ValueError, match=msg):
         make()
+
+
+def test_the_penetration_study_resumes_and_never_certifies_beyond_the_exact_limit(tmp_path, capsys):
+    from traffic.cli import main
+
+    args = ["study", "penetration", "--n", "10", "--length", "200", "--counts", "1", "2", "--trajectories", "5",
+            "--horizon", "150", "--out", str(tmp_path)]
+    assert main(args) == 0
+    first = (tmp_path / "penetration.jsonl").read_text()
+    assert (tmp_path / "penetration.png").exists() and "staggered" in capsys.readouterr().out
+    assert main(args) == 0 and (tmp_path / "penetration.jsonl").read_text() == first  # resumed, nothing recomputed
+    from traffic.mixed_study import penetration_study
+
+    rows = penetration_study(traffic.RingRoad(n=10, length=200.0), (1, 2), checkpoint=tmp_path / "penetration.jsonl")
+    by = {(r.count, r.timing): r for r in rows}
+    for r in rows:
+        assert r.certified <= r.exact and (math.isnan(r.prop2) or r.prop2 <= r.certified)
+    # one guided vehicle: staggering is nothing; two: each driver refreshed at its own half of the period
+    assert by[1, "staggered"].exact == pytest.approx(by[1, "synchronous"].exact, rel=1e-8)
+    assert by[2, "staggered"].exact != pytest.approx(by[2, "synchronous"].exact, rel=1e-3)
+
+
+def test_the_drivers_study_and_its_common_certificate(tmp_path):
+    from traffic.mixed_study import drivers_study
+
+    rows, robust = drivers_study(traffic.RingRoad(n=6, length=120.0), (0.0, 0.1), populations=2,
+                                 checkpoint=tmp_path / "drivers")
+    assert [(r.spread, r.population) for r in rows] == [(0.0, 0), (0.1, 0), (0.1, 1)]
+    for r in rows:
+        assert 0 < r.lifted <= r.exact
+    for r in robust:
+        least = min(x.exact for x in rows if x.spread == r.spread)
+        assert r.least_exact == pytest.approx(least) and 0 < r.robust <= least
+        assert r.robust <= min(x.lifted for x in rows if x.spread == r.spread) + 0.011
+
+
+def test_hold_limit_with_several_guided_drivers_staggered(capsys):
+    from traffic.cli import main
+
+    assert main(["hold-limit", "--n", "10", "--length", "200", "--guided", "1,6", "--staggered", "--json",
+                 "--no-simulation", "--driver-spread", "0.1", "--seed", "2"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["staggered_certified"] <= out["staggered_exact"] and out["lifted"] <= out["exact_periodic"]
+    assert out["staggered_certified"] == pytest.approx(2 * out["staggered_certified_gap"])
+    assert main(["hold-limit", "--guided", "1,1", "--no-simulation", "--no-lifted"]) == 2
+    assert "guided lists a vehicle twice" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["hold-limit", "--guided", "1,x"])

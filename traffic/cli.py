@@ -26,6 +26,8 @@ from .ring import RingRoad
 from .road import Road
 from ._blocks import GUIDANCE
 from .simulate import PAPER_PERTURBATION, SEARCH_UPPER, HeadBrake, simulate, simulation_hold_limit, wave_amplification
+from .drivers import random_drivers
+from .mixed_study import COUNTS, drivers_study, penetration_study
 from .timing_study import hold_distribution, jitter_study, mean_square_limit, timing_study
 from .waves import wave_study
 from .studies import SENSITIVITY_SWEEPS
@@ -72,8 +74,11 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--n", type=int, default=_default(RingRoad, "n"), help="vehicles on the road")
     g.add_argument("--length", type=float, default=_default(RingRoad, "length"),
                    help="ring circumference L (m); on the open road the spacing is L / n")
-    g.add_argument("--guided", type=int, default=_default(OpenRoad, "guided"),
-                   help="the guided vehicle's position on the open road (1: behind the head)")
+    g.add_argument("--guided", type=_positions, default=(_default(OpenRoad, "guided"),), metavar="I,J,...",
+                   help="the guided vehicles' positions, comma-separated (1: on the open road, behind the head)")
+    g.add_argument("--driver-spread", type=float, default=0.0,
+                   help="drivers who differ: each OVM parameter of each driver uniform within this relative spread "
+                        "of the one given (a population drawn with --seed)")
     for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
         g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name,
                        help=_PARAMETER_HELP[name])
@@ -82,7 +87,7 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--trajectories", type=int, default=_default(simulate, "trajectories"),
                    help="simulated runs per hold, each from its own random initial perturbation")
     g.add_argument("--seed", type=int, default=_default(simulate, "seed"),
-                   help="seed of the random initial perturbations")
+                   help="seed of the random initial perturbations (and of the drivers, with --driver-spread)")
     control = argparse.ArgumentParser(add_help=False)
     c = control.add_argument_group("H2 controller")
     h2 = RingRoad.h2_controller
@@ -108,6 +113,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="mean hold of the expected cost (default: the certified hold)")
     hl.add_argument("--no-lifted", action="store_true",
                     help="skip the lifted-map certificate (tighter than Prop. 2; seconds for 20 vehicles)")
+    hl.add_argument("--staggered", action="store_true",
+                    help="also each guided driver's instruction at its own phase of the period (i / count)")
 
     dg = command("design", parents=[scenario], help="the cheapest gain certified for every hold up to --hold")
     dg.add_argument("--hold", type=float, required=True, help="longest hold to certify (s)")
@@ -183,22 +190,45 @@ def _parser() -> argparse.ArgumentParser:
                     help="shortest reaction delays L of the jitter margin J(L) (none: skip it)")
     tm.add_argument("--jitter-period", type=float, default=_default(jitter_study, "period"),
                     help="sampling period of the jitter margin (s)")
+    pn = study_command("penetration", parents=[scenario, study],
+                       help="hold limits against the number of guided vehicles, synchronous and staggered")
+    pn.add_argument("--counts", type=int, nargs="+", default=list(COUNTS),
+                    help="numbers of evenly spaced guided vehicles")
+    pn.add_argument("--positions", type=_positions, nargs="+", metavar="I,J,...",
+                    help="guided positions of each row instead (for the open road)")
+    pn.add_argument("--no-staggered", action="store_true", help="synchronous instructions only")
+    pn.add_argument("--no-prop2", action="store_true", help="skip Prop. 2 (its LMIs grow with the inputs)")
+    dr = study_command("drivers", parents=[scenario, study],
+                       help="hold limits of random populations of drivers, and one certificate for them all")
+    dr.add_argument("--spreads", type=float, nargs="+", default=list(_default(drivers_study, "spreads")),
+                    help="relative spreads of the drivers' parameters")
+    dr.add_argument("--populations", type=int, default=_default(drivers_study, "populations"),
+                    help="random populations per spread")
+    dr.add_argument("--robust", type=int, help="populations covered by the common certificate (default: all)")
     return ap
 
 
 def _road(args) -> Road:
     ovm = OVM(args.alpha, args.beta, args.s_st, args.s_go, args.v_max)
+    drivers = random_drivers(args.n, args.driver_spread, seed=args.seed, ovm=ovm) if args.driver_spread else ovm
     if args.road == "open":
-        return OpenRoad(args.n, args.length / args.n, args.guided, ovm, args.guidance)
-    if args.guided != 1:
-        raise InvalidValueError("--guided is for the open road: on the ring every position is alike (vehicle 1)")
-    return RingRoad(args.n, args.length, ovm, args.guidance)
+        return OpenRoad(args.n, args.length / args.n, args.guided, drivers, args.guidance)
+    return RingRoad(args.n, args.length, drivers, args.guidance, args.guided)
+
+
+def _positions(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected positions I,J,... (integers); got {text!r}") from None
 
 
 def _where(road: Road) -> str:
+    who = ("guided vehicle " if road.ninputs == 1 else "guided vehicles ") + ",".join(map(str, road.guided))
+    drivers = "" if road.homogeneous else ", drivers who differ"
     if isinstance(road, OpenRoad):
-        return f"open road, n={road.n} at {road.equilibrium[0]:g} m, guided vehicle {road.guided}"
-    return f"ring, n={road.n}, L={road.length} m"
+        return f"open road, n={road.n} at {road.equilibrium[0]:g} m, {who}{drivers}"
+    return f"ring, n={road.n}, L={road.length} m, {who}{drivers}"
 
 
 def _pair_of_floats(text: str) -> tuple[float, float]:
@@ -247,6 +277,22 @@ def _random_holds(road, K, args, certified: float) -> dict:
             "periodic_cost": periodic if math.isfinite(periodic) else None}
 
 
+def _staggered(road: Road, K, args) -> dict:
+    """The staggered period's exact and certified limits (and simulated), each driver at ``i / count``."""
+    p = road.ninputs
+    loop = sd.StaggeredLoop(road.sampled_data(K))
+    exact = float(sd.periodic_hold_limit(loop))
+    rotation = road.rotation() if isinstance(road, RingRoad) else None
+    gap = sd.staggered_hold_limit(loop, args.resolution / p, symmetry=rotation, upper=exact / p)
+    out = {"staggered_exact": exact, "staggered_certified": round(p * gap.delta, 12),
+           "staggered_certified_gap": gap.delta}
+    if not args.no_simulation:
+        out["staggered_simulation"] = simulation_hold_limit(
+            road, K, resolution=args.resolution, bracket="exact", phases=np.arange(p) / p,
+            trajectories=args.trajectories, seed=args.seed).delta
+    return out
+
+
 def _hold_limit(args) -> int:
     quiet = args.json
     road = _road(args)
@@ -268,6 +314,10 @@ def _hold_limit(args) -> int:
         out["lifted"] = lim.lifted
         out["lifted_certified"] = lim.lifted_result.certified
         out["seconds_lifted"] = round(lim.lifted_result.wall_time, 3)
+    if args.staggered:
+        t3 = _progress("staggered instructions: exact and certified periods ...", quiet)
+        out.update(_staggered(road, K, args))
+        out["seconds_staggered"] = round(time.perf_counter() - t3, 3)
     if args.holds:
         t2 = _progress(f"random holds ({args.holds}): mean-square limit and expected cost ...", quiet)
         out.update(_random_holds(road, K, args, out.get("lifted", out["lk"])))
@@ -284,7 +334,7 @@ def _hold_limit(args) -> int:
     if args.json:
         print(json.dumps(out))
         return 0
-    print(f"scenario: {_where(road)}, {road.ovm}, k_mult={args.k_mult}")
+    print(f"scenario: {_where(road)}, {road.drivers[0] if road.homogeneous else 'drivers'}, k_mult={args.k_mult}")
     if "simulation" in out:
         above = {"capped": f"stable up to the search's top, {SEARCH_UPPER:g} s",
                  "diverging": "diverging one step above",
@@ -304,6 +354,11 @@ def _hold_limit(args) -> int:
             return "unbounded" if c is None else f"{c:.4g}"
         print(f"  expected cost at mean {out['mean_hold']:.3g} s: {cost(out['expected_cost'])}   "
               f"(periodic hold: {cost(out['periodic_cost'])})")
+    if "staggered_exact" in out:
+        print(f"  staggered (each driver at i/{road.ninputs} of the period): exact {out['staggered_exact']:.4f} s, "
+              f"certified {out['staggered_certified']:.2f} s (every cycle, gaps between half and one "
+              f"period/{road.ninputs})" + (f", simulated {out['staggered_simulation']:.2f} s"
+                                           if "staggered_simulation" in out else ""))
     print(f"  Lyapunov bound (P1, c'=1)  {out['lyapunov']:.3e} s")
     print(f"  exact periodic limit       {out['exact_periodic']:.4f} s")
     print(f"  OVM string stability       {out['string_stability']:+.4f}  (< 0: the uncontrolled road forms waves)")
@@ -464,6 +519,27 @@ def _run_study(args) -> int:
             for j in jitter:
                 print(f"  {j.delay:7g}  {j.lifted:8.4f}  {j.frequency:13.4f}  {j.upper:11.4f}  {j.seconds:7.1f}")
         fig, _ = plots.timing_figure(limits, rows, jitter)
+    elif args.study == "penetration":
+        rows = penetration_study(road, args.counts, positions=args.positions, staggered=not args.no_staggered,
+                                 prop2=not args.no_prop2, checkpoint=out / "penetration.jsonl", **opts)
+        print("guided              timing       exact   certified  Prop. 2  simulated  seconds")
+        for r in rows:
+            print(f"{r.guided:18s}  {r.timing:11s}  {r.exact:6.3f}  {r.certified:9.2f}  {r.prop2:7.2f}  "
+                  f"{_sim(r.simulated):>9s}  {r.seconds:7.1f}")
+        print("(staggered: the period at which each guided driver is refreshed, driver i at i / count of it; "
+              "certified: every cycle in that order with consecutive updates between half and one period / count "
+              "apart)")
+        fig, _ = plots.penetration_figure(rows)
+    elif args.study == "drivers":
+        rows, robust = drivers_study(road, args.spreads, populations=args.populations, robust=args.robust,
+                                     checkpoint=out / "drivers")
+        print("spread  population  exact   lifted")
+        for r in rows:
+            print(f"{r.spread:6g}  {r.population:10d}  {r.exact:6.3f}  {r.lifted:6.2f}")
+        for r in robust:
+            print(f"spread {r.spread:g}: one certificate for {r.populations} populations up to {r.robust:.2f} s "
+                  f"(least exact limit {r.least_exact:.3f} s; {r.seconds:.0f} s)")
+        fig, _ = plots.drivers_figure(rows, robust)
     else:
         name = "human_error"
         mag = studies.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
@@ -514,7 +590,8 @@ def _paper(values: dict, key: float) -> str:
 
 def _is_default(args) -> bool:
     d = OVM()
-    return (args.n, args.length, args.guidance) == (20, 400.0, "acceleration") and all(
+    return (args.n, args.length, args.guidance, args.guided, args.driver_spread) == (
+        20, 400.0, "acceleration", (1,), 0.0) and all(
         getattr(args, k) == getattr(d, k) for k in ("alpha", "beta", "s_st", "s_go", "v_max"))
 
 

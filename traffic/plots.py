@@ -13,7 +13,7 @@ from .simulate import Simulation
 __all__ = ["time_space", "time_velocity", "sweep", "search_figure",
            "design_figure", "sensitivity_figure", "human_error_figure",
            "design_front_figure", "wave_figure", "lyapunov_parts_figure", "ov_function_figure",
-           "gain_profile_figure", "timing_figure"]
+           "gain_profile_figure", "timing_figure", "penetration_figure", "drivers_figure"]
 
 
 def time_space(sim: Simulation, length: float | None, *, trajectory: int = 0, title: str | None = None, ax=None):
@@ -554,3 +554,74 @@ def timing_figure(limits, points, jitter=()):
                title=f"delays varying in [L, L + J], period {rows[0].period:g} s")
     _figure_legend(fig, axes)
     return fig, tuple(axes)
+
+
+def penetration_figure(rows):
+    """Hold limits against the number of guided vehicles, instructions synchronous and staggered.
+
+    Parameters
+    ----------
+    rows : sequence of PenetrationRow
+        From :func:`traffic.mixed_study.penetration_study`.
+
+    Returns
+    -------
+    (fig, ax)
+        Solid the exact limit, dashed the certified one (every pattern),
+        dotted Prop. 2, crosses the simulated limit; blue synchronous,
+        orange staggered (the period at which each driver is refreshed).
+    """
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    for timing, colour in (("synchronous", "#3b6fb6"), ("staggered", "#d9822b")):
+        mine = sorted((r for r in rows if r.timing == timing), key=lambda r: r.count)
+        if not mine:
+            continue
+        x = [r.count for r in mine]
+        ax.plot(x, _finite([r.exact for r in mine]), "-o", ms=4, color=colour, label=f"{timing}: exact (periodic)")
+        ax.plot(x, [r.certified for r in mine], "--s", ms=4, mfc="none", color=colour,
+                label=f"{timing}: certified (every pattern)")
+        ax.plot(x, [r.simulated for r in mine], "x", ms=7, color=colour, label=f"{timing}: simulated")
+        if timing == "synchronous" and np.any(np.isfinite([r.prop2 for r in mine])):
+            ax.plot(x, [r.prop2 for r in mine], ":^", ms=4, color="0.45", label="synchronous: Prop. 2")
+    counts = sorted({r.count for r in rows})
+    ax.set_xscale("log")
+    ax.set_xticks(counts, [str(c) for c in counts])
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.set(xlabel="guided vehicles (evenly spaced)", ylabel="hold limit (s); staggered: each driver's period",
+           title="penetration of guidance")
+    ax.legend(fontsize=7, loc="best")
+    return fig, ax
+
+
+def drivers_figure(rows, robust=()):
+    """Hold limits of random populations of drivers against the spread of their parameters.
+
+    Parameters
+    ----------
+    rows : sequence of DriversRow
+    robust : sequence of RobustRow, optional
+        From :func:`traffic.mixed_study.drivers_study`.
+
+    Returns
+    -------
+    (fig, ax)
+        Each population's exact limit (dots) and lifted certificate
+        (triangles), and the one certificate for every population of a spread.
+    """
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    spreads = sorted({r.spread for r in rows})
+    step = 0.15 * (np.diff(spreads).min() if len(spreads) > 1 else 0.1) * 100
+    for i, w in enumerate(spreads):
+        mine = [r for r in rows if r.spread == w]
+        x = 100 * w + np.linspace(-step, step, len(mine)) if len(mine) > 1 else np.full(1, 100 * w)
+        ax.plot(x, [r.exact for r in mine], "o", ms=4, color="#3b6fb6", label="exact periodic" if i == 0 else None)
+        ax.plot(x, [r.lifted for r in mine], "^", ms=4, mfc="none", color="#3d8b3d",
+                label="lifted certificate" if i == 0 else None)
+    if robust:
+        rob = sorted(robust, key=lambda r: r.spread)
+        ax.plot([100 * r.spread for r in rob], [r.robust for r in rob], "-D", ms=5, color="#b03a2e",
+                label="one certificate for every population")
+    ax.set(xlabel="spread of the drivers' parameters (%)", ylabel="hold limit (s)",
+           title="drivers who differ (nominal gain)")
+    ax.legend(fontsize=7, loc="best")
+    return fig, ax

@@ -748,6 +748,7 @@ def simulation_hold_limit(
     *,
     upper: float = SEARCH_UPPER,
     bracket: tuple[float, float] | str | None = None,
+    phases: ArrayLike | None = None,
     **sim_options,
 ) -> SimulationHoldLimit:
     """The paper's binary search for the longest hold stable in simulation.
@@ -766,7 +767,11 @@ def simulation_hold_limit(
         it. ``"exact"`` starts at ``(h* - 0.1, h* + 0.1)`` around the exact
         periodic limit ``h*`` (with the same reaction delay) and, while ``lo``
         is unstable, moves it down by widths 0.3, 0.9, ... (nonlinear effects
-        put the simulated limit below ``h*``).
+        put the simulated limit below ``h*``; staggered: the staggered loop's).
+    phases : array_like, shape (ninputs,), optional
+        Staggered instructions: guided vehicle ``i`` at ``phases[i]`` times
+        the hold into each period (fractions in ``[0, 1)``; ``simulate``'s
+        `offsets` at every probed hold).
     **sim_options
         Passed to :func:`simulate` (``stop_on_failure`` defaults to True).
 
@@ -782,9 +787,13 @@ def simulation_hold_limit(
     probes: list[SimulationProbe] = []
     cache: dict[int, bool] = {}
 
+    fractions = None if phases is None else np.asarray(phases, dtype=float)
+
     def stable(j: int) -> bool:
         if j not in cache:
-            sim = simulate(road, K, round(j * resolution, 12), **sim_options)
+            hold = round(j * resolution, 12)
+            offsets = None if fractions is None else fractions * hold
+            sim = simulate(road, K, hold, offsets=offsets, **sim_options)
             cache[j] = sim.stable
             counts = sim.counts
             rates = sim.growth_rate
@@ -799,7 +808,7 @@ def simulation_hold_limit(
     if isinstance(bracket, str):
         if bracket != "exact":
             raise InvalidValueError(f"bracket must be (lo, hi), 'exact' or None; got {bracket!r}")
-        lo, hi = _exact_bracket(road, K, resolution, j_top, stable, sim_options.get("reaction_delay", 0.0))
+        lo, hi = _exact_bracket(road, K, resolution, j_top, stable, sim_options.get("reaction_delay", 0.0), phases)
     elif bracket is not None:
         a = max(1, int(math.floor(bracket[0] / resolution)))
         b = min(j_top, int(math.ceil(bracket[1] / resolution)))
@@ -817,11 +826,12 @@ def simulation_hold_limit(
     return SimulationHoldLimit(round(lo * resolution, 12), tuple(probes), resolution, top)
 
 
-def _exact_bracket(road, K, resolution, j_top, stable, reaction_delay) -> tuple[int, int]:
+def _exact_bracket(road, K, resolution, j_top, stable, reaction_delay, phases=None) -> tuple[int, int]:
     """Grid bracket ``(lo, hi)`` around the exact periodic limit; ``(0, j_top + 1)`` if it fails."""
+    loop = road.sampled_data(K) if phases is None else sd.StaggeredLoop(road.sampled_data(K), phases)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sd.HoldLimitWarning)
-        exact = sd.periodic_hold_limit(road.sampled_data(K), reaction_delay=reaction_delay)
+        exact = sd.periodic_hold_limit(loop, reaction_delay=reaction_delay)
     full = (0, j_top + 1)
     if exact == 0 or exact.bounded or exact - 0.1 >= j_top * resolution:
         return full  # no bracket inside the search range (0, upper]
