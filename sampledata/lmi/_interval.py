@@ -82,6 +82,19 @@ class Family(abc.ABC):
             tries the next only where the ones before do not prove the interval.
         """
 
+    def lmax(self, X: NDArray[np.float64]) -> float:
+        """``lambda_max`` of one of the family's matrices (a family whose matrices have structure may use it).
+
+        Parameters
+        ----------
+        X : ndarray, shape (nstates, nstates)
+
+        Returns
+        -------
+        float
+        """
+        return _lmax(X)
+
     @abc.abstractmethod
     def cached(self) -> "Family":
         """The same family with every matrix exponential computed once per hold.
@@ -120,7 +133,7 @@ class Verifier:
         """An upper bound of ``lambda_max(X(h))`` on ``[a, b]``: the first bound below ``-margin``, or the least."""
         Xa, dXa = self.at(a)
         d = b - a
-        linear = max(_lmax(Xa), _lmax(Xa + d * dXa))
+        linear = max(self.family.lmax(Xa), self.family.lmax(Xa + d * dXa))
         best = math.inf
         for curvature in self.curvatures:
             bound = curvature(a, b)
@@ -132,8 +145,8 @@ class Verifier:
 
     def run(self, start: float, end: float, margin: float) -> tuple[float, float | None]:
         """``(verified margin, None)``, or ``(-inf, h)`` with a failing hold (None: budget or resolution)."""
-        return interval_check(lambda a, b: self.bound(a, b, margin), lambda h: _lmax(self.at(h)[0]), start, end,
-                              margin, self.budget, float(np.linalg.eigvalsh(self.P)[0]))
+        return interval_check(lambda a, b: self.bound(a, b, margin), lambda h: self.family.lmax(self.at(h)[0]),
+                              start, end, margin, self.budget, float(np.linalg.eigvalsh(self.P)[0]))
 
 
 def interval_check(bound: Callable[[float, float], float], lmax_at: Callable[[float], float], start: float,

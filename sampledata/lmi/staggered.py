@@ -16,7 +16,7 @@ The check is the lifted one (:class:`~sampledata.lmi.stein.HoldFamily`) on a
 bigger map: with ``P = diag(P_1, ..., P_p)`` and ``Pi(h)`` the cyclic block
 shift with blocks ``M_i(h)`` (block ``(i + 1, i)``),
 ``Pi^T P Pi - P = diag(D_1, ..., D_p)``, so one interval check of the family
-``Pi`` proves every phase. Only the plant rows of ``M_i`` move,
+``Pi`` proves every phase (evaluated block by block: only the ``P_i`` enter). Only the plant rows of ``M_i`` move,
 ``M_i'(h) = S e^{Ah} W_i`` with ``W_i = [A, B] J_i``, so the family's bounds
 apply with ``||W|| = max_i ||W_i||``. The SDP that proposes the ``P_i`` has
 one block per phase and hold of its grid (cvxpy; the structured solver of
@@ -36,7 +36,10 @@ phase is the same either way: the symmetry only proposes.
 
 from __future__ import annotations
 
+import math
 import warnings
+from dataclasses import dataclass
+from typing import Callable
 
 import cvxpy as cp
 import numpy as np
@@ -58,7 +61,103 @@ from .stein import HoldFamily
 __all__ = ["staggered_certificate", "staggered_hold_limit"]
 
 
-def staggered_family(loop: StaggeredLoop) -> HoldFamily:
+@dataclass(frozen=True)
+class StaggeredFamily(HoldFamily):
+    """The cyclic block shift of the event maps (module notes), evaluated phase by phase.
+
+    ``maps(h)`` returns the event maps ``M_i(h)`` and their slopes, stacked
+    (shape ``(ngroups, N, N)``); only the diagonal blocks ``P_i`` of a ``P``
+    enter, so the family's matrices are block diagonal and their largest
+    eigenvalue is the largest of the blocks'.
+
+    Attributes
+    ----------
+    block : int
+        ``N``, the size of one phase's matrix.
+    """
+
+    block: int = 1
+
+    def _blocks(self, P: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+        N = self.block
+        return [P[i * N:(i + 1) * N, i * N:(i + 1) * N] for i in range(self.nstates // N)]
+
+    def terms(self, h: float) -> list:
+        """Not used: the SDP of :func:`staggered_certificate` has a matrix per phase.
+
+        Parameters
+        ----------
+        h : float
+
+        Returns
+        -------
+        list
+
+        Raises
+        ------
+        InvalidValueError
+            Always.
+        """
+        raise InvalidValueError("a staggered family has one matrix per phase, not one P")
+
+    def value(self, h: float, P: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``diag(M_i^T P_(i+1) M_i - P_i)`` and its derivative in ``h``.
+
+        Parameters
+        ----------
+        h : float
+        P : ndarray, shape (nstates, nstates)
+            Its diagonal blocks ``P_i`` are used.
+
+        Returns
+        -------
+        D, dD : ndarray, shape (nstates, nstates)
+        """
+        M, dM = self.maps(h)
+        Ps = self._blocks(P)
+        p = len(Ps)
+        D, dD = [], []
+        for i in range(p):
+            nxt = Ps[(i + 1) % p]
+            X = dM[i].T @ nxt @ M[i]
+            D.append(M[i].T @ nxt @ M[i] - Ps[i])
+            dD.append(X + X.T)
+        return scipy.linalg.block_diag(*D), scipy.linalg.block_diag(*dD)
+
+    def lmax(self, X: NDArray[np.float64]) -> float:
+        """The largest eigenvalue of a block-diagonal matrix of the family, block by block.
+
+        Parameters
+        ----------
+        X : ndarray, shape (nstates, nstates)
+
+        Returns
+        -------
+        float
+        """
+        return max(float(np.linalg.eigvalsh((B + B.T) / 2)[-1]) for B in self._blocks(X))
+
+    def curvature(self, P: NDArray[np.float64]) -> list[Callable[[float, float], float]]:
+        """``sup ||D''||`` on ``[a, b]`` for ``||P|| = 1``, with ``||Pi(a)|| = max_i ||M_i(a)||``.
+
+        Parameters
+        ----------
+        P : ndarray, shape (nstates, nstates)
+
+        Returns
+        -------
+        list of one callable
+        """
+        def bound(a: float, b: float) -> float:
+            g1 = self.slope_bound(b)
+            if not math.isfinite(g1):
+                return math.inf
+            nPhi = max(float(np.linalg.norm(M, 2)) for M in self.maps(a)[0])
+            return 2 * g1 * self.norm_A * (nPhi + (b - a) * g1) + 2 * g1 * g1
+        return [bound]
+
+
+def staggered_family(loop: StaggeredLoop) -> StaggeredFamily:
     """The cyclic block shift of the event maps, as one lifted family (module notes).
 
     Parameters
@@ -67,26 +166,21 @@ def staggered_family(loop: StaggeredLoop) -> HoldFamily:
 
     Returns
     -------
-    HoldFamily
+    StaggeredFamily
         Of size ``ngroups * nstates``.
     """
     n, N, p = loop.system.nstates, loop.nstates, loop.ngroups
     Abar = loop.Abar
-    jumps = [loop.jump(i) for i in range(p)]
+    jumps = np.array([loop.jump(i) for i in range(p)])
     W = [Abar[:n] @ J for J in jumps]
     S = np.eye(N, n)
 
     def maps(h):
         E = scipy.linalg.expm(Abar * h)
-        Pi, dPi = np.zeros((p * N, p * N)), np.zeros((p * N, p * N))
-        for i, J in enumerate(jumps):
-            rows, cols = slice(((i + 1) % p) * N, ((i + 1) % p + 1) * N), slice(i * N, (i + 1) * N)
-            Pi[rows, cols] = E @ J
-            dPi[rows, cols] = S @ E[:n, :n] @ W[i]
-        return Pi, dPi
+        return E @ jumps, np.array([S @ E[:n, :n] @ w for w in W])
 
-    return HoldFamily(p * N, maps, float(np.linalg.norm(loop.A, 2)), max(float(np.linalg.norm(w, 2)) for w in W),
-                      log_norm(loop.A))
+    return StaggeredFamily(p * N, maps, float(np.linalg.norm(loop.A, 2)),
+                           max(float(np.linalg.norm(w, 2)) for w in W), log_norm(loop.A), block=N)
 
 
 def staggered_normalisation(loop: StaggeredLoop) -> Normalisation[StaggeredLoop]:
