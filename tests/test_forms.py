@@ -22,6 +22,9 @@ EXAMPLE = pathlib.Path(__file__).parents[1] / "examples" / "finite_holds.py"
 @pytest.fixture(scope="module")
 def certificates(classic):
     """One certified certificate of every form, with its loop."""
+    two = control.ss([[0, 1], [0, -0.1]], np.eye(2), np.eye(2), 0)
+    pair = sd.StaggeredLoop(sd.SampledDataSystem(two, [[1.0, 0.5], [0.2, 1.0]]))
+    slower = sd.SampledDataSystem(control.ss([[0, 1], [0, -0.2]], [[0], [0.1]], np.eye(2), 0), [[3.75, 11.5]])
     norm = normalise(classic)
     interval = norm.restore(delay_certificate(norm.system, norm.time(0.7), norm.time(0.3), "CLARABEL", 1e-9,
                                               forms=(sd.Form.INTERVAL_DELAY,)), 0.7, 0.3)
@@ -34,6 +37,8 @@ def certificates(classic):
         "LIFTED_DELAY": (classic, sd.lifted_certificate(classic, 1.2, reaction_delay=0.3)),
         "LIFTED_DIGITAL": (sd.DigitalLoop(PLANT, PI), sd.lifted_certificate(sd.DigitalLoop(PLANT, PI), 0.12)),
         "LIFTED_JITTER": (classic, sd.lifted_certificate(classic, 1.0, reaction_delay=(0.1, 0.3))),
+        "STAGGERED": (pair, sd.staggered_certificate(pair, 0.6, shortest=0.3)),
+        "LIFTED_ROBUST": (sd.LoopSet((classic, slower)), sd.robust_certificate([classic, slower], 1.5)),
     }
     return certs
 
@@ -41,7 +46,7 @@ def certificates(classic):
 def test_every_form_says_what_it_is_and_what_computes_it():
     names = {form.name for form in sd.Form}
     assert {"PROP2", "SAWTOOTH_DELAY", "INTERVAL_DELAY", "HINF", "LIFTED", "LIFTED_DIGITAL",
-            "LIFTED_DELAY", "LIFTED_JITTER"} <= names
+            "LIFTED_DELAY", "LIFTED_JITTER", "STAGGERED", "LIFTED_ROBUST"} <= names
     for form in sd.Form:
         assert sd.Form[form.name] is form and getattr(sd.Form, form.name) is form and form in sd.Form
         assert form.claim.startswith(form.title) and "delta" in form.claim and form.applies_to
@@ -71,7 +76,7 @@ def test_an_unknown_form_or_matrix_is_an_error_never_dropped(classic):
 
 
 @pytest.mark.parametrize("name", ["PROP2", "SAWTOOTH_DELAY", "INTERVAL_DELAY", "HINF", "LIFTED", "LIFTED_DELAY",
-                                  "LIFTED_DIGITAL", "LIFTED_JITTER"])
+                                  "LIFTED_DIGITAL", "LIFTED_JITTER", "STAGGERED", "LIFTED_ROBUST"])
 def test_each_form_rechecks_its_own_certificates_and_refuses_tampered_ones(certificates, name):
     loop, cert = certificates[name]
     assert cert.certified and cert.form is sd.Form[name]

@@ -33,6 +33,7 @@ def test_the_common_limit_is_below_every_loops_exact_limit(variants):
 
 def test_no_switching_pattern_destabilises_a_certified_set(variants):
     cert = sd.robust_certificate(variants, 1.3)
+    assert isinstance(cert, sd.RobustCertificate) and "each of the 3 loops" in cert.claim
     assert cert.certified and sd.verify_certificate(sd.LoopSet(tuple(variants)), cert).certified
     rng = np.random.default_rng(1)
     worst = 0.0

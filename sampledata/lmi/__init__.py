@@ -23,14 +23,15 @@ from .krasovskii import fridman_lmis, lk_certificate
 from .lifted import lifted_certificate, lifted_hold_limit, lifted_lmi
 from .limit import lk_hold_limit
 from .recheck import verify_certificate
-from .robust import LoopSet, robust_certificate, robust_hold_limit
+from .robust import LoopSet, RobustCertificate, robust_certificate, robust_hold_limit
 from .staggered import staggered_certificate, staggered_hold_limit
 from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 
 __all__ = [
     "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis", "lifted_certificate", "lifted_hold_limit",
     "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit",
-    "hinf_lmis", "JitterCertificate", "LoopSet", "robust_certificate", "robust_hold_limit", "staggered_certificate",
+    "hinf_lmis", "JitterCertificate", "LoopSet",
+    "RobustCertificate", "robust_certificate", "robust_hold_limit", "staggered_certificate",
     "staggered_hold_limit",
     "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "verify_certificate",
 ]

@@ -36,7 +36,7 @@ from ._interval import Verifier, _status, cutting_planes
 from .lifted import DESCENT_PROBES, _StaticFamily
 from .solve import DEFAULT_MARGIN, choose_solver, solve_congruences
 
-__all__ = ["LoopSet", "robust_certificate", "robust_hold_limit"]
+__all__ = ["LoopSet", "RobustCertificate", "robust_certificate", "robust_hold_limit"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +78,24 @@ class LoopSet:
         float
         """
         return max(continuous_abscissa(s) for s in self.systems)
+
+
+@dataclass(frozen=True, repr=False)
+class RobustCertificate(Certificate):
+    """A lifted certificate common to a set of loops; its claim names how many.
+
+    Attributes
+    ----------
+    loops : int
+        The loops of the set it was computed for.
+    """
+
+    loops: int = 0
+
+    @property
+    def claim(self) -> str:
+        """What a certified result covers, with its numbers; the status message otherwise."""
+        return super().claim.replace("each loop of the set", f"each of the {self.loops} loops of the set")
 
 
 def _loops(loops: LoopSet | Sequence[SampledDataSystem] | SampledDataSystem) -> LoopSet:
@@ -148,7 +166,7 @@ def robust_certificate(
 
     Returns
     -------
-    Certificate
+    RobustCertificate
         ``Form.LIFTED_ROBUST`` with the common ``P``.
     """
     loops = _loops(loops)
@@ -161,14 +179,14 @@ def robust_certificate(
     Ps = [as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)")
           for i, P in enumerate(candidates)]
     if loops.continuous_abscissa() >= 0:
-        return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.LIFTED_ROBUST)
+        return RobustCertificate(Status.UNSTABLE_LOOP, delta, form=Form.LIFTED_ROBUST, loops=len(loops))
     norm = robust_normalisation(loops)
     families = [_StaticFamily.of(s).cached() for s in norm.system.systems]
     end = norm.time(delta)
     name = choose_solver(solver, n, dense=True)
 
     def certificate(status, got, mats, stats, hs):
-        return Certificate(status, end, got, mats, stats, form=Form.LIFTED_ROBUST, grid=hs)
+        return RobustCertificate(status, end, got, mats, stats, form=Form.LIFTED_ROBUST, grid=hs, loops=len(loops))
 
     def check(P):
         return _check(families, P, budget, end, margin)
@@ -230,7 +248,7 @@ def robust_hold_limit(
     unstable = loops.continuous_abscissa() >= 0
     if unstable or j_max == 0:
         status = Status.UNSTABLE_LOOP if unstable else Status.NO_STABLE_HOLD
-        return grid.result(Certificate(status, 0.0, form=Form.LIFTED_ROBUST), upper)
+        return grid.result(RobustCertificate(status, 0.0, form=Form.LIFTED_ROBUST, loops=len(loops)), upper)
     candidates: list[NDArray[np.float64]] = []
 
     def certify(j: int) -> Certificate:
@@ -242,7 +260,7 @@ def robust_hold_limit(
 
     lo, best, hi = grid.descend(certify, j_max, 0, DESCENT_PROBES)
     best = grid.bisect(certify, lo, hi) or best
-    return grid.result(best or grid.nothing(form=Form.LIFTED_ROBUST), upper)
+    return grid.result(best or grid.nothing(RobustCertificate, form=Form.LIFTED_ROBUST, loops=len(loops)), upper)
 
 
 def _verify(norm: Normalisation, cert: Certificate, mats, margin: float, budget: int) -> tuple[Status, float]:
