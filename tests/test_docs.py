@@ -15,7 +15,7 @@ import pytest
 from public_api import MODULES
 
 DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
-TUTORIALS = ["certify", "robustness", "design", "ring", "open_road"]
+TUTORIALS = ["certify", "robustness", "design", "timing", "ring", "open_road", "mixed"]
 
 
 def documented() -> list[str]:

@@ -38,6 +38,8 @@ PAGES = {
     "tutorials/design.html": (5, 1),
     "tutorials/ring.html": (6, 2),
     "tutorials/open_road.html": (5, 2),
+    "tutorials/timing.html": (6, 3),
+    "tutorials/mixed.html": (8, 3),
     "theory.html": (2, 0),
     "conventions.html": (5, 0),
     "api/generated/sampledata.lifted_hold_limit.html": (0, 0),
