@@ -587,7 +587,7 @@ def penetration_figure(rows):
     ax.set_xscale("log")
     ax.set_xticks(counts, [str(c) for c in counts])
     ax.xaxis.set_minor_locator(NullLocator())
-    ax.set(xlabel="guided vehicles (evenly spaced)", ylabel="hold limit (s); staggered: each driver's period",
+    ax.set(xlabel="guided vehicles", ylabel="hold limit (s); staggered: each driver's period",
            title="penetration of guidance")
     ax.legend(fontsize=7, loc="best")
     return fig, ax
