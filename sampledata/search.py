@@ -23,7 +23,8 @@ from .scaling import time_unit
 from .system import SampledDataSystem
 from .validation import as_positive
 
-__all__ = ["GridSearch", "grid_bracket", "grid_point", "default_resolution", "nothing_certifiable"]
+__all__ = ["GridSearch", "grid_bracket", "grid_point", "default_resolution", "nothing_certifiable",
+           "descending_search"]
 
 
 def grid_point(j: int, resolution: float) -> float:
@@ -328,3 +329,46 @@ class GridSearch:
         delta = best.delta if best.certified else 0.0
         return CertifiedHoldLimit(delta, best, tuple(self.probes), self.resolution, upper, supremum,
                                   time.perf_counter() - self.start)
+
+
+def descending_search(certify: Callable[[float], Certificate], upper: float, resolution: float | None,
+                      sys: SampledDataSystem, *, unstable: bool, empty: Callable[[Status], Certificate],
+                      probes: int, time_limit: float | None = None) -> CertifiedHoldLimit:
+    """The search of a family with no cheaper certificate to fall back on: down from the bracket's top, then bisection.
+
+    Parameters
+    ----------
+    certify : callable
+        ``certify(delta)`` returns the certificate at a hold.
+    upper : float
+        A sound upper bracket.
+    resolution : float or None
+        Grid spacing (:func:`default_resolution` of `sys` when None).
+    sys : SampledDataSystem
+        The loop whose time unit sets the default resolution.
+    unstable : bool
+        Whether the continuous loop is unstable (nothing is then certifiable).
+    empty : callable
+        ``empty(status)`` is the certificate of a search that certified nothing.
+    probes : int
+        Probes of the descent from the top (gaps 1, 2, 4, ... grid steps).
+    time_limit : float, optional
+        Seconds after which no new probe starts.
+
+    Returns
+    -------
+    CertifiedHoldLimit
+    """
+    upper = as_positive(upper, "upper", allow_zero=True)
+    resolution = default_resolution(upper, sys) if resolution is None else as_positive(resolution, "resolution")
+    grid = GridSearch(resolution, time_limit)
+    j_max = grid.top(upper)
+    if unstable or j_max == 0:
+        return grid.result(empty(Status.UNSTABLE_LOOP if unstable else Status.NO_STABLE_HOLD), upper)
+
+    def probe(j: int) -> Certificate:
+        return certify(grid.delta(j))
+
+    lo, best, hi = grid.descend(probe, j_max, 0, probes)
+    best = grid.bisect(probe, lo, hi) or best
+    return grid.result(best or empty(Status.BUDGET_SPENT if grid.spent else Status.NOT_FEASIBLE), upper)

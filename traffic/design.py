@@ -80,13 +80,15 @@ class RoadDesign(Summarised):
         Returns
         -------
         dict
-            ``gain``, ``certified``, ``certificate`` (the method), ``exact_periodic``,
-            ``simulation`` (converged without collision), ``cost`` and the candidate.
+            ``gain`` (one list, or one per guided vehicle when there are
+            several), ``certified``, ``certificate`` (the method),
+            ``exact_periodic``, ``simulation`` (converged without collision),
+            ``cost`` and the candidate.
         """
         sim = self.simulation
         return {
             "hold": self.hold,
-            "gain": None if self.K is None else [float(v) for v in self.K[0]],
+            "gain": None if self.K is None else (self.K[0] if self.K.shape[0] == 1 else self.K).tolist(),
             "certified": self.certified,
             "certificate": self.design.certificate.form.name if self.design.certificate.form else None,
             "margin": self.design.certificate.margin,

@@ -29,7 +29,7 @@ from ..errors import DimensionError, InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise, rescaled
-from ..search import GridSearch, default_resolution
+from ..search import descending_search
 from ..system import SampledDataSystem
 from ..validation import as_matrix, as_positive
 from ._interval import Verifier, _status, cutting_planes
@@ -240,27 +240,20 @@ def robust_hold_limit(
     loops = _loops(loops)
     if upper is None:
         upper = min(float(periodic_hold_limit(s, h_max=h_max)) for s in loops.systems)
-    upper = as_positive(upper, "upper", allow_zero=True)
-    resolution = default_resolution(upper, loops.systems[0]) if resolution is None else as_positive(
-        resolution, "resolution")
-    grid = GridSearch(resolution, time_limit)
-    j_max = grid.top(upper)
-    unstable = loops.continuous_abscissa() >= 0
-    if unstable or j_max == 0:
-        status = Status.UNSTABLE_LOOP if unstable else Status.NO_STABLE_HOLD
-        return grid.result(RobustCertificate(status, 0.0, form=Form.LIFTED_ROBUST, loops=len(loops)), upper)
     candidates: list[NDArray[np.float64]] = []
 
-    def certify(j: int) -> Certificate:
-        cert = robust_certificate(loops, grid.delta(j), grid_size=grid_size, solver=solver, margin=margin,
-                                  rounds=rounds, budget=budget, candidates=candidates)
+    def certify(delta: float) -> Certificate:
+        cert = robust_certificate(loops, delta, grid_size=grid_size, solver=solver, margin=margin, rounds=rounds,
+                                  budget=budget, candidates=candidates)
         if cert.certified:
             candidates[:] = [np.asarray(cert.matrices["P"])]
         return cert
 
-    lo, best, hi = grid.descend(certify, j_max, 0, DESCENT_PROBES)
-    best = grid.bisect(certify, lo, hi) or best
-    return grid.result(best or grid.nothing(RobustCertificate, form=Form.LIFTED_ROBUST, loops=len(loops)), upper)
+    def empty(status: Status) -> Certificate:
+        return RobustCertificate(status, 0.0, form=Form.LIFTED_ROBUST, loops=len(loops))
+
+    return descending_search(certify, upper, resolution, loops.systems[0], unstable=loops.continuous_abscissa() >= 0,
+                             empty=empty, probes=DESCENT_PROBES, time_limit=time_limit)
 
 
 def _verify(norm: Normalisation, cert: Certificate, mats, margin: float, budget: int) -> tuple[Status, float]:

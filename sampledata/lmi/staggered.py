@@ -36,10 +36,8 @@ phase is the same either way: the symmetry only proposes.
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
-from typing import Callable
 
 import cvxpy as cp
 import numpy as np
@@ -50,7 +48,7 @@ from ..errors import HoldLimitWarning, InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise
-from ..search import GridSearch, default_resolution
+from ..search import descending_search
 from ..staggered import StaggeredLoop
 from ..validation import as_matrix, as_positive
 from ._interval import cutting_planes, log_norm, verified, Verifier
@@ -137,24 +135,18 @@ class StaggeredFamily(HoldFamily):
         """
         return max(float(np.linalg.eigvalsh((B + B.T) / 2)[-1]) for B in self._blocks(X))
 
-    def curvature(self, P: NDArray[np.float64]) -> list[Callable[[float, float], float]]:
-        """``sup ||D''||`` on ``[a, b]`` for ``||P|| = 1``, with ``||Pi(a)|| = max_i ||M_i(a)||``.
+    def map_norm(self, h: float) -> float:
+        """``||Pi(h)|| = max_i ||M_i(h)||``: the norm of a block shift is its largest block's.
 
         Parameters
         ----------
-        P : ndarray, shape (nstates, nstates)
+        h : float
 
         Returns
         -------
-        list of one callable
+        float
         """
-        def bound(a: float, b: float) -> float:
-            g1 = self.slope_bound(b)
-            if not math.isfinite(g1):
-                return math.inf
-            nPhi = max(float(np.linalg.norm(M, 2)) for M in self.maps(a)[0])
-            return 2 * g1 * self.norm_A * (nPhi + (b - a) * g1) + 2 * g1 * g1
-        return [bound]
+        return max(float(np.linalg.norm(M, 2)) for M in self.maps(h)[0])
 
 
 def staggered_family(loop: StaggeredLoop) -> StaggeredFamily:
@@ -352,23 +344,16 @@ def staggered_hold_limit(
             warnings.simplefilter("ignore", HoldLimitWarning)
             even = StaggeredLoop(loop.system, groups=loop.groups)
             upper = float(periodic_hold_limit(even)) / loop.ngroups
-    upper = as_positive(upper, "upper", allow_zero=True)
-    resolution = default_resolution(upper, loop.system) if resolution is None else as_positive(
-        resolution, "resolution")
-    grid = GridSearch(resolution, time_limit)
-    j_max = grid.top(upper)
-    if continuous_abscissa(loop.system) >= 0 or j_max == 0:
-        status = Status.UNSTABLE_LOOP if continuous_abscissa(loop.system) >= 0 else Status.NO_STABLE_HOLD
-        return grid.result(Certificate(status, 0.0, form=Form.STAGGERED), upper)
 
-    def certify(j: int) -> Certificate:
-        delta = grid.delta(j)
+    def certify(delta: float) -> Certificate:
         return staggered_certificate(loop, delta, shortest=(1 - spread) * delta, grid_size=grid_size, solver=solver,
                                      margin=margin, rounds=rounds, budget=budget, symmetry=symmetry)
 
-    lo, best, hi = grid.descend(certify, j_max, 0, DESCENT_PROBES)
-    best = grid.bisect(certify, lo, hi) or best
-    return grid.result(best or grid.nothing(form=Form.STAGGERED), upper)
+    def empty(status: Status) -> Certificate:
+        return Certificate(status, 0.0, form=Form.STAGGERED)
+
+    return descending_search(certify, upper, resolution, loop.system, unstable=continuous_abscissa(loop.system) >= 0,
+                             empty=empty, probes=DESCENT_PROBES, time_limit=time_limit)
 
 
 def _symmetry(loop: StaggeredLoop, symmetry: ArrayLike, norm: Normalisation, holds) -> NDArray[np.float64]:

@@ -141,9 +141,21 @@ class HoldFamily(Family):
             g1 = self.slope_bound(b)
             if not math.isfinite(g1):
                 return math.inf
-            nPhi = float(np.linalg.norm(self.maps(a)[0], 2))
-            return 2 * g1 * self.norm_A * (nPhi + (b - a) * g1) + 2 * g1 * g1
+            return 2 * g1 * self.norm_A * (self.map_norm(a) + (b - a) * g1) + 2 * g1 * g1
         return [bound]
+
+    def map_norm(self, h: float) -> float:
+        """``||Phi(h)||``.
+
+        Parameters
+        ----------
+        h : float
+
+        Returns
+        -------
+        float
+        """
+        return float(np.linalg.norm(self.maps(h)[0], 2))
 
     def cached(self) -> "HoldFamily":
         """The family with ``maps`` computed once per hold.
