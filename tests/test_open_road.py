@@ -158,7 +158,12 @@ def test_cli_open_road(tmp_path, capsys):
     assert main(["study", "open-road", "--holds", "0.5", "--positions", "1", "--horizon", "40", "--jobs", "2",
                  "--out", str(tmp_path / "s"), *small]) == 0
     assert (tmp_path / "s" / "open_road.png").exists() and "Prop. 4 level" in capsys.readouterr().out
-    assert main(["hold-limit", "--guided", "3", *small]) == 2
-    assert "--guided is for the open road" in capsys.readouterr().err
+    # on the ring every position is alike: guiding vehicle 3 is guiding vehicle 1
+    quick = ["--json", "--no-simulation", "--no-lifted", *small]
+    limits = []
+    for who in ("1", "3"):
+        assert main(["hold-limit", "--guided", who, *quick]) == 0
+        limits.append(json.loads(capsys.readouterr().out)["exact_periodic"])
+    assert limits[1] == pytest.approx(limits[0], rel=1e-9)
     with pytest.raises(SystemExit):
         main(["simulate", "--road", "open", "--hold", "1", "--head-brake", "deep"])
