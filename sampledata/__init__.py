@@ -9,8 +9,9 @@
 * :mod:`~sampledata.jitter`: the jitter margin (certified, Kao and Lincoln's test, and the exact bound);
 * :mod:`~sampledata.lyapunov`: Props. 1, 3 and 5 of Li, Dong and Wu (Lyapunov bounds);
 * :mod:`~sampledata.lmi`: verified certificates for every (aperiodic) hold up to a length: Prop. 2
-  (Fridman's LK LMIs), its sound reaction-delay forms, Prop. 4 (H-infinity), the lifted maps, and
-  synthesis (H2, Cor. 1); :mod:`sampledata.lmi.solve` alone calls the solver;
+  (Fridman's LK LMIs), its sound reaction-delay forms, Prop. 4 (H-infinity), the lifted maps (with
+  jitter, staggered updates, and one certificate for a set of loops), and synthesis (H2, Cor. 1);
+  :mod:`sampledata.lmi.solve` alone calls the solver;
 * :mod:`~sampledata.design`: design for a hold: the sampled-data LQ regulator (``lqrd``), the exact held
   cost, the cheapest gain certified for every hold up to a length;
 * :mod:`~sampledata.search`: the one grid search behind every certified hold limit;
