@@ -71,6 +71,9 @@ def test_drivers_who_differ_share_one_velocity_and_fill_the_ring():
     assert np.ptp(ring.spacings) > 1.0  # they do differ
     assert random_drivers(20, 0.2, seed=7) == population and random_drivers(20, 0.2, seed=8) != population
     assert random_drivers(3, 0.0) == (traffic.OVM(),) * 3
+    ranged = random_drivers(50, ranges={"beta": (0.8, 1.0), "v_max": (25.0, 30.0)}, seed=3)
+    assert all(0.8 <= d.beta <= 1.0 and 25.0 <= d.v_max <= 30.0 and d.alpha == 0.6 for d in ranged)
+    assert np.ptp([d.beta for d in ranged]) > 0.1
 
 
 def test_no_equilibrium_is_a_clear_error():
@@ -122,6 +125,8 @@ def test_the_simulator_follows_the_staggered_linear_loop():
     (lambda: drivers(3, beta=[1.0, 2.0]), r"beta has shape \(2,\); expected a number or shape \(3,\)"),
     (lambda: drivers(3, gamma=1.0), "unknown OVM parameters"),
     (lambda: random_drivers(3, 1.5), r"spread must be a number in \[0, 1\)"),
+    (lambda: random_drivers(3, ranges={"beta": (1.0, 0.5)}), r"ranges\['beta'\] must be \(low, high\)"),
+    (lambda: random_drivers(3, ranges={"gamma": (1.0, 2.0)}), "ranges names unknown OVM parameters"),
     (lambda: traffic.RingRoad(guided=[1, 6]).h2_controller(gamma_u=[1.0, 2.0, 3.0]), "gamma_u has shape"),
     (lambda: traffic.RingRoad(guided=[1, 6]).check_gain(np.zeros((1, 40))),
      r"K has shape \(1, 40\); expected \(2, 40\)"),

@@ -14,7 +14,7 @@ spacing).
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import scipy.optimize
@@ -72,19 +72,23 @@ def drivers(n: int, ovm: OVM = OVM(), **params: ArrayLike) -> tuple[OVM, ...]:
     return tuple(dataclasses.replace(ovm, **{k: float(v[i]) for k, v in columns.items()}) for i in range(n))
 
 
-def random_drivers(n: int, spread: float, *, seed: Any = None, ovm: OVM = OVM()) -> tuple[OVM, ...]:
+def random_drivers(n: int, spread: float = 0.0, *, seed: Any = None, ovm: OVM = OVM(),
+                   ranges: Mapping[str, tuple[float, float]] | None = None) -> tuple[OVM, ...]:
     """A random population: each parameter of each driver uniform in ``ovm``'s value times ``[1 - spread, 1 + spread]``.
 
     Parameters
     ----------
     n : int
         Vehicles.
-    spread : float
+    spread : float, optional
         Relative half-width, in ``[0, 1)``; 0 gives ``n`` copies of `ovm`.
     seed : int or numpy.random.Generator, optional
         The same seed gives the same population.
     ovm : OVM, optional
         The nominal driver.
+    ranges : mapping of str to (float, float), optional
+        Parameters drawn uniformly from a range of their own instead, e.g.
+        ``{"beta": (0.8, 1.0)}``.
 
     Returns
     -------
@@ -92,9 +96,18 @@ def random_drivers(n: int, spread: float, *, seed: Any = None, ovm: OVM = OVM())
     """
     if not (isinstance(spread, (int, float, np.floating)) and 0 <= spread < 1):
         raise InvalidValueError(f"spread must be a number in [0, 1); got {spread!r}")
+    ranges = dict(ranges or {})
+    unknown = sorted(set(ranges) - set(PARAMETERS))
+    if unknown:
+        raise InvalidValueError(f"ranges names unknown OVM parameters {unknown}; the parameters are {PARAMETERS}")
+    for name, pair in ranges.items():
+        if np.shape(pair) != (2,) or not 0 < pair[0] <= pair[1] < np.inf:
+            raise InvalidValueError(f"ranges[{name!r}] must be (low, high) with 0 < low <= high; got {pair!r}")
     rng = np.random.default_rng(seed)
     factors = rng.uniform(1 - spread, 1 + spread, size=(n, len(PARAMETERS)))
     values = {name: factors[:, j] * getattr(ovm, name) for j, name in enumerate(PARAMETERS)}
+    for name, (low, high) in ranges.items():
+        values[name] = rng.uniform(low, high, size=n)
     bad = values["s_go"] <= values["s_st"]
     if np.any(bad):
         raise InvalidValueError(f"spread={spread:g} draws s_go <= s_st for {int(bad.sum())} drivers; use a smaller "
