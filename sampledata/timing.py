@@ -43,7 +43,7 @@ from .lmi.jitter import JitterFamily
 from .lmi.lifted import delay_range
 from .loop import HeldLoop, augmented_matrix
 from .results import Summarised
-from .validation import as_matrix, as_positive, as_real_array, sym
+from .validation import as_count, as_matrix, as_positive, as_real_array, sym
 
 __all__ = ["simulate", "hold_distribution", "TimingModes", "mean_square_radius", "mean_square_hold_limit",
            "expected_cost", "HoldPattern", "destabilising_pattern"]
@@ -659,8 +659,7 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
                                                                      allow_zero=True),) * 2
     for name, value, least in (("length", length, 1), ("grid", grid, 1), ("max_products", max_products, 1),
                                ("refine", refine, 0), ("delay_grid", delay_grid, 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-            raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
+        as_count(value, name, least)
     if shortest is None:
         own = loop.shortest_hold()
         shortest = max(hi, own if own is not None else delta / grid)

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import DimensionError, InvalidValueError
 
-__all__ = ["as_matrix", "as_real_array", "as_positive", "sym"]
+__all__ = ["as_matrix", "as_real_array", "as_positive", "as_count", "sym"]
 
 
 def as_matrix(
@@ -141,6 +141,31 @@ def as_positive(x: float, name: str, *, allow_inf: bool = False, allow_zero: boo
         bound = ">= 0" if allow_zero else "> 0"
         raise InvalidValueError(f"{name} must be {bound}; got {val}")
     return val
+
+
+def as_count(x: int, name: str, least: int = 0) -> int:
+    """Validate a count (an integer, not a bool), naming it in every error.
+
+    Parameters
+    ----------
+    x : int
+    name : str
+        The argument's name, for the messages.
+    least : int, optional
+        The smallest count allowed.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    InvalidValueError
+        For anything but an integer of at least `least`.
+    """
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)) or x < least:
+        raise InvalidValueError(f"{name} must be an integer >= {least}; got {x!r}")
+    return int(x)
 
 
 def sym(m: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -27,7 +27,7 @@ from .road import Road
 from ._blocks import GUIDANCE
 from .simulate import PAPER_PERTURBATION, SEARCH_UPPER, HeadBrake, simulate, simulation_hold_limit, wave_amplification
 from .drivers import random_drivers
-from .mixed_study import COUNTS, drivers_study, penetration_study
+from .mixed_study import COUNTS, drivers_study, penetration_study, staggered_limits
 from .timing_study import hold_distribution, jitter_study, mean_square_limit, timing_study
 from .waves import wave_study
 from .studies import SENSITIVITY_SWEEPS
@@ -279,17 +279,11 @@ def _random_holds(road, K, args, certified: float) -> dict:
 
 def _staggered(road: Road, K, args) -> dict:
     """The staggered period's exact and certified limits (and simulated), each driver at ``i / count``."""
-    p = road.ninputs
-    loop = sd.StaggeredLoop(road.sampled_data(K))
-    exact = float(sd.periodic_hold_limit(loop))
-    rotation = road.rotation() if isinstance(road, RingRoad) else None
-    gap = sd.staggered_hold_limit(loop, args.resolution / p, symmetry=rotation, upper=exact / p)
-    out = {"staggered_exact": exact, "staggered_certified": round(p * gap.delta, 12),
-           "staggered_certified_gap": gap.delta}
+    lim = staggered_limits(road, K, args.resolution, simulate=not args.no_simulation,
+                           trajectories=args.trajectories, seed=args.seed)
+    out = {"staggered_exact": lim.exact, "staggered_certified": lim.certified, "staggered_certified_gap": lim.gap}
     if not args.no_simulation:
-        out["staggered_simulation"] = simulation_hold_limit(
-            road, K, resolution=args.resolution, bracket="exact", phases=np.arange(p) / p,
-            trajectories=args.trajectories, seed=args.seed).delta
+        out["staggered_simulation"] = lim.simulated
     return out
 
 

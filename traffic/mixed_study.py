@@ -40,8 +40,8 @@ from .road import Road
 from .simulate import simulation_hold_limit
 from .sweep import resume
 
-__all__ = ["PenetrationRow", "DriversRow", "RobustRow", "penetration_study", "drivers_study", "evenly_spaced",
-           "COUNTS", "SPREADS"]
+__all__ = ["PenetrationRow", "DriversRow", "RobustRow", "StaggeredLimits", "penetration_study", "drivers_study",
+           "staggered_limits", "evenly_spaced", "COUNTS", "SPREADS"]
 
 #: Guided vehicles of the default ring in the penetration study (each divides 20: evenly spaced).
 COUNTS = (1, 2, 4, 5, 10, 20)
@@ -160,6 +160,60 @@ def _exact(loop) -> float:
         return float(sd.periodic_hold_limit(loop))
 
 
+@dataclass(frozen=True)
+class StaggeredLimits:
+    """A road's limits when guided driver ``i`` is refreshed at ``i / count`` of each period.
+
+    Attributes
+    ----------
+    exact : float
+        The exact limit of the period (s).
+    certified : float
+        ``count`` times `gap`: every cycle in that order whose consecutive
+        updates are between half and one ``period / count`` apart (s).
+    gap : float
+        The certified longest gap (:func:`sampledata.staggered_hold_limit`, s).
+    simulated : float
+        The nonlinear simulation's limit of the period (s; nan when not simulated).
+    """
+
+    exact: float
+    certified: float
+    gap: float
+    simulated: float
+
+
+def staggered_limits(road: Road, K, resolution: float = 0.01, *, simulate: bool = True,
+                     **sim_options) -> StaggeredLimits:
+    """The exact, certified and simulated limits of evenly staggered instructions.
+
+    Parameters
+    ----------
+    road : RingRoad or OpenRoad
+    K : array_like, shape (ninputs, 2n)
+    resolution : float, optional
+        Grid of the certified period and the simulated limit (s).
+    simulate : bool, optional
+        Also the simulated limit (:func:`traffic.simulation_hold_limit` with the phases).
+    **sim_options
+        Passed to the simulations.
+
+    Returns
+    -------
+    StaggeredLimits
+        On a ring of alike drivers with evenly spaced guided vehicles, the
+        rotation proposes the certificate's matrices (:meth:`RingRoad.rotation`).
+    """
+    p = road.ninputs
+    loop = sd.StaggeredLoop(road.sampled_data(K))
+    exact = _exact(loop)
+    rotation = road.rotation() if isinstance(road, RingRoad) else None
+    gap = sd.staggered_hold_limit(loop, resolution / p, symmetry=rotation, upper=exact / p).delta
+    simulated = simulation_hold_limit(road, K, resolution, bracket="exact", phases=np.arange(p) / p,
+                                      **sim_options).delta if simulate else math.nan
+    return StaggeredLimits(exact, round(p * gap, 12), gap, simulated)
+
+
 def penetration_study(road: Road | None = None, counts: Sequence[int] = COUNTS, *,
                       positions: Sequence[Sequence[int]] | None = None, staggered: bool = True, prop2: bool = True,
                       checkpoint=None, trajectories: int = 50, seed: int = 0, horizon: float = 300.0,
@@ -209,13 +263,8 @@ def penetration_study(road: Road | None = None, counts: Sequence[int] = COUNTS, 
             lk = sd.lk_hold_limit(sys, resolution, upper=exact).delta if prop2 else math.nan
             simulated = simulation_hold_limit(mixed, K, resolution, bracket="exact", **sim).delta
         else:
-            loop = sd.StaggeredLoop(sys)
-            exact = _exact(loop)
-            rotation = mixed.rotation() if isinstance(mixed, RingRoad) else None
-            gap = sd.staggered_hold_limit(loop, resolution / p, symmetry=rotation, upper=exact / p).delta
-            lifted, lk = round(p * gap, 12), math.nan
-            simulated = simulation_hold_limit(mixed, K, resolution, bracket="exact", phases=np.arange(p) / p,
-                                              **sim).delta
+            limits = staggered_limits(mixed, K, resolution, **sim)
+            exact, lifted, lk, simulated = limits.exact, limits.certified, math.nan, limits.simulated
         return PenetrationRow(",".join(map(str, guided)), p, timing, exact, lifted, lk, simulated,
                               round(time.perf_counter() - t0, 2))
 

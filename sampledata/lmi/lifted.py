@@ -59,7 +59,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from ..validation import as_matrix, as_positive
+from ..validation import as_count, as_matrix, as_positive
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Form, Status
@@ -326,8 +326,7 @@ def lifted_certificate(
         grid_size, size_name = grid, "grid"
     for name, value, least in ((size_name, grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2),
                                ("delay_grid", delay_grid, 1)):
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < least:
-            raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
+        as_count(value, name, least)
     n = sys.nstates
     options: dict[str, Any] = dict(grid_size=grid_size, solver=solver, margin=margin, rounds=rounds, budget=budget)
     if np.ndim(reaction_delay) > 0:

@@ -5,12 +5,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
 
 from ..errors import InvalidValueError
 from ..loop import HeldLoop
 from ..results import Certificate, Status
-from ..validation import as_positive
+from ..validation import as_count, as_positive
 from .solve import DEFAULT_MARGIN
 
 __all__ = ["verify_certificate"]
@@ -54,8 +53,7 @@ def verify_certificate(loop: HeldLoop, cert: Certificate, *, margin: float = DEF
     if cert.form is None:
         raise InvalidValueError("cert has no form: there is nothing to verify it by")
     margin = as_positive(margin, "margin")
-    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 2:
-        raise InvalidValueError(f"budget must be an integer >= 2; got {budget!r}")
+    budget = as_count(budget, "budget", 2)
     if not cert.matrices:
         return dataclasses.replace(cert, status=Status.NOT_VERIFIED, margin=-math.inf)
     norm = cert.form.normalise(loop)
@@ -65,5 +63,5 @@ def verify_certificate(loop: HeldLoop, cert: Certificate, *, margin: float = DEF
             raise InvalidValueError(f"cert.matrices[{name!r}] has shape {M.shape}; expected square, at least "
                                     f"({size}, {size}) for this loop")
     mats = norm.normalised_matrices(cert)
-    status, got = cert.form.verify(norm, cert, mats, margin, int(budget))
+    status, got = cert.form.verify(norm, cert, mats, margin, budget)
     return dataclasses.replace(cert, status=status, margin=got)

@@ -31,7 +31,7 @@ from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise, rescaled
 from ..search import descending_search
 from ..system import SampledDataSystem
-from ..validation import as_matrix, as_positive
+from ..validation import as_count, as_matrix, as_positive
 from ._interval import Verifier, _status, cutting_planes
 from .lifted import DESCENT_PROBES, _StaticFamily
 from .solve import DEFAULT_MARGIN, choose_solver, solve_congruences
@@ -173,8 +173,7 @@ def robust_certificate(
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
     for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-            raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
+        as_count(value, name, least)
     n = loops.nstates
     Ps = [as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)")
           for i, P in enumerate(candidates)]

@@ -50,7 +50,7 @@ from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise
 from ..search import descending_search
 from ..staggered import StaggeredLoop
-from ..validation import as_matrix, as_positive
+from ..validation import as_count, as_matrix, as_positive
 from ._interval import cutting_planes, log_norm, verified, Verifier
 from .lifted import DESCENT_PROBES
 from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve_congruences, solve_for_margin
@@ -250,8 +250,7 @@ def staggered_certificate(
     if shortest > delta:
         raise InvalidValueError(f"shortest={shortest:g} exceeds delta={delta:g}")
     for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-            raise InvalidValueError(f"{name} must be an integer >= {least}; got {value!r}")
+        as_count(value, name, least)
     if continuous_abscissa(loop.system) >= 0:
         return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.STAGGERED, shortest_hold=shortest)
     norm = staggered_normalisation(loop)
@@ -269,10 +268,12 @@ def staggered_certificate(
         verifier = Verifier(family, (P + P.T) / 2, budget)
         return (*verifier.run(a, b, margin), verifier.P)
 
+    # the event maps of the SDP's gaps come from the family's cache, shared with the interval checks
     def symmetric_sdp(hs):
         Ri = np.linalg.inv(R)
         I = np.eye(N)
-        blocks = [[(Ri @ scaled.event_map(0, h), Ri @ scaled.event_map(0, h), 1.0), (I, I, -1.0)] for h in hs]
+        turned = [Ri @ family.maps(h)[0][0] for h in hs]
+        blocks = [[(M, M, 1.0), (I, I, -1.0)] for M in turned]
         failure, stats, t_opt, P0 = solve_congruences(blocks, N, name)
         if P0 is None:
             return failure, stats, t_opt, None
@@ -286,8 +287,7 @@ def staggered_certificate(
         t = cp.Variable(name="t")
         cons = [c for P in Ps for c in (pos_def(P, t), P << np.eye(N))]
         for h in hs:
-            for i in range(p):
-                M = scaled.event_map(i, h)
+            for i, M in enumerate(family.maps(h)[0]):
                 cons.append(neg_def(M.T @ Ps[(i + 1) % p] @ M - Ps[i], t))
         failure, stats, t_opt = solve_for_margin(cp.Problem(cp.Maximize(t), cons), t, name)
         P = None if failure is not None else scipy.linalg.block_diag(*[X.value for X in Ps])
