@@ -74,7 +74,7 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--n", type=int, default=_default(RingRoad, "n"), help="vehicles on the road")
     g.add_argument("--length", type=float, default=_default(RingRoad, "length"),
                    help="ring circumference L (m); on the open road the spacing is L / n")
-    g.add_argument("--guided", type=_positions, default=(_default(OpenRoad, "guided"),), metavar="I,J,...",
+    g.add_argument("--guided", type=_positions, default=str(_default(OpenRoad, "guided")), metavar="I,J,...",
                    help="the guided vehicles' positions, comma-separated (1: on the open road, behind the head)")
     g.add_argument("--driver-spread", type=float, default=0.0,
                    help="drivers who differ: each OVM parameter of each driver uniform within this relative spread "
