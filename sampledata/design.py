@@ -29,7 +29,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, UnstableLoopError
 from .exact import periodic_hold_limit
-from .lmi import lifted_certificate, lk_certificate
+from .lmi import (GuaranteedCost, LiftedSynthesis, guaranteed_cost, lifted_certificate, lifted_state_feedback,
+                  lk_certificate)
 from .results import Certificate, Status, Summarised
 from .system import SampledDataSystem, continuous_plant
 from .validation import as_matrix, as_positive, sym
@@ -385,11 +386,19 @@ class HoldDesign(Summarised):
     exact_periodic : float
         Its exact periodic hold limit.
     design_hold, scale : float
-        The candidate: ``scale`` times the :func:`lqrd` gain designed for ``design_hold``.
+        The lqrd candidate: ``scale`` times the :func:`lqrd` gain designed for
+        ``design_hold`` (nan for ``method="lifted"``).
     candidates : tuple of tuple
-        Every candidate: ``(design_hold, scale, exact_periodic, cost, status)`` in cost order;
+        Every lqrd candidate: ``(design_hold, scale, exact_periodic, cost, status)`` in cost order;
         status ``EXACT_BELOW_HOLD`` (skipped), a certificate status, or None (never examined:
         a cheaper one was certified; its exact limit is then nan).
+    method : str
+        ``"lqrd"`` or ``"lifted"``.
+    guaranteed : GuaranteedCost or None
+        The verified bound of the cost over every hold pattern up to `hold`
+        (:func:`~sampledata.guaranteed_cost`; None without a gain).
+    synthesis : LiftedSynthesis or None
+        The lifted synthesis (``method="lifted"``).
     """
 
     K: NDArray[np.float64] | None
@@ -400,6 +409,9 @@ class HoldDesign(Summarised):
     design_hold: float
     scale: float
     candidates: tuple[tuple, ...] = field(default=())
+    method: str = "lqrd"
+    guaranteed: GuaranteedCost | None = None
+    synthesis: LiftedSynthesis | None = None
 
     @property
     def certified(self) -> bool:
@@ -410,6 +422,11 @@ class HoldDesign(Summarised):
         """The longest hold certified, as on a certificate (the field `hold`)."""
         return self.hold
 
+    @property
+    def guaranteed_cost(self) -> float:
+        """The verified worst-case cost over every hold pattern up to `hold` (inf if none)."""
+        return self.guaranteed.bound if self.guaranteed is not None and self.guaranteed.certified else math.inf
+
     def summary(self) -> str:
         """The design asked for, the cheapest certified candidate and its cost, in a few lines.
 
@@ -418,13 +435,18 @@ class HoldDesign(Summarised):
         str
         """
         if not self.certified:
-            return (f"HoldDesign for every hold up to {self.hold:g}: no candidate certified "
+            return (f"HoldDesign ({self.method}) for every hold up to {self.hold:g}: nothing certified "
                     f"({len(self.candidates)} candidates)\n  status: {self.certificate.message}")
+        what = ("lifted guaranteed-cost synthesis" if self.method == "lifted"
+                else f"{self.scale:g} x lqrd gain of the hold {self.design_hold:g}")
         return "\n".join([
-            f"HoldDesign for every hold up to {self.hold:g}: {self.scale:g} x lqrd gain of the hold "
-            f"{self.design_hold:g}, held cost {self.cost:.4g}",
+            f"HoldDesign for every hold up to {self.hold:g}: {what}, held cost {self.cost:.4g}, "
+            f"guaranteed cost {self.guaranteed_cost:.4g}",
             f"  claim: {self.certificate.claim}",
             f"  exact periodic limit {self.exact_periodic:.4g}; {len(self.candidates)} candidates"])
+
+
+_METHODS = ("lqrd", "lifted")
 
 
 def design_for_hold(
@@ -433,24 +455,31 @@ def design_for_hold(
     R: ArrayLike,
     delta: float | None = None,
     *,
+    method: str = "lqrd",
+    certificate: str = "lk",
     design_holds: ArrayLike = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0),
     scales: ArrayLike = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12, 0.08, 0.05, 0.03, 0.02, 0.01),
-    method: str = "lk",
     solver: str | None = None,
     max_certificates: int = 12,
     hold: float | None = None,
 ) -> HoldDesign:
     """The lowest-cost gain certified for every (aperiodic) hold up to `delta`.
 
-    The search: candidates ``s K_lqrd(d hold)`` for every design-hold factor
-    ``d`` in `design_holds` and scale ``s`` in `scales`. Candidates stable at
-    the periodic hold `hold` are sorted by their held cost there
+    ``method="lqrd"``: candidates ``s K_lqrd(d hold)`` for every design-hold
+    factor ``d`` in `design_holds` and scale ``s`` in `scales`. Candidates
+    stable at the periodic hold `hold` are sorted by their held cost there
     (:func:`held_cost`, identity covariance) and certified in that order,
     cheapest first, skipping those whose exact periodic limit is below `hold`
     (no certificate can reach it); the first certified is returned, so no
-    cheaper candidate on the grid is certified. Only gains of this two-parameter family are
-    searched: it is a design heuristic with an exact cost and a verified
-    certificate, not a global optimum.
+    cheaper candidate on the grid is certified. It is a design heuristic with
+    an exact cost and a verified certificate, not a global optimum.
+
+    ``method="lifted"``: the gain minimising the guaranteed cost, the bound of
+    the cost over every hold pattern up to `delta`
+    (:func:`~sampledata.lifted_state_feedback`), certified by the lifted maps.
+
+    Either way the answer's worst-case bound (:func:`~sampledata.guaranteed_cost`)
+    is returned beside its held cost at the periodic hold.
 
     Parameters
     ----------
@@ -461,25 +490,32 @@ def design_for_hold(
     delta : float
         Every hold up to this must be certified, > 0 (the longest hold, as a
         certificate's ``delta``); the cost is measured at the periodic hold `delta`.
+    method : {"lqrd", "lifted"}, optional
+        The design. ``"lk"`` (0.1's spelling of ``certificate="lk"``) warns.
+    certificate : {"lk", "lifted"}, optional
+        The certificate of the lqrd candidates: Prop. 2 or the lifted maps
+        (tighter; both seconds for 39 states).
     design_holds : sequence of float, optional
         Factors of `hold` at which :func:`lqrd` designs.
     scales : sequence of float, optional
         Gain scales (values <= 1 lengthen the hold the loop tolerates).
-    method : {"lk", "lifted"}, optional
-        The certificate: Prop. 2 or the lifted maps (tighter; both seconds
-        for 39 states).
     solver : str, optional
         LMI solver.
     max_certificates : int, optional
-        Certificate attempts at most (the budget of the search).
+        Certificate attempts at most (the budget of the lqrd search).
     hold : float, optional
         Deprecated spelling of `delta` (0.1); warns.
 
     Returns
     -------
     HoldDesign
-        ``K`` None (and a certificate saying why) when no candidate within
-        the budget is certified.
+        ``K`` None (and a certificate saying why) when nothing within the budget is certified.
+
+    Notes
+    -----
+    In 0.1 ``method`` named the certificate (``"lk"`` or ``"lifted"``); it now
+    names the design, and ``method="lifted"`` is the lifted synthesis. 0.1's
+    ``method="lk"`` still means ``certificate="lk"``, with a warning.
     """
     if hold is not None:
         warnings.warn("design_for_hold(..., hold=) is deprecated: the longest hold is delta, as on a certificate",
@@ -490,8 +526,16 @@ def design_for_hold(
     if delta is None:
         raise InvalidValueError("delta, the longest hold to certify, is required")
     hold = as_positive(delta, "delta")
-    if method not in ("lk", "lifted"):
-        raise InvalidValueError(f"method must be 'lk' or 'lifted'; got {method!r}")
+    if method == "lk":
+        warnings.warn("design_for_hold(..., method='lk') is deprecated: method is the design ('lqrd' or "
+                      "'lifted'), certificate='lk' the certificate", DeprecationWarning, stacklevel=2)
+        method, certificate = "lqrd", "lk"
+    if method not in _METHODS:
+        raise InvalidValueError(f"method must be one of {_METHODS}; got {method!r}")
+    if certificate not in ("lk", "lifted"):
+        raise InvalidValueError(f"certificate must be 'lk' or 'lifted'; got {certificate!r}")
+    if method == "lifted":
+        return _lifted_design(plant, Q, R, hold, solver)
     if not isinstance(max_certificates, (int, np.integer)) or max_certificates < 1:
         raise InvalidValueError(f"max_certificates must be an integer >= 1; got {max_certificates!r}")
     factors = [as_positive(d, "design_holds[i]") for d in np.atleast_1d(np.asarray(design_holds, dtype=float))]
@@ -509,7 +553,7 @@ def design_for_hold(
                 found.append((cost, d * hold, s, sys))
     found.sort(key=lambda c: c[0])
     tried: list[tuple] = []
-    certify = lk_certificate if method == "lk" else lifted_certificate
+    certify = lk_certificate if certificate == "lk" else lifted_certificate
     attempts = 0
     for i, (cost, d, s, sys) in enumerate(found):
         if attempts >= max_certificates:
@@ -524,10 +568,22 @@ def design_for_hold(
         tried.append((d, s, exact, cost, cert.status.name))
         if cert.certified:
             rest = tuple((c[1], c[2], math.nan, c[0], None) for c in found[i + 1:])
-            return HoldDesign(np.array(sys.K), hold, cost, cert, exact, d, s, tuple(tried) + rest)
+            bound = guaranteed_cost(sys, Q, R, hold, solver=solver)
+            return HoldDesign(np.array(sys.K), hold, cost, cert, exact, d, s, tuple(tried) + rest, guaranteed=bound)
     none = Certificate(Status.NOT_FEASIBLE, hold)
     return HoldDesign(None, hold, math.inf, none, math.nan, math.nan, math.nan, tuple(tried))
 
+
+def _lifted_design(plant, Q, R, hold: float, solver: str | None) -> HoldDesign:
+    """``design_for_hold(method="lifted")``: the guaranteed-cost synthesis and its held cost."""
+    res = lifted_state_feedback(plant, hold, objective="cost", Q=Q, R=R, solver=solver)
+    if not res.certified or res.K is None:
+        cert = res.certificate if not res.certificate.certified else Certificate(
+            res.cost.status if res.cost is not None else Status.NOT_VERIFIED, hold)
+        return HoldDesign(None, hold, math.inf, cert, math.nan, math.nan, math.nan, method="lifted", synthesis=res)
+    sys = SampledDataSystem(plant, res.K)
+    return HoldDesign(np.array(res.K), hold, held_cost(sys, Q, R, hold), res.certificate, _exact_quiet(sys),
+                      math.nan, math.nan, method="lifted", guaranteed=res.cost, synthesis=res)
 
 
 def _exact_quiet(sys: SampledDataSystem) -> float:

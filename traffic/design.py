@@ -83,7 +83,9 @@ class RoadDesign(Summarised):
             ``gain`` (one list, or one per guided vehicle when there are
             several), ``certified``, ``certificate`` (the method),
             ``exact_periodic``, ``simulation`` (converged without collision),
-            ``cost`` and the candidate.
+            ``cost`` (held at the periodic hold), ``guaranteed_cost`` (the
+            verified bound over every hold pattern up to `hold`), ``method``
+            and the lqrd candidate (nan for the lifted design).
         """
         sim = self.simulation
         return {
@@ -97,13 +99,15 @@ class RoadDesign(Summarised):
             "simulation_verdict": None if sim is None else sim.verdict.label,
             "collisions": None if sim is None else int(sim.collided.sum()),
             "cost": self.design.cost,
+            "guaranteed_cost": self.design.guaranteed_cost,
+            "method": self.design.method,
             "lqrd_design_hold": self.design.design_hold,
             "scale": self.design.scale,
         }
 
 
-def design_for_hold(road: Road, hold: float, *, method: str = "lk", weights: dict | None = None,
-                    check: bool = True, **sim_options) -> RoadDesign:
+def design_for_hold(road: Road, hold: float, *, method: str = "lqrd", certificate: str = "lk",
+                    weights: dict | None = None, check: bool = True, **sim_options) -> RoadDesign:
     """The operator's question: the cheapest gain certified for every hold up to `hold`.
 
     Parameters
@@ -111,8 +115,11 @@ def design_for_hold(road: Road, hold: float, *, method: str = "lk", weights: dic
     road : RingRoad or OpenRoad
     hold : float
         Longest hold (s), > 0.
-    method : {"lk", "lifted"}, optional
-        The certificate (see :func:`sampledata.design_for_hold`).
+    method : {"lqrd", "lifted"}, optional
+        The design: the lqrd family, or the lifted guaranteed-cost synthesis
+        (see :func:`sampledata.design_for_hold`).
+    certificate : {"lk", "lifted"}, optional
+        The certificate of the lqrd candidates.
     weights : dict, optional
         ``gamma_s``, ``gamma_v``, ``gamma_u`` of the cost (Table I by default).
     check : bool, optional
@@ -125,7 +132,7 @@ def design_for_hold(road: Road, hold: float, *, method: str = "lk", weights: dic
     RoadDesign
     """
     Q, R = road.cost_weights(**(weights or {}))
-    design = sd.design_for_hold(road.analysis_plant(), Q, R, hold, method=method)
+    design = sd.design_for_hold(road.analysis_plant(), Q, R, hold, method=method, certificate=certificate)
     if design.K is None:
         return RoadDesign(design.hold, None, design, None)
     K = road.full_gain(design.K)

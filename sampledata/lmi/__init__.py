@@ -6,10 +6,12 @@ by :mod:`sampledata`.
 
 from . import (  # submodules, reached as sampledata.design etc.
     delay as delay,
+    guaranteed as guaranteed,
     hinf as hinf,
     jitter as jitter,
     krasovskii as krasovskii,
     lifted as lifted,
+    lifted_synthesis as lifted_synthesis,
     limit as limit,
     recheck as recheck,
     robust as robust,
@@ -17,10 +19,12 @@ from . import (  # submodules, reached as sampledata.design etc.
     synthesis as synthesis,
 )
 from .delay import delay_lmis
+from .guaranteed import GuaranteedCost, guaranteed_cost
 from .hinf import HinfCertificate, HinfHoldLimit, hinf_certificate, hinf_hold_limit, hinf_lmis, hinf_min_gamma
 from .jitter import JitterCertificate
 from .krasovskii import fridman_lmis, lk_certificate
 from .lifted import lifted_certificate, lifted_hold_limit, lifted_lmi
+from .lifted_synthesis import LiftedSynthesis, lifted_state_feedback
 from .limit import lk_hold_limit
 from .recheck import verify_certificate
 from .robust import LoopSet, RobustCertificate, robust_certificate, robust_hold_limit
@@ -33,5 +37,6 @@ __all__ = [
     "hinf_lmis", "JitterCertificate", "LoopSet",
     "RobustCertificate", "robust_certificate", "robust_hold_limit", "staggered_certificate",
     "staggered_hold_limit",
-    "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "verify_certificate",
+    "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "GuaranteedCost", "guaranteed_cost",
+    "LiftedSynthesis", "lifted_state_feedback", "verify_certificate",
 ]

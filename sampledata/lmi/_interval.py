@@ -82,6 +82,21 @@ class Family(abc.ABC):
             tries the next only where the ones before do not prove the interval.
         """
 
+    def models(self, P: NDArray[np.float64]) -> Sequence[Callable[[float, float], float]]:
+        """Direct bounds of ``lambda_max(X_P)`` on ``[a, b]``, tried where the curvature bounds fail (none by default).
+
+        Parameters
+        ----------
+        P : ndarray, shape (nstates, nstates)
+            Of unit 2-norm.
+
+        Returns
+        -------
+        sequence of callable
+            ``(a, b) -> float`` (:mod:`sampledata.lmi._taylor`).
+        """
+        return ()
+
     def lmax(self, X: NDArray[np.float64]) -> float:
         """``lambda_max`` of one of the family's matrices (a family whose matrices have structure may use it).
 
@@ -122,6 +137,7 @@ class Verifier:
         self.P = P / np.linalg.norm(P, 2)
         self.budget = budget
         self.curvatures = family.curvature(self.P)
+        self.models = family.models(self.P)
         self.cache: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
     def at(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -140,7 +156,11 @@ class Verifier:
             if math.isfinite(bound):
                 best = min(best, linear + d * d * bound / 2)
                 if best <= -margin:
-                    break
+                    return best
+        for model in self.models:
+            best = min(best, model(a, b))
+            if best <= -margin:
+                break
         return best
 
     def run(self, start: float, end: float, margin: float) -> tuple[float, float | None]:

@@ -34,6 +34,7 @@ states. The rule was to use a library within 1.5 times: none is.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Sequence
@@ -44,7 +45,7 @@ from numpy.typing import NDArray
 
 from ..errors import InvalidValueError
 
-__all__ = ["Congruence", "DenseSolution", "max_margin"]
+__all__ = ["Block", "Congruence", "DenseSolution", "Stacked", "StackedSolution", "max_margin", "maximise"]
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,8 @@ class DenseSolution:
     ----------
     status : str
         ``"optimal"`` (gap and residuals below the tolerance),
-        ``"inaccurate"`` (stalled or out of iterations above it) or ``"failed"``.
+        ``"inaccurate"`` (stalled or out of iterations above it), ``"infeasible"``
+        (the primal objective diverged: no point satisfies the LMIs) or ``"failed"``.
     P : ndarray, shape (n, n)
     t : float
     iterations : int
@@ -204,6 +206,288 @@ def _sym(X):
     return (X + X.transpose(0, 2, 1)) / 2
 
 
+@dataclass(frozen=True)
+class Block:
+    """One LMI block ``C - sum_r c_r (L_r^T X R_r + R_r^T X^T L_r) / 2 - tau t I >= 0`` of a stacked unknown ``X``.
+
+    Attributes
+    ----------
+    terms : tuple of (L, R, c)
+        ``L`` of shape (rows of X, N), ``R`` of shape (columns of X, N), ``c`` real.
+    tau : float
+        Coefficient of ``t I`` (every block 0: no ``t``).
+    C : ndarray, shape (N, N), or None
+        Constant term (None: zero).
+    """
+
+    terms: tuple[tuple[NDArray[np.float64], NDArray[np.float64], float], ...]
+    tau: float = 0.0
+    C: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.terms:
+            raise InvalidValueError("a Block needs at least one term")
+        N = self.terms[0][0].shape[1]
+        for i, (L, R, _) in enumerate(self.terms):
+            if L.ndim != 2 or R.ndim != 2 or L.shape[1] != N or R.shape[1] != N:
+                raise InvalidValueError(f"terms[{i}] has shapes {L.shape}, {R.shape}; both need {N} columns")
+        if self.C is not None and np.shape(self.C) != (N, N):
+            raise InvalidValueError(f"C has shape {np.shape(self.C)}; expected ({N}, {N})")
+
+    @property
+    def size(self) -> int:
+        return self.terms[0][0].shape[1]
+
+
+@dataclass(frozen=True)
+class Stacked:
+    """The unknown ``X = [X_1; X_2; ...]`` of :func:`maximise`: pieces of ``cols`` columns, symmetric or not.
+
+    Attributes
+    ----------
+    pieces : tuple of (int, bool)
+        Each piece's rows and whether it is symmetric (then rows == cols).
+    cols : int
+    """
+
+    pieces: tuple[tuple[int, bool], ...]
+    cols: int
+
+    def __post_init__(self) -> None:
+        for i, (rows, symmetric) in enumerate(self.pieces):
+            if rows < 1 or (symmetric and rows != self.cols):
+                raise InvalidValueError(f"pieces[{i}] = ({rows}, {symmetric}): a symmetric piece is "
+                                        f"{self.cols} x {self.cols}, every piece has a row")
+
+    @property
+    def rows(self) -> int:
+        return sum(r for r, _ in self.pieces)
+
+    def offsets(self) -> list[int]:
+        return [sum(r for r, _ in self.pieces[:i]) for i in range(len(self.pieces))]
+
+    def split(self, X: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+        """The pieces of a stacked value.
+
+        Parameters
+        ----------
+        X : ndarray, shape (rows, cols)
+
+        Returns
+        -------
+        list of ndarray
+        """
+        return [X[o:o + r] for o, (r, _) in zip(self.offsets(), self.pieces)]
+
+    def coordinates(self) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
+        """``(pos1, pos2, w)``: coordinate ``i`` puts ``w_i`` at the flat entries ``pos1_i`` and ``pos2_i`` of ``X``.
+
+        A symmetric piece has the orthonormal ``svec`` basis (:class:`_Svec`);
+        a general piece one coordinate per entry (``pos2`` unused: weight on ``pos1`` only).
+        """
+        q = self.cols
+        pos1, pos2, w1, w2 = [], [], [], []
+        for o, (rows, symmetric) in zip(self.offsets(), self.pieces):
+            if symmetric:
+                sv = _Svec(q)
+                pos1.append((o + sv.ia) * q + sv.ib)
+                pos2.append((o + sv.ib) * q + sv.ia)
+                w1.append(sv.scale)
+                w2.append(sv.scale)
+            else:
+                flat = (o + np.arange(rows))[:, None] * q + np.arange(q)[None, :]
+                pos1.append(flat.ravel())
+                pos2.append(flat.ravel())
+                w1.append(np.ones(flat.size))
+                w2.append(np.zeros(flat.size))
+        return (np.concatenate(pos1), np.concatenate(pos2), np.stack([np.concatenate(w1), np.concatenate(w2)]))
+
+
+@dataclass(frozen=True)
+class StackedSolution:
+    """What :func:`maximise` returns.
+
+    Attributes
+    ----------
+    status : str
+        As in :class:`DenseSolution`.
+    X : ndarray, shape (rows, cols)
+        The stacked unknown (symmetric pieces symmetric).
+    t : float
+        The margin (nan without one).
+    objective : float
+        ``<G, X> + b_t t`` at the answer.
+    iterations : int
+    gap, infeasibility, wall_time : float
+    """
+
+    status: str
+    X: NDArray[np.float64]
+    t: float
+    objective: float
+    iterations: int
+    gap: float
+    infeasibility: float
+    wall_time: float
+
+
+class _StackedOperator:
+    """:class:`Block` groups of one size each, on the coordinates of a :class:`Stacked` unknown (and ``t``)."""
+
+    def __init__(self, unknown: Stacked, blocks: Sequence[Block], objective: NDArray[np.float64], t_weight: float):
+        self.unknown = unknown
+        self.p, self.q = unknown.rows, unknown.cols
+        self.pos1, self.pos2, self.w = unknown.coordinates()
+        self.margin = any(b.tau != 0 for b in blocks)
+        self.m = self.pos1.size
+        sizes = sorted({b.size for b in blocks})
+        self.groups = [[b for b in blocks if b.size == N] for N in sizes]
+        for b in blocks:
+            for i, (L, R, _) in enumerate(b.terms):
+                if L.shape[0] != self.p or R.shape[0] != self.q:
+                    raise InvalidValueError(f"a term has L {L.shape} and R {R.shape}; expected ({self.p}, N) "
+                                            f"and ({self.q}, N) for the unknown")
+        self.C = [np.array([np.zeros((b.size, b.size)) if b.C is None else np.asarray(b.C, dtype=float)
+                            for b in g]) for g in self.groups]
+        self.b = self.to_coordinates(np.asarray(objective, dtype=float))
+        if self.margin:
+            self.b = np.append(self.b, t_weight)
+
+    def to_coordinates(self, G: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The coordinates' gradient of ``<G, X>`` (the adjoint of :meth:`stacked`)."""
+        g = G.ravel()
+        return self.w[0] * g[self.pos1] + self.w[1] * g[self.pos2]
+
+    def stacked(self, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        v = y[:self.m]
+        flat = np.zeros(self.p * self.q)
+        np.add.at(flat, self.pos1, self.w[0] * v)
+        np.add.at(flat, self.pos2, self.w[1] * v)
+        return flat.reshape(self.p, self.q)
+
+    def t(self, y) -> float:
+        return float(y[self.m]) if self.margin else 0.0
+
+    def apply(self, y):
+        X, t = self.stacked(y), self.t(y)
+        out = []
+        for g in self.groups:
+            N = g[0].size
+            A = np.zeros((len(g), N, N))
+            for j, b in enumerate(g):
+                for L, R, c in b.terms:
+                    M = L.T @ X @ R
+                    A[j] += c / 2 * (M + M.T)
+                A[j] += b.tau * t * np.eye(N)
+            out.append(A)
+        return out
+
+    def adjoint(self, Z):
+        G = np.zeros((self.p, self.q))
+        tr = 0.0
+        for g, Zg in zip(self.groups, Z):
+            for b, Zj in zip(g, Zg):
+                for L, R, c in b.terms:
+                    G += c * (L @ Zj @ R.T)
+                tr += b.tau * float(np.trace(Zj))
+        y = self.to_coordinates(G)
+        return np.append(y, tr) if self.margin else y
+
+    def schur(self, W):
+        """``sum_j A_j^*(W_j A_j(.) W_j)`` from one product of rank ``2 (term pairs)`` on the flat entries of X.
+
+        For terms ``r, s`` of one block, ``<sym(L_r^T E R_r), W sym(L_s^T F R_s) W>`` for
+        ``E = e_i e_j^T``, ``F = e_k e_l^T`` is
+        ``c_r c_s ((R_r W L_s^T)_jk (R_s W L_r^T)_li + (R_r W R_s^T)_jl (L_s W L_r^T)_ki) / 2``.
+        """
+        p, q = self.p, self.q
+        A1, A2, U, V = [], [], [], []
+        tW = np.zeros((p, q))
+        ttt = 0.0
+        for g, Wg in zip(self.groups, W):
+            for b, Wj in zip(g, Wg):
+                LW = [L @ Wj for L, _, _ in b.terms]
+                RW = [R @ Wj for _, R, _ in b.terms]
+                for r, (Lr, Rr, cr) in enumerate(b.terms):
+                    for s, (Ls, Rs, cs) in enumerate(b.terms):
+                        k = cr * cs / 2
+                        A1.append(k * (RW[r] @ Ls.T))
+                        A2.append(RW[s] @ Lr.T)
+                        U.append(k * (RW[r] @ Rs.T))
+                        V.append(LW[s] @ Lr.T)
+                if b.tau:
+                    WW = b.tau * (Wj @ Wj)
+                    for L, R, c in b.terms:
+                        tW += c * (L @ WW @ R.T)
+                    ttt += b.tau * float(np.trace(WW))
+        T1 = (np.array(A1).reshape(len(A1), -1).T @ np.array(A2).reshape(len(A2), -1)).reshape(q, p, q, p)
+        T2 = (np.array(U).reshape(len(U), -1).T @ np.array(V).reshape(len(V), -1)).reshape(q, q, p, p)
+        Hg = (T1.transpose(3, 0, 1, 2) + T2.transpose(3, 0, 2, 1)).reshape(p * q, p * q)
+        pos, w = (self.pos1, self.pos2), self.w
+        H = sum(w[a][:, None] * w[c][None, :] * Hg[np.ix_(pos[a], pos[c])] for a in range(2) for c in range(2))
+        if not self.margin:
+            return H
+        out = np.zeros((self.m + 1, self.m + 1))
+        out[:self.m, :self.m] = H
+        out[:self.m, self.m] = out[self.m, :self.m] = self.to_coordinates(tW)
+        out[self.m, self.m] = ttt
+        return out
+
+
+def maximise(unknown: Stacked, blocks: Sequence[Block], objective: NDArray[np.float64], *, t_weight: float = 0.0,
+             tol: float = 1e-8, max_iter: int = 80) -> StackedSolution:
+    """Maximise ``<objective, X> + t_weight t`` subject to every :class:`Block` of a stacked unknown ``X``.
+
+    The interior-point method of :func:`max_margin` with the Schur complement
+    of several matrix unknowns (the lifted synthesis: ``Q``, ``Y = K Q`` and a
+    cost bound).
+
+    Parameters
+    ----------
+    unknown : Stacked
+        The pieces of ``X``.
+    blocks : sequence of Block
+        The LMIs; blocks may differ in size. The problem must have a finite optimum.
+    objective : ndarray, shape (rows, cols)
+        ``G`` of the linear objective ``<G, X>`` (only its symmetric part
+        counts on a symmetric piece).
+    t_weight : float, optional
+        Weight of the margin ``t`` (used by the blocks with ``tau != 0``).
+    tol, max_iter
+        As in :func:`max_margin`.
+
+    Returns
+    -------
+    StackedSolution
+        The proposed point; the caller must verify it.
+    """
+    op = _StackedOperator(unknown, blocks, objective, t_weight)
+    status, y, it, gap, infeas, wall = _interior_point(op, tol, max_iter)
+    return StackedSolution(status, op.stacked(y), op.t(y) if op.margin else math.nan, float(op.b @ y), it, gap,
+                           infeas, wall)
+
+
+class _CongruenceOperator:
+    """The LMIs of one symmetric ``P`` and ``t`` (:class:`Congruence` blocks) on ``y = (svec P, t)``."""
+
+    def __init__(self, blocks: Sequence[Congruence]):
+        self.stack = _Stack(blocks)
+        self.sv = _Svec(self.stack.n)
+        self.C = [self.stack.C]
+        self.b = np.zeros(self.sv.m + 1)
+        self.b[-1] = 1.0
+
+    def apply(self, y):
+        return [self.stack.apply(self.sv.mat(y[:-1]), y[-1])]
+
+    def adjoint(self, Z):
+        P_part, t_part = self.stack.adjoint(Z[0])
+        return np.append(self.sv.vec(P_part), t_part)
+
+    def schur(self, W):
+        return self.stack.schur(self.sv, W[0])
+
+
 def max_margin(blocks: Sequence[Congruence], *, tol: float = 1e-8, max_iter: int = 80) -> DenseSolution:
     """Maximise ``t`` subject to every block ``C_j - A_j(P) - tau_j t I >= 0``.
 
@@ -222,42 +506,48 @@ def max_margin(blocks: Sequence[Congruence], *, tol: float = 1e-8, max_iter: int
     DenseSolution
         The proposed ``P`` and ``t``; the caller must verify them.
     """
+    op = _CongruenceOperator(blocks)
+    status, y, it, gap, infeas, wall = _interior_point(op, tol, max_iter)
+    return DenseSolution(status, op.sv.mat(y[:-1]), float(y[-1]), it, gap, infeas, wall)
+
+
+#: A primal objective this many times the data's norm: the LMIs are infeasible (their dual unbounded).
+DIVERGED = 1e12
+
+
+def _interior_point(op, tol: float, max_iter: int):
+    """Maximise ``b^T y`` subject to ``C_g - A_g(y) >= 0`` for every group of stacked blocks of `op`.
+
+    Returns ``(status, y, iterations, gap, infeasibility, wall time)``.
+    """
     start = time.perf_counter()
-    st = _Stack(blocks)
-    n, k = st.n, st.k
-    sv = _Svec(n)
-    m = sv.m
-    X = np.broadcast_to(np.eye(n), (k, n, n)).copy()
-    S = X * max(1.0, float(np.linalg.norm(st.C)))
-    y = np.zeros(m + 1)
-    N = n * k
-    normC = 1.0 + float(np.linalg.norm(st.C))
-
-    def A_of(v):
-        return st.apply(sv.mat(v[:m]), v[m])
-
-    def A_adj(Z):
-        P_part, t_part = st.adjoint(Z)
-        return np.append(sv.vec(P_part), t_part)
-
-    b = np.zeros(m + 1)
-    b[m] = 1.0
+    X = [np.broadcast_to(np.eye(C.shape[1]), C.shape).copy() for C in op.C]
+    normC = 1.0 + float(np.sqrt(sum(np.vdot(C, C) for C in op.C)))
+    S = [Xg * max(1.0, normC - 1.0) for Xg in X]
+    b = op.b
+    y = np.zeros(b.size)
+    N = sum(C.shape[0] * C.shape[1] for C in op.C)
     status, gap, infeas, it = "inaccurate", np.inf, np.inf, 0
     for it in range(1, max_iter + 1):
-        rp = b - A_adj(X)
-        Rd = st.C - S - A_of(y)
-        pobj, dobj = float(np.vdot(st.C, X)), float(y[m])
-        mu = float(np.vdot(X, S)) / N
-        gap = abs(pobj - dobj) / (1 + abs(pobj) + abs(dobj))
-        infeas = max(float(np.linalg.norm(rp)), float(np.linalg.norm(Rd)) / normC)
-        # only the dual point (P, t) is used: the primal residual, which the
-        # ill-conditioned Schur complement inflates near the optimum, need only be small
-        if gap < tol and float(np.linalg.norm(Rd)) / normC < tol and infeas < np.sqrt(tol):
-            status = "optimal"
-            break
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise"):
-                dy, newX, newS, ap, ad = _step(st, sv, X, S, rp, Rd, mu, A_of, A_adj)
+                rp = b - op.adjoint(X)
+                Rd = [C - Sg - Ag for C, Sg, Ag in zip(op.C, S, op.apply(y))]
+                pobj, dobj = sum(float(np.vdot(C, Xg)) for C, Xg in zip(op.C, X)), float(b @ y)
+                mu = sum(float(np.vdot(Xg, Sg)) for Xg, Sg in zip(X, S)) / N
+                gap = abs(pobj - dobj) / (1 + abs(pobj) + abs(dobj))
+                dual = float(np.sqrt(sum(np.vdot(R, R) for R in Rd))) / normC
+                infeas = max(float(np.linalg.norm(rp)), dual)
+                # only the dual point y is used: the primal residual, which the
+                # ill-conditioned Schur complement inflates near the optimum, need only be small
+                if gap < tol and dual < tol and infeas < np.sqrt(tol):
+                    status = "optimal"
+                    break
+                if -pobj > DIVERGED * normC:
+                    # the primal ray of an infeasible dual: no point satisfies the LMIs
+                    status = "infeasible"
+                    break
+                dy, newX, newS, ap, ad = _step(op, X, S, rp, Rd, mu)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError):
             # near a degenerate optimum (t* = 0, P = 0 when nothing is certifiable) the scaling
             # breaks down: the last iterate is the answer
@@ -266,37 +556,40 @@ def max_margin(blocks: Sequence[Congruence], *, tol: float = 1e-8, max_iter: int
         X, S, y = newX, newS, y + ad * dy
         if max(ap, ad) < 1e-10:
             break
-    return DenseSolution(status, sv.mat(y[:m]), float(y[m]), it, float(gap), float(infeas),
-                         time.perf_counter() - start)
+    return status, y, it, float(gap), float(infeas), time.perf_counter() - start
 
 
-def _step(st: _Stack, sv: _Svec, X, S, rp, Rd, mu: float, A_of, A_adj):
+def _step(op, X, S, rp, Rd, mu: float):
     """One Mehrotra predictor-corrector step with the Nesterov-Todd scaling (SDPT3's form)."""
-    n, m = st.n, sv.m
-    G, lam = _nt_scaling(X, S)
-    W = G @ G.transpose(0, 2, 1)
-    H = st.schur(sv, W)
-    H[np.diag_indices_from(H)] += 1e-14 * np.trace(H) / (m + 1)
+    scalings = [_nt_scaling(Xg, Sg) for Xg, Sg in zip(X, S)]
+    W = [G @ G.transpose(0, 2, 1) for G, _ in scalings]
+    H = op.schur(W)
+    H[np.diag_indices_from(H)] += 1e-14 * np.trace(H) / H.shape[0]
     factor = scipy.linalg.cho_factor(H)
 
     def direction(Rc):
-        dy = scipy.linalg.cho_solve(factor, rp - A_adj(Rc - W @ Rd @ W))
-        dS = Rd - A_of(dy)
-        dX = _sym(Rc - W @ dS @ W)
-        return dy, dX, dS, _max_step(X, dX), _max_step(S, dS)
+        dy = scipy.linalg.cho_solve(factor, rp - op.adjoint([R - Wg @ D @ Wg for R, Wg, D in zip(Rc, W, Rd)]))
+        dS = [D - Ag for D, Ag in zip(Rd, op.apply(dy))]
+        dX = [_sym(R - Wg @ D @ Wg) for R, Wg, D in zip(Rc, W, dS)]
+        return (dy, dX, dS, min(_max_step(Xg, D) for Xg, D in zip(X, dX)),
+                min(_max_step(Sg, D) for Sg, D in zip(S, dS)))
 
-    dy, dX, dS, ap, ad = direction(-X)
-    N = X.shape[0] * n
-    sigma = min(1.0, (float(np.vdot(X + ap * dX, S + ad * dS)) / (mu * N)) ** max(1.0, 3 * min(ap, ad) ** 2))
+    dy, dX, dS, ap, ad = direction([-Xg for Xg in X])
+    N = sum(Xg.shape[0] * Xg.shape[1] for Xg in X)
+    ahead = sum(float(np.vdot(Xg + ap * a, Sg + ad * b)) for Xg, a, Sg, b in zip(X, dX, S, dS))
+    sigma = min(1.0, (ahead / (mu * N)) ** max(1.0, 3 * min(ap, ad) ** 2))
     # corrector: lambda o (dX~ + dS~) = sigma mu I - lambda^2 - dX~ o dS~ in the scaled space
-    Gi = np.linalg.inv(G)
-    tX, tS = Gi @ dX @ Gi.transpose(0, 2, 1), G.transpose(0, 2, 1) @ dS @ G
-    eye = np.eye(n)
-    R = sigma * mu * eye - lam[:, :, None] ** 2 * eye - _sym(tX @ tS)
-    D = 2 * R / (lam[:, :, None] + lam[:, None, :])
-    dy, dX, dS, ap, ad = direction(G @ D @ G.transpose(0, 2, 1))
+    Rc = []
+    for (G, lam), a, b in zip(scalings, dX, dS):
+        Gi = np.linalg.inv(G)
+        tX, tS = Gi @ a @ Gi.transpose(0, 2, 1), G.transpose(0, 2, 1) @ b @ G
+        eye = np.eye(G.shape[1])
+        R = sigma * mu * eye - lam[:, :, None] ** 2 * eye - _sym(tX @ tS)
+        Rc.append(G @ (2 * R / (lam[:, :, None] + lam[:, None, :])) @ G.transpose(0, 2, 1))
+    dy, dX, dS, ap, ad = direction(Rc)
     gamma = 0.9 + 0.09 * min(ap, ad)
     ap, ad = min(1.0, gamma * ap), min(1.0, gamma * ad)
-    newX, newS = X + ap * dX, S + ad * dS
-    np.linalg.cholesky(newX), np.linalg.cholesky(newS)  # LinAlgError if a step left the cone
+    newX, newS = [Xg + ap * a for Xg, a in zip(X, dX)], [Sg + ad * b for Sg, b in zip(S, dS)]
+    for M in newX + newS:
+        np.linalg.cholesky(M)  # LinAlgError if a step left the cone
     return dy, newX, newS, ap, ad

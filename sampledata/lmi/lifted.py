@@ -67,6 +67,7 @@ from ..scaling import Normalisation, normalise
 from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ._interval import EXP_MAX, Family, Term, interval_certificate, log_norm, verified
+from ._taylor import HeldFlow
 from .jitter import jitter_certificate
 from .stein import balanced_normalisation, delayed_family, digital_family
 from .limit import lk_hold_limit
@@ -238,6 +239,17 @@ class _StaticFamily(Family):
             T, Ti = (Q * np.sqrt(w)) @ Q.T, (Q / np.sqrt(w)) @ Q.T
             bounds.append(_Curvature(T @ self.A @ Ti, T @ self.Acl @ Ti).best)
         return [functools.partial(_scaled, scale, bound) for bound in bounds]
+
+    @functools.cached_property
+    def _flow(self) -> HeldFlow:
+        # x' = A x + A1 x_k: the held flow of (x, x_k), M = [[A, A1], [0, 0]], T = [I; I]
+        n = self.nstates
+        M = np.zeros((2 * n, 2 * n))
+        M[:n, :n], M[:n, n:] = self.A, self.Acl - self.A
+        return HeldFlow(M, np.vstack([np.eye(n), np.eye(n)]))
+
+    def models(self, P: NDArray[np.float64]) -> list[Callable[[float, float], float]]:
+        return [self._flow.bound(P)]
 
     def cached(self) -> "_StaticFamily":
         return dataclasses.replace(self, G=functools.lru_cache(maxsize=None)(self.G))

@@ -17,10 +17,11 @@ from numpy.typing import NDArray
 from ..validation import sym
 from ..errors import InvalidValueError
 from ..results import SolverStats, Status
-from .dense import Congruence, max_margin
+from .dense import Block, Congruence, Stacked, max_margin, maximise
 
 __all__ = ["SOLVERS", "DENSE", "DEFAULT_MARGIN", "FEASIBILITY_EPS", "HINF_EPS", "H2_EPS", "choose_solver", "solve",
-           "solve_for_margin", "solve_congruences", "definiteness_margin", "verify", "neg_def", "pos_def"]
+           "solve_for_margin", "solve_congruences",
+           "solve_blocks", "definiteness_margin", "verify", "neg_def", "pos_def"]
 
 #: Default verified margin of every certificate (its matrices scaled as each form says).
 DEFAULT_MARGIN = 1e-9
@@ -143,6 +144,60 @@ def solve_congruences(
     cons += [neg_def(sum(c * (L.T @ P @ R) for L, R, c in terms), t) for terms in blocks]
     failure, stats, t_opt = solve_for_margin(cp.Problem(cp.Maximize(t), cons), t, solver)
     return failure, stats, t_opt, P.value
+
+
+def solve_blocks(unknown: Stacked, blocks: Sequence[Block], objective: NDArray[np.float64], *,
+                 t_weight: float = 0.0, solver: str = DENSE
+                 ) -> tuple[Status | None, SolverStats, NDArray[np.float64] | None, float]:
+    """Maximise ``<objective, X> + t_weight t`` over a stacked unknown, subject to LMIs of ``Block`` form.
+
+    The same problem through :func:`~sampledata.lmi.dense.maximise` (:data:`DENSE`)
+    or cvxpy; as in :func:`solve_congruences`, an inaccurate end of the
+    interior-point method still proposes its point: the caller verifies it.
+
+    Parameters
+    ----------
+    unknown : Stacked
+    blocks : sequence of Block
+    objective : ndarray, shape (rows, cols)
+    t_weight : float, optional
+    solver : str
+        :data:`DENSE` or a cvxpy solver of :data:`SOLVERS`.
+
+    Returns
+    -------
+    failure : Status or None
+    stats : SolverStats
+    X : ndarray, shape (rows, cols), or None
+    t : float
+        The margin (nan without one or when the solve failed).
+    """
+    if solver == DENSE:
+        sol = maximise(unknown, blocks, objective, t_weight=t_weight)
+        stats = SolverStats(DENSE, sol.status, sol.wall_time, 0.0, sol.iterations, sol.wall_time)
+        if sol.status == "infeasible":
+            return Status.NOT_FEASIBLE, stats, None, float("nan")
+        if sol.status == "failed" or not np.all(np.isfinite(sol.X)):
+            return Status.SOLVER_FAILED, stats, None, float("nan")
+        return None, stats, sol.X, sol.t
+    pieces = [cp.Variable((rows, unknown.cols), symmetric=symmetric, name=f"X{i}")
+              for i, (rows, symmetric) in enumerate(unknown.pieces)]
+    X = cp.vstack(pieces) if len(pieces) > 1 else pieces[0]
+    margin = any(b.tau != 0 for b in blocks)
+    t = cp.Variable(name="t")
+    cons = []
+    for b in blocks:
+        A = sum(c * (L.T @ X @ R) for L, R, c in b.terms)
+        const = np.zeros((b.size, b.size)) if b.C is None else np.asarray(b.C, dtype=float)
+        cons.append(pos_def(const - A - (b.tau * t * np.eye(b.size) if b.tau else 0), 0.0))
+    goal = cp.trace(np.asarray(objective).T @ X) + (t_weight * t if margin else 0)
+    problem = cp.Problem(cp.Maximize(goal), cons)
+    failure, stats = solve(problem, solver)
+    if failure is None and X.value is None:
+        failure = Status.SOLVER_FAILED
+    if failure is not None:
+        return failure, stats, None, float("nan")
+    return None, stats, np.asarray(X.value, dtype=float), float(t.value) if margin else float("nan")
 
 
 def _solve_once(problem: cp.Problem, solver: str, overrides: dict) -> tuple[Status | None, SolverStats]:

@@ -1,0 +1,239 @@
+"""A guaranteed cost for every hold pattern: ``int x^T Q x + u^T R u dt <= x_0^T P x_0`` whatever the holds.
+
+With ``u = -K x_k`` held on ``[t_k, t_k + h_k)``, the cost of one hold is
+``x_k^T S(h_k) x_k`` with ``S(h) = T^T int_0^h e^{M^T s} W e^{M s} ds T``,
+``M = [[A, B], [0, 0]]``, ``W = diag(Q, R)`` and ``T = [I; -K]`` (Van Loan,
+as in :func:`sampledata.held_cost`). If for every ``h`` in ``[0, delta]``
+
+    X_P(h) = F_P(h) + C(h) <= 0,    F_P(h) = (Phi(h)^T P Phi(h) - P) / h,   C(h) = S(h) / h,
+
+then ``V(x_{k+1}) - V(x_k) <= -x_k^T S(h_k) x_k`` and, summed, the whole cost,
+intersample included, is at most ``x_0^T P x_0`` for every pattern of holds in
+``(0, delta]`` (and at most ``trace(P X0)`` in expectation over initial states
+of covariance ``X0``). ``F_P`` is the lifted decrease of
+:mod:`sampledata.lmi.lifted`; ``C(h) = int_0^1 g(h u) du`` with
+``g(s) = T^T e^{M^T s} W e^{M s} T`` is positive semidefinite and does not
+depend on ``P``.
+
+The check of one ``P`` on the whole interval is the Taylor bound of
+:mod:`sampledata.lmi._interval` applied to ``X_P``: ``C(a)`` and
+``C'(a) = (g(a) - C(a)) / a`` exactly (``C'(0) = g'(0) / 2``), and
+
+    ||C''(h)|| <= ||M^T M^T W + 2 M^T W M + W M M|| sup_{s <= b} ||e^{M s} T||^2 / 3   on [a, b],
+
+the supremum bounded on cells of a fixed grid by ``e^{mu (s - s_i)} ||e^{M s_i} T||``
+(``mu`` the logarithmic norm of ``M``), so that it grows with the loop's own
+intersample response, not with ``e^{mu delta}``. The SDP that proposes ``P``
+minimises ``trace(P X0)`` on a grid of holds; its optimum is tight at the grid,
+so the bound verified is that of ``(1 + eta) P`` for the least ``eta`` of
+:data:`INFLATIONS` that verifies: the returned bound is always the verified one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InvalidValueError
+from ..results import SolverStats, Status, Summarised
+from ..scaling import normalise
+from ..system import SampledDataSystem
+from ..validation import as_count, as_matrix, as_positive, sym
+from ._interval import interval_check
+from ._taylor import HeldFlow
+from .dense import Block, Stacked
+from .lifted import _StaticFamily
+from .solve import DEFAULT_MARGIN, choose_solver, definiteness_margin, solve_blocks
+
+__all__ = ["GuaranteedCost", "guaranteed_cost"]
+
+#: Inflations ``eta`` of the SDP's ``P`` tried in turn by the check (the bound is ``(1 + eta) trace(P X0)``).
+INFLATIONS = (1e-4, 1e-3, 1e-2, 3e-2, 0.1)
+
+
+@dataclass(frozen=True, repr=False)
+class GuaranteedCost(Summarised):
+    """A verified bound of the cost for every hold pattern up to `delta` (:func:`guaranteed_cost`).
+
+    Attributes
+    ----------
+    status : Status
+        ``CERTIFIED`` only when ``X_P(h) <= -margin ||P|| I`` was verified on all of ``[0, delta]``.
+    bound : float
+        ``trace(P X0)``: the cost of every hold pattern is at most this in
+        expectation over initial states of covariance ``X0`` (``x0^T P x0`` for one
+        state); inf when not certified.
+    delta : float
+    P : ndarray, shape (nstates, nstates), or None
+        The verified matrix (the SDP's, inflated by ``1 + eta``), user coordinates.
+    eta : float
+        The inflation that verified (nan if none).
+    margin : float
+        The verified margin, relative to ``||P||`` in normalised coordinates.
+    grid : tuple of float
+        The SDP's holds (s); empty when a candidate verified.
+    stats : SolverStats or None
+    """
+
+    status: Status
+    bound: float
+    delta: float
+    P: NDArray[np.float64] | None = None
+    eta: float = math.nan
+    margin: float = math.nan
+    grid: tuple[float, ...] = ()
+    stats: SolverStats | None = field(default=None, compare=False)
+
+    @property
+    def certified(self) -> bool:
+        return self.status.certified
+
+    def summary(self) -> str:
+        """The bound, the holds it covers and its status, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        if not self.certified:
+            return f"GuaranteedCost for every hold pattern up to {self.delta:g}: {self.status.message}"
+        return (f"GuaranteedCost for every hold pattern up to {self.delta:g}: cost <= {self.bound:.6g}\n"
+                f"  claim: int x'Qx + u'Ru dt <= x0' P x0 for every sequence of holds in (0, {self.delta:g}], "
+                f"intersample included\n  verified with P inflated by {self.eta:g} (margin {self.margin:.2e})")
+
+
+class _CostFamily:
+    """``X_P(h) = F_P(h) + C(h)`` of a normalised loop: the lifted terms and the held flow with the cost."""
+
+    def __init__(self, sys: SampledDataSystem, Qn: NDArray[np.float64], Rn: NDArray[np.float64], end: float):
+        B, K = sys.require_input_data("a guaranteed cost")
+        n, m = B.shape
+        self.n = n
+        self.family = _StaticFamily.of(sys)
+        M = np.zeros((n + m, n + m))
+        M[:n, :n], M[:n, n:] = sys.A, B
+        self.flow = HeldFlow(M, np.vstack([np.eye(n), -K]), scipy.linalg.block_diag(Qn, Rn))
+        self.end = end
+
+    def blocks(self, hs: Sequence[float]) -> list[Block]:
+        """The SDP of the bound for this gain: ``-C(h) - F_P(h) >= 0`` at each hold, on ``P``."""
+        zero = np.zeros((self.n, self.n))
+        return [Block(tuple(self.family.terms(h)), C=-self.flow.value(h, zero)) for h in hs]
+
+    def check(self, P: NDArray[np.float64], margin: float, budget: int) -> tuple[float, float | None]:
+        """``(margin relative to ||P||, failing hold)`` of ``X_P <= 0`` on ``[0, end]`` (see interval_check)."""
+        scale = float(np.linalg.norm(P, 2))
+        bound = self.flow.bound(P)
+        return interval_check(lambda a, b: bound(a, b) / scale,
+                              lambda h: -definiteness_margin([self.flow.value(h, P)]) / scale,
+                              0.0, self.end, margin, budget, math.inf)
+
+
+def guaranteed_cost(
+    sys: SampledDataSystem,
+    Q: ArrayLike,
+    R: ArrayLike,
+    delta: float,
+    *,
+    X0: ArrayLike | None = None,
+    candidates: Sequence[ArrayLike] = (),
+    grid_size: int = 10,
+    solver: str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    rounds: int = 4,
+    budget: int = 4000,
+) -> GuaranteedCost:
+    """The least verified bound of the cost ``int x^T Q x + u^T R u dt`` over every hold pattern up to `delta`.
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+        A plant and a static gain (``B`` and ``K`` are needed).
+    Q : array_like, shape (nstates, nstates)
+        State weight, symmetric positive semidefinite.
+    R : array_like, shape (ninputs, ninputs)
+        Input weight, symmetric positive definite.
+    delta : float
+        Longest hold, > 0.
+    X0 : array_like, shape (nstates, nstates), optional
+        Covariance of the initial state (identity by default): the bound is
+        ``trace(P X0)``, as :func:`~sampledata.held_cost`'s cost.
+    candidates : sequence of array_like, shape (nstates, nstates), optional
+        Matrices ``P`` checked (and inflated) before any SDP; the first that verifies is returned.
+    grid_size : int, optional
+        Holds of the first SDP, equally spaced on ``[0, delta]``.
+    solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
+        Who proposes ``P`` ("auto": the interior-point method of :mod:`sampledata.lmi.dense`).
+    margin : float, optional
+        Verified margin of ``X_P(h) <= -margin ||P|| I`` (normalised coordinates).
+    rounds : int, optional
+        SDP solves at most (each adds the hold where the last check failed).
+    budget : int, optional
+        Interval splits per check.
+
+    Returns
+    -------
+    GuaranteedCost
+        The bound with its verified ``P``; ``status`` says why there is none.
+    """
+    delta = as_positive(delta, "delta")
+    margin = as_positive(margin, "margin")
+    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
+        as_count(value, name, least)
+    B, K = sys.require_input_data("a guaranteed cost")
+    n, m = B.shape
+    Qm = sym(as_matrix(Q, "Q", rows=n, cols=n, context="(nstates, nstates)"))
+    Rm = sym(as_matrix(R, "R", rows=m, cols=m, context="(ninputs, ninputs)"))
+    if np.linalg.eigvalsh(Rm)[0] <= 0 or np.linalg.eigvalsh(Qm)[0] < -1e-12 * max(1.0, float(np.linalg.norm(Qm))):
+        raise InvalidValueError("Q must be symmetric positive semidefinite and R symmetric positive definite")
+    X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
+    Ps = [sym(as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)"))
+          for i, P in enumerate(candidates)]
+    if np.max(np.linalg.eigvals(sys.closed_loop_matrix).real) >= 0:
+        return GuaranteedCost(Status.UNSTABLE_LOOP, math.inf, delta)
+    name = choose_solver(solver, n, dense=True)
+    norm = normalise(sys)
+    d, c = norm.d, norm.c
+    # x = D z, s = c t: int x'Qx + u'Ru dt = int z'(DQD/c)z + u'(R/c)u ds; x0'P x0 = z0'(DPD)z0
+    fam = _CostFamily(norm.system, Qm * d[:, None] * d[None, :] / c, Rm / c, norm.time(delta))
+    Xn = X / d[:, None] / d[None, :]
+
+    def restore(status, Pn, eta, got, hs, stats):
+        if Pn is None:
+            return GuaranteedCost(status, math.inf, delta, grid=hs, stats=stats)
+        P = Pn / d[:, None] / d[None, :]
+        P.setflags(write=False)
+        bound = float(np.trace(Pn @ Xn)) if status.certified else math.inf
+        return GuaranteedCost(status, bound, delta, P, eta, got, hs, stats)
+
+    def verify(Pn):
+        bad = None
+        for eta in INFLATIONS:
+            Pv = (1 + eta) * Pn
+            got, bad = fam.check(Pv, margin, budget)
+            if got >= margin:
+                return Status.CERTIFIED, Pv, eta, got, None
+        return (Status.NOT_VERIFIED if bad is not None else Status.BUDGET_SPENT), None, math.nan, -math.inf, bad
+
+    for P in Ps:
+        status, Pv, eta, got, _ = verify(P * d[:, None] * d[None, :])
+        if status.certified:
+            return restore(status, Pv, eta, got, (), None)
+    hs = [float(h) for h in np.linspace(0.0, fam.end, grid_size)]
+    out = GuaranteedCost(Status.NOT_VERIFIED, math.inf, delta)
+    for _ in range(rounds):
+        failure, stats, sol, _ = solve_blocks(Stacked(((n, True),), n), fam.blocks(hs), -Xn, solver=name)
+        grid = tuple(h / c for h in hs)
+        if failure is not None:
+            return GuaranteedCost(failure, math.inf, delta, grid=grid, stats=stats)
+        status, Pv, eta, got, bad = verify(sym(sol))
+        out = restore(status, Pv, eta, got, grid, stats)
+        if status.certified or bad is None or bad in hs:
+            break
+        hs = sorted(hs + [bad])
+    return out

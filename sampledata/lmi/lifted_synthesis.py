@@ -1,0 +1,303 @@
+"""Lifted synthesis: a state feedback for every hold pattern in ``(0, delta]``, with a guaranteed cost.
+
+With ``u = -K x_k`` held, ``x_{k+1} = Phi(h) x_k``, ``Phi(h) = I + h G(h) (A - B K)``
+(:mod:`sampledata.lmi.lifted`). In ``Q = P^{-1}``, ``Y = K Q`` and
+``Z = A Q - B Y`` the lifted decrease ``F_P(h) < 0``, multiplied by ``Q`` on both
+sides, is ``G Z + Z^T G^T + h (G Z)^T Q^{-1} (G Z) < 0``, by Schur's complement
+the LMI
+
+    [[G Z + Z^T G^T, sqrt(h) (G Z)^T], [sqrt(h) G Z, -Q]] < 0,
+
+linear in ``(Q, Y)`` and valid down to ``h = 0`` (the continuous Lyapunov
+inequality). The guaranteed cost (:mod:`sampledata.lmi.guaranteed`) adds
+``Q C(h) Q = [Q; -Y]^T (W(h) / h) [Q; -Y]``: with ``W(h) / h = F F^T`` a third
+row and column ``F^T [Q; -Y]`` and ``-I``. The objectives:
+
+* ``"margin"``: maximise ``t`` with every block ``<= -t I`` and ``t I <= Q <= I``;
+* ``"cost"``: minimise ``trace(Z_c)`` with ``[[Z_c, X0^(1/2)], [X0^(1/2), Q]] >= 0``,
+  so that ``trace(P X0) <= trace(Z_c)``.
+
+One block per hold of a grid, solved by :func:`sampledata.lmi.dense.maximise`
+(the unknown ``[Q; Y; Z_c]``); the gain ``K = Y Q^{-1}`` is then certified
+independently of the synthesis: by :func:`~sampledata.lifted_certificate` on
+the whole interval (``P = Q^{-1}`` as a candidate) and, for the cost, by
+:func:`~sampledata.lmi.guaranteed.guaranteed_cost`. A gain that fails either
+check is designed again on a finer grid.
+
+Output feedback ``u = -K C x`` is not convex this way: ``Y = K C Q`` is a free
+variable only if ``C Q = N C`` for some ``N``, a structure imposed on ``Q`` that
+makes the design conservative, and not provided. A reaction delay makes the gain
+act on part of the lifted state ``(x_k, u_{k-1})``: the same obstruction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InvalidValueError
+from ..results import Certificate, SolverStats, Status, Summarised
+from ..scaling import normalise
+from ..system import SampledDataSystem, continuous_plant
+from ..validation import as_count, as_matrix, as_positive, sym
+from .dense import Block, Stacked
+from .guaranteed import GuaranteedCost, guaranteed_cost
+from .lifted import _G, lifted_certificate
+from .solve import DEFAULT_MARGIN, choose_solver, solve_blocks
+
+__all__ = ["LiftedSynthesis", "lifted_state_feedback"]
+
+_OBJECTIVES = ("margin", "cost")
+
+
+@dataclass(frozen=True, repr=False)
+class LiftedSynthesis(Summarised):
+    """A gain designed from the lifted maps and its independent certificates (:func:`lifted_state_feedback`).
+
+    Attributes
+    ----------
+    K : ndarray, shape (ninputs, nstates), or None
+        Gain of ``u = -K x(t_k)``; None when the synthesis failed.
+    delta : float
+    objective : str
+        ``"margin"`` or ``"cost"``.
+    certificate : Certificate
+        The lifted certificate of the closed loop at `delta` (``Form.LIFTED``),
+        computed from the gain alone.
+    cost : GuaranteedCost or None
+        The verified bound for every hold pattern up to `delta` (``"cost"``; None for ``"margin"``).
+    value : float
+        The SDP's optimum (the margin ``t``, or the cost bound ``trace(Z_c)``): a solver claim only.
+    grid : tuple of float
+        The holds of the last synthesis SDP (s).
+    stats : SolverStats or None
+    """
+
+    K: NDArray[np.float64] | None
+    delta: float
+    objective: str
+    certificate: Certificate
+    cost: GuaranteedCost | None = None
+    value: float = math.nan
+    grid: tuple[float, ...] = ()
+    stats: SolverStats | None = field(default=None, compare=False)
+
+    @property
+    def certified(self) -> bool:
+        """The gain is certified for every hold up to `delta` (and its cost bound verified, for ``"cost"``)."""
+        return self.certificate.certified and (self.cost is None or self.cost.certified)
+
+    @property
+    def guaranteed_cost(self) -> float:
+        """The verified cost bound (inf if none or not verified)."""
+        return self.cost.bound if self.cost is not None and self.cost.certified else math.inf
+
+    def summary(self) -> str:
+        """The design, its certificate and its cost bound, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        head = f"LiftedSynthesis ({self.objective}) for every hold pattern up to {self.delta:g}"
+        if self.K is None:
+            return f"{head}: no gain\n  status: {self.certificate.message}"
+        lines = [f"{head}: K of shape {self.K.shape}, largest entry {np.abs(self.K).max():.4g}",
+                 f"  lifted certificate: {self.certificate.status.name} ({self.certificate.message})"]
+        if self.cost is not None:
+            lines.append(f"  guaranteed cost: {self.guaranteed_cost:.6g} ({self.cost.status.name})")
+        if self.stats is not None:
+            lines.append(f"  synthesis: {self.stats.summary()}")
+        return "\n".join(lines)
+
+
+def _factor(W: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``F`` with ``F F^T = W`` for a positive semidefinite ``W`` (its null directions dropped)."""
+    w, V = np.linalg.eigh(sym(W))
+    keep = w > 1e-12 * max(float(w[-1]), 1e-300)
+    return V[:, keep] * np.sqrt(w[keep])
+
+
+def _cost_rate(A, B, Qn, Rn, h: float) -> NDArray[np.float64]:
+    """``W(h) / h = int_0^1 e^{M^T h u} diag(Q, R) e^{M h u} du`` (``diag(Q, R)`` at ``h = 0``)."""
+    if h == 0:
+        return scipy.linalg.block_diag(Qn, Rn)
+    from ..design import discretised_weights  # design imports this package: a lazy import breaks the cycle
+    _, _, Qd, Rd, Nd = discretised_weights(A, B, Qn, Rn, h)
+    return np.block([[Qd, Nd], [Nd.T, Rd]]) / h
+
+
+def synthesis_blocks(A, B, hs, unknown: Stacked, *, weights=None, X0h=None) -> list[Block]:
+    """The lifted synthesis LMIs on ``X = [Q; Y (; Z_c)]`` (module notes), normalised units.
+
+    Parameters
+    ----------
+    A, B : ndarray
+        The plant.
+    hs : sequence of float
+        Holds of the grid.
+    unknown : Stacked
+        ``[Q; Y]`` for the margin, ``[Q; Y; Z_c]`` for the cost.
+    weights : tuple of ndarray, optional
+        ``(Q, R)`` of the cost (None: the margin blocks, ``<= -t I``).
+    X0h : ndarray, optional
+        Square root of the initial covariance (the cost's bound block).
+
+    Returns
+    -------
+    list of Block
+    """
+    n, m = B.shape
+    p = unknown.rows
+    AB = np.hstack([A, -B])
+    J = np.diag(np.r_[np.ones(n), -np.ones(m)])
+    blocks = []
+    for h in hs:
+        G = _G(A, h)[0]
+        F = None if weights is None else _factor(_cost_rate(A, B, *weights, h))
+        r = 0 if F is None else F.shape[1]
+        N = 2 * n + r
+        U1, U2 = np.eye(n, N), np.eye(n, N, n)
+        L1 = np.zeros((p, N))
+        L1[:n + m] = AB.T @ G.T @ (U1 + math.sqrt(h) * U2)
+        L2 = np.zeros((p, N))
+        L2[:n] = U2
+        if F is None:
+            blocks.append(Block(((L1, U1, 2.0), (L2, U2, -1.0)), tau=1.0))
+        else:
+            L1[:n + m] += J @ F @ np.eye(r, N, 2 * n)
+            C = np.zeros((N, N))
+            C[2 * n:, 2 * n:] = np.eye(r)
+            blocks.append(Block(((L1, U1, 2.0), (L2, U2, -1.0)), C=C))
+    I = np.eye(n)
+    top = np.zeros((p, n))
+    top[:n] = I
+    if weights is None:  # t I <= Q <= I
+        return blocks + [Block(((top, I, 1.0),), C=I), Block(((top, I, -1.0),), tau=1.0)]
+    V1, V2 = np.eye(n, 2 * n), np.eye(n, 2 * n, n)
+    Lz, Lq = np.zeros((p, 2 * n)), np.zeros((p, 2 * n))
+    Lz[n + m:] = V1
+    Lq[:n] = V2
+    C = np.zeros((2 * n, 2 * n))
+    C[:n, n:], C[n:, :n] = X0h, X0h.T
+    return blocks + [Block(((Lz, V1, -1.0), (Lq, V2, -1.0)), C=C)]
+
+
+def lifted_state_feedback(
+    plant: control.StateSpace,
+    delta: float,
+    *,
+    objective: str = "margin",
+    Q: ArrayLike | None = None,
+    R: ArrayLike | None = None,
+    X0: ArrayLike | None = None,
+    grid_size: int = 10,
+    solver: str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    rounds: int = 3,
+    budget: int = 4000,
+) -> LiftedSynthesis:
+    """State feedback ``u = -K x(t_k)`` designed for every hold pattern in ``(0, delta]`` by the lifted maps.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous-time plant ``x' = A x + B u``.
+    delta : float
+        Longest hold, > 0.
+    objective : {"margin", "cost"}, optional
+        ``"margin"``: the largest lifted margin at `delta`; ``"cost"``: the
+        least guaranteed cost ``int x^T Q x + u^T R u dt`` over every hold
+        pattern up to `delta` (`Q` and `R` required).
+    Q : array_like, shape (nstates, nstates), optional
+        State weight, symmetric positive semidefinite.
+    R : array_like, shape (ninputs, ninputs), optional
+        Input weight, symmetric positive definite.
+    X0 : array_like, shape (nstates, nstates), optional
+        Covariance of the initial state (identity by default): the cost is ``trace(P X0)``.
+    grid_size : int, optional
+        Holds of the first synthesis SDP, equally spaced on ``[0, delta]``; doubled in each further round.
+    solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
+        Who solves the synthesis SDP ("auto": the interior-point method of :mod:`sampledata.lmi.dense`)
+        and proposes the certificates' matrices.
+    margin : float, optional
+        Verified margin of the certificates.
+    rounds : int, optional
+        Syntheses at most.
+    budget : int, optional
+        Interval splits per check.
+
+    Returns
+    -------
+    LiftedSynthesis
+        The gain with its lifted certificate (and verified cost bound);
+        ``certified`` only when every check passed.
+    """
+    plant = continuous_plant(plant)
+    A = as_matrix(plant.A, "plant.A", square=True)
+    n = A.shape[0]
+    B = as_matrix(plant.B, "plant.B", rows=n)
+    m = B.shape[1]
+    delta = as_positive(delta, "delta")
+    margin = as_positive(margin, "margin")
+    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
+        as_count(value, name, least)
+    if objective not in _OBJECTIVES:
+        raise InvalidValueError(f"objective must be one of {_OBJECTIVES}; got {objective!r}")
+    if objective == "cost" and (Q is None or R is None):
+        raise InvalidValueError("objective='cost' needs the weights Q and R")
+    name = choose_solver(solver, n, dense=True)
+    norm = normalise(SampledDataSystem(plant, np.zeros((m, n))))
+    d, c = norm.d, norm.c
+    An, Bn = norm.system.A, norm.system.B
+    weights = X0h = None
+    Qm = Rm = None
+    if objective == "cost":
+        Qm = sym(as_matrix(Q, "Q", rows=n, cols=n, context="(nstates, nstates)"))
+        Rm = sym(as_matrix(R, "R", rows=m, cols=m, context="(ninputs, ninputs)"))
+        if np.linalg.eigvalsh(Rm)[0] <= 0:
+            raise InvalidValueError("R must be symmetric positive definite")
+        X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
+        weights = (Qm * d[:, None] * d[None, :] / c, Rm / c)
+        w, V = np.linalg.eigh(X / d[:, None] / d[None, :])
+        X0h = (V * np.sqrt(np.maximum(w, 0.0))) @ V.T
+        unknown = Stacked(((n, True), (m, False), (n, True)), n)
+        goal = np.zeros((unknown.rows, n))
+        goal[n + m:] = -np.eye(n)
+    else:
+        unknown = Stacked(((n, True), (m, False)), n)
+        goal = np.zeros((unknown.rows, n))
+    out = LiftedSynthesis(None, delta, objective, Certificate(Status.NOT_FEASIBLE, delta))
+    size = grid_size
+    for _ in range(rounds):
+        hs = [float(h) for h in np.linspace(0.0, norm.time(delta), size)]
+        blocks = synthesis_blocks(An, Bn, hs, unknown, weights=weights, X0h=X0h)
+        failure, stats, Xs, t = solve_blocks(unknown, blocks, goal, t_weight=1.0, solver=name)
+        grid = tuple(h / c for h in hs)
+        if failure is not None or Xs is None:
+            return LiftedSynthesis(None, delta, objective, Certificate(failure or Status.SOLVER_FAILED, delta),
+                                   grid=grid, stats=stats)
+        Qs, Y = sym(Xs[:n]), Xs[n:n + m]
+        value = float(np.trace(Xs[n + m:])) if objective == "cost" else t
+        try:
+            Kn = np.linalg.solve(Qs, Y.T).T
+        except np.linalg.LinAlgError:
+            return LiftedSynthesis(None, delta, objective, Certificate(Status.SOLVER_FAILED, delta), grid=grid,
+                                   stats=stats)
+        K = Kn / d[None, :]
+        P = np.linalg.inv(Qs) / d[:, None] / d[None, :]
+        sys = SampledDataSystem(plant, K)
+        cert = lifted_certificate(sys, delta, solver=solver, margin=margin, budget=budget, candidates=[P])
+        cost = None if objective == "margin" else guaranteed_cost(sys, Qm, Rm, delta, X0=X0, candidates=[P],
+                                                                   solver=solver, margin=margin, budget=budget)
+        K.setflags(write=False)
+        out = LiftedSynthesis(K, delta, objective, cert, cost, value, grid, stats)
+        if out.certified:
+            break
+        size = 2 * size - 1  # the old grid and every midpoint
+    return out
