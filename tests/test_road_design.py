@@ -86,3 +86,37 @@ def test_default_ring_design_for_ten_seconds():
         other = ring.sampled_data(K)
         if sd.lk_certificate(other, hold).certified:
             assert sd.held_cost(other, Q, R, hold) >= res.design.cost * (1 - 1e-9)
+
+
+def test_lifted_design_command_prints_the_guaranteed_cost(capsys):
+    assert main(["design", "--hold", "3", "--n", "6", "--length", "120", "--trajectories", "5", "--method", "lifted",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "lifted" and out["certified"] and out["certificate"] == "LIFTED"
+    # the bound covers the periodic hold too, and the periodic hold is the costliest pattern here
+    assert out["cost"] <= out["guaranteed_cost"] <= 1.05 * out["cost"]
+    assert out["exact_periodic"] >= 3.0 and out["simulation"] is True
+
+
+def test_the_lifted_design_has_the_least_guaranteed_cost(ring, tmp_path):
+    from traffic.hold_designs import FAMILIES, hold_designs
+    rows = hold_designs(ring, (2.0,), simulate=False, checkpoint=tmp_path / "h.jsonl")
+    assert [r.family for r in rows] == list(FAMILIES)
+    for r in rows:
+        assert r.designed
+        assert 2.0 <= r.certified <= r.exact  # every family's gain is certified for the hold it was designed for
+        assert r.cost <= r.guaranteed_cost  # the periodic hold is one pattern
+    lifted = next(r for r in rows if r.family == "lifted")
+    # the synthesis minimises the bound: any other certified gain's P is feasible for it (up to the inflation of
+    # each verified bound, at most 10 %)
+    assert all(lifted.guaranteed_cost <= 1.1 * r.guaranteed_cost for r in rows)
+    again = hold_designs(ring, (2.0,), simulate=False, checkpoint=tmp_path / "h.jsonl")
+    assert repr(again) == repr(rows)  # read back from the checkpoint (repr: nan, not simulated, is not == nan)
+
+
+def test_designs_study_command_writes_rows_and_figure(tmp_path, capsys):
+    assert main(["study", "designs", "--n", "6", "--length", "120", "--holds", "2", "--families", "lqrd", "lifted",
+                 "--no-simulation", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "guaranteed" in out and "lifted" in out
+    assert len((tmp_path / "designs.jsonl").read_text().splitlines()) == 2 and (tmp_path / "designs.png").exists()

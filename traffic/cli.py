@@ -19,6 +19,7 @@ from sampledata.errors import InvalidValueError
 
 from . import studies, sweep
 from .design import PAPER_DESIGN_LIMITS, design_for_hold, design_study
+from .hold_designs import FAMILIES, hold_designs
 from .limits import hold_limits
 from .ovm import OVM
 from .open_road import OpenRoad
@@ -171,6 +172,12 @@ def _parser() -> argparse.ArgumentParser:
                     help="sweep values, in the parameter's unit (one parameter only; default: its paper sweep)")
     study_command("design", parents=[scenario, study],
                   help="H2 x k_mult, Cor. 1 and lqrd designs: hold limits and held cost (the front)")
+    hd = study_command("designs", parents=[scenario, study],
+                       help="H2, Cor. 1, lqrd and lifted guaranteed-cost designs for each hold (Table III redone)")
+    hd.add_argument("--holds", type=float, nargs="+", default=list(_default(hold_designs, "holds")),
+                    help="holds designed for (s)")
+    hd.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES), help="design families")
+    hd.add_argument("--no-simulation", action="store_true", help="skip the simulated hold limits")
     wv = study_command("open-road", parents=[scenario, study],
                        help="wave amplification behind a braking head versus hold and guided position")
     wv.add_argument("--holds", type=float, nargs="+", default=list(_default(wave_study, "holds")), help="holds (s)")
@@ -493,6 +500,17 @@ def _run_study(args) -> int:
         print(_ABOVE)
         print("paper (simulation): " + ", ".join(f"{k} {v} s" for k, v in PAPER_DESIGN_LIMITS.items()))
         fig, _ = plots.design_front_figure(rows, PAPER_DESIGN_LIMITS)
+    elif args.study == "designs":
+        rows = hold_designs(road, args.holds, args.families, simulate=not args.no_simulation,
+                            checkpoint=out / "designs.jsonl", **opts)
+        print("hold  family              certified  exact    simulation  held cost  guaranteed  design (s)")
+        for r in rows:
+            exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none<=100"
+            print(f"{r.hold:4g}  {r.family:18s}  {r.certified:9.2f}  {exact:>7s}  {_sim(r.simulation):>10s}  "
+                  f"{r.cost:9.4g}  {r.guaranteed_cost:10.4g}  {r.seconds:9.1f}")
+        print("(certified: the lifted limit, every hold pattern up to it; held cost at the periodic hold; guaranteed: "
+              "the verified bound over every hold pattern up to the hold, inf where the gain is not certified)")
+        fig, _ = plots.hold_designs_figure(rows)
     elif args.study == "open-road":
         rows = wave_study(road, args.positions, args.holds, horizon=args.horizon, checkpoint=out / "open_road.jsonl")
         print(f"open road, n={road.n} at {road.equilibrium[0]:g} m: the head brakes; amplification at the tail")

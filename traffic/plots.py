@@ -12,7 +12,7 @@ from .simulate import Simulation
 
 __all__ = ["time_space", "time_velocity", "sweep", "search_figure",
            "design_figure", "sensitivity_figure", "human_error_figure",
-           "design_front_figure", "wave_figure", "lyapunov_parts_figure", "ov_function_figure",
+           "design_front_figure", "hold_designs_figure", "wave_figure", "lyapunov_parts_figure", "ov_function_figure",
            "gain_profile_figure", "timing_figure", "penetration_figure", "drivers_figure"]
 
 
@@ -336,6 +336,42 @@ def design_front_figure(rows, marks: dict[str, float] | None = None):
     ax.set(xlabel="certified hold (Prop. 2, s)", ylabel="held cost at that hold", title="cost against certified hold")
     ax.legend(fontsize=7)
     return fig, ax
+
+
+def hold_designs_figure(rows):
+    """Designs for a hold side by side: certified and simulated holds, and the cost of every hold pattern.
+
+    Parameters
+    ----------
+    rows : sequence of HoldDesignRow
+        From :func:`traffic.hold_designs.hold_designs`.
+
+    Returns
+    -------
+    (fig, axes)
+        Left the certified (lifted) and simulated hold limits against the hold
+        designed for, right the guaranteed and the periodic held cost there.
+    """
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+    holds = sorted({r.hold for r in rows})
+    a1.plot(holds, holds, color="0.7", lw=0.8, label="hold designed for")
+    for family in dict.fromkeys(r.family for r in rows):
+        mine = sorted((r for r in rows if r.family == family and r.designed), key=lambda r: r.hold)
+        hs = [r.hold for r in mine]
+        line, = a1.plot(hs, [r.certified for r in mine], "-o", ms=3, label=f"{family}: certified")
+        if any(np.isfinite(r.simulation) for r in mine):
+            a1.plot(hs, _finite([r.simulation for r in mine]), "--", color=line.get_color(), lw=0.8,
+                    label=f"{family}: simulated")
+        a2.plot(hs, _finite([r.guaranteed_cost for r in mine]), "-o", ms=3, color=line.get_color(),
+                label=f"{family}: guaranteed")
+        a2.plot(hs, _finite([r.cost for r in mine]), ":", color=line.get_color(), lw=0.8,
+                label=f"{family}: held, periodic")
+    a1.set(xlabel="hold designed for (s)", ylabel="hold limit (s)", title="certified (lifted) and simulated limits")
+    a2.set(xlabel="hold designed for (s)", ylabel="cost (paper's H2 weights)", yscale="log",
+           title="cost of every hold pattern up to the hold")
+    a2.yaxis.set_minor_formatter(NullFormatter())
+    _figure_legend(fig, (a1, a2))
+    return fig, (a1, a2)
 
 
 def wave_figure(rows):
