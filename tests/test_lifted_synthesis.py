@@ -86,13 +86,21 @@ def _pattern_cost(plant, K, Q, R, holds, P):
 
 def _greedy_pattern(plant, K, Q, R, P, delta, steps=40):
     """Holds chosen one at a time from a grid to push ``cost so far + V(x_k)`` furthest above ``V(x_0)``."""
-    grid = np.linspace(delta / 20, delta, 20)
+    A, B = plant.A, plant.B
+    T = np.vstack([np.eye(A.shape[0]), -K])
+    steps_of = []
+    for h in np.linspace(delta / 20, delta, 20):
+        E, G, Qd, Rd, Nd = discretised_weights(A, B, Q, R, h)
+        steps_of.append((h, T.T @ np.block([[Qd, Nd], [Nd.T, Rd]]) @ T, E - G @ K))
     P_half = np.linalg.cholesky(np.linalg.inv(P))
-    holds = []
+    total, Phi, holds = np.zeros_like(P), np.eye(len(P)), []
     for _ in range(steps):
-        worst = [np.linalg.eigvalsh(P_half.T @ _pattern_cost(plant, K, Q, R, holds + [h], P) @ P_half)[-1]
-                 for h in grid]
-        holds.append(float(grid[int(np.argmax(worst))]))
+        def score(step):
+            _, S, M = step
+            return np.linalg.eigvalsh(P_half.T @ (total + Phi.T @ (S + M.T @ P @ M) @ Phi) @ P_half)[-1]
+        h, S, M = max(steps_of, key=score)
+        total, Phi = total + Phi.T @ S @ Phi, M @ Phi
+        holds.append(h)
     return np.array(holds)
 
 
@@ -188,3 +196,24 @@ def test_bad_input_is_named():
 def test_an_unstable_loop_has_no_guaranteed_cost():
     sys = sd.SampledDataSystem(_plant(), [[-1.0, 0.0]])
     assert sd.guaranteed_cost(sys, np.eye(2), np.eye(1), 0.5).status is Status.UNSTABLE_LOOP
+
+
+def test_random_hold_design_is_the_least_expected_cost_and_simulates_to_it():
+    import scipy.stats as st
+    plant, Q, R = _plant(), np.eye(2), np.eye(1)
+    discrete = ([1.0, 3.0], [0.5, 0.5])
+    res = sd.random_hold_state_feedback(plant, discrete, Q, R)
+    assert res.certified and res.radius < 1
+    # a discrete distribution is used exactly: the SDP's bound is the gain's expected cost
+    assert res.value == pytest.approx(res.expected_cost, rel=1e-6)
+    for h in (0.5, 1.0, 2.0, 3.0, 5.0):  # no lqrd gain does better in expectation
+        lq = sd.SampledDataSystem(plant, sd.lqrd(plant, Q, R, h).K)
+        assert sd.expected_cost(lq, discrete, Q, R) >= res.expected_cost * (1 - 1e-6)
+    # a continuous distribution: the gain's exact expected cost against a Monte Carlo run of its loop
+    uniform = st.uniform(1.0, 3.0)
+    res = sd.random_hold_state_feedback(plant, uniform, Q, R)
+    rng = np.random.default_rng(3)
+    samples = [np.trace(_pattern_cost(plant, res.K, Q, R, uniform.rvs(30, random_state=rng), np.zeros((2, 2))))
+               for _ in range(120)]
+    mean, se = np.mean(samples), np.std(samples) / np.sqrt(len(samples))
+    assert abs(mean - res.expected_cost) <= 4 * se

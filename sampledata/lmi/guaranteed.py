@@ -15,18 +15,16 @@ of covariance ``X0``). ``F_P`` is the lifted decrease of
 ``g(s) = T^T e^{M^T s} W e^{M s} T`` is positive semidefinite and does not
 depend on ``P``.
 
-The check of one ``P`` on the whole interval is the Taylor bound of
-:mod:`sampledata.lmi._interval` applied to ``X_P``: ``C(a)`` and
-``C'(a) = (g(a) - C(a)) / a`` exactly (``C'(0) = g'(0) / 2``), and
-
-    ||C''(h)|| <= ||M^T M^T W + 2 M^T W M + W M M|| sup_{s <= b} ||e^{M s} T||^2 / 3   on [a, b],
-
-the supremum bounded on cells of a fixed grid by ``e^{mu (s - s_i)} ||e^{M s_i} T||``
-(``mu`` the logarithmic norm of ``M``), so that it grows with the loop's own
-intersample response, not with ``e^{mu delta}``. The SDP that proposes ``P``
-minimises ``trace(P X0)`` on a grid of holds; its optimum is tight at the grid,
-so the bound verified is that of ``(1 + eta) P`` for the least ``eta`` of
-:data:`INFLATIONS` that verifies: the returned bound is always the verified one.
+The check of one ``P`` on the whole interval uses the Taylor models of the
+held flow (:mod:`sampledata.lmi._taylor`): ``h X_P(h)`` is the undivided
+``xi(h)^T diag(P, 0) xi(h) - P + int_0^h xi^T W xi ds`` with ``xi(h) = e^{M h} T``,
+whose derivatives at any hold are exact, and whose remainder grows with the
+loop's own intersample response rather than with ``e^{mu delta}``. The SDP that
+proposes ``P`` minimises ``trace(P X0)`` on a grid of holds; its optimum is
+tight at the grid, so the bound verified is that of ``(1 + eta) P`` for the
+least ``eta`` of :data:`INFLATIONS` that verifies: the returned bound is always
+the verified one. A hold where the check fails joins the grid, as for the
+lifted certificates.
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ from .guaranteed import GuaranteedCost, guaranteed_cost
 from .lifted import _G, lifted_certificate
 from .solve import DEFAULT_MARGIN, choose_solver, solve_blocks
 
-__all__ = ["LiftedSynthesis", "lifted_state_feedback"]
+__all__ = ["LiftedSynthesis", "lifted_state_feedback", "RandomHoldSynthesis", "random_hold_state_feedback"]
 
 _OBJECTIVES = ("margin", "cost")
 
@@ -301,3 +301,203 @@ def lifted_state_feedback(
             break
         size = 2 * size - 1  # the old grid and every midpoint
     return out
+
+
+@dataclass(frozen=True, repr=False)
+class RandomHoldSynthesis(Summarised):
+    """A gain of least expected cost under independent random holds (:func:`random_hold_state_feedback`).
+
+    Attributes
+    ----------
+    K : ndarray, shape (ninputs, nstates), or None
+        Gain of ``u = -K x(t_k)``; None when the synthesis failed.
+    expected_cost : float
+        Its exact expected cost under the holds (:func:`~sampledata.expected_cost`, the
+        accurate quadrature); inf when it is not mean-square stable.
+    radius : float
+        Its mean-square spectral radius (:func:`~sampledata.mean_square_radius`).
+    value : float
+        The SDP's optimum ``trace(Z_c)``, the expected cost on the design's own
+        quadrature points (a solver claim only).
+    holds, weights : tuple of float
+        The design's quadrature points (s) and probabilities.
+    status : Status
+        ``CERTIFIED`` when the gain is mean-square stable with a finite expected cost.
+    stats : SolverStats or None
+    """
+
+    K: NDArray[np.float64] | None
+    expected_cost: float
+    radius: float
+    value: float
+    holds: tuple[float, ...]
+    weights: tuple[float, ...]
+    status: Status
+    stats: SolverStats | None = field(default=None, compare=False)
+
+    @property
+    def certified(self) -> bool:
+        return self.status.certified
+
+    def summary(self) -> str:
+        """The design, its expected cost and mean-square radius, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        head = f"RandomHoldSynthesis over {len(self.holds)} hold points in [{min(self.holds):g}, {max(self.holds):g}]"
+        if self.K is None:
+            return f"{head}: no gain\n  status: {self.status.message}"
+        return (f"{head}: expected cost {self.expected_cost:.6g} (mean-square radius {self.radius:.4f})\n"
+                f"  claim: E int x'Qx + u'Ru dt over independent holds of the distribution, intersample included")
+
+
+def _design_points(holds, points: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The design's quadrature: mid-quantiles of equal probability for a continuous distribution, else exact."""
+    from ..timing import hold_distribution  # timing imports this package: a lazy import breaks the cycle
+    if hasattr(holds, "ppf") and hasattr(holds, "pdf"):
+        h = np.asarray(holds.ppf((np.arange(points) + 0.5) / points), dtype=float)
+        if not np.all(np.isfinite(h)) or np.any(h <= 0):
+            raise InvalidValueError("holds must be a distribution of finite holds > 0")
+        return h, np.full(points, 1.0 / points)
+    return hold_distribution(holds)
+
+
+def expected_blocks(A, B, hs, ws, unknown: Stacked, weights, X0h) -> list[Block]:
+    """``E[Phi^T P Phi + S] <= P`` in ``(Q, Y)`` as one block, and the cost bound's block (normalised units).
+
+    With ``Phi_i Q = [E_i, -Gamma_i] [Q; Y]`` and ``E[W(h)] = F F^T`` the block is
+    ``[[Q, sqrt(w_i) (Phi_i Q)^T ..., [Q; -Y]^T F], [sqrt(w_i) Phi_i Q, Q, ...], ..., [F^T [Q; -Y], ..., I]] >= 0``.
+
+    Parameters
+    ----------
+    A, B : ndarray
+    hs, ws : sequence of float
+        Hold points and probabilities.
+    unknown : Stacked
+        ``[Q; Y; Z_c]``.
+    weights : tuple of ndarray
+        ``(Q, R)``.
+    X0h : ndarray
+        Square root of the initial covariance.
+
+    Returns
+    -------
+    list of Block
+    """
+    from ..design import discretised_weights  # design imports this package: a lazy import breaks the cycle
+    n, m = B.shape
+    p, k = unknown.rows, len(hs)
+    J = np.diag(np.r_[np.ones(n), -np.ones(m)])
+    W = np.zeros((n + m, n + m))
+    maps = []
+    for h, w in zip(hs, ws):
+        E, G, Qd, Rd, Nd = discretised_weights(A, B, *weights, h)
+        W += w * np.block([[Qd, Nd], [Nd.T, Rd]])
+        maps.append(math.sqrt(w) * np.hstack([E, -G]))
+    F = _factor(W)
+    r = F.shape[1]
+    N = n * (k + 1) + r
+    U = [np.eye(n, N, n * i) for i in range(k + 1)]
+    L = np.zeros((p, N))
+    L[:n + m] = sum(Phi.T @ Ui for Phi, Ui in zip(maps, U[1:])) + J @ F @ np.eye(r, N, n * (k + 1))
+    terms = [(L, U[0], -2.0)]
+    for Ui in U:
+        Li = np.zeros((p, N))
+        Li[:n] = Ui
+        terms.append((Li, Ui, -1.0))
+    C = np.zeros((N, N))
+    C[n * (k + 1):, n * (k + 1):] = np.eye(r)
+    return [Block(tuple(terms), C=C), _bound_block(n, m, p, X0h)]
+
+
+def _bound_block(n: int, m: int, p: int, X0h) -> Block:
+    """``[[Z_c, X0^(1/2)], [X0^(1/2), Q]] >= 0``: ``trace(Z_c) >= trace(Q^-1 X0)``."""
+    V1, V2 = np.eye(n, 2 * n), np.eye(n, 2 * n, n)
+    Lz, Lq = np.zeros((p, 2 * n)), np.zeros((p, 2 * n))
+    Lz[n + m:] = V1
+    Lq[:n] = V2
+    C = np.zeros((2 * n, 2 * n))
+    C[:n, n:], C[n:, :n] = X0h, X0h.T
+    return Block(((Lz, V1, -1.0), (Lq, V2, -1.0)), C=C)
+
+
+def random_hold_state_feedback(
+    plant: control.StateSpace,
+    holds,
+    Q: ArrayLike,
+    R: ArrayLike,
+    *,
+    X0: ArrayLike | None = None,
+    points: int = 8,
+    solver: str | None = None,
+) -> RandomHoldSynthesis:
+    """State feedback of least expected cost when the holds are independent draws of a distribution.
+
+    With independent holds, ``E[V(x_{k+1}) | x_k] - V(x_k) <= -E[cost of the hold]``
+    if ``E[Phi(h)^T P Phi(h) + S(h)] <= P``: the expected cost is at most
+    ``trace(P X0)``, and for a fixed gain the least such ``P`` gives it exactly.
+    In ``Q = P^{-1}``, ``Y = K Q`` the condition is one LMI (``expected_blocks``), so
+    minimising the bound over ``(Q, Y)`` minimises the expected cost over the
+    gain, on the design's quadrature points. The gain's expected cost is then
+    computed exactly on the accurate quadrature of :func:`~sampledata.expected_cost`.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous-time plant.
+    holds
+        The hold distribution, as in :func:`~sampledata.hold_distribution`
+        (values and probabilities, observed holds, or a ``scipy.stats`` distribution).
+    Q, R : array_like
+        The continuous cost, as in :func:`~sampledata.lqrd`.
+    X0 : array_like, shape (nstates, nstates), optional
+        Covariance of the initial state (identity by default).
+    points : int, optional
+        Quadrature points of the design for a continuous distribution
+        (mid-quantiles of equal probability); a discrete one is used exactly.
+        The SDP has one block of ``nstates (points + 1) + nstates + ninputs`` rows.
+    solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
+
+    Returns
+    -------
+    RandomHoldSynthesis
+    """
+    from ..timing import expected_cost, mean_square_radius  # timing imports this package (see _design_points)
+    plant = continuous_plant(plant)
+    A = as_matrix(plant.A, "plant.A", square=True)
+    n = A.shape[0]
+    B = as_matrix(plant.B, "plant.B", rows=n)
+    m = B.shape[1]
+    as_count(points, "points", 1)
+    Qm = sym(as_matrix(Q, "Q", rows=n, cols=n, context="(nstates, nstates)"))
+    Rm = sym(as_matrix(R, "R", rows=m, cols=m, context="(ninputs, ninputs)"))
+    if np.linalg.eigvalsh(Rm)[0] <= 0:
+        raise InvalidValueError("R must be symmetric positive definite")
+    X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
+    hs, ws = _design_points(holds, points)
+    name = choose_solver(solver, n, dense=True)
+    norm = normalise(SampledDataSystem(plant, np.zeros((m, n))))
+    d, c = norm.d, norm.c
+    w, V = np.linalg.eigh(X / d[:, None] / d[None, :])
+    unknown = Stacked(((n, True), (m, False), (n, True)), n)
+    goal = np.zeros((unknown.rows, n))
+    goal[n + m:] = -np.eye(n)
+    blocks = expected_blocks(norm.system.A, norm.system.B, [c * h for h in hs], ws, unknown,
+                             (Qm * d[:, None] * d[None, :] / c, Rm / c), (V * np.sqrt(np.maximum(w, 0.0))) @ V.T)
+    failure, stats, Xs, _ = solve_blocks(unknown, blocks, goal, solver=name)
+    points_ = (tuple(float(h) for h in hs), tuple(float(x) for x in ws))
+    if failure is not None or Xs is None:
+        return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, failure or Status.SOLVER_FAILED,
+                                   stats)
+    try:
+        K = np.linalg.solve(sym(Xs[:n]), Xs[n:n + m].T).T / d[None, :]
+    except np.linalg.LinAlgError:
+        return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, Status.SOLVER_FAILED, stats)
+    K.setflags(write=False)
+    sys = SampledDataSystem(plant, K)
+    radius = mean_square_radius(sys, holds)
+    cost = expected_cost(sys, holds, Qm, Rm, X)
+    status = Status.CERTIFIED if radius < 1 and math.isfinite(cost) else Status.NOT_VERIFIED
+    return RandomHoldSynthesis(K, cost, radius, float(np.trace(Xs[n + m:])), *points_, status, stats)
