@@ -264,6 +264,12 @@ class Stacked:
         return sum(r for r, _ in self.pieces)
 
     def offsets(self) -> list[int]:
+        """The first row of each piece.
+
+        Returns
+        -------
+        list of int
+        """
         return [sum(r for r, _ in self.pieces[:i]) for i in range(len(self.pieces))]
 
     def split(self, X: NDArray[np.float64]) -> list[NDArray[np.float64]]:
@@ -280,10 +286,17 @@ class Stacked:
         return [X[o:o + r] for o, (r, _) in zip(self.offsets(), self.pieces)]
 
     def coordinates(self) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
-        """``(pos1, pos2, w)``: coordinate ``i`` puts ``w_i`` at the flat entries ``pos1_i`` and ``pos2_i`` of ``X``.
+        """Where each coordinate of the unknown sits in the flat entries of ``X``.
 
-        A symmetric piece has the orthonormal ``svec`` basis (:class:`_Svec`);
-        a general piece one coordinate per entry (``pos2`` unused: weight on ``pos1`` only).
+        A symmetric piece has the orthonormal ``svec`` basis (``_Svec``);
+        a general piece one coordinate per entry.
+
+        Returns
+        -------
+        pos1, pos2 : ndarray of int
+            Coordinate ``i`` puts ``w[0, i]`` at the flat entry ``pos1[i]`` and
+            ``w[1, i]`` at ``pos2[i]`` (zero for a general piece).
+        w : ndarray, shape (2, ncoordinates)
         """
         q = self.cols
         pos1, pos2, w1, w2 = [], [], [], []

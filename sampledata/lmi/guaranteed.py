@@ -227,8 +227,8 @@ def guaranteed_cost(
     for _ in range(rounds):
         failure, stats, sol, _ = solve_blocks(Stacked(((n, True),), n), fam.blocks(hs), -Xn, solver=name)
         grid = tuple(h / c for h in hs)
-        if failure is not None:
-            return GuaranteedCost(failure, math.inf, delta, grid=grid, stats=stats)
+        if failure is not None or sol is None:
+            return GuaranteedCost(failure or Status.SOLVER_FAILED, math.inf, delta, grid=grid, stats=stats)
         status, Pv, eta, got, bad = verify(sym(sol))
         out = restore(status, Pv, eta, got, grid, stats)
         if status.certified or bad is None or bad in hs:

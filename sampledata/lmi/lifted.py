@@ -27,7 +27,13 @@ in turn where the one before does not prove an interval:
   for ``A = V diag(lambda) V^-1``, taken where it is smaller; it stays small
   for a fast stable mode at long holds, where ``||A||^k`` does not;
 * both again in the coordinates ``P^(1/2) x``, where ``F`` is ``P^(1/2)``
-  times the inequality with ``P = I`` on each side (the P-relative bound).
+  times the inequality with ``P = I`` on each side (the P-relative bound);
+* last, not a curvature but a direct bound: the Taylor model of the held
+  flow (:mod:`sampledata.lmi._taylor`), exact derivatives of ``h F(h)`` at
+  ``a`` from the semigroup ``xi(a + r) = e^{M r} xi(a)`` and a remainder that
+  grows with the flow over one interval only. On the OVM ring held for
+  seconds the bounds above exceed the true curvature 10^3 to 10^5 times; with
+  the model the lifted check of a gain designed for 5 s takes 0.8 s instead of 82 s.
 
 Intervals where the bound is not below ``-margin`` are halved; a point with
 ``F(h)`` not negative definite is added to the SDP grid and the SDP solved

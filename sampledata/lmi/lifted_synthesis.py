@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import control
 import numpy as np
@@ -159,7 +160,7 @@ def synthesis_blocks(A, B, hs, unknown: Stacked, *, weights=None, X0h=None) -> l
     blocks = []
     for h in hs:
         G = _G(A, h)[0]
-        F = None if weights is None else _factor(_cost_rate(A, B, *weights, h))
+        F = None if weights is None else _factor(_cost_rate(A, B, weights[0], weights[1], h))
         r = 0 if F is None else F.shape[1]
         N = 2 * n + r
         U1, U2 = np.eye(n, N), np.eye(n, N, n)
@@ -245,21 +246,22 @@ def lifted_state_feedback(
     m = B.shape[1]
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
-    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        as_count(value, name, least)
+    for name, count, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
+        as_count(count, name, least)
     if objective not in _OBJECTIVES:
         raise InvalidValueError(f"objective must be one of {_OBJECTIVES}; got {objective!r}")
     if objective == "cost" and (Q is None or R is None):
         raise InvalidValueError("objective='cost' needs the weights Q and R")
+    cost_weights = (Q, R) if Q is not None and R is not None else None
     name = choose_solver(solver, n, dense=True)
     norm = normalise(SampledDataSystem(plant, np.zeros((m, n))))
     d, c = norm.d, norm.c
     An, Bn = norm.system.A, norm.system.B
     weights = X0h = None
     Qm = Rm = None
-    if objective == "cost":
-        Qm = sym(as_matrix(Q, "Q", rows=n, cols=n, context="(nstates, nstates)"))
-        Rm = sym(as_matrix(R, "R", rows=m, cols=m, context="(ninputs, ninputs)"))
+    if objective == "cost" and cost_weights is not None:
+        Qm = sym(as_matrix(cost_weights[0], "Q", rows=n, cols=n, context="(nstates, nstates)"))
+        Rm = sym(as_matrix(cost_weights[1], "R", rows=m, cols=m, context="(ninputs, ninputs)"))
         if np.linalg.eigvalsh(Rm)[0] <= 0:
             raise InvalidValueError("R must be symmetric positive definite")
         X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
@@ -283,7 +285,7 @@ def lifted_state_feedback(
             return LiftedSynthesis(None, delta, objective, Certificate(failure or Status.SOLVER_FAILED, delta),
                                    grid=grid, stats=stats)
         Qs, Y = sym(Xs[:n]), Xs[n:n + m]
-        value = float(np.trace(Xs[n + m:])) if objective == "cost" else t
+        value = float(np.trace(Xs[n + m:])) if objective == "cost" else float(t)
         try:
             Kn = np.linalg.solve(Qs, Y.T).T
         except np.linalg.LinAlgError:
@@ -293,8 +295,8 @@ def lifted_state_feedback(
         P = np.linalg.inv(Qs) / d[:, None] / d[None, :]
         sys = SampledDataSystem(plant, K)
         cert = lifted_certificate(sys, delta, solver=solver, margin=margin, budget=budget, candidates=[P])
-        cost = None if objective == "margin" else guaranteed_cost(sys, Qm, Rm, delta, X0=X0, candidates=[P],
-                                                                   solver=solver, margin=margin, budget=budget)
+        cost = None if Qm is None or Rm is None else guaranteed_cost(sys, Qm, Rm, delta, X0=X0, candidates=[P],
+                                                                      solver=solver, margin=margin, budget=budget)
         K.setflags(write=False)
         out = LiftedSynthesis(K, delta, objective, cert, cost, value, grid, stats)
         if out.certified:
@@ -393,7 +395,7 @@ def expected_blocks(A, B, hs, ws, unknown: Stacked, weights, X0h) -> list[Block]
     W = np.zeros((n + m, n + m))
     maps = []
     for h, w in zip(hs, ws):
-        E, G, Qd, Rd, Nd = discretised_weights(A, B, *weights, h)
+        E, G, Qd, Rd, Nd = discretised_weights(A, B, weights[0], weights[1], h)
         W += w * np.block([[Qd, Nd], [Nd.T, Rd]])
         maps.append(math.sqrt(w) * np.hstack([E, -G]))
     F = _factor(W)
@@ -497,7 +499,7 @@ def random_hold_state_feedback(
         return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, Status.SOLVER_FAILED, stats)
     K.setflags(write=False)
     sys = SampledDataSystem(plant, K)
-    radius = mean_square_radius(sys, holds)
+    radius = float(cast(float, mean_square_radius(sys, holds)))
     cost = expected_cost(sys, holds, Qm, Rm, X)
     status = Status.CERTIFIED if radius < 1 and math.isfinite(cost) else Status.NOT_VERIFIED
     return RandomHoldSynthesis(K, cost, radius, float(np.trace(Xs[n + m:])), *points_, status, stats)

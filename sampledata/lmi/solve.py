@@ -197,7 +197,8 @@ def solve_blocks(unknown: Stacked, blocks: Sequence[Block], objective: NDArray[n
         failure = Status.SOLVER_FAILED
     if failure is not None:
         return failure, stats, None, float("nan")
-    return None, stats, np.asarray(X.value, dtype=float), float(t.value) if margin else float("nan")
+    t_opt = float(np.asarray(t.value)) if margin and t.value is not None else float("nan")
+    return None, stats, np.asarray(X.value, dtype=float), t_opt
 
 
 def _solve_once(problem: cp.Problem, solver: str, overrides: dict) -> tuple[Status | None, SolverStats]:
