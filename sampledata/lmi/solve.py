@@ -147,7 +147,7 @@ def solve_congruences(
 
 
 def solve_blocks(unknown: Stacked, blocks: Sequence[Block], objective: NDArray[np.float64], *,
-                 t_weight: float = 0.0, solver: str = DENSE
+                 t_weight: float = 0.0, solver: str = DENSE, **overrides
                  ) -> tuple[Status | None, SolverStats, NDArray[np.float64] | None, float]:
     """Maximise ``<objective, X> + t_weight t`` over a stacked unknown, subject to LMIs of ``Block`` form.
 
@@ -163,6 +163,8 @@ def solve_blocks(unknown: Stacked, blocks: Sequence[Block], objective: NDArray[n
     t_weight : float, optional
     solver : str
         :data:`DENSE` or a cvxpy solver of :data:`SOLVERS`.
+    **overrides
+        Options of a cvxpy solver (as in :func:`solve`).
 
     Returns
     -------
@@ -192,7 +194,7 @@ def solve_blocks(unknown: Stacked, blocks: Sequence[Block], objective: NDArray[n
         cons.append(pos_def(const - A - (b.tau * t * np.eye(b.size) if b.tau else 0), 0.0))
     goal = cp.trace(np.asarray(objective).T @ X) + (t_weight * t if margin else 0)
     problem = cp.Problem(cp.Maximize(goal), cons)
-    failure, stats = solve(problem, solver)
+    failure, stats = solve(problem, solver, **overrides)
     if failure is None and X.value is None:
         failure = Status.SOLVER_FAILED
     if failure is not None:
