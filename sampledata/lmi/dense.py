@@ -20,6 +20,18 @@ column-by-column adjoint. The method is the infeasible primal-dual
 path-following method with Mehrotra's predictor-corrector (SDPT3's form). Its
 answer only ever *proposes* ``P``: the callers verify it in numpy.
 
+The lifted synthesis has several unknowns (``Q``, ``Y = K Q`` and a cost
+bound), stacked as one matrix ``X`` of pieces with the same columns
+(:class:`Stacked`), and blocks ``C - sum_r c_r sym(L_r^T X R_r) - tau t I``
+of different sizes (:class:`Block`). :func:`maximise` runs the same method
+with the Schur complement on the flat entries of ``X``: for terms ``r, s`` of
+a block it is a sum of two Kronecker products, from ``R_r W L_s^T``,
+``R_s W L_r^T``, ``R_r W R_s^T`` and ``L_s W L_r^T``, summed over all term pairs
+by one matrix product, then gathered onto the coordinates (``svec`` on a
+symmetric piece). The 39-state ring's guaranteed-cost synthesis (1,599
+coordinates, ten blocks of 118 rows) takes about 25 s
+(``benchmarks/bench_synthesis.py``).
+
 Why a hand-written method (issue 21, ``benchmarks/bench_solver.py``, recorded in
 ``benchmarks/RESULTS-solver.txt``): on the lifted SDP of the OVM ring, one solve
 takes 0.08 s at 15 states, 2.7 s at 39 and 50 s at 99 (stopped inaccurate

@@ -32,6 +32,7 @@ act on part of the lifted state ``(x_k, u_{k-1})``: the same obstruction.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import cast
@@ -175,18 +176,70 @@ def synthesis_blocks(A, B, hs, unknown: Stacked, *, weights=None, X0h=None) -> l
             C = np.zeros((N, N))
             C[2 * n:, 2 * n:] = np.eye(r)
             blocks.append(Block(((L1, U1, 2.0), (L2, U2, -1.0)), C=C))
-    I = np.eye(n)
-    top = np.zeros((p, n))
-    top[:n] = I
     if weights is None:  # t I <= Q <= I
+        I = np.eye(n)
+        top = np.zeros((p, n))
+        top[:n] = I
         return blocks + [Block(((top, I, 1.0),), C=I), Block(((top, I, -1.0),), tau=1.0)]
-    V1, V2 = np.eye(n, 2 * n), np.eye(n, 2 * n, n)
-    Lz, Lq = np.zeros((p, 2 * n)), np.zeros((p, 2 * n))
-    Lz[n + m:] = V1
-    Lq[:n] = V2
-    C = np.zeros((2 * n, 2 * n))
-    C[:n, n:], C[n:, :n] = X0h, X0h.T
-    return blocks + [Block(((Lz, V1, -1.0), (Lq, V2, -1.0)), C=C)]
+    return blocks + [_bound_block(n, m, p, X0h)]
+
+
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    """A plant, its cost and initial covariance in the normalised coordinates ``x = D z``, ``s = c t``."""
+
+    plant: control.StateSpace
+    d: NDArray[np.float64]
+    c: float
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    weights: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+    X0h: NDArray[np.float64] | None = None
+
+    @classmethod
+    def of(cls, plant, Q=None, R=None, X0=None) -> "_Problem":
+        """Validated; ``Q`` and ``R`` together or neither (then no cost)."""
+        plant = continuous_plant(plant)
+        A = as_matrix(plant.A, "plant.A", square=True)
+        n = A.shape[0]
+        B = as_matrix(plant.B, "plant.B", rows=n)
+        m = B.shape[1]
+        norm = normalise(SampledDataSystem(plant, np.zeros((m, n))))
+        d, c = norm.d, norm.c
+        out = cls(plant, d, c, norm.system.A, B / d[:, None] / c)  # as scaling.rescaled, exact
+        if Q is None or R is None:
+            return out
+        Qm = sym(as_matrix(Q, "Q", rows=n, cols=n, context="(nstates, nstates)"))
+        Rm = sym(as_matrix(R, "R", rows=m, cols=m, context="(ninputs, ninputs)"))
+        if np.linalg.eigvalsh(Rm)[0] <= 0:
+            raise InvalidValueError("R must be symmetric positive definite")
+        X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
+        # int x'Qx + u'Ru dt = int z'(DQD/c)z + u'(R/c)u ds; x0'P x0 = z0'(DPD)z0
+        w, V = np.linalg.eigh(X / d[:, None] / d[None, :])
+        return dataclasses.replace(out, weights=(Qm * d[:, None] * d[None, :] / c, Rm / c),
+                                   X0h=(V * np.sqrt(np.maximum(w, 0.0))) @ V.T)
+
+    @property
+    def unknown(self) -> Stacked:
+        """``[Q; Y]``, and ``Z_c`` below them with a cost."""
+        n, m = self.B.shape
+        return Stacked(((n, True), (m, False)) + (((n, True),) if self.weights is not None else ()), n)
+
+    @property
+    def goal(self) -> NDArray[np.float64]:
+        """``-trace(Z_c)`` with a cost (nothing without: the margin ``t``)."""
+        n, m = self.B.shape
+        out = np.zeros((self.unknown.rows, n))
+        if self.weights is not None:
+            out[n + m:] = -np.eye(n)
+        return out
+
+    def gain(self, Qs: NDArray[np.float64], Y: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``K = Y Q^-1`` and ``P = Q^-1`` in the user's coordinates (LinAlgError for a singular ``Q``)."""
+        Qi = np.linalg.inv(Qs)
+        K = (Y @ Qi) / self.d[None, :]
+        K.setflags(write=False)
+        return K, Qi / self.d[:, None] / self.d[None, :]
 
 
 def lifted_state_feedback(
@@ -239,11 +292,6 @@ def lifted_state_feedback(
         The gain with its lifted certificate (and verified cost bound);
         ``certified`` only when every check passed.
     """
-    plant = continuous_plant(plant)
-    A = as_matrix(plant.A, "plant.A", square=True)
-    n = A.shape[0]
-    B = as_matrix(plant.B, "plant.B", rows=n)
-    m = B.shape[1]
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
     for name, count, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
@@ -252,52 +300,31 @@ def lifted_state_feedback(
         raise InvalidValueError(f"objective must be one of {_OBJECTIVES}; got {objective!r}")
     if objective == "cost" and (Q is None or R is None):
         raise InvalidValueError("objective='cost' needs the weights Q and R")
-    cost_weights = (Q, R) if Q is not None and R is not None else None
-    name = choose_solver(solver, n, dense=True)
-    norm = normalise(SampledDataSystem(plant, np.zeros((m, n))))
-    d, c = norm.d, norm.c
-    An, Bn = norm.system.A, norm.system.B
-    weights = X0h = None
-    Qm = Rm = None
-    if objective == "cost" and cost_weights is not None:
-        Qm = sym(as_matrix(cost_weights[0], "Q", rows=n, cols=n, context="(nstates, nstates)"))
-        Rm = sym(as_matrix(cost_weights[1], "R", rows=m, cols=m, context="(ninputs, ninputs)"))
-        if np.linalg.eigvalsh(Rm)[0] <= 0:
-            raise InvalidValueError("R must be symmetric positive definite")
-        X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
-        weights = (Qm * d[:, None] * d[None, :] / c, Rm / c)
-        w, V = np.linalg.eigh(X / d[:, None] / d[None, :])
-        X0h = (V * np.sqrt(np.maximum(w, 0.0))) @ V.T
-        unknown = Stacked(((n, True), (m, False), (n, True)), n)
-        goal = np.zeros((unknown.rows, n))
-        goal[n + m:] = -np.eye(n)
-    else:
-        unknown = Stacked(((n, True), (m, False)), n)
-        goal = np.zeros((unknown.rows, n))
+    prob = _Problem.of(plant, Q, R, X0) if objective == "cost" else _Problem.of(plant)
+    plant = prob.plant
+    name = choose_solver(solver, prob.A.shape[0], dense=True)
+    unknown = prob.unknown
     out = LiftedSynthesis(None, delta, objective, Certificate(Status.NOT_FEASIBLE, delta))
     size = grid_size
     for _ in range(rounds):
-        hs = [float(h) for h in np.linspace(0.0, norm.time(delta), size)]
-        blocks = synthesis_blocks(An, Bn, hs, unknown, weights=weights, X0h=X0h)
-        failure, stats, Xs, t = solve_blocks(unknown, blocks, goal, t_weight=1.0, solver=name)
-        grid = tuple(h / c for h in hs)
+        hs = [float(h) for h in np.linspace(0.0, delta * prob.c, size)]
+        blocks = synthesis_blocks(prob.A, prob.B, hs, unknown, weights=prob.weights, X0h=prob.X0h)
+        failure, stats, Xs, t = solve_blocks(unknown, blocks, prob.goal, t_weight=1.0, solver=name)
+        grid = tuple(h / prob.c for h in hs)
         if failure is not None or Xs is None:
             return LiftedSynthesis(None, delta, objective, Certificate(failure or Status.SOLVER_FAILED, delta),
                                    grid=grid, stats=stats)
-        Qs, Y = sym(Xs[:n]), Xs[n:n + m]
-        value = float(np.trace(Xs[n + m:])) if objective == "cost" else float(t)
+        Qs, Y, *bound = unknown.split(Xs)
+        value = float(np.trace(bound[0])) if bound else float(t)
         try:
-            Kn = np.linalg.solve(Qs, Y.T).T
+            K, P = prob.gain(Qs, Y)
         except np.linalg.LinAlgError:
             return LiftedSynthesis(None, delta, objective, Certificate(Status.SOLVER_FAILED, delta), grid=grid,
                                    stats=stats)
-        K = Kn / d[None, :]
-        P = np.linalg.inv(Qs) / d[:, None] / d[None, :]
         sys = SampledDataSystem(plant, K)
         cert = lifted_certificate(sys, delta, solver=solver, margin=margin, budget=budget, candidates=[P])
-        cost = None if Qm is None or Rm is None else guaranteed_cost(sys, Qm, Rm, delta, X0=X0, candidates=[P],
-                                                                      solver=solver, margin=margin, budget=budget)
-        K.setflags(write=False)
+        cost = None if Q is None or R is None or objective != "cost" else guaranteed_cost(
+            sys, Q, R, delta, X0=X0, candidates=[P], solver=solver, margin=margin, budget=budget)
         out = LiftedSynthesis(K, delta, objective, cert, cost, value, grid, stats)
         if out.certified:
             break
@@ -467,39 +494,26 @@ def random_hold_state_feedback(
     RandomHoldSynthesis
     """
     from ..timing import expected_cost, mean_square_radius  # timing imports this package (see _design_points)
-    plant = continuous_plant(plant)
-    A = as_matrix(plant.A, "plant.A", square=True)
-    n = A.shape[0]
-    B = as_matrix(plant.B, "plant.B", rows=n)
-    m = B.shape[1]
     as_count(points, "points", 1)
-    Qm = sym(as_matrix(Q, "Q", rows=n, cols=n, context="(nstates, nstates)"))
-    Rm = sym(as_matrix(R, "R", rows=m, cols=m, context="(ninputs, ninputs)"))
-    if np.linalg.eigvalsh(Rm)[0] <= 0:
-        raise InvalidValueError("R must be symmetric positive definite")
-    X = np.eye(n) if X0 is None else sym(as_matrix(X0, "X0", rows=n, cols=n, context="(nstates, nstates)"))
+    prob = _Problem.of(plant, Q, R, X0)
+    if prob.weights is None or prob.X0h is None:
+        raise InvalidValueError("random_hold_state_feedback needs the weights Q and R")
     hs, ws = _design_points(holds, points)
-    name = choose_solver(solver, n, dense=True)
-    norm = normalise(SampledDataSystem(plant, np.zeros((m, n))))
-    d, c = norm.d, norm.c
-    w, V = np.linalg.eigh(X / d[:, None] / d[None, :])
-    unknown = Stacked(((n, True), (m, False), (n, True)), n)
-    goal = np.zeros((unknown.rows, n))
-    goal[n + m:] = -np.eye(n)
-    blocks = expected_blocks(norm.system.A, norm.system.B, [c * h for h in hs], ws, unknown,
-                             (Qm * d[:, None] * d[None, :] / c, Rm / c), (V * np.sqrt(np.maximum(w, 0.0))) @ V.T)
-    failure, stats, Xs, _ = solve_blocks(unknown, blocks, goal, solver=name)
+    name = choose_solver(solver, prob.A.shape[0], dense=True)
+    unknown = prob.unknown
+    blocks = expected_blocks(prob.A, prob.B, [prob.c * h for h in hs], ws, unknown, prob.weights, prob.X0h)
+    failure, stats, Xs, _ = solve_blocks(unknown, blocks, prob.goal, solver=name)
     points_ = (tuple(float(h) for h in hs), tuple(float(x) for x in ws))
     if failure is not None or Xs is None:
         return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, failure or Status.SOLVER_FAILED,
                                    stats)
+    Qs, Y, Zc = unknown.split(Xs)
     try:
-        K = np.linalg.solve(sym(Xs[:n]), Xs[n:n + m].T).T / d[None, :]
+        K, _ = prob.gain(Qs, Y)
     except np.linalg.LinAlgError:
         return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, Status.SOLVER_FAILED, stats)
-    K.setflags(write=False)
-    sys = SampledDataSystem(plant, K)
+    sys = SampledDataSystem(prob.plant, K)
     radius = float(cast(float, mean_square_radius(sys, holds)))
-    cost = expected_cost(sys, holds, Qm, Rm, X)
+    cost = expected_cost(sys, holds, Q, R, X0)
     status = Status.CERTIFIED if radius < 1 and math.isfinite(cost) else Status.NOT_VERIFIED
-    return RandomHoldSynthesis(K, cost, radius, float(np.trace(Xs[n + m:])), *points_, status, stats)
+    return RandomHoldSynthesis(K, cost, radius, float(np.trace(Zc)), *points_, status, stats)
