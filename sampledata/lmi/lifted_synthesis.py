@@ -26,8 +26,16 @@ check is designed again on a finer grid.
 
 Output feedback ``u = -K C x`` is not convex this way: ``Y = K C Q`` is a free
 variable only if ``C Q = N C`` for some ``N``, a structure imposed on ``Q`` that
-makes the design conservative, and not provided. A reaction delay makes the gain
-act on part of the lifted state ``(x_k, u_{k-1})``: the same obstruction.
+makes the design conservative, and not provided. A reaction delay makes the
+gain act on part of the lifted state ``(x_k, u_{k-1})``: the same obstruction,
+and there the structure fails outright. ``Y = [K, 0] Q`` is free for a block
+diagonal ``Q``, but then ``V = x^T P_1 x + u^T P_2 u`` must decrease over a
+hold as short as the delay, before the new instruction acts, which an open
+loop that is not stable forbids (tried on the classic benchmark: infeasible
+at every delay). What does reduce the delayed loop to this one exactly is a
+predictor, ``u_k = -K (e^{A sigma} x_k + Gamma(sigma) u_{k-1})`` (the state
+when ``u_k`` starts to act): a controller with memory, outside the static
+gains designed here.
 """
 
 from __future__ import annotations
