@@ -24,6 +24,10 @@ the whole interval (``P = Q^{-1}`` as a candidate) and, for the cost, by
 :func:`~sampledata.lmi.guaranteed.guaranteed_cost`. A gain that fails either
 check is designed again on a finer grid.
 
+:func:`random_hold_state_feedback` minimises the expected cost under
+independent random holds instead: ``E[Phi^T P Phi + S] <= P`` is one LMI in
+``(Q, Y)`` with a row ``sqrt(w_i) Phi(h_i) Q`` per hold point.
+
 Output feedback ``u = -K C x`` is not convex this way: ``Y = K C Q`` is a free
 variable only if ``C Q = N C`` for some ``N``, a structure imposed on ``Q`` that
 makes the design conservative, and not provided. A reaction delay makes the
@@ -31,8 +35,8 @@ gain act on part of the lifted state ``(x_k, u_{k-1})``: the same obstruction,
 and there the structure fails outright. ``Y = [K, 0] Q`` is free for a block
 diagonal ``Q``, but then ``V = x^T P_1 x + u^T P_2 u`` must decrease over a
 hold as short as the delay, before the new instruction acts, which an open
-loop that is not stable forbids (tried on the classic benchmark: infeasible
-at every delay). What does reduce the delayed loop to this one exactly is a
+loop that is not stable forbids (tried on the classic benchmark with holds
+from the delay up: infeasible for delays of 0.1 and 0.3 s). What does reduce the delayed loop to this one exactly is a
 predictor, ``u_k = -K (e^{A sigma} x_k + Gamma(sigma) u_{k-1})`` (the state
 when ``u_k`` starts to act): a controller with memory, outside the static
 gains designed here.
