@@ -38,10 +38,13 @@ from .simulate import simulation_hold_limit
 from .studies import PAPER_RESOLUTION, SCAN_CAP
 from .sweep import resume
 
-__all__ = ["HoldDesignRow", "hold_designs", "FAMILIES", "H2_SCALES"]
+__all__ = ["HoldDesignRow", "hold_designs", "FAMILIES", "H2_SCALES", "CERTIFY_SECONDS"]
 
 #: The design families, in the order of the table.
 FAMILIES = ("H2", "Cor. 1 feasibility", "Cor. 1 max_margin", "lqrd", "lifted")
+
+#: Time budget of each gain's certified-hold search (s): a search cut short keeps the longest hold it certified.
+CERTIFY_SECONDS = 120.0
 
 #: Scales of the H2 gain tried, largest first.
 H2_SCALES = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12, 0.08, 0.05, 0.03, 0.02, 0.01)
@@ -60,7 +63,10 @@ class HoldDesignRow:
     designed : bool
         The family gave a gain (Cor. 1 may be infeasible, a search may find nothing certified).
     certified : float
-        The gain's lifted hold limit (s): every hold pattern up to it is stable.
+        The gain's lifted hold limit (s, to 0.01 s): every hold pattern up to
+        it is stable. Searched from the exact limit down within
+        :data:`CERTIFY_SECONDS`; a search cut short keeps the longest hold it
+        certified (so it is a certified hold, not always the longest).
     exact : float
         Its exact periodic limit (s; inf: none up to 100 s).
     simulation : float
@@ -155,7 +161,9 @@ def hold_designs(
                                  "not designed")
         sys = sd.SampledDataSystem(plant, K)
         exact = sd.periodic_hold_limit(sys, h_max=SCAN_CAP)
-        lifted = sd.lifted_hold_limit(sys, PAPER_RESOLUTION, upper=float(exact))
+        # from the exact limit down, the hold itself as the fallback (not Prop. 2: minutes on a soft gain)
+        lifted = sd.lifted_hold_limit(sys, PAPER_RESOLUTION, upper=float(exact), lower=hold,
+                                      time_limit=CERTIFY_SECONDS)
         bound = sd.guaranteed_cost(sys, Q, R, hold)
         full = road.full_gain(K)
         sim = simulation_hold_limit(road, full, bracket="exact", **sim_options) if simulate else None
