@@ -69,6 +69,23 @@ def test_the_structured_solver_matches_clarabel_on_the_synthesis_sdp(weights):
     assert value(ours[2], ours[3]) == pytest.approx(value(theirs[2], theirs[3]), rel=1e-5, abs=1e-7)
 
 
+@pytest.mark.parametrize("scale", [1e-3, 1e3])
+def test_the_structured_solver_does_not_depend_on_the_scale_of_the_objective(scale):
+    # a weighted objective far from the constraints' norms (the initial covariance of states in
+    # small units) once made the method stall from its start, P diverging: the start is scaled to the data
+    plant = _plant()
+    A, B, n, m = 4 * plant.A, 4 * plant.B, 2, 1
+    unknown = Stacked(((n, True), (m, False), (n, True)), n)
+    goal = np.zeros((unknown.rows, n))
+    goal[n + m:] = -np.eye(n)
+    blocks = synthesis_blocks(A, B, np.linspace(0.0, 0.25, 5), unknown,
+                              weights=(4 * np.eye(n), 4 * np.eye(m)), X0h=np.eye(n))
+    base = solve_blocks(unknown, blocks, goal, solver=DENSE)
+    scaled = solve_blocks(unknown, blocks, scale * goal, solver=DENSE)
+    assert base[1].raw_status == "optimal" and scaled[1].raw_status == "optimal"
+    assert np.vdot(goal, scaled[2]) == pytest.approx(np.vdot(goal, base[2]), rel=1e-5)
+
+
 def _pattern_cost(plant, K, Q, R, holds, P):
     """``sum_k Phi_k^T S(h_k) Phi_k + Phi_N^T P Phi_N`` for a finite hold sequence, a matrix of ``x0``.
 

@@ -546,10 +546,15 @@ def _interior_point(op, tol: float, max_iter: int):
     Returns ``(status, y, iterations, gap, infeasibility, wall time)``.
     """
     start = time.perf_counter()
-    X = [np.broadcast_to(np.eye(C.shape[1]), C.shape).copy() for C in op.C]
+    eye = [np.broadcast_to(np.eye(C.shape[1]), C.shape).copy() for C in op.C]
     normC = 1.0 + float(np.sqrt(sum(np.vdot(C, C) for C in op.C)))
-    S = [Xg * max(1.0, normC - 1.0) for Xg in X]
     b = op.b
+    # SDPT3's starting point: X large enough for b against the constraint norms, S for C and A
+    normA = np.sqrt(np.maximum(np.diag(op.schur(eye)), 0.0))
+    size = max(C.shape[1] for C in op.C)
+    xi = max(10.0, math.sqrt(size), size * float(np.max((1 + np.abs(b)) / (1 + normA))))
+    eta = max(10.0, math.sqrt(size), float(np.max(normA)), normC - 1.0)
+    X, S = [xi * E for E in eye], [eta * E for E in eye]
     y = np.zeros(b.size)
     N = sum(C.shape[0] * C.shape[1] for C in op.C)
     status, gap, infeas, it = "inaccurate", np.inf, np.inf, 0
