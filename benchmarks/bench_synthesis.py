@@ -15,7 +15,8 @@
 * The lifted check of the designed gain with the Taylor model of the held flow
   against the curvature bounds alone (the check before issue 25).
 
-``--quick`` skips Clarabel at 39 states (it runs up to its time limit of 900 s).
+``--quick`` skips Clarabel at 39 states: it runs up to its time limit of 900 s
+and holds about 17 GB (of this machine's 24) while it does.
 """
 
 from __future__ import annotations

@@ -17,7 +17,8 @@ SIAM J. Optim. 8(3)): with the scaling ``W_j`` of block ``j``,
 so one matrix product of rank ``2 (number of term pairs)`` per block gives
 all ``m^2`` entries: about ``n^4`` flops a term instead of ``m n^3`` for a
 column-by-column adjoint. The method is the infeasible primal-dual
-path-following method with Mehrotra's predictor-corrector (SDPT3's form). Its
+path-following method with Mehrotra's predictor-corrector, from a starting
+point scaled to the objective and the constraints' norms (SDPT3's form). Its
 answer only ever *proposes* ``P``: the callers verify it in numpy.
 
 The lifted synthesis has several unknowns (``Q``, ``Y = K Q`` and a cost
@@ -29,8 +30,8 @@ a block it is a sum of two Kronecker products, from ``R_r W L_s^T``,
 ``R_s W L_r^T``, ``R_r W R_s^T`` and ``L_s W L_r^T``, summed over all term pairs
 by one matrix product, then gathered onto the coordinates (``svec`` on a
 symmetric piece). The 39-state ring's guaranteed-cost synthesis (1,599
-coordinates, ten blocks of 118 rows) takes about 25 s
-(``benchmarks/bench_synthesis.py``).
+coordinates, ten blocks of 118 rows) takes about 13 s, where Clarabel is
+stopped by its 900 s limit (``benchmarks/RESULTS-synthesis.txt``).
 
 Why a hand-written method (issue 21, ``benchmarks/bench_solver.py``, recorded in
 ``benchmarks/RESULTS-solver.txt``): on the lifted SDP of the OVM ring, one solve
