@@ -14,6 +14,8 @@
   :mod:`sampledata.lmi.solve` alone calls the solver;
 * :mod:`~sampledata.design`: design for a hold: the sampled-data LQ regulator (``lqrd``), the exact held
   cost, the cheapest gain certified for every hold up to a length;
+* :mod:`~sampledata.safety`: safe and stable: level sets of a lifted certificate that held trajectories never
+  leave, inside a polytope of safe states;
 * :mod:`~sampledata.search`: the one grid search behind every certified hold limit;
 * :mod:`~sampledata.forms`: the table of certificate forms (:class:`Form`), one specification per form;
 * :mod:`~sampledata.scaling`: the normalised loop that makes answers unit- and coordinate-free;
@@ -33,6 +35,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     loop as loop,
     lyapunov as lyapunov,
     results as results,
+    safety as safety,
     scaling as scaling,
     search as search,
     staggered as staggered,
@@ -106,6 +109,7 @@ from .results import (
     Summarised,
     UltimateBound,
 )
+from .safety import SafeSet, largest_safe_set, safe_level
 from .staggered import StaggeredLoop
 from .system import MAX_PENDING, SampledDataSystem
 from .timing import (
@@ -132,7 +136,8 @@ __all__ = [
     "robust_hold_limit", "staggered_certificate", "staggered_hold_limit", "h2_state_feedback",
     "lk_state_feedback", "LKSynthesis", "GuaranteedCost", "guaranteed_cost", "LiftedSynthesis",
     "lifted_state_feedback", "RandomHoldSynthesis", "random_hold_state_feedback", "verify_certificate", "LQRD",
-    "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold",
+    "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold", "SafeSet", "safe_level",
+    "largest_safe_set",
     "Summarised", "Status",
     "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats", "Certificate", "Probe", "CertifiedHoldLimit",
     "LyapunovBound", "StabilityMap", "PeriodicHoldLimit", "UltimateBound", "SampledDataError", "DimensionError",

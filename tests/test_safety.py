@@ -1,0 +1,161 @@
+"""Safe sets of held loops: sound against hold patterns searched for a violation, tight, and invariant."""
+
+import control
+import numpy as np
+import pytest
+
+import sampledata as sd
+from sampledata.errors import DimensionError, InvalidValueError
+from sampledata.results import Status
+
+
+def _classic():
+    # the classic benchmark (Fridman 2010, Automatica 46): exact periodic limit 1.7294 s
+    plant = control.ss([[0, 1], [0, -0.1]], [[0], [0.1]], np.eye(2), 0)
+    return sd.SampledDataSystem(plant, [[3.75, 11.5]])
+
+
+BOX = (np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]]), np.array([1.0, 1.0, 0.5, 0.5]))
+
+
+def _random_loop(seed):
+    rng = np.random.default_rng(seed)
+    n = 3
+    A = rng.normal(size=(n, n))
+    B = rng.normal(size=(n, 1))
+    K, _, _ = control.lqr(A, B, np.eye(n), np.eye(1))
+    sys = sd.SampledDataSystem(control.ss(A, B, np.eye(n), 0), K)
+    H = np.vstack([np.eye(n), -np.eye(n), rng.normal(size=(2, n))])
+    b = rng.uniform(0.5, 2.0, size=len(H))
+    return sys, H, b, 0.8 * float(sd.periodic_hold_limit(sys))
+
+
+def _worst_excursion(sys, H, b, x0, holds, points=24):
+    """``max_i (H x(t))_i / b_i`` along the held trajectory, sampled inside every hold."""
+    worst = np.max(H @ x0 / b)
+    x = x0
+    for h in holds:
+        for tau in np.linspace(h / points, h, points):
+            worst = max(worst, np.max(H @ (sys.lifted_matrix(tau) @ x) / b))
+        x = sys.lifted_matrix(h) @ x
+    return worst
+
+
+def _greedy_holds(sys, H, b, x0, delta, steps=30):
+    """Holds chosen one at a time from a grid to push the next update's state furthest towards a face."""
+    grid = np.linspace(delta / 15, delta, 15)
+    x, holds = x0, []
+    for _ in range(steps):
+        h = max(grid, key=lambda g: np.max(H @ (sys.lifted_matrix(g) @ x) / b))
+        holds.append(h)
+        x = sys.lifted_matrix(h) @ x
+    return holds
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_no_hold_pattern_leaves_the_polytope_from_the_safe_set(seed):
+    sys, H, b, delta = _random_loop(seed)
+    safe = sd.largest_safe_set(sys, H, b, delta)
+    assert safe.certified and safe.level > 0
+    rng = np.random.default_rng(100 + seed)
+    Pi = np.linalg.inv(safe.P)
+    L = np.linalg.cholesky(Pi)
+    i = safe.binding
+    starts = [np.sqrt(safe.level) * Pi @ H[i] / np.sqrt(H[i] @ Pi @ H[i])]  # where the set touches its face
+    for _ in range(40):
+        u = rng.normal(size=sys.nstates)
+        starts.append(np.sqrt(safe.level) * L @ (u / np.linalg.norm(u)))  # on the boundary of the set
+    worst = 0.0
+    for x0 in starts:
+        assert safe.contains(0.999999 * x0)
+        patterns = [rng.uniform(1e-3, delta, size=20), _greedy_holds(sys, H, b, x0, delta)]
+        worst = max(worst, *(_worst_excursion(sys, H, b, x0, holds) for holds in patterns))
+    assert 1 - 1e-9 <= worst <= 1 + 1e-9  # the face is reached, never crossed
+
+
+def test_the_level_is_the_largest_for_its_certificate():
+    sys = _classic()
+    H, b = BOX
+    safe = sd.safe_level(sys, H, b, 1.0)
+    i = safe.binding
+    Pi = np.linalg.inv(safe.P)
+    x = np.sqrt(safe.level) * Pi @ H[i] / np.sqrt(H[i] @ Pi @ H[i])  # the point of the set furthest along row i
+    assert H[i] @ x == pytest.approx(b[i], rel=1e-12)
+    assert np.all(H @ x <= b * (1 + 1e-12))
+
+
+def test_the_largest_ball_reaches_the_input_bound_on_the_classic_loop():
+    # |u| = |K x| <= 2 on a ball of radius r needs r <= 2 / |K| (0.16534): the optimum reaches it
+    sys = _classic()
+    H, b = BOX
+    given = sd.safe_level(sys, H, b, 1.0, input_bounds=[2.0])
+    best = sd.largest_safe_set(sys, H, b, 1.0, input_bounds=[2.0])
+    limit = 2.0 / np.linalg.norm(sys.K)
+    assert best.certified and best.binding == len(b)  # the input row
+    assert given.radius < best.radius <= limit
+    assert best.radius == pytest.approx(limit, rel=1e-3)
+    along = sd.largest_safe_set(sys, H, b, 1.0, shape=[1.0, 0.0], input_bounds=[2.0])
+    # along x1 the face x1 <= 1 and |u| <= 2 allow 2 / 3.75; invariance allows somewhat less
+    assert best.scale([1.0, 0.0]) < along.scale([1.0, 0.0]) <= min(b[0], 2.0 / 3.75)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_chosen_certificate_is_never_smaller_than_the_plain_one(seed):
+    sys, H, b, delta = _random_loop(seed)
+    plain = sd.safe_level(sys, H, b, delta)
+    best = sd.largest_safe_set(sys, H, b, delta)
+    assert best.radius >= plain.radius * (1 - 1e-9)
+    assert best.radius <= np.min(b / np.linalg.norm(H, axis=1)) * (1 + 1e-12)
+
+
+def test_beyond_the_limit_nothing_is_safe():
+    sys = _classic()
+    H, b = BOX
+    safe = sd.largest_safe_set(sys, H, b, 1.9)
+    assert not safe.certified and safe.level == 0.0 and safe.radius == 0.0
+    assert "not certified" in safe.summary()
+
+
+def test_the_safe_set_does_not_depend_on_the_time_unit_or_the_coordinates():
+    sys = _classic()
+    H, b = BOX
+    base = sd.largest_safe_set(sys, H, b, 1.0)
+    # minutes: A, B times 60, holds divided by 60
+    plant = control.ss(60 * sys.A, 60 * sys.B, np.eye(2), 0)
+    minutes = sd.largest_safe_set(sd.SampledDataSystem(plant, sys.K), H, b, 1.0 / 60)
+    assert minutes.radius == pytest.approx(base.radius, rel=1e-6)
+    # x = T xt with T = diag(1000, 0.01): rows H T, the ball |x| <= r as the shape (T^T T)^-1
+    T = np.diag([1000.0, 0.01])
+    Ti = np.linalg.inv(T)
+    plant = control.ss(Ti @ sys.A @ T, Ti @ sys.B, np.eye(2), 0)
+    scaled = sd.largest_safe_set(sd.SampledDataSystem(plant, sys.K @ T), H @ T, b, 1.0, shape=Ti @ Ti.T)
+    d = np.array([1.0, 1.0])
+    assert scaled.scale(Ti @ d) == pytest.approx(base.scale(d), rel=1e-4)
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(H=np.eye(3)), DimensionError, r"H has shape \(3, 3\)"),
+    (dict(b=[1.0, 1.0]), DimensionError, "b has 2 entries; expected 4"),
+    (dict(b=[1.0, 0.0, 1.0, 1.0]), InvalidValueError, "every entry of b must be > 0"),
+    (dict(input_bounds=[0.0]), InvalidValueError, "input_bounds must hold 1 numbers > 0"),
+    (dict(shape=[0.0, 0.0]), InvalidValueError, "direction must be nonzero"),
+    (dict(shape=-np.eye(2)), InvalidValueError, "positive definite"),
+    (dict(delta=-1.0), InvalidValueError, "delta"),
+])
+def test_bad_input_is_named(kwargs, error, match):
+    H, b = BOX
+    args = dict(H=H, b=b, delta=1.0) | kwargs
+    with pytest.raises(error, match=match):
+        sd.largest_safe_set(_classic(), **args)
+
+
+def test_a_foreign_certificate_is_refused():
+    sys = _classic()
+    H, b = BOX
+    prop2 = sd.lk_certificate(sys, 0.5)
+    with pytest.raises(InvalidValueError, match="lifted Certificate"):
+        sd.safe_level(sys, H, b, 1.0, certificate=prop2)
+    short = sd.lifted_certificate(sys, 0.5)
+    with pytest.raises(InvalidValueError, match="at least delta=1"):
+        sd.safe_level(sys, H, b, 1.0, certificate=short)
+    assert sd.safe_level(sys, H, b, 0.5, certificate=short).status is Status.CERTIFIED
