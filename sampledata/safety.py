@@ -39,6 +39,8 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import DimensionError, InvalidValueError
+from .lmi._interval import interval_check
+from .lmi._taylor import HeldSpread
 from .lmi.dense import Block, Stacked
 from .lmi.lifted import _G, lifted_certificate
 from .lmi.solve import choose_solver, solve_blocks
@@ -163,35 +165,107 @@ def _direction(direction: ArrayLike, n: int) -> NDArray[np.float64]:
     return d
 
 
-def _polytope(sys: SampledDataSystem, H: ArrayLike, b: ArrayLike, input_bounds: ArrayLike | None):
-    """Validated ``(H, b, the gain's rows and bounds of the bounded inputs)``."""
+@dataclass(frozen=True)
+class _Rows:
+    """The safe set's rows: ``H x <= b``, held inputs ``|K_j x_k| <= u_j``, outputs ``C x(t) + D u(t) <= y``."""
+
+    H: NDArray[np.float64]
+    b: NDArray[np.float64]
+    K: NDArray[np.float64]
+    u: NDArray[np.float64]
+    C: NDArray[np.float64]
+    D: NDArray[np.float64]
+    y: NDArray[np.float64]
+
+    @property
+    def closed(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The rows of ``x_k`` alone and their bounds (the level set's own extent decides them)."""
+        return np.vstack([self.H, self.K]), np.r_[self.b, self.u]
+
+
+def _polytope(sys: SampledDataSystem, H: ArrayLike, b: ArrayLike, input_bounds: ArrayLike | None,
+              output_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None) -> _Rows:
+    """The validated rows of a safe set."""
     if not isinstance(sys, SampledDataSystem):
         raise InvalidValueError(f"sys must be a SampledDataSystem (a plant and a static gain); got "
                                 f"{type(sys).__name__}")
     Bm, K = sys.require_input_data("a safe set")
     n, m = Bm.shape
     Hm = as_matrix(H, "H", cols=n, context="(nrows, nstates)")
-    bv = as_real_array(b, "b").ravel()
-    if bv.size != Hm.shape[0]:
-        raise DimensionError(f"b has {bv.size} entries; expected {Hm.shape[0]} to match H {Hm.shape}")
-    if np.any(~(bv > 0)) or np.any(~np.any(Hm != 0, axis=1)):
-        raise InvalidValueError("every entry of b must be > 0 (the origin strictly inside the polytope) and every "
-                                "row of H nonzero")
+    bv = _offsets(b, "b", Hm.shape[0], "H")
+    if np.any(~np.any(Hm != 0, axis=1)):
+        raise InvalidValueError("every row of H must be nonzero")
     u = np.full(m, math.inf) if input_bounds is None else as_real_array(input_bounds, "input_bounds").ravel()
     if u.size != m or np.any(~(u > 0)):
         raise InvalidValueError(f"input_bounds must hold {m} numbers > 0 (inf: unbounded); got {u}")
     bounded = np.isfinite(u)
-    return Hm, bv, K[bounded], u[bounded]
+    if output_bounds is None:
+        C, D, y = np.zeros((0, n)), np.zeros((0, m)), np.zeros(0)
+    else:
+        if len(output_bounds) != 3:
+            raise InvalidValueError("output_bounds must be a triple (C, D, y): C x(t) + D u(t) <= y")
+        C = as_matrix(output_bounds[0], "output_bounds C", cols=n, context="(noutputs, nstates)")
+        D = as_matrix(output_bounds[1], "output_bounds D", rows=C.shape[0], cols=m,
+                      context="(noutputs, ninputs) to match C")
+        y = _offsets(output_bounds[2], "output_bounds y", C.shape[0], "C")
+    return _Rows(Hm, bv, K[bounded], u[bounded], C, D, y)
 
 
-def _result(status, P, delta, Hm, bv, Kb, ub, certificate, stats=None) -> SafeSet:
-    rows = np.vstack([Hm, Kb])
+def _offsets(b: ArrayLike, name: str, rows: int, of: str) -> NDArray[np.float64]:
+    bv = as_real_array(b, name).ravel()
+    if bv.size != rows:
+        raise DimensionError(f"{name} has {bv.size} entries; expected {rows} to match the rows of {of}")
+    if np.any(~(bv > 0)):
+        raise InvalidValueError(f"every entry of {name} must be > 0 (the origin strictly inside the safe set)")
+    return bv
+
+
+def _peak(spread: HeldSpread, i: int, end: float, tol: float, budget: int, samples: int = 64,
+          rounds: int = 4) -> tuple[float, bool]:
+    """``(top, proved)``: ``f_i <= (1 + tol) top`` on ``[0, end]``, proved by halving intervals."""
+    grid = np.linspace(0.0, end, samples)
+    top = max(spread.value(float(t), i) for t in grid)
+    for _ in range(rounds):
+        target = (1 + tol) * top
+        got, bad = interval_check(lambda a, b: spread.bound(a, b, i) / target - 1.0,
+                                  lambda t: spread.value(t, i) / target - 1.0, 0.0, end,
+                                  tol / (2 * (1 + tol)), budget, math.inf)
+        if got > 0:
+            return top, True
+        if bad is None:
+            break
+        top = max(top, spread.value(bad, i))
+    return top, False
+
+
+def _result(status, P, delta, rows: _Rows, sys, certificate, stats=None, tol: float = 1e-3,
+            budget: int = 4000) -> SafeSet:
+    R, bounds = rows.closed
+    count = len(bounds) + len(rows.y)
     if not status.certified or P is None:
-        return SafeSet(status, 0.0, delta, None, Hm, bv, np.zeros(len(rows)), certificate, stats)
-    spread = np.einsum("ij,ji->i", rows, scipy.linalg.cho_solve(scipy.linalg.cho_factor(P), rows.T))
-    levels = np.r_[bv, ub] ** 2 / spread
-    levels.setflags(write=False)
-    return SafeSet(status, float(levels.min()), delta, P, Hm, bv, levels, certificate, stats)
+        return SafeSet(status, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate, stats)
+    spread = np.einsum("ij,ji->i", R, scipy.linalg.cho_solve(scipy.linalg.cho_factor(P), R.T))
+    levels = list(bounds ** 2 / spread)
+    if len(rows.y):
+        # outputs move between updates: the largest spread over [0, delta], in the normalised loop
+        norm = normalise(sys)
+        d, nsys = norm.d, norm.system
+        Bn, Kn = nsys.require_input_data("a safe set")
+        n, m = Bn.shape
+        M = np.zeros((n + m, n + m))
+        M[:n, :n], M[:n, n:] = nsys.A, Bn
+        T = np.vstack([np.eye(n), -Kn])
+        Pn = P * d[:, None] * d[None, :]
+        flow = HeldSpread(M, T @ np.linalg.solve(Pn, T.T), np.vstack([(rows.C * d[None, :]).T, rows.D.T]))
+        for i, y in enumerate(rows.y):
+            top, proved = _peak(flow, i, norm.time(delta), tol, budget)
+            if not proved:
+                return SafeSet(Status.BUDGET_SPENT, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate,
+                               stats)
+            levels.append(y * y / ((1 + tol) * top))
+    out = np.array(levels)
+    out.setflags(write=False)
+    return SafeSet(status, float(out.min()), delta, P, rows.H, rows.b, out, certificate, stats)
 
 
 def safe_level(
@@ -201,7 +275,10 @@ def safe_level(
     delta: float,
     *,
     input_bounds: ArrayLike | None = None,
+    output_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
     certificate: Certificate | None = None,
+    tol: float = 1e-3,
+    budget: int = 4000,
 ) -> SafeSet:
     """The largest level set of a lifted certificate whose held trajectories stay in ``{H x <= b}``.
 
@@ -217,17 +294,29 @@ def safe_level(
         Longest hold, > 0.
     input_bounds : array_like, shape (ninputs,), optional
         ``|u_j| <= input_bounds[j]`` for the held input ``u = -K x_k`` (inf: unbounded).
+    output_bounds : (C, D, y), optional
+        ``C x(t) + D u(t) <= y`` at every time, shapes (noutputs, nstates),
+        (noutputs, ninputs), (noutputs,), ``y > 0`` (an acceleration, for
+        instance). Such an output moves between updates: its largest value
+        over the hold is proved on ``[0, delta]`` by Taylor models of the held
+        flow (:class:`~sampledata.lmi._taylor.HeldSpread`), to the factor ``1 + tol``.
     certificate : Certificate, optional
         A lifted certificate of `sys` (``Form.LIFTED``) for at least `delta`;
         :func:`~sampledata.lifted_certificate` at `delta` when not given.
+    tol : float, optional
+        Relative accuracy of the outputs' proved maxima (their levels are at most this much below the largest).
+    budget : int, optional
+        Interval splits per output and attempt; an undecided output leaves the set not certified.
 
     Returns
     -------
     SafeSet
-        The level (module notes); 0 with the certificate's status when it is not certified.
+        The level (module notes); 0 with the reason in ``status`` when there is none.
     """
     delta = as_positive(delta, "delta")
-    Hm, bv, Kb, ub = _polytope(sys, H, b, input_bounds)
+    tol = as_positive(tol, "tol")
+    as_count(budget, "budget", 2)
+    rows = _polytope(sys, H, b, input_bounds, output_bounds)
     if certificate is None:
         certificate = lifted_certificate(sys, delta)
     elif (not isinstance(certificate, Certificate) or certificate.form is None
@@ -235,8 +324,8 @@ def safe_level(
         raise InvalidValueError(f"certificate must be a lifted Certificate (Form.LIFTED) of sys for a hold of at "
                                 f"least delta={delta:g}")
     P = certificate.matrices.get("P") if certificate.certified else None
-    return _result(certificate.status, None if P is None else sym(np.asarray(P, dtype=float)), delta, Hm, bv, Kb,
-                   ub, certificate)
+    return _result(certificate.status, None if P is None else sym(np.asarray(P, dtype=float)), delta, rows, sys,
+                   certificate, None, tol, budget)
 
 
 def largest_safe_set(
@@ -247,15 +336,18 @@ def largest_safe_set(
     *,
     shape: ArrayLike | None = None,
     input_bounds: ArrayLike | None = None,
+    output_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
     grid_size: int = 10,
     solver: str | None = None,
     rounds: int = 3,
+    tol: float = 1e-3,
+    budget: int = 4000,
 ) -> SafeSet:
     """A lifted certificate chosen to make its safe level set large, certified and measured as :func:`safe_level`.
 
     Parameters
     ----------
-    sys, H, b, delta, input_bounds
+    sys, H, b, delta, input_bounds, output_bounds, tol, budget
         As for :func:`safe_level`.
     shape : array_like, optional
         What "large" means: a direction, shape (nstates,), for the longest
@@ -263,7 +355,8 @@ def largest_safe_set(
         shape (nstates, nstates), for the largest ``{x^T W^{-1} x <= t}``
         inside it. Default: the identity (the largest ball).
     grid_size : int, optional
-        Holds of the first SDP, equally spaced on ``[0, delta]`` (doubled each round the check fails).
+        Holds of the first SDP, equally spaced on ``[0, delta]`` (doubled each
+        round the check fails); the outputs are bounded at the same holds.
     solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
         Who proposes ``Q = P^{-1}``.
     rounds : int, optional
@@ -277,24 +370,25 @@ def largest_safe_set(
         measured instead, so the result is never worse than :func:`safe_level`'s.
     """
     delta = as_positive(delta, "delta")
-    Hm, bv, Kb, ub = _polytope(sys, H, b, input_bounds)
-    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1)):
+    tol = as_positive(tol, "tol")
+    rows = _polytope(sys, H, b, input_bounds, output_bounds)
+    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
         as_count(value, name, least)
     n = sys.nstates
     W = _shape(shape, n)
     if np.max(np.linalg.eigvals(sys.closed_loop_matrix).real) >= 0:
-        return _result(Status.UNSTABLE_LOOP, None, delta, Hm, bv, Kb, ub, lifted_certificate(sys, delta))
+        return _result(Status.UNSTABLE_LOOP, None, delta, rows, sys, lifted_certificate(sys, delta))
     name = choose_solver(solver, n, dense=True)
     norm = normalise(sys)
-    d = norm.d
+    d, nsys = norm.d, norm.system
     # x = D z: Q_z = D^{-1} Q D^{-1}; a row h^T x = (D h)^T z; the shape alike
-    rows = np.vstack([Hm, Kb]) * d[None, :]
+    R, bounds = rows.closed
     Wh = scipy.linalg.sqrtm(W / d[:, None] / d[None, :]).real
-    A, Acl = norm.system.A, norm.system.closed_loop_matrix
+    outputs = (rows.C * d[None, :], rows.D, rows.y)
     stats, size = None, grid_size
     for _ in range(rounds):
         hs = np.linspace(0.0, norm.time(delta), size)
-        blocks = _blocks(A, Acl, hs, rows, np.r_[bv, ub], np.linalg.inv(Wh))
+        blocks = _blocks(nsys, hs, R * d[None, :], bounds, outputs, np.linalg.inv(Wh))
         failure, stats, Qz, _ = solve_blocks(Stacked(((n, True),), n), blocks, np.zeros((n, n)), t_weight=1.0,
                                              solver=name)
         if failure is None and Qz is not None and np.linalg.eigvalsh(sym(Qz))[0] > 0:
@@ -304,11 +398,12 @@ def largest_safe_set(
             # the certificate returns its P rescaled: the proposal verified if it is a multiple of it
             if cert.certified and Pc is not None and np.allclose(Pc / np.linalg.norm(Pc), P / np.linalg.norm(P),
                                                                  rtol=1e-9, atol=1e-12):
-                return _result(cert.status, sym(np.asarray(Pc, dtype=float)), delta, Hm, bv, Kb, ub, cert, stats)
+                return _result(cert.status, sym(np.asarray(Pc, dtype=float)), delta, rows, sys, cert, stats, tol,
+                               budget)
         size *= 2
     cert = lifted_certificate(sys, delta)
     own = cert.matrices.get("P") if cert.certified else None
-    return _result(cert.status, own, delta, Hm, bv, Kb, ub, cert, stats)
+    return _result(cert.status, own, delta, rows, sys, cert, stats, tol, budget)
 
 
 def _shape(shape: ArrayLike | None, n: int) -> NDArray[np.float64]:
@@ -326,15 +421,22 @@ def _shape(shape: ArrayLike | None, n: int) -> NDArray[np.float64]:
     return W
 
 
-def _blocks(A, Acl, hs, rows, bounds, Wih) -> list[Block]:
+def _blocks(nsys, hs, rows, bounds, outputs, Wih) -> list[Block]:
     """The SDP on ``Q`` (normalised): the lifted decrease per hold, the containment, ``W^-1/2 Q W^-1/2 >= t I``."""
+    A, Acl, (_, K) = nsys.A, nsys.closed_loop_matrix, nsys.require_input_data("a safe set")
     n = A.shape[0]
     U1, U2 = np.eye(n, 2 * n), np.eye(n, 2 * n, n)
+    C, D, ys = outputs
     blocks = []
     for h in hs:
+        G = _G(A, h)[0]
         # [[G Z + Z^T G^T + gamma Q, sqrt(h) (G Z)^T], [sqrt(h) G Z, -Q]] <= 0 with Z = Acl Q (lifted_synthesis)
-        L1 = Acl.T @ _G(A, h)[0].T @ (U1 + math.sqrt(h) * U2)
+        L1 = Acl.T @ G.T @ (U1 + math.sqrt(h) * U2)
         blocks.append(Block(((L1, U1, 2.0), (U2, U2, -1.0), (U1, U1, DECREASE))))
+        # an output h after an update: (Phi(h)^T c - K^T d)^T Q (...) <= y^2
+        Phi = np.eye(n) + h * G @ Acl
+        for r, y in zip((Phi.T @ C.T - K.T @ D.T).T, ys):
+            blocks.append(Block(((r[:, None], r[:, None], 1.0),), C=np.array([[y * y]])))
     for r, bound in zip(rows, bounds):
         blocks.append(Block(((r[:, None], r[:, None], 1.0),), C=np.array([[bound * bound]])))
     # a cap far above every row's reach keeps Q bounded where no row constrains it

@@ -74,3 +74,30 @@ def test_beyond_the_limit_nothing_is_certified_and_the_box_is_scale_free():
     ball = safe_perturbation(road, K, 1.0, shape="ball")
     paper = safe_perturbation(road, K, 1.0)
     assert ball.radius >= paper.radius * (1 - 1e-6)  # the ball shape is the largest radius
+
+
+def test_the_brake_rows_keep_the_simulators_emergency_brake_untriggered():
+    # on states of the polytope with the brake rows, the simulator's condition never holds
+    from traffic.simulate import A_MIN
+
+    road = _ring()
+    H, b = safe_polytope(road, brake=True)
+    assert H.shape[0] == 4 * road.n
+    s_star, v_star = road.equilibrium
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(20000):
+        z = rng.normal(size=H.shape[1]) * rng.uniform(0.1, 20)
+        if np.any(H @ z > b):
+            continue
+        x = road.T @ z
+        s, v = s_star + x[0::2], v_star + x[1::2]
+        lead = np.roll(v, 1)  # vehicle 1 follows vehicle n
+        triggered = (v > lead) & ((s <= S_D) | (v * v - lead * lead >= 2 * abs(A_MIN) * (s - S_D)))
+        assert not triggered.any()
+        checked += 1
+    assert checked > 1000
+    # and the brake can be what binds: the certified perturbation is no larger with it
+    plain = safe_perturbation(road, delta=1.0)
+    braked = safe_perturbation(road, delta=1.0, brake=True)
+    assert braked.certified and braked.paper_scale <= plain.paper_scale * (1 + 1e-9)

@@ -159,3 +159,61 @@ def test_a_foreign_certificate_is_refused():
     with pytest.raises(InvalidValueError, match="at least delta=1"):
         sd.safe_level(sys, H, b, 1.0, certificate=short)
     assert sd.safe_level(sys, H, b, 0.5, certificate=short).status is Status.CERTIFIED
+
+
+def _phi(sys, tau):
+    return np.eye(sys.nstates) if tau == 0 else sys.lifted_matrix(tau)
+
+
+def _output_reach(sys, safe, c, d, delta, points=400):
+    """``(max over tau of sqrt(level f(tau)), the tau)``: the output ``c^T x + d^T u`` from the set, a fine grid."""
+    Pi = np.linalg.inv(safe.P)
+    best = (0.0, 0.0)
+    for tau in np.linspace(0.0, delta, points):
+        r = _phi(sys, tau).T @ c - sys.K.T @ d
+        best = max(best, (float(np.sqrt(safe.level * r @ Pi @ r)), float(tau)))
+    return best
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_an_output_between_updates_stays_bounded_and_its_bound_is_reached(seed):
+    sys, H, b, delta = _random_loop(seed)
+    rng = np.random.default_rng(200 + seed)
+    c, d = rng.normal(size=sys.nstates), rng.normal(size=1)
+    plain = sd.largest_safe_set(sys, H, b, delta)
+    y = 0.5 * _output_reach(sys, plain, c, d, delta)[0]  # half the plain set's reach: the output binds
+    safe = sd.largest_safe_set(sys, H, b, delta, output_bounds=(c[None, :], d[None, :], [y]))
+    assert safe.certified and safe.binding == len(b)
+    reach, tau = _output_reach(sys, safe, c, d, delta)
+    assert reach <= y * (1 + 1e-9)
+    assert reach >= y / np.sqrt(1 + 1e-3) * (1 - 1e-4)  # the proved maximum is within tol of the true one
+    # the state from which it is reached, held tau: the output touches its bound
+    Pi = np.linalg.inv(safe.P)
+    r = _phi(sys, tau).T @ c - sys.K.T @ d
+    x0 = np.sqrt(safe.level) * Pi @ r / np.sqrt(r @ Pi @ r)
+    assert c @ _phi(sys, tau) @ x0 - d @ sys.K @ x0 == pytest.approx(reach, rel=1e-9)
+    # and no hold pattern from the boundary pushes it over
+    L = np.linalg.cholesky(Pi)
+    worst = 0.0
+    for _ in range(20):
+        u = rng.normal(size=sys.nstates)
+        x = np.sqrt(safe.level) * L @ (u / np.linalg.norm(u))
+        for h in rng.uniform(1e-3, delta, size=15):
+            for s in np.linspace(h / 20, h, 20):
+                worst = max(worst, (c @ sys.lifted_matrix(s) @ x - d @ sys.K @ x) / y)
+            x = sys.lifted_matrix(h) @ x
+    assert worst <= 1 + 1e-9
+    # the given certificate's level with the same output: below the chosen one, never above its own reach
+    given = sd.safe_level(sys, H, b, delta, output_bounds=(c[None, :], d[None, :], [y]))
+    assert given.certified and _output_reach(sys, given, c, d, delta)[0] <= y * (1 + 1e-9)
+
+
+def test_bad_output_bounds_are_named():
+    H, b = BOX
+    sys = _classic()
+    with pytest.raises(DimensionError, match=r"output_bounds D"):
+        sd.safe_level(sys, H, b, 1.0, output_bounds=(np.ones((1, 2)), np.ones((2, 1)), [1.0]))
+    with pytest.raises(InvalidValueError, match="every entry of output_bounds y must be > 0"):
+        sd.safe_level(sys, H, b, 1.0, output_bounds=(np.ones((1, 2)), np.ones((1, 1)), [-1.0]))
+    with pytest.raises(InvalidValueError, match="a triple"):
+        sd.safe_level(sys, H, b, 1.0, output_bounds=(np.ones((1, 2)), np.ones((1, 1))))

@@ -2,7 +2,7 @@
 
 The safe states of a road (:func:`safe_polytope`): every spacing above the
 safe distance ``s_d`` (the simulator's 0.5 m), every velocity in
-``[0, v_max]``, as a polytope ``H z <= b`` of the analysis coordinates. A
+``[0, v_max]``, optionally the emergency brake untriggered, as a polytope ``H z <= b`` of the analysis coordinates. A
 lifted certificate chosen for it (:func:`sampledata.largest_safe_set`) gives a
 level set that the linear held loop never leaves, at any time, for any
 pattern of holds up to ``delta``: no trajectory from it reaches the safe
@@ -35,7 +35,7 @@ from sampledata.validation import as_positive
 
 from .ring import RingRoad
 from .road import Road
-from .simulate import PAPER_PERTURBATION, S_D
+from .simulate import A_MIN, PAPER_PERTURBATION, S_D
 
 __all__ = ["SafePerturbation", "safe_perturbation", "safe_polytope", "perturbation_map"]
 
@@ -48,7 +48,8 @@ def _coordinates(road: Road) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return eye, eye
 
 
-def safe_polytope(road: Road, s_d: float = S_D) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def safe_polytope(road: Road, s_d: float = S_D, *, brake: bool = False
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The safe states ``H z <= b`` in the analysis coordinates: spacings above `s_d`, velocities in ``[0, v_max]``.
 
     Parameters
@@ -56,13 +57,19 @@ def safe_polytope(road: Road, s_d: float = S_D) -> tuple[NDArray[np.float64], ND
     road : RingRoad or OpenRoad
     s_d : float, optional
         Safe distance (m), below every equilibrium spacing.
+    brake : bool, optional
+        Also keep the simulator's emergency brake untriggered (it brakes when
+        ``v_i > v_l`` and ``v_i^2 - v_l^2 >= 2 |a_min| (s_i - s_d)``): with both
+        velocities in ``[0, v_max]`` the linear row
+        ``v_i - v_l <= kappa (s_i - s_d)``, ``kappa = 2 |a_min| / (v_max,i + v_max,l)``,
+        is sufficient (up to the boundary, where the brake's inequality is not strict).
 
     Returns
     -------
-    H : ndarray, shape (3 n, nstates of the analysis plant)
-        Per vehicle: ``-s~_i``, ``v~_i``, ``-v~_i``.
-    b : ndarray, shape (3 n,)
-        ``s_i* - s_d``, ``v_max,i - v*``, ``v*``.
+    H : ndarray, shape (3 n or 4 n, nstates of the analysis plant)
+        Per vehicle: ``-s~_i``, ``v~_i``, ``-v~_i`` (and the brake rows after all of them).
+    b : ndarray
+        ``s_i* - s_d``, ``v_max,i - v*``, ``v*`` (and ``kappa (s_i* - s_d)``).
     """
     s_d = as_positive(s_d, "s_d")
     n = road.n
@@ -76,6 +83,19 @@ def safe_polytope(road: Road, s_d: float = S_D) -> tuple[NDArray[np.float64], ND
         H[3 * i, 2 * i], b[3 * i] = -1.0, s - s_d
         H[3 * i + 1, 2 * i + 1], b[3 * i + 1] = 1.0, driver.v_max - v_star
         H[3 * i + 2, 2 * i + 1], b[3 * i + 2] = -1.0, v_star
+    if brake:
+        ring = isinstance(road, RingRoad)
+        G = np.zeros((n, 2 * n))
+        g = np.zeros(n)
+        for i, (driver, s) in enumerate(zip(road.drivers, road.spacings)):
+            lead = i - 1 if i > 0 else (n - 1 if ring else None)  # the open road's head is not perturbed
+            v_lead = road.drivers[lead].v_max if lead is not None else driver.v_max
+            kappa = 2 * abs(A_MIN) / (driver.v_max + v_lead)
+            G[i, 2 * i + 1], G[i, 2 * i] = 1.0, -kappa
+            if lead is not None:
+                G[i, 2 * lead + 1] = -1.0
+            g[i] = kappa * (s - s_d)
+        H, b = np.vstack([H, G]), np.r_[b, g]
     T, _ = _coordinates(road)
     return H @ T, b
 
@@ -121,7 +141,7 @@ class SafePerturbation:
     radius : float
         Every perturbation with ``|(dp, dv)| <= radius`` is certified (m and m/s together).
     binding : str
-        What the set touches first: ``"spacing i"``, ``"v_max i"`` or ``"stop i"``.
+        What the set touches first: ``"spacing i"``, ``"v_max i"``, ``"stop i"`` or ``"brake i"``.
     safe : SafeSet
         The certified set in the analysis coordinates, with its certificate.
     seconds : float
@@ -149,6 +169,7 @@ def safe_perturbation(
     delta: float = 1.0,
     *,
     s_d: float = S_D,
+    brake: bool = False,
     shape: str = "paper",
     grid_size: int = 10,
 ) -> SafePerturbation:
@@ -164,6 +185,8 @@ def safe_perturbation(
         Longest hold (s).
     s_d : float, optional
         Safe distance (m).
+    brake : bool, optional
+        Also keep the emergency brake untriggered (:func:`safe_polytope`).
     shape : {"paper", "ball"}, optional
         Which set the certificate is chosen to make large: the paper's
         perturbation (an ellipsoid of its shape) or a ball of ``(dp, dv)``.
@@ -181,7 +204,7 @@ def safe_perturbation(
     start = time.perf_counter()
     Kf = road.h2_controller() if K is None else road.check_gain(K)
     sys = road.sampled_data(Kf)
-    H, b = safe_polytope(road, s_d)
+    H, b = safe_polytope(road, s_d, brake=brake)
     M = perturbation_map(road)
     a = np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
     W = M @ np.diag(a * a) @ M.T if shape == "paper" else M @ M.T
@@ -193,6 +216,6 @@ def safe_perturbation(
     scale = math.sqrt(safe.level / _box_bound(G, a))
     radius = math.sqrt(safe.level / float(np.linalg.eigvalsh(G)[-1]))
     vehicle, kind = divmod(safe.binding, 3)
-    binding = (f"{('spacing', 'v_max', 'stop')[kind]} {vehicle + 1}" if safe.binding < len(b)
-               else f"input {safe.binding - len(b) + 1}")
+    binding = (f"{('spacing', 'v_max', 'stop')[kind]} {vehicle + 1}" if safe.binding < 3 * road.n
+               else f"brake {safe.binding - 3 * road.n + 1}")
     return SafePerturbation(delta, True, scale, radius, binding, safe, seconds)

@@ -133,3 +133,51 @@ class HeldFlow:
             return ub / b if ub < 0 else ub / a
 
         return at
+
+
+class HeldSpread:
+    """``f_i(tau) = zeta_i(tau)^T Omega zeta_i(tau)``, ``zeta_i(tau) = e^{M^T tau} v_i``: outputs over a held flow.
+
+    With ``Omega = T P^{-1} T^T`` and ``v_i = [c_i; d_i]``, ``sqrt(c f_i(tau))`` is
+    the largest ``c_i^T x(t_k + tau) + d_i^T u_k`` over ``x_k^T P x_k <= c``
+    (:mod:`sampledata.safety`). As for :class:`HeldFlow`, every derivative at
+    ``a`` is exact, ``f^(j)(a) = zeta(a)^T Omega_j zeta(a)`` with
+    ``Omega_(j+1) = M Omega_j + Omega_j M^T``, and the remainder of order ``K``
+    on ``[a, a + w]`` is at most ``w^K / K! |zeta(a)|^2 e^{2 mu w} ||Omega_K||``.
+
+    Parameters
+    ----------
+    M : ndarray, shape (k, k)
+    Omega : ndarray, shape (k, k)
+        Symmetric positive semidefinite.
+    V : ndarray, shape (k, nrows)
+        The outputs ``v_i``, one per column.
+    """
+
+    def __init__(self, M: NDArray[np.float64], Omega: NDArray[np.float64], V: NDArray[np.float64]):
+        self.M, self.V = M, V
+        self.omegas = [sym(Omega)]
+        for _ in range(ORDER):
+            last = self.omegas[-1]
+            self.omegas.append(sym(M @ last + last @ M.T))
+        self.top = float(np.linalg.norm(self.omegas[ORDER], 2))
+        self.mu = max(0.0, float(np.linalg.eigvalsh(sym(M))[-1]))
+
+    @functools.lru_cache(maxsize=None)
+    def zeta(self, tau: float) -> NDArray[np.float64]:
+        """``e^{M^T tau} V`` (every output at once: the intervals' ends are shared)."""
+        return scipy.linalg.expm(self.M.T * tau) @ self.V
+
+    def value(self, tau: float, i: int) -> float:
+        """``f_i(tau)``."""
+        z = self.zeta(tau)[:, i]
+        return float(z @ self.omegas[0] @ z)
+
+    def bound(self, a: float, b: float, i: int) -> float:
+        """An upper bound of ``f_i`` on ``[a, b]`` (each Taylor term at its worst end, the remainder bounded)."""
+        w = b - a
+        z = self.zeta(a)[:, i]
+        ds = [float(z @ O @ z) for O in self.omegas[:ORDER]]
+        poly = ds[0] + sum(w**j / math.factorial(j) * max(0.0, ds[j]) for j in range(1, ORDER))
+        growth = math.exp(min(2 * self.mu * w, 700.0))
+        return poly + w**ORDER / math.factorial(ORDER) * self.top * growth * float(z @ z)
