@@ -57,6 +57,9 @@ from .validation import as_count, as_matrix, as_positive, as_real_array, sym
 
 __all__ = ["SafeSet", "safe_level", "largest_safe_set"]
 
+#: Relative shave of every level against the rounding of ``h^T P^{-1} h`` (far above it, far below any tolerance).
+ROUNDING = 1e-10
+
 #: Decrease rate ``gamma`` of the SDP, in the normalised time unit (room for the interval check's margin).
 DECREASE = 1e-3
 
@@ -269,7 +272,7 @@ def _result(status, P, delta, rows: _Rows, sys, certificate, stats=None, tol: fl
                 return SafeSet(Status.BUDGET_SPENT, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate,
                                stats)
             levels.append(y * y / ((1 + tol) * top))
-    out = np.array(levels)
+    out = np.array(levels) * (1 - ROUNDING)
     out.setflags(write=False)
     return SafeSet(status, float(out.min()), delta, P, rows.H, rows.b, out, certificate, stats)
 

@@ -80,7 +80,8 @@ def test_the_level_is_the_largest_for_its_certificate():
     i = safe.binding
     Pi = np.linalg.inv(safe.P)
     x = np.sqrt(safe.level) * Pi @ H[i] / np.sqrt(H[i] @ Pi @ H[i])  # the point of the set furthest along row i
-    assert H[i] @ x == pytest.approx(b[i], rel=1e-12)
+    assert H[i] @ x == pytest.approx(b[i], rel=1e-9)  # the level is shaved by 1e-10 against rounding
+    assert H[i] @ x <= b[i]
     assert np.all(H @ x <= b * (1 + 1e-12))
 
 
