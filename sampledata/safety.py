@@ -25,9 +25,9 @@ a small multiple of the identity: the longest segment along ``d``). The
 proposal ``P = Q^{-1}`` is then certified by the lifted interval check and
 its level recomputed as above: the SDP only proposes.
 
-An output that moves between updates, ``y = c^T x(t) + d^T u_k``, reaches
+An output that moves between updates, ``y = g^T x(t) + e^T u_k``, reaches
 ``sqrt(c f(tau))`` a time ``tau`` after an update, ``f(tau) = r^T P^{-1} r`` with
-``r(tau) = Phi(tau)^T c - K^T d``: its level ``y_max^2 / max f`` needs the
+``r(tau) = Phi(tau)^T g - K^T e``: its level ``y_max^2 / max f`` needs the
 maximum over ``[0, delta]``, proved by the Taylor models of
 :class:`~sampledata.lmi._taylor.HeldSpread` to the factor ``1 + tol``.
 
