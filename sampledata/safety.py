@@ -253,8 +253,8 @@ def _result(status, P, delta, rows: _Rows, sys, certificate, stats=None, tol: fl
     count = len(bounds) + len(rows.y)
     if not status.certified or P is None:
         return SafeSet(status, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate, stats)
-    spread = np.einsum("ij,ji->i", R, scipy.linalg.cho_solve(scipy.linalg.cho_factor(P), R.T))
-    levels = list(bounds ** 2 / spread)
+    reach = np.einsum("ij,ji->i", R, scipy.linalg.cho_solve(scipy.linalg.cho_factor(P), R.T))
+    levels = list(bounds ** 2 / reach)
     if len(rows.y):
         # outputs move between updates: the largest spread over [0, delta], in the normalised loop
         norm = normalise(sys)
@@ -394,7 +394,7 @@ def largest_safe_set(
     R, bounds = rows.closed
     Wh = scipy.linalg.sqrtm(W / d[:, None] / d[None, :]).real
     outputs = (rows.C * d[None, :], rows.D, rows.y)
-    stats, size = None, grid_size
+    stats, size, own = None, grid_size, None
     for _ in range(rounds):
         hs = np.linspace(0.0, norm.time(delta), size)
         blocks = _blocks(nsys, hs, R * d[None, :], bounds, outputs, np.linalg.inv(Wh))
@@ -409,10 +409,12 @@ def largest_safe_set(
                                                                  rtol=1e-9, atol=1e-12):
                 return _result(cert.status, sym(np.asarray(Pc, dtype=float)), delta, rows, sys, cert, stats, tol,
                                budget)
+            if cert.certified and own is None:
+                own = cert  # the certificate's own SDP succeeded where the proposal failed: the fallback
         size *= 2
-    cert = lifted_certificate(sys, delta)
-    own = cert.matrices.get("P") if cert.certified else None
-    return _result(cert.status, own, delta, rows, sys, cert, stats, tol, budget)
+    cert = own if own is not None else lifted_certificate(sys, delta)
+    Pown = cert.matrices.get("P") if cert.certified else None
+    return _result(cert.status, Pown, delta, rows, sys, cert, stats, tol, budget)
 
 
 def _shape(shape: ArrayLike | None, n: int) -> NDArray[np.float64]:
@@ -442,7 +444,7 @@ def _blocks(nsys, hs, rows, bounds, outputs, Wih) -> list[Block]:
         # [[G Z + Z^T G^T + gamma Q, sqrt(h) (G Z)^T], [sqrt(h) G Z, -Q]] <= 0 with Z = Acl Q (lifted_synthesis)
         L1 = Acl.T @ G.T @ (U1 + math.sqrt(h) * U2)
         blocks.append(Block(((L1, U1, 2.0), (U2, U2, -1.0), (U1, U1, DECREASE))))
-        # an output h after an update: (Phi(h)^T c - K^T d)^T Q (...) <= y^2
+        # an output g^T x + e^T u a time h after an update: (Phi(h)^T g - K^T e)^T Q (...) <= y^2
         Phi = np.eye(n) + h * G @ Acl
         for r, y in zip((Phi.T @ C.T - K.T @ D.T).T, ys):
             blocks.append(Block(((r[:, None], r[:, None], 1.0),), C=np.array([[y * y]])))

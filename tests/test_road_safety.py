@@ -24,8 +24,7 @@ def test_the_perturbation_map_gives_the_simulators_spacings(road):
     gaps = np.r_[head - places[0], places[:-1] - places[1:]]  # as the simulator computes them
     full = np.ravel(np.column_stack([gaps - s_star, dv]))
     p = np.ravel(np.column_stack([dp, dv]))
-    T = road.T if isinstance(road, RingRoad) else np.eye(2 * n)
-    assert np.allclose(T @ (perturbation_map(road) @ p), full)
+    assert np.allclose(road.T @ (perturbation_map(road) @ p), full)
 
 
 def test_the_polytope_is_the_safe_distance_and_the_speed_range():

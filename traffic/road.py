@@ -126,6 +126,16 @@ class Road(abc.ABC):
         control.StateSpace
         """
 
+    @property
+    def T(self) -> NDArray[np.float64]:
+        """``x = T z``: analysis to full coordinates (the identity where nothing is reduced)."""
+        return np.eye(2 * self.n)
+
+    @property
+    def S(self) -> NDArray[np.float64]:
+        """``z = S x``: full to analysis coordinates (the identity where nothing is reduced)."""
+        return np.eye(2 * self.n)
+
     def analysis_plant(self) -> control.StateSpace:
         """The plant in the coordinates the analyses use.
 

@@ -40,14 +40,6 @@ from .simulate import A_MIN, PAPER_PERTURBATION, S_D
 __all__ = ["SafePerturbation", "safe_perturbation", "safe_polytope", "perturbation_map"]
 
 
-def _coordinates(road: Road) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(T, S)``: ``x = T z`` and ``z = S x`` between full and analysis coordinates."""
-    if isinstance(road, RingRoad):
-        return road.T, road.S
-    eye = np.eye(2 * road.n)
-    return eye, eye
-
-
 def safe_polytope(road: Road, s_d: float = S_D, *, brake: bool = False
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The safe states ``H z <= b`` in the analysis coordinates: spacings above `s_d`, velocities in ``[0, v_max]``.
@@ -96,8 +88,7 @@ def safe_polytope(road: Road, s_d: float = S_D, *, brake: bool = False
                 G[i, 2 * lead + 1] = -1.0
             g[i] = kappa * (s - s_d)
         H, b = np.vstack([H, G]), np.r_[b, g]
-    T, _ = _coordinates(road)
-    return H @ T, b
+    return H @ road.T, b
 
 
 def perturbation_map(road: Road) -> NDArray[np.float64]:
@@ -122,8 +113,7 @@ def perturbation_map(road: Road) -> NDArray[np.float64]:
         elif isinstance(road, RingRoad):
             M[0, 2 * n - 2] = 1.0
         M[2 * i + 1, 2 * i + 1] = 1.0
-    _, S = _coordinates(road)
-    return S @ M
+    return road.S @ M
 
 
 @dataclass(frozen=True)
