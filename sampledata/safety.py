@@ -161,8 +161,8 @@ class SafeSet(Summarised):
             return f"{head}: {self.status.message}"
         return (f"{head}: x'Px <= {self.level:.6g} (largest ball: radius {self.radius:.4g}), "
                 f"row {self.binding} binding\n"
-                f"  claim: from the set, H x(t) <= b at every time (intersample included) for the linear held "
-                f"loop, every sequence of holds in (0, {self.delta:g}], no disturbance")
+                f"  claim: from the set, H x(t) <= b (and the input and output bounds) at every time, intersample "
+                f"included, for the linear held loop, every sequence of holds in (0, {self.delta:g}], no disturbance")
 
 
 def _direction(direction: ArrayLike, n: int) -> NDArray[np.float64]:
