@@ -109,7 +109,7 @@ from .results import (
     Summarised,
     UltimateBound,
 )
-from .safety import SafeSet, largest_safe_set, safe_level
+from .safety import SafeSet, fastest_decay, largest_safe_set, safe_level
 from .staggered import StaggeredLoop
 from .system import MAX_PENDING, SampledDataSystem
 from .timing import (
@@ -137,7 +137,7 @@ __all__ = [
     "lk_state_feedback", "LKSynthesis", "GuaranteedCost", "guaranteed_cost", "LiftedSynthesis",
     "lifted_state_feedback", "RandomHoldSynthesis", "random_hold_state_feedback", "verify_certificate", "LQRD",
     "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold", "SafeSet", "safe_level",
-    "largest_safe_set",
+    "largest_safe_set", "fastest_decay",
     "Summarised", "Status",
     "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats", "Certificate", "Probe", "CertifiedHoldLimit",
     "LyapunovBound", "StabilityMap", "PeriodicHoldLimit", "UltimateBound", "SampledDataError", "DimensionError",

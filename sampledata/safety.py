@@ -31,12 +31,34 @@ An output that moves between updates, ``y = g^T x(t) + e^T u_k``, reaches
 maximum over ``[0, delta]``, proved by the Taylor models of
 :class:`~sampledata.lmi._taylor.HeldSpread` to the factor ``1 + tol``.
 
-What it covers: the linear held loop ``x' = A x - B K x_k``, without
-disturbance or reaction delay, every pattern of holds in ``(0, delta]``.
+A bounded disturbance, ``x' = A x - B K x_k + Bw w`` with ``|w_j(t)| <= w_j``:
+between updates ``x(t_k + tau) = Phi(tau) x_k + int_0^tau e^{A r} Bw w dr``.
+With the proved rates of :mod:`sampledata.lmi._decay`,
+``Phi(tau)^T P Phi(tau) <= (1 - a tau) P`` and
+``|P^(1/2) e^{A r} b_j| <= beta_j`` for ``tau, r`` in ``[0, delta]``,
+
+    |x(t_k + tau)|_P <= sqrt(1 - a tau) |x_k|_P + tau sum_j beta_j w_j,
+
+and since ``1 - sqrt(1 - a tau) >= a tau / 2`` the level set
+``|x|_P <= r`` is never left, at any time and for any hold pattern, once
+``r >= (2 / a) sum_j beta_j w_j``: it holds everything the disturbance reaches
+from it (from the origin, say). The largest common bound that keeps the safe
+level is ``w_max = sqrt(c) / sum_j (2 beta_j / a)``. The same argument covers
+any term ``w(t)`` known to stay within the bounds while the state stays in the
+set (the remainder of a linearisation, :mod:`traffic.safety`).
+
+Not a certificate form of its own: the evidence is the lifted certificate
+(``Form.LIFTED``, checked again by :func:`sampledata.verify_certificate`
+whenever one is given), the levels follow from its ``P`` in closed form, and
+the disturbance's rates are proved on every call.
+
+What it covers: the linear held loop ``x' = A x - B K x_k`` (with the bounded
+disturbance when one is given), without reaction delay, every pattern of holds in ``(0, delta]``.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -45,23 +67,27 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import DimensionError, InvalidValueError
-from .lmi._interval import interval_check
+from .lmi._decay import peak, proved_decay, proved_push
 from .lmi._taylor import HeldSpread
 from .lmi.dense import Block, Stacked
 from .lmi.lifted import _G, lifted_certificate
+from .lmi.recheck import verify_certificate
 from .lmi.solve import choose_solver, solve_blocks
 from .results import Certificate, SolverStats, Status, Summarised
 from .scaling import normalise
 from .system import SampledDataSystem
 from .validation import as_count, as_matrix, as_positive, as_real_array, sym
 
-__all__ = ["SafeSet", "safe_level", "largest_safe_set"]
+__all__ = ["SafeSet", "safe_level", "largest_safe_set", "fastest_decay"]
 
 #: Relative shave of every level against the rounding of ``h^T P^{-1} h`` (far above it, far below any tolerance).
 ROUNDING = 1e-10
 
 #: Decrease rate ``gamma`` of the SDP, in the normalised time unit (room for the interval check's margin).
 DECREASE = 1e-3
+
+#: With a disturbance, the decay rates tried: these fractions of :func:`fastest_decay`.
+DECAY_FRACTIONS = (0.25, 0.5, 0.75)
 
 
 @dataclass(frozen=True, repr=False)
@@ -87,6 +113,18 @@ class SafeSet(Summarised):
         The lifted certificate whose ``P`` it is.
     stats : SolverStats or None
         The SDP that proposed ``P`` (:func:`largest_safe_set`).
+    disturbance : ndarray, shape (nstates, ndisturbances), or None
+        ``Bw`` of a disturbance ``x' = A x + B u + Bw w`` (user coordinates).
+    gains : ndarray, shape (ndisturbances,)
+        ``2 beta_j / a``: with ``|w_j(t)| <= w_j`` at every time,
+        ``{x^T P x <= (gains . w)^2}`` is invariant and holds everything the
+        disturbance reaches from it (module notes); empty without a disturbance.
+    decay : float
+        The proved ``a`` (1/time unit of the plant): ``Phi(h)^T P Phi(h) <= (1 - a h) P``
+        for every hold in ``[0, delta]`` (0 when not needed or not proved).
+    w_max : float
+        The largest bound ``|w_j(t)| <= w_max`` (every channel, every time)
+        that keeps the set invariant: ``sqrt(level) / sum(gains)`` (0 when not proved).
     """
 
     status: Status
@@ -98,6 +136,10 @@ class SafeSet(Summarised):
     row_levels: NDArray[np.float64]
     certificate: Certificate = field(compare=False)
     stats: SolverStats | None = field(default=None, compare=False)
+    disturbance: NDArray[np.float64] | None = field(default=None, compare=False)
+    gains: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), compare=False)
+    decay: float = 0.0
+    w_max: float = 0.0
 
     @property
     def certified(self) -> bool:
@@ -133,6 +175,32 @@ class SafeSet(Summarised):
             return 0.0
         return math.sqrt(self.level / float(d @ self.P @ d))
 
+    def reach(self, w: ArrayLike) -> float:
+        """The level of an invariant set holding everything a disturbance ``|w_j(t)| <= w_j`` reaches from it.
+
+        Parameters
+        ----------
+        w : float or array_like, shape (ndisturbances,)
+            Bounds of the disturbance's channels, >= 0.
+
+        Returns
+        -------
+        float
+            ``(gains . w)^2``: from ``x^T P x <= `` it (the origin, say), the
+            linear held loop stays there at every time, every hold pattern in
+            ``(0, delta]``; inf when the gains are not proved.
+        """
+        if self.disturbance is None:
+            raise InvalidValueError("this SafeSet has no disturbance (safe_level(..., disturbance=Bw))")
+        v = as_real_array(w, "w").ravel()
+        if np.ndim(w) == 0:
+            v = np.full(self.gains.shape, v[0])
+        if v.shape != self.gains.shape or np.any(~(v >= 0)):
+            raise InvalidValueError(f"w must be {self.gains.size} bounds >= 0 (one per column of the disturbance)")
+        if not (self.w_max > 0):
+            return math.inf
+        return float(self.gains @ v) ** 2
+
     def contains(self, x: ArrayLike) -> bool:
         """Whether a state is in the set.
 
@@ -159,10 +227,17 @@ class SafeSet(Summarised):
         head = f"SafeSet for every hold pattern up to {self.delta:g}"
         if not self.certified:
             return f"{head}: {self.status.message}"
+        if self.disturbance is None:
+            covered = "no disturbance"
+        elif self.w_max > 0:
+            covered = (f"every disturbance |w_j(t)| <= {self.w_max:.4g} through Bw (x'Px decays at "
+                       f"{self.decay:.4g} per time unit)")
+        else:
+            covered = "no disturbance (its push on x'Px was not proved: w_max = 0)"
         return (f"{head}: x'Px <= {self.level:.6g} (largest ball: radius {self.radius:.4g}), "
                 f"row {self.binding} binding\n"
                 f"  claim: from the set, H x(t) <= b (and the input and output bounds) at every time, intersample "
-                f"included, for the linear held loop, every sequence of holds in (0, {self.delta:g}], no disturbance")
+                f"included, for the linear held loop, every sequence of holds in (0, {self.delta:g}], {covered}")
 
 
 def _direction(direction: ArrayLike, n: int) -> NDArray[np.float64]:
@@ -185,6 +260,7 @@ class _Rows:
     C: NDArray[np.float64]
     D: NDArray[np.float64]
     y: NDArray[np.float64]
+    Bw: NDArray[np.float64] | None = None
 
     @property
     def closed(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -193,7 +269,8 @@ class _Rows:
 
 
 def _polytope(sys: SampledDataSystem, H: ArrayLike, b: ArrayLike, input_bounds: ArrayLike | None,
-              output_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None) -> _Rows:
+              output_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None,
+              disturbance: ArrayLike | None = None) -> _Rows:
     """The validated rows of a safe set."""
     if not isinstance(sys, SampledDataSystem):
         raise InvalidValueError(f"sys must be a SampledDataSystem (a plant and a static gain); got "
@@ -217,7 +294,17 @@ def _polytope(sys: SampledDataSystem, H: ArrayLike, b: ArrayLike, input_bounds: 
         D = as_matrix(output_bounds[1], "output_bounds D", rows=C.shape[0], cols=m,
                       context="(noutputs, ninputs) to match C")
         y = _offsets(output_bounds[2], "output_bounds y", C.shape[0], "C")
-    return _Rows(Hm, bv, K[bounded], u[bounded], C, D, y)
+    Bw = None
+    if disturbance is not None:
+        arr = as_real_array(disturbance, "disturbance")
+        Bw = as_matrix(arr[:, None] if arr.ndim == 1 else arr, "disturbance", rows=n,
+                       context="(nstates, ndisturbances)")
+        if np.any(~np.any(Bw != 0, axis=0)):
+            raise InvalidValueError("every column of disturbance must be nonzero")
+        if len(y):
+            raise InvalidValueError("output_bounds with a disturbance are not supported (the output's peak "
+                                    "between updates is proved for the undisturbed loop only)")
+    return _Rows(Hm, bv, K[bounded], u[bounded], C, D, y, Bw)
 
 
 def _offsets(b: ArrayLike, name: str, rows: int, of: str) -> NDArray[np.float64]:
@@ -229,30 +316,13 @@ def _offsets(b: ArrayLike, name: str, rows: int, of: str) -> NDArray[np.float64]
     return bv
 
 
-def _peak(spread: HeldSpread, i: int, end: float, tol: float, budget: int, samples: int = 64,
-          rounds: int = 4) -> tuple[float, bool]:
-    """``(top, proved)``: ``f_i <= (1 + tol) top`` on ``[0, end]``, proved by halving intervals."""
-    grid = np.linspace(0.0, end, samples)
-    top = max(spread.value(float(t), i) for t in grid)
-    for _ in range(rounds):
-        target = (1 + tol) * top
-        got, bad = interval_check(lambda a, b: spread.bound(a, b, i) / target - 1.0,
-                                  lambda t: spread.value(t, i) / target - 1.0, 0.0, end,
-                                  tol / (2 * (1 + tol)), budget, math.inf)
-        if got > 0:
-            return top, True
-        if bad is None:
-            break
-        top = max(top, spread.value(bad, i))
-    return top, False
-
-
 def _result(status, P, delta, rows: _Rows, sys, certificate, stats=None, tol: float = 1e-3,
             budget: int = 4000) -> SafeSet:
     R, bounds = rows.closed
     count = len(bounds) + len(rows.y)
+    none = () if rows.Bw is None else (rows.Bw, np.full(rows.Bw.shape[1], math.inf))
     if not status.certified or P is None:
-        return SafeSet(status, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate, stats)
+        return SafeSet(status, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate, stats, *none)
     reach = np.einsum("ij,ji->i", R, scipy.linalg.cho_solve(scipy.linalg.cho_factor(P), R.T))
     levels = list(bounds ** 2 / reach)
     if len(rows.y):
@@ -267,14 +337,33 @@ def _result(status, P, delta, rows: _Rows, sys, certificate, stats=None, tol: fl
         Pn = P * d[:, None] * d[None, :]
         flow = HeldSpread(M, T @ np.linalg.solve(Pn, T.T), np.vstack([(rows.C * d[None, :]).T, rows.D.T]))
         for i, y in enumerate(rows.y):
-            top, proved = _peak(flow, i, norm.time(delta), tol, budget)
+            top, proved = peak(functools.partial(flow.value, i=i), functools.partial(flow.bound, i=i),
+                               norm.time(delta), tol, budget)
             if not proved:
                 return SafeSet(Status.BUDGET_SPENT, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate,
-                               stats)
+                               stats, *none)
             levels.append(y * y / ((1 + tol) * top))
     out = np.array(levels) * (1 - ROUNDING)
     out.setflags(write=False)
-    return SafeSet(status, float(out.min()), delta, P, rows.H, rows.b, out, certificate, stats)
+    level = float(out.min())
+    if rows.Bw is None:
+        return SafeSet(status, level, delta, P, rows.H, rows.b, out, certificate, stats)
+    return SafeSet(status, level, delta, P, rows.H, rows.b, out, certificate, stats, rows.Bw,
+                   *_disturbance(sys, P, delta, rows.Bw, level, tol, budget))
+
+
+def _disturbance(sys, P, delta, Bw, level, tol, budget) -> tuple[NDArray[np.float64], float, float]:
+    """``(gains, decay, w_max)`` of a certificate ``P`` for the disturbance ``Bw`` (module notes), normalised."""
+    norm = normalise(sys)
+    d, nsys, end = norm.d, norm.system, norm.time(delta)
+    Pn = P * d[:, None] * d[None, :]
+    a = proved_decay(nsys.A, nsys.closed_loop_matrix, Pn, end, budget)
+    push = proved_push(nsys.A, Pn, Bw / d[:, None] / norm.c, end, tol, budget) if a > 0 else None
+    if push is None:
+        return np.full(Bw.shape[1], math.inf), a * norm.c, 0.0
+    gains = 2 * push / a * (1 + ROUNDING)
+    gains.setflags(write=False)
+    return gains, a * norm.c, math.sqrt(level) / float(gains.sum())
 
 
 def safe_level(
@@ -285,6 +374,7 @@ def safe_level(
     *,
     input_bounds: ArrayLike | None = None,
     output_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
+    disturbance: ArrayLike | None = None,
     certificate: Certificate | None = None,
     tol: float = 1e-3,
     budget: int = 4000,
@@ -309,8 +399,14 @@ def safe_level(
         instance). Such an output moves between updates: its largest value
         over the hold is proved on ``[0, delta]`` by Taylor models of the held
         flow (:class:`~sampledata.lmi._taylor.HeldSpread`), to the factor ``1 + tol``.
+    disturbance : array_like, shape (nstates, ndisturbances) or (nstates,), optional
+        ``Bw`` of a bounded disturbance, ``x' = A x + B u + Bw w``: the result
+        also gives the largest ``w_max`` such that every ``|w_j(t)| <= w_max``
+        keeps the set invariant, and the gains of :meth:`SafeSet.reach`
+        (module notes). Not with `output_bounds`.
     certificate : Certificate, optional
-        A lifted certificate of `sys` (``Form.LIFTED``) for at least `delta`;
+        A lifted certificate of `sys` (``Form.LIFTED``) for at least `delta`,
+        checked again from its ``P`` (:func:`~sampledata.verify_certificate`);
         :func:`~sampledata.lifted_certificate` at `delta` when not given.
     tol : float, optional
         Relative accuracy of the outputs' proved maxima (their levels are at most this much below the largest).
@@ -325,13 +421,15 @@ def safe_level(
     delta = as_positive(delta, "delta")
     tol = as_positive(tol, "tol")
     as_count(budget, "budget", 2)
-    rows = _polytope(sys, H, b, input_bounds, output_bounds)
+    rows = _polytope(sys, H, b, input_bounds, output_bounds, disturbance)
     if certificate is None:
         certificate = lifted_certificate(sys, delta)
     elif (not isinstance(certificate, Certificate) or certificate.form is None
           or certificate.form.name != "LIFTED" or certificate.delta < delta):
         raise InvalidValueError(f"certificate must be a lifted Certificate (Form.LIFTED) of sys for a hold of at "
                                 f"least delta={delta:g}")
+    else:
+        certificate = verify_certificate(sys, certificate, budget=budget)  # a status is not evidence: check P again
     P = certificate.matrices.get("P") if certificate.certified else None
     return _result(certificate.status, None if P is None else sym(np.asarray(P, dtype=float)), delta, rows, sys,
                    certificate, None, tol, budget)
@@ -346,6 +444,8 @@ def largest_safe_set(
     shape: ArrayLike | None = None,
     input_bounds: ArrayLike | None = None,
     output_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
+    disturbance: ArrayLike | None = None,
+    decay: float | None = None,
     grid_size: int = 10,
     solver: str | None = None,
     rounds: int = 3,
@@ -356,20 +456,28 @@ def largest_safe_set(
 
     Parameters
     ----------
-    sys, H, b, delta, input_bounds, output_bounds, tol, budget
+    sys, H, b, delta, input_bounds, output_bounds, disturbance, tol, budget
         As for :func:`safe_level`.
     shape : array_like, optional
         What "large" means: a direction, shape (nstates,), for the longest
         segment ``s d`` inside the set; a positive definite matrix ``W``,
         shape (nstates, nstates), for the largest ``{x^T W^{-1} x <= t}``
         inside it. Default: the identity (the largest ball).
+    decay : float, optional
+        The decay rate ``gamma`` the SDP demands, ``Phi(h) Q Phi(h)^T <= (1 - gamma h) Q``
+        (1/time unit of the plant, >= 0). Default: a small rate (1e-3 in the
+        loop's own time unit) that leaves the set as large as it can be; with a
+        `disturbance`, a quarter, a half and three quarters of the largest
+        rate any quadratic function can have, ``min_h (1 - rho(Phi(h))^2) / h``,
+        each tried and the largest ``w_max`` kept (a faster decay resists the
+        disturbance, a slower one leaves a larger set).
     grid_size : int, optional
         Holds of the first SDP, equally spaced on ``[0, delta]`` (doubled each
         round the check fails); the outputs are bounded at the same holds.
     solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
         Who proposes ``Q = P^{-1}``.
     rounds : int, optional
-        SDP solves at most.
+        SDP solves at most, per decay rate.
 
     Returns
     -------
@@ -380,7 +488,7 @@ def largest_safe_set(
     """
     delta = as_positive(delta, "delta")
     tol = as_positive(tol, "tol")
-    rows = _polytope(sys, H, b, input_bounds, output_bounds)
+    rows = _polytope(sys, H, b, input_bounds, output_bounds, disturbance)
     for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
         as_count(value, name, least)
     n = sys.nstates
@@ -390,31 +498,74 @@ def largest_safe_set(
     name = choose_solver(solver, n, dense=True)
     norm = normalise(sys)
     d, nsys = norm.d, norm.system
+    if decay is not None:
+        rates = [as_positive(decay, "decay", allow_zero=True) / norm.c]
+    elif rows.Bw is None:
+        rates = [DECREASE]
+    else:
+        top = fastest_decay(sys, delta, grid_size) / norm.c
+        rates = [f * top for f in DECAY_FRACTIONS]
     # x = D z: Q_z = D^{-1} Q D^{-1}; a row h^T x = (D h)^T z; the shape alike
     R, bounds = rows.closed
-    Wh = scipy.linalg.sqrtm(W / d[:, None] / d[None, :]).real
+    Wih = np.linalg.inv(scipy.linalg.sqrtm(W / d[:, None] / d[None, :]).real)
     outputs = (rows.C * d[None, :], rows.D, rows.y)
-    stats, size, own = None, grid_size, None
-    for _ in range(rounds):
-        hs = np.linspace(0.0, norm.time(delta), size)
-        blocks = _blocks(nsys, hs, R * d[None, :], bounds, outputs, np.linalg.inv(Wh))
-        failure, stats, Qz, _ = solve_blocks(Stacked(((n, True),), n), blocks, np.zeros((n, n)), t_weight=1.0,
-                                             solver=name)
-        if failure is None and Qz is not None and np.linalg.eigvalsh(sym(Qz))[0] > 0:
+    best, own, stats = None, None, None
+    for gamma in rates:
+        size = grid_size
+        for _ in range(rounds):
+            hs = np.linspace(0.0, norm.time(delta), size)
+            blocks = _blocks(nsys, hs, R * d[None, :], bounds, outputs, Wih, gamma)
+            failure, stats, Qz, _ = solve_blocks(Stacked(((n, True),), n), blocks, np.zeros((n, n)),
+                                                 t_weight=1.0, solver=name)
+            size *= 2
+            if failure is not None or Qz is None or not np.linalg.eigvalsh(sym(Qz))[0] > 0:
+                break  # infeasible at this rate: a finer grid only adds rows
             P = sym(np.linalg.inv(sym(Qz)) / d[:, None] / d[None, :])  # Q = D Q_z D, user coordinates
             cert = lifted_certificate(sys, delta, candidates=[P], rounds=1)
             Pc = cert.matrices.get("P")
             # the certificate returns its P rescaled: the proposal verified if it is a multiple of it
             if cert.certified and Pc is not None and np.allclose(Pc / np.linalg.norm(Pc), P / np.linalg.norm(P),
                                                                  rtol=1e-9, atol=1e-12):
-                return _result(cert.status, sym(np.asarray(Pc, dtype=float)), delta, rows, sys, cert, stats, tol,
-                               budget)
+                got = _result(cert.status, sym(np.asarray(Pc, dtype=float)), delta, rows, sys, cert, stats, tol,
+                              budget)
+                if best is None or (got.w_max, got.level) > (best.w_max, best.level):
+                    best = got
+                break
             if cert.certified and own is None:
                 own = cert  # the certificate's own SDP succeeded where the proposal failed: the fallback
-        size *= 2
+    if best is not None:
+        return best
     cert = own if own is not None else lifted_certificate(sys, delta)
     Pown = cert.matrices.get("P") if cert.certified else None
     return _result(cert.status, Pown, delta, rows, sys, cert, stats, tol, budget)
+
+
+def fastest_decay(sys: SampledDataSystem, delta: float, grid_size: int = 10) -> float:
+    """An upper bound of the decay rate any quadratic ``x^T P x`` can have for every hold up to `delta`.
+
+    ``Phi(h)^T P Phi(h) <= (1 - gamma h) P`` needs ``rho(Phi(h))^2 <= 1 - gamma h``,
+    so ``gamma <= min_h (1 - rho(Phi(h))^2) / h`` (``-2 max Re eig(Acl)`` at ``h = 0``).
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    delta : float
+        Longest hold, > 0.
+    grid_size : int, optional
+        Holds on ``(0, delta]`` at which the minimum is taken (an upper bound at any grid).
+
+    Returns
+    -------
+    float
+        In 1/time unit of the plant; 0 when some hold is unstable.
+    """
+    delta = as_positive(delta, "delta")
+    as_count(grid_size, "grid_size", 1)
+    rates = [-2 * float(np.max(np.linalg.eigvals(sys.closed_loop_matrix).real))]
+    for h in np.linspace(delta / grid_size, delta, grid_size):
+        rho = float(np.max(np.abs(np.linalg.eigvals(sys.lifted_matrix(float(h))))))
+        rates.append((1 - rho * rho) / h)
+    return max(0.0, min(rates))
 
 
 def _shape(shape: ArrayLike | None, n: int) -> NDArray[np.float64]:
@@ -432,7 +583,7 @@ def _shape(shape: ArrayLike | None, n: int) -> NDArray[np.float64]:
     return W
 
 
-def _blocks(nsys, hs, rows, bounds, outputs, Wih) -> list[Block]:
+def _blocks(nsys, hs, rows, bounds, outputs, Wih, gamma) -> list[Block]:
     """The SDP on ``Q`` (normalised): the lifted decrease per hold, the containment, ``W^-1/2 Q W^-1/2 >= t I``."""
     A, Acl, (_, K) = nsys.A, nsys.closed_loop_matrix, nsys.require_input_data("a safe set")
     n = A.shape[0]
@@ -443,7 +594,7 @@ def _blocks(nsys, hs, rows, bounds, outputs, Wih) -> list[Block]:
         G = _G(A, h)[0]
         # [[G Z + Z^T G^T + gamma Q, sqrt(h) (G Z)^T], [sqrt(h) G Z, -Q]] <= 0 with Z = Acl Q (lifted_synthesis)
         L1 = Acl.T @ G.T @ (U1 + math.sqrt(h) * U2)
-        blocks.append(Block(((L1, U1, 2.0), (U2, U2, -1.0), (U1, U1, DECREASE))))
+        blocks.append(Block(((L1, U1, 2.0), (U2, U2, -1.0), (U1, U1, gamma))))
         # an output g^T x + e^T u a time h after an update: (Phi(h)^T g - K^T e)^T Q (...) <= y^2
         Phi = np.eye(n) + h * G @ Acl
         for r, y in zip((Phi.T @ C.T - K.T @ D.T).T, ys):

@@ -1,8 +1,11 @@
 """Safe sets of held loops: sound against hold patterns searched for a violation, tight, and invariant."""
 
+import dataclasses
+
 import control
 import numpy as np
 import pytest
+import scipy.linalg
 
 import sampledata as sd
 from sampledata.errors import DimensionError, InvalidValueError
@@ -160,6 +163,9 @@ def test_a_foreign_certificate_is_refused():
     with pytest.raises(InvalidValueError, match="at least delta=1"):
         sd.safe_level(sys, H, b, 1.0, certificate=short)
     assert sd.safe_level(sys, H, b, 0.5, certificate=short).status is Status.CERTIFIED
+    # a certificate's status is not evidence: one whose P was replaced is checked again and refused
+    forged = dataclasses.replace(short, matrices={"P": np.diag([1.0, 1e-6])})
+    assert forged.certified and not sd.safe_level(sys, H, b, 0.5, certificate=forged).certified
 
 
 def _phi(sys, tau):
@@ -218,3 +224,103 @@ def test_bad_output_bounds_are_named():
         sd.safe_level(sys, H, b, 1.0, output_bounds=(np.ones((1, 2)), np.ones((1, 1)), [-1.0]))
     with pytest.raises(InvalidValueError, match="a triple"):
         sd.safe_level(sys, H, b, 1.0, output_bounds=(np.ones((1, 2)), np.ones((1, 1))))
+
+
+def _disturbed_run(sys, Bw, P, x0, holds, w_max, rng, points=24):
+    """``(max x'Px, max_i (H x)_i / b_i inputs)`` along a held trajectory pushed by a bang-bang disturbance.
+
+    Each sub-step holds ``w = w_max sign(Bw^T P x)`` (the steepest ascent of
+    ``x'Px``), or a random sign pattern (``rng`` not None), exactly integrated.
+    """
+    n, m, nw = sys.nstates, sys.B.shape[1], Bw.shape[1]
+    M = np.zeros((n + m + nw, n + m + nw))
+    M[:n, :n], M[:n, n:n + m], M[:n, n + m:] = sys.A, sys.B, Bw
+    x, path = x0, [x0]
+    for h in holds:
+        u = -sys.K @ x
+        E = scipy.linalg.expm(M * h / points)[:n]
+        for _ in range(points):
+            w = w_max * (np.sign(Bw.T @ P @ x) if rng is None else rng.choice([-1.0, 1.0], size=nw))
+            x = E @ np.r_[x, u, w]
+            path.append(x)
+    return np.array(path)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_no_bounded_disturbance_leaves_the_invariant_set(seed):
+    sys, H, b, delta = _random_loop(seed)
+    rng = np.random.default_rng(300 + seed)
+    Bw = rng.normal(size=(sys.nstates, 2))
+    safe = sd.largest_safe_set(sys, H, b, delta, disturbance=Bw)
+    assert safe.certified and safe.w_max > 0 and safe.decay > 0
+    assert safe.reach(safe.w_max) == pytest.approx(safe.level, rel=1e-9)
+    L = np.linalg.cholesky(np.linalg.inv(safe.P))
+    worst_V, worst_row = 0.0, 0.0
+    for k in range(30):
+        u = rng.normal(size=sys.nstates)
+        x0 = np.sqrt(safe.level) * L @ (u / np.linalg.norm(u)) if k else np.zeros(sys.nstates)
+        holds = rng.uniform(1e-3, delta, size=12) if k % 2 else np.full(12, delta)
+        for signs in (None, rng):
+            path = _disturbed_run(sys, Bw, safe.P, x0, holds, safe.w_max, signs)
+            worst_V = max(worst_V, float(np.max(np.einsum("ti,ij,tj->t", path, safe.P, path))) / safe.level)
+            worst_row = max(worst_row, float(np.max(path @ H.T / b)))
+    assert worst_V <= 1 + 1e-9 and worst_row <= 1 + 1e-9
+
+
+def test_the_disturbance_reach_holds_the_steady_states_it_can_reach():
+    # a constant disturbance w and a periodic hold h settle at the periodic state (I - Phi(h))^-1 Gamma_w(h) w,
+    # and between updates beyond it: every one of them lies in the reach of |w| (a necessary condition)
+    sys = _classic()
+    H, b = BOX
+    Bw = np.array([0.0, 1.0])
+    safe = sd.largest_safe_set(sys, H, b, 1.0, disturbance=Bw)
+    assert safe.certified and safe.w_max > 0
+    n = sys.nstates
+    M = np.zeros((n + 2, n + 2))
+    M[:n, :n], M[:n, n:n + 1], M[:n, n + 1] = sys.A, sys.B, Bw
+    top = 0.0
+    for h in np.linspace(0.05, 1.0, 12):
+        E = scipy.linalg.expm(M * h)[:n]
+        Phi, Gw = E[:, :n] - E[:, n:n + 1] @ sys.K, E[:, n + 1]
+        x = np.linalg.solve(np.eye(n) - Phi, Gw)
+        for tau in np.linspace(0.0, h, 20):
+            Et = scipy.linalg.expm(M * tau)[:n]
+            xt = (Et[:, :n] - Et[:, n:n + 1] @ sys.K) @ x + Et[:, n + 1]
+            top = max(top, float(xt @ safe.P @ xt))
+    assert top <= safe.reach(1.0)
+    # conservative (the push's norm bound, the worst-direction decay): 10.6x in x'Px (3.3x in |x|_P) measured
+    assert safe.reach(1.0) <= 30 * top
+
+
+def test_the_disturbance_bound_does_not_depend_on_the_time_unit_or_the_coordinates():
+    sys = _classic()
+    H, b = BOX
+    Bw = np.array([[0.0], [1.0]])
+    cert = sd.lifted_certificate(sys, 1.0)
+    base = sd.safe_level(sys, H, b, 1.0, disturbance=Bw, certificate=cert)
+    plant = control.ss(60 * sys.A, 60 * sys.B, np.eye(2), 0)
+    msys = sd.SampledDataSystem(plant, sys.K)
+    minutes = sd.safe_level(msys, H, b, 1.0 / 60, disturbance=60 * Bw,
+                            certificate=sd.lifted_certificate(msys, 1.0 / 60, candidates=[cert.matrices["P"]]))
+    assert minutes.w_max == pytest.approx(base.w_max, rel=1e-3)
+    assert minutes.decay == pytest.approx(60 * base.decay, rel=1e-3)
+    T = np.diag([1000.0, 0.01])
+    Ti = np.linalg.inv(T)
+    tsys = sd.SampledDataSystem(control.ss(Ti @ sys.A @ T, Ti @ sys.B, np.eye(2), 0), sys.K @ T)
+    scaled = sd.safe_level(tsys, H @ T, b, 1.0, disturbance=Ti @ Bw,
+                           certificate=sd.lifted_certificate(tsys, 1.0, candidates=[T.T @ cert.matrices["P"] @ T]))
+    assert scaled.w_max == pytest.approx(base.w_max, rel=1e-3)
+
+
+def test_bad_disturbances_are_named():
+    H, b = BOX
+    sys = _classic()
+    with pytest.raises(DimensionError, match="disturbance"):
+        sd.safe_level(sys, H, b, 1.0, disturbance=np.ones((3, 1)))
+    with pytest.raises(InvalidValueError, match="every column of disturbance must be nonzero"):
+        sd.safe_level(sys, H, b, 1.0, disturbance=np.zeros(2))
+    with pytest.raises(InvalidValueError, match="not supported"):
+        sd.safe_level(sys, H, b, 1.0, disturbance=[0.0, 1.0],
+                      output_bounds=(np.ones((1, 2)), np.ones((1, 1)), [1.0]))
+    with pytest.raises(InvalidValueError, match="no disturbance"):
+        sd.safe_level(sys, H, b, 1.0).reach(1.0)

@@ -40,6 +40,7 @@ PAGES = {
     "tutorials/open_road.html": (5, 2),
     "tutorials/timing.html": (6, 3),
     "tutorials/mixed.html": (8, 3),
+    "tutorials/safety.html": (7, 2),
     "theory.html": (2, 0),
     "conventions.html": (5, 0),
     "api/generated/sampledata.lifted_hold_limit.html": (0, 0),

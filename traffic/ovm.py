@@ -71,6 +71,30 @@ class OVM:
         mid = self.v_max / 2 * np.pi / (self.s_go - self.s_st) * np.sin(self._phase(s))
         return np.where((s <= self.s_st) | (s >= self.s_go), 0.0, mid)
 
+    def curvature(self, lo: float, hi: float) -> float:
+        """The largest ``|V''(s)|`` for ``s`` in ``[lo, hi]``.
+
+        ``V'`` is Lipschitz with this constant there (``V`` is once
+        continuously differentiable; ``V''`` jumps at ``s_st`` and ``s_go``), so
+        ``|V(s* + e) - V(s*) - V'(s*) e| <= curvature e^2 / 2`` on the interval.
+
+        Parameters
+        ----------
+        lo, hi : float
+            Spacings (m), ``lo <= hi``.
+
+        Returns
+        -------
+        float
+        """
+        if not lo <= hi:
+            raise InvalidValueError(f"lo must be at most hi; got lo={lo!r}, hi={hi!r}")
+        a, b = max(lo, self.s_st), min(hi, self.s_go)
+        if a > b:
+            return 0.0  # V is constant there
+        top = 1.0 if a == self.s_st or b == self.s_go else max(abs(math.cos(float(self._phase(x)))) for x in (a, b))
+        return self.v_max / 2 * (math.pi / (self.s_go - self.s_st)) ** 2 * top
+
     def spacing(self, v: ArrayLike) -> NDArray[np.float64]:
         """The spacing whose optimal velocity is `v`: the inverse of :meth:`V` on ``[s_st, s_go]``.
 

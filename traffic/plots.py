@@ -13,7 +13,7 @@ from .simulate import Simulation
 __all__ = ["time_space", "time_velocity", "sweep", "search_figure",
            "design_figure", "sensitivity_figure", "human_error_figure",
            "design_front_figure", "hold_designs_figure", "wave_figure", "lyapunov_parts_figure", "ov_function_figure",
-           "gain_profile_figure", "timing_figure", "penetration_figure", "drivers_figure"]
+           "gain_profile_figure", "timing_figure", "penetration_figure", "drivers_figure", "safety_figure"]
 
 
 def time_space(sim: Simulation, length: float | None, *, trajectory: int = 0, title: str | None = None, ax=None):
@@ -661,3 +661,64 @@ def drivers_figure(rows, robust=()):
            title="drivers who differ (nominal gain)")
     ax.legend(fontsize=7, loc="best")
     return fig, ax
+
+
+def _seen(ax, x, values, marker, colour, label, none):
+    """Markers where the simulator found the boundary; a legend entry saying so where it found none."""
+    v = _finite(values)
+    if np.any(np.isfinite(v)):
+        ax.plot(x, v, marker, ms=7 if marker == "x" else 9, color=colour, label=label)
+    else:
+        ax.plot([], [], marker, ms=7, color="none", label=none)
+
+
+def safety_figure(rings, opens=()):
+    """Certified safe perturbations and braking depths against the hold, beside the simulated unsafe ones.
+
+    Parameters
+    ----------
+    rings : sequence of SafetyRow
+    opens : sequence of BrakingRow, optional
+        From :func:`traffic.safety_study.safety_study`.
+
+    Returns
+    -------
+    (fig, axes)
+        Left, the ring: the paper's perturbation box scaled to the largest
+        certified size (linear loop solid, nonlinear OVM dashed) and the least
+        scale at which a simulated run braked or collided (crosses), or
+        collided (pluses). Right, the open road per guided position: the
+        certified head braking depth (linear solid, nonlinear dashed) and
+        the least simulated unsafe and colliding depths (crosses, pluses).
+    """
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
+    mine = sorted(rings, key=lambda r: r.delta)
+    x = [r.delta for r in mine]
+    a1.plot(x, [r.paper_scale for r in mine], "-o", ms=4, color="#3b6fb6", label="certified, linear loop")
+    a1.plot(x, [r.nonlinear_scale for r in mine], "--s", ms=4, mfc="none", color="#3b6fb6",
+            label="certified, nonlinear OVM")
+    _seen(a1, x, [r.unsafe_scale for r in mine], "x", "#c0392b", "simulated: least scale braking or colliding",
+          "no simulated brake or collision up to the paper's box")
+    _seen(a1, x, [r.collision_scale for r in mine], "+", "#7b241c", "simulated: least scale colliding (brake acting)",
+          "no simulated collision up to the paper's box")
+    a1.set_yscale("log")
+    a1.set(xlabel="longest hold delta (s)", ylabel="scale of the paper's perturbation (7.5 m, 4.5 m/s)",
+           title="ring: safe initial perturbation")
+    a1.legend(fontsize=7, loc="best")
+    colours = ("#3b6fb6", "#d9822b", "#2e8b57", "#8e44ad")
+    for k, g in enumerate(sorted({r.guided for r in opens})):
+        rows = sorted((r for r in opens if r.guided == g), key=lambda r: r.delta)
+        x = [r.delta for r in rows]
+        c = colours[k % len(colours)]
+        a2.plot(x, [r.depth for r in rows], "-o", ms=4, color=c, label=f"guided {g}: certified, linear")
+        a2.plot(x, [r.nonlinear_depth for r in rows], "--s", ms=4, mfc="none", color=c,
+                label=f"guided {g}: certified, nonlinear")
+        _seen(a2, x, [r.unsafe_depth for r in rows], "x", c, f"guided {g}: simulated brake or collision",
+              f"guided {g}: no simulated brake up to a stop")
+        _seen(a2, x, [r.collision_depth for r in rows], "+", c, f"guided {g}: simulated collision",
+              f"guided {g}: no simulated collision up to a stop")
+    a2.set_yscale("log")
+    a2.set(xlabel="longest hold delta (s)", ylabel="head braking depth (m/s)", title="open road: safe braking depth")
+    if opens:
+        a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig, (a1, a2)

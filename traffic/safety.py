@@ -17,8 +17,18 @@ corners); :func:`safe_perturbation` scales the paper's box by the largest
 factor either bound proves (sound, conservative). It also gives the largest
 perturbation of any shape, the radius of the largest ball of ``(dp, dv)``.
 
-What it covers: the linearised OVM held loop; the nonlinear model is not
-covered (its remainder is not bounded here).
+The nonlinear OVM (:func:`nonlinear_level`): on a level set each unguided
+vehicle's linearisation error is bounded by its spacing's extent there
+(:meth:`traffic.OVM.curvature`), so it is a bounded disturbance through
+:func:`remainder_columns` as long as the state stays in the set, and
+:mod:`sampledata.safety`'s disturbance argument proves a smaller level
+invariant for the nonlinear loop. On the open road the head vehicle's
+velocity error is one more bounded disturbance: :func:`braking_depth`.
+
+What it covers: the linearised OVM held loop, and on the smaller levels the
+continuous-time nonlinear OVM (no reaction delay, no magnitude error), for
+every pattern of holds up to ``delta``; the forward-Euler simulator is
+evidence (:mod:`traffic.safety_study`), not part of the proof.
 """
 
 from __future__ import annotations
@@ -26,18 +36,22 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 import sampledata as sd
+from sampledata.results import Summarised
 from sampledata.validation import as_positive
 
+from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
 from .simulate import A_MIN, PAPER_PERTURBATION, S_D
 
-__all__ = ["SafePerturbation", "safe_perturbation", "safe_polytope", "perturbation_map"]
+__all__ = ["SafePerturbation", "safe_perturbation", "safe_polytope", "perturbation_map", "remainder_columns",
+           "nonlinear_level", "BrakingDepth", "braking_depth"]
 
 
 def safe_polytope(road: Road, s_d: float = S_D, *, brake: bool = False
@@ -116,8 +130,8 @@ def perturbation_map(road: Road) -> NDArray[np.float64]:
     return road.S @ M
 
 
-@dataclass(frozen=True)
-class SafePerturbation:
+@dataclass(frozen=True, repr=False)
+class SafePerturbation(Summarised):
     """The perturbations certified safe and stable for every hold pattern up to `delta` (:func:`safe_perturbation`).
 
     Attributes
@@ -135,6 +149,11 @@ class SafePerturbation:
     safe : SafeSet
         The certified set in the analysis coordinates, with its certificate.
     seconds : float
+    nonlinear_scale, nonlinear_radius : float
+        The same for the nonlinear OVM (:func:`nonlinear_level`; 0 when not asked or not proved).
+    nonlinear : SafeSet or None
+        The set whose smaller level the nonlinear claim uses, with the
+        remainder's columns as its disturbance.
     """
 
     delta: float
@@ -144,6 +163,29 @@ class SafePerturbation:
     binding: str
     safe: sd.SafeSet = field(repr=False)
     seconds: float = 0.0
+    nonlinear_scale: float = 0.0
+    nonlinear_radius: float = 0.0
+    nonlinear: sd.SafeSet | None = field(default=None, repr=False)
+
+    def summary(self) -> str:
+        """The certified sizes and what they cover.
+
+        Returns
+        -------
+        str
+        """
+        head = f"SafePerturbation for every hold pattern up to {self.delta:g} s"
+        if not self.certified:
+            return f"{head}: not certified ({self.safe.status.message})"
+        ds, dv = PAPER_PERTURBATION
+        nonlinear = ("nonlinear OVM not asked" if self.nonlinear is None else
+                     f"nonlinear OVM: the box x {self.nonlinear_scale:.4g} (|(dp, dv)| <= {self.nonlinear_radius:.3g})")
+        return (f"{head}: the paper's box x {self.paper_scale:.4g} (|dp| <= {self.paper_scale * ds:.3g} m, "
+                f"|dv| <= {self.paper_scale * dv:.3g} m/s; any shape |(dp, dv)| <= {self.radius:.3g}), "
+                f"binding {self.binding}; {nonlinear} ({self.seconds:.1f} s)\n"
+                f"  claim: from such a perturbation no spacing reaches the safe distance and every velocity stays in "
+                f"[0, v_max] (and the brake rows, if asked, keep the emergency brake off) at every time, for the "
+                f"linearised held loop and, on the nonlinear scale, the continuous-time nonlinear OVM")
 
 
 def _box_bound(G: NDArray[np.float64], a: NDArray[np.float64]) -> float:
@@ -151,6 +193,102 @@ def _box_bound(G: NDArray[np.float64], a: NDArray[np.float64]) -> float:
     triangle = float(np.sum(a * np.sqrt(np.maximum(np.diag(G), 0.0)))) ** 2
     ball = len(a) * float(np.linalg.eigvalsh(a[:, None] * G * a[None, :])[-1])
     return min(triangle, ball)
+
+
+def remainder_columns(road: Road) -> tuple[NDArray[np.float64], list[int]]:
+    """Where the OVM's linearisation error enters: ``alpha_i`` times the velocity of each unguided vehicle.
+
+    Parameters
+    ----------
+    road : RingRoad or OpenRoad
+
+    Returns
+    -------
+    Bw : ndarray, shape (nstates of the analysis plant, number of unguided vehicles)
+    vehicles : list of int
+        Their indices (0-based). A guided vehicle's acceleration is linear in
+        its instruction (either guidance), so it has no remainder.
+    """
+    vehicles = [i for i in range(road.n) if i + 1 not in road.guided]
+    B = np.zeros((2 * road.n, len(vehicles)))
+    for j, i in enumerate(vehicles):
+        B[2 * i + 1, j] = road.drivers[i].alpha
+    return road.S @ B, vehicles
+
+
+def _remainders(road: Road, safe: sd.SafeSet) -> Callable[[float], NDArray[np.float64]]:
+    """``c -> `` the bounds of each unguided vehicle's remainder ``|r_i| <= V_i''max R_i^2 / 2`` on ``x'Px <= c``."""
+    _, vehicles = remainder_columns(road)
+    spacing = road.T[[2 * i for i in vehicles]]  # s~_i as a row of the analysis state
+    assert safe.P is not None
+    extent = np.einsum("ij,ji->i", spacing, np.linalg.solve(safe.P, spacing.T))
+    drivers = [road.drivers[i] for i in vehicles]
+    centres = road.spacings[vehicles]
+
+    def bounds(c: float) -> NDArray[np.float64]:
+        R = np.sqrt(c * extent)
+        return np.array([d.curvature(s - r, s + r) * r * r / 2 for d, s, r in zip(drivers, centres, R)])
+
+    return bounds
+
+
+def nonlinear_level(road: Road, safe: sd.SafeSet, extra: float = 0.0) -> float:
+    """The largest level of a safe set that the nonlinear OVM loop never leaves.
+
+    On ``E_c = {x^T P x <= c}`` each unguided vehicle's spacing error is at
+    most ``R_i = sqrt(c s_i^T P^-1 s_i)``, so its linearisation error
+    ``r_i = V(s*_i + e) - V(s*_i) - V'(s*_i) e`` is at most
+    ``w_i(c) = V_i''max R_i^2 / 2`` (:meth:`traffic.OVM.curvature` on
+    ``[s*_i - R_i, s*_i + R_i]``), entering through ``alpha_i`` on its velocity
+    (:func:`remainder_columns`). By :mod:`sampledata.safety`'s disturbance
+    argument ``E_c`` is never left while ``sum_i g_i w_i(c) + extra <= sqrt(c)``
+    (``g`` the set's proved gains of those columns); inside the safe polytope
+    the simulator's other nonlinearities (the speed clip, and with the brake
+    rows the emergency brake) do not act.
+
+    Parameters
+    ----------
+    road : RingRoad or OpenRoad
+    safe : SafeSet
+        Certified, with :func:`remainder_columns` as its disturbance's first columns.
+    extra : float, optional
+        A further push on ``sqrt(x'Px)``, ``sum_j g_j w_j`` of other bounded disturbances.
+
+    Returns
+    -------
+    float
+        The largest such ``c`` up to ``safe.level`` (bisection, to 1e-6
+        relative); 0 when none is proved.
+    """
+    Bw, vehicles = remainder_columns(road)
+    if not safe.certified or safe.P is None or safe.disturbance is None or safe.w_max <= 0:
+        return 0.0
+    if safe.disturbance.shape[1] < len(vehicles) or not np.array_equal(safe.disturbance[:, :len(vehicles)], Bw):
+        raise sd.InvalidValueError("safe must have remainder_columns(road) as its disturbance's first columns")
+    gains, bounds = safe.gains[:len(vehicles)], _remainders(road, safe)
+
+    def holds(c: float) -> bool:
+        return float(gains @ bounds(c)) + extra <= math.sqrt(c)
+
+    hi = safe.level
+    if holds(hi):
+        return hi
+    lo = 0.0
+    # sum g_i w_i(c) / sqrt(c) grows with c: bisect on the log scale down to where it holds
+    for _ in range(200):
+        mid = hi / 2 if lo == 0 else math.sqrt(lo * hi)
+        if holds(mid):
+            lo = mid
+        else:
+            hi = mid
+        if lo > 0 and hi / lo < 1 + 1e-6 or hi < 1e-300:
+            break
+    return lo
+
+
+def _gain(road: Road, K: ArrayLike | None) -> tuple[NDArray[np.float64], sd.SampledDataSystem]:
+    Kf = road.h2_controller() if K is None else road.check_gain(K)
+    return Kf, road.sampled_data(Kf)
 
 
 def safe_perturbation(
@@ -162,6 +300,7 @@ def safe_perturbation(
     brake: bool = False,
     shape: str = "paper",
     grid_size: int = 10,
+    nonlinear: bool = False,
 ) -> SafePerturbation:
     """The largest perturbations of a guided road certified collision-free and stable for every hold up to `delta`.
 
@@ -182,6 +321,11 @@ def safe_perturbation(
         perturbation (an ellipsoid of its shape) or a ball of ``(dp, dv)``.
     grid_size : int, optional
         Holds of the SDP (:func:`sampledata.largest_safe_set`).
+    nonlinear : bool, optional
+        Also certify the nonlinear OVM (:func:`nonlinear_level`), on a second
+        certificate chosen with the remainder as a disturbance (the decay
+        rates of :func:`sampledata.largest_safe_set` tried, the largest
+        nonlinear level kept); three more SDPs.
 
     Returns
     -------
@@ -191,21 +335,158 @@ def safe_perturbation(
     delta = as_positive(delta, "delta")
     if shape not in ("paper", "ball"):
         raise sd.InvalidValueError(f"shape must be 'paper' or 'ball'; got {shape!r}")
-    start = time.perf_counter()
-    Kf = road.h2_controller() if K is None else road.check_gain(K)
-    sys = road.sampled_data(Kf)
+    begin = time.perf_counter()
+    _, sys = _gain(road, K)
     H, b = safe_polytope(road, s_d, brake=brake)
     M = perturbation_map(road)
     a = np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
     W = M @ np.diag(a * a) @ M.T if shape == "paper" else M @ M.T
     safe = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size)
-    seconds = time.perf_counter() - start
     if not safe.certified or safe.P is None:
-        return SafePerturbation(delta, False, 0.0, 0.0, "", safe, seconds)
-    G = M.T @ safe.P @ M
-    scale = math.sqrt(safe.level / _box_bound(G, a))
-    radius = math.sqrt(safe.level / float(np.linalg.eigvalsh(G)[-1]))
+        return SafePerturbation(delta, False, 0.0, 0.0, "", safe, time.perf_counter() - begin)
+    scale, radius = _measures(M, a, safe.P, safe.level)
     vehicle, kind = divmod(safe.binding, 3)
     binding = (f"{('spacing', 'v_max', 'stop')[kind]} {vehicle + 1}" if safe.binding < 3 * road.n
                else f"brake {safe.binding - 3 * road.n + 1}")
-    return SafePerturbation(delta, True, scale, radius, binding, safe, seconds)
+    nl_scale = nl_radius = 0.0
+    chosen = None
+    if nonlinear:
+        Bw, _ = remainder_columns(road)
+        for gamma in _rates(sys, delta, grid_size):
+            got = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size, disturbance=Bw, decay=gamma,
+                                      rounds=1)
+            if got.certified and got.P is not None:
+                c = nonlinear_level(road, got)
+                here = _measures(M, a, got.P, c)
+                if here[0] > nl_scale:
+                    (nl_scale, nl_radius), chosen = here, got
+    return SafePerturbation(delta, True, scale, radius, binding, safe, time.perf_counter() - begin, nl_scale,
+                            nl_radius, chosen)
+
+
+def _measures(M: NDArray[np.float64], a: NDArray[np.float64], P: NDArray[np.float64],
+              level: float) -> tuple[float, float]:
+    """The paper box's certified scale and the largest ball of ``(dp, dv)`` in ``{x'Px <= level}``."""
+    G = M.T @ P @ M
+    return math.sqrt(level / _box_bound(G, a)), math.sqrt(level / float(np.linalg.eigvalsh(G)[-1]))
+
+
+def _rates(sys: sd.SampledDataSystem, delta: float, grid_size: int) -> list[float]:
+    """Decay rates to try (1/s): a quarter, a half, three quarters of the fastest any quadratic has."""
+    top = sd.fastest_decay(sys, delta, grid_size)
+    return [f * top for f in sd.safety.DECAY_FRACTIONS]
+
+
+@dataclass(frozen=True, repr=False)
+class BrakingDepth(Summarised):
+    """The largest head-vehicle velocity drop certified collision-free on an open road (:func:`braking_depth`).
+
+    Attributes
+    ----------
+    delta : float
+        Longest hold (s).
+    guided : tuple of int
+    certified : bool
+    depth : float
+        Every head velocity with ``|v_0(t) - v*| <= depth`` at all times
+        (m/s; a :class:`~traffic.HeadBrake` of this depth among them), from
+        equilibrium: no spacing reaches the safe distance, for the linear
+        loop and every hold pattern up to `delta`.
+    nonlinear_depth : float
+        The same for the nonlinear OVM (:func:`nonlinear_level`'s argument; 0 when not proved).
+    safe : SafeSet
+        The certificate, its disturbance the head's column then the remainder's.
+    seconds : float
+    """
+
+    delta: float
+    guided: tuple[int, ...]
+    certified: bool
+    depth: float
+    nonlinear_depth: float
+    safe: sd.SafeSet = field(repr=False)
+    seconds: float = 0.0
+
+    def summary(self) -> str:
+        """The certified depths and what they cover.
+
+        Returns
+        -------
+        str
+        """
+        head = f"BrakingDepth, guided {','.join(map(str, self.guided))}, every hold pattern up to {self.delta:g} s"
+        if not self.certified:
+            return f"{head}: not certified ({self.safe.status.message})"
+        return (f"{head}: {self.depth:.4g} m/s (linear loop), {self.nonlinear_depth:.4g} m/s (nonlinear OVM) "
+                f"({self.seconds:.1f} s)\n"
+                f"  claim: from equilibrium, for every head velocity within that of v* at all times (a HeadBrake of "
+                f"that depth among them), no spacing reaches the safe distance and every velocity stays in "
+                f"[0, v_max]")
+
+
+def braking_depth(
+    road: OpenRoad,
+    K: ArrayLike | None = None,
+    delta: float = 1.0,
+    *,
+    s_d: float = S_D,
+    brake: bool = False,
+    grid_size: int = 10,
+) -> BrakingDepth:
+    """The largest head-vehicle braking depth certified collision-free for every hold pattern up to `delta`.
+
+    The head's velocity error ``v~0`` is a disturbance of the open road's
+    plant (``plant(disturbance=True)``). A certificate with the safe level
+    ``c`` and the gains ``g_0`` (head) and ``g_i`` (remainders) of
+    :mod:`sampledata.safety` proves: from equilibrium, with
+    ``|v~0(t)| <= D``, the state stays in ``{x'Px <= c}`` when ``g_0 D <= sqrt(c)``
+    (linear loop), and when ``g_0 D + sum_i g_i w_i(c') <= sqrt(c')`` for some
+    ``c' <= c`` (nonlinear OVM; the best ``c'`` on a grid of 400). The
+    certificate is chosen among the decay rates of :func:`sampledata.largest_safe_set`
+    for the largest linear depth.
+
+    Parameters
+    ----------
+    road : OpenRoad
+    K : array_like, shape (ninputs, 2n), optional
+        Full-coordinate gain (default: the paper's H2 controller).
+    delta : float
+        Longest hold (s).
+    s_d : float, optional
+        Safe distance (m).
+    brake : bool, optional
+        Also keep the emergency brake untriggered (:func:`safe_polytope`).
+    grid_size : int, optional
+
+    Returns
+    -------
+    BrakingDepth
+    """
+    if not isinstance(road, OpenRoad):
+        raise sd.InvalidValueError(f"road must be an OpenRoad (a head vehicle to brake); got {type(road).__name__}")
+    delta = as_positive(delta, "delta")
+    begin = time.perf_counter()
+    _, sys = _gain(road, K)
+    H, b = safe_polytope(road, s_d, brake=brake)
+    head = road.plant(disturbance=True).B[:, -1:]
+    Bw, _ = remainder_columns(road)
+    best: sd.SafeSet | None = None
+    for gamma in _rates(sys, delta, grid_size):
+        got = sd.largest_safe_set(sys, H, b, delta, grid_size=grid_size, disturbance=np.hstack([Bw, head]),
+                                  decay=gamma, rounds=1)
+        if got.certified and got.w_max > 0 and (best is None or _depth(got) > _depth(best)):
+            best = got
+    seconds = time.perf_counter() - begin
+    if best is None:
+        return BrakingDepth(delta, road.guided, False, 0.0, 0.0,
+                            sd.safe_level(sys, H, b, delta), seconds)
+    g0 = float(best.gains[-1])
+    c_grid = best.level * np.logspace(-12, 0, 400)
+    bounds = _remainders(road, best)
+    slack = max(math.sqrt(c) - float(best.gains[:-1] @ bounds(c)) for c in c_grid)
+    return BrakingDepth(delta, road.guided, True, _depth(best), max(0.0, slack) / g0, best,
+                        time.perf_counter() - begin)
+
+
+def _depth(safe: sd.SafeSet) -> float:
+    return math.sqrt(safe.level) / float(safe.gains[-1])

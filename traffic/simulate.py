@@ -314,6 +314,7 @@ def simulate(
     emergency_braking: bool = True,
     head=None,
     offsets: ArrayLike | None = None,
+    start: ArrayLike | None = None,
 ) -> Simulation:
     """Simulate the nonlinear road with the guided vehicle's instruction held for `hold` s.
 
@@ -323,10 +324,11 @@ def simulate(
     K : array_like, shape (ninputs, 2n), or None
         Full-coordinate gain of ``u = -K x(t_k)``, one row per guided vehicle;
         None: the guided vehicles are ordinary OVM drivers (the uncontrolled road).
-    hold : float or scipy.stats distribution
+    hold : float, scipy.stats distribution or array_like
         Hold length (s), rounded to a multiple of `dt`; or a distribution of
         positive holds, drawn independently per trajectory and instruction
-        (module notes).
+        (module notes); or every trajectory's own holds, shape
+        (trajectories, nholds), the last repeated to the horizon.
     trajectories : int
         Number of random initial perturbations (vectorised, in parallel).
     horizon, dt : float
@@ -358,6 +360,9 @@ def simulate(
         Staggered instructions: guided vehicle ``i`` gets its instruction at
         ``offsets[i] + k hold`` (s, each in ``[0, hold)``, rounded to `dt`)
         instead of every vehicle at ``k hold``; a periodic `hold` only.
+    start : array_like, shape (trajectories, 2n), optional
+        The initial perturbations ``(dp_1, dv_1, ..., dp_n, dv_n)`` (m, m/s)
+        instead of random ones (:func:`traffic.safety.perturbation_map` maps them to the analysis state).
 
     Returns
     -------
@@ -372,8 +377,16 @@ def simulate(
         raise InvalidValueError(f"trajectories must be an integer >= 1; got {trajectories!r}")
     dt = as_positive(dt, "dt")
     horizon = as_positive(horizon, "horizon")
-    random_hold, random_delay = _is_distribution(hold), _is_distribution(reaction_delay)
-    mean_hold = _mean(hold, "hold", positive=True) if random_hold else as_positive(hold, "hold")
+    random_delay = _is_distribution(reaction_delay)
+    if np.ndim(hold) == 2:
+        hold = np.asarray(hold, dtype=float)
+        if hold.shape[0] != trajectories or hold.shape[1] < 1 or not np.all(np.isfinite(hold)) or np.any(hold <= 0):
+            raise InvalidValueError(f"hold as an array must hold positive holds, shape (trajectories={trajectories}, "
+                                    f"nholds >= 1); got shape {hold.shape}")
+        random_hold, mean_hold = True, float(hold.mean())
+    else:
+        random_hold = _is_distribution(hold)
+        mean_hold = _mean(hold, "hold", positive=True) if random_hold else as_positive(hold, "hold")
     if mean_hold < dt:
         raise InvalidValueError(f"hold must be >= dt={dt}; got {mean_hold}")
     if not random_delay:
@@ -396,13 +409,20 @@ def simulate(
         places = -np.cumsum(road.spacings) + (road.spacings[0] if ring else 0.0)
     p0 = places + rng.uniform(-ds, ds, size=(trajectories, n))
     v0 = v_star + rng.uniform(-dv, dv, size=(trajectories, n))
+    if start is not None:
+        x0 = np.asarray(start, dtype=float)
+        if x0.shape != (trajectories, 2 * n) or not np.all(np.isfinite(x0)):
+            raise InvalidValueError(f"start must hold finite perturbations of shape (trajectories={trajectories}, "
+                                    f"2n={2 * n}); got shape {x0.shape}")
+        p0, v0 = places + x0[:, 0::2], v_star + x0[:, 1::2]
     first = (p0[:, -1:] + road.length) if ring else np.zeros((trajectories, 1))
     gaps = np.concatenate([first - p0[:, :1], p0[:, :-1] - p0[:, 1:]], axis=1)
     if np.any(gaps <= 0):
         # With s* < 2 * ds the paper's perturbation can start vehicles overlapping.
+        how = "the given starts" if start is not None else f"position perturbation +-{ds:g} m"
         warnings.warn(f"{int(np.any(gaps <= 0, axis=1).sum())} of {trajectories} trajectories start with a "
-                      f"non-positive spacing (s* = {s_star:g} m, position perturbation +-{ds:g} m); they count "
-                      "as collisions", InitialOverlapWarning, stacklevel=2)
+                      f"non-positive spacing (s* = {s_star:g} m, {how}); they count as collisions",
+                      InitialOverlapWarning, stacklevel=2)
     sigma = rng.integers(0, 2, size=(trajectories, n)).astype(float)
     if d_nv == 0.0 and d_v == 0.0:
         sigma[:] = 0.0
@@ -462,7 +482,7 @@ def _offsets(offsets: ArrayLike | None, road: Road, random_hold: bool, hold: flo
     if offsets is None:
         return None
     if random_hold:
-        raise InvalidValueError("offsets stagger a periodic hold; hold is a distribution")
+        raise InvalidValueError("offsets stagger a periodic hold; hold is a distribution or an array of holds")
     o = np.asarray(offsets, dtype=float) if np.ndim(offsets) else np.full(1, float(offsets))  # type: ignore[arg-type]
     if o.shape != (road.ninputs,) or not np.all(np.isfinite(o)) or np.any(o < 0) or np.any(o >= hold):
         raise InvalidValueError(f"offsets must be one time in [0, hold={hold:g}) s per guided vehicle, shape "
@@ -483,7 +503,15 @@ def _timing(hold: Any, delay: Any, trajectories: int, nsteps: int, dt: float, ho
     The rows are padded past the horizon.
     """
     rng = np.random.default_rng([seed, 1])
-    if _is_distribution(hold):
+    if isinstance(hold, np.ndarray):  # every trajectory's own holds, the last repeated past the horizon
+        steps = np.maximum(1, np.rint(hold / dt)).astype(np.int64)
+        covered = int(steps.sum(axis=1).min())
+        if covered <= nsteps:
+            more = (nsteps - covered) // int(steps[:, -1].min()) + 2
+            steps = np.concatenate([steps, np.repeat(steps[:, -1:], more, axis=1)], axis=1)
+        updates = np.concatenate([np.zeros((trajectories, 1), dtype=np.int64), np.cumsum(steps, axis=1)], axis=1)
+        chan = np.full(updates.shape[1], -1, dtype=np.int64)
+    elif _is_distribution(hold):
         blocks, total = [], np.zeros(trajectories, dtype=np.int64)
         width = max(8, 2 * nsteps // hold_steps)
         while total.min() <= nsteps:  # each block covers the horizon on average twice

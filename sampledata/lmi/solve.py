@@ -37,8 +37,10 @@ H2_EPS = 1e-9
 SOLVERS: dict[str, dict] = {
     "CLARABEL": {},
     # First-order: cheap iterations, so large problems solve in seconds. Its
-    # solutions are only ever used after the numpy re-check below.
-    "SCS": {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iters": 20000},
+    # solutions are only ever used after the numpy re-check below. The budget:
+    # Prop. 4's level SDP of the 10-vehicle open road at 1 s takes 10,775
+    # iterations with SCS 3.3.2 and 20,375 with 3.4.0 (which stops inaccurate at 20,000).
+    "SCS": {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iters": 50000},
 }
 
 #: Above this many states "auto" picks SCS: one Clarabel solve of the Prop. 2

@@ -1,0 +1,130 @@
+"""Proved rates of a lifted certificate: how fast ``x^T P x`` decays, how fast a bounded disturbance can push it.
+
+With ``T = P^(1/2)`` the lifted decrease in the coordinates ``y = T x`` is
+``F_I(h) = (Phi_y(h)^T Phi_y(h) - I) / h``; proving ``F_I(h) <= -a I`` on
+``[0, delta]`` by the interval check of :mod:`sampledata.lmi._interval` gives
+``Phi(h)^T P Phi(h) <= (1 - a h) P`` for every hold there. A disturbance column
+``b_j`` moves ``x`` by ``int_0^tau e^{A r} b_j w_j dr``, whose ``P``-norm is at
+most ``tau beta_j |w_j|_max`` with ``beta_j^2 = max_r b_j^T e^{A^T r} P e^{A r} b_j``
+on ``[0, delta]``, proved by the Taylor models of
+:class:`~sampledata.lmi._taylor.HeldSpread` (with ``M = A^T``).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._interval import Verifier, interval_check
+from ._taylor import HeldSpread
+from .lifted import _G, _StaticFamily
+
+#: Fractions of the sampled decay rate tried in turn as the margin to prove.
+SHAVES = (1e-3, 1e-2, 0.1, 0.5)
+
+
+def peak(value: Callable[[float], float], bound: Callable[[float, float], float], end: float, tol: float,
+         budget: int, samples: int = 64, rounds: int = 4) -> tuple[float, bool]:
+    """``(top, proved)``: ``value <= (1 + tol) top`` on ``[0, end]``, proved by halving intervals.
+
+    Parameters
+    ----------
+    value : callable
+        ``tau -> f(tau)``, nonnegative.
+    bound : callable
+        ``(a, b) -> `` an upper bound of ``f`` on ``[a, b]``.
+    end, tol : float
+    budget : int
+        Interval splits per attempt.
+
+    Returns
+    -------
+    top : float
+        The largest value seen.
+    proved : bool
+    """
+    top = max(value(float(t)) for t in np.linspace(0.0, end, samples))
+    for _ in range(rounds):
+        target = (1 + tol) * top
+        if not target > 0:
+            return top, True  # f is 0 at every sample and bounded by a model that says so
+        got, bad = interval_check(lambda a, b: bound(a, b) / target - 1.0, lambda t: value(t) / target - 1.0,
+                                  0.0, end, tol / (2 * (1 + tol)), budget, math.inf)
+        if got > 0:
+            return top, True
+        if bad is None:
+            break
+        top = max(top, value(bad))
+    return top, False
+
+
+def proved_decay(A: NDArray[np.float64], Acl: NDArray[np.float64], P: NDArray[np.float64], end: float,
+                 budget: int) -> float:
+    """The largest ``a`` proved (to a few per mille) with ``Phi(h)^T P Phi(h) <= (1 - a h) P`` on ``[0, end]``.
+
+    Parameters
+    ----------
+    A, Acl : ndarray, shape (n, n)
+        The plant's and the continuous closed loop's matrices (normalised).
+    P : ndarray, shape (n, n)
+        Positive definite.
+    end : float
+        Longest hold (normalised).
+    budget : int
+
+    Returns
+    -------
+    float
+        0 when no positive rate is proved.
+    """
+    w, Q = np.linalg.eigh((P + P.T) / 2)
+    if not w[0] > 0:
+        return 0.0
+    T, Ti = (Q * np.sqrt(w)) @ Q.T, (Q / np.sqrt(w)) @ Q.T
+    Ay, Acly = T @ A @ Ti, T @ Acl @ Ti
+    family = _StaticFamily(Ay, Acly, functools.partial(_G, Ay)).cached()
+    check = Verifier(family, np.eye(A.shape[0]), budget)
+    # F_I(0) is the continuous inequality; the samples share the check's cache of held maps
+    sampled = min(-family.lmax(check.at(float(h))[0]) for h in np.linspace(0.0, end, 64))
+    for shave in SHAVES:
+        margin = (1 - shave) * sampled
+        if not margin > 0:
+            return 0.0
+        got, _ = interval_check(lambda a, b: check.bound(a, b, margin), lambda h: family.lmax(check.at(h)[0]),
+                                0.0, end, margin, budget, math.inf)
+        if got >= margin:
+            return float(min(got, sampled))
+    return 0.0
+
+
+def proved_push(A: NDArray[np.float64], P: NDArray[np.float64], Bw: NDArray[np.float64], end: float, tol: float,
+                budget: int) -> NDArray[np.float64] | None:
+    """``beta_j >= max_r ||P^(1/2) e^{A r} b_j||`` on ``[0, end]`` for each column ``b_j`` of `Bw`, proved.
+
+    Parameters
+    ----------
+    A, P : ndarray, shape (n, n)
+    Bw : ndarray, shape (n, nw)
+    end, tol : float
+        ``beta_j`` is within ``sqrt(1 + tol)`` of the largest value seen.
+    budget : int
+
+    Returns
+    -------
+    ndarray, shape (nw,), or None
+        None when a column's maximum is undecided within the budget.
+    """
+    spread = HeldSpread(A.T, P, Bw)
+    out = np.empty(Bw.shape[1])
+    for j in range(Bw.shape[1]):
+        top, proved = peak(functools.partial(spread.value, i=j), functools.partial(spread.bound, i=j), end, tol,
+                           budget)
+        if not proved:
+            return None
+        out[j] = math.sqrt((1 + tol) * top)
+    return out
+

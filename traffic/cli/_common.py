@@ -1,0 +1,172 @@
+"""What every subcommand shares: the parent parsers (scenario, controller, study output), the road, the messages."""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import sys
+import time
+
+from ..ovm import OVM
+from ..open_road import OpenRoad
+from ..ring import RingRoad
+from ..road import Road
+from .._blocks import GUIDANCE
+from ..drivers import random_drivers
+from ..simulate import SEARCH_UPPER, HeadBrake, simulate
+
+
+def _default(func, name: str):
+    """A keyword's default in the library, so that the command never restates it."""
+    return inspect.signature(func).parameters[name].default
+
+
+#: Help of the OVM's and the H2 controller's parameters (the paper's Table I), with their units.
+_PARAMETER_HELP = {
+    "alpha": "OVM sensitivity to the optimal velocity, alpha (1/s)",
+    "beta": "OVM sensitivity to the leader's velocity, beta (1/s)",
+    "s_st": "spacing below which the optimal velocity is 0, s_st (m)",
+    "s_go": "spacing above which the optimal velocity is v_max, s_go (m)",
+    "v_max": "largest optimal velocity, v_max (m/s)",
+    "gamma_s": "H2 weight on the spacing errors, gamma_s (1/m)",
+    "gamma_v": "H2 weight on the velocity errors, gamma_v (s/m)",
+    "gamma_u": "H2 weight on the instruction, gamma_u (s^2/m)",
+    "k_mult": "factor on the H2 gain, k_mult (1: the H2 gain itself)",
+}
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's help ends with its default (flags and required options excepted)."""
+
+    def _get_help_string(self, action):
+        if action.required or isinstance(action.default, bool) or action.default is None:
+            return action.help
+        return super()._get_help_string(action)
+
+
+
+def parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser, argparse.ArgumentParser]:
+    """The parent parsers ``(scenario, control, study)`` of the subcommands."""
+    scenario = argparse.ArgumentParser(add_help=False)
+    d = OVM()
+    g = scenario.add_argument_group("scenario (defaults: the paper's Table I)")
+    g.add_argument("--road", choices=("ring", "open"), default="ring",
+                   help="the ring, or an open road behind a head vehicle (spacing L / n)")
+    g.add_argument("--n", type=int, default=_default(RingRoad, "n"), help="vehicles on the road")
+    g.add_argument("--length", type=float, default=_default(RingRoad, "length"),
+                   help="ring circumference L (m); on the open road the spacing is L / n")
+    g.add_argument("--guided", type=_positions, default=str(_default(OpenRoad, "guided")), metavar="I,J,...",
+                   help="the guided vehicles' positions, comma-separated (1: on the open road, behind the head)")
+    g.add_argument("--driver-spread", type=float, default=0.0,
+                   help="drivers who differ: each OVM parameter of each driver uniform within this relative spread "
+                        "of the one given (a population drawn with --seed)")
+    for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
+        g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name,
+                       help=_PARAMETER_HELP[name])
+    g.add_argument("--guidance", choices=GUIDANCE, default=_default(RingRoad, "guidance"),
+                   help="what the instruction sets: the acceleration, or a velocity the driver tracks")
+    g.add_argument("--trajectories", type=int, default=_default(simulate, "trajectories"),
+                   help="simulated runs per hold, each from its own random initial perturbation")
+    g.add_argument("--seed", type=int, default=_default(simulate, "seed"),
+                   help="seed of the random initial perturbations (and of the drivers, with --driver-spread)")
+    control = argparse.ArgumentParser(add_help=False)
+    c = control.add_argument_group("H2 controller")
+    h2 = RingRoad.h2_controller
+    for name in ("gamma_s", "gamma_v", "gamma_u", "k_mult"):
+        c.add_argument("--" + name.replace("_", "-"), type=float, default=_default(h2, name), dest=name,
+                       help=_PARAMETER_HELP[name])
+    c.add_argument("--convention", choices=("code", "text"), default=_default(h2, "convention"),
+                   help="H2 weights: 'code' Q = diag(gamma) (reproduces the paper), 'text' Q^(1/2) = diag(gamma)")
+    study = argparse.ArgumentParser(add_help=False)
+    s = study.add_argument_group("study output")
+    s.add_argument("--out", default="study", help="directory for the rows (JSON lines, resumed) and the figure")
+    s.add_argument("--horizon", type=float, default=_default(simulate, "horizon"), help="simulated time per run (s)")
+    s.add_argument("--jobs", type=int, default=1, help="local worker processes for the study's points (0: every core)")
+    s.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
+    return scenario, control, study
+
+
+def _road(args) -> Road:
+    ovm = OVM(args.alpha, args.beta, args.s_st, args.s_go, args.v_max)
+    drivers = random_drivers(args.n, args.driver_spread, seed=args.seed, ovm=ovm) if args.driver_spread else ovm
+    if args.road == "open":
+        return OpenRoad(args.n, args.length / args.n, args.guided, drivers, args.guidance)
+    return RingRoad(args.n, args.length, drivers, args.guidance, args.guided)
+
+
+def _positions(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected positions I,J,... (integers); got {text!r}") from None
+
+
+def _where(road: Road) -> str:
+    who = ("guided vehicle " if road.ninputs == 1 else "guided vehicles ") + ",".join(map(str, road.guided))
+    drivers = "" if road.homogeneous else ", drivers who differ"
+    if isinstance(road, OpenRoad):
+        return f"open road, n={road.n} at {road.equilibrium[0]:g} m, {who}{drivers}"
+    return f"ring, n={road.n}, L={road.length} m, {who}{drivers}"
+
+
+def _pair_of_floats(text: str) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two numbers A,B; got {text!r}") from None
+    if not (a >= 0 and b >= 0):
+        raise argparse.ArgumentTypeError(f"expected two numbers >= 0; got {text!r}")
+    return a, b
+
+
+def _brake(text: str) -> HeadBrake:
+    try:
+        depth, duration = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected DEPTH,DURATION (m/s, s); got {text!r}") from None
+    try:
+        return HeadBrake(depth, duration)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _progress(msg: str, quiet: bool) -> float:
+    if not quiet:
+        print(msg, file=sys.stderr, flush=True)
+    return time.perf_counter()
+
+
+def _figures():
+    """pyplot on the Agg backend: the command only writes files (chosen here, not at import of plots)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+_ABOVE = ("(simulation: the longest hold whose runs all converge without collision, the paper's criterion; "
+          "above: what the runs one grid step higher do, diverging or inconclusive, neither within the horizon)")
+
+
+def _sim(value: float) -> str:
+    """A simulation hold limit, marked when it is the search's upper end."""
+    return f">= {value:.2f}" if value >= SEARCH_UPPER else f"{value:.2f}"
+
+
+def _pair(values) -> str:
+    return "-" if values is None else f"{values[0]:.3g}, {values[1]:.3g}"
+
+
+def _paper(values: dict, key: float) -> str:
+    return f"{values[key]:.2f}" if key in values else "-"
+
+
+def _is_default(args) -> bool:
+    d = OVM()
+    return (args.n, args.length, args.guidance, args.guided, args.driver_spread) == (
+        20, 400.0, "acceleration", (1,), 0.0) and all(
+        getattr(args, k) == getattr(d, k) for k in ("alpha", "beta", "s_st", "s_go", "v_max"))
+
+

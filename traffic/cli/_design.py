@@ -1,0 +1,53 @@
+"""traffic design: the cheapest gain certified for every hold up to a given one."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from ..design import design_for_hold
+from ._common import _progress, _road
+
+
+def add(command, scenario, control, study) -> None:
+    """The subcommand's parser."""
+    dg = command("design", parents=[scenario], help="the cheapest gain certified for every hold up to --hold")
+    dg.add_argument("--hold", type=float, required=True, help="longest hold to certify (s)")
+    dg.add_argument("--method", choices=("lqrd", "lifted"), default="lqrd",
+                    help="lqrd: the cheapest certified gain of the lqrd family (default); lifted: the gain of the "
+                         "least guaranteed cost over every hold pattern, designed by the lifted maps")
+    dg.add_argument("--lifted", action="store_true",
+                    help="certify the lqrd candidates with the lifted maps (seconds for 20 vehicles)")
+    dg.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args) -> int:
+    """Carry the subcommand out; the exit status."""
+    road = _road(args)
+    how = "lifted synthesis, least guaranteed cost" if args.method == "lifted" else \
+        "lqrd family, cheapest certified first"
+    _progress(f"designing for every hold up to {args.hold} s ({how}) ...", args.json)
+    res = design_for_hold(road, args.hold, method=args.method, certificate="lifted" if args.lifted else "lk",
+                          trajectories=args.trajectories, seed=args.seed)
+    out = res.as_dict()
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    if not res.certified:
+        print(f"no candidate certified for every hold up to {args.hold} s ({res.design.certificate.message})")
+        return 0
+    if args.method == "lifted":
+        print(f"hold {args.hold} s: lifted guaranteed-cost synthesis")
+    else:
+        print(f"hold {args.hold} s: lqrd designed at {out['lqrd_design_hold']:g} s, scaled by {out['scale']:g}")
+    print(f"  certified      {out['certificate']} (margin {out['margin']:.1e}) for every hold <= {args.hold} s")
+    print(f"  exact periodic {out['exact_periodic']:.3f} s")
+    print(f"  held cost      {out['cost']:.4g} (paper's H2 weights, at the periodic hold {args.hold} s)")
+    print(f"  guaranteed     {out['guaranteed_cost']:.4g} (the cost of every hold pattern up to {args.hold} s, "
+          "intersample included)")
+    print(f"  simulation     {out['simulation_verdict']} at the periodic hold {args.hold} s (paper's criterion: "
+          f"{'stable' if out['simulation'] else 'not stable'}), {out['collisions']} trajectories with collisions")
+    print(f"  gain (s~1, v~1, ...): {np.array2string(np.array(out['gain']), precision=3, max_line_width=110)}")
+    return 0
+

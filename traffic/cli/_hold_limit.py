@@ -1,0 +1,138 @@
+"""traffic hold-limit: the hold limits of one scenario by every method."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import sampledata as sd
+
+from ..limits import hold_limits
+from ..mixed_study import staggered_limits
+from ..road import Road
+from ..simulate import SEARCH_UPPER, simulation_hold_limit
+from ..timing_study import hold_distribution, mean_square_limit
+from ._common import _default, _progress, _road, _where
+
+
+def add(command, scenario, control, study) -> None:
+    """The subcommand's parser."""
+    hl = command("hold-limit", parents=[scenario, control], help="hold limits by every method")
+    hl.add_argument("--resolution", type=float, default=_default(hold_limits, "resolution"),
+                    help="grid of the certified and simulated limits (s)")
+    hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
+    hl.add_argument("--json", action="store_true", help="print one JSON object")
+    hl.add_argument("--holds", choices=("uniform", "exponential"),
+                    help="random independent holds: also the mean-square limit and the expected cost")
+    hl.add_argument("--spread", type=float, default=1.0,
+                    help="uniform holds on [(1 - spread) a, a] (default 1: on [0, a])")
+    hl.add_argument("--mean-hold", type=float,
+                    help="mean hold of the expected cost (default: the certified hold)")
+    hl.add_argument("--no-lifted", action="store_true",
+                    help="skip the lifted-map certificate (tighter than Prop. 2; seconds for 20 vehicles)")
+    hl.add_argument("--staggered", action="store_true",
+                    help="also each guided driver's instruction at its own phase of the period (i / count)")
+
+
+def _random_holds(road, K, args, certified: float) -> dict:
+    """The mean-square limit of the holds' family and the expected cost (the paper's H2 weights) at a mean hold."""
+    if not 0 < args.spread <= 1:
+        raise ValueError(f"--spread must be in (0, 1]; got {args.spread:g}")
+    sys = road.sampled_data(K)
+    mean = certified if args.mean_hold is None else args.mean_hold
+    if not mean > 0:
+        raise ValueError(f"--mean-hold must be > 0; got {mean:g}")
+    dist = hold_distribution(args.holds, args.spread, mean)
+    Q, R = road.cost_weights(args.gamma_s, args.gamma_v, args.gamma_u, convention=args.convention)
+    limit = mean_square_limit(sys, args.holds, args.spread)
+    cost, periodic = sd.expected_cost(sys, dist, Q, R), sd.held_cost(sys, Q, R, mean)
+    return {"holds": args.holds, "spread": args.spread if args.holds == "uniform" else None,
+            "mean_square_limit": limit, "mean_hold": mean, "mean_square_stable": math.isfinite(cost),
+            # JSON has no infinity: an unbounded cost is null, and mean_square_stable says why
+            "expected_cost": cost if math.isfinite(cost) else None,
+            "periodic_cost": periodic if math.isfinite(periodic) else None}
+
+
+def _staggered(road: Road, K, args) -> dict:
+    """The staggered period's exact and certified limits (and simulated), each driver at ``i / count``."""
+    lim = staggered_limits(road, K, args.resolution, simulate=not args.no_simulation,
+                           trajectories=args.trajectories, seed=args.seed)
+    out = {"staggered_exact": lim.exact, "staggered_certified": lim.certified, "staggered_certified_gap": lim.gap}
+    if not args.no_simulation:
+        out["staggered_simulation"] = lim.simulated
+    return out
+
+
+def run(args) -> int:
+    """Carry the subcommand out; the exit status."""
+    quiet = args.json
+    road = _road(args)
+    K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
+    what = "" if args.no_lifted else ", lifted maps"
+    t0 = _progress(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", quiet)
+    lim = hold_limits(road, K, resolution=args.resolution, lifted=not args.no_lifted)
+    out = {
+        "exact_periodic": lim.exact,
+        "lk": lim.lk,
+        "lk_certified": lim.lk_result.certified,
+        "lk_margin": lim.lk_result.certificate.margin,
+        "lyapunov": lim.lyapunov,
+        "string_stability": lim.string_stability,
+        "seconds_theory": round(time.perf_counter() - t0, 3),
+    }
+    _progress(f"  certified in {out['seconds_theory']:.1f} s", quiet)
+    if lim.lifted_result is not None:
+        out["lifted"] = lim.lifted
+        out["lifted_certified"] = lim.lifted_result.certified
+        out["seconds_lifted"] = round(lim.lifted_result.wall_time, 3)
+    if args.staggered:
+        t3 = _progress("staggered instructions: exact and certified periods ...", quiet)
+        out.update(_staggered(road, K, args))
+        out["seconds_staggered"] = round(time.perf_counter() - t3, 3)
+    if args.holds:
+        t2 = _progress(f"random holds ({args.holds}): mean-square limit and expected cost ...", quiet)
+        out.update(_random_holds(road, K, args, out.get("lifted", out["lk"])))
+        out["seconds_random_holds"] = round(time.perf_counter() - t2, 3)
+    if not args.no_simulation:
+        t1 = _progress(f"simulating {args.trajectories} trajectories per hold (binary search) ...", quiet)
+        sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",
+                                    trajectories=args.trajectories, seed=args.seed)
+        out["simulation"] = sim.delta
+        out["simulation_above"] = sim.above
+        out["simulation_probes"] = len(sim.probes)
+        out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
+        _progress(f"  simulated in {out['seconds_simulation']:.1f} s", quiet)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"scenario: {_where(road)}, {road.drivers[0] if road.homogeneous else 'drivers'}, k_mult={args.k_mult}")
+    if "simulation" in out:
+        above = {"capped": f"stable up to the search's top, {SEARCH_UPPER:g} s",
+                 "diverging": "diverging one step above",
+                 "inconclusive": "one step above neither converged nor diverging within the horizon"}
+        print(f"  simulation hold limit      {out['simulation']:.2f} s   (all {args.trajectories} runs converge; "
+              f"{above[out['simulation_above']]}; {out['simulation_probes']} simulated holds)")
+    cert = "certified" if out["lk_certified"] else "not certified"
+    print(f"  Lyapunov-Krasovskii (P2)   {out['lk']:.2f} s   ({cert}, verified margin {out['lk_margin']:.1e})")
+    if "lifted" in out:
+        cert = "certified" if out["lifted_certified"] else "not certified"
+        print(f"  lifted maps (aperiodic)    {out['lifted']:.2f} s   ({cert})")
+    if "mean_square_limit" in out:
+        family = "uniform" if args.holds == "uniform" else "exponential"
+        print(f"  mean-square limit          {out['mean_square_limit']:.4f} s   (mean of {family} random holds"
+              f"{f', spread {args.spread:g}' if family == 'uniform' else ''})")
+        def cost(c):
+            return "unbounded" if c is None else f"{c:.4g}"
+        print(f"  expected cost at mean {out['mean_hold']:.3g} s: {cost(out['expected_cost'])}   "
+              f"(periodic hold: {cost(out['periodic_cost'])})")
+    if "staggered_exact" in out:
+        print(f"  staggered (each driver at i/{road.ninputs} of the period): exact {out['staggered_exact']:.4f} s, "
+              f"certified {out['staggered_certified']:.2f} s (every cycle, gaps between half and one "
+              f"period/{road.ninputs})" + (f", simulated {out['staggered_simulation']:.2f} s"
+                                           if "staggered_simulation" in out else ""))
+    print(f"  Lyapunov bound (P1, c'=1)  {out['lyapunov']:.3e} s")
+    print(f"  exact periodic limit       {out['exact_periodic']:.4f} s")
+    print(f"  OVM string stability       {out['string_stability']:+.4f}  (< 0: the uncontrolled road forms waves)")
+    return 0
+

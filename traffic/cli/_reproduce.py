@@ -1,0 +1,26 @@
+"""traffic reproduce: the paper's whole numerical section."""
+
+from __future__ import annotations
+
+from ._common import _progress
+
+
+def add(command, scenario, control, study) -> None:
+    """The subcommand's parser."""
+    rp = command("reproduce", help="the paper's whole numerical section: figures, CSV tables, report.md")
+    rp.add_argument("--out", default="reproduce", help="directory (its rows are resumed)")
+    rp.add_argument("--quick", action="store_true", help="coarse grids (a few minutes)")
+    rp.add_argument("--jobs", type=int, default=0, help="local worker processes (default 0: every core)")
+    rp.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
+
+
+def run(args) -> int:
+    """Carry the subcommand out; the exit status."""
+    from ..reproduce import reproduce
+
+    _progress(f"reproducing the paper's numerical section into {args.out}/ ({'quick' if args.quick else 'full'})",
+              False)
+    report = reproduce(args.out, quick=args.quick, jobs=args.jobs, scheduler=args.scheduler)
+    print(f"report written to {report}")
+    return 0
+

@@ -1,0 +1,70 @@
+"""traffic safety: the largest perturbation (and, on the open road, head braking depth) certified collision-free."""
+
+from __future__ import annotations
+
+import json
+import time
+
+from ..open_road import OpenRoad
+from ..safety import braking_depth, safe_perturbation
+from ..simulate import PAPER_PERTURBATION
+from ._common import _progress, _road, _where
+
+
+def add(command, scenario, control, study) -> None:
+    """The subcommand's parser."""
+    sf = command("safety", parents=[scenario, control],
+                 help="the largest initial perturbation certified collision-free for every hold pattern up to "
+                      "--hold (and the head's braking depth on the open road)")
+    sf.add_argument("--hold", type=float, required=True, help="longest hold to certify (s)")
+    sf.add_argument("--allow-brake", action="store_true",
+                    help="certify spacings above the safe distance only, not the emergency brake untriggered")
+    sf.add_argument("--linear-only", action="store_true",
+                    help="skip the nonlinear OVM's certificate (three more SDPs)")
+    sf.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _box(scale: float) -> dict:
+    ds, dv = PAPER_PERTURBATION
+    return {"scale": scale, "dp": scale * ds, "dv": scale * dv}
+
+
+def run(args) -> int:
+    """Carry the subcommand out; the exit status."""
+    road = _road(args)
+    K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
+    brake = not args.allow_brake
+    t0 = _progress(f"certifying a safe perturbation for every hold pattern up to {args.hold:g} s ...", args.json)
+    res = safe_perturbation(road, K, args.hold, brake=brake, nonlinear=not args.linear_only)
+    out: dict = {"hold": args.hold, "brake_untriggered": brake, "certified": res.certified,
+                 "perturbation": dict(_box(res.paper_scale), radius=res.radius, binding=res.binding),
+                 "nonlinear": None if args.linear_only else dict(_box(res.nonlinear_scale),
+                                                                 radius=res.nonlinear_radius),
+                 "braking_depth": None}
+    if isinstance(road, OpenRoad):
+        _progress("  the head's braking depth ...", args.json)
+        depth = braking_depth(road, K, args.hold, brake=brake)
+        out["braking_depth"] = {"certified": depth.certified, "linear": depth.depth,
+                                "nonlinear": depth.nonlinear_depth}
+    out["seconds"] = round(time.perf_counter() - t0, 2)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"scenario: {_where(road)}; every hold pattern up to {args.hold:g} s; spacings above the safe distance"
+          + (", emergency brake untriggered" if brake else ""))
+    if not res.certified:
+        print(f"  not certified: {res.safe.status.message}")
+        return 0
+    p = out["perturbation"]
+    print(f"  linear loop     the paper's perturbation x {p['scale']:.4f}: |dp| <= {p['dp']:.3g} m, "
+          f"|dv| <= {p['dv']:.3g} m/s (any shape: |(dp, dv)| <= {p['radius']:.3g}); binding: {p['binding']}")
+    if out["nonlinear"] is not None:
+        q = out["nonlinear"]
+        print(f"  nonlinear OVM   the paper's perturbation x {q['scale']:.4g}: |dp| <= {q['dp']:.3g} m, "
+              f"|dv| <= {q['dv']:.3g} m/s (the linearisation's remainder bounded on the set)")
+    if out["braking_depth"] is not None:
+        d = out["braking_depth"]
+        print(f"  head braking    any head velocity within {d['linear']:.3g} m/s of v* (linear loop), "
+              f"{d['nonlinear']:.3g} m/s (nonlinear OVM), from equilibrium")
+    print(f"  ({out['seconds']:.1f} s)")
+    return 0
