@@ -194,7 +194,7 @@ class SafeSet(Summarised):
             raise InvalidValueError("this SafeSet has no disturbance (safe_level(..., disturbance=Bw))")
         v = as_real_array(w, "w").ravel()
         if np.ndim(w) == 0:
-            v = np.full(self.gains.shape, v[0])
+            v = np.full_like(self.gains, v[0])
         if v.shape != self.gains.shape or np.any(~(v >= 0)):
             raise InvalidValueError(f"w must be {self.gains.size} bounds >= 0 (one per column of the disturbance)")
         if not (self.w_max > 0):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from typing import Sequence
+from typing import Sequence, cast
 
 import cvxpy as cp
 import numpy as np
@@ -143,7 +143,7 @@ def solve_congruences(
     P = cp.Variable((n, n), symmetric=True, name="P")
     t = cp.Variable(name="t")
     cons = [pos_def(P, t), P << I]
-    cons += [neg_def(sum(c * (L.T @ P @ R) for L, R, c in terms), t) for terms in blocks]
+    cons += [neg_def(_congruences(terms, P), t) for terms in blocks]
     failure, stats, t_opt = solve_for_margin(cp.Problem(cp.Maximize(t), cons), t, solver)
     return failure, stats, t_opt, P.value
 
@@ -191,9 +191,8 @@ def solve_blocks(unknown: Stacked, blocks: Sequence[Block], objective: NDArray[n
     t = cp.Variable(name="t")
     cons = []
     for b in blocks:
-        A = sum(c * (L.T @ X @ R) for L, R, c in b.terms)
         const = np.zeros((b.size, b.size)) if b.C is None else np.asarray(b.C, dtype=float)
-        cons.append(pos_def(const - A - (b.tau * t * np.eye(b.size) if b.tau else 0), 0.0))
+        cons.append(pos_def(-_congruences(b.terms, X) + const - (b.tau * t * np.eye(b.size) if b.tau else 0), 0.0))
     goal = cp.trace(np.asarray(objective).T @ X) + (t_weight * t if margin else 0)
     problem = cp.Problem(cp.Maximize(goal), cons)
     failure, stats = solve(problem, solver, **overrides)
@@ -231,6 +230,11 @@ def _solve_once(problem: cp.Problem, solver: str, overrides: dict) -> tuple[Stat
     if raw == cp.OPTIMAL_INACCURATE:
         return Status.INACCURATE, stats
     return Status.SOLVER_FAILED, stats
+
+
+def _congruences(terms, X: cp.Expression) -> cp.Expression:
+    """``sum_k c_k L_k^T X R_k``, the affine block of one LMI."""
+    return cast(cp.Expression, sum(c * (L.T @ X @ R) for L, R, c in terms))
 
 
 def neg_def(M: cp.Expression, margin: float | cp.Expression) -> cp.Constraint:
