@@ -61,6 +61,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
 import scipy.linalg
@@ -449,6 +450,7 @@ def largest_safe_set(
     grid_size: int = 10,
     solver: str | None = None,
     rounds: int = 3,
+    key: Callable[[SafeSet], Any] | None = None,
     tol: float = 1e-3,
     budget: int = 4000,
 ) -> SafeSet:
@@ -478,6 +480,10 @@ def largest_safe_set(
         Who proposes ``Q = P^{-1}``.
     rounds : int, optional
         SDP solves at most, per decay rate.
+    key : callable, optional
+        With several decay rates, which verified set is kept: the one with
+        the largest ``key(safe_set)`` (default ``(w_max, level)``; a caller's
+        own measure, a braking depth say).
 
     Returns
     -------
@@ -509,7 +515,10 @@ def largest_safe_set(
     R, bounds = rows.closed
     Wih = np.linalg.inv(scipy.linalg.sqrtm(W / d[:, None] / d[None, :]).real)
     outputs = (rows.C * d[None, :], rows.D, rows.y)
-    best, own, stats = None, None, None
+    measure: Callable[[SafeSet], Any] = key if key is not None else (lambda got: (got.w_max, got.level))
+    best: SafeSet | None = None
+    kept: Any = None
+    own, stats = None, None
     for gamma in rates:
         size = grid_size
         for _ in range(rounds):
@@ -528,8 +537,9 @@ def largest_safe_set(
                                                                  rtol=1e-9, atol=1e-12):
                 got = _result(cert.status, sym(np.asarray(Pc, dtype=float)), delta, rows, sys, cert, stats, tol,
                               budget)
-                if best is None or (got.w_max, got.level) > (best.w_max, best.level):
-                    best = got
+                here = measure(got)
+                if best is None or here > kept:
+                    best, kept = got, here
                 break
             if cert.certified and own is None:
                 own = cert  # the certificate's own SDP succeeded where the proposal failed: the fallback

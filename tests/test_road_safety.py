@@ -222,6 +222,10 @@ def test_the_certified_braking_depth_keeps_the_open_road_safe():
     assert not sim.collided.any() and not sim.braking_steps.any()
     with pytest.raises(ValueError, match="road must be an OpenRoad"):
         braking_depth(_ring(), None, 1.0)
+    # beyond the periodic limit (2.18 s) no lifted certificate exists: no depth, and the summary says why
+    far = braking_depth(road, K, 3.0)
+    assert not far.certified and far.depth == 0 and not far.safe.certified
+    assert far.safe.status.message in far.summary()
 
 
 def test_explicit_starts_and_holds_are_validated():

@@ -292,6 +292,20 @@ def test_the_disturbance_reach_holds_the_steady_states_it_can_reach():
     assert safe.reach(1.0) <= 30 * top
 
 
+def test_the_kept_decay_rate_is_the_best_by_the_key():
+    # each rate alone (decay=) is one candidate; without decay= the result is the best candidate by key
+    sys = _classic()
+    H, b = BOX
+    Bw = np.array([0.0, 1.0])
+    top = sd.fastest_decay(sys, 1.0)
+    alone = [sd.largest_safe_set(sys, H, b, 1.0, disturbance=Bw, decay=f * top, rounds=1)
+             for f in sd.safety.DECAY_FRACTIONS]
+    assert all(s.certified for s in alone) and len({round(s.level, 9) for s in alone}) == len(alone)
+    for key in (lambda s: s.level, lambda s: -s.level, lambda s: (s.w_max, s.level)):
+        kept = sd.largest_safe_set(sys, H, b, 1.0, disturbance=Bw, rounds=1, key=key)
+        assert key(kept) == max(key(s) for s in alone)
+
+
 def test_the_disturbance_bound_does_not_depend_on_the_time_unit_or_the_coordinates():
     sys = _classic()
     H, b = BOX

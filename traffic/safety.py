@@ -176,7 +176,7 @@ class SafePerturbation(Summarised):
         """
         head = f"SafePerturbation for every hold pattern up to {self.delta:g} s"
         if not self.certified:
-            return f"{head}: not certified ({self.safe.status.message})"
+            return f"{head}: {self.safe.status.message}"
         ds, dv = PAPER_PERTURBATION
         nonlinear = ("nonlinear OVM not asked" if self.nonlinear is None else
                      f"nonlinear OVM: the box x {self.nonlinear_scale:.4g} (|(dp, dv)| <= {self.nonlinear_radius:.3g})")
@@ -232,7 +232,7 @@ def _remainders(road: Road, safe: sd.SafeSet) -> Callable[[float], NDArray[np.fl
     return bounds
 
 
-def nonlinear_level(road: Road, safe: sd.SafeSet, extra: float = 0.0) -> float:
+def nonlinear_level(road: Road, safe: sd.SafeSet) -> float:
     """The largest level of a safe set that the nonlinear OVM loop never leaves.
 
     On ``E_c = {x^T P x <= c}`` each unguided vehicle's spacing error is at
@@ -241,7 +241,7 @@ def nonlinear_level(road: Road, safe: sd.SafeSet, extra: float = 0.0) -> float:
     ``w_i(c) = V_i''max R_i^2 / 2`` (:meth:`traffic.OVM.curvature` on
     ``[s*_i - R_i, s*_i + R_i]``), entering through ``alpha_i`` on its velocity
     (:func:`remainder_columns`). By :mod:`sampledata.safety`'s disturbance
-    argument ``E_c`` is never left while ``sum_i g_i w_i(c) + extra <= sqrt(c)``
+    argument ``E_c`` is never left while ``sum_i g_i w_i(c) <= sqrt(c)``
     (``g`` the set's proved gains of those columns); inside the safe polytope
     the simulator's other nonlinearities (the speed clip, and with the brake
     rows the emergency brake) do not act.
@@ -251,8 +251,6 @@ def nonlinear_level(road: Road, safe: sd.SafeSet, extra: float = 0.0) -> float:
     road : RingRoad or OpenRoad
     safe : SafeSet
         Certified, with :func:`remainder_columns` as its disturbance's first columns.
-    extra : float, optional
-        A further push on ``sqrt(x'Px)``, ``sum_j g_j w_j`` of other bounded disturbances.
 
     Returns
     -------
@@ -268,7 +266,7 @@ def nonlinear_level(road: Road, safe: sd.SafeSet, extra: float = 0.0) -> float:
     gains, bounds = safe.gains[:len(vehicles)], _remainders(road, safe)
 
     def holds(c: float) -> bool:
-        return float(gains @ bounds(c)) + extra <= math.sqrt(c)
+        return float(gains @ bounds(c)) <= math.sqrt(c)
 
     hi = safe.level
     if holds(hi):
@@ -287,6 +285,7 @@ def nonlinear_level(road: Road, safe: sd.SafeSet, extra: float = 0.0) -> float:
 
 
 def _gain(road: Road, K: ArrayLike | None) -> tuple[NDArray[np.float64], sd.SampledDataSystem]:
+    """The validated full-coordinate gain (default: the H2 controller) and its held loop."""
     Kf = road.h2_controller() if K is None else road.check_gain(K)
     return Kf, road.sampled_data(Kf)
 
@@ -351,15 +350,14 @@ def safe_perturbation(
     nl_scale = nl_radius = 0.0
     chosen = None
     if nonlinear:
-        Bw, _ = remainder_columns(road)
-        for gamma in _rates(sys, delta, grid_size):
-            got = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size, disturbance=Bw, decay=gamma,
-                                      rounds=1)
-            if got.certified and got.P is not None:
-                c = nonlinear_level(road, got)
-                here = _measures(M, a, got.P, c)
-                if here[0] > nl_scale:
-                    (nl_scale, nl_radius), chosen = here, got
+        def nonlinear_measures(got: sd.SafeSet) -> tuple[float, float]:
+            if got.P is None:
+                return 0.0, 0.0
+            return _measures(M, a, got.P, nonlinear_level(road, got))
+
+        chosen = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size,
+                                     disturbance=remainder_columns(road)[0], rounds=1, key=nonlinear_measures)
+        nl_scale, nl_radius = nonlinear_measures(chosen)
     return SafePerturbation(delta, True, scale, radius, binding, safe, time.perf_counter() - begin, nl_scale,
                             nl_radius, chosen)
 
@@ -369,12 +367,6 @@ def _measures(M: NDArray[np.float64], a: NDArray[np.float64], P: NDArray[np.floa
     """The paper box's certified scale and the largest ball of ``(dp, dv)`` in ``{x'Px <= level}``."""
     G = M.T @ P @ M
     return math.sqrt(level / _box_bound(G, a)), math.sqrt(level / float(np.linalg.eigvalsh(G)[-1]))
-
-
-def _rates(sys: sd.SampledDataSystem, delta: float, grid_size: int) -> list[float]:
-    """Decay rates to try (1/s): a quarter, a half, three quarters of the fastest any quadratic has."""
-    top = sd.fastest_decay(sys, delta, grid_size)
-    return [f * top for f in sd.safety.DECAY_FRACTIONS]
 
 
 @dataclass(frozen=True, repr=False)
@@ -393,7 +385,7 @@ class BrakingDepth(Summarised):
         equilibrium: no spacing reaches the safe distance, for the linear
         loop and every hold pattern up to `delta`.
     nonlinear_depth : float
-        The same for the nonlinear OVM (:func:`nonlinear_level`'s argument; 0 when not proved).
+        The same for the nonlinear OVM (the remainder bounded as in :func:`nonlinear_level`; 0 when not proved).
     safe : SafeSet
         The certificate, its disturbance the head's column then the remainder's.
     seconds : float
@@ -416,7 +408,9 @@ class BrakingDepth(Summarised):
         """
         head = f"BrakingDepth, guided {','.join(map(str, self.guided))}, every hold pattern up to {self.delta:g} s"
         if not self.certified:
-            return f"{head}: not certified ({self.safe.status.message})"
+            why = (self.safe.status.message if not self.safe.certified
+                   else "not certified: the head's push on x'Px was not proved")
+            return f"{head}: {why}"
         return (f"{head}: {self.depth:.4g} m/s (linear loop), {self.nonlinear_depth:.4g} m/s (nonlinear OVM) "
                 f"({self.seconds:.1f} s)\n"
                 f"  claim: from equilibrium, for every head velocity within that of v* at all times (a HeadBrake of "
@@ -470,16 +464,10 @@ def braking_depth(
     H, b = safe_polytope(road, s_d, brake=brake)
     head = road.plant(disturbance=True).B[:, -1:]
     Bw, _ = remainder_columns(road)
-    best: sd.SafeSet | None = None
-    for gamma in _rates(sys, delta, grid_size):
-        got = sd.largest_safe_set(sys, H, b, delta, grid_size=grid_size, disturbance=np.hstack([Bw, head]),
-                                  decay=gamma, rounds=1)
-        if got.certified and got.w_max > 0 and (best is None or _depth(got) > _depth(best)):
-            best = got
-    seconds = time.perf_counter() - begin
-    if best is None:
-        return BrakingDepth(delta, road.guided, False, 0.0, 0.0,
-                            sd.safe_level(sys, H, b, delta), seconds)
+    best = sd.largest_safe_set(sys, H, b, delta, grid_size=grid_size, disturbance=np.hstack([Bw, head]), rounds=1,
+                               key=_depth)
+    if not best.certified or best.w_max <= 0:
+        return BrakingDepth(delta, road.guided, False, 0.0, 0.0, best, time.perf_counter() - begin)
     g0 = float(best.gains[-1])
     c_grid = best.level * np.logspace(-12, 0, 400)
     bounds = _remainders(road, best)
@@ -489,4 +477,5 @@ def braking_depth(
 
 
 def _depth(safe: sd.SafeSet) -> float:
-    return math.sqrt(safe.level) / float(safe.gains[-1])
+    """The head's certified depth: its gain, the last, against the safe level (0 when not proved)."""
+    return math.sqrt(safe.level) / float(safe.gains[-1]) if safe.w_max > 0 else 0.0

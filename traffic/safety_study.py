@@ -37,7 +37,7 @@ import sampledata as sd
 from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
-from .safety import braking_depth, perturbation_map, safe_perturbation, safe_polytope
+from .safety import _gain, braking_depth, perturbation_map, safe_perturbation, safe_polytope
 from .simulate import PAPER_PERTURBATION, HeadBrake, simulate
 from .sweep import resume
 
@@ -228,8 +228,7 @@ def boundary_validation(road: RingRoad, safe: sd.SafeSet, K=None, *, runs: int =
     if not safe.certified or safe.P is None:
         raise sd.InvalidValueError("safe must be a certified SafeSet")
     begin = time.perf_counter()
-    Kf = road.h2_controller() if K is None else road.check_gain(K)
-    sys = road.sampled_data(Kf)
+    Kf, sys = _gain(road, K)
     c = safe.level if level is None else float(level)
     H, b = safe.H, safe.b
     Pi = np.linalg.inv(safe.P)
