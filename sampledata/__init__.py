@@ -5,7 +5,10 @@
 * :mod:`~sampledata.digital`: :class:`DigitalLoop`, a discrete (dynamic) controller held on a continuous plant;
 * :mod:`~sampledata.exact`: exact periodic analysis (spectral radius, stability map, the limit, with reaction delay);
 * :mod:`~sampledata.staggered`: :class:`StaggeredLoop`, groups of inputs refreshed one after another;
-* :mod:`~sampledata.timing`: responses for any holds and delays; mean-square stability and cost under random holds;
+* :mod:`~sampledata.specs`: timing as values (:class:`Holds`, :class:`Delay`, :class:`HoldFamily`,
+  :class:`TimingModes`); :mod:`~sampledata.laws`: the laws behind them;
+* :mod:`~sampledata.timing`: responses for any holds and delays; mean-square stability, the expected cost and
+  almost-sure stability under random holds, as proved enclosures and certified bounds;
 * :mod:`~sampledata.jitter`: the jitter margin (certified, Kao and Lincoln's test, and the exact bound);
 * :mod:`~sampledata.lyapunov`: Props. 1, 3 and 5 of Li, Dong and Wu (Lyapunov bounds);
 * :mod:`~sampledata.lmi`: verified certificates for every (aperiodic) hold up to a length: Prop. 2
@@ -31,6 +34,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     exact as exact,
     forms as forms,
     jitter as jitter,
+    laws as laws,
     lmi as lmi,
     loop as loop,
     lyapunov as lyapunov,
@@ -38,6 +42,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     safety as safety,
     scaling as scaling,
     search as search,
+    specs as specs,
     staggered as staggered,
     system as system,
     timing as timing,
@@ -94,6 +99,7 @@ from .lmi import (
 from .loop import HeldLoop
 from .lyapunov import lyapunov_hold_bound, lyapunov_matrix, lyapunov_ultimate_bound
 from .results import (
+    AnswerKind,
     Certificate,
     CertifiedHoldLimit,
     Form,
@@ -108,16 +114,24 @@ from .results import (
     Status,
     Summarised,
     UltimateBound,
+    Verdict,
 )
 from .safety import SafeSet, fastest_decay, largest_safe_set, safe_level
 from .staggered import StaggeredLoop
 from .system import MAX_PENDING, SampledDataSystem
+from .specs import Delay, HoldFamily, Holds, TimingModes
 from .timing import (
+    AlmostSureLimit,
+    ExpectedCost,
     HoldPattern,
-    TimingModes,
+    LyapunovExponent,
+    MeanSquareLimit,
+    MeanSquareRadius,
+    almost_sure_hold_limit,
     destabilising_pattern,
     expected_cost,
     hold_distribution,
+    lyapunov_exponent,
     mean_square_hold_limit,
     mean_square_radius,
     simulate,
@@ -126,8 +140,9 @@ from .timing import (
 __all__ = [
     "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
     "periodic_hold_limit", "continuous_abscissa", "StaggeredLoop", "simulate", "hold_distribution", "TimingModes",
-    "mean_square_radius",
-    "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern", "JitterMargin", "jitter_margin",
+    "Holds", "Delay", "HoldFamily", "mean_square_radius", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
+    "mean_square_hold_limit", "expected_cost", "lyapunov_exponent", "LyapunovExponent", "almost_sure_hold_limit",
+    "AlmostSureLimit", "HoldPattern", "destabilising_pattern", "JitterMargin", "jitter_margin",
     "lyapunov_hold_bound",
     "lyapunov_matrix", "lyapunov_ultimate_bound", "lk_certificate", "fridman_lmis", "lk_hold_limit", "delay_lmis",
     "lifted_certificate", "lifted_hold_limit", "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate",
@@ -138,10 +153,10 @@ __all__ = [
     "lifted_state_feedback", "RandomHoldSynthesis", "random_hold_state_feedback", "verify_certificate", "LQRD",
     "HoldDesign", "discretised_weights", "lqrd", "held_cost", "design_for_hold", "SafeSet", "safe_level",
     "largest_safe_set", "fastest_decay",
-    "Summarised", "Status",
+    "Summarised", "Status", "AnswerKind", "Verdict",
     "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats", "Certificate", "Probe", "CertifiedHoldLimit",
     "LyapunovBound", "StabilityMap", "PeriodicHoldLimit", "UltimateBound", "SampledDataError", "DimensionError",
     "InvalidValueError", "MapOverflowError", "TimeDomainError", "UnstableLoopError", "MissingDataError",
     "IllConditionedError", "UnknownFormError", "HoldLimitWarning", "scaling", "search",
-    "validation",
+    "validation", "specs", "laws",
 ]

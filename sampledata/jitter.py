@@ -23,9 +23,23 @@ it (Cervin, Lincoln, Eker, Arzen and Buttazzo 2004):
   ``J < min(h, h / sup_w S(w))`` (``J < h`` keeps the windows apart; for a
   SISO loop it is the test's ``|P_alias C / (1 + P_ZOH C)| < 1 / (sqrt(J / h) |e^{iw} - 1|)``).
   Every alias is summed in closed form (:func:`alias_sums`, Parseval on one
-  period); the supremum is taken on a grid of frequencies, as the test is used;
+  period). The supremum is proved, not sampled: around every frequency
+  ``w_c`` of a grid the resolvents move by at most what a perturbation bound
+  allows (``||(zI - Phi)^-1|| <= r_c / (1 - delta r_c)`` for
+  ``|z - z_c| <= delta``, and the same for ``(I + K P_L)^-1``), which bounds
+  ``sqrt S`` on the whole arc; the arc with the largest bound is split until
+  the bound is within ``FREQUENCY_RTOL`` of the largest value seen (or the
+  budget is spent, leaving a smaller, still proved margin). The quadrature of
+  ``int_0^h`` adds its own proved error;
 * ``upper``: the least ``J`` at which a *constant* delay ``L + J`` makes the
-  periodic loop unstable (exact): no certificate can reach it.
+  periodic loop unstable. The scan proves every constant delay below it
+  stable (on each interval of delays the lifted map is contracting in the
+  norm of its centre's discrete Lyapunov equation, the map's change bounded
+  by ``e^{mu h} ||B_d||`` per second of delay), so it cannot step over an
+  unstable window; ``upper`` is unstable itself (a spectral radius at least 1)
+  and lies within ``resolution / 16`` of the last delay proved stable.
+  ``upper_proved`` is False when the scan's budget ran out first (``upper`` is
+  then the scan's estimate).
 
 Both sufficient tests are below the true margin, and the true margin is below
 ``upper``.
@@ -33,6 +47,7 @@ Both sufficient tests are below the true margin, and the true margin is below
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -44,14 +59,21 @@ from .errors import InvalidValueError
 from .exact import spectral_radius
 from .lmi.jitter import JitterCertificate
 from .lmi.lifted import lifted_certificate
-from .results import Summarised
+from .results import AnswerKind, Summarised
+from .specs import Delay
 from .system import SampledDataSystem
-from .validation import as_positive
+from .validation import as_positive, sym
 
 __all__ = ["JitterMargin", "jitter_margin"]
 
-#: Frequencies of the Kao-Lincoln test on (0, pi], half log-spaced, half equally spaced.
+#: Frequencies of the Kao-Lincoln test's first grid on [0, pi], half log-spaced, half equally spaced.
 FREQUENCIES = 2000
+#: The proved supremum is refined until within this of the largest value seen.
+FREQUENCY_RTOL = 1e-5
+#: Frequencies evaluated at most by the refinement, beyond the grid.
+FREQUENCY_BUDGET = 20_000
+#: Interval checks at most of the constant-delay scan.
+DELAY_BUDGET = 20_000
 
 
 @dataclass(frozen=True, repr=False)
@@ -78,6 +100,12 @@ class JitterMargin(Summarised):
         The lifted certificate at ``lifted``.
     probes : tuple of (float, bool)
         Every ``J`` the lifted search tried and whether it was certified.
+    upper_proved : bool
+        Every constant delay in ``[L, L + upper)`` proved stable (up to ``resolution / 16`` below ``upper``).
+    frequency_supremum : float
+        The proved upper bound of ``sup_w S(w)`` behind ``frequency`` (nan if not computed).
+    frequency_evaluations : int
+        Frequencies at which ``S`` was evaluated.
     """
 
     delay: float
@@ -88,6 +116,14 @@ class JitterMargin(Summarised):
     upper: float
     certificate: JitterCertificate | None
     probes: tuple[tuple[float, bool], ...]
+    upper_proved: bool = True
+    frequency_supremum: float = math.nan
+    frequency_evaluations: int = 0
+
+    @property
+    def kind(self) -> AnswerKind:
+        """``CERTIFIED``: ``lifted`` and ``frequency`` are proved margins, ``upper`` a proved bound."""
+        return AnswerKind.CERTIFIED
 
     def summary(self) -> str:
         """The three bounds of the jitter margin.
@@ -101,7 +137,8 @@ class JitterMargin(Summarised):
         return (f"JitterMargin at delay L = {self.delay:g}, {holds}\n"
                 f"  lifted certificate: every delay in [L, L + {self.lifted:.4g}] ({len(self.probes)} probes)\n"
                 f"  Kao-Lincoln (small gain, periodic): J < {self.frequency:.4g}\n"
-                f"  exact upper bound (constant delay unstable): J < {self.upper:.4g}")
+                f"  upper bound (a constant delay unstable): J < {self.upper:.4g}"
+                f"{'' if self.upper_proved else ' (an estimate: the scan spent its budget)'}")
 
 
 #: Constant delays scanned for the upper bound, in periods.
@@ -148,34 +185,109 @@ def jitter_margin(loop: SampledDataSystem, L: float, *, period: float, shortest:
     if isinstance(frequencies, bool) or not isinstance(frequencies, (int, np.integer)) or frequencies < 10:
         raise InvalidValueError(f"frequencies must be an integer >= 10; got {frequencies!r}")
     resolution = period / 200 if resolution is None else as_positive(resolution, "resolution")
-    upper = _constant_delay_limit(loop, L, period, resolution)
-    frequency = math.nan
+    upper, proved = _constant_delay_limit(loop, L, period, resolution)
+    frequency, supremum, evaluations = math.nan, math.nan, 0
     if method != "lifted":  # the small-gain test needs the nominal loop stable
-        frequency = _kao_lincoln(loop.A, B, K, L, period, int(frequencies)) if upper > 0 else 0.0
+        if upper > 0:
+            frequency, supremum, evaluations = _kao_lincoln(loop.A, B, K, L, period, int(frequencies))
+        else:
+            frequency = 0.0
     lifted, cert, probes = math.nan, None, []  # type: ignore[var-annotated]
     if method != "frequency":
         lifted, cert, probes = _lifted_search(loop, L, period, shortest, min(upper, shortest - L), resolution,
                                               options)
-    return JitterMargin(L, period, shortest, lifted, frequency, upper, cert, tuple(probes))
+    return JitterMargin(L, period, shortest, lifted, frequency, upper, cert, tuple(probes), proved, supremum,
+                        evaluations)
 
 
-def _constant_delay_limit(loop: SampledDataSystem, L: float, h: float, resolution: float) -> float:
-    """The least ``J`` with ``rho(Phi_{L + J}(h)) >= 1`` (scan, then bisection to `resolution` / 16)."""
+def _switch(loop: SampledDataSystem, h: float, d: int) -> NDArray[np.float64]:
+    """``B_d`` of ``Phi(r) = Phi_0 + E_x^T Gamma(h - r) B_d`` at the delay ``d h + r`` (``delayed_map``).
+
+    With no full hold pending (``d = 0``) ``Gamma(h - r)`` multiplies ``B (u_k - u_{k-1})``,
+    ``u_k = -K x_k``; otherwise ``B (u_{k-d} - u_{k-d-1})`` from two pending slots.
+    """
+    B, K = loop.require_input_data("the jitter margin")
+    n, m = B.shape
+    Bd = np.zeros((n, n + (d + 1) * m))
+    if d == 0:
+        Bd[:, :n], Bd[:, n:] = -B @ K, -B
+    else:
+        Bd[:, n + (d - 1) * m:n + d * m], Bd[:, n + d * m:] = B, -B
+    return Bd
+
+
+def _contracting(loop: SampledDataSystem, h: float, d: int, a: float, b: float) -> bool:
+    """Whether every constant delay in ``[a, b]`` (the segment of ``d`` pending holds) is proved stable.
+
+    At the centre ``c``, ``P`` of ``(Phi / r)^T P (Phi / r) - P = -I`` with ``r = (1 + rho) / 2``
+    gives ``||Phi(c)||_P < r``. With ``Phi'(s) = -E_x^T e^{A(h - s)} B_d`` (exact at ``c``) and
+    ``||Phi''||_P <= sqrt(cond P) ||A|| ||B_d|| e^{mu h}``, Taylor's theorem bounds
+    ``||Phi(s)||_P`` on the interval; below 1 it proves ``rho(Phi(s)) < 1`` for every ``s``.
+    """
+    from .lmi._interval import log_norm
+
+    c = (a + b) / 2
+    Phi = loop.delayed_lifted_matrix(h, c)
+    rho = max(abs(np.linalg.eigvals(Phi)))
+    if rho >= 1:
+        return False
+    try:
+        r = (1 + rho) / 2
+        P = sym(scipy.linalg.solve_discrete_lyapunov(Phi.T / r, np.eye(Phi.shape[0])))
+        w, U = np.linalg.eigh(P)
+    except (np.linalg.LinAlgError, ValueError):
+        return False
+    if not w[0] > 0:
+        return False
+    half, ihalf = (U * np.sqrt(w)) @ U.T, (U / np.sqrt(w)) @ U.T
+    A = np.asarray(loop.A)
+    n = A.shape[0]
+    Bd = _switch(loop, h, d)
+    slope = np.zeros_like(Phi)
+    slope[:n] = -scipy.linalg.expm(A * (h - (c - d * h))) @ Bd
+    x = (b - a) / 2
+    curvature = (math.sqrt(w[-1] / w[0]) * float(np.linalg.norm(A, 2)) * float(np.linalg.norm(Bd, 2))
+                 * math.exp(min(log_norm(A) * h, 700.0)))
+    bound = (float(np.linalg.norm(half @ Phi @ ihalf, 2)) + x * float(np.linalg.norm(half @ slope @ ihalf, 2))
+             + x * x / 2 * curvature)
+    return bound < 1
+
+
+def _constant_delay_limit(loop: SampledDataSystem, L: float, h: float, resolution: float
+                          ) -> tuple[float, bool]:
+    """The least ``J`` with ``rho(Phi_{L + J}(h)) >= 1``, every smaller one proved stable (module notes).
+
+    Returns ``(J, proved)``; ``J`` is inf when every delay up to ``MAX_DELAY_PERIODS`` periods is proved stable.
+    """
     def unstable(J: float) -> bool:
         return spectral_radius(loop, h, reaction_delay=L + J) >= 1.0
 
     if unstable(0.0):
-        return 0.0
-    step, J = h / 16, 0.0
-    while J < MAX_DELAY_PERIODS * h:
-        if unstable(J + step):
-            lo, hi = J, J + step
-            while hi - lo > resolution / 16:
-                mid = (lo + hi) / 2
-                lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
-            return hi
-        J += step
-    return math.inf
+        return 0.0, True
+    top = MAX_DELAY_PERIODS * h
+    J, width, checks = 0.0, h / 16, 0
+    floor = max(1e-12 * h, 1e-15 * (L + top))
+    while J < top:
+        sigma = L + J
+        d = int(math.floor(sigma / h + 1e-12))
+        end = min(top, (d + 1) * h - L)  # the segment of d pending instructions ends there
+        b = min(J + width, end)
+        if b <= J:  # rounding at a segment's end
+            b = min(J + floor, top)
+        checks += 1
+        if checks > DELAY_BUDGET:
+            return J, False
+        if _contracting(loop, h, d, L + J, L + b):
+            J, width = b, 2 * width
+            continue
+        if b - J <= resolution / 16:  # near a crossing the intervals shrink: look one step of resolution ahead
+            step = min(J + resolution / 16, top)
+            if unstable(step):
+                return step, True
+            if b - J <= floor:
+                return J, False
+        width = (b - J) / 2
+    return math.inf, True
 
 
 def _lifted_search(loop: SampledDataSystem, L: float, period: float, shortest: float, cap: float,
@@ -189,8 +301,9 @@ def _lifted_search(loop: SampledDataSystem, L: float, period: float, shortest: f
     def certified(J: float) -> bool:
         nonlocal best
         known = [] if best is None else [np.asarray(best.matrices["P"])]  # often still good a little further
-        cert = lifted_certificate(loop, period, reaction_delay=(L, L + J), shortest=shortest, candidates=known,
-                                  **options)
+        # L + J may round an ulp above `shortest`: the box ends there
+        cert = lifted_certificate(loop, period, reaction_delay=Delay.range(L, min(L + J, shortest)),
+                                  shortest=shortest, candidates=known, **options)
         probes.append((J, cert.certified))
         if cert.certified and (best is None or J > best.longest_delay - L):
             best = cert  # type: ignore[assignment]
@@ -206,12 +319,35 @@ def _lifted_search(loop: SampledDataSystem, L: float, period: float, shortest: f
 
 
 def _kao_lincoln(A: NDArray[np.float64], B: NDArray[np.float64], K: NDArray[np.float64], L: float, h: float,
-                 frequencies: int) -> float:
-    """``h / sup_w S(w)`` of the module notes, for a nominal loop with delay `L` that is stable."""
-    w = np.unique(np.concatenate([np.geomspace(1e-4, np.pi, frequencies // 2),
-                                  np.linspace(np.pi / frequencies, np.pi, frequencies - frequencies // 2)]))
-    worst = float(np.max(alias_sums(A, B, K, L, h, w)))
-    return min(h / worst, h) if worst > 0 else h  # the windows of the argument must not overlap: J < h
+                 frequencies: int) -> tuple[float, float, int]:
+    """``min(h, h / sup_w S(w))`` with the supremum proved (module notes); the supremum and the evaluations."""
+    alias = _Alias(A, B, K, L, h)
+    grid = np.unique(np.concatenate([[0.0], np.geomspace(1e-4, np.pi, frequencies // 2),
+                                     np.linspace(np.pi / frequencies, np.pi, frequencies - frequencies // 2)]))
+    parts = [alias.parts(float(w)) for w in grid]
+    edges = np.concatenate([[0.0], (grid[1:] + grid[:-1]) / 2, [np.pi]])
+    arcs = [(float(w), float(max(w - lo, hi - w)), p) for w, lo, hi, p in zip(grid, edges[:-1], edges[1:], parts)]
+    heap = [(-alias.bound(p, r), w, r, p) for w, r, p in arcs]
+    heapq.heapify(heap)
+    seen = max(p[0] for p in parts)
+    evaluations = len(grid)
+    while heap and evaluations < frequencies + FREQUENCY_BUDGET:
+        top = -heap[0][0]
+        if top <= seen * (1 + FREQUENCY_RTOL):
+            break
+        _, w, r, p = heapq.heappop(heap)
+        third = r / 3
+        for c in (w - 2 * third, w + 2 * third):
+            if 0.0 <= c <= np.pi:
+                q = alias.parts(c)
+                evaluations += 1
+                seen = max(seen, q[0])
+                heapq.heappush(heap, (-alias.bound(q, third), c, third, q))
+        heapq.heappush(heap, (-alias.bound(p, third), w, third, p))
+    supremum = max(-heap[0][0], seen) if heap else seen
+    if not math.isfinite(supremum):
+        return 0.0, math.inf, evaluations
+    return (min(h / supremum, h) if supremum > 0 else h), supremum, evaluations
 
 
 #: Gauss-Legendre nodes per panel of ``int_0^h``; panels of at most ``1 / ||A||``, at most MAX_PANELS of them.
@@ -229,10 +365,12 @@ def alias_sums(A: NDArray[np.float64], B: NDArray[np.float64], K: NDArray[np.flo
 
         sum_k ||T (i Omega_k - A)^{-1} B||_F^2 = h int_0^h ||T e^{At} W B||_F^2 dt,
 
-    with ``T = (1 - e^{-iw}) (I + K P_L)^{-1} K``; the integral is Gauss-Legendre
-    on panels of at most ``1 / ||A||``, where ``e^{At}`` moves little. The
-    Frobenius norm is the spectral one with one input and bounds it with
-    several, so ``S`` is never underestimated.
+    with ``T = (1 - e^{-iw}) (I + K P_L)^{-1} K``, which is ``h |z - 1|^2 int_0^h
+    ||K C(z) e^{At} B||_F^2 dt`` with the closed loop's resolvent ``C(z)``
+    (:class:`_Alias`); the integral is Gauss-Legendre on panels of at most
+    ``1 / ||A||``, where ``e^{At}`` moves little. The Frobenius norm is the
+    spectral one with one input and bounds it with several, so ``S`` is never
+    underestimated.
 
     Parameters
     ----------
@@ -243,39 +381,90 @@ def alias_sums(A: NDArray[np.float64], B: NDArray[np.float64], K: NDArray[np.flo
     h : float
         The period.
     omegas : ndarray
-        Frequencies in ``(0, pi]`` (rad per sample).
+        Frequencies in ``[0, pi]`` (rad per sample).
 
     Returns
     -------
     ndarray
     """
-    n, m = B.shape
-    lags, Lp = int(L // h), L - (L // h) * h
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n], aug[:n, n:] = A, B
+    alias = _Alias(A, B, K, L, h)
+    return np.array([alias.parts(float(w))[0] for w in omegas])
 
-    def top(s: float) -> NDArray[np.float64]:
-        return scipy.linalg.expm(aug * s)[:n]
 
-    Eh, Er, Ep = top(h), top(h - Lp), top(Lp)
-    Phi, G1, G0 = Eh[:, :n], Er[:, n:], Er[:, :n] @ Ep[:, n:]  # x_{k+1} = Phi x_k + G1 u_{k-l} + G0 u_{k-l-1}
-    panels = int(min(MAX_PANELS, max(1, math.ceil(h * float(np.linalg.norm(A, 2))))))
-    x, g = np.polynomial.legendre.leggauss(PANEL_NODES)
-    width = h / panels
-    offsets = (x + 1) * width / 2
-    step, local = scipy.linalg.expm(A * width), np.array([scipy.linalg.expm(A * o) for o in offsets])
-    E, start = [], np.eye(n)
-    for _ in range(panels):  # e^{At} at every node: e^{A (panel start)} e^{A offset}
-        E.append(start @ local)
-        start = start @ step
-    nodes = np.concatenate(E)  # (panels * PANEL_NODES, n, n)
-    weights = np.tile(g * width / 2, panels)
-    out = np.empty(len(omegas))
-    for i, omega in enumerate(omegas):
+#: Bernstein ellipse of the proved error of the quadrature of ``int_0^h``.
+_RHO = 4.0
+
+
+class _Alias:
+    """``S(w)`` of the module notes, and a proved bound of it on an arc of frequencies around ``w``.
+
+    Since ``e^{At}`` commutes with ``(zI - Phi)^-1`` and ``(I + X Y)^-1 X = X (I + Y X)^-1``,
+    ``T e^{At} W B = (z - 1) K C(z) e^{At} B`` with ``C(z) = (zI - Phi + G(z) K)^-1``,
+    ``G(z) = (G1 + G0 / z) z^-lags``: the closed loop's resolvent, analytic on the unit
+    circle when the nominal loop is stable (an integrator's pole at ``z = 1`` cancels).
+    On ``|z - z_c| <= delta``, ``||C^-1(z) - C^-1(z_c)|| <= delta l`` with
+    ``l = 1 + ||K|| (lags ||G1|| + (lags + 1) ||G0||)``, so
+    ``||C(z)|| <= c / (1 - delta l c)`` and ``||C(z) - C(z_c)|| <= delta l c^2 / (1 - delta l c)``.
+    """
+
+    def __init__(self, A, B, K, L: float, h: float):
+        from .lmi._interval import log_norm
+
+        A, B, K = (np.asarray(x, dtype=float) for x in (A, B, K))
+        n, m = B.shape
+        self.n, self.m, self.B, self.K, self.h = n, m, B, K, h
+        self.lags = int(L // h)
+        Lp = L - self.lags * h
+        aug = np.zeros((n + m, n + m))
+        aug[:n, :n], aug[:n, n:] = A, B
+
+        def top(s: float) -> NDArray[np.float64]:
+            return scipy.linalg.expm(aug * s)[:n]
+
+        Eh, Er, Ep = top(h), top(h - Lp), top(Lp)
+        # x_{k+1} = Phi x_k + G1 u_{k-l} + G0 u_{k-l-1}
+        self.Phi, self.G1, self.G0 = Eh[:, :n], Er[:, n:], Er[:, :n] @ Ep[:, n:]
+        nA = float(np.linalg.norm(A, 2))
+        panels = int(min(MAX_PANELS, max(1, math.ceil(h * nA))))
+        x, g = np.polynomial.legendre.leggauss(PANEL_NODES)
+        width = h / panels
+        offsets = (x + 1) * width / 2
+        step, local = scipy.linalg.expm(A * width), np.array([scipy.linalg.expm(A * o) for o in offsets])
+        centre = scipy.linalg.expm(A * width / 2)
+        E, start, centres = [], np.eye(n), 0.0
+        for _ in range(panels):  # e^{At} at every node: e^{A (panel start)} e^{A offset}
+            E.append(start @ local)
+            centres += float(np.linalg.norm(start @ centre, 2)) ** 2
+            start = start @ step
+        self.eB = np.concatenate(E) @ B  # e^{At} B at every node, (panels * PANEL_NODES, n, m)
+        self.weights = np.tile(g * width / 2, panels)
+        # Gauss-Legendre's proved error on each panel (the integrand is entire in t; Bernstein ellipse _RHO)
+        R = width / 2 * (_RHO + 1 / _RHO) / 2
+        self.quad = (h * 4 * width * _RHO ** (1 - 2 * PANEL_NODES) / (_RHO - 1) * math.exp(min(2 * nA * R, 700.0))
+                     * centres * float(np.linalg.norm(B, "fro")) ** 2)
+        self.growth = h * math.exp(min(log_norm(A) * h, 700.0))  # sqrt(h) (int_0^h ||e^{At}||^2)^(1/2) <= this
+        self.nK, self.nBF = float(np.linalg.norm(K, 2)), float(np.linalg.norm(B, "fro"))
+        g1, g0 = float(np.linalg.norm(self.G1, 2)), float(np.linalg.norm(self.G0, 2))
+        self.ell = 1 + self.nK * (self.lags * g1 + (self.lags + 1) * g0)
+
+    def parts(self, omega: float) -> tuple[float, ...]:
+        """``S(w)``, the integral's upper bound, ``||C(z)||`` and ``|z - 1|``."""
+        n = self.n
         z = np.exp(1j * omega)
-        Pz = np.linalg.solve(z * np.eye(n) - Phi, G1 + G0 / z) * z ** (-lags)
-        T = (1 - 1 / z) * np.linalg.solve(np.eye(m) + K @ Pz, K)  # (1 - z^-1) (I + K P_L)^-1 K
-        v = np.linalg.solve(np.eye(n) - Phi / z, B)  # W B
-        q = np.einsum("in,tnk,kj->tij", T, nodes, v, optimize=True)
-        out[i] = h * float(np.sum(weights * np.sum(np.abs(q) ** 2, axis=(1, 2))))
-    return out
+        Cinv = z * np.eye(n) - self.Phi + (self.G1 + self.G0 / z) * z ** (-self.lags) @ self.K
+        KC = self.K @ np.linalg.inv(Cinv)
+        q = np.einsum("in,tnj->tij", KC, self.eB, optimize=True)
+        integral = self.h * float(np.sum(self.weights * np.sum(np.abs(q) ** 2, axis=(1, 2))))
+        c = 1 / float(np.linalg.svd(Cinv, compute_uv=False)[-1])
+        upper = integral + self.quad * float(np.linalg.norm(KC, 2)) ** 2
+        d1 = abs(z - 1)
+        return d1**2 * integral, upper, c, d1
+
+    def bound(self, parts: tuple[float, ...], delta: float) -> float:
+        """An upper bound of ``S`` on the arc within `delta` of the frequency of `parts` (class notes)."""
+        _, upper, c, d1 = parts
+        x = delta * self.ell * c
+        if x >= 1:
+            return math.inf
+        dC = x * c / (1 - x)
+        return ((d1 + delta) * (math.sqrt(upper) + self.growth * self.nK * dC * self.nBF)) ** 2

@@ -17,6 +17,8 @@ from .forms import Form
 
 __all__ = [
     "Summarised",
+    "AnswerKind",
+    "Verdict",
     "Status",
     "Form",
     "LyapunovForm",
@@ -56,6 +58,33 @@ class Summarised(abc.ABC):
 
     def _repr_html_(self) -> str:
         return f"<pre>{html.escape(self.summary())}</pre>"
+
+
+class AnswerKind(enum.Enum):
+    """What kind of answer a result is (every result's ``kind``); ``kind.message`` says what it promises."""
+
+    CERTIFIED = "certified: a verified inequality proves it (re-checked in numpy from the returned matrices)"
+    EXACT = "exact: computed without approximation beyond floating point"
+    BOUNDED = "bounded: a proved enclosure [lower, upper] contains the true value"
+    ESTIMATED = "estimated: an approximation, a search or a statistic; not a proof"
+    SIMULATED = "simulated: what simulations showed; not a proof"
+    NONE = "no claim: nothing was proved"
+
+    @property
+    def message(self) -> str:
+        return self.value
+
+
+class Verdict(enum.Enum):
+    """The verdict of an enclosure on stability; ``verdict.message`` explains it."""
+
+    STABLE = "stable: the enclosure lies below the threshold (proved)"
+    UNSTABLE = "unstable: the enclosure reaches the threshold, or the moment is proved infinite (proved)"
+    UNDECIDED = "undecided: the enclosure contains the threshold, or its upper end is not bounded"
+
+    @property
+    def message(self) -> str:
+        return self.value
 
 
 def _seconds(value: float | None) -> str:

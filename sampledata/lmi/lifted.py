@@ -59,12 +59,13 @@ import functools
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence, cast
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from ..specs import as_delay
 from ..validation import as_count, as_matrix, as_positive
 from ..errors import InvalidValueError
 from ..exact import continuous_abscissa
@@ -272,7 +273,7 @@ def lifted_certificate(
     budget: int = 4000,
     candidates: Sequence[ArrayLike] = (),
     shortest: float | None = None,
-    reaction_delay: float | tuple[float, float] = 0.0,
+    reaction_delay: Any = 0.0,
     grid: int | None = None,
     delay_grid: int = 3,
 ) -> Certificate:
@@ -310,18 +311,19 @@ def lifted_certificate(
         The shortest hold covered: of a :class:`~sampledata.DigitalLoop` (its
         controller's period by default), or with a reaction delay (the delay
         by default, and never less); not used for static feedback without delay.
-    reaction_delay : float, optional
-        A constant delay ``sigma`` after which each instruction acts (static
-        feedback built from a plant and a gain). The certificate
-        (``Form.LIFTED_DELAY``) then covers every pattern of holds in
-        ``[shortest, delta]`` with exactly this delay; ``P`` acts on the
-        samples of the state and the pending instruction, ``(x_k, u_{k-1})``.
-        A pair ``(tau_min, tau_max)``: each instruction acts after its own
+    reaction_delay : float or Delay, optional
+        A constant delay ``sigma`` (a number or ``Delay.constant``) after which
+        each instruction acts (static feedback built from a plant and a gain).
+        The certificate (``Form.LIFTED_DELAY``) then covers every pattern of
+        holds in ``[shortest, delta]`` with exactly this delay; ``P`` acts on
+        the samples of the state and the pending instruction, ``(x_k, u_{k-1})``.
+        ``Delay.range(tau_min, tau_max)``: each instruction acts after its own
         delay in that range (jitter); the certificate
         (``Form.LIFTED_JITTER``, a :class:`~sampledata.JitterCertificate`)
         covers every sequence of holds in ``[shortest, delta]`` and delays in
         the range, checked on the whole box of holds and delays (`shortest`
-        is ``tau_max`` by default, and never less).
+        is ``tau_max`` by default, and never less). The pair ``(tau_min,
+        tau_max)`` is the deprecated spelling of the range.
     grid : int, optional
         Deprecated spelling of `grid_size` (0.1); warns.
     delay_grid : int, optional
@@ -347,8 +349,12 @@ def lifted_certificate(
         as_count(value, name, least)
     n = sys.nstates
     options: dict[str, Any] = dict(grid_size=grid_size, solver=solver, margin=margin, rounds=rounds, budget=budget)
-    if np.ndim(reaction_delay) > 0:
-        lo, hi = delay_range(reaction_delay)
+    spec = as_delay(reaction_delay, kinds=("constant", "range"), purpose="lifted_certificate")
+    if spec.kind == "range":
+        lo, hi = spec.lo, spec.hi
+        if hi == 0:
+            raise InvalidValueError("reaction_delay as a range must be (tau_min, tau_max) with 0 <= tau_min <= "
+                                    "tau_max, tau_max > 0; got [0, 0] (a delay of 0 is the plain lifted form)")
         if sys.continuous_abscissa() is None:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
         size = n + sys.require_input_data("a lifted certificate with varying reaction delays")[0].shape[1]
@@ -356,7 +362,7 @@ def lifted_certificate(
                  for i, P in enumerate(candidates)]
         return jitter_certificate(sys, delta, (lo, hi), _shortest(sys, shortest, delta, hi),
                                   dict(options, delay_grid=delay_grid), pairs)
-    sigma = as_positive(cast(float, reaction_delay), "reaction_delay", allow_zero=True)
+    sigma = spec.lo
     if sys.continuous_abscissa() is None:  # a loop analysed from its own shortest hold: a digital loop
         if sigma > 0:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
@@ -377,24 +383,6 @@ def lifted_certificate(
     cert = _certify(nsys, norm.time(delta), [d[:, None] * P * d[None, :] for P in Ps], grid_size, name, margin,
                     rounds, budget)
     return norm.restore(cert, delta)
-
-
-def delay_range(delays: Any) -> tuple[float, float]:
-    """``(tau_min, tau_max)`` from a pair of delays, validated.
-
-    Parameters
-    ----------
-    delays : array_like, shape (2,)
-
-    Returns
-    -------
-    tuple of float
-    """
-    pair = np.asarray(delays, dtype=float) if np.ndim(delays) == 1 else np.zeros(0)
-    if pair.shape != (2,) or not np.all(np.isfinite(pair)) or not 0 <= pair[0] <= pair[1] or pair[1] == 0:
-        raise InvalidValueError(f"reaction_delay as a range must be (tau_min, tau_max) with 0 <= tau_min <= tau_max, "
-                                f"tau_max > 0; got {delays!r}")
-    return float(pair[0]), float(pair[1])
 
 
 def _shortest(sys, shortest: float | None, delta: float, reaction_delay: float = 0.0) -> float:

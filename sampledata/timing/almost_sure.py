@@ -1,0 +1,528 @@
+"""Almost-sure stability under random holds: the top Lyapunov exponent, estimated and bounded.
+
+For independent holds, ``z_{k+1} = Phi(h_k) z_k`` has the top Lyapunov exponent
+``lambda = lim (1/k) log |z_k|`` (almost surely, Furstenberg and Kesten); the
+loop is almost surely exponentially stable iff ``lambda < 0``. It is what one
+trajectory sees: mean-square stability asks more, since the second moment can
+be carried by rare long holds.
+
+* :func:`lyapunov_exponent` estimates ``lambda`` per update by Monte Carlo
+  (one long product, renormalised at every step; a confidence interval from
+  batch means) and per second (``lambda / E[h]``, the renewal theorem), and
+  bounds it: for any ``P > 0`` and ``k`` holds,
+  ``lambda <= (1/k) E[log ||Phi(h_k) ... Phi(h_1)||_P]`` (subadditivity and the
+  law of large numbers). ``P = L^T L`` minimises a quadrature of the right
+  side (L-BFGS on ``L`` with the analytic gradient of ``log sigma_max(L Phi L^-1)``),
+  and the expectation is then enclosed from above: on a panel of
+  probability ``m``, ``log ||Psi(h)|| <= log(||Psi(c)|| + sup ||Psi(c + s) - Psi(c)||)``
+  with ``Psi = L Phi L^-1`` (the Taylor bounds of :mod:`.enclose`, first order in
+  the panel's width), and beyond the last panel
+  ``log ||Psi(h)|| <= log(sum c) + (j + t) h`` from the growth bound
+  ``||Psi|| <= sum c h^j e^{t h}``, so only ``E[h; h > H]`` is needed: heavy
+  tails with a mean are fine. ``upper < 0`` certifies almost-sure stability.
+* :func:`almost_sure_hold_limit`: the largest parameter of a family of holds
+  with a certified negative bound, found by a scan and a bisection.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+import scipy.stats
+from numpy.typing import NDArray
+
+from ..errors import InvalidValueError
+from ..laws import Atoms, Continuous, Lattice, Law
+from ..loop import HeldLoop
+from ..results import AnswerKind, Summarised, Verdict
+from ..specs import Holds, HoldFamily, TimingModes, as_delay, as_family, as_holds
+from ..validation import as_count, as_positive
+from .enclose import Flow, Plain, _continuous_edges
+from .moments import Enclosed
+from .flows import LoopFlow, delayed_flow, loop_flow
+
+__all__ = ["LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit"]
+
+#: Probability of the confidence interval by default.
+CONFIDENCE = 0.99
+#: Panels at most of the bound's quadrature (per hold).
+PANELS = 2000
+#: The bound's quadrature is refined until its first-order error is below this (per update).
+TOL = 1e-4
+TINY = 1e-300
+
+
+@dataclass(frozen=True, repr=False)
+class LyapunovExponent(Summarised):
+    """The top Lyapunov exponent of a loop under random holds (:func:`lyapunov_exponent`).
+
+    Attributes
+    ----------
+    estimate, interval : float, (float, float)
+        The Monte Carlo estimate per update and its confidence interval.
+    per_second, interval_per_second : float, (float, float)
+        The same per second (divided by the mean hold).
+    upper, upper_per_second : float
+        The certified upper bound (inf when it could not be bounded).
+    verdict : Verdict
+        ``STABLE`` when ``upper < 0`` (almost surely exponentially stable, certified), ``UNDECIDED`` otherwise.
+    P : ndarray
+        The norm ``||x||_P = sqrt(x^T P x)`` of the bound.
+    products : int
+        Holds per product of the bound.
+    mean_hold : float
+    confidence : float
+    samples : int
+        Updates of the Monte Carlo run (after its burn-in).
+    timing : str
+    seconds : float
+    """
+
+    estimate: float
+    interval: tuple[float, float]
+    per_second: float
+    interval_per_second: tuple[float, float]
+    upper: float
+    upper_per_second: float
+    verdict: Verdict
+    P: NDArray[np.float64] = field(repr=False)
+    products: int
+    mean_hold: float
+    confidence: float
+    samples: int
+    timing: str
+    seconds: float
+
+    @property
+    def certified(self) -> bool:
+        """Almost-sure stability certified (``upper < 0``)."""
+        return self.verdict is Verdict.STABLE
+
+    @property
+    def kind(self) -> AnswerKind:
+        """``CERTIFIED`` when ``upper < 0``; the estimate is ``ESTIMATED`` either way."""
+        return AnswerKind.CERTIFIED if self.certified else AnswerKind.ESTIMATED
+
+    def summary(self) -> str:
+        """The verdict, the bound and the estimate, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        what = ("almost surely stable (certified)" if self.certified else
+                "not certified" + (" (the estimate is positive: almost surely unstable, estimated)"
+                                   if self.interval[0] > 0 else ""))
+        pct = f"{100 * self.confidence:g}%"
+        return (f"LyapunovExponent: {what}, {self.timing}\n"
+                f"  certified bound {self.upper:.4g} per update ({self.upper_per_second:.4g} per second; "
+                f"{self.products} hold{'s' if self.products > 1 else ''} per product)\n"
+                f"  Monte Carlo {self.estimate:.4g} per update, {pct} interval [{self.interval[0]:.4g}, "
+                f"{self.interval[1]:.4g}] ({self.per_second:.4g} per second; {self.samples} updates; "
+                f"{self.seconds:.2g} s)")
+
+
+def _sampler(law: Law) -> Any:
+    """``(rng, size) -> draws`` of a law."""
+    if isinstance(law, Atoms):
+        return lambda rng, size: rng.choice(law.values, size=size, p=law.probabilities)
+    dist = law.dist  # type: ignore[attr-defined]
+    return lambda rng, size: np.asarray(dist.rvs(size=size, random_state=rng), dtype=float)
+
+
+class _Chain:
+    """The loop's flow with its hold and delay laws (independent holds; a delay drawn per instruction)."""
+
+    def __init__(self, loop: HeldLoop, holds: Any, reaction_delay: Any, purpose: str):
+        spec = as_holds(holds)
+        if isinstance(spec, TimingModes):
+            raise InvalidValueError(f"{purpose} takes independent holds (sd.Holds); TimingModes are not supported")
+        self.law = spec.law()
+        self.delay = as_delay(reaction_delay, kinds=("constant", "random"), purpose=purpose)
+        self.delayed = self.delay.random_kind or self.delay.lo > 0
+        self.describe = spec.describe() + (f", {self.delay.describe()}" if self.delayed else "")
+        if self.delayed:
+            if not self.delay.hi <= self.law.lo:
+                raise InvalidValueError(f"every reaction delay must be at most every hold (one pending "
+                                        f"instruction): delays reach {self.delay.hi:g} s, holds start at "
+                                        f"{self.law.lo:g} s")
+            self.flow: LoopFlow = delayed_flow(loop, purpose)
+            self.delay_law: Law | None = self.delay.law()
+        else:
+            self.flow = loop_flow(loop, purpose)
+            self.delay_law = None
+        self.mean = self.law.mean()
+
+    def starts(self) -> list[tuple[float, float | None]] | None:
+        """The delays with their probabilities (None: a continuous delay law)."""
+        if self.delay_law is None:
+            return [(1.0, None)]
+        if isinstance(self.delay_law, Atoms):
+            return [(float(p), float(t)) for t, p in zip(self.delay_law.values, self.delay_law.probabilities)]
+        return None
+
+    def phi(self, h: float, tau: float | None) -> NDArray[np.float64]:
+        return self.flow.phi(h, tau)
+
+
+def _monte_carlo(chain: _Chain, samples: int, batches: int, seed: Any, confidence: float
+                 ) -> tuple[float, tuple[float, float]]:
+    """The exponent per update from one long renormalised product, with a batch-means interval."""
+    rng = np.random.default_rng(seed)
+    burn = max(samples // 20, 10)
+    total = samples + burn
+    hs = _sampler(chain.law)(rng, total)
+    taus = _sampler(chain.delay_law)(rng, total) if chain.delay_law is not None else [None] * total
+    z = rng.standard_normal(chain.flow.nz)
+    z /= np.linalg.norm(z)
+    logs = np.empty(total)
+    for k in range(total):
+        z = chain.phi(float(hs[k]), None if taus[k] is None else float(taus[k])) @ z
+        norm = float(np.linalg.norm(z))
+        if norm == 0 or not math.isfinite(norm):
+            logs[k:] = -math.inf if norm == 0 else math.inf
+            break
+        logs[k] = math.log(norm)
+        z /= norm
+    x = logs[burn:]
+    if not np.all(np.isfinite(x)):
+        v = float(x[~np.isfinite(x)][0])
+        return v, (v, v)
+    b = x[: (x.size // batches) * batches].reshape(batches, -1).mean(axis=1)
+    half = float(scipy.stats.t.ppf(0.5 + confidence / 2, batches - 1) * b.std(ddof=1) / math.sqrt(batches))
+    mean = float(x.mean())
+    return mean, (mean - half, mean + half)
+
+
+def _nodes(law: Law, N: NDArray[np.float64], count: int = 64) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A small equal-probability quadrature of a law, for the choice of ``P``."""
+    if isinstance(law, Atoms):
+        return law.values, law.probabilities
+    q = (np.arange(count) + 0.5) / count
+    if isinstance(law, Continuous):
+        h = np.array([law.ppf(float(x)) for x in q])
+    else:
+        h = np.asarray(law.dist.ppf(q), dtype=float)  # type: ignore[attr-defined]
+    return h, np.full(count, 1.0 / count)
+
+
+def _objective(Phis: NDArray[np.float64], w: NDArray[np.float64], n: int):
+    """``L -> (sum_i w_i log sigma_max(L Phi_i L^-1), gradient)``."""
+    def f(x):
+        L = x.reshape(n, n)
+        try:
+            Li = np.linalg.inv(L)
+        except np.linalg.LinAlgError:
+            return math.inf, np.zeros_like(x)
+        M = L @ Phis @ Li
+        U, s, Vt = np.linalg.svd(M)
+        u, v, sig = U[:, :, 0], Vt[:, 0, :], s[:, 0]
+        if np.any(sig <= 0):
+            return math.inf, np.zeros_like(x)
+        a = np.einsum("kij,jl,kl->ki", Phis, Li, v)  # Phi L^-1 v
+        b = v @ Li.T  # L^-1 v
+        grad = np.einsum("k,ki,kj->ij", w / sig, u, a) - np.einsum("k,ki,kj->ij", w, v, b)
+        return float(w @ np.log(sig)), grad.ravel()
+    return f
+
+
+def _choose_norm(chain: _Chain) -> NDArray[np.float64]:
+    """``L`` of ``P = L^T L`` that minimises a quadrature of the bound (from two starts)."""
+    from ..validation import sym
+
+    n = chain.flow.nz
+    h, w = _nodes(chain.law, chain.flow.N)
+    starts = chain.starts()
+    pairs = [(x, t, p * q) for x, q in zip(h, w) for p, t in (starts or [(1.0, chain.delay.lo)])]
+    Phis = np.array([chain.phi(float(x), t) for x, t, _ in pairs])
+    weights = np.array([p for _, _, p in pairs])
+    f = _objective(Phis, weights / weights.sum(), n)
+    mean = chain.phi(chain.mean, chain.delay.lo if chain.delayed else None)
+    inits = [np.eye(n)]
+    try:
+        if max(abs(np.linalg.eigvals(mean))) < 1:
+            P = scipy.linalg.solve_discrete_lyapunov(mean.T, np.eye(n))
+            w_, U = np.linalg.eigh(sym(P))
+            inits.append((U * np.sqrt(np.maximum(w_, 1e-12 * w_.max()))).T)
+    except (np.linalg.LinAlgError, ValueError):
+        pass
+    best, value = np.eye(n), math.inf
+    for L0 in inits:
+        res = scipy.optimize.minimize(f, L0.ravel(), jac=True, method="L-BFGS-B", options={"maxiter": 300})
+        if res.fun < value and np.all(np.isfinite(res.x)):
+            best, value = res.x.reshape(n, n), float(res.fun)
+    return best
+
+
+class _Panels:
+    """First-order upper bounds of ``log ||Psi(h)||`` on panels of a law, refined where they are loose."""
+
+    def __init__(self, chain: _Chain, L: NDArray[np.float64], budget: int):
+        self.chain, self.L, self.Li = chain, L, np.linalg.inv(L)
+        self.budget = budget
+        flow = chain.flow
+        starts = chain.starts()
+        if starts is None:
+            raise InvalidValueError("the certified bound takes a constant or discrete reaction delay")
+        self.flows = [(p, Plain(Flow(L @ flow.F @ self.Li, L @ flow.E, flow.N, flow.start(t) @ self.Li,
+                                     flow.growth))) for p, t in starts]
+
+    def cell(self, a: float, b: float) -> list[tuple[float, float, float]]:
+        """Per delay atom: ``(probability, ||Psi(c)||, sup deviation)`` on ``[a, b]``."""
+        c, r = (a + b) / 2, (b - a) / 2
+        out = []
+        for p, f in self.flows:
+            ex = f.expand(c)
+            out.append((p, float(np.linalg.norm(ex.values(np.zeros(1))[0], 2)), ex.deviation(r)))
+        return out
+
+
+def _bound(chain: _Chain, L: NDArray[np.float64], budget: int, tol: float) -> float:
+    """The certified upper bound of ``E log ||Phi(h)||_P`` (module notes)."""
+    law = chain.law
+    pan = _Panels(chain, L, budget)
+    if isinstance(law, (Atoms, Lattice)):
+        values, probs = (law.values, law.probabilities) if isinstance(law, Atoms) else law.atoms(law.isf(2.0**-40))
+        cells = [(float(p), pan.cell(float(v), float(v))) for v, p in zip(values, probs)]
+        lefts = [float(v) for v in values]
+        H = float(values[-1])
+    else:
+        assert isinstance(law, Continuous)
+        nN = float(np.linalg.norm(chain.flow.N, 2))
+        edges, H = _continuous_edges(law, 4.0 / nN if nN > 0 else math.inf, 40)
+        items = [[a, b, law.mass(a, b), pan.cell(a, b)] for a, b in zip(edges[:-1], edges[1:])]
+        while len(items) < budget:  # halve the panel whose first-order slack is largest
+            slack = [m * max(math.log1p(d / max(n, TINY)) for _, n, d in cell) for _, _, m, cell in items]
+            if sum(slack) <= tol:
+                break
+            i = int(np.argmax(slack))
+            a, b, _, _ = items[i]
+            mid = (a + b) / 2
+            items[i:i + 1] = [[a, mid, law.mass(a, mid), pan.cell(a, mid)],
+                              [mid, b, law.mass(mid, b), pan.cell(mid, b)]]
+        cells = [(m, cell) for _, _, m, cell in items]
+        lefts = [a for a, _, _, _ in items]
+    body = sum(m * sum(p * math.log(max(n + d, TINY)) for p, n, d in cell) for m, cell in cells)
+    if H >= law.hi:
+        return body
+    first = law.tail(0.0, H, 1)  # E[h; h > H]
+    if not math.isfinite(first):  # E[h] - E[h; h <= H], the latter at least the panels' left ends
+        first = max(law.mean() - sum(m * a for (m, _), a in zip(cells, lefts)), 0.0)
+    return body + _log_tail(pan, law.sf(H), first)  # type: ignore[attr-defined]
+
+
+def _log_tail(pan: _Panels, sf: float, first: float) -> float:
+    """``E[log ||Psi(h)||; h > H] <= log(sum c) P(h > H) + max(j + t+) E[h; h > H]`` (module notes)."""
+    total = 0.0
+    for p, f in pan.flows:
+        best = math.inf
+        for g in f.growth() or []:
+            c = sum(t[0] for t in g.terms)
+            slope = max([t[1] + max(t[2], 0.0) for t in g.terms] + [0.0])
+            best = min(best, math.log(max(c, TINY)) * sf + slope * first)
+        total += p * best
+    return total
+
+
+def lyapunov_exponent(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0, samples: int = 10_000,
+                      batches: int = 20, seed: Any = 0, confidence: float = CONFIDENCE, products: int = 1,
+                      budget: int = PANELS) -> LyapunovExponent:
+    """The top Lyapunov exponent under independent random holds: a Monte Carlo estimate and a certified bound.
+
+    Parameters
+    ----------
+    loop : SampledDataSystem or DigitalLoop
+    holds : Holds or scipy.stats distribution
+        Independent holds (:class:`~sampledata.Holds`).
+    reaction_delay : float or Delay, optional
+        A constant delay or a random one per instruction (static gain; every
+        delay at most every hold). The certified bound takes constant and
+        discrete delays.
+    samples : int, optional
+        Updates of the Monte Carlo run.
+    batches : int, optional
+        Batches of the confidence interval (at least 2).
+    seed : int or numpy Generator, optional
+    confidence : float, optional
+        Probability of the interval, in ``(0, 1)``.
+    products : {1}, optional
+        Holds per product of the bound (module notes); only 1 for now.
+    budget : int, optional
+        Panels at most of the bound's quadrature.
+
+    Returns
+    -------
+    LyapunovExponent
+        ``upper < 0`` certifies almost-sure exponential stability.
+    """
+    t0 = time.perf_counter()
+    as_count(samples, "samples", 10)
+    as_count(batches, "batches", 2)
+    as_count(budget, "budget", 8)
+    if products not in (1,):
+        raise InvalidValueError(f"products must be 1; got {products!r}")
+    confidence = as_positive(confidence, "confidence")
+    if confidence >= 1:
+        raise InvalidValueError(f"confidence must be in (0, 1); got {confidence:g}")
+    chain = _Chain(loop, holds, reaction_delay, "the Lyapunov exponent")
+    est, ci = _monte_carlo(chain, samples, batches, seed, confidence)
+    L = _choose_norm(chain)
+    try:
+        upper = _bound(chain, L, budget, TOL)
+    except InvalidValueError:  # a continuous delay law: no certified bound
+        upper = math.inf
+    m = chain.mean
+    verdict = Verdict.STABLE if upper < 0 else Verdict.UNDECIDED
+    return LyapunovExponent(est, ci, est / m, (ci[0] / m, ci[1] / m), upper, upper / m, verdict, L.T @ L, products,
+                            m, confidence, samples, chain.describe, time.perf_counter() - t0)
+
+
+class AlmostSureLimit(Enclosed):
+    """The largest parameter of a hold family with almost-sure stability certified: a float.
+
+    Attributes
+    ----------
+    bracket : (float, float)
+        The value and the least parameter above it found not certified.
+    estimated : float
+        Where the Monte Carlo estimate of the exponent crosses 0 (nan when not asked for).
+    family : HoldFamily
+    parameter : str
+        What the parameter is ("longest hold", "mean hold", ...).
+    mean_hold : float
+        The family's mean hold at the value.
+    bounded : bool
+        True when the scan reached its end with every point certified.
+    probes : tuple of (float, float)
+        Every parameter tried and its certified bound per update.
+    kind : AnswerKind
+        ``CERTIFIED`` (certified at the value) or ``NONE``.
+    seconds : float
+    """
+
+    __slots__ = ("bracket", "estimated", "family", "parameter", "mean_hold", "bounded", "probes", "kind", "seconds")
+    bracket: tuple[float, float]
+    estimated: float
+    family: HoldFamily
+    parameter: str
+    mean_hold: float
+    bounded: bool
+    probes: tuple
+    kind: AnswerKind
+    seconds: float
+
+    def summary(self) -> str:
+        """The limit and what it is, in a few lines.
+
+        Returns
+        -------
+        str
+        """
+        top = "every scan point certified" if self.bounded else f"not certified from {self.bracket[1]:.6g}"
+        est = "" if math.isnan(self.estimated) else f"; the Monte Carlo exponent crosses 0 at {self.estimated:.4g}"
+        return (f"AlmostSureLimit {float(self):.6g} ({self.parameter}, {self.family.name} holds; mean hold "
+                f"{self.mean_hold:.4g}): almost surely stable there (certified)\n  {top}{est}; "
+                f"{len(self.probes)} bounds, {self.seconds:.2g} s")
+
+    def __repr__(self) -> str:
+        return f"AlmostSureLimit({float(self)!r}, {self.parameter}, bracket {self.bracket})"
+
+
+def _certified_bound(loop: HeldLoop, holds: Holds, budget: int) -> float:
+    chain = _Chain(loop, holds, 0.0, "the almost-sure hold limit")
+    try:
+        return _bound(chain, _choose_norm(chain), budget, TOL)
+    except InvalidValueError:
+        return math.inf
+
+
+def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, spread: float = 1.0,
+                           upper: float | None = None, scan: int = 24, rtol: float = 1e-3, budget: int = PANELS,
+                           estimate: bool = False, samples: int = 10_000, seed: Any = 0) -> AlmostSureLimit:
+    """The largest parameter of a hold family where almost-sure stability is certified (``upper < 0``).
+
+    The scan bounds the exponent (:func:`lyapunov_exponent`'s certified bound,
+    its norm chosen afresh at every parameter) on ``scan`` points of
+    ``(0, upper]`` and bisects the first point not certified to `rtol`. As for
+    :func:`mean_square_hold_limit`, nothing is proved between scan points.
+
+    Parameters
+    ----------
+    loop : SampledDataSystem or DigitalLoop
+    family : HoldFamily, {"uniform", "exponential"} or callable, optional
+    spread : float, optional
+        The uniform family's relative width.
+    upper : float, optional
+        The scan's end: 4 times the exact periodic limit by default.
+    scan : int, optional
+    rtol : float, optional
+        Relative accuracy of the bisection, in ``(0, 1)``.
+    budget : int, optional
+        Panels of each bound.
+    estimate : bool, optional
+        Also bisect where the Monte Carlo estimate crosses 0 (common random numbers: one seed).
+    samples, seed
+        Of the Monte Carlo estimate.
+
+    Returns
+    -------
+    AlmostSureLimit
+    """
+    from ..exact import periodic_hold_limit
+
+    t0 = time.perf_counter()
+    fam = as_family(family, spread)
+    as_count(scan, "scan", 1)
+    rtol = as_positive(rtol, "rtol")
+    if rtol >= 1:
+        raise InvalidValueError(f"rtol must be in (0, 1); got {rtol:g}")
+    if upper is None:
+        upper = 4.0 * float(periodic_hold_limit(loop))
+    upper = as_positive(upper, "upper")
+    probes: list[tuple[float, float]] = []
+
+    def certified(a: float) -> bool:
+        u = _certified_bound(loop, fam.at(a), budget)
+        probes.append((a, u))
+        return u < 0
+
+    lo, hi = 0.0, None
+    for a in np.linspace(upper / scan, upper, scan):
+        if not certified(float(a)):
+            hi = float(a)
+            break
+        lo = float(a)
+    bounded = hi is None
+    if hi is not None:
+        for _ in range(200):
+            if hi - lo <= rtol * hi:
+                break
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if certified(mid) else (lo, mid)
+    estimated = math.nan
+    if estimate:
+        def exponent(a: float) -> float:
+            chain = _Chain(loop, fam.at(a), 0.0, "the almost-sure hold limit")
+            return _monte_carlo(chain, samples, 2, seed, 0.5)[0]
+
+        e_lo, e_hi = 0.0, None
+        for a in np.linspace(upper / scan, upper, scan):
+            if exponent(float(a)) >= 0:
+                e_hi = float(a)
+                break
+            e_lo = float(a)
+        if e_hi is not None:
+            while e_hi - e_lo > rtol * e_hi:
+                mid = (e_lo + e_hi) / 2
+                e_lo, e_hi = (e_lo, mid) if exponent(mid) >= 0 else (mid, e_hi)
+            estimated = (e_lo + e_hi) / 2
+    top = upper if hi is None else hi
+    return AlmostSureLimit(lo, bracket=(lo, top), estimated=estimated, family=fam, parameter=fam.parameter,
+                           mean_hold=fam.mean(lo) if lo > 0 else 0.0, bounded=bounded, probes=tuple(probes),
+                           kind=AnswerKind.CERTIFIED if lo > 0 else AnswerKind.NONE,
+                           seconds=time.perf_counter() - t0)

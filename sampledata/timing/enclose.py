@@ -1,0 +1,758 @@
+"""Proved enclosures of ``E[f(h)]`` for the analytic matrix functions of a held flow and a law of ``h``.
+
+Every expectation of the random-timing analyses is one of
+
+* :class:`Gram`: ``Psi(t)^T Psi(t)`` with ``Psi(t) = C + L e^{N t} R`` (the second
+  moment of a lifted map, in any coordinates);
+* :class:`Plain`: ``Psi(t)`` itself;
+* :class:`Cost`: ``W^T Y(t) W`` with ``Y(t) = int_0^t e^{N^T s} Qt e^{N s} ds`` (the
+  cost of one hold),
+
+each an entire function of ``t``. :func:`enclose` returns an estimate ``V`` and
+numbers ``error`` and ``tail`` with ``||E f - V|| <= error + tail`` in the
+spectral norm; for a positive semidefinite ``f`` the tail only adds, so
+``V - error I <= E f <= V + (error + tail) I``.
+
+* Atoms are summed exactly (``error = 0``).
+* A continuous law's support is cut into panels: between quantiles, graded
+  geometrically towards an end where the density is singular (the last few
+  ``2^-64`` of probability left as a lump), at most ``4 / ||N||`` wide.
+  On a panel ``[a, b]`` of width ``w`` the estimate is Gauss-Legendre with
+  ``n`` nodes, weighted by the density ``p``. For a closed-form density
+  (:data:`~sampledata.laws.FAMILIES`) its error is at most
+  ``4 w K rho^(1 - 2n) / (rho - 1)``, where ``K`` bounds ``|p(z)| ||f(z)||`` on
+  the Bernstein ellipse ``E_rho`` of the panel: Gauss-Legendre integrates the
+  Chebyshev truncation of degree ``2n - 1`` exactly, and that truncation is
+  within ``2 K rho^(1 - 2n) / (rho - 1)`` of ``f p`` (Trefethen, *Approximation
+  Theory and Approximation Practice*, Thm. 8.2; it holds for vector-valued
+  functions). ``|p|`` is bounded by :meth:`~sampledata.laws.Family.log_bound`
+  on a box containing the ellipse, ``||f||`` by the Taylor series of
+  ``e^{N (c + s)}`` at the panel's centre, its coefficients exact and its
+  remainder at most ``||L N^J|| ||e^{Nc} R|| R^J e^{||N|| R} / J!``. ``rho`` is
+  the best of a few values whose ellipse keeps clear of the density's
+  singularities. For any other law, and on the lumps, the bound is first
+  order: ``|E[f; panel] - m f(c)| <= m sup ||f(c + s) - f(c)||`` with the
+  panel's probability ``m`` from the distribution function.
+* Panels are halved where the error is largest until it is below the
+  tolerance or the budget is spent.
+* Beyond the last panel ``H`` of an unbounded support, ``||f(h)|| <= sum_k c_k h^j_k e^{t_k h}``
+  (:class:`Growth`, from bounds of ``||e^{A h}||`` in a Lyapunov norm and,
+  for small plants, Van Loan's bound on the Schur form) and the law's
+  exponential moments bound the tail (:meth:`~sampledata.laws.Law.tail`).
+  Where that is infinite the support is extended (up to ``2^-TAIL_DEPTH`` of
+  probability or where the flow overflows) and the tail stays unbounded.
+
+Floating point enters every step; the bounds are proved for the computed
+matrices, not in interval arithmetic.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from ..errors import MapOverflowError
+from ..validation import sym
+from ..laws import Atoms, Continuous, Lattice, Law
+
+#: Gauss-Legendre nodes per panel.
+NODES = 8
+#: Taylor terms of ``e^{N s}`` at a panel's centre.
+TERMS = 24
+#: Panels at most ``WIDTH / ||N||`` wide: the Taylor series of ``e^{Ns}`` converges fast on them.
+WIDTH = 4.0
+#: Ellipse parameters tried for a panel's error bound.
+RHOS = (8.0, 5.0, 3.0, 2.0, 1.4)
+#: Probability left in a lump at a singular end.
+LUMP = 2.0**-64
+#: The deepest tail quantile ``2^-k`` a support is extended to.
+TAIL_DEPTH = 200
+#: ... and when the tail is not bounded at all (only the body's lower end is then improved).
+UNBOUNDED_DEPTH = 64
+#: Panels at most, by default.
+BUDGET = 3000
+#: Where exponentials are cut to keep the bounds finite.
+EXP_MAX = 700.0
+
+_X, _G = np.polynomial.legendre.leggauss(NODES)
+
+
+def _norm(X: NDArray) -> float:
+    return float(np.linalg.norm(X, 2)) if X.size else 0.0
+
+
+def _expm(M: NDArray[np.float64]) -> NDArray[np.float64]:
+    with np.errstate(over="ignore", invalid="ignore"):
+        E = scipy.linalg.expm(M)
+    if not np.all(np.isfinite(E)):
+        raise MapOverflowError("the held flow overflows in floating point on this panel")
+    return E
+
+
+def _exp(x: float) -> float:
+    return math.exp(min(x, EXP_MAX))
+
+
+def gramian(N: NDArray[np.float64], Qt: NDArray[np.float64], t: float
+            ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``Y(t) = int_0^t e^{N^T s} Qt e^{N s} ds`` and ``e^{N t}``, by doubling: ``Y(2s) = Y(s) + E^T Y(s) E``.
+
+    Van Loan's block exponential gives ``Y`` on a short first step; one block
+    over a long hold would multiply a huge ``e^{-N^T t}`` block by a tiny one,
+    where doubling only adds congruences of positive semidefinite matrices.
+
+    Parameters
+    ----------
+    N, Qt : ndarray, shape (k, k)
+    t : float
+        ``>= 0``.
+
+    Returns
+    -------
+    Y, E : ndarray
+    """
+    k = N.shape[0]
+    if t == 0:
+        return np.zeros((k, k)), np.eye(k)
+    doublings = max(0, math.ceil(math.log2(max(_norm(N) * abs(t), 1.0))))
+    s = t / 2.0**doublings
+    V = _expm(np.block([[-N.T, Qt], [np.zeros((k, k)), N]]) * s)
+    E = V[k:, k:]
+    Y = sym(E.T @ V[:k, k:])
+    for _ in range(doublings):
+        Y = sym(Y + E.T @ Y @ E)
+        E = E @ E
+    if not (np.all(np.isfinite(Y)) and np.all(np.isfinite(E))):
+        raise MapOverflowError("the held flow overflows in floating point on this panel")
+    return Y, E
+
+
+class Growth:
+    """An upper bound ``sum_k c_k t^j_k e^{r_k t}`` of a norm for ``t >= 0`` (terms ``(c, j, r)``, ``c >= 0``)."""
+
+    def __init__(self, terms: Sequence[tuple[float, int, float]]):
+        merged: dict[tuple[int, float], float] = {}
+        for c, j, r in terms:
+            if c > 0:
+                merged[(int(j), float(r))] = merged.get((int(j), float(r)), 0.0) + float(c)
+        self.terms = [(c, j, r) for (j, r), c in merged.items()]
+
+    def __add__(self, other: "Growth") -> "Growth":
+        return Growth(self.terms + other.terms)
+
+    def scaled(self, k: float) -> "Growth":
+        return Growth([(k * c, j, r) for c, j, r in self.terms])
+
+    def __mul__(self, other: "Growth") -> "Growth":
+        return Growth([(c1 * c2, j1 + j2, r1 + r2) for c1, j1, r1 in self.terms for c2, j2, r2 in other.terms])
+
+    def integral(self) -> "Growth":
+        """A bound of ``int_0^t`` of this one."""
+        out = []
+        for c, j, r in self.terms:
+            if r > 0:
+                out.append((c / r, j, r))
+            elif r == 0:
+                out.append((c / (j + 1), j + 1, 0.0))
+            else:
+                out.append((c * math.factorial(j) / (-r) ** (j + 1), 0, 0.0))
+        return Growth(out)
+
+    def tail(self, law: Law, H: float) -> float:
+        """An upper bound of ``E[bound(h); h > H]``."""
+        total = 0.0
+        for c, j, r in self.terms:
+            total += c * law.tail(r, H, j)
+            if not math.isfinite(total):
+                return math.inf
+        return total
+
+
+def _lyapunov_bounds(A: NDArray[np.float64], scale: float) -> list[Growth]:
+    """``||e^{At}|| <= sqrt(cond P) e^{mu t}`` for a few ``mu > alpha(A)`` (``(A - mu I)^T P + P (A - mu I) = -I``)."""
+    n = A.shape[0]
+    alpha = float(np.linalg.eigvals(A).real.max())
+    rates = [alpha + scale * e for e in (1e-1, 1e-3, 1e-6)]
+    if alpha < 0:
+        rates += [alpha / 2, alpha * 0.9]
+    out = []
+    for mu in rates:
+        try:
+            P = scipy.linalg.solve_continuous_lyapunov((A - mu * np.eye(n)).T, -np.eye(n))
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        P = sym(P)
+        ev = np.linalg.eigvalsh(P)
+        if not np.all(np.isfinite(ev)) or ev[0] <= 0:
+            continue
+        if np.linalg.eigvalsh(sym(A.T @ P + P @ A - 2 * mu * P))[-1] > 1e-9 * _norm(P) * scale:
+            continue  # the inequality does not hold in floating point
+        out.append(Growth([(math.sqrt(ev[-1] / ev[0]), 0, mu)]))
+    return out
+
+
+def _van_loan(A: NDArray[np.float64], scale: float) -> Growth:
+    """``||e^{At}|| <= e^{alpha t} sum_{k < n} (||N|| t)^k / k!`` on the complex Schur form ``D + N``."""
+    n = A.shape[0]
+    T, _ = scipy.linalg.schur(A.astype(complex), output="complex")
+    a = float(np.diag(T).real.max())
+    if abs(a) <= 1e-12 * scale:
+        a = 0.0  # an integrator, to rounding
+    nu = _norm(np.triu(T, 1))
+    return Growth([(nu**k / math.factorial(k), k, a) for k in range(n)])
+
+
+#: Largest block of slow modes Van Loan's polynomial bound is used on.
+SLOW_MODES = 8
+
+
+def exp_growth(A: NDArray[np.float64]) -> list[Growth]:
+    """Bounds of ``||e^{A t}||_2`` for ``t >= 0``, the least of which :func:`enclose` uses.
+
+    * Lyapunov norms: for ``mu > alpha(A)`` the solution of
+      ``(A - mu I)^T P + P (A - mu I) = -I`` gives ``A^T P + P A <= 2 mu P``
+      (re-checked in numpy), so ``||e^{At}|| <= sqrt(cond P) e^{mu t}``;
+    * Van Loan's bound on the complex Schur form, ``e^{alpha t}`` times a
+      polynomial of degree ``n - 1`` (``alpha`` taken as 0 where it is zero to
+      rounding, an integrator), for small plants;
+    * split: the real Schur form ordered so that the slow modes (real part
+      above ``-1e-6 ||A||``, at most :data:`SLOW_MODES` of them) come first,
+      ``A = U [[A_s, Z], [0, A_f]] U^T``: ``||e^{At}|| <= g_s + g_f + ||Z|| g_s sup g_f / |mu_f|``
+      with ``g_s`` Van Loan's bound of the slow block and ``g_f <= kappa e^{mu_f t}``, ``mu_f < 0``,
+      the fast block's. A plant with an integrator and fast stable modes then grows
+      polynomially (its lifted maps are bounded or grow linearly), so that a law
+      without exponential moments (log-normal, Pareto) keeps a bounded tail.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+
+    Returns
+    -------
+    list of Growth
+    """
+    n = A.shape[0]
+    if n == 0:
+        return [Growth([(1.0, 0, 0.0)])]
+    scale = max(_norm(A), 1e-300)
+    out = _lyapunov_bounds(A, scale)
+    if n <= SLOW_MODES:
+        out.append(_van_loan(A, scale))
+        return out
+    threshold = -1e-6 * scale
+    T, U, slow = scipy.linalg.schur(A, output="real", sort=lambda re, im: re > threshold)
+    if 0 < slow <= SLOW_MODES:
+        As, Z, Af = T[:slow, :slow], T[:slow, slow:], T[slow:, slow:]
+        gs = _van_loan(As, scale)
+        for gf in _lyapunov_bounds(Af, scale):
+            (kf, _, muf), = gf.terms
+            if muf < 0:
+                out.append(gs + gf + gs.scaled(_norm(Z) * kf / -muf))
+    return out
+
+
+def flow_growth(A: NDArray[np.float64], X: NDArray[np.float64]) -> list[Growth]:
+    """Bounds of ``||e^{N t}||`` for ``N = [[A, X], [0, 0]]``: ``||e^{At}|| + ||X|| int_0^t ||e^{As}|| ds + 1``.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    X : ndarray, shape (n, m)
+
+    Returns
+    -------
+    list of Growth
+    """
+    one = Growth([(1.0, 0, 0.0)])
+    return [g + g.integral().scaled(_norm(X)) + one for g in exp_growth(A)]
+
+
+class Flow:
+    """``Psi(t) = C + L e^{N t} R`` and its Taylor series at a point.
+
+    Parameters
+    ----------
+    C : ndarray, shape (p, q)
+    L : ndarray, shape (p, k)
+    N : ndarray, shape (k, k)
+    R : ndarray, shape (k, q)
+    growth : list of Growth, optional
+        Bounds of ``||e^{N t}||`` for ``t >= 0`` (needed only on an unbounded support).
+    """
+
+    def __init__(self, C, L, N, R, growth: list[Growth] | None = None):
+        self.C, self.L, self.N, self.R = (np.asarray(x, dtype=float) for x in (C, L, N, R))
+        self.nN = _norm(self.N)
+        self.LN = [self.L]
+        for _ in range(TERMS):
+            self.LN.append(self.LN[-1] @ self.N)
+        self.growth = None if growth is None else [g.scaled(_norm(self.L) * _norm(self.R)) + Growth(
+            [(_norm(self.C), 0, 0.0)]) for g in growth]
+
+    def at(self, t: float) -> NDArray[np.float64]:
+        return self.C + self.L @ _expm(self.N * t) @ self.R
+
+    def coefficients(self, c: float) -> tuple[list[NDArray[np.float64]], float]:
+        """The Taylor coefficients ``Psi_j`` at `c` (``j < TERMS``) and ``||L N^J|| ||e^{Nc} R||``."""
+        ER = _expm(self.N * c) @ self.R
+        coef = [self.LN[j] @ ER / math.factorial(j) for j in range(TERMS)]
+        coef[0] = coef[0] + self.C
+        return coef, _norm(self.LN[TERMS]) * _norm(ER)
+
+    def bound(self, norms: NDArray[np.float64], rem: float, R: float, skip: int = 0) -> float:
+        """``sup_{|s| <= R} ||Psi(c + s) - sum_{j < skip} Psi_j s^j||`` (complex ``s``) from the coefficients' norms."""
+        out = float(np.polynomial.polynomial.polyval(R, norms[skip:])) * R**skip
+        return out + rem * R**TERMS * _exp(self.nN * R) / math.factorial(TERMS)
+
+
+def _norms(coef: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """Upper bounds of the coefficients' spectral norms: exact for the first two, Frobenius beyond."""
+    stack = np.array(coef[2:])
+    fro = np.linalg.norm(stack.reshape(len(stack), -1), axis=1) if len(stack) else np.zeros(0)
+    return np.concatenate([[_norm(coef[0]), _norm(coef[1])], fro])
+
+
+def _poly(coef: Sequence[NDArray[np.float64]], s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``sum_j coef_j s^j`` at every ``s``, shape (len(s), ...)."""
+    out = np.zeros((s.size,) + coef[0].shape)
+    for X in reversed(coef):
+        out = out * s.reshape(-1, *([1] * X.ndim)) + X
+    return out
+
+
+class Integrand:
+    """An entire matrix function of ``t`` whose norm :func:`enclose` can bound on a panel."""
+
+    psd: bool = False
+    nN: float = 0.0
+
+    def expand(self, c: float) -> "Expansion":
+        raise NotImplementedError
+
+    def growth(self) -> list[Growth] | None:
+        return None
+
+    def at(self, t: float) -> NDArray[np.float64]:
+        return self.expand(t).values(np.zeros(1))[0]
+
+
+class Expansion:
+    """An integrand near a point ``c``: its values at ``c + s``, and bounds of its norm and its change."""
+
+    def values(self, s: NDArray[np.float64]) -> NDArray[np.float64]:
+        raise NotImplementedError
+
+    def disk(self, R: float) -> float:
+        """``sup_{|s| <= R} ||f(c + s)||`` over complex ``s``."""
+        raise NotImplementedError
+
+    def deviation(self, r: float) -> float:
+        """``sup_{|s| <= r} ||f(c + s) - f(c)||``."""
+        raise NotImplementedError
+
+
+class _FlowExpansion(Expansion):
+    def __init__(self, flow: Flow, c: float, gram: bool):
+        self.flow, self.gram = flow, gram
+        self.coef, self.rem = flow.coefficients(c)
+        self.norms = _norms(self.coef)
+        self.n0 = self.norms[0]
+
+    def values(self, s):
+        P = _poly(self.coef, s)
+        return np.einsum("kji,kjl->kil", P, P) if self.gram else P
+
+    def disk(self, R):
+        b = self.flow.bound(self.norms, self.rem, R)
+        return b * b if self.gram else b
+
+    def deviation(self, r):
+        d = self.flow.bound(self.norms, self.rem, r, skip=1)
+        return 2 * self.n0 * d + d * d if self.gram else d
+
+
+class Gram(Integrand):
+    """``Psi(t)^T Psi(t)`` for a :class:`Flow` (positive semidefinite)."""
+
+    psd = True
+
+    def __init__(self, flow: Flow):
+        self.flow, self.nN = flow, flow.nN
+
+    def expand(self, c):
+        return _FlowExpansion(self.flow, c, True)
+
+    def growth(self):
+        return None if self.flow.growth is None else [g * g for g in self.flow.growth]
+
+
+class Plain(Integrand):
+    """``Psi(t)`` of a :class:`Flow`."""
+
+    def __init__(self, flow: Flow):
+        self.flow, self.nN = flow, flow.nN
+
+    def expand(self, c):
+        return _FlowExpansion(self.flow, c, False)
+
+    def growth(self):
+        return self.flow.growth
+
+
+class Cost(Integrand):
+    """``W^T Y(t) W``, ``Y(t) = int_0^t e^{N^T s} Qt e^{N s} ds`` (the cost of one hold; positive semidefinite).
+
+    ``Y(c + s) = Y(c) + e^{N^T c} Y(s) e^{N c}`` and ``Y(s) = sum_k s^(k+1) / (k+1)! D_k``
+    with ``D_0 = Qt``, ``D_(k+1) = N^T D_k + D_k N`` (``||D_k|| <= (2 ||N||)^k ||Qt||``).
+
+    Parameters
+    ----------
+    W : ndarray, shape (k, q)
+    N, Qt : ndarray, shape (k, k)
+    growth : list of Growth, optional
+        Bounds of ``||e^{N t}||``.
+    """
+
+    psd = True
+
+    def __init__(self, W, N, Qt, growth: list[Growth] | None = None):
+        self.W, self.N, self.Qt = (np.asarray(x, dtype=float) for x in (W, N, Qt))
+        self.nN, self.nQ = _norm(self.N), _norm(self.Qt)
+        self.D = [sym(self.Qt)]
+        for _ in range(TERMS - 1):
+            self.D.append(sym(self.N.T @ self.D[-1] + self.D[-1] @ self.N))
+        self._growth = growth
+
+    def expand(self, c):
+        return _CostExpansion(self, c)
+
+    def growth(self):
+        if self._growth is None:
+            return None
+        k = _norm(self.W) ** 2 * self.nQ
+        return [(g * g).integral().scaled(k) for g in self._growth]
+
+
+class _CostExpansion(Expansion):
+    def __init__(self, cost: Cost, c: float):
+        Yc, E = gramian(cost.N, cost.Qt, c)
+        self.cost = cost
+        self.Y0 = sym(cost.W.T @ Yc @ cost.W)
+        EW = E @ cost.W
+        self.G = [EW.T @ D @ EW / math.factorial(j + 1) for j, D in enumerate(cost.D)]
+        self.norms = _norms(self.G)
+        self.n0 = _norm(self.Y0)
+        self.rem = _norm(EW) ** 2 * cost.nQ
+
+    def values(self, s):
+        out = np.broadcast_to(self.Y0, (s.size,) + self.Y0.shape).copy()
+        for j, G in enumerate(self.G):
+            out += s.reshape(-1, 1, 1) ** (j + 1) * G
+        return out
+
+    def _change(self, R):
+        x = 2 * self.cost.nN * R
+        rem = self.rem * R * x**TERMS / math.factorial(TERMS) * _exp(x)
+        return R * float(np.polynomial.polynomial.polyval(R, self.norms)) + rem
+
+    def disk(self, R):
+        return self.n0 + self._change(R)
+
+    def deviation(self, r):
+        return self._change(r)
+
+
+@dataclass(frozen=True)
+class Enclosure:
+    """``E f`` enclosed: ``||E f - value|| <= error + tail`` (spectral norm); for a psd ``f`` the tail only adds.
+
+    Attributes
+    ----------
+    value : ndarray
+        The estimate.
+    error : float
+        Proved bound of the quadrature's error on the body (0 for atoms).
+    tail : float
+        Proved bound of what lies beyond the body (inf when not known to be finite).
+    psd : bool
+    panels : int
+        Panels (or atoms) used.
+    exact : bool
+        Finitely many atoms, summed exactly.
+    first_order : bool
+        Some panels were bounded from the distribution function alone.
+    """
+
+    value: NDArray[np.float64]
+    error: float
+    tail: float
+    psd: bool
+    panels: int
+    exact: bool = False
+    first_order: bool = False
+
+    @property
+    def below(self) -> float:
+        """What may lie below ``value``: ``E f >= value - below I`` (psd)."""
+        return self.error if self.psd else self.error + self.tail
+
+    @property
+    def above(self) -> float:
+        """What may lie above ``value``: ``E f <= value + above I``."""
+        return self.error + self.tail
+
+
+@dataclass
+class _Panel:
+    a: float
+    b: float
+    value: NDArray[np.float64]
+    error: float
+    gauss: bool
+
+
+class _Quadrature:
+    """The panels of one continuous law for one integrand, refined where the error is largest."""
+
+    def __init__(self, f: Integrand, law: Continuous, deadline: float):
+        self.f, self.law, self.deadline = f, law, deadline
+        self.first_order = False
+
+    def panel(self, a: float, b: float) -> _Panel:
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = self._panel(a, b)
+        if not (np.all(np.isfinite(out.value)) and out.error < math.inf):
+            raise MapOverflowError("the held flow overflows in floating point on this panel")
+        return out
+
+    def _panel(self, a: float, b: float) -> _Panel:
+        law, f = self.law, self.f
+        w, c = b - a, (a + b) / 2
+        ex = f.expand(c)
+        h = c + w / 2 * _X
+        p = law.pdf(h)
+        F = ex.values(h - c)
+        if not np.all(np.isfinite(F)):
+            raise MapOverflowError("the held flow overflows in floating point on this panel")
+        gl = np.einsum("k,k...->...", w / 2 * _G * p, F) if np.all(np.isfinite(p)) else None
+        if law.family is not None and gl is not None:
+            best = math.inf
+            for rho in RHOS:
+                Rx, Ry = w / 2 * (rho + 1 / rho) / 2, w / 2 * (rho - 1 / rho) / 2
+                y0, y1 = law.to_y(c - Rx), law.to_y(c + Rx)
+                if not law.family.analytic(y0, y1):
+                    continue
+                try:
+                    K = _exp(law.family.log_bound(y0, y1, Ry / law.scale)) / law.scale * ex.disk(Rx)
+                except (ValueError, OverflowError, ZeroDivisionError):
+                    continue
+                best = min(best, 4 * w * K * rho ** (1 - 2 * NODES) / (rho - 1))
+            if math.isfinite(best):
+                return _Panel(a, b, gl, best, True)
+        self.first_order = True
+        m = law.mass(a, b)
+        center = m * ex.values(np.zeros(1))[0]
+        dev = m * ex.deviation(w / 2)
+        off = math.inf if gl is None else _norm(gl - center)
+        if off <= dev:  # Gauss-Legendre on the density is the better estimate where it agrees
+            return _Panel(a, b, gl, off + dev, False)
+        return _Panel(a, b, center, dev, False)
+
+
+def _continuous_edges(law: Continuous, width: float, depth: int) -> tuple[list[float], float]:
+    """Panel edges of the body ``[lo, H]`` and ``H`` (``hi`` when bounded)."""
+    lo, hi = law.lo, law.hi
+    edges = [lo]
+    if math.isfinite(hi):
+        edges += [law.ppf(q) for q in np.linspace(0, 1, 9)[1:-1]] + [hi]
+    else:
+        edges += [law.ppf(q) for q in (0.125, 0.25, 0.375, 0.5)]
+        edges += [law.isf(2.0**-k) for k in range(2, depth + 1)]
+    edges += [b for b in law.breaks() if lo < b < edges[-1]]
+    edges = sorted(set(e for e in edges if math.isfinite(e)))
+    low, high = (True, True) if law.family is None else law.family.singular()
+    grade = []
+    if low and len(edges) > 1:  # towards a singular lower end: halve the distance until a lump is left
+        d = edges[1] - lo
+        while d > 0 and law.mass(lo, lo + d) > LUMP and d > 1e-300:
+            d /= 2
+            grade.append(lo + d)
+    if high and math.isfinite(hi) and len(edges) > 1:
+        d = hi - edges[-2]
+        while d > 0 and law.mass(hi - d, hi) > LUMP and d > 1e-300:
+            d /= 2
+            grade.append(hi - d)
+    edges = sorted(set(edges + grade))
+    out = [edges[0]]
+    for b in edges[1:]:  # at most `width` wide
+        k = max(1, math.ceil((b - out[-1]) / width)) if math.isfinite(width) else 1
+        out += list(np.linspace(out[-1], b, k + 1)[1:])
+    return out, edges[-1]
+
+
+def enclose(f: Integrand, law: Law, *, rtol: float = 1e-10, budget: int = BUDGET,
+            deadline: float | None = None) -> Enclosure:
+    """A proved enclosure of ``E[f(h)]`` for ``h`` of `law` (module notes).
+
+    Parameters
+    ----------
+    f : Integrand
+    law : Law
+    rtol : float, optional
+        The body's error is refined to ``rtol`` times the estimate's norm (while the budget lasts).
+    budget : int, optional
+        Panels at most.
+    deadline : float, optional
+        ``time.perf_counter()`` past which no panel is refined.
+
+    Returns
+    -------
+    Enclosure
+    """
+    deadline = math.inf if deadline is None else deadline
+    if isinstance(law, Atoms):
+        V = sum(p * f.at(float(h)) for h, p in zip(law.values, law.probabilities))
+        return Enclosure(np.asarray(V, dtype=float), 0.0, 0.0, f.psd, law.values.size, exact=True)
+    if isinstance(law, Lattice):
+        return _lattice(f, law, rtol)
+    assert isinstance(law, Continuous)
+    closed = _erlang(f, law)
+    if closed is not None:
+        return closed
+    width = WIDTH / f.nN if f.nN > 0 else math.inf
+    depth = 16
+    q = _Quadrature(f, law, deadline)
+    growth = f.growth()
+    while True:
+        edges, H = _continuous_edges(law, width, depth)
+        panels, overflow = [], False
+        for a, b in zip(edges[:-1], edges[1:]):
+            try:
+                panels.append(q.panel(a, b))
+            except MapOverflowError:
+                overflow = True
+                H = a
+                break
+        value = sum(p.value for p in panels)
+        scale = max(_norm(value), 1e-300)
+        tail = 0.0 if H >= law.hi else (math.inf if growth is None else min(g.tail(law, H) for g in growth))
+        cap = TAIL_DEPTH if math.isfinite(tail) else UNBOUNDED_DEPTH
+        if tail <= rtol * scale or depth >= cap or overflow or math.isfinite(law.hi):
+            break
+        depth = min(cap, depth * 2)
+    heap = [(-p.error, i) for i, p in enumerate(panels)]
+    heapq.heapify(heap)
+    error = sum(p.error for p in panels)
+    while error > rtol * scale and len(panels) < budget and heap and time.perf_counter() < deadline:
+        _, i = heapq.heappop(heap)
+        old = panels[i]
+        mid = (old.a + old.b) / 2
+        if not old.a < mid < old.b:
+            continue
+        try:
+            left, right = q.panel(old.a, mid), q.panel(mid, old.b)
+        except MapOverflowError:
+            continue
+        panels[i] = left
+        panels.append(right)
+        value = value - old.value + left.value + right.value
+        error += left.error + right.error - old.error
+        heapq.heappush(heap, (-left.error, i))
+        heapq.heappush(heap, (-right.error, len(panels) - 1))
+    error = sum(p.error for p in panels)  # summed afresh: no drift from the updates
+    value = sum(p.value for p in panels)
+    return Enclosure(np.asarray(value, dtype=float), error, tail, f.psd, len(panels),
+                     first_order=q.first_order)
+
+
+def _erlang(f: Integrand, law: Continuous) -> Enclosure | None:
+    """The closed form of an exponential or Erlang law (``h = loc + y``, ``y`` a sum of ``k`` exponentials).
+
+    With ``R(G) = E[e^{N^T y} G e^{N y}]`` for one exponential of mean ``theta``,
+    the solution of ``(I/2 - theta N^T) Z + Z (I/2 - theta N) = G`` when
+    ``2 alpha(N) < 1 / theta`` (the integral converges), ``E[e^{N y}] = (I - theta N)^-k``,
+    ``E[e^{N^T y} G e^{N y}] = R^k(G)`` and ``E[Y(y)] = theta sum_{i=1..k} R^i(Qt)``
+    (Fubini: ``E int_0^y = int_0^inf P(y > s)``). None where it does not apply.
+    """
+    from ..laws import _Gamma
+
+    fam = law.family
+    if not isinstance(fam, _Gamma) or not fam.a.is_integer() or fam.a < 1 or not isinstance(f, (Gram, Plain, Cost)):
+        return None
+    k, theta, loc = int(fam.a), law.scale, law.loc
+    N = f.flow.N if isinstance(f, (Gram, Plain)) else f.N
+    n = N.shape[0]
+    alpha = float(np.linalg.eigvals(N).real.max()) if n else 0.0
+    if not 2 * alpha * theta < 1 - 1e-9:
+        return None  # the second moment's integral may diverge: the quadrature bounds it
+    a = np.eye(n) / 2 - theta * N.T
+
+    def R(G):
+        return sym(scipy.linalg.solve_continuous_lyapunov(a, G))
+
+    try:
+        if isinstance(f, Cost):
+            acc, total = sym(f.Qt), np.zeros((n, n))
+            for _ in range(k):
+                acc = R(acc)
+                total += acc
+            Y0, E = gramian(N, f.Qt, loc)
+            value = sym(f.W.T @ (Y0 + E.T @ (theta * total) @ E) @ f.W)
+        else:
+            fl = f.flow
+            Rl = _expm(N * loc) @ fl.R if loc else fl.R
+            M1 = np.linalg.matrix_power(np.linalg.inv(np.eye(n) - theta * N), k)
+            if isinstance(f, Plain):
+                value = fl.C + fl.L @ M1 @ Rl
+            else:
+                Z = fl.L.T @ fl.L
+                for _ in range(k):
+                    Z = R(Z)
+                cross = fl.C.T @ fl.L @ M1 @ Rl
+                value = sym(fl.C.T @ fl.C + cross + cross.T + Rl.T @ Z @ Rl)
+    except (np.linalg.LinAlgError, ValueError, MapOverflowError):
+        return None
+    if not np.all(np.isfinite(value)):
+        return None
+    return Enclosure(np.asarray(value, dtype=float), 0.0, 0.0, f.psd, 1, exact=True)
+
+
+def _lattice(f: Integrand, law: Lattice, rtol: float) -> Enclosure:
+    """Atoms up to a cut where the tail bound is small, the rest by the tail bound."""
+    growth = f.growth()
+    k = 16
+    while True:
+        upto = law.isf(2.0**-k)
+        values, probs = law.atoms(upto)
+        V = sum(p * f.at(float(h)) for h, p in zip(values, probs))
+        scale = max(_norm(V), 1e-300)
+        tail = math.inf if growth is None else min(g.tail(law, float(values[-1])) for g in growth)
+        if tail <= rtol * scale or k >= TAIL_DEPTH:
+            return Enclosure(np.asarray(V, dtype=float), 0.0, tail, f.psd, values.size)
+        k *= 2
+
+
+def combine(parts: Sequence[tuple[float, Enclosure]]) -> Enclosure:
+    """``sum_i w_i E_i`` for weights ``w_i >= 0``, enclosed.
+
+    Parameters
+    ----------
+    parts : sequence of (float, Enclosure)
+
+    Returns
+    -------
+    Enclosure
+    """
+    value = sum(w * e.value for w, e in parts)
+    return Enclosure(np.asarray(value, dtype=float), sum(w * e.error for w, e in parts),
+                     sum(w * e.tail for w, e in parts if w > 0), all(e.psd for _, e in parts),
+                     sum(e.panels for _, e in parts), exact=all(e.exact for _, e in parts),
+                     first_order=any(e.first_order for _, e in parts))
+
