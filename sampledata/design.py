@@ -31,7 +31,7 @@ from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, Un
 from .exact import periodic_hold_limit
 from .lmi import (GuaranteedCost, LiftedSynthesis, guaranteed_cost, lifted_certificate, lifted_state_feedback,
                   lk_certificate)
-from .results import Certificate, Status, Summarised
+from .results import AnswerKind, Certificate, Result, Status
 from .system import SampledDataSystem, continuous_plant
 from .validation import as_matrix, as_positive, sym
 
@@ -99,7 +99,7 @@ def discretised_weights(
 
 
 @dataclass(frozen=True, repr=False)
-class LQRD(Summarised):
+class LQRD(Result):
     """The sampled-data LQ regulator of a continuous plant and cost (MATLAB's ``lqrd``).
 
     Attributes
@@ -124,6 +124,11 @@ class LQRD(Summarised):
     Qd: NDArray[np.float64]
     Rd: NDArray[np.float64]
     Nd: NDArray[np.float64]
+
+    @property
+    def kind(self) -> AnswerKind:
+        """``AnswerKind.EXACT``: the exact discretisation and its discrete Riccati solution."""
+        return AnswerKind.EXACT
 
     def summary(self) -> str:
         """The regulator's hold, gain and closed-loop spectral radius, in a few lines.
@@ -370,7 +375,7 @@ def _lyapunov_sum(Phi: NDArray[np.float64], Qc: NDArray[np.float64], max_squarin
 
 
 @dataclass(frozen=True, repr=False)
-class HoldDesign(Summarised):
+class HoldDesign(Result):
     """The lowest-cost certified gain for every hold up to `hold` (:func:`design_for_hold`).
 
     Attributes

@@ -59,7 +59,7 @@ from .errors import InvalidValueError
 from .exact import spectral_radius
 from .lmi.jitter import JitterCertificate
 from .lmi.lifted import lifted_certificate
-from .results import AnswerKind, Summarised
+from .results import AnswerKind, Result
 from .specs import Delay
 from .system import SampledDataSystem
 from .validation import as_positive, sym
@@ -77,7 +77,7 @@ DELAY_BUDGET = 20_000
 
 
 @dataclass(frozen=True, repr=False)
-class JitterMargin(Summarised):
+class JitterMargin(Result):
     """How much the reaction delay may vary: the certified, frequency-domain and exact bounds (:func:`jitter_margin`).
 
     Attributes

@@ -81,6 +81,10 @@ class Family:
         """Whether the density is not analytic at the lower, upper end of the support."""
         return False, False
 
+    def exponents(self) -> tuple[float, float]:
+        """``e`` of the density's ``(distance to the end)^e`` behaviour at the lower, upper end."""
+        return 0.0, 0.0
+
     def tail(self, i: int, u: float, Y: float) -> float:
         """An upper bound of ``E[y^i e^{u y}; y > Y]`` (inf when unknown or infinite)."""
         lo, hi = self.support
@@ -145,6 +149,9 @@ class _Beta(Family):
     def singular(self):
         return not _integer(self.a - 1), not _integer(self.b - 1)
 
+    def exponents(self):
+        return self.a - 1, self.b - 1
+
     def analytic(self, x0, x1):
         lo, hi = self.singular()
         return (not lo or x0 > 0) and (not hi or x1 < 1)
@@ -161,6 +168,9 @@ class _Gamma(Family):
 
     def singular(self):
         return not _integer(self.a - 1), False
+
+    def exponents(self):
+        return self.a - 1, 0.0
 
     def analytic(self, x0, x1):
         return _integer(self.a - 1) or x0 > 0
@@ -188,6 +198,9 @@ class _Weibull(Family):
 
     def singular(self):
         return not (_integer(self.c - 1)), False
+
+    def exponents(self):
+        return self.c - 1, 0.0
 
     def analytic(self, x0, x1):
         return _integer(self.c - 1) or x0 > 0
@@ -464,7 +477,19 @@ class Lattice(Law):
         return float(self.dist.sf(h))
 
     def isf(self, q: float) -> float:
-        return float(self.dist.isf(q))
+        with np.errstate(divide="ignore"):
+            x = float(self.dist.isf(q))
+        if math.isfinite(x) and q > 1e-14:
+            return x
+        # scipy's isf goes through ppf(1 - q), which rounds to inf below 1e-16: search the log survival function
+        log_q, hi = math.log(q), max(self.lo, 1.0)
+        while float(self.dist.logsf(hi)) > log_q and hi < 2.0 * MAX_ATOMS:
+            hi *= 2
+        lo = self.lo
+        while hi - lo > 1:
+            mid = math.floor((lo + hi) / 2)
+            lo, hi = (mid, hi) if float(self.dist.logsf(mid)) > log_q else (lo, mid)
+        return float(hi)
 
     def _ratio(self, K: float) -> float:
         """A supremum of ``pmf(k + 1) / pmf(k)`` over lattice points ``k > K`` (inf when unknown)."""

@@ -17,6 +17,7 @@ from .forms import Form
 
 __all__ = [
     "Summarised",
+    "Result",
     "AnswerKind",
     "Verdict",
     "Status",
@@ -85,6 +86,19 @@ class Verdict(enum.Enum):
     @property
     def message(self) -> str:
         return self.value
+
+
+class Result(Summarised):
+    """A result of the package: a summary and the kind of its answer (``kind``).
+
+    ``kind`` is ``AnswerKind.CERTIFIED`` exactly when the result is ``certified``
+    (a verified inequality), ``NONE`` otherwise; results of another kind say so.
+    """
+
+    @property
+    def kind(self) -> "AnswerKind":
+        """The kind of the answer (:class:`AnswerKind`)."""
+        return AnswerKind.CERTIFIED if getattr(self, "certified", False) else AnswerKind.NONE
 
 
 def _seconds(value: float | None) -> str:
@@ -174,7 +188,7 @@ class SolverStats(Summarised):
 
 
 @dataclass(frozen=True, repr=False)
-class Certificate(Summarised):
+class Certificate(Result):
     """A certificate attempt at one hold length: Prop. 2, a reaction-delay form, Prop. 4 or the lifted maps.
 
     Attributes
@@ -298,7 +312,7 @@ class Probe(Summarised):
 
 
 @dataclass(frozen=True, repr=False)
-class CertifiedHoldLimit(Summarised):
+class CertifiedHoldLimit(Result):
     """Largest hold length with a verified certificate (Prop. 2, its delay forms, or the lifted maps) on a grid.
 
     Attributes
@@ -390,7 +404,7 @@ def _new_axes(ax):
 
 
 @dataclass(frozen=True, repr=False)
-class LyapunovBound(Summarised):
+class LyapunovBound(Result):
     """Props. 1, 3 and 5: a Lyapunov hold bound and its parts.
 
     ``delta = c' (sigma_min(Q) - 5 sigma_max(Bd P + P Bd^T) d_v) / den - c'' D_v Sigma``
@@ -424,6 +438,11 @@ class LyapunovBound(Summarised):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
+    @property
+    def kind(self) -> AnswerKind:
+        """``AnswerKind.ESTIMATED``: a trend up to the unknown constant c', not a certificate."""
+        return AnswerKind.ESTIMATED
+
     def summary(self) -> str:
         """The bound with its constants and its parts, in a few lines.
 
@@ -444,7 +463,7 @@ class LyapunovBound(Summarised):
 
 
 @dataclass(frozen=True, repr=False)
-class UltimateBound(Summarised):
+class UltimateBound(Result):
     """Prop. 3, non-vanishing error: ``||x|| <= 10 d sigma_max(Bd P + P Bd^T) d_nv / sigma_min(Q)``.
 
     It holds for holds up to ``hold_bound.delta`` (Prop. 1's bound), "for some
@@ -456,6 +475,11 @@ class UltimateBound(Summarised):
     d: float
     sigma_max_BdP: float
     hold_bound: LyapunovBound
+
+    @property
+    def kind(self) -> AnswerKind:
+        """``AnswerKind.ESTIMATED``: it rests on Prop. 1's bound, a trend."""
+        return AnswerKind.ESTIMATED
 
     def summary(self) -> str:
         """The ultimate bound and the holds it holds for, in a few lines.
@@ -470,7 +494,7 @@ class UltimateBound(Summarised):
 
 
 @dataclass(frozen=True, repr=False)
-class StabilityMap(Summarised):
+class StabilityMap(Result):
     """Spectral radius of the lifted map over a grid of periodic hold lengths.
 
     ``intervals`` lists every maximal stable interval ``(lo, hi)`` found on
@@ -490,6 +514,11 @@ class StabilityMap(Summarised):
     @property
     def stable(self) -> NDArray[np.bool_]:
         return self.radii < 1.0
+
+    @property
+    def kind(self) -> AnswerKind:
+        """``AnswerKind.EXACT``: the spectral radius of the lifted map at every grid point."""
+        return AnswerKind.EXACT
 
     def summary(self) -> str:
         """The grid, the stable intervals and the smallest spectral radius, in a few lines.
@@ -581,6 +610,11 @@ class PeriodicHoldLimit(float):
     def bounded(self) -> bool:
         """True when the value is only a lower bound (no crossing up to ``h_max``)."""
         return self.reason is LimitReason.SCAN_CAP
+
+    @property
+    def kind(self) -> AnswerKind:
+        """``EXACT`` (the lifted spectral radius), ``BOUNDED`` when only a lower bound (``bounded``)."""
+        return AnswerKind.BOUNDED if self.bounded else AnswerKind.EXACT
 
     def __repr__(self) -> str:
         return f"PeriodicHoldLimit({float(self)!r}, {self.reason.name})"

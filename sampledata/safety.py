@@ -74,7 +74,7 @@ from .lmi.dense import Block, Stacked
 from .lmi.lifted import _G, lifted_certificate
 from .lmi.recheck import verify_certificate
 from .lmi.solve import choose_solver, solve_blocks
-from .results import Certificate, SolverStats, Status, Summarised
+from .results import Certificate, Result, SolverStats, Status
 from .scaling import normalise
 from .system import SampledDataSystem
 from .validation import as_count, as_matrix, as_positive, as_real_array, sym
@@ -92,7 +92,7 @@ DECAY_FRACTIONS = (0.25, 0.5, 0.75)
 
 
 @dataclass(frozen=True, repr=False)
-class SafeSet(Summarised):
+class SafeSet(Result):
     """A level set ``{x : x^T P x <= level}`` whose held trajectories stay in ``{H x <= b}``.
 
     Attributes

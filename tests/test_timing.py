@@ -63,8 +63,8 @@ def test_bad_timing_is_refused(classic):
     with pytest.raises(sd.InvalidValueError, match=r"x0 has shape \(3,\)"):
         sd.simulate(classic, [0.5], [1.0, 0.0, 0.0])
     with pytest.raises(sd.InvalidValueError, match="probabilities >= 0 summing to 1"):
-        sd.mean_square_radius(classic, ([0.5, 1.0], [0.5, 0.6]))
-    with pytest.raises(sd.InvalidValueError, match="finite holds > 0"):
+        sd.mean_square_radius(classic, sd.Holds.discrete([0.5, 1.0], [0.5, 0.6]))
+    with pytest.raises(sd.InvalidValueError, match=r"distribution on \(0, inf\); its support starts at 0"):
         sd.mean_square_radius(classic, scipy.stats.randint(0, 3))  # a hold of 0
     with pytest.raises(sd.InvalidValueError, match="family must be"):
         sd.mean_square_hold_limit(classic, "gamma")
@@ -75,11 +75,12 @@ def test_bad_timing_is_refused(classic):
 def test_a_point_mass_is_the_periodic_hold(classic):
     Q, R = np.eye(2), np.eye(1)
     for h in (0.5, 1.5):
-        assert sd.mean_square_radius(classic, ([h], [1.0])) == pytest.approx(sd.spectral_radius(classic, h) ** 2,
-                                                                              rel=1e-10)
-        assert sd.expected_cost(classic, ([h], [1.0]), Q, R) == pytest.approx(sd.held_cost(classic, Q, R, h),
-                                                                               rel=1e-9)
-    assert sd.expected_cost(classic, ([1.8], [1.0]), Q, R) == np.inf  # beyond the periodic limit
+        r = sd.mean_square_radius(classic, sd.Holds.periodic(h))
+        assert r == pytest.approx(sd.spectral_radius(classic, h) ** 2, rel=1e-10) and r.kind is sd.AnswerKind.EXACT
+        assert sd.expected_cost(classic, sd.Holds.periodic(h), Q, R) == pytest.approx(
+            sd.held_cost(classic, Q, R, h), rel=1e-9)
+    beyond = sd.expected_cost(classic, sd.Holds.periodic(1.8), Q, R)  # beyond the periodic limit
+    assert beyond == np.inf and beyond.verdict is sd.Verdict.UNSTABLE
 
 
 def test_the_classic_loops_mean_square_limits():
@@ -93,9 +94,18 @@ def test_the_classic_loops_mean_square_limits():
 
 @pytest.mark.parametrize("dist", [scipy.stats.uniform(0.0, 2.4), scipy.stats.expon(scale=0.7),
                                   scipy.stats.truncnorm(-2, 2, loc=1.0, scale=0.3)])
-def test_the_quadrature_has_converged(classic, dist):
-    coarse, fine = (sd.mean_square_radius(classic, dist, nodes=k) for k in (6, 16))
-    assert coarse == pytest.approx(fine, rel=1e-9)
+def test_the_enclosure_is_tight_and_holds_an_adaptive_quadrature(classic, dist):
+    # the oracle: E[Phi (x) Phi] by scipy's adaptive quadrature on the Kronecker entries, its spectral radius
+    lo, hi = dist.support()
+    def integrand(h):
+        P = classic.lifted_matrix(h)
+        return dist.pdf(h) * np.kron(P, P)
+    M, _ = scipy.integrate.quad_vec(integrand, max(lo, 1e-12), hi, epsabs=1e-13, epsrel=1e-12)
+    truth = float(max(abs(np.linalg.eigvals(M))))
+    r = sd.mean_square_radius(classic, sd.Holds.random(dist))
+    assert r.upper - r.lower <= 1e-9 * truth
+    assert r.lower - 1e-9 <= truth <= r.upper + 1e-9
+    assert r == pytest.approx(truth, rel=1e-8)
 
 
 @pytest.mark.parametrize("holds, probs", [((0.5, 2.0), (0.6, 0.4)), ((0.5, 2.0), (0.3, 0.7))])
@@ -103,7 +113,7 @@ def test_the_second_moment_and_the_cost_against_monte_carlo(classic, holds, prob
     rng = np.random.default_rng(1)
     runs, steps = 10_000, 12
     Phis = np.array([classic.lifted_matrix(h) for h in holds])
-    radius = sd.mean_square_radius(classic, (holds, probs))
+    radius = sd.mean_square_radius(classic, sd.Holds.discrete(holds, probs))
     x0 = np.array([1.0, -0.5])
     X = np.outer(x0, x0)
     for _ in range(steps):  # the exact second moment
@@ -135,10 +145,10 @@ def test_the_second_moment_and_the_cost_against_monte_carlo(classic, holds, prob
         for k in range(200):
             J += np.einsum("ri,rij,rj->r", Z, C[picks[k]], Z)
             Z = np.einsum("rij,rj->ri", Phis[picks[k]], Z)
-        exact = sd.expected_cost(classic, (holds, probs), Q, R, np.outer(x0, x0))
+        exact = sd.expected_cost(classic, sd.Holds.discrete(holds, probs), Q, R, np.outer(x0, x0))
         assert abs(J.mean() - exact) <= 5 * J.std() / np.sqrt(runs)
     else:
-        assert sd.expected_cost(classic, (holds, probs), np.eye(2), np.eye(1)) == np.inf
+        assert sd.expected_cost(classic, sd.Holds.discrete(holds, probs), np.eye(2), np.eye(1)) == np.inf
 
 
 def test_a_destabilising_pattern_is_found_where_no_periodic_hold_fails(classic):
@@ -181,13 +191,14 @@ def test_the_pattern_search_keeps_its_budget_and_refuses_bad_boxes(classic):
 def test_markov_timing_modes(classic):
     # Jitterbug's model: a chain of timing modes, each with its hold distribution
     Q, R = np.eye(2), np.eye(1)
-    mix = ((0.5, 1.9), (0.7, 0.3))
-    iid = sd.TimingModes(([0.5], [1.9]), [[0.7, 0.3], [0.7, 0.3]], initial=[0.7, 0.3])
+    mix = sd.Holds.discrete([0.5, 1.9], [0.7, 0.3])
+    iid = sd.TimingModes((0.5, 1.9), [[0.7, 0.3], [0.7, 0.3]], initial=[0.7, 0.3])
     # rows all equal: the modes are drawn independently, which is the mixture
     assert sd.mean_square_radius(classic, iid) == pytest.approx(sd.mean_square_radius(classic, mix), rel=1e-9)
     assert sd.expected_cost(classic, iid, Q, R) == pytest.approx(sd.expected_cost(classic, mix, Q, R), rel=1e-9)
     # strict alternation of two holds: the periodic pattern (h1, h2), its radius per sample and its exact cost
-    alt = sd.TimingModes(([0.5], [1.9]), [[0.0, 1.0], [1.0, 0.0]], initial=[1.0, 0.0])
+    alt = sd.TimingModes((sd.Holds.periodic(0.5), sd.Holds.periodic(1.9)), [[0.0, 1.0], [1.0, 0.0]],
+                         initial=[1.0, 0.0])
     P1, P2 = classic.lifted_matrix(0.5), classic.lifted_matrix(1.9)
     per_pair = max(abs(np.linalg.eigvals(P2 @ P1)))
     assert sd.mean_square_radius(classic, alt) == pytest.approx(per_pair, rel=1e-9)
@@ -205,19 +216,23 @@ def test_markov_timing_modes(classic):
         z = classic.lifted_matrix(h) @ z
     assert sd.expected_cost(classic, alt, Q, R, np.outer(x0, x0)) == pytest.approx(J, rel=1e-9)
     with pytest.raises(sd.InvalidValueError, match="transition must have rows"):
-        sd.TimingModes(([0.5], [1.9]), [[0.5, 0.6], [1.0, 0.0]])
+        sd.TimingModes((0.5, 1.9), [[0.5, 0.6], [1.0, 0.0]])
     with pytest.raises(sd.DimensionError, match=r"transition has shape \(1, 1\); expected \(2, 2\)"):
-        sd.TimingModes(([0.5], [1.9]), [[1.0]])
+        sd.TimingModes((0.5, 1.9), [[1.0]])
 
 
 def test_observed_holds_scaled_to_a_mean(classic):
     # one observed hold scaled to mean a is the periodic hold a: its mean-square limit is the periodic limit
     exact = float(sd.periodic_hold_limit(classic))
-    assert sd.mean_square_hold_limit(classic, [0.7]) == pytest.approx(exact, rel=1e-5)
+    assert sd.mean_square_hold_limit(classic, sd.HoldFamily.scaled([0.7])) == pytest.approx(exact, rel=1e-5)
     # observed holds with a spread: the limit of their mean lies where the scaled sample set reaches radius 1
     observed = np.array([0.6, 1.0, 1.4])
-    a = sd.mean_square_hold_limit(classic, observed)
-    assert sd.mean_square_radius(classic, observed * (a / observed.mean())) == pytest.approx(1.0, abs=1e-4)
+    a = sd.mean_square_hold_limit(classic, sd.HoldFamily.scaled(observed))
+    assert a.parameter == "mean hold" and a.mean_hold == float(a)
+    assert sd.mean_square_radius(classic, sd.Holds.observed(observed * (a / observed.mean()))) == pytest.approx(
+        1.0, abs=1e-4)
+    with pytest.warns(DeprecationWarning, match=r"sd.HoldFamily.scaled\(samples\)"):
+        assert sd.mean_square_hold_limit(classic, observed) == pytest.approx(float(a), rel=1e-12)
     with pytest.raises(sd.InvalidValueError, match="family as observed holds"):
         sd.mean_square_hold_limit(classic, [0.5, -1.0])
 
@@ -225,9 +240,10 @@ def test_observed_holds_scaled_to_a_mean(classic):
 def test_a_constant_delay_and_one_hold_give_the_delayed_periodic_answers(classic):
     Q, R = np.eye(2), np.eye(1)
     for h, sigma in ((1.0, 0.3), (0.6, 0.6)):
-        assert sd.mean_square_radius(classic, ([h], [1.0]), reaction_delay=sigma) == pytest.approx(
+        assert sd.mean_square_radius(classic, sd.Holds.periodic(h), reaction_delay=sigma) == pytest.approx(
             sd.spectral_radius(classic, h, reaction_delay=sigma) ** 2, rel=1e-9)
-        assert sd.expected_cost(classic, ([h], [1.0]), Q, R, reaction_delay=([sigma], [1.0])) == pytest.approx(
+        assert sd.expected_cost(classic, sd.Holds.periodic(h), Q, R,
+                                reaction_delay=sd.Delay.discrete([sigma], [1.0])) == pytest.approx(
             sd.held_cost(classic, Q, R, h, reaction_delay=sigma), rel=1e-9)
 
 
@@ -268,27 +284,18 @@ def test_random_delays_against_the_simulated_response_and_monte_carlo(classic):
     for k in range(150):
         total += np.einsum("ri,rij,rj->r", Z, Cs[picks[k]], Z)
         Z = np.einsum("rij,rj->ri", Phis[picks[k]], Z)
-    exact = sd.expected_cost(classic, (holds, hp), Q, R, np.outer(x0, x0), reaction_delay=(delays, dp))
+    exact = sd.expected_cost(classic, sd.Holds.discrete(holds, hp), Q, R, np.outer(x0, x0),
+                             reaction_delay=sd.Delay.discrete(delays, dp))
     assert abs(total.mean() - exact) <= 5 * total.std() / np.sqrt(runs)
-    assert sd.mean_square_radius(classic, (holds, hp), reaction_delay=(delays, dp)) < 1
-
-
-@pytest.mark.parametrize("mean", [0.3, 0.4, 0.45, 0.49])
-def test_the_quadrature_error_estimate_covers_the_true_error(mean):
-    # x' = x + u, u = -2 x(t_k): Phi(h) = 2 - e^h, and E[Phi^2] = 4 - 4 / (1 - m) + 1 / (1 - 2 m) for exponential
-    # holds of mean m < 1/2 (infinite beyond): the long tail is what the quadrature must not lose
-    loop = sd.SampledDataSystem(control.ss([[1.0]], [[1.0]], [[1.0]], 0), [[2.0]])
-    radius, error = sd.mean_square_radius(loop, scipy.stats.expon(scale=mean), error=True)
-    true = 4 - 4 / (1 - mean) + 1 / (1 - 2 * mean)
-    assert abs(radius - true) <= error < true
-    assert sd.mean_square_radius(loop, scipy.stats.expon(scale=0.6), error=True)[1] == np.inf  # E[Phi^2] = inf
-    assert sd.mean_square_radius(loop, ([0.2, 0.3], [0.5, 0.5]), error=True)[1] == 0.0  # discrete: exact
+    assert sd.mean_square_radius(classic, sd.Holds.discrete(holds, hp), reaction_delay=sd.Delay.discrete(delays, dp)
+                                 ).stable
 
 
 def test_delays_longer_than_a_hold_are_refused(classic):
     with pytest.raises(sd.InvalidValueError, match="every reaction delay must be at most every hold"):
         sd.mean_square_radius(classic, scipy.stats.uniform(0, 1), reaction_delay=0.1)
     with pytest.raises(sd.InvalidValueError, match="every reaction delay must be at most every hold"):
-        sd.expected_cost(classic, ([0.5, 1.0], [0.5, 0.5]), np.eye(2), np.eye(1), reaction_delay=[0.2, 0.7])
-    with pytest.raises(sd.InvalidValueError, match="reaction_delay must be delays >= 0"):
-        sd.mean_square_radius(classic, ([1.0], [1.0]), reaction_delay=[-0.1])
+        sd.expected_cost(classic, sd.Holds.discrete([0.5, 1.0], [0.5, 0.5]), np.eye(2), np.eye(1),
+                         reaction_delay=sd.Delay.observed([0.2, 0.7]))
+    with pytest.raises(sd.InvalidValueError, match="reaction_delay must be a non-empty sequence of finite values >= 0"):
+        sd.mean_square_radius(classic, sd.Holds.periodic(1.0), reaction_delay=sd.Delay.observed([-0.1]))

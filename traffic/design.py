@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import sampledata as sd
-from sampledata.results import Summarised
+from sampledata.results import Result
 
 from .limits import table_value
 from .ring import RingRoad
@@ -37,7 +37,7 @@ PAPER_DESIGN_LIMITS = {"Cor. 1, Delta_in = 3 (Table III)": 4.55, "H2 x 0.2 (Fig.
 
 
 @dataclass(frozen=True, repr=False)
-class RoadDesign(Summarised):
+class RoadDesign(Result):
     """The cheapest gain certified for every hold up to `hold`, checked in simulation.
 
     Attributes

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from numpy.typing import ArrayLike
 
 import sampledata as sd
-from sampledata.results import Summarised
+from sampledata.results import Result
 
 from .road import Road
 
@@ -22,7 +22,7 @@ def table_value(limit: sd.PeriodicHoldLimit) -> float:
 
 
 @dataclass(frozen=True, repr=False)
-class HoldLimits(Summarised):
+class HoldLimits(Result):
     """Hold limits (s) of one road and gain.
 
     Attributes

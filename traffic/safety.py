@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 import sampledata as sd
-from sampledata.results import Summarised
+from sampledata.results import Result
 from sampledata.validation import as_positive
 
 from .open_road import OpenRoad
@@ -131,7 +131,7 @@ def perturbation_map(road: Road) -> NDArray[np.float64]:
 
 
 @dataclass(frozen=True, repr=False)
-class SafePerturbation(Summarised):
+class SafePerturbation(Result):
     """The perturbations certified safe and stable for every hold pattern up to `delta` (:func:`safe_perturbation`).
 
     Attributes
@@ -370,7 +370,7 @@ def _measures(M: NDArray[np.float64], a: NDArray[np.float64], P: NDArray[np.floa
 
 
 @dataclass(frozen=True, repr=False)
-class BrakingDepth(Summarised):
+class BrakingDepth(Result):
     """The largest head-vehicle velocity drop certified collision-free on an open road (:func:`braking_depth`).
 
     Attributes

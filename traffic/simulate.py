@@ -73,7 +73,7 @@ from numpy.typing import ArrayLike, NDArray
 
 import sampledata as sd
 from sampledata.errors import InvalidValueError
-from sampledata.results import Summarised
+from sampledata.results import AnswerKind, Result, Summarised
 from sampledata.validation import as_positive
 
 from ._kernel import Settings, run_road
@@ -165,7 +165,7 @@ class HeadBrake:
 
 
 @dataclass(frozen=True, repr=False)
-class Simulation(Summarised):
+class Simulation(Result):
     """Outcome of `trajectories` nonlinear runs from random perturbations.
 
     Attributes
@@ -243,6 +243,11 @@ class Simulation(Summarised):
     def counts(self) -> dict[Verdict, int]:
         """How many trajectories have each verdict."""
         return {v: sum(1 for w in self.verdicts if w is v) for v in Verdict}
+
+    @property
+    def kind(self) -> AnswerKind:
+        """``AnswerKind.SIMULATED``: what nonlinear simulations showed, not a proof."""
+        return AnswerKind.SIMULATED
 
     def summary(self) -> str:
         """What was simulated and what it shows, in a few lines.
@@ -682,7 +687,7 @@ class SimulationProbe(Summarised):
 
 
 @dataclass(frozen=True, repr=False)
-class SimulationHoldLimit(Summarised):
+class SimulationHoldLimit(Result):
     """Longest hold whose runs all converge in simulation, on the grid ``k * resolution``.
 
     The search counts a hold as stable by the paper's criterion (every run
@@ -731,6 +736,11 @@ class SimulationHoldLimit(Summarised):
         """What is just above the limit in a word: ``capped``, ``diverging`` or ``inconclusive``."""
         verdict = self.verdict
         return "capped" if verdict is None else verdict.label
+
+    @property
+    def kind(self) -> AnswerKind:
+        """``AnswerKind.SIMULATED``: what nonlinear simulations showed, not a proof."""
+        return AnswerKind.SIMULATED
 
     def summary(self) -> str:
         """The limit, what fails above it and how the search went, in a few lines.

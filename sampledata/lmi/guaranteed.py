@@ -38,7 +38,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidValueError
-from ..results import SolverStats, Status, Summarised
+from ..results import Result, SolverStats, Status
 from ..scaling import normalise
 from ..system import SampledDataSystem
 from ..validation import as_count, as_matrix, as_positive, sym
@@ -55,7 +55,7 @@ INFLATIONS = (1e-4, 1e-3, 1e-2, 3e-2, 0.1)
 
 
 @dataclass(frozen=True, repr=False)
-class GuaranteedCost(Summarised):
+class GuaranteedCost(Result):
     """A verified bound of the cost for every hold pattern up to `delta` (:func:`guaranteed_cost`).
 
     Attributes

@@ -47,7 +47,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import cast
 
 import control
 import numpy as np
@@ -55,7 +54,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidValueError
-from ..results import Certificate, SolverStats, Status, Summarised
+from ..results import AnswerKind, Certificate, Result, SolverStats, Status
 from ..scaling import normalise
 from ..system import SampledDataSystem, continuous_plant
 from ..validation import as_count, as_matrix, as_positive, sym
@@ -70,7 +69,7 @@ _OBJECTIVES = ("margin", "cost")
 
 
 @dataclass(frozen=True, repr=False)
-class LiftedSynthesis(Summarised):
+class LiftedSynthesis(Result):
     """A gain designed from the lifted maps and its independent certificates (:func:`lifted_state_feedback`).
 
     Attributes
@@ -345,25 +344,28 @@ def lifted_state_feedback(
 
 
 @dataclass(frozen=True, repr=False)
-class RandomHoldSynthesis(Summarised):
+class RandomHoldSynthesis(Result):
     """A gain of least expected cost under independent random holds (:func:`random_hold_state_feedback`).
 
     Attributes
     ----------
     K : ndarray, shape (ninputs, nstates), or None
         Gain of ``u = -K x(t_k)``; None when the synthesis failed.
-    expected_cost : float
-        Its exact expected cost under the holds (:func:`~sampledata.expected_cost`, the
-        accurate quadrature); inf when it is not mean-square stable.
-    radius : float
-        Its mean-square spectral radius (:func:`~sampledata.mean_square_radius`).
+    expected_cost : ExpectedCost or float
+        Its expected cost under the holds, with its proved enclosure
+        (:func:`~sampledata.expected_cost`); inf when it is not mean-square stable.
+    radius : MeanSquareRadius or float
+        Its mean-square spectral radius with its proved enclosure
+        (:func:`~sampledata.mean_square_radius`).
     value : float
         The SDP's optimum ``trace(Z_c)``, the expected cost on the design's own
         quadrature points (a solver claim only).
     holds, weights : tuple of float
         The design's quadrature points (s) and probabilities.
     status : Status
-        ``CERTIFIED`` when the gain is mean-square stable with a finite expected cost.
+        ``CERTIFIED`` only when the enclosures prove the gain mean-square stable
+        (the radius's upper end below 1) with a bounded expected cost; the SDP on
+        the quadrature points proves nothing by itself. ``NOT_VERIFIED`` otherwise.
     stats : SolverStats or None
     """
 
@@ -380,6 +382,11 @@ class RandomHoldSynthesis(Summarised):
     def certified(self) -> bool:
         return self.status.certified
 
+    @property
+    def kind(self) -> AnswerKind:
+        """``BOUNDED`` when certified (the proof is the radius's and the cost's enclosures), else ``NONE``."""
+        return AnswerKind.BOUNDED if self.certified else AnswerKind.NONE
+
     def summary(self) -> str:
         """The design, its expected cost and mean-square radius, in a few lines.
 
@@ -390,8 +397,15 @@ class RandomHoldSynthesis(Summarised):
         head = f"RandomHoldSynthesis over {len(self.holds)} hold points in [{min(self.holds):g}, {max(self.holds):g}]"
         if self.K is None:
             return f"{head}: no gain\n  status: {self.status.message}"
-        return (f"{head}: expected cost {self.expected_cost:.6g} (mean-square radius {self.radius:.4f})\n"
-                f"  claim: E int x'Qx + u'Ru dt over independent holds of the distribution, intersample included")
+        upper = getattr(self.radius, "upper", math.nan)
+        cost_upper = getattr(self.expected_cost, "upper", math.nan)
+        if self.certified:
+            claim = (f"  claim: mean-square stable, proved (radius <= {upper:.6g}); expected cost <= {cost_upper:.6g}, "
+                     "E int x'Qx + u'Ru dt over independent holds, intersample included")
+        else:
+            claim = f"  status: {self.status.message} (the radius's enclosure reaches {upper:.6g})"
+        return f"{head}: expected cost {float(self.expected_cost):.6g} (mean-square radius {float(self.radius):.4f})\n" \
+            + claim
 
 
 def _design_points(holds, points: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -525,7 +539,8 @@ def random_hold_state_feedback(
     except np.linalg.LinAlgError:
         return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, Status.SOLVER_FAILED, stats)
     sys = SampledDataSystem(prob.plant, K)
-    radius = float(cast(float, mean_square_radius(sys, holds)))
-    cost = expected_cost(sys, holds, Q, R, X0)
-    status = Status.CERTIFIED if radius < 1 and math.isfinite(cost) else Status.NOT_VERIFIED
+    radius = mean_square_radius(sys, holds)
+    cost = expected_cost(sys, holds, Q, R, X0=X0)
+    proved = radius.stable and math.isfinite(cost.upper)
+    status = Status.CERTIFIED if proved else Status.NOT_VERIFIED
     return RandomHoldSynthesis(K, cost, radius, float(np.trace(Zc)), *points_, status, stats)

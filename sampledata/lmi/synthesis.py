@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..validation import as_matrix
 from ..validation import as_positive
 from ..errors import InvalidValueError, UnstableLoopError
-from ..results import Certificate, Form, SolverStats, Status, Summarised
+from ..results import Certificate, Form, Result, SolverStats, Status
 from ..system import SampledDataSystem, continuous_plant
 from .krasovskii import lk_certificate
 from .solve import FEASIBILITY_EPS, H2_EPS, choose_solver, neg_def, pos_def, solve
@@ -108,7 +108,7 @@ _OBJECTIVES = ("max_margin", "feasibility")
 
 
 @dataclass(frozen=True, repr=False)
-class LKSynthesis(Summarised):
+class LKSynthesis(Result):
     """A gain designed by Cor. 1 and its Prop. 2 re-certification.
 
     Attributes

@@ -11,21 +11,27 @@ be carried by rare long holds.
   batch means) and per second (``lambda / E[h]``, the renewal theorem), and
   bounds it: for any ``P > 0`` and ``k`` holds,
   ``lambda <= (1/k) E[log ||Phi(h_k) ... Phi(h_1)||_P]`` (subadditivity and the
-  law of large numbers). ``P = L^T L`` minimises a quadrature of the right
-  side (L-BFGS on ``L`` with the analytic gradient of ``log sigma_max(L Phi L^-1)``),
-  and the expectation is then enclosed from above: on a panel of
+  law of large numbers). ``P`` starts from the mean-square witness (for
+  which the bound is at most half the log of the second moment's radius) and,
+  on small loops, minimises a quadrature of the right side (L-BFGS on
+  ``P = L^T L`` with the analytic gradient of ``log sigma_max(L Phi L^-1)``);
+  the expectation is then enclosed from above: on a panel of
   probability ``m``, ``log ||Psi(h)|| <= log(||Psi(c)|| + sup ||Psi(c + s) - Psi(c)||)``
   with ``Psi = L Phi L^-1`` (the Taylor bounds of :mod:`.enclose`, first order in
   the panel's width), and beyond the last panel
   ``log ||Psi(h)|| <= log(sum c) + (j + t) h`` from the growth bound
   ``||Psi|| <= sum c h^j e^{t h}``, so only ``E[h; h > H]`` is needed: heavy
-  tails with a mean are fine. ``upper < 0`` certifies almost-sure stability.
+  tails with a mean are fine. Mean-square stability implies almost-sure
+  stability, ``lambda <= (1/2) log rho_ms``, so the bound is also at most half
+  the log of the proved upper end of :func:`~sampledata.mean_square_radius`.
+  ``upper < 0`` certifies almost-sure stability.
 * :func:`almost_sure_hold_limit`: the largest parameter of a family of holds
   with a certified negative bound, found by a scan and a bisection.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 import time
 from dataclasses import dataclass, field
@@ -39,8 +45,8 @@ from numpy.typing import NDArray
 from ..errors import InvalidValueError
 from ..laws import Atoms, Continuous, Lattice, Law
 from ..loop import HeldLoop
-from ..results import AnswerKind, Summarised, Verdict
-from ..specs import Holds, HoldFamily, TimingModes, as_delay, as_family, as_holds
+from ..results import AnswerKind, Result, Verdict
+from ..specs import HoldFamily, TimingModes, as_delay, as_family, as_holds
 from ..validation import as_count, as_positive
 from .enclose import Flow, Plain, _continuous_edges
 from .moments import Enclosed
@@ -50,15 +56,16 @@ __all__ = ["LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_s
 
 #: Probability of the confidence interval by default.
 CONFIDENCE = 0.99
-#: Panels at most of the bound's quadrature (per hold).
+#: Panels at most of the bound's quadrature (per hold), and for loops of more than SMALL states.
 PANELS = 2000
-#: The bound's quadrature is refined until its first-order error is below this (per update).
-TOL = 1e-4
+LARGE_PANELS = 300
+#: The bound's quadrature is refined until its first-order slack is below this (per update).
+TOL = 1e-3
 TINY = 1e-300
 
 
 @dataclass(frozen=True, repr=False)
-class LyapunovExponent(Summarised):
+class LyapunovExponent(Result):
     """The top Lyapunov exponent of a loop under random holds (:func:`lyapunov_exponent`).
 
     Attributes
@@ -177,18 +184,25 @@ def _monte_carlo(chain: _Chain, samples: int, batches: int, seed: Any, confidenc
     burn = max(samples // 20, 10)
     total = samples + burn
     hs = _sampler(chain.law)(rng, total)
-    taus = _sampler(chain.delay_law)(rng, total) if chain.delay_law is not None else [None] * total
+    taus = _sampler(chain.delay_law)(rng, total) if chain.delay_law is not None else None
     z = rng.standard_normal(chain.flow.nz)
     z /= np.linalg.norm(z)
     logs = np.empty(total)
-    for k in range(total):
-        z = chain.phi(float(hs[k]), None if taus[k] is None else float(taus[k])) @ z
-        norm = float(np.linalg.norm(z))
-        if norm == 0 or not math.isfinite(norm):
-            logs[k:] = -math.inf if norm == 0 else math.inf
-            break
-        logs[k] = math.log(norm)
-        z /= norm
+    chunk = max(1, 2_000_000 // chain.flow.N.size)  # maps at a time
+    for start in range(0, total, chunk):
+        stop = min(total, start + chunk)
+        maps = chain.flow.phis(hs[start:stop], None if chain.delay_law is None else np.asarray(taus[start:stop]))
+        for k, Phi in zip(range(start, stop), maps):
+            z = Phi @ z
+            norm = float(np.linalg.norm(z))
+            if norm == 0 or not math.isfinite(norm):
+                logs[k:] = -math.inf if norm == 0 else math.inf
+                break
+            logs[k] = math.log(norm)
+            z /= norm
+        else:
+            continue
+        break
     x = logs[burn:]
     if not np.all(np.isfinite(x)):
         v = float(x[~np.isfinite(x)][0])
@@ -231,28 +245,32 @@ def _objective(Phis: NDArray[np.float64], w: NDArray[np.float64], n: int):
     return f
 
 
-def _choose_norm(chain: _Chain) -> NDArray[np.float64]:
-    """``L`` of ``P = L^T L`` that minimises a quadrature of the bound (from two starts)."""
+#: Loops up to this many states get the norm of the bound optimised (L-BFGS); larger ones use the mean-square one.
+SMALL = 12
+
+
+def _choose_norm(chain: _Chain, X: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``L`` of ``P = L^T L`` for the bound: the mean-square witness ``X``, refined by L-BFGS on small loops.
+
+    ``E log ||Phi||_X <= (1/2) log E ||Phi||_X^2``, and for the resolvent witness
+    ``X = (r I - T*)^-1 (I)`` the right side is at most ``(1/2) log r``: this
+    norm is never worse than the second moment, and Jensen's gap makes it better.
+    """
     from ..validation import sym
 
     n = chain.flow.nz
+    w_, U = np.linalg.eigh(sym(X))
+    start = (U * np.sqrt(np.maximum(w_, 1e-300))).T
+    if n > SMALL:
+        return start
     h, w = _nodes(chain.law, chain.flow.N)
     starts = chain.starts()
     pairs = [(x, t, p * q) for x, q in zip(h, w) for p, t in (starts or [(1.0, chain.delay.lo)])]
     Phis = np.array([chain.phi(float(x), t) for x, t, _ in pairs])
     weights = np.array([p for _, _, p in pairs])
     f = _objective(Phis, weights / weights.sum(), n)
-    mean = chain.phi(chain.mean, chain.delay.lo if chain.delayed else None)
-    inits = [np.eye(n)]
-    try:
-        if max(abs(np.linalg.eigvals(mean))) < 1:
-            P = scipy.linalg.solve_discrete_lyapunov(mean.T, np.eye(n))
-            w_, U = np.linalg.eigh(sym(P))
-            inits.append((U * np.sqrt(np.maximum(w_, 1e-12 * w_.max()))).T)
-    except (np.linalg.LinAlgError, ValueError):
-        pass
-    best, value = np.eye(n), math.inf
-    for L0 in inits:
+    best, value = start, f(start.ravel())[0]
+    for L0 in (start, np.eye(n)):
         res = scipy.optimize.minimize(f, L0.ravel(), jac=True, method="L-BFGS-B", options={"maxiter": 300})
         if res.fun < value and np.all(np.isfinite(res.x)):
             best, value = res.x.reshape(n, n), float(res.fun)
@@ -295,18 +313,27 @@ def _bound(chain: _Chain, L: NDArray[np.float64], budget: int, tol: float) -> fl
         assert isinstance(law, Continuous)
         nN = float(np.linalg.norm(chain.flow.N, 2))
         edges, H = _continuous_edges(law, 4.0 / nN if nN > 0 else math.inf, 40)
-        items = [[a, b, law.mass(a, b), pan.cell(a, b)] for a, b in zip(edges[:-1], edges[1:])]
-        while len(items) < budget:  # halve the panel whose first-order slack is largest
-            slack = [m * max(math.log1p(d / max(n, TINY)) for _, n, d in cell) for _, _, m, cell in items]
-            if sum(slack) <= tol:
-                break
-            i = int(np.argmax(slack))
-            a, b, _, _ = items[i]
+        def item(a: float, b: float) -> tuple[float, float, float, float, list]:
+            m, cell = law.mass(a, b), pan.cell(a, b)
+            return m * max(math.log1p(d / max(n, TINY)) for _, n, d in cell), a, b, m, cell
+
+        items = [item(a, b) for a, b in zip(edges[:-1], edges[1:])]
+        heap = [(-x[0], i) for i, x in enumerate(items)]
+        heapq.heapify(heap)
+        slack = sum(x[0] for x in items)
+        while slack > tol and len(items) < budget and heap:  # halve the panel whose first-order slack is largest
+            _, i = heapq.heappop(heap)
+            old, a, b = items[i][0], items[i][1], items[i][2]
             mid = (a + b) / 2
-            items[i:i + 1] = [[a, mid, law.mass(a, mid), pan.cell(a, mid)],
-                              [mid, b, law.mass(mid, b), pan.cell(mid, b)]]
-        cells = [(m, cell) for _, _, m, cell in items]
-        lefts = [a for a, _, _, _ in items]
+            if not a < mid < b:
+                continue
+            items[i] = item(a, mid)
+            items.append(item(mid, b))
+            slack += items[i][0] + items[-1][0] - old
+            heapq.heappush(heap, (-items[i][0], i))
+            heapq.heappush(heap, (-items[-1][0], len(items) - 1))
+        cells = [(m, cell) for _, _, _, m, cell in items]
+        lefts = [a for _, a, _, _, _ in items]
     body = sum(m * sum(p * math.log(max(n + d, TINY)) for p, n, d in cell) for m, cell in cells)
     if H >= law.hi:
         return body
@@ -371,11 +398,7 @@ def lyapunov_exponent(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0, 
         raise InvalidValueError(f"confidence must be in (0, 1); got {confidence:g}")
     chain = _Chain(loop, holds, reaction_delay, "the Lyapunov exponent")
     est, ci = _monte_carlo(chain, samples, batches, seed, confidence)
-    L = _choose_norm(chain)
-    try:
-        upper = _bound(chain, L, budget, TOL)
-    except InvalidValueError:  # a continuous delay law: no certified bound
-        upper = math.inf
+    upper, L = _certified_bound(chain, loop, holds, reaction_delay, budget)
     m = chain.mean
     verdict = Verdict.STABLE if upper < 0 else Verdict.UNDECIDED
     return LyapunovExponent(est, ci, est / m, (ci[0] / m, ci[1] / m), upper, upper / m, verdict, L.T @ L, products,
@@ -433,12 +456,23 @@ class AlmostSureLimit(Enclosed):
         return f"AlmostSureLimit({float(self)!r}, {self.parameter}, bracket {self.bracket})"
 
 
-def _certified_bound(loop: HeldLoop, holds: Holds, budget: int) -> float:
-    chain = _Chain(loop, holds, 0.0, "the almost-sure hold limit")
+def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: Any, budget: int
+                     ) -> tuple[float, NDArray[np.float64]]:
+    """The least of the norm bound and the second moment's ``(1/2) log rho_ms``, and the norm's ``L``."""
+    from .moments import _Model, _perron, _point_map, _resolvent, mean_square_radius
+
+    model = _Model(loop, holds, reaction_delay, "the Lyapunov exponent")
+    G, _ = _point_map(model)
+    rho, _ = _perron(G)
+    X = _resolvent(G, rho * (1 + 1e-6) + 1e-300, model.nz, 1)[0]
+    L = _choose_norm(chain, X)
     try:
-        return _bound(chain, _choose_norm(chain), budget, TOL)
-    except InvalidValueError:
-        return math.inf
+        norm = _bound(chain, L, budget if chain.flow.nz <= SMALL else min(budget, LARGE_PANELS), TOL)
+    except InvalidValueError:  # a continuous delay law: no norm bound
+        norm = math.inf
+    ms = mean_square_radius(loop, holds, reaction_delay=reaction_delay, rtol=1e-8)
+    moment = 0.5 * math.log(ms.upper) if 0 < ms.upper < math.inf else (-math.inf if ms.upper == 0 else math.inf)
+    return min(norm, moment), L
 
 
 def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, spread: float = 1.0,
@@ -487,7 +521,8 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
     probes: list[tuple[float, float]] = []
 
     def certified(a: float) -> bool:
-        u = _certified_bound(loop, fam.at(a), budget)
+        holds = fam.at(a)
+        u, _ = _certified_bound(_Chain(loop, holds, 0.0, "the almost-sure hold limit"), loop, holds, 0.0, budget)
         probes.append((a, u))
         return u < 0
 

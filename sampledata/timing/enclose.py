@@ -72,10 +72,18 @@ WIDTH = 4.0
 RHOS = (8.0, 5.0, 3.0, 2.0, 1.4)
 #: Probability left in a lump at a singular end.
 LUMP = 2.0**-64
+#: Panels towards a singular end stop ``FLOOR * max(|end|, scale)`` from it: nearer, ``end - h`` loses
+#: digits in floating point, and the density computed from it with them (the lump that is left is
+#: bounded from its mass, and every panel's rounding is added to its error).
+FLOOR = 2.0**-30
+#: The relative error of a density ``~ (distance to the end)^e`` within ``s`` of the end, per ``(1 + |e|) ulp(end) / s``.
+ROUNDING = 2.0
 #: The deepest tail quantile ``2^-k`` a support is extended to.
 TAIL_DEPTH = 200
 #: ... and when the tail is not bounded at all (only the body's lower end is then improved).
 UNBOUNDED_DEPTH = 64
+#: Atoms of a discrete law at most.
+LATTICE_ATOMS = 4096
 #: Panels at most, by default.
 BUDGET = 3000
 #: Where exponentials are cut to keep the bounds finite.
@@ -295,13 +303,24 @@ class Flow:
             self.LN.append(self.LN[-1] @ self.N)
         self.growth = None if growth is None else [g.scaled(_norm(self.L) * _norm(self.R)) + Growth(
             [(_norm(self.C), 0, 0.0)]) for g in growth]
+        self.step = 1.0 / self.nN if self.nN > 0 else math.inf
+        self.anchors: dict[int, NDArray[np.float64]] = {}
+
+    def exp(self, t: float) -> NDArray[np.float64]:
+        """``e^{N t}``: a cached exponential at the nearest multiple of ``1 / ||N||``, times a short one."""
+        if not math.isfinite(self.step) or abs(t) * self.nN > 1e6:
+            return _expm(self.N * t)
+        k = round(t / self.step)
+        if k not in self.anchors:
+            self.anchors[k] = _expm(self.N * (k * self.step))
+        return self.anchors[k] @ _expm(self.N * (t - k * self.step))
 
     def at(self, t: float) -> NDArray[np.float64]:
-        return self.C + self.L @ _expm(self.N * t) @ self.R
+        return self.C + self.L @ self.exp(t) @ self.R
 
     def coefficients(self, c: float) -> tuple[list[NDArray[np.float64]], float]:
         """The Taylor coefficients ``Psi_j`` at `c` (``j < TERMS``) and ``||L N^J|| ||e^{Nc} R||``."""
-        ER = _expm(self.N * c) @ self.R
+        ER = self.exp(c) @ self.R
         coef = [self.LN[j] @ ER / math.factorial(j) for j in range(TERMS)]
         coef[0] = coef[0] + self.C
         return coef, _norm(self.LN[TERMS]) * _norm(ER)
@@ -555,15 +574,42 @@ class _Quadrature:
                     continue
                 best = min(best, 4 * w * K * rho ** (1 - 2 * NODES) / (rho - 1))
             if math.isfinite(best):
-                return _Panel(a, b, gl, best, True)
+                return _Panel(a, b, gl, best + _rounding(law, a, b) * _norm(gl), True)
         self.first_order = True
         m = law.mass(a, b)
         center = m * ex.values(np.zeros(1))[0]
-        dev = m * ex.deviation(w / 2)
+        dev = m * ex.deviation(w / 2) + _rounding(law, a, b) * _norm(center)
         off = math.inf if gl is None else _norm(gl - center)
         if off <= dev:  # Gauss-Legendre on the density is the better estimate where it agrees
             return _Panel(a, b, gl, off + dev, False)
         return _Panel(a, b, center, dev, False)
+
+
+def _floor(law: Continuous, end: float) -> float:
+    return 1e-300 if end == 0 else FLOOR * max(abs(end), law.scale)  # at 0 the distance is exact
+
+
+def _rounding(law: Continuous, a: float, b: float) -> float:
+    """The relative error of the density and the mass computed on ``[a, b]`` from rounded ``end - h``."""
+    if law.family is None:
+        return 0.0
+    low, high = law.family.singular()
+    e0, e1 = law.family.exponents()
+    out = 0.0
+    if low and law.lo != 0:  # at 0 the distance is the hold itself, exact
+        out += ROUNDING * (1 + abs(e0)) * math.ulp(law.lo) / max(b - law.lo, 1e-300)
+    if high and math.isfinite(law.hi):
+        out += ROUNDING * (1 + abs(e1)) * math.ulp(law.hi) / max(law.hi - a, 1e-300)
+    return out
+
+
+def _end_lump(law: Continuous, a: float, b: float) -> bool:
+    """A panel at a singular end no wider than the floor: splitting it only adds rounding."""
+    if law.family is None:
+        return False
+    low, high = law.family.singular()
+    return ((low and a == law.lo and b - a <= 2 * _floor(law, law.lo))
+            or (high and b == law.hi and b - a <= 2 * _floor(law, law.hi)))
 
 
 def _continuous_edges(law: Continuous, width: float, depth: int) -> tuple[list[float], float]:
@@ -580,13 +626,13 @@ def _continuous_edges(law: Continuous, width: float, depth: int) -> tuple[list[f
     low, high = (True, True) if law.family is None else law.family.singular()
     grade = []
     if low and len(edges) > 1:  # towards a singular lower end: halve the distance until a lump is left
-        d = edges[1] - lo
-        while d > 0 and law.mass(lo, lo + d) > LUMP and d > 1e-300:
+        d, floor = edges[1] - lo, _floor(law, lo)
+        while d > floor and law.mass(lo, lo + d) > LUMP:
             d /= 2
             grade.append(lo + d)
     if high and math.isfinite(hi) and len(edges) > 1:
-        d = hi - edges[-2]
-        while d > 0 and law.mass(hi - d, hi) > LUMP and d > 1e-300:
+        d, floor = hi - edges[-2], _floor(law, hi)
+        while d > floor and law.mass(hi - d, hi) > LUMP:
             d /= 2
             grade.append(hi - d)
     edges = sorted(set(edges + grade))
@@ -650,11 +696,12 @@ def enclose(f: Integrand, law: Law, *, rtol: float = 1e-10, budget: int = BUDGET
     heap = [(-p.error, i) for i, p in enumerate(panels)]
     heapq.heapify(heap)
     error = sum(p.error for p in panels)
-    while error > rtol * scale and len(panels) < budget and heap and time.perf_counter() < deadline:
+    fixed = sum(p.error for p in panels if _end_lump(law, p.a, p.b))  # what no split reduces
+    while error - fixed > rtol * scale and len(panels) < budget and heap and time.perf_counter() < deadline:
         _, i = heapq.heappop(heap)
         old = panels[i]
         mid = (old.a + old.b) / 2
-        if not old.a < mid < old.b:
+        if not old.a < mid < old.b or _end_lump(law, old.a, old.b):
             continue
         try:
             left, right = q.panel(old.a, mid), q.panel(mid, old.b)
@@ -727,16 +774,19 @@ def _erlang(f: Integrand, law: Continuous) -> Enclosure | None:
 def _lattice(f: Integrand, law: Lattice, rtol: float) -> Enclosure:
     """Atoms up to a cut where the tail bound is small, the rest by the tail bound."""
     growth = f.growth()
-    k = 16
+    k, upto = 16, law.isf(2.0**-16)
     while True:
-        upto = law.isf(2.0**-k)
         values, probs = law.atoms(upto)
         V = sum(p * f.at(float(h)) for h, p in zip(values, probs))
         scale = max(_norm(V), 1e-300)
         tail = math.inf if growth is None else min(g.tail(law, float(values[-1])) for g in growth)
-        if tail <= rtol * scale or k >= TAIL_DEPTH:
+        if tail <= rtol * scale or not math.isfinite(tail) and k >= TAIL_DEPTH or values.size >= LATTICE_ATOMS:
             return Enclosure(np.asarray(V, dtype=float), 0.0, tail, f.psd, values.size)
-        k *= 2
+        if k < TAIL_DEPTH:
+            k = min(2 * k, TAIL_DEPTH)
+            upto = law.isf(2.0**-k)
+        else:  # the map grows nearly as fast as the probabilities fall: more atoms
+            upto = law.lo + 2 * (upto - law.lo) + 1
 
 
 def combine(parts: Sequence[tuple[float, Enclosure]]) -> Enclosure:

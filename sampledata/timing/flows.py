@@ -89,6 +89,13 @@ class LoopFlow:
         """The lifted map ``Phi(h)`` (or ``Phi(h, tau)``)."""
         return self.E @ _expm(self.N * h) @ self.start(tau) + self.F
 
+    def phis(self, h: NDArray[np.float64], tau: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """``Phi(h_i, tau_i)`` for arrays of holds (and delays), shape (len(h), nz, nz)."""
+        E = _expm(self.N[None] * np.asarray(h, dtype=float)[:, None, None])
+        start = self.T if self.T1 is None or tau is None else self.T + _expm(
+            -self.N[None] * np.asarray(tau, dtype=float)[:, None, None]) @ self.T1
+        return self.E @ E @ start + self.F
+
     def weight(self, W: NDArray[np.float64]) -> NDArray[np.float64]:
         """A cost weight ``[[Q, N], [N^T, R]]`` on ``(x, u)`` in the flow's coordinates: ``D W D``."""
         d = np.ones(self.N.shape[0]) if self.d is None else self.d

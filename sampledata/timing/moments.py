@@ -47,7 +47,7 @@ from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
 from ..validation import as_count, as_matrix, as_positive, sym
 from .enclose import (
-    BUDGET, Cost, Enclosure, Flow, Gram, Plain, _continuous_edges, _G, _X, combine, enclose, gramian,
+    BUDGET, EXP_MAX, Cost, Enclosure, Flow, Gram, Plain, _continuous_edges, _G, _X, combine, enclose, gramian,
 )
 from .flows import delayed_flow, loop_flow
 from ..laws import Atoms, Continuous, Lattice, Law
@@ -58,8 +58,13 @@ __all__ = ["MeanSquareRadius", "ExpectedCost", "MeanSquareLimit", "mean_square_r
 
 #: Relative tolerance of every enclosure's quadrature by default.
 RTOL = 1e-10
-#: The point quadrature's tail quantile ``2^-DEPTH``.
+#: The point quadrature's tail quantile ``2^-DEPTH`` at least, ...
 DEPTH = 40
+#: ... and at most (where the map grows nearly as fast as the tail decays).
+DEEPEST = 160
+#: Steps of the power method on the enclosure's map that sharpen the Perron witness at most
+#: (they stop once a step narrows the enclosure by less than a tenth).
+POWER_STEPS = 8
 
 
 def _split(S: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -104,6 +109,8 @@ class _Model:
         else:
             self.flow = loop_flow(loop, purpose)
         self.loop = loop
+        flow = self.flow
+        self.growth = Gram(Flow(flow.F, flow.E, flow.N, flow.T, flow.growth)).growth()  # of Phi^T Phi
         self.M = len(self.laws)
         self.exact = all(law.exact for law in self.laws) and (not self.delayed or self.delay_law.exact)
 
@@ -127,7 +134,7 @@ class _Model:
 
     def nodes(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Holds, delays and weights of mode `i`'s point quadrature."""
-        h, w = _nodes(self.laws[i], self.flow.N)
+        h, w = _nodes(self.laws[i], self.flow.N, self.growth)
         if not self.delayed:
             return h, np.zeros_like(h), w
         t, v = self.delay_nodes()
@@ -144,20 +151,35 @@ class _Model:
         return seen
 
 
-def _nodes(law: Law, N: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """A point quadrature of a law: its atoms, or Gauss-Legendre on the enclosure's panels."""
+def _depth(law: Law, growth: list | None) -> int:
+    """The point quadrature's tail quantile ``2^-k``: from DEPTH on until the map's growth leaves ``2^-50`` beyond."""
+    if growth is None or math.isfinite(law.hi):
+        return DEPTH
+    total = min(g.tail(law, law.lo) for g in growth)
+    k = DEPTH
+    while k < DEEPEST and math.isfinite(total) and min(g.tail(law, law.isf(2.0**-k)) for g in growth) > 2.0**-50 * total:
+        k += 8
+    return k
+
+
+def _nodes(law: Law, N: NDArray[np.float64], growth: list | None = None
+           ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A point quadrature of a law: its atoms, or Gauss-Legendre on the enclosure's panels.
+
+    ``growth`` bounds the integrand's norm: the tail is cut where it leaves little of its mean.
+    """
     if isinstance(law, Atoms):
         return law.values, law.probabilities
     if isinstance(law, Lattice):
-        k, p = law.atoms(law.isf(2.0**-DEPTH))
+        k, p = law.atoms(law.isf(2.0**-_depth(law, growth)))
         return k.astype(float), p
     assert isinstance(law, Continuous)
     nN = float(np.linalg.norm(N, 2))
-    edges, _ = _continuous_edges(law, 1.0 / nN if nN > 0 else math.inf, DEPTH)
+    edges, _ = _continuous_edges(law, 1.0 / nN if nN > 0 else math.inf, _depth(law, growth))
     a, b = np.array(edges[:-1])[:, None], np.array(edges[1:])[:, None]
     h = ((b - a) * (_X[None, :] + 1) / 2 + a).ravel()
     w = ((b - a) / 2 * _G[None, :]).ravel() * law.pdf(h)
-    keep = np.isfinite(w) & (w > 0)
+    keep = np.isfinite(w) & (w > 0) & (h * nN <= EXP_MAX / 4)  # beyond, Phi (x) Phi overflows: the enclosure bounds it
     return h[keep], w[keep]
 
 
@@ -424,9 +446,10 @@ def _radius(model: _Model, rtol: float, budget: int) -> tuple[MeanSquareRadius, 
     The upper end's witness is the resolvent ``X = (r I - T*)^-1 (I)`` of the
     point map at ``r`` just above its radius, for which ``S^-1/2 T*(S) S^-1/2 = r I - X^-1``:
     it is positive definite however the second moment concentrates. The lower
-    end's is the point map's Perron vector, floored: where the second moment
-    concentrates on a few directions (its Perron vector is nearly singular) the
-    lower end is far below the radius.
+    end's is the point map's Perron vector, floored (it gives the upper end
+    too where it is the tighter): where the second moment concentrates on a
+    few directions (its Perron vector is nearly singular) the lower end is far
+    below the radius.
     """
     t0 = time.perf_counter()
     G, _ = _point_map(model)
@@ -442,9 +465,23 @@ def _radius(model: _Model, rtol: float, budget: int) -> tuple[MeanSquareRadius, 
         up = _sandwich(model, [a for a, _ in halves], [b for _, b in halves], rtol, budget)
         upper = max(_lmax(e.value) + e.above for e in up)
         S = _test_matrices(v, model.nz, model.M, 1e-10)
-        halves = [_split(Si) for Si in S]
-        down = _sandwich(model, [a for a, _ in halves], [b for _, b in halves], rtol, budget)
-        lower = max(0.0, min(_lmin(e.value) - e.below for e in down))
+        for step in range(POWER_STEPS + 1):
+            halves = [_split(Si) for Si in S]
+            down = _sandwich(model, [a for a, _ in halves], [b for _, b in halves], rtol, budget)
+            lower_s = max(0.0, min(_lmin(e.value) - e.below for e in down))
+            upper_s = max(_lmax(e.value) + e.above for e in down)  # a well-conditioned Perron vector is the tighter
+            before = upper - lower if step else math.inf
+            if step == 0 or lower_s > lower:
+                lower = lower_s
+            if upper_s < upper:
+                upper, X = upper_s, S
+            spread = max(_lmax(e.value) - _lmin(e.value) for e in down)
+            if (spread <= 4 * max(e.above for e in down) + 1e-12 * max(rho_hat, 1e-300)
+                    or upper - lower > 0.9 * before):
+                break
+            # one step of the power method on the enclosure's own map: S_i <- T*(S)_i = S^1/2 N_i S^1/2
+            S = _test_matrices(np.concatenate([_Svec(model.nz).vec(a @ e.value @ a) for (a, _), e in
+                                               zip(halves, down)]), model.nz, model.M, 1e-10)
         encs = up + down
         witness = tuple(X)
         kind = AnswerKind.EXACT if all(e.exact for e in encs) and model.exact else AnswerKind.BOUNDED

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from ..errors import InvalidValueError
 from ..lmi.jitter import JitterFamily
 from ..loop import HeldLoop
-from ..results import AnswerKind, Summarised
+from ..results import AnswerKind, Result
 from ..specs import as_delay
 from ..validation import as_count, as_positive
 
@@ -26,7 +26,7 @@ __all__ = ["HoldPattern", "destabilising_pattern"]
 
 
 @dataclass(frozen=True, repr=False)
-class HoldPattern(Summarised):
+class HoldPattern(Result):
     """The most destabilising repeated pattern of holds (and delays) a search found (:func:`destabilising_pattern`).
 
     Attributes
