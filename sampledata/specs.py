@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from types import FrameType
 from typing import Any, Callable
 
 import numpy as np
@@ -162,14 +163,25 @@ class Holds:
         return cls("random", distribution=distribution)
 
     def law(self) -> Law:
-        """The law of one hold (:mod:`sampledata.laws`)."""
+        """The law of one hold.
+
+        Returns
+        -------
+        Law
+            A :mod:`sampledata.laws` law: atoms, a continuous law or a lattice.
+        """
         if self.distribution is not None:
             return _law_of(self.distribution, "holds", zero=False)
         assert self.values is not None and self.probabilities is not None
         return Atoms(self.values, self.probabilities)
 
     def describe(self) -> str:
-        """The holds in a few words."""
+        """The holds in a few words.
+
+        Returns
+        -------
+        str
+        """
         if self.kind == "periodic":
             return f"periodic holds of {self.values[0]:g}"  # type: ignore[index]
         if self.kind == "random":
@@ -301,7 +313,17 @@ class Delay:
         return self.kind in ("discrete", "observed", "random")
 
     def law(self) -> Law:
-        """The law of one delay (a point mass for a constant)."""
+        """The law of one delay (a point mass for a constant).
+
+        Returns
+        -------
+        Law
+
+        Raises
+        ------
+        InvalidValueError
+            For a range, which has no probabilities.
+        """
         if self.kind == "range":
             raise InvalidValueError("a range of delays has no probabilities")
         if self.distribution is not None:
@@ -310,6 +332,12 @@ class Delay:
         return Atoms(self.values, self.probabilities)
 
     def describe(self) -> str:
+        """The delays in a few words.
+
+        Returns
+        -------
+        str
+        """
         if self.kind == "constant":
             return f"constant delay {self.lo:g}"
         if self.kind == "range":
@@ -357,6 +385,12 @@ class TimingModes:
         object.__setattr__(self, "initial", pi)
 
     def describe(self) -> str:
+        """The modes in a few words.
+
+        Returns
+        -------
+        str
+        """
         return f"{len(self.modes)} Markov timing modes"
 
 
@@ -371,7 +405,8 @@ def _caller() -> int:
     import sys
 
     here = os.path.dirname(os.path.abspath(__file__))
-    level, frame = 1, sys._getframe(1)
+    level = 1
+    frame: FrameType | None = sys._getframe(1)
     while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(here):
         frame, level = frame.f_back, level + 1
     return level

@@ -36,7 +36,7 @@ def certificates(classic):
         "LIFTED": (classic, sd.lifted_certificate(classic, 1.72)),
         "LIFTED_DELAY": (classic, sd.lifted_certificate(classic, 1.2, reaction_delay=0.3)),
         "LIFTED_DIGITAL": (sd.DigitalLoop(PLANT, PI), sd.lifted_certificate(sd.DigitalLoop(PLANT, PI), 0.12)),
-        "LIFTED_JITTER": (classic, sd.lifted_certificate(classic, 1.0, reaction_delay=(0.1, 0.3))),
+        "LIFTED_JITTER": (classic, sd.lifted_certificate(classic, 1.0, reaction_delay=sd.Delay.range(0.1, 0.3))),
         "STAGGERED": (pair, sd.staggered_certificate(pair, 0.6, shortest=0.3)),
         "LIFTED_ROBUST": (sd.LoopSet((classic, slower)), sd.robust_certificate([classic, slower], 1.5)),
     }

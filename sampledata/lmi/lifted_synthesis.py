@@ -404,8 +404,8 @@ class RandomHoldSynthesis(Result):
                      "E int x'Qx + u'Ru dt over independent holds, intersample included")
         else:
             claim = f"  status: {self.status.message} (the radius's enclosure reaches {upper:.6g})"
-        return f"{head}: expected cost {float(self.expected_cost):.6g} (mean-square radius {float(self.radius):.4f})\n" \
-            + claim
+        cost, radius = float(self.expected_cost), float(self.radius)
+        return f"{head}: expected cost {cost:.6g} (mean-square radius {radius:.4f})\n" + claim
 
 
 def _design_points(holds, points: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -191,7 +191,7 @@ def _monte_carlo(chain: _Chain, samples: int, batches: int, seed: Any, confidenc
     chunk = max(1, 2_000_000 // chain.flow.N.size)  # maps at a time
     for start in range(0, total, chunk):
         stop = min(total, start + chunk)
-        maps = chain.flow.phis(hs[start:stop], None if chain.delay_law is None else np.asarray(taus[start:stop]))
+        maps = chain.flow.phis(hs[start:stop], None if taus is None else np.asarray(taus[start:stop]))
         for k, Phi in zip(range(start, stop), maps):
             z = Phi @ z
             norm = float(np.linalg.norm(z))
@@ -340,7 +340,8 @@ def _bound(chain: _Chain, L: NDArray[np.float64], budget: int, tol: float) -> fl
     first = law.tail(0.0, H, 1)  # E[h; h > H]
     if not math.isfinite(first):  # E[h] - E[h; h <= H], the latter at least the panels' left ends
         first = max(law.mean() - sum(m * a for (m, _), a in zip(cells, lefts)), 0.0)
-    return body + _log_tail(pan, law.sf(H), first)  # type: ignore[attr-defined]
+    assert not isinstance(law, Atoms)  # atoms have no tail
+    return body + _log_tail(pan, law.sf(H), first)
 
 
 def _log_tail(pan: _Panels, sf: float, first: float) -> float:
@@ -407,6 +408,13 @@ def lyapunov_exponent(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0, 
 
 class AlmostSureLimit(Enclosed):
     """The largest parameter of a hold family with almost-sure stability certified: a float.
+
+    Parameters
+    ----------
+    value : float
+        The point value.
+    **fields
+        The attributes below, by name (results are built by the package).
 
     Attributes
     ----------

@@ -76,7 +76,8 @@ LUMP = 2.0**-64
 #: digits in floating point, and the density computed from it with them (the lump that is left is
 #: bounded from its mass, and every panel's rounding is added to its error).
 FLOOR = 2.0**-30
-#: The relative error of a density ``~ (distance to the end)^e`` within ``s`` of the end, per ``(1 + |e|) ulp(end) / s``.
+#: The relative error of a density ``~ (distance to the end)^e`` within ``s`` of the end,
+#: per ``(1 + |e|) ulp(end) / s``.
 ROUNDING = 2.0
 #: The deepest tail quantile ``2^-k`` a support is extended to.
 TAIL_DEPTH = 200
@@ -575,12 +576,13 @@ class _Quadrature:
                 best = min(best, 4 * w * K * rho ** (1 - 2 * NODES) / (rho - 1))
             if math.isfinite(best):
                 return _Panel(a, b, gl, best + _rounding(law, a, b) * _norm(gl), True)
+        assert gl is None or isinstance(gl, np.ndarray)
         self.first_order = True
         m = law.mass(a, b)
         center = m * ex.values(np.zeros(1))[0]
         dev = m * ex.deviation(w / 2) + _rounding(law, a, b) * _norm(center)
         off = math.inf if gl is None else _norm(gl - center)
-        if off <= dev:  # Gauss-Legendre on the density is the better estimate where it agrees
+        if gl is not None and off <= dev:  # Gauss-Legendre on the density is the better estimate where it agrees
             return _Panel(a, b, gl, off + dev, False)
         return _Panel(a, b, center, dev, False)
 
@@ -686,7 +688,7 @@ def enclose(f: Integrand, law: Law, *, rtol: float = 1e-10, budget: int = BUDGET
                 overflow = True
                 H = a
                 break
-        value = sum(p.value for p in panels)
+        value = np.asarray(sum(p.value for p in panels), dtype=float)
         scale = max(_norm(value), 1e-300)
         tail = 0.0 if H >= law.hi else (math.inf if growth is None else min(g.tail(law, H) for g in growth))
         cap = TAIL_DEPTH if math.isfinite(tail) else UNBOUNDED_DEPTH
@@ -714,8 +716,8 @@ def enclose(f: Integrand, law: Law, *, rtol: float = 1e-10, budget: int = BUDGET
         heapq.heappush(heap, (-left.error, i))
         heapq.heappush(heap, (-right.error, len(panels) - 1))
     error = sum(p.error for p in panels)  # summed afresh: no drift from the updates
-    value = sum(p.value for p in panels)
-    return Enclosure(np.asarray(value, dtype=float), error, tail, f.psd, len(panels),
+    value = np.asarray(sum(p.value for p in panels), dtype=float)
+    return Enclosure(value, error, tail, f.psd, len(panels),
                      first_order=q.first_order)
 
 
@@ -777,7 +779,7 @@ def _lattice(f: Integrand, law: Lattice, rtol: float) -> Enclosure:
     k, upto = 16, law.isf(2.0**-16)
     while True:
         values, probs = law.atoms(upto)
-        V = sum(p * f.at(float(h)) for h, p in zip(values, probs))
+        V = np.asarray(sum(p * f.at(float(h)) for h, p in zip(values, probs)), dtype=float)
         scale = max(_norm(V), 1e-300)
         tail = math.inf if growth is None else min(g.tail(law, float(values[-1])) for g in growth)
         if tail <= rtol * scale or not math.isfinite(tail) and k >= TAIL_DEPTH or values.size >= LATTICE_ATOMS:

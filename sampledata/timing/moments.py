@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Sequence
+from typing import Any, Literal, Sequence, overload
 
 import numpy as np
 import scipy.linalg
@@ -153,11 +153,15 @@ class _Model:
 
 def _depth(law: Law, growth: list | None) -> int:
     """The point quadrature's tail quantile ``2^-k``: from DEPTH on until the map's growth leaves ``2^-50`` beyond."""
-    if growth is None or math.isfinite(law.hi):
+    if growth is None or math.isfinite(law.hi) or isinstance(law, Atoms):
         return DEPTH
+    assert isinstance(law, (Continuous, Lattice))
     total = min(g.tail(law, law.lo) for g in growth)
     k = DEPTH
-    while k < DEEPEST and math.isfinite(total) and min(g.tail(law, law.isf(2.0**-k)) for g in growth) > 2.0**-50 * total:
+    def beyond(k: int) -> float:
+        return min(g.tail(law, law.isf(2.0**-k)) for g in growth)
+
+    while k < DEEPEST and math.isfinite(total) and beyond(k) > 2.0**-50 * total:
         k += 8
     return k
 
@@ -353,6 +357,13 @@ class MeanSquareRadius(Enclosed):
     placed inside ``[lower, upper]``; ``inf`` when the second moment is proved
     infinite or the enclosure's upper end is not bounded.
 
+    Parameters
+    ----------
+    value : float
+        The point value.
+    **fields
+        The attributes below, by name (results are built by the package).
+
     Attributes
     ----------
     lower, upper : float
@@ -515,6 +526,19 @@ def _check_rtol(rtol: float) -> float:
     return rtol
 
 
+@overload
+def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = ..., rtol: float = ...,
+                       budget: int = ..., nodes: Any = ..., error: None | Literal[False] = ...) -> MeanSquareRadius:
+    ...
+
+
+@overload
+def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = ..., rtol: float = ...,
+                       budget: int = ..., nodes: Any = ..., error: Literal[True]
+                       ) -> tuple[MeanSquareRadius, float]:
+    ...
+
+
 def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0, rtol: float = RTOL,
                        budget: int = BUDGET, nodes: Any = None, error: Any = None
                        ) -> MeanSquareRadius | tuple[MeanSquareRadius, float]:
@@ -585,6 +609,13 @@ class ExpectedCost(Enclosed):
     """The expected cost ``E int x'Qx + 2x'Nu + u'Ru dt``: a float (the point value) with its proved enclosure.
 
     ``float(c)`` is ``inf`` unless mean-square stability is proved.
+
+    Parameters
+    ----------
+    value : float
+        The point value.
+    **fields
+        The attributes below, by name (results are built by the package).
 
     Attributes
     ----------
@@ -823,6 +854,13 @@ class MeanSquareLimit(Enclosed):
 
     ``float(limit)`` is the largest parameter found with mean-square stability
     proved (``upper < 1``), just below the crossing of the radius's point value.
+
+    Parameters
+    ----------
+    value : float
+        The point value.
+    **fields
+        The attributes below, by name (results are built by the package).
 
     Attributes
     ----------
