@@ -2,7 +2,7 @@
 
     python benchmarks/bench_jitter.py [--quick]
 
-The certificate: ``lifted_certificate(loop, delta, reaction_delay=(tau_min, tau_max))``
+The certificate: ``lifted_certificate(loop, delta, reaction_delay=sd.Delay.range(tau_min, tau_max))``
 (``Form.LIFTED_JITTER``, its SDP by the structured interior-point method) against
 the same certificate with the SDP through cvxpy and Clarabel (the plain baseline;
 the box check is the same). Issue 23 asks for at most 60 s on the 39-state ring.
@@ -35,11 +35,11 @@ def main() -> None:
     for name, sys, _ in plants():
         loops[name] = sys
         delta, lo, hi = BOXES[name]
-        c1, t1 = timed(sd.lifted_certificate, sys, delta, reaction_delay=(lo, hi))
+        c1, t1 = timed(sd.lifted_certificate, sys, delta, reaction_delay=sd.Delay.range(lo, hi))
         if args.quick and sys.nstates > 20:
             base, ratio = f"{'skipped':>24s}", ""
         else:
-            c0, t0 = timed(sd.lifted_certificate, sys, delta, reaction_delay=(lo, hi), solver="CLARABEL")
+            c0, t0 = timed(sd.lifted_certificate, sys, delta, reaction_delay=sd.Delay.range(lo, hi), solver="CLARABEL")
             base, ratio = f"{c0.status.name:>14s} {t0:7.2f} s", f"{t0 / t1:6.1f}x"
         print(f"{name:28s} {f'{delta:g}; [{lo:g}, {hi:g}]':22s} {base} {c1.status.name:>14s} {t1:7.2f} s {ratio}")
     print()

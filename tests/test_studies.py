@@ -138,8 +138,9 @@ def test_timing_study_resumes_and_its_limits_order_the_answers(tmp_path, capsys)
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "exponential" in out and (tmp_path / "timing.png").exists()
-    limits = {(r["family"], r["spread"]): r["limit"]
-              for r in map(json.loads, (tmp_path / "timing.limits.jsonl").read_text().splitlines())}
+    saved = [json.loads(line) for line in (tmp_path / "timing.limits.jsonl").read_text().splitlines()]
+    limits = {(r["family"], r["spread"]): r["limit"] for r in saved}
+    sure = {(r["family"], r["spread"]): r["almost_sure"] for r in saved}
     rows = [json.loads(line) for line in (tmp_path / "timing.points.jsonl").read_text().splitlines()]
     assert len(rows) == 4 and len(limits) == 4
     jitter = json.loads((tmp_path / "timing.jitter.jsonl").read_text())
@@ -149,6 +150,11 @@ def test_timing_study_resumes_and_its_limits_order_the_answers(tmp_path, capsys)
     # before uniform holds on [0, a] do (their long tail)
     assert limits[("certified", 0.0)] <= limits[("periodic", 0.0)]
     assert limits[("exponential", 0.0)] < limits[("uniform", 1.0)]
+    # the certified exponent is at most half the log of the mean-square radius's bound: almost-sure stability
+    # is certified wherever mean-square stability is proved (up to the bisection's 1 %)
+    for key in (("uniform", 1.0), ("exponential", 0.0)):
+        assert sure[key] >= limits[key] * (1 - 0.02)
+    assert "almost sure" in out
     for r in rows:  # each row's radius is on the right side of its family's limit, and the cost finite with it
         limit = limits[(r["family"], r["spread"])]
         assert (r["radius"] < 1) == (r["mean"] < limit) == math.isfinite(r["cost"])

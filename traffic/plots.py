@@ -537,12 +537,14 @@ def timing_figure(limits, points, jitter=()):
     (fig, axes)
         Left the plane of mean hold and spread of uniform holds: certified for
         every pattern (the longest hold below the certified one), mean-square
-        stable, unstable, with the share of converging simulations at each
-        point; middle the expected cost; right the share of converging runs,
-        both against the mean hold, with the exponential family; with
-        `jitter`, the jitter margin against the shortest delay.
+        stable, unstable, the almost-sure limit (certified), with the share of
+        converging simulations at each point; middle the expected cost; right
+        the share of converging runs with the almost-sure limits, both against
+        the mean hold, with the exponential family; with `jitter`, the jitter
+        margin against the shortest delay.
     """
     lim = {(r.family, r.spread): r.limit for r in limits}
+    sure = {(r.family, r.spread): getattr(r, "almost_sure", np.nan) for r in limits}
     certified, periodic = lim.get(("certified", 0.0), np.nan), lim.get(("periodic", 0.0), np.nan)
     spreads = sorted(w for f, w in lim if f == "uniform")
     fig, axes = plt.subplots(1, 4 if jitter else 3, figsize=(17 if jitter else 13, 4.0), constrained_layout=True)
@@ -556,6 +558,9 @@ def timing_figure(limits, points, jitter=()):
     a1.fill_betweenx(w, ms, right, color="#f6d5d5", label="mean-square unstable")
     a1.plot(ms, w, "-", color="#3b6fb6", lw=1)
     a1.plot(cert, w, "-", color="#3d8b3d", lw=1)
+    almost = np.array([periodic, *[sure[("uniform", s)] for s in spreads]])  # one hold: almost sure is periodic
+    if np.any(np.isfinite(almost[1:])):
+        a1.plot(almost, w, "-.", color="#7b3fa0", lw=1.4, label="almost-sure limit (certified)")
     uniform = [p for p in points if p.family == "uniform"]
     if uniform:
         sc = a1.scatter([p.mean for p in uniform], [p.spread for p in uniform],
@@ -573,12 +578,14 @@ def timing_figure(limits, points, jitter=()):
         a3.plot([p.mean for p in mine], [p.converged / p.runs for p in mine], style, ms=3, color=line.get_color(),
                 label=label)
         a2.axvline(lim.get((family, spread), np.nan), color=line.get_color(), lw=0.6, ls=":")
+        a3.axvline(sure.get((family, spread), np.nan), color=line.get_color(), lw=0.8, ls="-.")
     for ax in (a2, a3):
         ax.axvline(certified, color="#3d8b3d", lw=1.0, label="certified hold (every pattern)")
         ax.axvline(periodic, color="k", lw=0.8, ls="--", label="exact periodic limit")
         ax.set(xlabel="mean hold (s)", xlim=(0, right))
     a2.set(yscale="log", ylabel="expected cost (linearised loop)", title="expected cost (dotted: mean-square limits)")
-    a3.set(ylim=(-0.03, 1.03), ylabel="share of simulations converging", title="nonlinear runs, random holds")
+    a3.set(ylim=(-0.03, 1.03), ylabel="share of simulations converging",
+           title="nonlinear runs, random holds (dash-dot: almost-sure limits)")
     if jitter:
         a4 = axes[3]
         rows = sorted(jitter, key=lambda r: r.delay)

@@ -10,8 +10,11 @@ Poisson process), the study gives, per mean hold:
 * the share of nonlinear simulations with such random holds that converge,
 
 and per family the mean-square limit (the mean hold where mean-square
-stability is lost), beside the lifted certificate's hold (every pattern of
-holds up to it) and the exact periodic limit. A uniform family is certified
+stability is lost, proved stable at the value) and the almost-sure limit (the
+mean hold up to which a certified bound of the top Lyapunov exponent is
+negative: what one run sees, :func:`sampledata.almost_sure_hold_limit`),
+beside the lifted certificate's hold (every pattern of holds up to it) and
+the exact periodic limit. A uniform family is certified
 for every pattern when its longest hold ``a`` is at most the certified hold,
 so in the plane of mean hold and spread three regions meet: certified for
 every pattern, mean-square stable, and mean-square unstable.
@@ -38,7 +41,7 @@ from .simulate import simulate
 from .sweep import resume
 
 __all__ = ["TimingLimitRow", "TimingRow", "JitterRow", "timing_study", "jitter_study", "hold_distribution",
-           "mean_square_limit", "limit_of", "SPREADS"]
+           "mean_square_limit", "almost_sure_limit", "limit_of", "SPREADS"]
 
 #: The spreads of the uniform family swept by default (the exponential family is always added).
 SPREADS = (0.25, 0.5, 0.75, 1.0)
@@ -57,11 +60,15 @@ class TimingLimitRow:
     limit : float
         The mean hold (s) at which mean-square stability is lost; for "periodic"
         the exact periodic limit, for "certified" the lifted certificate's hold.
+    almost_sure : float
+        The mean hold (s) up to which almost-sure stability is certified (nan for
+        "periodic" and "certified").
     """
 
     family: str
     spread: float
     limit: float
+    almost_sure: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -197,6 +204,33 @@ def mean_square_limit(sys: sd.SampledDataSystem, family: str, spread: float, *, 
     return sd.mean_square_hold_limit(sys, family, spread=spread, rtol=rtol) * (1 - spread / 2)
 
 
+#: Panels of each exponent bound in :func:`almost_sure_limit` (fewer than the library's: a looser, faster bound).
+ALMOST_SURE_PANELS = 300
+
+
+def almost_sure_limit(sys: sd.SampledDataSystem, family: str, spread: float, *, rtol: float = 1e-2) -> float:
+    """The mean hold up to which a family of :func:`hold_distribution` is certified almost surely stable.
+
+    Parameters
+    ----------
+    sys : sampledata.SampledDataSystem
+    family : {"uniform", "exponential"}
+    spread : float
+        The uniform family's spread in ``(0, 1]``.
+    rtol : float, optional
+        As in :func:`sampledata.almost_sure_hold_limit`.
+
+    Returns
+    -------
+    float
+        The ``mean_hold`` of :func:`sampledata.almost_sure_hold_limit` (0 when nothing is certified).
+    """
+    opts = dict(rtol=rtol, budget=ALMOST_SURE_PANELS)
+    if family == "exponential":
+        return sd.almost_sure_hold_limit(sys, family, **opts).mean_hold
+    return sd.almost_sure_hold_limit(sys, family, spread=spread, **opts).mean_hold
+
+
 def timing_study(road: RingRoad | None = None, means: Sequence[float] = tuple(0.25 * k for k in range(1, 11)),
                  spreads: Sequence[float] = SPREADS, *, checkpoint=None, trajectories: int = 20, seed: int = 0,
                  horizon: float = 300.0) -> tuple[tuple[TimingLimitRow, ...], tuple[TimingRow, ...]]:
@@ -233,7 +267,8 @@ def timing_study(road: RingRoad | None = None, means: Sequence[float] = tuple(0.
             return TimingLimitRow(family, 0.0, float(sd.periodic_hold_limit(sys)))
         if family == "certified":
             return TimingLimitRow(family, 0.0, sd.lifted_hold_limit(sys).delta)
-        return TimingLimitRow(family, spread, mean_square_limit(sys, family, spread, rtol=1e-4))
+        return TimingLimitRow(family, spread, mean_square_limit(sys, family, spread, rtol=1e-4),
+                              almost_sure_limit(sys, family, spread))
 
     def point(key):
         family, spread, mean = key

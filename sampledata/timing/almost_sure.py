@@ -400,6 +400,7 @@ def lyapunov_exponent(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0, 
     chain = _Chain(loop, holds, reaction_delay, "the Lyapunov exponent")
     est, ci = _monte_carlo(chain, samples, batches, seed, confidence)
     upper, L = _certified_bound(chain, loop, holds, reaction_delay, budget)
+    assert L is not None
     m = chain.mean
     verdict = Verdict.STABLE if upper < 0 else Verdict.UNDECIDED
     return LyapunovExponent(est, ci, est / m, (ci[0] / m, ci[1] / m), upper, upper / m, verdict, L.T @ L, products,
@@ -464,11 +465,18 @@ class AlmostSureLimit(Enclosed):
         return f"AlmostSureLimit({float(self)!r}, {self.parameter}, bracket {self.bracket})"
 
 
-def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: Any, budget: int
-                     ) -> tuple[float, NDArray[np.float64]]:
-    """The least of the norm bound and the second moment's ``(1/2) log rho_ms``, and the norm's ``L``."""
+def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: Any, budget: int,
+                     sign: bool = False) -> tuple[float, NDArray[np.float64] | None]:
+    """The least of the norm bound and the second moment's ``(1/2) log rho_ms``, and the norm's ``L``.
+
+    With `sign`, a negative second-moment bound is returned at once (``L`` None): only its sign is asked.
+    """
     from .moments import _Model, _perron, _point_map, _resolvent, mean_square_radius
 
+    ms = mean_square_radius(loop, holds, reaction_delay=reaction_delay, rtol=1e-8)
+    moment = 0.5 * math.log(ms.upper) if 0 < ms.upper < math.inf else (-math.inf if ms.upper == 0 else math.inf)
+    if sign and moment < 0:
+        return moment, None
     model = _Model(loop, holds, reaction_delay, "the Lyapunov exponent")
     G, _ = _point_map(model)
     rho, _ = _perron(G)
@@ -478,8 +486,6 @@ def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: 
         norm = _bound(chain, L, budget if chain.flow.nz <= SMALL else min(budget, LARGE_PANELS), TOL)
     except InvalidValueError:  # a continuous delay law: no norm bound
         norm = math.inf
-    ms = mean_square_radius(loop, holds, reaction_delay=reaction_delay, rtol=1e-8)
-    moment = 0.5 * math.log(ms.upper) if 0 < ms.upper < math.inf else (-math.inf if ms.upper == 0 else math.inf)
     return min(norm, moment), L
 
 
@@ -530,7 +536,8 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
 
     def certified(a: float) -> bool:
         holds = fam.at(a)
-        u, _ = _certified_bound(_Chain(loop, holds, 0.0, "the almost-sure hold limit"), loop, holds, 0.0, budget)
+        u, _ = _certified_bound(_Chain(loop, holds, 0.0, "the almost-sure hold limit"), loop, holds, 0.0, budget,
+                                sign=True)
         probes.append((a, u))
         return u < 0
 

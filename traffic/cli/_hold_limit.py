@@ -12,7 +12,7 @@ from ..limits import hold_limits
 from ..mixed_study import staggered_limits
 from ..road import Road
 from ..simulate import SEARCH_UPPER, simulation_hold_limit
-from ..timing_study import hold_distribution, mean_square_limit
+from ..timing_study import almost_sure_limit, hold_distribution, mean_square_limit
 from ._common import _default, _progress, _road, _where
 
 
@@ -24,7 +24,7 @@ def add(command, scenario, control, study) -> None:
     hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
     hl.add_argument("--json", action="store_true", help="print one JSON object")
     hl.add_argument("--holds", choices=("uniform", "exponential"),
-                    help="random independent holds: also the mean-square limit and the expected cost")
+                    help="random independent holds: also the mean-square and almost-sure limits and the expected cost")
     hl.add_argument("--spread", type=float, default=1.0,
                     help="uniform holds on [(1 - spread) a, a] (default 1: on [0, a])")
     hl.add_argument("--mean-hold", type=float,
@@ -36,7 +36,7 @@ def add(command, scenario, control, study) -> None:
 
 
 def _random_holds(road, K, args, certified: float) -> dict:
-    """The mean-square limit of the holds' family and the expected cost (the paper's H2 weights) at a mean hold."""
+    """The mean-square and almost-sure limits of the holds' family, and the expected cost at a mean hold."""
     if not 0 < args.spread <= 1:
         raise ValueError(f"--spread must be in (0, 1]; got {args.spread:g}")
     sys = road.sampled_data(K)
@@ -48,9 +48,11 @@ def _random_holds(road, K, args, certified: float) -> dict:
     limit = mean_square_limit(sys, args.holds, args.spread)
     cost, periodic = sd.expected_cost(sys, dist, Q, R), sd.held_cost(sys, Q, R, mean)
     return {"holds": args.holds, "spread": args.spread if args.holds == "uniform" else None,
-            "mean_square_limit": limit, "mean_hold": mean, "mean_square_stable": math.isfinite(cost),
+            "mean_square_limit": limit, "almost_sure_limit": almost_sure_limit(sys, args.holds, args.spread),
+            "mean_hold": mean, "mean_square_stable": cost.verdict is sd.Verdict.STABLE,
             # JSON has no infinity: an unbounded cost is null, and mean_square_stable says why
-            "expected_cost": cost if math.isfinite(cost) else None,
+            "expected_cost": float(cost) if math.isfinite(cost.upper) else None,
+            "expected_cost_bracket": [cost.lower, cost.upper] if math.isfinite(cost.upper) else None,
             "periodic_cost": periodic if math.isfinite(periodic) else None}
 
 
@@ -91,7 +93,7 @@ def run(args) -> int:
         out.update(_staggered(road, K, args))
         out["seconds_staggered"] = round(time.perf_counter() - t3, 3)
     if args.holds:
-        t2 = _progress(f"random holds ({args.holds}): mean-square limit and expected cost ...", quiet)
+        t2 = _progress(f"random holds ({args.holds}): mean-square and almost-sure limits, expected cost ...", quiet)
         out.update(_random_holds(road, K, args, out.get("lifted", out["lk"])))
         out["seconds_random_holds"] = round(time.perf_counter() - t2, 3)
     if not args.no_simulation:
@@ -121,7 +123,9 @@ def run(args) -> int:
     if "mean_square_limit" in out:
         family = "uniform" if args.holds == "uniform" else "exponential"
         print(f"  mean-square limit          {out['mean_square_limit']:.4f} s   (mean of {family} random holds"
-              f"{f', spread {args.spread:g}' if family == 'uniform' else ''})")
+              f"{f', spread {args.spread:g}' if family == 'uniform' else ''}; proved stable at it)")
+        print(f"  almost-sure limit          {out['almost_sure_limit']:.4f} s   (mean hold up to which one run is "
+              f"certified to converge: the Lyapunov exponent's bound < 0)")
         def cost(c):
             return "unbounded" if c is None else f"{c:.4g}"
         print(f"  expected cost at mean {out['mean_hold']:.3g} s: {cost(out['expected_cost'])}   "

@@ -183,9 +183,12 @@ def _run_study(args) -> int:
         jitter = jitter_study(road, args.jitter_delays, period=args.jitter_period,
                               checkpoint=out / "timing.jitter.jsonl") if args.jitter_delays else ()
         print("limits (s): " + ", ".join(
-            f"{r.family}{f' w={r.spread:g}' if r.family == 'uniform' else ''} {r.limit:.3f}" for r in limits))
+            f"{r.family}{f' w={r.spread:g}' if r.family == 'uniform' else ''} {r.limit:.3f}"
+            + (f" (almost sure {r.almost_sure:.3f})" if r.family in ("uniform", "exponential") else "")
+            for r in limits))
         print("(certified: every pattern of holds up to it; periodic: one hold repeated; uniform and exponential: "
-              "the mean hold where mean-square stability is lost)")
+              "the mean hold where mean-square stability is lost, and in brackets the mean hold up to which "
+              "almost-sure stability is certified)")
         print("family       spread  mean hold  ms radius  expected cost  converged  collided")
         for r in rows:
             print(f"{r.family:11s}  {r.spread:6g}  {r.mean:9.3g}  {r.radius:9.4f}  {r.cost:13.4g}  "
