@@ -218,7 +218,7 @@ def test_an_unstable_loop_has_no_guaranteed_cost():
 def test_random_hold_design_is_the_least_expected_cost_and_simulates_to_it():
     import scipy.stats as st
     plant, Q, R = _plant(), np.eye(2), np.eye(1)
-    discrete = ([1.0, 3.0], [0.5, 0.5])
+    discrete = sd.Holds.discrete([1.0, 3.0], [0.5, 0.5])
     res = sd.random_hold_state_feedback(plant, discrete, Q, R)
     assert res.certified and res.radius < 1
     # a discrete distribution is used exactly: the SDP's bound is the gain's expected cost

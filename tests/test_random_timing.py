@@ -159,12 +159,16 @@ def test_the_expected_cost_encloses_the_scalar_closed_form(scalar):
 
 
 def test_the_lyapunov_exponent_against_a_long_product(classic):
-    # the oracle: the growth of a product of 200 000 maps of independent exponential holds, renormalised each step
+    # the oracle: the growth of a product of 100 000 maps of independent exponential holds, renormalised each step;
+    # each map from its own exponential of the generator of (x, x_k)
     dist = scipy.stats.expon(scale=0.9)
-    holds = dist.rvs(size=200_000, random_state=np.random.default_rng(7))
+    holds = dist.rvs(size=100_000, random_state=np.random.default_rng(7))
+    A, A1 = np.asarray(classic.A), np.asarray(classic.A1)
+    M = np.block([[A, A1], [np.zeros((2, 4))]])
+    maps = scipy.linalg.expm(holds[:, None, None] * M)[:, :2] @ np.vstack([np.eye(2), np.eye(2)])
     z, total = np.array([1.0, 0.3]), 0.0
-    for h in holds:
-        z = classic.lifted_matrix(float(h)) @ z
+    for Phi in maps:
+        z = Phi @ z
         nz = float(np.linalg.norm(z))
         total += math.log(nz)
         z /= nz

@@ -180,6 +180,11 @@ def test_cli_hold_limit_with_random_holds(capsys):
     # the family's parameter is the longest hold; the command reports the mean (3/4 of it)
     assert out["mean_square_limit"] == pytest.approx(0.75 * sd.mean_square_hold_limit(sys, spread=0.5), rel=1e-9)
     assert out["mean_square_stable"] and 0 < out["expected_cost"] and out["mean_hold"] == 0.5
+    # almost-sure stability is certified wherever mean-square stability is proved (up to the bisection's 1 %)
+    assert out["almost_sure_limit"] >= 0.98 * out["mean_square_limit"]
+    lo, hi = out["expected_cost_bracket"]
+    assert lo <= out["expected_cost"] <= hi
+    args.append("--no-almost-sure")
     assert out["periodic_cost"] == pytest.approx(sd.held_cost(sys, *traffic.RingRoad(5, 100.0).cost_weights(), 0.5))
     # beyond the limit the cost is unbounded: null in JSON, "unbounded" in the text
     assert main([*args, "--holds", "exponential", "--mean-hold", str(2 * out["exact_periodic"])]) == 0

@@ -29,6 +29,8 @@ def add(command, scenario, control, study) -> None:
                     help="uniform holds on [(1 - spread) a, a] (default 1: on [0, a])")
     hl.add_argument("--mean-hold", type=float,
                     help="mean hold of the expected cost (default: the certified hold)")
+    hl.add_argument("--no-almost-sure", action="store_true",
+                    help="with --holds, skip the almost-sure limit (its scan bounds the Lyapunov exponent many times)")
     hl.add_argument("--no-lifted", action="store_true",
                     help="skip the lifted-map certificate (tighter than Prop. 2; seconds for 20 vehicles)")
     hl.add_argument("--staggered", action="store_true",
@@ -48,7 +50,8 @@ def _random_holds(road, K, args, certified: float) -> dict:
     limit = mean_square_limit(sys, args.holds, args.spread)
     cost, periodic = sd.expected_cost(sys, dist, Q, R), sd.held_cost(sys, Q, R, mean)
     return {"holds": args.holds, "spread": args.spread if args.holds == "uniform" else None,
-            "mean_square_limit": limit, "almost_sure_limit": almost_sure_limit(sys, args.holds, args.spread),
+            "mean_square_limit": limit,
+            "almost_sure_limit": None if args.no_almost_sure else almost_sure_limit(sys, args.holds, args.spread),
             "mean_hold": mean, "mean_square_stable": cost.verdict is sd.Verdict.STABLE,
             # JSON has no infinity: an unbounded cost is null, and mean_square_stable says why
             "expected_cost": float(cost) if math.isfinite(cost.upper) else None,
@@ -124,8 +127,9 @@ def run(args) -> int:
         family = "uniform" if args.holds == "uniform" else "exponential"
         print(f"  mean-square limit          {out['mean_square_limit']:.4f} s   (mean of {family} random holds"
               f"{f', spread {args.spread:g}' if family == 'uniform' else ''}; proved stable at it)")
-        print(f"  almost-sure limit          {out['almost_sure_limit']:.4f} s   (mean hold up to which one run is "
-              f"certified to converge: the Lyapunov exponent's bound < 0)")
+        if out["almost_sure_limit"] is not None:
+            print(f"  almost-sure limit          {out['almost_sure_limit']:.4f} s   (mean hold up to which one run is "
+                  f"certified to converge: the Lyapunov exponent's bound < 0)")
         def cost(c):
             return "unbounded" if c is None else f"{c:.4g}"
         print(f"  expected cost at mean {out['mean_hold']:.3g} s: {cost(out['expected_cost'])}   "
