@@ -585,7 +585,7 @@ def timing_figure(limits, points, jitter=()):
         ax.set(xlabel="mean hold (s)", xlim=(0, right))
     a2.set(yscale="log", ylabel="expected cost (linearised loop)", title="expected cost (dotted: mean-square limits)")
     a3.set(ylim=(-0.03, 1.03), ylabel="share of simulations converging",
-           title="nonlinear runs, random holds (dash-dot: almost-sure limits)")
+           title="nonlinear runs, random holds\n(dash-dot: almost-sure limits)")
     if jitter:
         a4 = axes[3]
         rows = sorted(jitter, key=lambda r: r.delay)
