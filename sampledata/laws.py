@@ -383,6 +383,14 @@ class Continuous(Law):
                 self.family = FAMILIES[name](*shapes)
                 self.loc, self.scale = float(loc), float(scale)
 
+    @property
+    def erlang(self) -> int | None:
+        """``k`` when the law is Erlang (a sum of ``k`` exponentials, shifted by ``loc``), else None."""
+        fam = self.family
+        if isinstance(fam, _Gamma) and fam.a.is_integer() and fam.a >= 1:
+            return int(fam.a)
+        return None
+
     @functools.cached_property
     def median(self) -> float:
         return self.ppf(0.5)

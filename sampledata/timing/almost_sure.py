@@ -47,9 +47,10 @@ from ..laws import Atoms, Continuous, Lattice, Law
 from ..loop import HeldLoop
 from ..results import AnswerKind, Result, Verdict
 from ..specs import HoldFamily, TimingModes, as_delay, as_family, as_holds
-from ..validation import as_count, as_positive
+from ..exact import periodic_hold_limit
+from ..validation import as_count, as_positive, sym
 from .enclose import Flow, Plain, _continuous_edges
-from .moments import Enclosed
+from .moments import Enclosed, _Model, _perron, _point_map, _resolvent, mean_square_radius
 from .flows import LoopFlow, delayed_flow, loop_flow
 
 __all__ = ["LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit"]
@@ -256,8 +257,6 @@ def _choose_norm(chain: _Chain, X: NDArray[np.float64]) -> NDArray[np.float64]:
     ``X = (r I - T*)^-1 (I)`` the right side is at most ``(1/2) log r``: this
     norm is never worse than the second moment, and Jensen's gap makes it better.
     """
-    from ..validation import sym
-
     n = chain.flow.nz
     w_, U = np.linalg.eigh(sym(X))
     start = (U * np.sqrt(np.maximum(w_, 1e-300))).T
@@ -471,8 +470,6 @@ def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: 
 
     With `sign`, a negative second-moment bound is returned at once (``L`` None): only its sign is asked.
     """
-    from .moments import _Model, _perron, _point_map, _resolvent, mean_square_radius
-
     ms = mean_square_radius(loop, holds, reaction_delay=reaction_delay, rtol=1e-8)
     moment = 0.5 * math.log(ms.upper) if 0 < ms.upper < math.inf else (-math.inf if ms.upper == 0 else math.inf)
     if sign and moment < 0:
@@ -521,8 +518,6 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
     -------
     AlmostSureLimit
     """
-    from ..exact import periodic_hold_limit
-
     t0 = time.perf_counter()
     fam = as_family(family, spread)
     as_count(scan, "scan", 1)

@@ -730,12 +730,10 @@ def _erlang(f: Integrand, law: Continuous) -> Enclosure | None:
     ``E[e^{N^T y} G e^{N y}] = R^k(G)`` and ``E[Y(y)] = theta sum_{i=1..k} R^i(Qt)``
     (Fubini: ``E int_0^y = int_0^inf P(y > s)``). None where it does not apply.
     """
-    from ..laws import _Gamma
-
-    fam = law.family
-    if not isinstance(fam, _Gamma) or not fam.a.is_integer() or fam.a < 1 or not isinstance(f, (Gram, Plain, Cost)):
+    k = law.erlang
+    if k is None or not isinstance(f, (Gram, Plain, Cost)):
         return None
-    k, theta, loc = int(fam.a), law.scale, law.loc
+    theta, loc = law.scale, law.loc
     N = f.flow.N if isinstance(f, (Gram, Plain)) else f.N
     n = N.shape[0]
     alpha = float(np.linalg.eigvals(N).real.max()) if n else 0.0

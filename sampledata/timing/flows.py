@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from ..errors import InvalidValueError, MissingDataError
 from ..loop import HeldLoop
+from ..system import SampledDataSystem
 from .enclose import Growth, _expm, flow_growth
 
 
@@ -180,8 +181,6 @@ def delayed_flow(loop: HeldLoop, purpose: str = "random reaction delays") -> Loo
     -------
     LoopFlow
     """
-    from ..system import SampledDataSystem
-
     if not isinstance(loop, SampledDataSystem):
         raise InvalidValueError(f"{purpose} need a static gain (a SampledDataSystem); got {type(loop).__name__}")
     B, K = loop.require_input_data(purpose)

@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..design import _weights as design_weights
 from ..errors import InvalidValueError
+from ..exact import periodic_hold_limit
 from ..lmi.dense import _Svec
 from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
@@ -948,7 +949,6 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
     -------
     MeanSquareLimit
     """
-    from ..exact import periodic_hold_limit
 
     _legacy(nodes, None)
     t0 = time.perf_counter()
