@@ -45,6 +45,7 @@ import numpy as np
 import sampledata as sd
 import traffic
 from sampledata.lmi import _interval, dense, lifted, solve
+from sampledata._symmetric import Svec
 from sampledata.lmi._interval import Verifier
 from sampledata.scaling import normalise
 
@@ -82,7 +83,7 @@ def cvxopt_margin(blocks: list[dense.Congruence], structured: bool = True, refin
 
     st = dense._Stack(blocks)
     n, k = st.n, st.k
-    sv = dense._Svec(n)
+    sv = Svec(n)
     m = sv.m
 
     def block_vectors(Z):  # (k, n, n) -> cvxopt 's' vector, column-major

@@ -15,8 +15,10 @@
   (Fridman's LK LMIs), its sound reaction-delay forms, Prop. 4 (H-infinity), the lifted maps (with
   jitter, staggered updates, and one certificate for a set of loops), and synthesis (H2, Cor. 1);
   :mod:`sampledata.lmi.solve` alone calls the solver;
-* :mod:`~sampledata.design`: design for a hold: the sampled-data LQ regulator (``lqrd``), the exact held
-  cost, the cheapest gain certified for every hold up to a length;
+* :mod:`~sampledata.cost`: the exact cost of a hold (Van Loan's discretised weights) and of a periodically
+  held loop (``held_cost``), below the design, the expected cost and the syntheses;
+* :mod:`~sampledata.design`: design for a hold: the sampled-data LQ regulator (``lqrd``), the cheapest gain
+  certified for every hold up to a length;
 * :mod:`~sampledata.safety`: safe and stable: level sets of a lifted certificate that held trajectories never
   leave, inside a polytope of safe states;
 * :mod:`~sampledata.search`: the one grid search behind every certified hold limit;
@@ -28,6 +30,7 @@ The public names are the ``__all__`` of those modules, re-exported here by name.
 """
 
 from . import (  # submodules, reached as sampledata.design etc.
+    cost as cost,
     design as design,
     digital as digital,
     errors as errors,
@@ -48,7 +51,8 @@ from . import (  # submodules, reached as sampledata.design etc.
     timing as timing,
     validation as validation,
 )
-from .design import LQRD, HoldDesign, design_for_hold, discretised_weights, held_cost, lqrd
+from .cost import discretised_weights, held_cost
+from .design import LQRD, HoldDesign, design_for_hold, lqrd
 from .digital import DigitalLoop, require_static
 from .errors import (
     DimensionError,
@@ -150,9 +154,9 @@ __all__ = [
     "JitterCertificate", "LoopSet", "RobustCertificate", "robust_certificate", "robust_hold_limit",
     "staggered_certificate", "staggered_hold_limit", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
     "GuaranteedCost", "guaranteed_cost", "LiftedSynthesis", "lifted_state_feedback", "RandomHoldSynthesis",
-    "random_hold_state_feedback", "verify_certificate", "LQRD", "HoldDesign", "discretised_weights", "lqrd",
-    "held_cost", "design_for_hold", "SafeSet", "safe_level", "largest_safe_set", "fastest_decay", "Summarised",
-    "Result", "AnswerKind", "Verdict", "Status", "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats",
+    "random_hold_state_feedback", "verify_certificate", "discretised_weights", "held_cost", "LQRD", "HoldDesign",
+    "lqrd", "design_for_hold", "SafeSet", "safe_level", "largest_safe_set", "fastest_decay", "Summarised", "Result",
+    "AnswerKind", "Verdict", "Status", "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats",
     "Certificate", "Probe", "CertifiedHoldLimit", "LyapunovBound", "StabilityMap", "PeriodicHoldLimit",
     "UltimateBound", "SampledDataError", "DimensionError", "InvalidValueError", "MapOverflowError",
     "TimeDomainError", "UnstableLoopError", "MissingDataError", "IllConditionedError", "UnknownFormError",

@@ -6,7 +6,8 @@ import pytest
 
 import sampledata as sd
 from sampledata.lmi import _interval, lifted
-from sampledata.lmi.dense import Congruence, _Stack, _Svec, max_margin
+from sampledata._symmetric import Svec as _Svec
+from sampledata.lmi.dense import Congruence, _Stack, max_margin
 from sampledata.lmi.solve import DENSE, solve_congruences
 from sampledata.results import Status
 

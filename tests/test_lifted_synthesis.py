@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sampledata as sd
-from sampledata.design import discretised_weights
+from sampledata.cost import discretised_weights
 from sampledata.lmi.dense import Block, Stacked, _StackedOperator
 from sampledata.lmi.lifted_synthesis import synthesis_blocks
 from sampledata.lmi.solve import DENSE, solve_blocks

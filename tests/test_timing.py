@@ -248,7 +248,7 @@ def test_a_constant_delay_and_one_hold_give_the_delayed_periodic_answers(classic
 
 
 def test_random_delays_against_the_simulated_response_and_monte_carlo(classic):
-    from sampledata.design import _delayed_step_cost
+    from sampledata.cost import delayed_step_cost as _delayed_step_cost
     from sampledata.lmi.jitter import JitterFamily
 
     holds, hp = np.array([0.6, 1.2]), np.array([0.5, 0.5])

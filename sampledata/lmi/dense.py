@@ -56,6 +56,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from .._symmetric import Svec
 from ..errors import InvalidValueError
 
 __all__ = ["Block", "Congruence", "DenseSolution", "Stacked", "StackedSolution", "max_margin", "maximise"]
@@ -117,37 +118,6 @@ class DenseSolution:
     wall_time: float
 
 
-class _Svec:
-    """``svec`` of symmetric matrices (off-diagonal entries times sqrt 2) and its index tables."""
-
-    def __init__(self, n: int):
-        self.n = n
-        self.ia, self.ib = np.triu_indices(n)
-        self.m = self.ia.size
-        self.s = np.where(self.ia == self.ib, 1.0, np.sqrt(2.0))
-        self.scale = np.where(self.ia == self.ib, 0.5, 1 / np.sqrt(2.0))  # E_p = scale_p (e_a e_b' + e_b e_a')
-
-    def vec(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
-        return X[self.ia, self.ib] * self.s
-
-    def mat(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
-        X = np.zeros((self.n, self.n))
-        X[self.ia, self.ib] = v / self.s
-        return X + np.triu(X, 1).T
-
-    def kron_gather(self, V: NDArray[np.float64], U: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The matrix of ``sum_t U_t (*) V_t`` in this basis from ``V``, ``U`` of shape (terms, n, n).
-
-        ``(U (*) V)(K) = (V K U^T + U K V^T) / 2``; entry ``((a,b), (c,d))`` is
-        ``scale scale (V_ac U_bd + V_ad U_bc + V_bc U_ad + V_bd U_ac)``.
-        """
-        n = self.n
-        T = (V.reshape(-1, n * n).T @ U.reshape(-1, n * n)).reshape(n, n, n, n)  # T[a,c,b,d] = sum V_ac U_bd
-        Y = T[self.ia, :, self.ib, :] + T[self.ib, :, self.ia, :]
-        H = Y[:, self.ia, self.ib] + Y[:, self.ib, self.ia]
-        return H * np.outer(self.scale, self.scale)
-
-
 class _Stack:
     """All blocks as stacked arrays, so that every step is a batched numpy call."""
 
@@ -181,7 +151,7 @@ class _Stack:
         X = self.L @ Z[self.owner] @ self.R.transpose(0, 2, 1)
         return np.einsum("t,tij->ij", self.c, _sym(X)), float(self.tau @ np.trace(Z, axis1=1, axis2=2))
 
-    def schur(self, sv: _Svec, W):
+    def schur(self, sv: Svec, W):
         """The Schur complement ``sum_j A_j^*(W_j A_j(.) W_j)`` on ``(svec P, t)``."""
         m = sv.m
         r, s = self.pairs[:, 0], self.pairs[:, 1]
@@ -301,7 +271,7 @@ class Stacked:
     def coordinates(self) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
         """Where each coordinate of the unknown sits in the flat entries of ``X``.
 
-        A symmetric piece has the orthonormal ``svec`` basis (``_Svec``);
+        A symmetric piece has the orthonormal ``svec`` basis (``Svec``);
         a general piece one coordinate per entry.
 
         Returns
@@ -315,7 +285,7 @@ class Stacked:
         pos1, pos2, w1, w2 = [], [], [], []
         for o, (rows, symmetric) in zip(self.offsets(), self.pieces):
             if symmetric:
-                sv = _Svec(q)
+                sv = Svec(q)
                 pos1.append((o + sv.ia) * q + sv.ib)
                 pos2.append((o + sv.ib) * q + sv.ia)
                 w1.append(sv.scale)
@@ -498,7 +468,7 @@ class _CongruenceOperator:
 
     def __init__(self, blocks: Sequence[Congruence]):
         self.stack = _Stack(blocks)
-        self.sv = _Svec(self.stack.n)
+        self.sv = Svec(self.stack.n)
         self.C = [self.stack.C]
         self.b = np.zeros(self.sv.m + 1)
         self.b[-1] = 1.0

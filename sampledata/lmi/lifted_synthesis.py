@@ -53,6 +53,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from ..cost import discretised_weights
 from ..errors import InvalidValueError
 from ..results import AnswerKind, Certificate, Result, SolverStats, Status
 from ..scaling import normalise
@@ -140,7 +141,6 @@ def _cost_rate(A, B, Qn, Rn, h: float) -> NDArray[np.float64]:
     """``W(h) / h = int_0^1 e^{M^T h u} diag(Q, R) e^{M h u} du`` (``diag(Q, R)`` at ``h = 0``)."""
     if h == 0:
         return scipy.linalg.block_diag(Qn, Rn)
-    from ..design import discretised_weights  # design imports this package: a lazy import breaks the cycle
     _, _, Qd, Rd, Nd = discretised_weights(A, B, Qn, Rn, h)
     return np.block([[Qd, Nd], [Nd.T, Rd]]) / h
 
@@ -441,7 +441,6 @@ def expected_blocks(A, B, hs, ws, unknown: Stacked, weights, X0h) -> list[Block]
     -------
     list of Block
     """
-    from ..design import discretised_weights  # design imports this package: a lazy import breaks the cycle
     n, m = B.shape
     p, k = unknown.rows, len(hs)
     J = np.diag(np.r_[np.ones(n), -np.ones(m)])

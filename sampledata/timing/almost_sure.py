@@ -461,7 +461,8 @@ class AlmostSureLimit(Enclosed):
                 f"{len(self.probes)} bounds, {self.seconds:.2g} s")
 
     def __repr__(self) -> str:
-        return f"AlmostSureLimit({float(self)!r}, {self.parameter}, bracket {self.bracket})"
+        est = "" if math.isnan(self.estimated) else f", estimated {self.estimated:.6g}"
+        return f"AlmostSureLimit({float(self)!r}, {self.parameter}, bracket {self.bracket}{est})"
 
 
 def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: Any, budget: int,

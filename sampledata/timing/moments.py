@@ -40,10 +40,10 @@ import scipy.linalg
 import scipy.sparse.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from ..design import _weights as design_weights
+from .._symmetric import Svec
+from ..cost import cost_weights
 from ..errors import InvalidValueError
 from ..exact import periodic_hold_limit
-from ..lmi.dense import _Svec
 from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
 from ..validation import as_count, as_matrix, as_positive, sym
@@ -190,7 +190,7 @@ def _nodes(law: Law, N: NDArray[np.float64], growth: list | None = None
 
 def _point_map(model: _Model) -> tuple[NDArray[np.float64], list]:
     """The matrix of ``T*`` on ``svec`` coordinates (one block per mode) and each mode's maps and weights."""
-    sv = _Svec(model.nz)
+    sv = Svec(model.nz)
     maps = [model.maps(i) for i in range(model.M)]
     H = [sv.kron_gather(Phis.transpose(0, 2, 1) * w[:, None, None], Phis.transpose(0, 2, 1)) for Phis, w in maps]
     G = np.block([[model.P[i, j] * H[i] for j in range(model.M)] for i in range(model.M)])
@@ -214,7 +214,7 @@ def _perron(G: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
 
 def _test_matrices(v: NDArray[np.float64], nz: int, M: int, floor: float = 1e-12) -> list[NDArray[np.float64]]:
     """The Perron vector as positive definite matrices ``S_i`` (its sign fixed, a relative floor added)."""
-    sv = _Svec(nz)
+    sv = Svec(nz)
     S = [sv.mat(v[i * sv.m:(i + 1) * sv.m]) for i in range(M)]
     if sum(np.trace(X) for X in S) < 0:
         S = [-X for X in S]
@@ -447,7 +447,7 @@ def _rebuild(cls, value, fields):
 
 def _resolvent(G: NDArray[np.float64], r: float, nz: int, M: int) -> list[NDArray[np.float64]]:
     """``X = (r I - T*)^-1 (I)`` per mode: positive definite for ``r > rho``, and ``T*(X) = r X - I``."""
-    sv = _Svec(nz)
+    sv = Svec(nz)
     x = np.linalg.solve(r * np.eye(G.shape[0]) - G, np.concatenate([sv.vec(np.eye(nz))] * M))
     return [_clip(sv.mat(x[i * sv.m:(i + 1) * sv.m])) + 1e-300 * np.eye(nz) for i in range(M)]
 
@@ -492,7 +492,7 @@ def _radius(model: _Model, rtol: float, budget: int) -> tuple[MeanSquareRadius, 
                     or upper - lower > 0.9 * before):
                 break
             # one step of the power method on the enclosure's own map: S_i <- T*(S)_i = S^1/2 N_i S^1/2
-            S = _test_matrices(np.concatenate([_Svec(model.nz).vec(a @ e.value @ a) for (a, _), e in
+            S = _test_matrices(np.concatenate([Svec(model.nz).vec(a @ e.value @ a) for (a, _), e in
                                                zip(halves, down)]), model.nz, model.M, 1e-10)
         encs = up + down
         witness = tuple(X)
@@ -794,7 +794,7 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     if _lmin(X) < -1e-12 * max(1.0, _lmax(X)):
         raise InvalidValueError(f"X0 must be positive semidefinite (a covariance); its least eigenvalue is "
                                 f"{_lmin(X):.3g}")
-    Qt = model.flow.weight(design_weights(B.shape[0], m, Q, R, N))
+    Qt = model.flow.weight(cost_weights(B.shape[0], m, Q, R, N))
     size = model.nz
     X_full = np.zeros((size, size))
     X_full[:nz, :nz] = X  # nothing pending at the start
@@ -805,7 +805,7 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
         return ExpectedCost(value, lower=lower, upper=upper, verdict=radius.verdict, kind=kind, radius=radius,
                             estimate=estimate, seconds=time.perf_counter() - t0)
 
-    sv = _Svec(size)
+    sv = Svec(size)
     c = _step_costs(model, Qt)
     estimate = math.inf
     if radius.estimate < 1:
