@@ -52,7 +52,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     validation as validation,
 )
 from .cost import discretised_weights, held_cost
-from .design import LQRD, HoldDesign, design_for_hold, lqrd
+from .design import LQRD, HoldDesign, RandomHoldSynthesis, design_for_hold, lqrd, random_hold_state_feedback
 from .digital import DigitalLoop, require_static
 from .errors import (
     DimensionError,
@@ -75,7 +75,6 @@ from .lmi import (
     GuaranteedCost,
     LKSynthesis,
     LiftedSynthesis,
-    RandomHoldSynthesis,
     delay_lmis,
     guaranteed_cost,
     fridman_lmis,
@@ -88,7 +87,6 @@ from .lmi import (
     lifted_hold_limit,
     lifted_lmi,
     lifted_state_feedback,
-    random_hold_state_feedback,
     lk_certificate,
     lk_hold_limit,
     lk_state_feedback,
@@ -153,10 +151,10 @@ __all__ = [
     "HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis",
     "JitterCertificate", "LoopSet", "RobustCertificate", "robust_certificate", "robust_hold_limit",
     "staggered_certificate", "staggered_hold_limit", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
-    "GuaranteedCost", "guaranteed_cost", "LiftedSynthesis", "lifted_state_feedback", "RandomHoldSynthesis",
-    "random_hold_state_feedback", "verify_certificate", "discretised_weights", "held_cost", "LQRD", "HoldDesign",
-    "lqrd", "design_for_hold", "SafeSet", "safe_level", "largest_safe_set", "fastest_decay", "Summarised", "Result",
-    "AnswerKind", "Verdict", "Status", "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats",
+    "GuaranteedCost", "guaranteed_cost", "LiftedSynthesis", "lifted_state_feedback", "verify_certificate",
+    "discretised_weights", "held_cost", "LQRD", "HoldDesign", "lqrd", "design_for_hold", "RandomHoldSynthesis",
+    "random_hold_state_feedback", "SafeSet", "safe_level", "largest_safe_set", "fastest_decay", "Summarised",
+    "Result", "AnswerKind", "Verdict", "Status", "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats",
     "Certificate", "Probe", "CertifiedHoldLimit", "LyapunovBound", "StabilityMap", "PeriodicHoldLimit",
     "UltimateBound", "SampledDataError", "DimensionError", "InvalidValueError", "MapOverflowError",
     "TimeDomainError", "UnstableLoopError", "MissingDataError", "IllConditionedError", "UnknownFormError",

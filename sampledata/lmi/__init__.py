@@ -24,7 +24,7 @@ from .hinf import HinfCertificate, HinfHoldLimit, hinf_certificate, hinf_hold_li
 from .jitter import JitterCertificate
 from .krasovskii import fridman_lmis, lk_certificate
 from .lifted import lifted_certificate, lifted_hold_limit, lifted_lmi
-from .lifted_synthesis import LiftedSynthesis, RandomHoldSynthesis, lifted_state_feedback, random_hold_state_feedback
+from .lifted_synthesis import LiftedSynthesis, lifted_state_feedback
 from .limit import lk_hold_limit
 from .recheck import verify_certificate
 from .robust import LoopSet, RobustCertificate, robust_certificate, robust_hold_limit
@@ -38,6 +38,6 @@ __all__ = [
     "RobustCertificate", "robust_certificate", "robust_hold_limit", "staggered_certificate",
     "staggered_hold_limit",
     "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "GuaranteedCost", "guaranteed_cost",
-    "LiftedSynthesis", "lifted_state_feedback", "RandomHoldSynthesis", "random_hold_state_feedback",
+    "LiftedSynthesis", "lifted_state_feedback",
     "verify_certificate",
 ]

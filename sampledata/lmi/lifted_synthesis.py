@@ -24,9 +24,11 @@ the whole interval (``P = Q^{-1}`` as a candidate) and, for the cost, by
 :func:`~sampledata.lmi.guaranteed.guaranteed_cost`. A gain that fails either
 check is designed again on a finer grid.
 
-:func:`random_hold_state_feedback` minimises the expected cost under
-independent random holds instead: ``E[Phi^T P Phi + S] <= P`` is one LMI in
-``(Q, Y)`` with a row ``sqrt(w_i) Phi(h_i) Q`` per hold point.
+:func:`expected_cost_design` minimises the expected cost under independent
+random holds instead: ``E[Phi^T P Phi + S] <= P`` is one LMI in ``(Q, Y)``
+with a row ``sqrt(w_i) Phi(h_i) Q`` per hold point;
+:func:`~sampledata.random_hold_state_feedback` (in :mod:`sampledata.design`,
+above the random-timing analyses that certify its gain) calls it.
 
 Output feedback ``u = -K C x`` is not convex this way: ``Y = K C Q`` is a free
 variable only if ``C Q = N C`` for some ``N``, a structure imposed on ``Q`` that
@@ -55,7 +57,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..cost import discretised_weights
 from ..errors import InvalidValueError
-from ..results import AnswerKind, Certificate, Result, SolverStats, Status
+from ..results import Certificate, Result, SolverStats, Status
 from ..scaling import normalise
 from ..system import SampledDataSystem, continuous_plant
 from ..validation import as_count, as_matrix, as_positive, sym
@@ -64,7 +66,7 @@ from .guaranteed import GuaranteedCost, guaranteed_cost
 from .lifted import _G, lifted_certificate
 from .solve import DEFAULT_MARGIN, choose_solver, solve_blocks
 
-__all__ = ["LiftedSynthesis", "lifted_state_feedback", "RandomHoldSynthesis", "random_hold_state_feedback"]
+__all__ = ["LiftedSynthesis", "lifted_state_feedback"]
 
 _OBJECTIVES = ("margin", "cost")
 
@@ -343,82 +345,6 @@ def lifted_state_feedback(
     return out
 
 
-@dataclass(frozen=True, repr=False)
-class RandomHoldSynthesis(Result):
-    """A gain of least expected cost under independent random holds (:func:`random_hold_state_feedback`).
-
-    Attributes
-    ----------
-    K : ndarray, shape (ninputs, nstates), or None
-        Gain of ``u = -K x(t_k)``; None when the synthesis failed.
-    expected_cost : ExpectedCost or float
-        Its expected cost under the holds, with its proved enclosure
-        (:func:`~sampledata.expected_cost`); inf when it is not mean-square stable.
-    radius : MeanSquareRadius or float
-        Its mean-square spectral radius with its proved enclosure
-        (:func:`~sampledata.mean_square_radius`).
-    value : float
-        The SDP's optimum ``trace(Z_c)``, the expected cost on the design's own
-        quadrature points (a solver claim only).
-    holds, weights : tuple of float
-        The design's quadrature points (s) and probabilities.
-    status : Status
-        ``CERTIFIED`` only when the enclosures prove the gain mean-square stable
-        (the radius's upper end below 1) with a bounded expected cost; the SDP on
-        the quadrature points proves nothing by itself. ``NOT_VERIFIED`` otherwise.
-    stats : SolverStats or None
-    """
-
-    K: NDArray[np.float64] | None
-    expected_cost: float
-    radius: float
-    value: float
-    holds: tuple[float, ...]
-    weights: tuple[float, ...]
-    status: Status
-    stats: SolverStats | None = field(default=None, compare=False)
-
-    @property
-    def certified(self) -> bool:
-        return self.status.certified
-
-    @property
-    def kind(self) -> AnswerKind:
-        """``BOUNDED`` when certified (the proof is the radius's and the cost's enclosures), else ``NONE``."""
-        return AnswerKind.BOUNDED if self.certified else AnswerKind.NONE
-
-    def summary(self) -> str:
-        """The design, its expected cost and mean-square radius, in a few lines.
-
-        Returns
-        -------
-        str
-        """
-        head = f"RandomHoldSynthesis over {len(self.holds)} hold points in [{min(self.holds):g}, {max(self.holds):g}]"
-        if self.K is None:
-            return f"{head}: no gain\n  status: {self.status.message}"
-        upper = getattr(self.radius, "upper", math.nan)
-        cost_upper = getattr(self.expected_cost, "upper", math.nan)
-        if self.certified:
-            claim = (f"  claim: mean-square stable, proved (radius <= {upper:.6g}); expected cost <= {cost_upper:.6g}, "
-                     "E int x'Qx + u'Ru dt over independent holds, intersample included")
-        else:
-            claim = f"  status: {self.status.message} (the radius's enclosure reaches {upper:.6g})"
-        cost, radius = float(self.expected_cost), float(self.radius)
-        return f"{head}: expected cost {cost:.6g} (mean-square radius {radius:.4f})\n" + claim
-
-
-def _design_points(holds, points: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The design's quadrature: mid-quantiles of equal probability for a continuous distribution, else exact."""
-    from ..timing import hold_distribution  # timing imports this package: a lazy import breaks the cycle
-    if hasattr(holds, "ppf") and hasattr(holds, "pdf"):
-        h = np.asarray(holds.ppf((np.arange(points) + 0.5) / points), dtype=float)
-        if not np.all(np.isfinite(h)) or np.any(h <= 0):
-            raise InvalidValueError("holds must be a distribution of finite holds > 0")
-        return h, np.full(points, 1.0 / points)
-    return hold_distribution(holds)
-
-
 def expected_blocks(A, B, hs, ws, unknown: Stacked, weights, X0h) -> list[Block]:
     """``E[Phi^T P Phi + S] <= P`` in ``(Q, Y)`` as one block, and the cost bound's block (normalised units).
 
@@ -477,69 +403,50 @@ def _bound_block(n: int, m: int, p: int, X0h) -> Block:
     return Block(((Lz, V1, -1.0), (Lq, V2, -1.0)), C=C)
 
 
-def random_hold_state_feedback(
-    plant: control.StateSpace,
-    holds,
-    Q: ArrayLike,
-    R: ArrayLike,
-    *,
-    X0: ArrayLike | None = None,
-    points: int = 8,
-    solver: str | None = None,
-) -> RandomHoldSynthesis:
-    """State feedback of least expected cost when the holds are independent draws of a distribution.
+def expected_cost_design(plant: control.StateSpace, hs: NDArray[np.float64], ws: NDArray[np.float64], Q: ArrayLike,
+                         R: ArrayLike, *, X0: ArrayLike | None = None, solver: str | None = None
+                         ) -> tuple[NDArray[np.float64] | None, float, Status | None, SolverStats | None]:
+    """The gain of least expected cost on quadrature points of the holds (the SDP of ``expected_blocks``).
 
     With independent holds, ``E[V(x_{k+1}) | x_k] - V(x_k) <= -E[cost of the hold]``
     if ``E[Phi(h)^T P Phi(h) + S(h)] <= P``: the expected cost is at most
     ``trace(P X0)``, and for a fixed gain the least such ``P`` gives it exactly.
-    In ``Q = P^{-1}``, ``Y = K Q`` the condition is one LMI (``expected_blocks``), so
-    minimising the bound over ``(Q, Y)`` minimises the expected cost over the
-    gain, on the design's quadrature points. The gain's expected cost is then
-    computed exactly on the accurate quadrature of :func:`~sampledata.expected_cost`.
+    In ``Q = P^{-1}``, ``Y = K Q`` the condition is one LMI, so minimising the
+    bound over ``(Q, Y)`` minimises the expected cost over the gain on the points.
+    A solver's claim only: :func:`~sampledata.random_hold_state_feedback` proves what the gain does.
 
     Parameters
     ----------
     plant : control.StateSpace
-        Continuous-time plant.
-    holds
-        The hold distribution, as in :func:`~sampledata.hold_distribution`
-        (values and probabilities, observed holds, or a ``scipy.stats`` distribution).
+    hs, ws : ndarray
+        Hold points (s) and their probabilities.
     Q, R : array_like
-        The continuous cost, as in :func:`~sampledata.lqrd`.
-    X0 : array_like, shape (nstates, nstates), optional
+        The continuous cost.
+    X0 : array_like, optional
         Covariance of the initial state (identity by default).
-    points : int, optional
-        Quadrature points of the design for a continuous distribution
-        (mid-quantiles of equal probability); a discrete one is used exactly.
-        The SDP has one block of ``nstates (points + 1) + nstates + ninputs`` rows.
-    solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
+    solver : str, optional
 
     Returns
     -------
-    RandomHoldSynthesis
+    K : ndarray or None
+        None when the solve failed.
+    value : float
+        The SDP's optimum ``trace(Z_c)`` (nan when it failed).
+    failure : Status or None
+    stats : SolverStats or None
     """
-    from ..timing import expected_cost, mean_square_radius  # timing imports this package (see _design_points)
-    as_count(points, "points", 1)
     prob = _Problem.of(plant, Q, R, X0)
     if prob.weights is None or prob.X0h is None:
         raise InvalidValueError("random_hold_state_feedback needs the weights Q and R")
-    hs, ws = _design_points(holds, points)
     name = choose_solver(solver, prob.A.shape[0], dense=True)
     unknown = prob.unknown
     blocks = expected_blocks(prob.A, prob.B, [prob.c * h for h in hs], ws, unknown, prob.weights, prob.X0h)
     failure, stats, Xs, _ = solve_blocks(unknown, blocks, prob.goal, solver=name)
-    points_ = (tuple(float(h) for h in hs), tuple(float(x) for x in ws))
     if failure is not None or Xs is None:
-        return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, failure or Status.SOLVER_FAILED,
-                                   stats)
+        return None, math.nan, failure or Status.SOLVER_FAILED, stats
     Qs, Y, Zc = unknown.split(Xs)
     try:
         K, _ = prob.gain(Qs, Y)
     except np.linalg.LinAlgError:
-        return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, Status.SOLVER_FAILED, stats)
-    sys = SampledDataSystem(prob.plant, K)
-    radius = mean_square_radius(sys, holds)
-    cost = expected_cost(sys, holds, Q, R, X0=X0)
-    proved = radius.stable and math.isfinite(cost.upper)
-    status = Status.CERTIFIED if proved else Status.NOT_VERIFIED
-    return RandomHoldSynthesis(K, cost, radius, float(np.trace(Zc)), *points_, status, stats)
+        return None, math.nan, Status.SOLVER_FAILED, stats
+    return K, float(np.trace(Zc)), None, stats
