@@ -58,6 +58,7 @@ from numpy.typing import NDArray
 from .errors import InvalidValueError
 from .exact import spectral_radius
 from .lmi.jitter import JitterCertificate
+from .lmi._interval import log_norm
 from .lmi.lifted import lifted_certificate
 from .results import AnswerKind, Result
 from .specs import Delay
@@ -224,8 +225,6 @@ def _contracting(loop: SampledDataSystem, h: float, d: int, a: float, b: float) 
     ``||Phi''||_P <= sqrt(cond P) ||A|| ||B_d|| e^{mu h}``, Taylor's theorem bounds
     ``||Phi(s)||_P`` on the interval; below 1 it proves ``rho(Phi(s)) < 1`` for every ``s``.
     """
-    from .lmi._interval import log_norm
-
     c = (a + b) / 2
     Phi = loop.delayed_lifted_matrix(h, c)
     rho = max(abs(np.linalg.eigvals(Phi)))
@@ -408,8 +407,6 @@ class _Alias:
     """
 
     def __init__(self, A, B, K, L: float, h: float):
-        from .lmi._interval import log_norm
-
         A, B, K = (np.asarray(x, dtype=float) for x in (A, B, K))
         n, m = B.shape
         self.n, self.m, self.B, self.K, self.h = n, m, B, K, h
