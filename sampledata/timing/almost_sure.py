@@ -49,8 +49,9 @@ from ..results import AnswerKind, Result, Verdict
 from ..specs import HoldFamily, TimingModes, as_delay, as_family, as_holds
 from ..exact import periodic_hold_limit
 from ..validation import as_count, as_positive, sym
-from .enclose import Flow, Plain, _continuous_edges
-from .moments import Enclosed, _Model, _perron, _point_map, _resolvent, mean_square_radius
+from .enclose import Flow, Plain, continuous_edges
+from .model import Enclosed, TimingModel, perron, point_map, resolvent
+from .moments import mean_square_radius
 from .flows import LoopFlow, delayed_flow, loop_flow
 
 __all__ = ["LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit"]
@@ -311,7 +312,7 @@ def _bound(chain: _Chain, L: NDArray[np.float64], budget: int, tol: float) -> fl
     else:
         assert isinstance(law, Continuous)
         nN = float(np.linalg.norm(chain.flow.N, 2))
-        edges, H = _continuous_edges(law, 4.0 / nN if nN > 0 else math.inf, 40)
+        edges, H = continuous_edges(law, 4.0 / nN if nN > 0 else math.inf, 40)
         def item(a: float, b: float) -> tuple[float, float, float, float, list]:
             m, cell = law.mass(a, b), pan.cell(a, b)
             return m * max(math.log1p(d / max(n, TINY)) for _, n, d in cell), a, b, m, cell
@@ -475,10 +476,10 @@ def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: 
     moment = 0.5 * math.log(ms.upper) if 0 < ms.upper < math.inf else (-math.inf if ms.upper == 0 else math.inf)
     if sign and moment < 0:
         return moment, None
-    model = _Model(loop, holds, reaction_delay, "the Lyapunov exponent")
-    G, _ = _point_map(model)
-    rho, _ = _perron(G)
-    X = _resolvent(G, rho * (1 + 1e-6) + 1e-300, model.nz, 1)[0]
+    model = TimingModel(loop, holds, reaction_delay, "the Lyapunov exponent")
+    G, _ = point_map(model)
+    rho, _ = perron(G)
+    X = resolvent(G, rho * (1 + 1e-6) + 1e-300, model.nz, 1)[0]
     L = _choose_norm(chain, X)
     try:
         norm = _bound(chain, L, budget if chain.flow.nz <= SMALL else min(budget, LARGE_PANELS), TOL)

@@ -90,14 +90,14 @@ BUDGET = 3000
 #: Where exponentials are cut to keep the bounds finite.
 EXP_MAX = 700.0
 
-_X, _G = np.polynomial.legendre.leggauss(NODES)
+GAUSS_NODES, GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(NODES)
 
 
 def _norm(X: NDArray) -> float:
     return float(np.linalg.norm(X, 2)) if X.size else 0.0
 
 
-def _expm(M: NDArray[np.float64]) -> NDArray[np.float64]:
+def checked_expm(M: NDArray[np.float64]) -> NDArray[np.float64]:
     with np.errstate(over="ignore", invalid="ignore"):
         E = scipy.linalg.expm(M)
     if not np.all(np.isfinite(E)):
@@ -132,7 +132,7 @@ def gramian(N: NDArray[np.float64], Qt: NDArray[np.float64], t: float
         return np.zeros((k, k)), np.eye(k)
     doublings = max(0, math.ceil(math.log2(max(_norm(N) * abs(t), 1.0))))
     s = t / 2.0**doublings
-    V = _expm(np.block([[-N.T, Qt], [np.zeros((k, k)), N]]) * s)
+    V = checked_expm(np.block([[-N.T, Qt], [np.zeros((k, k)), N]]) * s)
     E = V[k:, k:]
     Y = sym(E.T @ V[:k, k:])
     for _ in range(doublings):
@@ -310,11 +310,11 @@ class Flow:
     def exp(self, t: float) -> NDArray[np.float64]:
         """``e^{N t}``: a cached exponential at the nearest multiple of ``1 / ||N||``, times a short one."""
         if not math.isfinite(self.step) or abs(t) * self.nN > 1e6:
-            return _expm(self.N * t)
+            return checked_expm(self.N * t)
         k = round(t / self.step)
         if k not in self.anchors:
-            self.anchors[k] = _expm(self.N * (k * self.step))
-        return self.anchors[k] @ _expm(self.N * (t - k * self.step))
+            self.anchors[k] = checked_expm(self.N * (k * self.step))
+        return self.anchors[k] @ checked_expm(self.N * (t - k * self.step))
 
     def at(self, t: float) -> NDArray[np.float64]:
         return self.C + self.L @ self.exp(t) @ self.R
@@ -556,12 +556,12 @@ class _Quadrature:
         law, f = self.law, self.f
         w, c = b - a, (a + b) / 2
         ex = f.expand(c)
-        h = c + w / 2 * _X
+        h = c + w / 2 * GAUSS_NODES
         p = law.pdf(h)
         F = ex.values(h - c)
         if not np.all(np.isfinite(F)):
             raise MapOverflowError("the held flow overflows in floating point on this panel")
-        gl = np.einsum("k,k...->...", w / 2 * _G * p, F) if np.all(np.isfinite(p)) else None
+        gl = np.einsum("k,k...->...", w / 2 * GAUSS_WEIGHTS * p, F) if np.all(np.isfinite(p)) else None
         if law.family is not None and gl is not None:
             best = math.inf
             for rho in RHOS:
@@ -614,7 +614,7 @@ def _end_lump(law: Continuous, a: float, b: float) -> bool:
             or (high and b == law.hi and b - a <= 2 * _floor(law, law.hi)))
 
 
-def _continuous_edges(law: Continuous, width: float, depth: int) -> tuple[list[float], float]:
+def continuous_edges(law: Continuous, width: float, depth: int) -> tuple[list[float], float]:
     """Panel edges of the body ``[lo, H]`` and ``H`` (``hi`` when bounded)."""
     lo, hi = law.lo, law.hi
     edges = [lo]
@@ -679,7 +679,7 @@ def enclose(f: Integrand, law: Law, *, rtol: float = 1e-10, budget: int = BUDGET
     q = _Quadrature(f, law, deadline)
     growth = f.growth()
     while True:
-        edges, H = _continuous_edges(law, width, depth)
+        edges, H = continuous_edges(law, width, depth)
         panels, overflow = [], False
         for a, b in zip(edges[:-1], edges[1:]):
             try:
@@ -754,7 +754,7 @@ def _erlang(f: Integrand, law: Continuous) -> Enclosure | None:
             value = sym(f.W.T @ (Y0 + E.T @ (theta * total) @ E) @ f.W)
         else:
             fl = f.flow
-            Rl = _expm(N * loc) @ fl.R if loc else fl.R
+            Rl = checked_expm(N * loc) @ fl.R if loc else fl.R
             M1 = np.linalg.matrix_power(np.linalg.inv(np.eye(n) - theta * N), k)
             if isinstance(f, Plain):
                 value = fl.C + fl.L @ M1 @ Rl

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from ..errors import InvalidValueError, MissingDataError
 from ..loop import HeldLoop
 from ..system import SampledDataSystem
-from .enclose import Growth, _expm, flow_growth
+from .enclose import Growth, checked_expm, flow_growth
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,16 +84,16 @@ class LoopFlow:
         """``T + e^{-N tau} T1`` (``T`` without a delay)."""
         if self.T1 is None or tau is None:
             return self.T
-        return self.T + _expm(-self.N * tau) @ self.T1
+        return self.T + checked_expm(-self.N * tau) @ self.T1
 
     def phi(self, h: float, tau: float | None = None) -> NDArray[np.float64]:
         """The lifted map ``Phi(h)`` (or ``Phi(h, tau)``)."""
-        return self.E @ _expm(self.N * h) @ self.start(tau) + self.F
+        return self.E @ checked_expm(self.N * h) @ self.start(tau) + self.F
 
     def phis(self, h: NDArray[np.float64], tau: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """``Phi(h_i, tau_i)`` for arrays of holds (and delays), shape (len(h), nz, nz)."""
-        E = _expm(self.N[None] * np.asarray(h, dtype=float)[:, None, None])
-        start = self.T if self.T1 is None or tau is None else self.T + _expm(
+        E = checked_expm(self.N[None] * np.asarray(h, dtype=float)[:, None, None])
+        start = self.T if self.T1 is None or tau is None else self.T + checked_expm(
             -self.N[None] * np.asarray(tau, dtype=float)[:, None, None]) @ self.T1
         return self.E @ E @ start + self.F
 

@@ -36,8 +36,6 @@ import time
 from typing import Any, Literal, Sequence, overload
 
 import numpy as np
-import scipy.linalg
-import scipy.sparse.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .._symmetric import Svec
@@ -47,308 +45,20 @@ from ..exact import periodic_hold_limit
 from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
 from ..validation import as_count, as_matrix, as_positive, sym
-from .enclose import (
-    BUDGET, EXP_MAX, Cost, Enclosure, Flow, Gram, Plain, _continuous_edges, _G, _X, combine, enclose, gramian,
+from .enclose import BUDGET, Cost, Enclosure, Flow, Gram, Plain, combine, enclose, gramian
+from .model import (
+    RTOL, Enclosed, TimingModel, check_rtol, clip, diverges, lmax, lmin, nodes, perron, point_map, psd_factor,
+    resolvent, sandwich, split, split_psd, test_matrices, verdict_of,
 )
-from .flows import delayed_flow, loop_flow
-from ..laws import Atoms, Continuous, Lattice, Law
-from ..specs import Holds, HoldFamily, TimingModes, as_delay, as_family, as_holds
+from ..laws import Continuous
+from ..specs import Holds, HoldFamily, as_family, as_holds
 
 __all__ = ["MeanSquareRadius", "ExpectedCost", "MeanSquareLimit", "mean_square_radius", "expected_cost",
            "mean_square_hold_limit", "hold_distribution"]
 
-#: Relative tolerance of every enclosure's quadrature by default.
-RTOL = 1e-10
-#: The point quadrature's tail quantile ``2^-DEPTH`` at least, ...
-DEPTH = 40
-#: ... and at most (where the map grows nearly as fast as the tail decays).
-DEEPEST = 160
 #: Steps of the power method on the enclosure's map that sharpen the Perron witness at most
 #: (they stop once a step narrows the enclosure by less than a tenth).
 POWER_STEPS = 8
-
-
-def _split(S: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``S^(1/2)`` and ``S^(-1/2)`` of a symmetric positive definite matrix."""
-    w, U = np.linalg.eigh(sym(S))
-    return (U * np.sqrt(w)) @ U.T, (U / np.sqrt(w)) @ U.T
-
-
-def _lmax(X: NDArray[np.float64]) -> float:
-    return float(np.linalg.eigvalsh(sym(X))[-1])
-
-
-def _lmin(X: NDArray[np.float64]) -> float:
-    return float(np.linalg.eigvalsh(sym(X))[0])
-
-
-class _Model:
-    """A loop with its timing: per mode a hold law, the delays, the transition and the initial modes."""
-
-    def __init__(self, loop: HeldLoop, holds: Any, reaction_delay: Any, purpose: str):
-        spec = as_holds(holds)
-        delay = as_delay(reaction_delay, kinds=("constant", "random"), purpose=purpose)
-        if isinstance(spec, TimingModes):
-            self.laws = [m.law() for m in spec.modes]
-            assert spec.initial is not None
-            self.P, self.initial = spec.transition, spec.initial
-            self.describe = spec.describe()
-        else:
-            self.laws = [spec.law()]
-            self.P, self.initial = np.ones((1, 1)), np.ones(1)
-            self.describe = spec.describe()
-        self.delay = delay
-        self.delayed = delay.random_kind or delay.lo > 0
-        if self.delayed:
-            shortest = min(law.lo for law in self.laws)
-            if not delay.hi <= shortest:
-                raise InvalidValueError(f"every reaction delay must be at most every hold (one pending "
-                                        f"instruction): delays reach {delay.hi:g} s, holds start at {shortest:g} s")
-            self.describe += f", {delay.describe()}"
-            self.flow = delayed_flow(loop, purpose)
-            self.delay_law: Law = delay.law()
-        else:
-            self.flow = loop_flow(loop, purpose)
-        self.loop = loop
-        flow = self.flow
-        self.growth = Gram(Flow(flow.F, flow.E, flow.N, flow.T, flow.growth)).growth()  # of Phi^T Phi
-        self.M = len(self.laws)
-        self.exact = all(law.exact for law in self.laws) and (not self.delayed or self.delay_law.exact)
-
-    @property
-    def nz(self) -> int:
-        return self.flow.nz
-
-    def starts(self) -> list[tuple[float, NDArray[np.float64]]] | None:
-        """The flow's start ``T + e^{-N tau} T1`` per delay atom, with its probability (None: a continuous delay)."""
-        if not self.delayed:
-            return [(1.0, self.flow.T)]
-        if isinstance(self.delay_law, Atoms):
-            return [(float(p), self.flow.start(float(t))) for t, p in zip(self.delay_law.values,
-                                                                          self.delay_law.probabilities)]
-        return None
-
-    def delay_nodes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        if isinstance(self.delay_law, Atoms):
-            return self.delay_law.values, self.delay_law.probabilities
-        return _nodes(self.delay_law, self.flow.N)
-
-    def nodes(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Holds, delays and weights of mode `i`'s point quadrature."""
-        h, w = _nodes(self.laws[i], self.flow.N, self.growth)
-        if not self.delayed:
-            return h, np.zeros_like(h), w
-        t, v = self.delay_nodes()
-        return np.repeat(h, t.size), np.tile(t, h.size), np.outer(w, v).ravel()
-
-    def maps(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        h, t, w = self.nodes(i)
-        return np.array([self.flow.phi(float(x), float(s) if self.delayed else None) for x, s in zip(h, t)]), w
-
-    def reachable(self) -> NDArray[np.bool_]:
-        seen = self.initial > 0
-        for _ in range(self.M):
-            seen = seen | ((seen.astype(float) @ (self.P > 0)) > 0)
-        return seen
-
-
-def _depth(law: Law, growth: list | None) -> int:
-    """The point quadrature's tail quantile ``2^-k``: from DEPTH on until the map's growth leaves ``2^-50`` beyond."""
-    if growth is None or math.isfinite(law.hi) or isinstance(law, Atoms):
-        return DEPTH
-    assert isinstance(law, (Continuous, Lattice))
-    total = min(g.tail(law, law.lo) for g in growth)
-    k = DEPTH
-    def beyond(k: int) -> float:
-        return min(g.tail(law, law.isf(2.0**-k)) for g in growth)
-
-    while k < DEEPEST and math.isfinite(total) and beyond(k) > 2.0**-50 * total:
-        k += 8
-    return k
-
-
-def _nodes(law: Law, N: NDArray[np.float64], growth: list | None = None
-           ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """A point quadrature of a law: its atoms, or Gauss-Legendre on the enclosure's panels.
-
-    ``growth`` bounds the integrand's norm: the tail is cut where it leaves little of its mean.
-    """
-    if isinstance(law, Atoms):
-        return law.values, law.probabilities
-    if isinstance(law, Lattice):
-        k, p = law.atoms(law.isf(2.0**-_depth(law, growth)))
-        return k.astype(float), p
-    assert isinstance(law, Continuous)
-    nN = float(np.linalg.norm(N, 2))
-    edges, _ = _continuous_edges(law, 1.0 / nN if nN > 0 else math.inf, _depth(law, growth))
-    a, b = np.array(edges[:-1])[:, None], np.array(edges[1:])[:, None]
-    h = ((b - a) * (_X[None, :] + 1) / 2 + a).ravel()
-    w = ((b - a) / 2 * _G[None, :]).ravel() * law.pdf(h)
-    keep = np.isfinite(w) & (w > 0) & (h * nN <= EXP_MAX / 4)  # beyond, Phi (x) Phi overflows: the enclosure bounds it
-    return h[keep], w[keep]
-
-
-def _point_map(model: _Model) -> tuple[NDArray[np.float64], list]:
-    """The matrix of ``T*`` on ``svec`` coordinates (one block per mode) and each mode's maps and weights."""
-    sv = Svec(model.nz)
-    maps = [model.maps(i) for i in range(model.M)]
-    H = [sv.kron_gather(Phis.transpose(0, 2, 1) * w[:, None, None], Phis.transpose(0, 2, 1)) for Phis, w in maps]
-    G = np.block([[model.P[i, j] * H[i] for j in range(model.M)] for i in range(model.M)])
-    return G, maps
-
-
-def _perron(G: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-    """The spectral radius of a cone-preserving map and its eigenvector."""
-    if G.shape[0] <= 200:
-        w, V = np.linalg.eig(G)
-    else:
-        try:
-            w, V = scipy.sparse.linalg.eigs(G, k=min(6, G.shape[0] - 2), which="LM", tol=1e-13, maxiter=20000)
-        except scipy.sparse.linalg.ArpackNoConvergence:
-            w, V = np.linalg.eig(G)
-    rho = float(np.max(np.abs(w)))
-    real = np.abs(w.imag) <= 1e-9 * max(rho, 1e-300)
-    k = int(np.argmax(np.where(real, w.real, -np.inf))) if np.any(real) else int(np.argmax(np.abs(w)))
-    return rho, np.real(V[:, k])
-
-
-def _test_matrices(v: NDArray[np.float64], nz: int, M: int, floor: float = 1e-12) -> list[NDArray[np.float64]]:
-    """The Perron vector as positive definite matrices ``S_i`` (its sign fixed, a relative floor added)."""
-    sv = Svec(nz)
-    S = [sv.mat(v[i * sv.m:(i + 1) * sv.m]) for i in range(M)]
-    if sum(np.trace(X) for X in S) < 0:
-        S = [-X for X in S]
-    top = max(max(float(np.linalg.eigvalsh(sym(X))[-1]) for X in S), 1e-300)
-    out = []
-    for X in S:
-        w, U = np.linalg.eigh(sym(X))
-        out.append((U * np.maximum(w, floor * top)) @ U.T)
-    return out
-
-
-def _sandwich(model: _Model, left: Sequence[NDArray[np.float64]], right: Sequence[NDArray[np.float64]],
-              rtol: float, budget: int) -> list[Enclosure]:
-    """Per mode ``i``: ``sum_j P_ij E_i[(left_j Phi right_i)^T (left_j Phi right_i)]``, enclosed."""
-    flow = model.flow
-    out = []
-    for i in range(model.M):
-        parts = []
-        for j in range(model.M):
-            if model.P[i, j] == 0:
-                continue
-            L, R = left[j], right[i]
-            starts = model.starts()
-            if starts is not None:
-                for p, T in starts:
-                    f = Gram(Flow(L @ flow.F @ R, L @ flow.E, flow.N, T @ R, flow.growth))
-                    parts.append((model.P[i, j] * p, enclose(f, model.laws[i], rtol=rtol, budget=budget)))
-            else:
-                parts.append((model.P[i, j], _random_delay_gram(model, i, L, R, rtol, budget)))
-        out.append(combine(parts))
-    return out
-
-
-def _psd_factor(C: NDArray[np.float64]) -> NDArray[np.float64]:
-    w, U = np.linalg.eigh(sym(C))
-    return (U * np.sqrt(np.maximum(w, 0.0))).T
-
-
-def _random_delay_gram(model: _Model, i: int, L, R, rtol: float, budget: int) -> Enclosure:
-    """``E_h E_tau[(L Phi(h, tau) R)^T (...)]`` for a continuous delay law: ``Xi(tau)^T C Xi(tau)``.
-
-    ``L Phi(h, tau) R = A(h) Xi(tau)`` with ``A(h) = [L E e^{Nh}, L F R]`` and
-    ``Xi(tau) = [(T + e^{-N tau} T1) R; I]``: ``C = E_h[A^T A]`` once, then the
-    delay's expectation of ``(F Xi)^T (F Xi)`` for ``C = F^T F``; the error of ``C``
-    enters times ``sup ||Xi||^2``.
-    """
-    flow = model.flow
-    k, q = flow.N.shape[0], R.shape[1]
-    zero = np.zeros((k, q))
-    a = Gram(Flow(np.hstack([np.zeros((L.shape[0], k)), L @ flow.F @ R]), L @ flow.E, flow.N,
-                  np.hstack([np.eye(k), zero]), flow.growth))
-    C = enclose(a, model.laws[i], rtol=rtol, budget=budget)
-    F = _psd_factor(C.value)
-    assert flow.T1 is not None
-    T0R, T1R = flow.T @ R, flow.T1 @ R
-    xi = Gram(Flow(F @ np.vstack([T0R, np.eye(q)]), F[:, :k], -flow.N, T1R))
-    D = enclose(xi, model.delay_law, rtol=rtol, budget=budget)
-    top = model.delay_law.hi
-    sup = (float(np.linalg.norm(T0R, 2)) + math.exp(min(float(np.linalg.norm(flow.N, 2)) * top, 700.0))
-           * float(np.linalg.norm(T1R, 2))) ** 2 + 1.0
-    return Enclosure(D.value, D.error + 2 * sup * C.below, D.tail + sup * (C.above - C.below), True,
-                     C.panels + D.panels, exact=C.exact and D.exact, first_order=C.first_order or D.first_order)
-
-
-def _diverges(model: _Model) -> bool:
-    """Whether ``E |Phi(h) z|^2`` is proved infinite for some ``z`` in a reachable mode (module notes)."""
-    flow = model.flow
-    starts = model.starts()
-    if starts is None:
-        return False
-    A, X, n = flow.A, flow.X, flow.n
-    lam, W = scipy.linalg.eig(A, left=True, right=False)
-    reach = model.reachable()
-    for k in np.flatnonzero(lam.real > 0):
-        if not any(reach[i] and model.laws[i].infinite(2 * float(lam[k].real)) for i in range(model.M)):
-            continue
-        w = W[:, k]
-        for p, T in starts:
-            if p <= 0:
-                continue
-            Tx, Tu = T[:n], T[n:]
-            v = w.conj() @ (Tx + X @ Tu / lam[k])
-            scale = float(np.linalg.norm(w)) * (float(np.linalg.norm(Tx, 2)) + float(np.linalg.norm(X @ Tu, 2))
-                                               / abs(lam[k]))
-            if float(np.linalg.norm(v)) > 1e-6 * scale:
-                return True
-    return False
-
-
-def _verdict(lower: float, upper: float, infinite: bool) -> Verdict:
-    if infinite or lower >= 1:
-        return Verdict.UNSTABLE
-    return Verdict.STABLE if upper < 1 else Verdict.UNDECIDED
-
-
-class Enclosed(float):
-    """A float (the point value) that carries its evidence: the base of the random-timing results.
-
-    Immutable; ``str()`` is the summary, ``repr()`` one line, arithmetic is the float's.
-    """
-
-    __slots__ = ()
-
-    @classmethod
-    def _fields(cls) -> tuple[str, ...]:
-        return tuple(name for k in reversed(cls.__mro__) for name in getattr(k, "__slots__", ()))
-
-    def __new__(cls, value: float, **fields: Any):
-        obj = super().__new__(cls, value)
-        for name in cls._fields():
-            object.__setattr__(obj, name, fields[name])
-        return obj
-
-    def __setattr__(self, name, value):
-        raise AttributeError(f"{type(self).__name__} is immutable; cannot set {name!r}")
-
-    def __reduce__(self):
-        return (_rebuild, (type(self), float(self), {k: getattr(self, k) for k in self._fields()}))
-
-    def summary(self) -> str:
-        """What was asked, the answer and its evidence, in a few lines.
-
-        Returns
-        -------
-        str
-        """
-        raise NotImplementedError
-
-    def __str__(self) -> str:
-        return self.summary()
-
-    def _repr_html_(self) -> str:
-        import html
-        return f"<pre>{html.escape(self.summary())}</pre>"
 
 
 class MeanSquareRadius(Enclosed):
@@ -441,18 +151,7 @@ class MeanSquareRadius(Enclosed):
                 f"[{self.lower:.6g}, {self.upper:.6g}])")
 
 
-def _rebuild(cls, value, fields):
-    return cls(value, **fields)
-
-
-def _resolvent(G: NDArray[np.float64], r: float, nz: int, M: int) -> list[NDArray[np.float64]]:
-    """``X = (r I - T*)^-1 (I)`` per mode: positive definite for ``r > rho``, and ``T*(X) = r X - I``."""
-    sv = Svec(nz)
-    x = np.linalg.solve(r * np.eye(G.shape[0]) - G, np.concatenate([sv.vec(np.eye(nz))] * M))
-    return [_clip(sv.mat(x[i * sv.m:(i + 1) * sv.m])) + 1e-300 * np.eye(nz) for i in range(M)]
-
-
-def _radius(model: _Model, rtol: float, budget: int) -> tuple[MeanSquareRadius, NDArray[np.float64]]:
+def _radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanSquareRadius, NDArray[np.float64]]:
     """The enclosed radius and the point map (module notes).
 
     The upper end's witness is the resolvent ``X = (r I - T*)^-1 (I)`` of the
@@ -464,41 +163,41 @@ def _radius(model: _Model, rtol: float, budget: int) -> tuple[MeanSquareRadius, 
     below the radius.
     """
     t0 = time.perf_counter()
-    G, _ = _point_map(model)
-    rho_hat, v = _perron(G)
+    G, _ = point_map(model)
+    rho_hat, v = perron(G)
     if model.exact:  # an explicit finite map: its spectral radius is the answer
         lower = upper = rho_hat
         encs: list[Enclosure] = []
-        witness = tuple(_test_matrices(v, model.nz, model.M))
+        witness = tuple(test_matrices(v, model.nz, model.M))
         kind = AnswerKind.EXACT
     else:
-        X = _resolvent(G, rho_hat * (1 + 1e-6) + 1e-300, model.nz, model.M)
-        halves = [_split(Xi) for Xi in X]
-        up = _sandwich(model, [a for a, _ in halves], [b for _, b in halves], rtol, budget)
-        upper = max(_lmax(e.value) + e.above for e in up)
-        S = _test_matrices(v, model.nz, model.M, 1e-10)
+        X = resolvent(G, rho_hat * (1 + 1e-6) + 1e-300, model.nz, model.M)
+        halves = [split(Xi) for Xi in X]
+        up = sandwich(model, [a for a, _ in halves], [b for _, b in halves], rtol, budget)
+        upper = max(lmax(e.value) + e.above for e in up)
+        S = test_matrices(v, model.nz, model.M, 1e-10)
         for step in range(POWER_STEPS + 1):
-            halves = [_split(Si) for Si in S]
-            down = _sandwich(model, [a for a, _ in halves], [b for _, b in halves], rtol, budget)
-            lower_s = max(0.0, min(_lmin(e.value) - e.below for e in down))
-            upper_s = max(_lmax(e.value) + e.above for e in down)  # a well-conditioned Perron vector is the tighter
+            halves = [split(Si) for Si in S]
+            down = sandwich(model, [a for a, _ in halves], [b for _, b in halves], rtol, budget)
+            lower_s = max(0.0, min(lmin(e.value) - e.below for e in down))
+            upper_s = max(lmax(e.value) + e.above for e in down)  # a well-conditioned Perron vector is the tighter
             before = upper - lower if step else math.inf
             if step == 0 or lower_s > lower:
                 lower = lower_s
             if upper_s < upper:
                 upper, X = upper_s, S
-            spread = max(_lmax(e.value) - _lmin(e.value) for e in down)
+            spread = max(lmax(e.value) - lmin(e.value) for e in down)
             if (spread <= 4 * max(e.above for e in down) + 1e-12 * max(rho_hat, 1e-300)
                     or upper - lower > 0.9 * before):
                 break
             # one step of the power method on the enclosure's own map: S_i <- T*(S)_i = S^1/2 N_i S^1/2
-            S = _test_matrices(np.concatenate([Svec(model.nz).vec(a @ e.value @ a) for (a, _), e in
+            S = test_matrices(np.concatenate([Svec(model.nz).vec(a @ e.value @ a) for (a, _), e in
                                                zip(halves, down)]), model.nz, model.M, 1e-10)
         encs = up + down
         witness = tuple(X)
         kind = AnswerKind.EXACT if all(e.exact for e in encs) and model.exact else AnswerKind.BOUNDED
-    infinite = not math.isfinite(upper) and _diverges(model)
-    verdict = _verdict(lower, upper, infinite)
+    infinite = not math.isfinite(upper) and diverges(model)
+    verdict = verdict_of(lower, upper, infinite)
     point = math.inf if not math.isfinite(upper) else min(max(rho_hat, lower), upper)
     out = MeanSquareRadius(point, lower=lower, upper=upper, verdict=verdict, kind=kind, infinite=infinite,
                            estimate=rho_hat, timing=model.describe,
@@ -518,13 +217,6 @@ def _legacy(nodes: Any, error: Any) -> None:
     if error is not None:
         warnings.warn("error= is deprecated: the result carries its enclosure (lower, upper)",
                       DeprecationWarning, stacklevel=3)
-
-
-def _check_rtol(rtol: float) -> float:
-    rtol = as_positive(rtol, "rtol")
-    if rtol >= 1:
-        raise InvalidValueError(f"rtol must be in (0, 1); got {rtol:g}")
-    return rtol
 
 
 @overload
@@ -573,9 +265,9 @@ def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0,
         A float (the point value) with ``lower``, ``upper``, ``verdict`` and ``kind``.
     """
     _legacy(nodes, error)
-    rtol = _check_rtol(rtol)
+    rtol = check_rtol(rtol)
     as_count(budget, "budget", 1)
-    model = _Model(loop, holds, reaction_delay, "the mean-square radius")
+    model = TimingModel(loop, holds, reaction_delay, "the mean-square radius")
     r, _ = _radius(model, rtol, budget)
     if error:
         return r, r.upper - r.lower
@@ -601,9 +293,9 @@ def hold_distribution(holds: Any) -> tuple[NDArray[np.float64], NDArray[np.float
     assert isinstance(spec, Holds)
     law = spec.law()
     if isinstance(law, Continuous):
-        h, w = _nodes(law, np.zeros((1, 1)))
+        h, w = nodes(law, np.zeros((1, 1)))
         return h, w / w.sum()
-    return _nodes(law, np.zeros((1, 1)))
+    return nodes(law, np.zeros((1, 1)))
 
 
 class ExpectedCost(Enclosed):
@@ -660,7 +352,7 @@ class ExpectedCost(Enclosed):
         return f"ExpectedCost({float(self)!r}, {self.verdict.name}, [{self.lower:.6g}, {self.upper:.6g}])"
 
 
-def _step_costs(model: _Model, Qt: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+def _step_costs(model: TimingModel, Qt: NDArray[np.float64]) -> list[NDArray[np.float64]]:
     """Each mode's expected cost of one hold on its point quadrature."""
     flow = model.flow
     out = []
@@ -679,7 +371,7 @@ def _step_costs(model: _Model, Qt: NDArray[np.float64]) -> list[NDArray[np.float
     return out
 
 
-def _cost_enclosures(model: _Model, Qt: NDArray[np.float64], rtol: float, budget: int) -> list[Enclosure]:
+def _cost_enclosures(model: TimingModel, Qt: NDArray[np.float64], rtol: float, budget: int) -> list[Enclosure]:
     """Each mode's expected cost of one hold, enclosed (module notes of :mod:`.enclose`)."""
     flow = model.flow
     out = []
@@ -703,7 +395,7 @@ def _cost_enclosures(model: _Model, Qt: NDArray[np.float64], rtol: float, budget
     return out
 
 
-def _random_delay_cost(model: _Model, i: int, Qt, rtol: float, budget: int) -> Enclosure:
+def _random_delay_cost(model: TimingModel, i: int, Qt, rtol: float, budget: int) -> Enclosure:
     """``E_h E_tau C(h, tau)`` for a continuous delay law, each part a one-variable enclosure.
 
     ``C = T^T Y(tau) T - W^T Y(tau) W + W^T Y(h) W`` with ``W = T + e^{-N tau} T1``
@@ -714,7 +406,7 @@ def _random_delay_cost(model: _Model, i: int, Qt, rtol: float, budget: int) -> E
     flow, k = model.flow, model.flow.N.shape[0]
     assert flow.T1 is not None
     Yh = enclose(Cost(np.eye(k), flow.N, Qt, flow.growth), model.laws[i], rtol=rtol, budget=budget)
-    F = _psd_factor(Yh.value)
+    F = psd_factor(Yh.value)
     law = model.delay_law
     gram = enclose(Gram(Flow(F @ flow.T, F, -flow.N, flow.T1)), law, rtol=rtol, budget=budget)
     vl = np.block([[flow.N.T, Qt], [np.zeros((k, k)), -flow.N]])  # Y(tau) e^{-N tau}: its top right block
@@ -737,9 +429,9 @@ def _eta(A: Sequence[NDArray[np.float64]], B: Sequence[NDArray[np.float64]], a: 
     eta = 0.0
     for Ai, Bi, ai, bi in zip(A, B, a, b):
         if sign > 0:  # lambda_max(A + eta B) + a + eta b <= 0
-            top, slope = _lmax(Ai) + ai, _lmax(Bi) + bi
+            top, slope = lmax(Ai) + ai, lmax(Bi) + bi
         else:  # lambda_min(A - eta B) - a - eta b >= 0
-            top, slope = ai - _lmin(Ai), _lmax(Bi) + bi
+            top, slope = ai - lmin(Ai), lmax(Bi) + bi
         if top <= 0:
             continue
         if slope >= 0:
@@ -785,15 +477,15 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     """
     _legacy(nodes, None)
     t0 = time.perf_counter()
-    rtol = _check_rtol(rtol)
+    rtol = check_rtol(rtol)
     as_count(budget, "budget", 1)
-    model = _Model(loop, holds, reaction_delay, "the expected cost")
+    model = TimingModel(loop, holds, reaction_delay, "the expected cost")
     B, _ = loop.held_input("the expected cost")
     nz, m = loop.nstates, B.shape[1]
     X = np.eye(nz) if X0 is None else sym(as_matrix(X0, "X0", rows=nz, cols=nz, context="(nstates, nstates)"))
-    if _lmin(X) < -1e-12 * max(1.0, _lmax(X)):
+    if lmin(X) < -1e-12 * max(1.0, lmax(X)):
         raise InvalidValueError(f"X0 must be positive semidefinite (a covariance); its least eigenvalue is "
-                                f"{_lmin(X):.3g}")
+                                f"{lmin(X):.3g}")
     Qt = model.flow.weight(cost_weights(B.shape[0], m, Q, R, N))
     size = model.nz
     X_full = np.zeros((size, size))
@@ -811,8 +503,8 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     if radius.estimate < 1:
         s = np.linalg.solve(np.eye(G.shape[0]) - G, np.concatenate([sv.vec(C) for C in c]))
         y = np.linalg.solve(np.eye(G.shape[0]) - G, np.concatenate([sv.vec(np.eye(size))] * model.M))
-        S_hat = [_clip(sv.mat(s[i * sv.m:(i + 1) * sv.m])) for i in range(model.M)]
-        Y = [_clip(sv.mat(y[i * sv.m:(i + 1) * sv.m])) for i in range(model.M)]
+        S_hat = [clip(sv.mat(s[i * sv.m:(i + 1) * sv.m])) for i in range(model.M)]
+        Y = [clip(sv.mat(y[i * sv.m:(i + 1) * sv.m])) for i in range(model.M)]
         estimate = float(sum(p * np.trace(Si @ X_full) for p, Si in zip(model.initial, S_hat)))
     ce = _cost_enclosures(model, Qt, rtol, budget)
     first = float(sum(p * max(0.0, np.trace(e.value @ X_full) - e.below * np.trace(X_full))
@@ -822,8 +514,8 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     if radius.verdict is Verdict.UNDECIDED or not math.isfinite(estimate):
         return result(math.inf, first, math.inf, estimate)
     eye = [np.eye(size)] * model.M
-    S_enc = _sandwich(model, [_split_psd(X) for X in S_hat], eye, rtol, budget)
-    Y_enc = _sandwich(model, [_split_psd(X) for X in Y], eye, rtol, budget)
+    S_enc = sandwich(model, [split_psd(X) for X in S_hat], eye, rtol, budget)
+    Y_enc = sandwich(model, [split_psd(X) for X in Y], eye, rtol, budget)
     A = [ce[i].value + S_enc[i].value - S_hat[i] for i in range(model.M)]
     Bm = [Y_enc[i].value - Y[i] for i in range(model.M)]
     up = _eta(A, Bm, [ce[i].above + S_enc[i].above for i in range(model.M)], [e.above for e in Y_enc], +1)
@@ -836,18 +528,6 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     lower = max(first, J(-lo)) if math.isfinite(lo) else first
     value = min(max(estimate, lower), upper) if math.isfinite(upper) else math.inf
     return result(value, lower, upper, estimate)
-
-
-def _split_psd(X: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``L`` with ``L^T L = X`` for a positive semidefinite ``X``."""
-    w, U = np.linalg.eigh(sym(X))
-    return (U * np.sqrt(np.maximum(w, 0.0))).T
-
-
-def _clip(X: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The positive semidefinite part of a symmetric matrix (the bounds hold for any symmetric ``Shat``)."""
-    L = _split_psd(X)
-    return L.T @ L
 
 
 class MeanSquareLimit(Enclosed):
@@ -954,7 +634,7 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
     t0 = time.perf_counter()
     fam = as_family(family, spread)
     as_count(scan, "scan", 1)
-    rtol = _check_rtol(rtol)
+    rtol = check_rtol(rtol)
     if upper is None:
         upper = 4.0 * float(periodic_hold_limit(loop))
     upper = as_positive(upper, "upper")
