@@ -11,9 +11,11 @@
   certified upper bound), :func:`almost_sure_hold_limit`;
 * :mod:`~sampledata.timing.patterns`: :func:`destabilising_pattern`, the
   worst repeated pattern of holds in a box;
-* :mod:`~sampledata.timing.enclose` and :mod:`~sampledata.timing.flows`: the
-  proved enclosures of expectations over a law, and a loop's lifted map as one
-  matrix exponential.
+* :mod:`~sampledata.timing.enclose`, :mod:`~sampledata.timing.growth`,
+  :mod:`~sampledata.timing.model` and :mod:`~sampledata.timing.flows`: the
+  proved enclosures of expectations over a law, the bounds of a flow's growth
+  behind their tails, the model a loop and its timing make (point map,
+  witnesses, sandwiches), and a loop's lifted map as one matrix exponential.
 
 The timing itself is given as values (:mod:`sampledata.specs`: ``Holds``,
 ``Delay``, ``HoldFamily``, ``TimingModes``); the laws behind them are

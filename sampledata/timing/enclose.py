@@ -36,8 +36,8 @@ spectral norm; for a positive semidefinite ``f`` the tail only adds, so
 * Panels are halved where the error is largest until it is below the
   tolerance or the budget is spent.
 * Beyond the last panel ``H`` of an unbounded support, ``||f(h)|| <= sum_k c_k h^j_k e^{t_k h}``
-  (:class:`Growth`, from bounds of ``||e^{A h}||`` in a Lyapunov norm and,
-  for small plants, Van Loan's bound on the Schur form) and the law's
+  (:class:`~sampledata.timing.growth.Growth`, from bounds of ``||e^{A h}||`` in a
+  Lyapunov norm and, for small plants, Van Loan's bound on the Schur form) and the law's
   exponential moments bound the tail (:meth:`~sampledata.laws.Law.tail`).
   Where that is infinite the support is extended (up to ``2^-TAIL_DEPTH`` of
   probability or where the flow overflows) and the tail stays unbounded.
@@ -61,6 +61,7 @@ from numpy.typing import NDArray
 from ..errors import MapOverflowError
 from ..validation import sym
 from ..laws import Atoms, Continuous, Lattice, Law
+from .growth import Growth, capped_exp, checked_expm, gramian, norm2
 
 #: Gauss-Legendre nodes per panel.
 NODES = 8
@@ -87,200 +88,8 @@ UNBOUNDED_DEPTH = 64
 LATTICE_ATOMS = 4096
 #: Panels at most, by default.
 BUDGET = 3000
-#: Where exponentials are cut to keep the bounds finite.
-EXP_MAX = 700.0
 
 GAUSS_NODES, GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(NODES)
-
-
-def _norm(X: NDArray) -> float:
-    return float(np.linalg.norm(X, 2)) if X.size else 0.0
-
-
-def checked_expm(M: NDArray[np.float64]) -> NDArray[np.float64]:
-    with np.errstate(over="ignore", invalid="ignore"):
-        E = scipy.linalg.expm(M)
-    if not np.all(np.isfinite(E)):
-        raise MapOverflowError("the held flow overflows in floating point on this panel")
-    return E
-
-
-def _exp(x: float) -> float:
-    return math.exp(min(x, EXP_MAX))
-
-
-def gramian(N: NDArray[np.float64], Qt: NDArray[np.float64], t: float
-            ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``Y(t) = int_0^t e^{N^T s} Qt e^{N s} ds`` and ``e^{N t}``, by doubling: ``Y(2s) = Y(s) + E^T Y(s) E``.
-
-    Van Loan's block exponential gives ``Y`` on a short first step; one block
-    over a long hold would multiply a huge ``e^{-N^T t}`` block by a tiny one,
-    where doubling only adds congruences of positive semidefinite matrices.
-
-    Parameters
-    ----------
-    N, Qt : ndarray, shape (k, k)
-    t : float
-        ``>= 0``.
-
-    Returns
-    -------
-    Y, E : ndarray
-    """
-    k = N.shape[0]
-    if t == 0:
-        return np.zeros((k, k)), np.eye(k)
-    doublings = max(0, math.ceil(math.log2(max(_norm(N) * abs(t), 1.0))))
-    s = t / 2.0**doublings
-    V = checked_expm(np.block([[-N.T, Qt], [np.zeros((k, k)), N]]) * s)
-    E = V[k:, k:]
-    Y = sym(E.T @ V[:k, k:])
-    for _ in range(doublings):
-        Y = sym(Y + E.T @ Y @ E)
-        E = E @ E
-    if not (np.all(np.isfinite(Y)) and np.all(np.isfinite(E))):
-        raise MapOverflowError("the held flow overflows in floating point on this panel")
-    return Y, E
-
-
-class Growth:
-    """An upper bound ``sum_k c_k t^j_k e^{r_k t}`` of a norm for ``t >= 0`` (terms ``(c, j, r)``, ``c >= 0``)."""
-
-    def __init__(self, terms: Sequence[tuple[float, int, float]]):
-        merged: dict[tuple[int, float], float] = {}
-        for c, j, r in terms:
-            if c > 0:
-                merged[(int(j), float(r))] = merged.get((int(j), float(r)), 0.0) + float(c)
-        self.terms = [(c, j, r) for (j, r), c in merged.items()]
-
-    def __add__(self, other: "Growth") -> "Growth":
-        return Growth(self.terms + other.terms)
-
-    def scaled(self, k: float) -> "Growth":
-        return Growth([(k * c, j, r) for c, j, r in self.terms])
-
-    def __mul__(self, other: "Growth") -> "Growth":
-        return Growth([(c1 * c2, j1 + j2, r1 + r2) for c1, j1, r1 in self.terms for c2, j2, r2 in other.terms])
-
-    def integral(self) -> "Growth":
-        """A bound of ``int_0^t`` of this one."""
-        out = []
-        for c, j, r in self.terms:
-            if r > 0:
-                out.append((c / r, j, r))
-            elif r == 0:
-                out.append((c / (j + 1), j + 1, 0.0))
-            else:
-                out.append((c * math.factorial(j) / (-r) ** (j + 1), 0, 0.0))
-        return Growth(out)
-
-    def tail(self, law: Law, H: float) -> float:
-        """An upper bound of ``E[bound(h); h > H]``."""
-        total = 0.0
-        for c, j, r in self.terms:
-            total += c * law.tail(r, H, j)
-            if not math.isfinite(total):
-                return math.inf
-        return total
-
-
-def _lyapunov_bounds(A: NDArray[np.float64], scale: float) -> list[Growth]:
-    """``||e^{At}|| <= sqrt(cond P) e^{mu t}`` for a few ``mu > alpha(A)`` (``(A - mu I)^T P + P (A - mu I) = -I``)."""
-    n = A.shape[0]
-    alpha = float(np.linalg.eigvals(A).real.max())
-    rates = [alpha + scale * e for e in (1e-1, 1e-3, 1e-6)]
-    if alpha < 0:
-        rates += [alpha / 2, alpha * 0.9]
-    out = []
-    for mu in rates:
-        try:
-            P = scipy.linalg.solve_continuous_lyapunov((A - mu * np.eye(n)).T, -np.eye(n))
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        P = sym(P)
-        ev = np.linalg.eigvalsh(P)
-        if not np.all(np.isfinite(ev)) or ev[0] <= 0:
-            continue
-        if np.linalg.eigvalsh(sym(A.T @ P + P @ A - 2 * mu * P))[-1] > 1e-9 * _norm(P) * scale:
-            continue  # the inequality does not hold in floating point
-        out.append(Growth([(math.sqrt(ev[-1] / ev[0]), 0, mu)]))
-    return out
-
-
-def _van_loan(A: NDArray[np.float64], scale: float) -> Growth:
-    """``||e^{At}|| <= e^{alpha t} sum_{k < n} (||N|| t)^k / k!`` on the complex Schur form ``D + N``."""
-    n = A.shape[0]
-    T, _ = scipy.linalg.schur(A.astype(complex), output="complex")
-    a = float(np.diag(T).real.max())
-    if abs(a) <= 1e-12 * scale:
-        a = 0.0  # an integrator, to rounding
-    nu = _norm(np.triu(T, 1))
-    return Growth([(nu**k / math.factorial(k), k, a) for k in range(n)])
-
-
-#: Largest block of slow modes Van Loan's polynomial bound is used on.
-SLOW_MODES = 8
-
-
-def exp_growth(A: NDArray[np.float64]) -> list[Growth]:
-    """Bounds of ``||e^{A t}||_2`` for ``t >= 0``, the least of which :func:`enclose` uses.
-
-    * Lyapunov norms: for ``mu > alpha(A)`` the solution of
-      ``(A - mu I)^T P + P (A - mu I) = -I`` gives ``A^T P + P A <= 2 mu P``
-      (re-checked in numpy), so ``||e^{At}|| <= sqrt(cond P) e^{mu t}``;
-    * Van Loan's bound on the complex Schur form, ``e^{alpha t}`` times a
-      polynomial of degree ``n - 1`` (``alpha`` taken as 0 where it is zero to
-      rounding, an integrator), for small plants;
-    * split: the real Schur form ordered so that the slow modes (real part
-      above ``-1e-6 ||A||``, at most :data:`SLOW_MODES` of them) come first,
-      ``A = U [[A_s, Z], [0, A_f]] U^T``: ``||e^{At}|| <= g_s + g_f + ||Z|| g_s sup g_f / |mu_f|``
-      with ``g_s`` Van Loan's bound of the slow block and ``g_f <= kappa e^{mu_f t}``, ``mu_f < 0``,
-      the fast block's. A plant with an integrator and fast stable modes then grows
-      polynomially (its lifted maps are bounded or grow linearly), so that a law
-      without exponential moments (log-normal, Pareto) keeps a bounded tail.
-
-    Parameters
-    ----------
-    A : ndarray, shape (n, n)
-
-    Returns
-    -------
-    list of Growth
-    """
-    n = A.shape[0]
-    if n == 0:
-        return [Growth([(1.0, 0, 0.0)])]
-    scale = max(_norm(A), 1e-300)
-    out = _lyapunov_bounds(A, scale)
-    if n <= SLOW_MODES:
-        out.append(_van_loan(A, scale))
-        return out
-    threshold = -1e-6 * scale
-    T, U, slow = scipy.linalg.schur(A, output="real", sort=lambda re, im: re > threshold)
-    if 0 < slow <= SLOW_MODES:
-        As, Z, Af = T[:slow, :slow], T[:slow, slow:], T[slow:, slow:]
-        gs = _van_loan(As, scale)
-        for gf in _lyapunov_bounds(Af, scale):
-            (kf, _, muf), = gf.terms
-            if muf < 0:
-                out.append(gs + gf + gs.scaled(_norm(Z) * kf / -muf))
-    return out
-
-
-def flow_growth(A: NDArray[np.float64], X: NDArray[np.float64]) -> list[Growth]:
-    """Bounds of ``||e^{N t}||`` for ``N = [[A, X], [0, 0]]``: ``||e^{At}|| + ||X|| int_0^t ||e^{As}|| ds + 1``.
-
-    Parameters
-    ----------
-    A : ndarray, shape (n, n)
-    X : ndarray, shape (n, m)
-
-    Returns
-    -------
-    list of Growth
-    """
-    one = Growth([(1.0, 0, 0.0)])
-    return [g + g.integral().scaled(_norm(X)) + one for g in exp_growth(A)]
 
 
 class Flow:
@@ -298,12 +107,12 @@ class Flow:
 
     def __init__(self, C, L, N, R, growth: list[Growth] | None = None):
         self.C, self.L, self.N, self.R = (np.asarray(x, dtype=float) for x in (C, L, N, R))
-        self.nN = _norm(self.N)
+        self.nN = norm2(self.N)
         self.LN = [self.L]
         for _ in range(TERMS):
             self.LN.append(self.LN[-1] @ self.N)
-        self.growth = None if growth is None else [g.scaled(_norm(self.L) * _norm(self.R)) + Growth(
-            [(_norm(self.C), 0, 0.0)]) for g in growth]
+        self.growth = None if growth is None else [g.scaled(norm2(self.L) * norm2(self.R)) + Growth(
+            [(norm2(self.C), 0, 0.0)]) for g in growth]
         self.step = 1.0 / self.nN if self.nN > 0 else math.inf
         self.anchors: dict[int, NDArray[np.float64]] = {}
 
@@ -324,19 +133,19 @@ class Flow:
         ER = self.exp(c) @ self.R
         coef = [self.LN[j] @ ER / math.factorial(j) for j in range(TERMS)]
         coef[0] = coef[0] + self.C
-        return coef, _norm(self.LN[TERMS]) * _norm(ER)
+        return coef, norm2(self.LN[TERMS]) * norm2(ER)
 
     def bound(self, norms: NDArray[np.float64], rem: float, R: float, skip: int = 0) -> float:
         """``sup_{|s| <= R} ||Psi(c + s) - sum_{j < skip} Psi_j s^j||`` (complex ``s``) from the coefficients' norms."""
         out = float(np.polynomial.polynomial.polyval(R, norms[skip:])) * R**skip
-        return out + rem * R**TERMS * _exp(self.nN * R) / math.factorial(TERMS)
+        return out + rem * R**TERMS * capped_exp(self.nN * R) / math.factorial(TERMS)
 
 
 def _norms(coef: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
     """Upper bounds of the coefficients' spectral norms: exact for the first two, Frobenius beyond."""
     stack = np.array(coef[2:])
     fro = np.linalg.norm(stack.reshape(len(stack), -1), axis=1) if len(stack) else np.zeros(0)
-    return np.concatenate([[_norm(coef[0]), _norm(coef[1])], fro])
+    return np.concatenate([[norm2(coef[0]), norm2(coef[1])], fro])
 
 
 def _poly(coef: Sequence[NDArray[np.float64]], s: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -444,7 +253,7 @@ class Cost(Integrand):
 
     def __init__(self, W, N, Qt, growth: list[Growth] | None = None):
         self.W, self.N, self.Qt = (np.asarray(x, dtype=float) for x in (W, N, Qt))
-        self.nN, self.nQ = _norm(self.N), _norm(self.Qt)
+        self.nN, self.nQ = norm2(self.N), norm2(self.Qt)
         self.D = [sym(self.Qt)]
         for _ in range(TERMS - 1):
             self.D.append(sym(self.N.T @ self.D[-1] + self.D[-1] @ self.N))
@@ -456,7 +265,7 @@ class Cost(Integrand):
     def growth(self):
         if self._growth is None:
             return None
-        k = _norm(self.W) ** 2 * self.nQ
+        k = norm2(self.W) ** 2 * self.nQ
         return [(g * g).integral().scaled(k) for g in self._growth]
 
 
@@ -468,8 +277,8 @@ class _CostExpansion(Expansion):
         EW = E @ cost.W
         self.G = [EW.T @ D @ EW / math.factorial(j + 1) for j, D in enumerate(cost.D)]
         self.norms = _norms(self.G)
-        self.n0 = _norm(self.Y0)
-        self.rem = _norm(EW) ** 2 * cost.nQ
+        self.n0 = norm2(self.Y0)
+        self.rem = norm2(EW) ** 2 * cost.nQ
 
     def values(self, s):
         out = np.broadcast_to(self.Y0, (s.size,) + self.Y0.shape).copy()
@@ -479,7 +288,7 @@ class _CostExpansion(Expansion):
 
     def _change(self, R):
         x = 2 * self.cost.nN * R
-        rem = self.rem * R * x**TERMS / math.factorial(TERMS) * _exp(x)
+        rem = self.rem * R * x**TERMS / math.factorial(TERMS) * capped_exp(x)
         return R * float(np.polynomial.polynomial.polyval(R, self.norms)) + rem
 
     def disk(self, R):
@@ -570,18 +379,18 @@ class _Quadrature:
                 if not law.family.analytic(y0, y1):
                     continue
                 try:
-                    K = _exp(law.family.log_bound(y0, y1, Ry / law.scale)) / law.scale * ex.disk(Rx)
+                    K = capped_exp(law.family.log_bound(y0, y1, Ry / law.scale)) / law.scale * ex.disk(Rx)
                 except (ValueError, OverflowError, ZeroDivisionError):
                     continue
                 best = min(best, 4 * w * K * rho ** (1 - 2 * NODES) / (rho - 1))
             if math.isfinite(best):
-                return _Panel(a, b, gl, best + _rounding(law, a, b) * _norm(gl), True)
+                return _Panel(a, b, gl, best + _rounding(law, a, b) * norm2(gl), True)
         assert gl is None or isinstance(gl, np.ndarray)
         self.first_order = True
         m = law.mass(a, b)
         center = m * ex.values(np.zeros(1))[0]
-        dev = m * ex.deviation(w / 2) + _rounding(law, a, b) * _norm(center)
-        off = math.inf if gl is None else _norm(gl - center)
+        dev = m * ex.deviation(w / 2) + _rounding(law, a, b) * norm2(center)
+        off = math.inf if gl is None else norm2(gl - center)
         if gl is not None and off <= dev:  # Gauss-Legendre on the density is the better estimate where it agrees
             return _Panel(a, b, gl, off + dev, False)
         return _Panel(a, b, center, dev, False)
@@ -689,7 +498,7 @@ def enclose(f: Integrand, law: Law, *, rtol: float = 1e-10, budget: int = BUDGET
                 H = a
                 break
         value = np.asarray(sum(p.value for p in panels), dtype=float)
-        scale = max(_norm(value), 1e-300)
+        scale = max(norm2(value), 1e-300)
         tail = 0.0 if H >= law.hi else (math.inf if growth is None else min(g.tail(law, H) for g in growth))
         cap = TAIL_DEPTH if math.isfinite(tail) else UNBOUNDED_DEPTH
         if tail <= rtol * scale or depth >= cap or overflow or math.isfinite(law.hi):
@@ -778,7 +587,7 @@ def _lattice(f: Integrand, law: Lattice, rtol: float) -> Enclosure:
     while True:
         values, probs = law.atoms(upto)
         V = np.asarray(sum(p * f.at(float(h)) for h, p in zip(values, probs)), dtype=float)
-        scale = max(_norm(V), 1e-300)
+        scale = max(norm2(V), 1e-300)
         tail = math.inf if growth is None else min(g.tail(law, float(values[-1])) for g in growth)
         if tail <= rtol * scale or not math.isfinite(tail) and k >= TAIL_DEPTH or values.size >= LATTICE_ATOMS:
             return Enclosure(np.asarray(V, dtype=float), 0.0, tail, f.psd, values.size)

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from ..errors import InvalidValueError, MissingDataError
 from ..loop import HeldLoop
 from ..system import SampledDataSystem
-from .enclose import Growth, checked_expm, flow_growth
+from .growth import Growth, checked_expm, flow_growth
 
 
 @dataclass(frozen=True, eq=False)

@@ -26,9 +26,8 @@ from ..loop import HeldLoop
 from ..results import Verdict
 from ..specs import TimingModes, as_delay, as_holds
 from ..validation import as_positive, sym
-from .enclose import (
-    EXP_MAX, GAUSS_NODES, GAUSS_WEIGHTS, Enclosure, Flow, Gram, combine, continuous_edges, enclose,
-)
+from .enclose import GAUSS_NODES, GAUSS_WEIGHTS, Enclosure, Flow, Gram, combine, continuous_edges, enclose
+from .growth import EXP_MAX
 from .flows import delayed_flow, loop_flow
 
 #: Relative tolerance of every enclosure's quadrature by default.

@@ -45,7 +45,8 @@ from ..exact import periodic_hold_limit
 from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
 from ..validation import as_count, as_matrix, as_positive, sym
-from .enclose import BUDGET, Cost, Enclosure, Flow, Gram, Plain, combine, enclose, gramian
+from .enclose import BUDGET, Cost, Enclosure, Flow, Gram, Plain, combine, enclose
+from .growth import gramian
 from .model import (
     RTOL, Enclosed, TimingModel, check_rtol, clip, diverges, lmax, lmin, nodes, perron, point_map, psd_factor,
     resolvent, sandwich, split, split_psd, test_matrices, verdict_of,
