@@ -36,9 +36,19 @@ RTOL = 1e-10
 DEPTH = 40
 #: ... and at most (where the map grows nearly as fast as the tail decays).
 DEEPEST = 160
+#: Eigenvalues of a witness floored at this much of its largest: any positive definite witness proves its
+#: bound, and a nearly singular one (a resolvent a rounding below the radius) would overflow its inverse root.
+WITNESS_FLOOR = 1e-14
+
+
 def split(S: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``S^(1/2)`` and ``S^(-1/2)`` of a symmetric positive definite matrix."""
+    """``S^(1/2)`` and ``S^(-1/2)`` of a symmetric matrix, its eigenvalues floored (``WITNESS_FLOOR``).
+
+    Both halves are of the same floored matrix, so a sandwich built from them is exact for it.
+    """
     w, U = np.linalg.eigh(sym(S))
+    top = float(w[-1]) if w.size and w[-1] > 0 else 1.0
+    w = np.maximum(w, WITNESS_FLOOR * top)
     return (U * np.sqrt(w)) @ U.T, (U / np.sqrt(w)) @ U.T
 
 
@@ -171,7 +181,8 @@ def perron(G: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         w, V = np.linalg.eig(G)
     else:
         try:
-            w, V = scipy.sparse.linalg.eigs(G, k=min(6, G.shape[0] - 2), which="LM", tol=1e-13, maxiter=20000)
+            w, V = scipy.sparse.linalg.eigs(G, k=min(6, G.shape[0] - 2), which="LM", tol=1e-13, maxiter=20000,
+                                            v0=np.ones(G.shape[0]))  # a fixed start: the same answer every run
         except scipy.sparse.linalg.ArpackNoConvergence:
             w, V = np.linalg.eig(G)
     rho = float(np.max(np.abs(w)))
