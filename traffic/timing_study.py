@@ -196,12 +196,15 @@ def mean_square_limit(sys: sd.SampledDataSystem, family: str, spread: float, *, 
     Returns
     -------
     float
-        :func:`sampledata.mean_square_hold_limit` of the family, whose
-        parameter is the longest hold for uniform holds: here the mean.
+        The ``mean_hold`` of :func:`sampledata.mean_square_hold_limit` (whose
+        parameter is the longest hold for uniform holds).
     """
-    if family == "exponential":
-        return sd.mean_square_hold_limit(sys, family, rtol=rtol)
-    return sd.mean_square_hold_limit(sys, family, spread=spread, rtol=rtol) * (1 - spread / 2)
+    return sd.mean_square_hold_limit(sys, family, rtol=rtol, **_spread(family, spread)).mean_hold
+
+
+def _spread(family: str, spread: float) -> dict:
+    """The library's keyword for a family's spread (the exponential family has none)."""
+    return {} if family == "exponential" else {"spread": spread}
 
 
 #: Panels of each exponent bound in :func:`almost_sure_limit` (fewer than the library's: a looser, faster bound).
@@ -225,10 +228,8 @@ def almost_sure_limit(sys: sd.SampledDataSystem, family: str, spread: float, *, 
     float
         The ``mean_hold`` of :func:`sampledata.almost_sure_hold_limit` (0 when nothing is certified).
     """
-    opts = dict(rtol=rtol, budget=ALMOST_SURE_PANELS)
-    if family == "exponential":
-        return sd.almost_sure_hold_limit(sys, family, **opts).mean_hold
-    return sd.almost_sure_hold_limit(sys, family, spread=spread, **opts).mean_hold
+    return sd.almost_sure_hold_limit(sys, family, rtol=rtol, budget=ALMOST_SURE_PANELS,
+                                     **_spread(family, spread)).mean_hold
 
 
 def timing_study(road: RingRoad | None = None, means: Sequence[float] = tuple(0.25 * k for k in range(1, 11)),

@@ -49,9 +49,9 @@ from ..results import AnswerKind, Result, Verdict
 from ..specs import HoldFamily, TimingModes, as_delay, as_family, as_holds
 from ..exact import periodic_hold_limit
 from ..validation import as_count, as_positive, sym
-from .enclose import Flow, Plain, continuous_edges
-from .model import Enclosed, TimingModel, perron, point_map, resolvent
-from .moments import mean_square_radius
+from .enclose import BUDGET, Flow, Plain, continuous_edges
+from .model import Enclosed, TimingModel, resolvent
+from .moments import enclosed_radius
 from .flows import LoopFlow, delayed_flow, loop_flow
 
 __all__ = ["LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit"]
@@ -472,14 +472,12 @@ def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: 
 
     With `sign`, a negative second-moment bound is returned at once (``L`` None): only its sign is asked.
     """
-    ms = mean_square_radius(loop, holds, reaction_delay=reaction_delay, rtol=1e-8)
+    model = TimingModel(loop, holds, reaction_delay, "the Lyapunov exponent")
+    ms, G = enclosed_radius(model, 1e-8, BUDGET)  # its point map gives the norm's witness too
     moment = 0.5 * math.log(ms.upper) if 0 < ms.upper < math.inf else (-math.inf if ms.upper == 0 else math.inf)
     if sign and moment < 0:
         return moment, None
-    model = TimingModel(loop, holds, reaction_delay, "the Lyapunov exponent")
-    G, _ = point_map(model)
-    rho, _ = perron(G)
-    X = resolvent(G, rho * (1 + 1e-6) + 1e-300, model.nz, 1)[0]
+    X = resolvent(G, ms.estimate, model.nz, 1)[0]
     L = _choose_norm(chain, X)
     try:
         norm = _bound(chain, L, budget if chain.flow.nz <= SMALL else min(budget, LARGE_PANELS), TOL)

@@ -334,8 +334,12 @@ def _rebuild(cls, value, fields):
     return cls(value, **fields)
 
 
-def resolvent(G: NDArray[np.float64], r: float, nz: int, M: int) -> list[NDArray[np.float64]]:
-    """``X = (r I - T*)^-1 (I)`` per mode: positive definite for ``r > rho``, and ``T*(X) = r X - I``."""
+def resolvent(G: NDArray[np.float64], rho: float, nz: int, M: int) -> list[NDArray[np.float64]]:
+    """``X = (r I - T*)^-1 (I)`` per mode at ``r`` just above ``rho`` (the point map's radius).
+
+    Positive definite for ``r > rho(T*)``, and ``T*(X) = r X - I``.
+    """
+    r = rho * (1 + 1e-6) + 1e-300
     sv = Svec(nz)
     x = np.linalg.solve(r * np.eye(G.shape[0]) - G, np.concatenate([sv.vec(np.eye(nz))] * M))
     return [clip(sv.mat(x[i * sv.m:(i + 1) * sv.m])) + 1e-300 * np.eye(nz) for i in range(M)]

@@ -152,8 +152,8 @@ class MeanSquareRadius(Enclosed):
                 f"[{self.lower:.6g}, {self.upper:.6g}])")
 
 
-def _radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanSquareRadius, NDArray[np.float64]]:
-    """The enclosed radius and the point map (module notes).
+def enclosed_radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanSquareRadius, NDArray[np.float64]]:
+    """The enclosed radius of a model and its point map (module notes).
 
     The upper end's witness is the resolvent ``X = (r I - T*)^-1 (I)`` of the
     point map at ``r`` just above its radius, for which ``S^-1/2 T*(S) S^-1/2 = r I - X^-1``:
@@ -172,7 +172,7 @@ def _radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanSquareRad
         witness = tuple(test_matrices(v, model.nz, model.M))
         kind = AnswerKind.EXACT
     else:
-        X = resolvent(G, rho_hat * (1 + 1e-6) + 1e-300, model.nz, model.M)
+        X = resolvent(G, rho_hat, model.nz, model.M)
         halves = [split(Xi) for Xi in X]
         up = sandwich(model, [a for a, _ in halves], [b for _, b in halves], rtol, budget)
         upper = max(lmax(e.value) + e.above for e in up)
@@ -196,7 +196,7 @@ def _radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanSquareRad
                                                zip(halves, down)]), model.nz, model.M, 1e-10)
         encs = up + down
         witness = tuple(X)
-        kind = AnswerKind.EXACT if all(e.exact for e in encs) and model.exact else AnswerKind.BOUNDED
+        kind = AnswerKind.BOUNDED
     infinite = not math.isfinite(upper) and diverges(model)
     verdict = verdict_of(lower, upper, infinite)
     point = math.inf if not math.isfinite(upper) else min(max(rho_hat, lower), upper)
@@ -269,7 +269,7 @@ def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0,
     rtol = check_rtol(rtol)
     as_count(budget, "budget", 1)
     model = TimingModel(loop, holds, reaction_delay, "the mean-square radius")
-    r, _ = _radius(model, rtol, budget)
+    r, _ = enclosed_radius(model, rtol, budget)
     if error:
         return r, r.upper - r.lower
     return r
@@ -491,7 +491,7 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     size = model.nz
     X_full = np.zeros((size, size))
     X_full[:nz, :nz] = X  # nothing pending at the start
-    radius, G = _radius(model, rtol, budget)
+    radius, G = enclosed_radius(model, rtol, budget)
     kind = radius.kind
 
     def result(value, lower, upper, estimate):
