@@ -50,7 +50,7 @@ from ..specs import HoldFamily, TimingModes, as_delay, as_family, as_holds
 from ..exact import periodic_hold_limit
 from ..validation import as_count, as_positive, sym
 from .enclose import BUDGET, Flow, Plain, continuous_edges
-from .model import Enclosed, TimingModel, resolvent
+from .model import Enclosed, TimingModel, check_rtol, resolvent
 from .moments import enclosed_radius
 from .flows import LoopFlow, delayed_flow, loop_flow
 
@@ -521,9 +521,7 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
     t0 = time.perf_counter()
     fam = as_family(family, spread)
     as_count(scan, "scan", 1)
-    rtol = as_positive(rtol, "rtol")
-    if rtol >= 1:
-        raise InvalidValueError(f"rtol must be in (0, 1); got {rtol:g}")
+    rtol = check_rtol(rtol)
     if upper is None:
         upper = 4.0 * float(periodic_hold_limit(loop))
     upper = as_positive(upper, "upper")
