@@ -71,7 +71,8 @@ from .errors import DimensionError, InvalidValueError
 from .lmi._decay import peak, proved_decay, proved_push
 from .lmi._taylor import HeldSpread
 from .lmi.dense import Block, Stacked
-from .lmi.lifted import _G, lifted_certificate
+from .lmi._static import held_integrals
+from .lmi.lifted import lifted_certificate
 from .lmi.recheck import verify_certificate
 from .lmi.solve import choose_solver, solve_blocks
 from .results import Certificate, Result, SolverStats, Status
@@ -601,7 +602,7 @@ def _blocks(nsys, hs, rows, bounds, outputs, Wih, gamma) -> list[Block]:
     C, D, ys = outputs
     blocks = []
     for h in hs:
-        G = _G(A, h)[0]
+        G = held_integrals(A, h)[0]
         # [[G Z + Z^T G^T + gamma Q, sqrt(h) (G Z)^T], [sqrt(h) G Z, -Q]] <= 0 with Z = Acl Q (lifted_synthesis)
         L1 = Acl.T @ G.T @ (U1 + math.sqrt(h) * U2)
         blocks.append(Block(((L1, U1, 2.0), (U2, U2, -1.0), (U1, U1, gamma))))

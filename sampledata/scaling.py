@@ -24,14 +24,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from dataclasses import dataclass
 from typing import Generic, Mapping, TypeVar
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
+from ._balance import balancing
 from .errors import InvalidValueError
 from .digital import require_static
 from .loop import HeldLoop
@@ -45,10 +44,6 @@ def _powers(cert: Certificate) -> Mapping[str, int]:
     if cert.form is None:
         raise InvalidValueError("a certificate without a form has no rate powers: its matrices cannot be rescaled")
     return cert.form.powers(cert.matrices)
-
-
-def _rate_scale(norm: float, per_unit: float) -> float:
-    return 2.0 ** math.floor(math.log2(norm * per_unit)) if norm > 0 else 1.0
 
 
 Loop = TypeVar("Loop", bound=HeldLoop)
@@ -206,15 +201,7 @@ def normalise(sys: SampledDataSystem, *, balance: bool = True, per_unit: float =
     Normalisation
     """
     require_static(sys, "the normalised loop of a static-gain form")
-    n = sys.nstates
-    if balance:
-        _, (d, _) = scipy.linalg.matrix_balance(np.abs(sys.A) + np.abs(sys.A1), permute=False, separate=True)
-        d = np.asarray(d, dtype=float)
-    else:
-        d = np.ones(n)
-
-    A_b, A1_b = (M / d[:, None] * d[None, :] for M in (sys.A, sys.A1))
-    c = _rate_scale(max(float(np.linalg.norm(A_b, 2)), float(np.linalg.norm(A1_b, 2))), per_unit)
+    d, c = balancing(sys.A, sys.A1, balance=balance, per_unit=per_unit)
     d.setflags(write=False)
     return Normalisation(rescaled(sys, d, c), d, c)
 

@@ -9,6 +9,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._balance import balancing
 from .errors import DimensionError, InvalidValueError, MissingDataError, TimeDomainError
 from .loop import MAX_PENDING, HeldLoop, delayed_map, hold_exponential
 from .validation import as_matrix, as_positive
@@ -301,9 +302,7 @@ class SampledDataSystem(HeldLoop):
         float
             ``1 / c`` seconds of its normalisation.
         """
-        from .scaling import normalise  # scaling builds on this module
-
-        return 1.0 / normalise(self).c
+        return 1.0 / balancing(self.A, self.A1)[1]
 
     def continuous_eigenvalues(self) -> NDArray[np.complex128]:
         """Eigenvalues of ``A + A1``, the loop under continuous feedback.

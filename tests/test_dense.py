@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sampledata as sd
-from sampledata.lmi import _interval, lifted
+from sampledata.lmi import _interval, _static
 from sampledata._symmetric import Svec as _Svec
 from sampledata.lmi.dense import Congruence, _Stack, max_margin
 from sampledata.lmi.solve import DENSE, solve_congruences
@@ -59,7 +59,7 @@ def test_the_optimum_matches_clarabel_and_the_point_satisfies_the_lmis(classic, 
     if family == "lifted":
         n, Acl = classic.nstates, classic.closed_loop_matrix
         hs = np.linspace(0.0, 1.6, 6)
-        Ms = [lifted._G(classic.A, h)[0] @ Acl for h in hs]
+        Ms = [_static.held_integrals(classic.A, h)[0] @ Acl for h in hs]
         blocks = [[(M, np.eye(n) + h / 2 * M, 2.0)] for h, M in zip(hs, Ms)]
     else:
         n = 4

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 
 import sampledata as sd
-from sampledata.lmi import lifted
+from sampledata.lmi import _static
 
 from strategies import stabilised_plants
 from sampledata.lmi._interval import Verifier
@@ -37,7 +37,7 @@ def test_the_lifted_check_always_ends_within_its_budget(stiff):
     assert time.perf_counter() - start < 60
     assert not cert.certified and cert.status is sd.Status.BUDGET_SPENT
     # The verifier stops on its split budget and on intervals float arithmetic cannot halve.
-    v = Verifier(lifted._StaticFamily.of(stiff), np.eye(2), budget=50)
+    v = Verifier(_static.StaticFamily.of(stiff), np.eye(2), budget=50)
     assert v.run(0.0, 10.0, 1e-9) == (-math.inf, None) or v.run(0.0, 10.0, 1e-9)[1] is not None
     assert len(v.cache) <= 2 * 50 + 2
 
@@ -56,7 +56,7 @@ def test_no_overflow_in_badly_scaled_coordinates():
     Ti = np.linalg.inv(T)
     sys = plant_system(T @ CLASSIC_A @ Ti, T @ CLASSIC_B, CLASSIC_K @ Ti)
     # The plain log-norm of A is about 5e3 here: exp(mu * delta) overflowed before.
-    bound = lifted._Curvature(sys.A, sys.closed_loop_matrix)
+    bound = _static._Curvature(sys.A, sys.closed_loop_matrix)
     assert bound.norm_bounds(1.0)[0] == math.inf
     cert = sd.lifted_certificate(sys, 1.0)
     assert cert.certified and cert.form is sd.Form.LIFTED

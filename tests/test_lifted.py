@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, assume, given, settings
 
 import sampledata as sd
 import traffic
-from sampledata.lmi import lifted
+from sampledata.lmi import _static
 from sampledata.lmi._interval import Verifier
 
 from strategies import stabilised_plants
@@ -48,27 +48,27 @@ def test_interval_bound_is_an_upper_bound(seed):
     A1 = rng.uniform(-2, 2, (n, n))
     sys = sd.SampledDataSystem.from_matrices(A, A1)
     X = rng.normal(size=(n, n))
-    v = Verifier(lifted._StaticFamily.of(sys), X @ X.T + 0.1 * np.eye(n), budget=100)
+    v = Verifier(_static.StaticFamily.of(sys), X @ X.T + 0.1 * np.eye(n), budget=100)
     for a, b in ((0.0, 0.2), (0.5, 0.9), (1.0, 1.05)):
         ub = v.bound(a, b)
         for h in np.linspace(a, b, 41):
-            F = lifted._F(sys.closed_loop_matrix, lifted._G(A, h)[0], v.P, h)
+            F = _static.decrease(sys.closed_loop_matrix, _static.held_integrals(A, h)[0], v.P, h)
             assert np.linalg.eigvalsh((F + F.T) / 2).max() <= ub + 1e-12
 
 
 def test_G_and_its_derivative_match_quadrature_and_differences(classic):
     A = classic.A
     for h in (0.0, 1e-7, 0.8):
-        G, G1 = lifted._G(A, h)
+        G, G1 = _static.held_integrals(A, h)
         us = np.linspace(0, 1, 2001)
         quad = scipy.integrate.trapezoid([scipy.linalg.expm(A * h * u) for u in us], us, axis=0)
         assert G == pytest.approx(quad, abs=1e-6)
-        Gp, _ = lifted._G(A, h + 1e-6)
+        Gp, _ = _static.held_integrals(A, h + 1e-6)
         assert G1 == pytest.approx((Gp - G) / 1e-6, abs=1e-5)
 
 
 def test_a_wrong_P_is_not_certified(classic):
-    v = Verifier(lifted._StaticFamily.of(classic), np.eye(2), budget=500)
+    v = Verifier(_static.StaticFamily.of(classic), np.eye(2), budget=500)
     got, bad = v.run(0.0, 1.7, 1e-9)
     assert got == -math.inf and bad is not None
     assert not sd.lifted_certificate(classic, 1.74).certified  # beyond the periodic limit
@@ -108,7 +108,7 @@ def test_lifted_limit_of_an_eight_vehicle_ring_nearly_reaches_the_periodic_limit
 def test_the_moment_bounds_bound_the_integrals():
     # int_0^1 u^k e^{s u} du by adaptive quadrature: the modal curvature bound rests on these upper bounds
     s = np.array([-1e4, -300.0, -30.0, -3.0, -1.0, -1e-3, -1e-9, 0.0, 1e-9, 0.5, 3.0])
-    got = lifted._moments(s)
+    got = _static._moments(s)
     for k in range(3):
         exact = np.array([scipy.integrate.quad(lambda u: u**k * math.exp(x * u), 0, 1, epsabs=0, epsrel=1e-12,
                                                limit=200)[0] for x in s])
@@ -125,7 +125,7 @@ def test_every_curvature_bound_dominates_the_second_derivative(fast):
     A[2, 2] -= fast
     B = rng.uniform(-1, 1, (3, 1))
     K = control.lqr(A, B, np.eye(3), 1)[0]
-    fam = lifted._StaticFamily.of(sd.SampledDataSystem(control.ss(A, B, np.eye(3), 0), K))
+    fam = _static.StaticFamily.of(sd.SampledDataSystem(control.ss(A, B, np.eye(3), 0), K))
     X = rng.normal(size=(3, 3))
     P = X @ X.T + 0.1 * np.eye(3)
     P /= np.linalg.norm(P, 2)

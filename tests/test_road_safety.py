@@ -11,7 +11,8 @@ from traffic import OpenRoad, RingRoad
 from traffic.safety import (_remainders, braking_depth, nonlinear_level, perturbation_map, remainder_columns,
                             safe_perturbation, safe_polytope)
 from traffic.safety_study import _full_state, adversarial_holds, boundary_validation, safety_study
-from traffic.simulate import PAPER_PERTURBATION, S_D, HeadBrake, simulate
+from traffic.scenarios import HeadBrake
+from traffic.simulate import PAPER_PERTURBATION, S_D, simulate
 
 
 def _ring():

@@ -7,17 +7,10 @@ from .open_road import OpenRoad
 from .ovm import OVM
 from .ring import RingRoad
 from .road import H2_CONVENTIONS, Road
-from .simulate import (
-    HeadBrake,
-    InitialOverlapWarning,
-    Simulation,
-    SimulationHoldLimit,
-    SimulationProbe,
-    Verdict,
-    simulate,
-    simulation_hold_limit,
-    wave_amplification,
-)
+from .scenarios import HeadBrake, wave_amplification
+from .simulate import InitialOverlapWarning, Simulation, simulate
+from .simulated_limit import SimulationHoldLimit, SimulationProbe, simulation_hold_limit
+from .verdict import Verdict
 
 __all__ = ["OVM", "Road", "RingRoad", "OpenRoad", "H2_CONVENTIONS", "hold_limits", "HoldLimits",
            "simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe",

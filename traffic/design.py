@@ -25,7 +25,8 @@ from sampledata.results import Result
 from .limits import table_value
 from .ring import RingRoad
 from .road import Road
-from .simulate import Simulation, simulate, simulation_hold_limit
+from .simulate import Simulation, simulate
+from .simulated_limit import simulation_hold_limit
 from .studies import PAPER_RESOLUTION, SCAN_CAP
 from .sweep import resume
 

@@ -34,7 +34,7 @@ from sampledata.errors import InvalidValueError
 from .limits import table_value
 from .ring import RingRoad
 from .road import Road
-from .simulate import simulation_hold_limit
+from .simulated_limit import simulation_hold_limit
 from .studies import PAPER_RESOLUTION, SCAN_CAP
 from .sweep import resume
 

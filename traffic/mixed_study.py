@@ -37,7 +37,7 @@ from .drivers import random_drivers
 from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
-from .simulate import simulation_hold_limit
+from .simulated_limit import simulation_hold_limit
 from .sweep import resume
 
 __all__ = ["PenetrationRow", "DriversRow", "RobustRow", "StaggeredLimits", "penetration_study", "drivers_study",

@@ -20,7 +20,8 @@ import numpy as np
 from . import plots, studies, sweep
 from .limits import hold_limits
 from .ring import RingRoad
-from .simulate import SEARCH_UPPER, simulate, simulation_hold_limit
+from .simulate import simulate
+from .simulated_limit import SEARCH_UPPER, simulation_hold_limit
 from .tables import write_csv
 
 __all__ = ["Plan", "FULL", "QUICK", "HeadlineRow", "reproduce"]

@@ -284,8 +284,20 @@ def nonlinear_level(road: Road, safe: sd.SafeSet) -> float:
     return lo
 
 
-def _gain(road: Road, K: ArrayLike | None) -> tuple[NDArray[np.float64], sd.SampledDataSystem]:
-    """The validated full-coordinate gain (default: the H2 controller) and its held loop."""
+def gain_and_loop(road: Road, K: ArrayLike | None) -> tuple[NDArray[np.float64], sd.SampledDataSystem]:
+    """The validated full-coordinate gain and its held loop.
+
+    Parameters
+    ----------
+    road : Road
+    K : array_like, shape (ninputs, 2n), or None
+        None: the road's H2 controller.
+
+    Returns
+    -------
+    K : ndarray, shape (ninputs, 2n)
+    sys : sampledata.SampledDataSystem
+    """
     Kf = road.h2_controller() if K is None else road.check_gain(K)
     return Kf, road.sampled_data(Kf)
 
@@ -335,7 +347,7 @@ def safe_perturbation(
     if shape not in ("paper", "ball"):
         raise sd.InvalidValueError(f"shape must be 'paper' or 'ball'; got {shape!r}")
     begin = time.perf_counter()
-    _, sys = _gain(road, K)
+    _, sys = gain_and_loop(road, K)
     H, b = safe_polytope(road, s_d, brake=brake)
     M = perturbation_map(road)
     a = np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
@@ -460,7 +472,7 @@ def braking_depth(
         raise sd.InvalidValueError(f"road must be an OpenRoad (a head vehicle to brake); got {type(road).__name__}")
     delta = as_positive(delta, "delta")
     begin = time.perf_counter()
-    _, sys = _gain(road, K)
+    _, sys = gain_and_loop(road, K)
     H, b = safe_polytope(road, s_d, brake=brake)
     head = road.plant(disturbance=True).B[:, -1:]
     Bw, _ = remainder_columns(road)

@@ -37,8 +37,9 @@ import sampledata as sd
 from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
-from .safety import _gain, braking_depth, perturbation_map, safe_perturbation, safe_polytope
-from .simulate import PAPER_PERTURBATION, HeadBrake, simulate
+from .safety import gain_and_loop, braking_depth, perturbation_map, safe_perturbation, safe_polytope
+from .scenarios import HeadBrake
+from .simulate import PAPER_PERTURBATION, simulate
 from .sweep import resume
 
 __all__ = ["SafetyRow", "BrakingRow", "Validation", "safety_study", "boundary_validation", "adversarial_holds",
@@ -228,7 +229,7 @@ def boundary_validation(road: RingRoad, safe: sd.SafeSet, K=None, *, runs: int =
     if not safe.certified or safe.P is None:
         raise sd.InvalidValueError("safe must be a certified SafeSet")
     begin = time.perf_counter()
-    Kf, sys = _gain(road, K)
+    Kf, sys = gain_and_loop(road, K)
     c = safe.level if level is None else float(level)
     H, b = safe.H, safe.b
     Pi = np.linalg.inv(safe.P)

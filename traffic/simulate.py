@@ -62,46 +62,26 @@ Modelling choices the paper leaves open, and what is done here:
 
 from __future__ import annotations
 
-import enum
 import math
 import warnings
 from typing import Any
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-import sampledata as sd
 from sampledata.errors import InvalidValueError
-from sampledata.results import AnswerKind, Result, Summarised
+from sampledata.results import AnswerKind, Result
 from sampledata.validation import as_positive
 
 from ._kernel import Settings, run_road
 from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
+from .scenarios import head_profile
+from .verdict import Verdict, overall
 
-__all__ = ["simulate", "Simulation", "Verdict", "HeadBrake", "wave_amplification", "simulation_hold_limit",
-           "SimulationHoldLimit", "SimulationProbe", "InitialOverlapWarning", "PAPER_PERTURBATION"]
-
-
-class Verdict(enum.Enum):
-    """What a simulated run (or a set of runs) shows; ``verdict.message`` explains it."""
-
-    CONVERGED = "converged: within the convergence tolerance by the end of the horizon, without collision"
-    DIVERGING = ("diverging: a collision, or a run that misses the tolerance and whose sampled state norm "
-                 "still grows at its end (growth rate > 0) or ends above where it started")
-    INCONCLUSIVE = ("inconclusive: neither converged nor diverging within the horizon (decaying too slowly "
-                    "to meet the tolerance, or stopped early because another run failed)")
-
-    @property
-    def message(self) -> str:
-        return self.value
-
-    @property
-    def label(self) -> str:
-        """The verdict in one word."""
-        return self.name.lower()
+__all__ = ["simulate", "Simulation", "InitialOverlapWarning", "PAPER_PERTURBATION", "A_MIN", "S_D"]
 
 
 #: The paper's uniform initial perturbation: half-widths of position (m) and velocity (m/s).
@@ -112,56 +92,9 @@ class InitialOverlapWarning(UserWarning):
     """Random initial positions put a vehicle on or behind its leader."""
 
 
-#: The paper searches hold lengths in (0, 10] s.
-SEARCH_UPPER = 10.0
-
 A_MIN = -5.0
 S_D = 0.5
 
-
-@dataclass(frozen=True)
-class HeadBrake:
-    """The head vehicle of an open road brakes and recovers: ``v0(t) = v* - depth (1 - cos(2 pi tau)) / 2``.
-
-    With ``tau = (t - start) / duration`` in ``[0, 1]`` (``v0 = v*`` outside):
-    a smooth dip of `depth` m/s lasting `duration` s.
-
-    Attributes
-    ----------
-    depth : float
-        Largest velocity drop (m/s), >= 0 and at most ``v*``.
-    duration : float
-        Length of the event (s), > 0.
-    start : float
-        When it begins (s), >= 0.
-    """
-
-    depth: float = 2.0
-    duration: float = 10.0
-    start: float = 5.0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "depth", as_positive(self.depth, "depth", allow_zero=True))
-        object.__setattr__(self, "duration", as_positive(self.duration, "duration"))
-        object.__setattr__(self, "start", as_positive(self.start, "start", allow_zero=True))
-
-    def velocity(self, t: ArrayLike, v_star: float) -> NDArray[np.float64]:
-        """The head's velocity at times `t`.
-
-        Parameters
-        ----------
-        t : array_like
-            Times (s).
-        v_star : float
-            Equilibrium velocity (m/s).
-
-        Returns
-        -------
-        ndarray
-        """
-        tau = (np.asarray(t, dtype=float) - self.start) / self.duration
-        dip = np.where((tau >= 0) & (tau <= 1), (1 - np.cos(2 * np.pi * tau)) / 2, 0.0)
-        return v_star - self.depth * dip
 
 
 @dataclass(frozen=True, repr=False)
@@ -237,7 +170,7 @@ class Simulation(Result):
     @property
     def verdict(self) -> Verdict:
         """Diverging if any run diverges, converged if every run converges, inconclusive otherwise."""
-        return _overall(self.verdicts)
+        return overall(self.verdicts)
 
     @property
     def counts(self) -> dict[Verdict, int]:
@@ -289,13 +222,6 @@ class Simulation(Result):
         """Whether held instructions drive the guided vehicles."""
         return self.guided is not None
 
-
-def _overall(verdicts) -> Verdict:
-    if any(v is Verdict.DIVERGING for v in verdicts):
-        return Verdict.DIVERGING
-    if verdicts and all(v is Verdict.CONVERGED for v in verdicts):
-        return Verdict.CONVERGED
-    return Verdict.INCONCLUSIVE
 
 
 def simulate(
@@ -433,7 +359,7 @@ def simulate(
         sigma[:] = 0.0
     else:
         settle = 0.0  # errors never vanish entirely: keep the whole horizon for the ultimate bound
-    head_v = np.zeros(0) if ring else _head_profile(head, np.arange(nsteps + 1) * dt, v_star)
+    head_v = np.zeros(0) if ring else head_profile(head, np.arange(nsteps + 1) * dt, v_star)
     if not ring:
         settle = diverge = 0.0
     hold_steps = max(1, int(round(mean_hold / dt)))
@@ -574,313 +500,3 @@ def _growth_rates(sampled: NDArray[np.float64], interval: float) -> NDArray[np.f
         if early > 0 and late > 0:
             out[j] = math.log(late / early) / (w * interval)
     return out
-
-
-def _head_profile(head, t: NDArray[np.float64], v_star: float) -> NDArray[np.float64]:
-    """The head's velocity at every step, validated."""
-    if head is None:
-        head = HeadBrake()
-    if isinstance(head, HeadBrake):
-        if head.depth > v_star:
-            raise InvalidValueError(f"head brake depth {head.depth:g} m/s exceeds v* = {v_star:g} m/s")
-        return head.velocity(t, v_star)
-    if not callable(head):
-        raise InvalidValueError(f"head must be a HeadBrake or a function of time; got {type(head).__name__}")
-    v = np.asarray(head(t))
-    if v.shape != t.shape or not np.issubdtype(v.dtype, np.number) or np.iscomplexobj(v):
-        raise InvalidValueError(f"head(t) must return real velocities of shape {t.shape}; got {v.shape}, {v.dtype}")
-    v = v.astype(float)
-    if not np.all(np.isfinite(v)) or np.any(v < 0):
-        raise InvalidValueError("head(t) must be finite and >= 0 at every time step")
-    return v
-
-
-def wave_amplification(sim: Simulation, vehicle: int | None = None) -> tuple[float, float]:
-    """How much the head's velocity perturbation grows down an open-road platoon.
-
-    Parameters
-    ----------
-    sim : Simulation
-        Of an :class:`OpenRoad`, recorded (finely: peaks are read off the record).
-    vehicle : int, optional
-        Vehicle 1..n (default the tail, n).
-
-    Returns
-    -------
-    peak, l2 : float
-        ``max |v_i - v*| / max |v_0 - v*|`` and the ratio of the L2 norms
-        (trapezoidal rule on the record), worst over the trajectories.
-    """
-    if sim.head_velocity is None:
-        raise InvalidValueError("wave_amplification needs an open-road simulation (a head vehicle)")
-    if sim.times.size < 2:
-        raise InvalidValueError("wave_amplification needs a recorded simulation (record_every)")
-    n = sim.velocities.shape[2]
-    i = n if vehicle is None else int(vehicle)
-    if not 1 <= i <= n:
-        raise InvalidValueError(f"vehicle must be in 1..{n}; got {vehicle!r}")
-    v_star = sim.equilibrium[1]
-    d0 = sim.head_velocity - v_star
-    di = sim.velocities[:, :, i - 1] - v_star
-    peak0, l20 = np.abs(d0).max(), np.sqrt(np.trapezoid(d0**2, sim.times))
-    if peak0 == 0:
-        raise InvalidValueError("the head's velocity never leaves v*: no wave to amplify")
-    peak = np.nanmax(np.abs(di), axis=1).max() / peak0
-    l2 = np.sqrt(np.trapezoid(np.nan_to_num(di) ** 2, sim.times, axis=1)).max() / l20
-    return float(peak), float(l2)
-
-
-@dataclass(frozen=True, repr=False)
-class SimulationProbe(Summarised):
-    """One simulated hold of a search.
-
-    Attributes
-    ----------
-    hold : float
-    stable : bool
-        The paper's criterion (every run converged, none collided).
-    collided : bool
-    final_error : float
-        Largest ``||x||`` when the runs stopped.
-    verdict : Verdict
-        Of the runs together (:attr:`Simulation.verdict`).
-    converged, diverging, inconclusive : int
-        How many runs have each verdict.
-    growth_rate : float
-        The largest measured growth rate (1/s) of the runs' sampled norms
-        (nan when none could be measured).
-    """
-
-    hold: float
-    stable: bool
-    collided: bool
-    final_error: float
-    verdict: Verdict = Verdict.INCONCLUSIVE
-    converged: int = 0
-    diverging: int = 0
-    inconclusive: int = 0
-    growth_rate: float = math.nan
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "verdict", Verdict(self.verdict))
-
-    def describe(self) -> str:
-        """The probe in a phrase: its verdict, counts and growth rate.
-
-        Returns
-        -------
-        str
-        """
-        counts = f"{self.converged} converged, {self.diverging} diverging, {self.inconclusive} inconclusive"
-        rate = "" if math.isnan(self.growth_rate) else f", growth rate up to {self.growth_rate:+.2g} 1/s"
-        hit = ", collision" if self.collided else ""
-        return f"{self.hold:.2f} s {self.verdict.label} ({counts}{rate}{hit})"
-
-    def summary(self) -> str:
-        """The probe in one line.
-
-        Returns
-        -------
-        str
-        """
-        return f"SimulationProbe({self.describe()})"
-
-
-@dataclass(frozen=True, repr=False)
-class SimulationHoldLimit(Result):
-    """Longest hold whose runs all converge in simulation, on the grid ``k * resolution``.
-
-    The search counts a hold as stable by the paper's criterion (every run
-    converges within the horizon without collision); what failed one grid
-    step above is :attr:`limiting`, whose verdict says whether the runs there
-    diverge (the limit is where stability is lost) or are inconclusive (they
-    neither converge nor diverge within the horizon: the simulation cannot
-    place the limit, and `delta` is only where it stopped deciding).
-
-    Attributes
-    ----------
-    delta : float
-        The longest such hold (0 when even the shortest fails).
-    probes : tuple of SimulationProbe
-        Every simulated hold, in order.
-    resolution : float
-        Grid spacing (s).
-    upper : float
-        The top of the search range (s); ``delta == upper`` means no failure was found.
-    """
-
-    delta: float
-    probes: tuple[SimulationProbe, ...] = field(default=())
-    resolution: float = 0.01
-    upper: float = SEARCH_UPPER
-
-    @property
-    def capped(self) -> bool:
-        """True when the top of the search range is stable (the limit lies beyond it)."""
-        return self.delta >= self.upper - self.resolution / 2
-
-    @property
-    def limiting(self) -> SimulationProbe | None:
-        """The shortest failing probe above `delta` (None when capped)."""
-        above = [p for p in self.probes if p.hold > self.delta + self.resolution / 2 and not p.stable]
-        return min(above, key=lambda p: p.hold, default=None)
-
-    @property
-    def verdict(self) -> Verdict | None:
-        """The verdict just above the limit: diverging or inconclusive (None when capped)."""
-        probe = self.limiting
-        return None if probe is None else probe.verdict
-
-    @property
-    def above(self) -> str:
-        """What is just above the limit in a word: ``capped``, ``diverging`` or ``inconclusive``."""
-        verdict = self.verdict
-        return "capped" if verdict is None else verdict.label
-
-    @property
-    def kind(self) -> AnswerKind:
-        """``AnswerKind.SIMULATED``: what nonlinear simulations showed, not a proof."""
-        return AnswerKind.SIMULATED
-
-    def summary(self) -> str:
-        """The limit, what fails above it and how the search went, in a few lines.
-
-        Returns
-        -------
-        str
-        """
-        if self.capped:
-            head = f"stable at the top of the search range ({self.upper:g} s): the limit is beyond it"
-        else:
-            head = f"{self.delta:.2f} s (the longest hold on the {self.resolution:g} s grid whose runs all converge)"
-        lines = [f"SimulationHoldLimit: {head}"]
-        probe = self.limiting
-        if probe is not None:
-            lines.append(f"  above it: {probe.describe()}")
-            if probe.verdict is Verdict.INCONCLUSIVE:
-                lines.append("  the simulation cannot place the limit: the runs above neither converge nor diverge")
-        lines.append(f"  {len(self.probes)} simulated holds")
-        return "\n".join(lines)
-
-    def plot(self, ax=None):
-        """Every probe of the search: hold against its verdict.
-
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Draw there instead of a new figure.
-
-        Returns
-        -------
-        matplotlib Axes
-        """
-        from .plots import search_figure
-
-        return search_figure(self, ax=ax)[1]
-
-
-def simulation_hold_limit(
-    road: Road,
-    K: ArrayLike,
-    resolution: float = 0.01,
-    *,
-    upper: float = SEARCH_UPPER,
-    bracket: tuple[float, float] | str | None = None,
-    phases: ArrayLike | None = None,
-    **sim_options,
-) -> SimulationHoldLimit:
-    """The paper's binary search for the longest hold stable in simulation.
-
-    Parameters
-    ----------
-    road, K
-        As for :func:`simulate`.
-    resolution : float
-        Grid spacing of holds (the paper: 0.01 s = T_step).
-    upper : float
-        Search range ``(0, upper]`` (the paper: 10 s).
-    bracket : (float, float) or "exact", optional
-        A guess ``(lo, hi)``; it is verified (``lo`` stable, ``hi`` not) and
-        widened to ``(0, upper]`` when wrong, so the answer never depends on
-        it. ``"exact"`` starts at ``(h* - 0.1, h* + 0.1)`` around the exact
-        periodic limit ``h*`` (with the same reaction delay) and, while ``lo``
-        is unstable, moves it down by widths 0.3, 0.9, ... (nonlinear effects
-        put the simulated limit below ``h*``; staggered: the staggered loop's).
-    phases : array_like, shape (ninputs,), optional
-        Staggered instructions: guided vehicle ``i`` at ``phases[i]`` times
-        the hold into each period (fractions in ``[0, 1)``; ``simulate``'s
-        `offsets` at every probed hold).
-    **sim_options
-        Passed to :func:`simulate` (``stop_on_failure`` defaults to True).
-
-    Returns
-    -------
-    SimulationHoldLimit
-        ``delta`` (0 when even the shortest hold fails) and every probe.
-    """
-    resolution = as_positive(resolution, "resolution")
-    upper = as_positive(upper, "upper")
-    sim_options.setdefault("stop_on_failure", True)
-    sim_options.setdefault("record_every", None)
-    probes: list[SimulationProbe] = []
-    cache: dict[int, bool] = {}
-
-    fractions = None if phases is None else np.asarray(phases, dtype=float)
-
-    def stable(j: int) -> bool:
-        if j not in cache:
-            hold = round(j * resolution, 12)
-            offsets = None if fractions is None else fractions * hold
-            sim = simulate(road, K, hold, offsets=offsets, **sim_options)
-            cache[j] = sim.stable
-            counts = sim.counts
-            rates = sim.growth_rate
-            probes.append(SimulationProbe(
-                round(j * resolution, 12), sim.stable, bool(sim.collided.any()), float(sim.final_error.max()),
-                sim.verdict, counts[Verdict.CONVERGED], counts[Verdict.DIVERGING], counts[Verdict.INCONCLUSIVE],
-                float(np.nanmax(rates)) if np.any(np.isfinite(rates)) else math.nan))
-        return cache[j]
-
-    j_top = int(math.floor(upper / resolution + 1e-9))
-    lo, hi = 0, j_top + 1
-    if isinstance(bracket, str):
-        if bracket != "exact":
-            raise InvalidValueError(f"bracket must be (lo, hi), 'exact' or None; got {bracket!r}")
-        lo, hi = _exact_bracket(road, K, resolution, j_top, stable, sim_options.get("reaction_delay", 0.0), phases)
-    elif bracket is not None:
-        a = max(1, int(math.floor(bracket[0] / resolution)))
-        b = min(j_top, int(math.ceil(bracket[1] / resolution)))
-        if a < b and stable(a) and not stable(b):
-            lo, hi = a, b
-    top = round(j_top * resolution, 12)
-    if hi == j_top + 1 and stable(j_top):
-        return SimulationHoldLimit(top, tuple(probes), resolution, top)
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if stable(mid):
-            lo = mid
-        else:
-            hi = mid
-    return SimulationHoldLimit(round(lo * resolution, 12), tuple(probes), resolution, top)
-
-
-def _exact_bracket(road, K, resolution, j_top, stable, reaction_delay, phases=None) -> tuple[int, int]:
-    """Grid bracket ``(lo, hi)`` around the exact periodic limit; ``(0, j_top + 1)`` if it fails."""
-    loop = road.sampled_data(K) if phases is None else sd.StaggeredLoop(road.sampled_data(K), phases)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", sd.HoldLimitWarning)
-        exact = sd.periodic_hold_limit(loop, reaction_delay=reaction_delay)
-    full = (0, j_top + 1)
-    if exact == 0 or exact.bounded or exact - 0.1 >= j_top * resolution:
-        return full  # no bracket inside the search range (0, upper]
-    hi = min(j_top, int(math.ceil((exact + 0.1) / resolution)))
-    if stable(hi):
-        return full
-    width = 0.1
-    while True:
-        lo = int(math.floor((exact - width) / resolution))
-        if lo < 1:
-            return 0, hi
-        if stable(lo):
-            return lo, hi
-        hi, width = lo, 3 * width

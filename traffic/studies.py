@@ -20,7 +20,8 @@ from sampledata.errors import InvalidValueError
 
 from .limits import hold_limits, table_value
 from .ring import RingRoad
-from .simulate import simulate, simulation_hold_limit
+from .simulate import simulate
+from .simulated_limit import simulation_hold_limit
 from .sweep import resume
 
 __all__ = [

@@ -30,7 +30,8 @@ import sampledata as sd
 from sampledata.errors import InvalidValueError
 
 from .open_road import OpenRoad
-from .simulate import HeadBrake, simulate, wave_amplification
+from .scenarios import HeadBrake, wave_amplification
+from .simulate import simulate
 from .sweep import resume
 
 __all__ = ["WaveRow", "wave_study", "wave_system"]

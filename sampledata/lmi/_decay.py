@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ._interval import Verifier, interval_check
 from ._taylor import HeldSpread
-from .lifted import _G, _StaticFamily
+from ._static import StaticFamily, held_integrals
 
 #: Fractions of the sampled decay rate tried in turn as the margin to prove.
 SHAVES = (1e-3, 1e-2, 0.1, 0.5)
@@ -86,7 +86,7 @@ def proved_decay(A: NDArray[np.float64], Acl: NDArray[np.float64], P: NDArray[np
         return 0.0
     T, Ti = (Q * np.sqrt(w)) @ Q.T, (Q / np.sqrt(w)) @ Q.T
     Ay, Acly = T @ A @ Ti, T @ Acl @ Ti
-    family = _StaticFamily(Ay, Acly, functools.partial(_G, Ay)).cached()
+    family = StaticFamily(Ay, Acly, functools.partial(held_integrals, Ay)).cached()
     check = Verifier(family, np.eye(A.shape[0]), budget)
     # F_I(0) is the continuous inequality; the samples share the check's cache of held maps
     sampled = min(-family.lmax(check.at(float(h))[0]) for h in np.linspace(0.0, end, 64))

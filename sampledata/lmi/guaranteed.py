@@ -45,7 +45,7 @@ from ..validation import as_count, as_matrix, as_positive, sym
 from ._interval import interval_check
 from ._taylor import HeldFlow
 from .dense import Block, Stacked
-from .lifted import _StaticFamily
+from ._static import StaticFamily
 from .solve import DEFAULT_MARGIN, choose_solver, definiteness_margin, solve_blocks
 
 __all__ = ["GuaranteedCost", "guaranteed_cost"]
@@ -112,7 +112,7 @@ class _CostFamily:
         B, K = sys.require_input_data("a guaranteed cost")
         n, m = B.shape
         self.n = n
-        self.family = _StaticFamily.of(sys)
+        self.family = StaticFamily.of(sys)
         M = np.zeros((n + m, n + m))
         M[:n, :n], M[:n, n:] = sys.A, B
         self.flow = HeldFlow(M, np.vstack([np.eye(n), -K]), scipy.linalg.block_diag(Qn, Rn))

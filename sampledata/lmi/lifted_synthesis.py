@@ -63,7 +63,8 @@ from ..system import SampledDataSystem, continuous_plant
 from ..validation import as_count, as_matrix, as_positive, sym
 from .dense import Block, Stacked
 from .guaranteed import GuaranteedCost, guaranteed_cost
-from .lifted import _G, lifted_certificate
+from ._static import held_integrals
+from .lifted import lifted_certificate
 from .solve import DEFAULT_MARGIN, choose_solver, solve_blocks
 
 __all__ = ["LiftedSynthesis", "lifted_state_feedback"]
@@ -173,7 +174,7 @@ def synthesis_blocks(A, B, hs, unknown: Stacked, *, weights=None, X0h=None) -> l
     J = np.diag(np.r_[np.ones(n), -np.ones(m)])
     blocks = []
     for h in hs:
-        G = _G(A, h)[0]
+        G = held_integrals(A, h)[0]
         F = None if weights is None else _factor(_cost_rate(A, B, weights[0], weights[1], h))
         r = 0 if F is None else F.shape[1]
         N = 2 * n + r

@@ -33,7 +33,8 @@ from ..search import descending_search
 from ..system import SampledDataSystem
 from ..validation import as_count, as_matrix, as_positive
 from ._interval import Verifier, _status, cutting_planes
-from .lifted import DESCENT_PROBES, _StaticFamily
+from ._static import StaticFamily
+from .lifted import DESCENT_PROBES
 from .solve import DEFAULT_MARGIN, choose_solver, solve_congruences
 
 __all__ = ["LoopSet", "RobustCertificate", "robust_certificate", "robust_hold_limit"]
@@ -180,7 +181,7 @@ def robust_certificate(
     if loops.continuous_abscissa() >= 0:
         return RobustCertificate(Status.UNSTABLE_LOOP, delta, form=Form.LIFTED_ROBUST, loops=len(loops))
     norm = robust_normalisation(loops)
-    families = [_StaticFamily.of(s).cached() for s in norm.system.systems]
+    families = [StaticFamily.of(s).cached() for s in norm.system.systems]
     end = norm.time(delta)
     name = choose_solver(solver, n, dense=True)
 
@@ -256,7 +257,7 @@ def robust_hold_limit(
 
 
 def _verify(norm: Normalisation, cert: Certificate, mats, margin: float, budget: int) -> tuple[Status, float]:
-    families = [_StaticFamily.of(s).cached() for s in norm.system.systems]
+    families = [StaticFamily.of(s).cached() for s in norm.system.systems]
     got, bad, _ = _check(families, mats["P"], budget, norm.time(cert.delta), margin)
     return _status(got, bad, margin), got
 

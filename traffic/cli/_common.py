@@ -13,7 +13,9 @@ from ..ring import RingRoad
 from ..road import Road
 from .._blocks import GUIDANCE
 from ..drivers import random_drivers
-from ..simulate import SEARCH_UPPER, HeadBrake, simulate
+from ..scenarios import HeadBrake
+from ..simulate import simulate
+from ..simulated_limit import SEARCH_UPPER
 
 
 def _default(func, name: str):

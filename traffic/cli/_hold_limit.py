@@ -11,7 +11,7 @@ import sampledata as sd
 from ..limits import hold_limits
 from ..mixed_study import staggered_limits
 from ..road import Road
-from ..simulate import SEARCH_UPPER, simulation_hold_limit
+from ..simulated_limit import SEARCH_UPPER, simulation_hold_limit
 from ..timing_study import almost_sure_limit, hold_distribution, mean_square_limit
 from ._common import _default, _progress, _road, _where
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 from sampledata.errors import InvalidValueError
 
 from ..open_road import OpenRoad
-from ..simulate import PAPER_PERTURBATION, simulate, wave_amplification
+from ..scenarios import wave_amplification
+from ..simulate import PAPER_PERTURBATION, simulate
 from ._common import _brake, _default, _figures, _pair_of_floats, _progress, _road
 
 
