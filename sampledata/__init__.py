@@ -22,6 +22,8 @@
 * :mod:`~sampledata.safety`: safe and stable: level sets of a lifted certificate that held trajectories never
   leave, inside a polytope of safe states;
 * :mod:`~sampledata.search`: the one grid search behind every certified hold limit;
+* :mod:`~sampledata.options`: :class:`~sampledata.options.CertifyOptions`, how a certificate is searched and
+  checked, with every default;
 * :mod:`~sampledata.forms`: the table of certificate forms (:class:`Form`), one specification per form;
 * :mod:`~sampledata.scaling`: the normalised loop that makes answers unit- and coordinate-free;
 * :mod:`~sampledata.results`, :mod:`~sampledata.errors`, :mod:`~sampledata.validation`.
@@ -41,6 +43,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     lmi as lmi,
     loop as loop,
     lyapunov as lyapunov,
+    options as options,
     results as results,
     safety as safety,
     scaling as scaling,

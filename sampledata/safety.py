@@ -67,10 +67,12 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from .options import SAFE_SET_DEFAULTS, CertifyOptions
 from .errors import DimensionError, InvalidValueError
 from .lmi._decay import peak, proved_decay, proved_push
 from .lmi._taylor import HeldSpread
 from .lmi.dense import Block, Stacked
+from .lmi._rounds import Stop, doubled_grid, refine_rounds
 from .lmi._static import held_integrals
 from .lmi.lifted import lifted_certificate
 from .lmi.recheck import verify_certificate
@@ -379,7 +381,7 @@ def safe_level(
     disturbance: ArrayLike | None = None,
     certificate: Certificate | None = None,
     tol: float = 1e-3,
-    budget: int = 4000,
+    budget: int = SAFE_SET_DEFAULTS.budget,
 ) -> SafeSet:
     """The largest level set of a lifted certificate whose held trajectories stay in ``{H x <= b}``.
 
@@ -448,12 +450,12 @@ def largest_safe_set(
     output_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
     disturbance: ArrayLike | None = None,
     decay: float | None = None,
-    grid_size: int = 10,
-    solver: str | None = None,
-    rounds: int = 3,
+    grid_size: int = SAFE_SET_DEFAULTS.grid_size,
+    solver: str | None = SAFE_SET_DEFAULTS.solver,
+    rounds: int = SAFE_SET_DEFAULTS.rounds,
     key: Callable[[SafeSet], Any] | None = None,
     tol: float = 1e-3,
-    budget: int = 4000,
+    budget: int = SAFE_SET_DEFAULTS.budget,
 ) -> SafeSet:
     """A lifted certificate chosen to make its safe level set large, certified and measured as :func:`safe_level`.
 
@@ -480,7 +482,7 @@ def largest_safe_set(
     solver : {"auto", "DENSE", "CLARABEL", "SCS"}, optional
         Who proposes ``Q = P^{-1}``.
     rounds : int, optional
-        SDP solves at most, per decay rate.
+        SDP solves at most per decay rate, each on a grid twice as fine (:mod:`sampledata.options`).
     key : callable, optional
         With several decay rates, which verified set is kept: the one with
         the largest ``key(safe_set)`` (default ``(w_max, level)``; a caller's
@@ -496,13 +498,12 @@ def largest_safe_set(
     delta = as_positive(delta, "delta")
     tol = as_positive(tol, "tol")
     rows = _polytope(sys, H, b, input_bounds, output_bounds, disturbance)
-    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        as_count(value, name, least)
+    options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver)
     n = sys.nstates
     W = _shape(shape, n)
     if np.max(np.linalg.eigvals(sys.closed_loop_matrix).real) >= 0:
         return _result(Status.UNSTABLE_LOOP, None, delta, rows, sys, lifted_certificate(sys, delta))
-    name = choose_solver(solver, n, dense=True)
+    name = choose_solver(options.solver, n, dense=True)
     norm = normalise(sys)
     d, nsys = norm.d, norm.system
     if decay is not None:
@@ -510,7 +511,7 @@ def largest_safe_set(
     elif rows.Bw is None:
         rates = [DECREASE]
     else:
-        top = fastest_decay(sys, delta, grid_size) / norm.c
+        top = fastest_decay(sys, delta, options.grid_size) / norm.c
         rates = [f * top for f in DECAY_FRACTIONS]
     # x = D z: Q_z = D^{-1} Q D^{-1}; a row h^T x = (D h)^T z; the shape alike
     R, bounds = rows.closed
@@ -521,34 +522,40 @@ def largest_safe_set(
     kept: Any = None
     own, stats = None, None
     for gamma in rates:
-        size = grid_size
-        for _ in range(rounds):
-            hs = np.linspace(0.0, norm.time(delta), size)
-            blocks = _blocks(nsys, hs, R * d[None, :], bounds, outputs, Wih, gamma)
+
+        def propose(hs, gamma=gamma):
+            nonlocal stats
+            blocks = _blocks(nsys, np.asarray(hs), R * d[None, :], bounds, outputs, Wih, gamma)
             failure, stats, Qz, _ = solve_blocks(Stacked(((n, True),), n), blocks, np.zeros((n, n)),
                                                  t_weight=1.0, solver=name)
-            size *= 2
             if failure is not None or Qz is None or not np.linalg.eigvalsh(sym(Qz))[0] > 0:
-                break  # infeasible at this rate: a finer grid only adds rows
-            P = sym(np.linalg.inv(sym(Qz)) / d[:, None] / d[None, :])  # Q = D Q_z D, user coordinates
+                return Stop(None)  # infeasible at this rate: a finer grid only adds rows
+            return sym(np.linalg.inv(sym(Qz)) / d[:, None] / d[None, :])  # Q = D Q_z D, user coordinates
+
+        def check(P, hs):
+            nonlocal own
             cert = lifted_certificate(sys, delta, candidates=[P], rounds=1)
             Pc = cert.matrices.get("P")
             # the certificate returns its P rescaled: the proposal verified if it is a multiple of it
             if cert.certified and Pc is not None and np.allclose(Pc / np.linalg.norm(Pc), P / np.linalg.norm(P),
                                                                  rtol=1e-9, atol=1e-12):
-                got = _result(cert.status, sym(np.asarray(Pc, dtype=float)), delta, rows, sys, cert, stats, tol,
-                              budget)
-                here = measure(got)
-                if best is None or here > kept:
-                    best, kept = got, here
-                break
+                return _result(cert.status, sym(np.asarray(Pc, dtype=float)), delta, rows, sys, cert, stats, tol,
+                               options.budget), None
             if cert.certified and own is None:
                 own = cert  # the certificate's own SDP succeeded where the proposal failed: the fallback
+            return None, None
+
+        got = refine_rounds(propose, check, np.linspace(0.0, norm.time(delta), options.grid_size), options.rounds,
+                            doubled_grid, done=lambda result: result is not None)
+        if got is not None:
+            here = measure(got)
+            if best is None or here > kept:
+                best, kept = got, here
     if best is not None:
         return best
     cert = own if own is not None else lifted_certificate(sys, delta)
     Pown = cert.matrices.get("P") if cert.certified else None
-    return _result(cert.status, Pown, delta, rows, sys, cert, stats, tol, budget)
+    return _result(cert.status, Pown, delta, rows, sys, cert, stats, tol, options.budget)
 
 
 def fastest_decay(sys: SampledDataSystem, delta: float, grid_size: int = 10) -> float:

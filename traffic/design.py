@@ -177,7 +177,7 @@ class FrontRow:
 
 
 def design_study(
-    road: RingRoad | None = None,
+    road: Road | None = None,
     k_mults: Sequence[float] = (1.0, 0.5, 0.2, 0.1, 0.05),
     deltas_in: Sequence[float] = (1.0, 3.0, 5.0, 8.0),
     lqrd_holds: Sequence[float] = (1.0, 2.0, 3.0, 5.0, 8.0, 10.0, 15.0, 20.0),
@@ -217,7 +217,7 @@ def design_study(
         if family == "lqrd":
             return road.full_gain(sd.lqrd(plant, Q, R, parameter).K)
         res = sd.lk_state_feedback(plant, parameter, objective=family.split()[-1])
-        return road.full_gain(res.K) if res.designed else None
+        return road.full_gain(res.K) if res.designed and res.K is not None else None
 
     def compute(key):
         family, parameter = key

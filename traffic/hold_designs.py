@@ -114,7 +114,7 @@ def _design(road: Road, family: str, hold: float) -> NDArray[np.float64] | None:
 
 
 def hold_designs(
-    road: RingRoad | None = None,
+    road: Road | None = None,
     holds: Sequence[float] = (1, 2, 3, 4, 5, 6, 7, 8),
     families: Sequence[str] = FAMILIES,
     *,

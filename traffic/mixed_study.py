@@ -34,7 +34,6 @@ import numpy as np
 import sampledata as sd
 
 from .drivers import random_drivers
-from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
 from .simulated_limit import simulation_hold_limit
@@ -147,11 +146,7 @@ class RobustRow:
 
 def _with(road: Road, guided=None, ovm=None) -> Road:
     """The same road with other guided vehicles or drivers."""
-    guided = road.guided if guided is None else guided
-    ovm = road.ovm if ovm is None else ovm
-    if isinstance(road, RingRoad):
-        return RingRoad(road.n, road.length, ovm, road.guidance, guided)
-    return OpenRoad(road.n, road.equilibrium[0], guided, ovm, road.guidance)
+    return road.replace(guided=guided, ovm=ovm)
 
 
 def _exact(loop) -> float:
@@ -207,7 +202,7 @@ def staggered_limits(road: Road, K, resolution: float = 0.01, *, simulate: bool 
     p = road.ninputs
     loop = sd.StaggeredLoop(road.sampled_data(K))
     exact = _exact(loop)
-    rotation = road.rotation() if isinstance(road, RingRoad) else None
+    rotation = road.rotation()
     gap = sd.staggered_hold_limit(loop, resolution / p, symmetry=rotation, upper=exact / p).delta
     simulated = simulation_hold_limit(road, K, resolution, bracket="exact", phases=np.arange(p) / p,
                                       **sim_options).delta if simulate else math.nan
@@ -273,7 +268,7 @@ def penetration_study(road: Road | None = None, counts: Sequence[int] = COUNTS, 
                   compute)
 
 
-def drivers_study(road: RingRoad | None = None, spreads: Sequence[float] = SPREADS, *, populations: int = 10,
+def drivers_study(road: Road | None = None, spreads: Sequence[float] = SPREADS, *, populations: int = 10,
                   robust: int | None = None, checkpoint=None, resolution: float = 0.01
                   ) -> tuple[tuple[DriversRow, ...], tuple[RobustRow, ...]]:
     """The limits of random populations of drivers under the nominal gain, and one certificate for them all.

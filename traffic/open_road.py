@@ -47,9 +47,28 @@ class OpenRoad(Road):
     guidance : {"acceleration", "velocity"}
     """
 
+    closed = False
+
     def __init__(self, n: int = 20, spacing: float = 20.0, guided: int | Sequence[int] = 1,
                  ovm: OVM | Sequence[OVM] = OVM(), guidance: str = "acceleration"):
         super().__init__(n, spacing, ovm, guidance, guided)
+        self.length = float(np.sum(self.spacings))
+
+    def replace(self, *, guided: int | Sequence[int] | None = None,
+                ovm: OVM | Sequence[OVM] | None = None) -> "OpenRoad":
+        """The same open road with other guided vehicles or drivers (:meth:`Road.replace`).
+
+        Parameters
+        ----------
+        guided : int or sequence of int, optional
+        ovm : OVM or sequence of OVM, optional
+
+        Returns
+        -------
+        OpenRoad
+        """
+        return OpenRoad(self.n, self._spacing, self.guided if guided is None else guided,
+                        self.ovm if ovm is None else ovm, self.guidance)
 
     def __repr__(self) -> str:
         guided = self.guided[0] if self.ninputs == 1 else list(self.guided)

@@ -13,6 +13,7 @@ import math
 import pathlib
 import sys
 import time
+from typing import Any
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -166,7 +167,7 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ring = RingRoad()
-    opts = dict(trajectories=plan.trajectories, horizon=plan.horizon)
+    opts: dict[str, Any] = dict(trajectories=plan.trajectories, horizon=plan.horizon)
     times: dict[str, float] = {}
     start = time.perf_counter()
     bars = progress if progress is not None else sys.stderr.isatty()
@@ -203,12 +204,12 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
                        ("lyapunov_parts", parts), ("magnitude_error", mag), ("vanishing_error", van),
                        ("reaction_delay", dly)):
         write_csv(rows, out / f"{name}.csv")
-    paper_iii = dict(zip(range(1, 9), studies.PAPER_TABLE_III))
+    paper_iii = {float(d): v for d, v in zip(range(1, 9), studies.PAPER_TABLE_III)}
     figures["table_iii"] = _save(plots.design_figure(t3, paper_iii)[0], out, "table_iii")
     figures["fig4a"] = _save(plots.sensitivity_figure(sens)[0], out, "fig4a_sensitivity")
     figures["fig4b"] = _save(plots.sensitivity_figure(joint)[0], out, "fig4b_joint")
     figures["fig5"] = _save(plots.lyapunov_parts_figure(parts)[0], out, "fig5_lyapunov_parts")
-    ovm, (s_star, v_star) = ring.ovm, ring.equilibrium
+    ovm, (s_star, v_star) = ring.drivers[0], ring.equilibrium  # the paper's ring: one driver model
     s = np.linspace(0.0, 1.2 * ovm.s_go, 400)
     mid = (ovm.s_st + ovm.s_go) / 2
     figures["fig6"] = _save(plots.ov_function_figure(s, ovm.V(s), (s_star, v_star), (mid, float(ovm.V(mid))))[0],
@@ -285,10 +286,10 @@ def _report(plan, head, t3, sens, joint, van, dly, mag, figures, times, jobs, sc
     default = _Simulated(plan, ring, ring.h2_controller())
     lines.append(f"| default ring (H2 gain), simulation hold limit (s) | {criterion} | "
                  f"{default.cells(1.66, head.simulation, head.exact, head.simulation_verdict)}")
-    for hold, stable, verdict, paper in ((1.59, head.stable_at_1_59, head.verdict_at_1_59, True),
-                                         (2.29, head.stable_at_2_29, head.verdict_at_2_29, False)):
-        agree = "agrees" if stable == paper else "not explained"
-        lines.append(f"| Fig. 3: hold {hold} s stable? | {criterion} | {'yes' if paper else 'no'} | "
+    for hold, stable, verdict, seen in ((1.59, head.stable_at_1_59, head.verdict_at_1_59, True),
+                                        (2.29, head.stable_at_2_29, head.verdict_at_2_29, False)):
+        agree = "agrees" if stable == seen else "not explained"
+        lines.append(f"| Fig. 3: hold {hold} s stable? | {criterion} | {'yes' if seen else 'no'} | "
                      f"{'yes' if stable else 'no'} ({verdict or 'verdict not recorded'}) | | {agree} |")
     for d, paper in zip(range(1, 9), studies.PAPER_TABLE_III):
         for r in (r for r in t3 if r.delta_in == d):
@@ -412,7 +413,8 @@ def _failures(ring, K, limit: float, plan: Plan) -> str:
     sim = simulate(ring, K, hold, record_every=None, trajectories=plan.trajectories, horizon=plan.horizon)
     counts = {v.label: n for v, n in sim.counts.items()}
     collided = int(sim.collided.sum())
-    rate = np.nanmax(sim.growth_rate) if np.any(np.isfinite(sim.growth_rate)) else math.nan
+    rates = np.full(1, math.nan) if sim.growth_rate is None else sim.growth_rate
+    rate = np.nanmax(rates) if np.any(np.isfinite(rates)) else math.nan
     parts = [f"at {hold:.2f} s, {counts['diverging']} of {sim.converged.size} runs diverge"
              + (f" ({collided} by collision)" if collided else ""),
              f"{counts['inconclusive']} are inconclusive", f"{counts['converged']} converge"]

@@ -49,11 +49,29 @@ class RingRoad(Road):
     invariant subspace and ``z = S x``.
     """
 
+    closed = True
+
     def __init__(self, n: int = 20, length: float = 400.0, ovm: OVM | Sequence[OVM] = OVM(),
                  guidance: str = "acceleration", guided: int | Sequence[int] = 1):
         self.length = as_positive(length, "length")
         super().__init__(n, self.length / n if isinstance(n, (int, np.integer)) and n > 0 else 1.0, ovm, guidance,
                          guided)
+
+    def replace(self, *, guided: int | Sequence[int] | None = None,
+                ovm: OVM | Sequence[OVM] | None = None) -> "RingRoad":
+        """The same ring with other guided vehicles or drivers (:meth:`Road.replace`).
+
+        Parameters
+        ----------
+        guided : int or sequence of int, optional
+        ovm : OVM or sequence of OVM, optional
+
+        Returns
+        -------
+        RingRoad
+        """
+        return RingRoad(self.n, self.length, self.ovm if ovm is None else ovm, self.guidance,
+                        self.guided if guided is None else guided)
 
     def __repr__(self) -> str:
         guided = "" if self.guided == (1,) else f", guided={list(self.guided)}"

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import abc
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 import control
 import numpy as np
@@ -45,7 +45,19 @@ class Road(abc.ABC):
     guided : int or sequence of int
         The guided vehicles (1..n, distinct), one input each, in increasing
         order of position.
+
+    Attributes
+    ----------
+    closed : bool
+        True for a closed road (the ring: vehicle 1 follows vehicle n), False
+        for an open one (vehicle 1 follows a head vehicle).
+    length : float
+        Road the vehicles occupy at equilibrium (m): the ring's circumference,
+        the platoon's extent behind the head on the open road.
     """
+
+    closed: ClassVar[bool]
+    length: float
 
     def __init__(self, n: int, spacing: float, ovm: OVM | Sequence[OVM], guidance: str,
                  guided: int | Sequence[int] = 1) -> None:
@@ -70,6 +82,32 @@ class Road(abc.ABC):
             self.spacings, self._velocity = common_equilibrium(population, self.n * spacing)
         self.spacings.setflags(write=False)
         self._spacing = spacing
+
+    @abc.abstractmethod
+    def replace(self, *, guided: int | Sequence[int] | None = None,
+                ovm: OVM | Sequence[OVM] | None = None) -> "Road":
+        """The same road with other guided vehicles or drivers.
+
+        Parameters
+        ----------
+        guided : int or sequence of int, optional
+        ovm : OVM or sequence of OVM, optional
+
+        Returns
+        -------
+        Road
+            Of the same kind, the rest unchanged.
+        """
+
+    def rotation(self) -> NDArray[np.float64] | None:
+        """A symmetry of the staggered loop from one guided vehicle to the next (:meth:`RingRoad.rotation`).
+
+        Returns
+        -------
+        ndarray or None
+            None here: a road has none unless it says so.
+        """
+        return None
 
     @property
     def homogeneous(self) -> bool:
@@ -282,7 +320,7 @@ def _guided(guided: int | Sequence[int], n: int) -> tuple[int, ...]:
     try:
         positions = list(items)  # type: ignore[arg-type]
     except TypeError:
-        positions = [None]
+        positions = [None]  # type: ignore[list-item]
     if not positions or not all(isinstance(g, (int, np.integer)) and not isinstance(g, bool) and 1 <= g <= n
                                 for g in positions):
         raise InvalidValueError(f"guided must be an integer in [1, n={n}] or a non-empty sequence of them; "

@@ -90,7 +90,7 @@ def safe_polytope(road: Road, s_d: float = S_D, *, brake: bool = False
         H[3 * i + 1, 2 * i + 1], b[3 * i + 1] = 1.0, driver.v_max - v_star
         H[3 * i + 2, 2 * i + 1], b[3 * i + 2] = -1.0, v_star
     if brake:
-        ring = isinstance(road, RingRoad)
+        ring = road.closed
         G = np.zeros((n, 2 * n))
         g = np.zeros(n)
         for i, (driver, s) in enumerate(zip(road.drivers, road.spacings)):
@@ -124,7 +124,7 @@ def perturbation_map(road: Road) -> NDArray[np.float64]:
         M[2 * i, 2 * i] = -1.0
         if i > 0:
             M[2 * i, 2 * i - 2] = 1.0
-        elif isinstance(road, RingRoad):
+        elif road.closed:
             M[0, 2 * n - 2] = 1.0
         M[2 * i + 1, 2 * i + 1] = 1.0
     return road.S @ M
@@ -468,7 +468,7 @@ def braking_depth(
     -------
     BrakingDepth
     """
-    if not isinstance(road, OpenRoad):
+    if not isinstance(road, OpenRoad):  # its plant has the head's disturbance
         raise sd.InvalidValueError(f"road must be an OpenRoad (a head vehicle to brake); got {type(road).__name__}")
     delta = as_positive(delta, "delta")
     begin = time.perf_counter()

@@ -187,7 +187,7 @@ def _full_state(road: Road, sim) -> NDArray[np.float64]:
     p, v = sim.positions, sim.velocities
     s_star, v_star = road.equilibrium
     lead = np.roll(p, 1, axis=2)
-    if isinstance(road, RingRoad):
+    if road.closed:
         lead[:, :, 0] += road.length
     s = lead - p
     x = np.empty(p.shape[:2] + (2 * road.n,))
@@ -224,8 +224,8 @@ def boundary_validation(road: RingRoad, safe: sd.SafeSet, K=None, *, runs: int =
     -------
     Validation
     """
-    if not isinstance(road, RingRoad):
-        raise sd.InvalidValueError("boundary_validation runs on a RingRoad")
+    if not road.closed:
+        raise sd.InvalidValueError("boundary_validation runs on a ring (a closed road)")
     if not safe.certified or safe.P is None:
         raise sd.InvalidValueError("safe must be a certified SafeSet")
     begin = time.perf_counter()

@@ -75,8 +75,6 @@ from sampledata.results import AnswerKind, Result
 from sampledata.validation import as_positive
 
 from ._kernel import Settings, run_road
-from .open_road import OpenRoad
-from .ring import RingRoad
 from .road import Road
 from .scenarios import head_profile
 from .verdict import Verdict, overall
@@ -299,9 +297,9 @@ def simulate(
     -------
     Simulation
     """
-    ring = isinstance(road, RingRoad)
-    if not ring and not isinstance(road, OpenRoad):
-        raise InvalidValueError(f"simulate supports RingRoad and OpenRoad; got {type(road).__name__}")
+    if not isinstance(road, Road):
+        raise InvalidValueError(f"road must be a Road (RingRoad or OpenRoad); got {type(road).__name__}")
+    ring = road.closed
     if ring and head is not None:
         raise InvalidValueError("head is the open road's head vehicle; a RingRoad has none")
     if not isinstance(trajectories, (int, np.integer)) or trajectories < 1:
@@ -359,7 +357,7 @@ def simulate(
         sigma[:] = 0.0
     else:
         settle = 0.0  # errors never vanish entirely: keep the whole horizon for the ultimate bound
-    head_v = np.zeros(0) if ring else head_profile(head, np.arange(nsteps + 1) * dt, v_star)
+    head_v = np.zeros(0) if ring else head_profile(head, np.arange(nsteps + 1, dtype=np.float64) * float(dt), v_star)
     if not ring:
         settle = diverge = 0.0
     hold_steps = max(1, int(round(mean_hold / dt)))
@@ -387,7 +385,7 @@ def simulate(
     diverging = collided | diverged | (finished & ~converged & ((rate > 0) | (window >= x0)))
     verdicts = tuple(Verdict.CONVERGED if c else Verdict.DIVERGING if d else Verdict.INCONCLUSIVE
                      for c, d in zip(converged, diverging))
-    times = np.arange(nrec) * rec * dt
+    times = np.arange(nrec, dtype=np.float64) * float(rec * dt)
     ub = float(window.max()) if np.any(finished) else math.nan
     head_rec = None if ring else head_v[::rec][:nrec] if rec else np.zeros(0)
     return Simulation(times, out_p, out_v, converged, collided, final, ub, hold_steps * dt, dt, horizon,

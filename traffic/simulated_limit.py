@@ -228,7 +228,7 @@ def simulation_hold_limit(
             sim = simulate(road, K, hold, offsets=offsets, **sim_options)
             cache[j] = sim.stable
             counts = sim.counts
-            rates = sim.growth_rate
+            rates = np.full(1, math.nan) if sim.growth_rate is None else sim.growth_rate
             probes.append(SimulationProbe(
                 round(j * resolution, 12), sim.stable, bool(sim.collided.any()), float(sim.final_error.max()),
                 sim.verdict, counts[Verdict.CONVERGED], counts[Verdict.DIVERGING], counts[Verdict.INCONCLUSIVE],

@@ -20,6 +20,7 @@ from sampledata.errors import InvalidValueError
 
 from .limits import hold_limits, table_value
 from .ring import RingRoad
+from .road import Road
 from .simulate import simulate
 from .simulated_limit import simulation_hold_limit
 from .sweep import resume
@@ -155,7 +156,7 @@ def _exact(sys, reaction_delay: float = 0.0) -> float:
 
 
 def table_iii(
-    road: RingRoad | None = None,
+    road: Road | None = None,
     deltas: Sequence[float] = (1, 2, 3, 4, 5, 6, 7, 8),
     objectives: Sequence[str] = ("feasibility", "max_margin"),
     *,
@@ -231,6 +232,9 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
     _check_parameter(parameter)
     road = road or RingRoad()
     n, length, ovm = road.n, road.length, road.ovm
+    if (parameter in _OVM_PARAMETERS or parameter == "joint") and not road.homogeneous:
+        raise InvalidValueError(f"varying {parameter} changes one driver model: road must have alike drivers")
+    driver = road.drivers[0]
     weights = {"k_mult": 1.0, "gamma_s": 0.03, "gamma_v": 0.15}
     if parameter == "n":
         if float(value) != int(value):
@@ -239,11 +243,11 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
     elif parameter == "length":
         length = float(value)
     elif parameter in _OVM_PARAMETERS:
-        ovm = dataclasses.replace(ovm, **{parameter: float(value)})
+        ovm = dataclasses.replace(driver, **{parameter: float(value)})
     elif parameter == "joint":
         if value not in range(1, len(JOINT_SCENARIOS) + 1):
             raise InvalidValueError(f"a joint scenario is numbered 1..{len(JOINT_SCENARIOS)}; got {value!r}")
-        ovm = dataclasses.replace(ovm, **JOINT_SCENARIOS[int(value) - 1])
+        ovm = dataclasses.replace(driver, **JOINT_SCENARIOS[int(value) - 1])
     else:
         weights[parameter] = float(value)
     ring = RingRoad(n, length, ovm, road.guidance)
@@ -356,13 +360,13 @@ def table_ii(rows: Iterable[SensitivityRow]) -> dict[str, tuple[tuple[float, flo
             for k, v in out.items()}
 
 
-def _velocity_rows(road: RingRoad) -> np.ndarray:
+def _velocity_rows(road: Road) -> np.ndarray:
     """``Bd`` of the paper, ``diag(0, 1, ..., 0, 1)``, in the ring's reduced coordinates."""
     full = np.diag(np.tile([0.0, 1.0], road.n))
     return road.S @ full @ road.T
 
 
-def magnitude_error_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.05, 0.1, 0.2, 0.3),
+def magnitude_error_study(road: Road | None = None, levels: Sequence[float] = (0.0, 0.05, 0.1, 0.2, 0.3),
                           hold: float = 1.66, *, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
     """Ultimate bound versus non-vanishing error ``d_nv`` at a fixed hold (Fig. 8 top).
 
@@ -397,7 +401,7 @@ def magnitude_error_study(road: RingRoad | None = None, levels: Sequence[float] 
     return resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
 
 
-def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.04, 0.08, 0.12, 0.13, 0.14),
+def vanishing_error_study(road: Road | None = None, levels: Sequence[float] = (0.0, 0.04, 0.08, 0.12, 0.13, 0.14),
                           *, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
     """Simulation hold limit versus vanishing error ``d_v`` beside Prop. 3 (Fig. 8 bottom left).
 
@@ -430,7 +434,7 @@ def vanishing_error_study(road: RingRoad | None = None, levels: Sequence[float] 
     return resume(checkpoint, ErrorRow, [float(v) for v in levels], lambda r: r.level, compute)
 
 
-def reaction_delay_study(road: RingRoad | None = None, levels: Sequence[float] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5),
+def reaction_delay_study(road: Road | None = None, levels: Sequence[float] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5),
                          *, D_v: float = 1.0, lk: bool = True, checkpoint=None, **sim_options) -> tuple[ErrorRow, ...]:
     """Simulation hold limit versus reaction delay, beside Prop. 5 and the exact delayed limit (Fig. 8 bottom right).
 

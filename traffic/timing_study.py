@@ -37,6 +37,7 @@ import scipy.stats
 import sampledata as sd
 
 from .ring import RingRoad
+from .road import Road
 from .simulate import simulate
 from .sweep import resume
 
@@ -129,7 +130,7 @@ class JitterRow:
     seconds: float
 
 
-def jitter_study(road: RingRoad | None = None, delays: Sequence[float] = (0.0, 0.1, 0.2, 0.3, 0.5), *,
+def jitter_study(road: Road | None = None, delays: Sequence[float] = (0.0, 0.1, 0.2, 0.3, 0.5), *,
                  period: float = 1.0, checkpoint=None) -> tuple[JitterRow, ...]:
     """The ring's jitter margin ``J(L)`` at a sampling period, by the three bounds.
 
@@ -232,7 +233,11 @@ def almost_sure_limit(sys: sd.SampledDataSystem, family: str, spread: float, *, 
                                      **_spread(family, spread)).mean_hold
 
 
-def timing_study(road: RingRoad | None = None, means: Sequence[float] = tuple(0.25 * k for k in range(1, 11)),
+#: The mean holds of the study (s).
+MEANS = tuple(0.25 * k for k in range(1, 11))
+
+
+def timing_study(road: Road | None = None, means: Sequence[float] = MEANS,
                  spreads: Sequence[float] = SPREADS, *, checkpoint=None, trajectories: int = 20, seed: int = 0,
                  horizon: float = 300.0) -> tuple[tuple[TimingLimitRow, ...], tuple[TimingRow, ...]]:
     """The ring under random holds: mean-square limits, expected costs and simulations.

@@ -24,12 +24,13 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import sampledata as sd
 from sampledata.errors import InvalidValueError
 
 from .open_road import OpenRoad
+from .road import Road
 from .scenarios import HeadBrake, wave_amplification
 from .simulate import simulate
 from .sweep import resume
@@ -83,7 +84,7 @@ def wave_system(road: OpenRoad, K) -> sd.SampledDataSystem:
 
 
 def wave_study(
-    road: OpenRoad | None = None,
+    road: Road | None = None,
     positions: Sequence[int] | None = None,
     holds: Sequence[float] = (0.25, 0.5, 1.0, 1.5, 2.0),
     *,
@@ -117,7 +118,7 @@ def wave_study(
         The uncontrolled platoon first, then one row per position and hold.
     """
     road = OpenRoad(n=10) if road is None else road
-    if not isinstance(road, OpenRoad):
+    if road.closed:
         raise InvalidValueError(f"road must be an OpenRoad; got {type(road).__name__}")
     n = road.n
     positions = (1, n // 2, n) if positions is None else tuple(int(p) for p in positions)
@@ -127,7 +128,7 @@ def wave_study(
 
     roads = {p: placed(p) for p in positions}  # validates every position
     # from equilibrium: the wave is the head's alone, not a random start's
-    sim_options = dict(trajectories=1, horizon=horizon, record_every=record_every, head=brake,
+    sim_options: dict[str, Any] = dict(trajectories=1, horizon=horizon, record_every=record_every, head=brake,
                        perturbation=(0.0, 0.0))
 
     def amplification(r: OpenRoad, K, hold: float) -> tuple[float, float]:

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._interval import Verifier, interval_check
+from ._rounds import Stop, add_failing_hold, refine_rounds
 from ._taylor import HeldSpread
 from ._static import StaticFamily, held_integrals
 
@@ -47,19 +48,20 @@ def peak(value: Callable[[float], float], bound: Callable[[float, float], float]
         The largest value seen.
     proved : bool
     """
-    top = max(value(float(t)) for t in np.linspace(0.0, end, samples))
-    for _ in range(rounds):
+    seen = functools.lru_cache(maxsize=None)(value)
+
+    def propose(points):
+        top = max(seen(float(t)) for t in points)
+        return Stop((top, True)) if not (1 + tol) * top > 0 else top  # f is 0 at every sample, and so bounded
+
+    def check(top, points):
         target = (1 + tol) * top
-        if not target > 0:
-            return top, True  # f is 0 at every sample and bounded by a model that says so
         got, bad = interval_check(lambda a, b: bound(a, b) / target - 1.0, lambda t: value(t) / target - 1.0,
                                   0.0, end, tol / (2 * (1 + tol)), budget, math.inf)
-        if got > 0:
-            return top, True
-        if bad is None:
-            break
-        top = max(top, value(bad))
-    return top, False
+        return (top, got > 0), bad
+
+    return refine_rounds(propose, check, np.linspace(0.0, end, samples), rounds, add_failing_hold,
+                         done=lambda result: result[1])
 
 
 def proved_decay(A: NDArray[np.float64], Acl: NDArray[np.float64], P: NDArray[np.float64], end: float,

@@ -24,7 +24,9 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from ..options import CertifyOptions
 from ..results import Certificate, Form, Status
+from ._rounds import Stop, add_failing_hold, refine_rounds
 from .solve import choose_solver, definiteness_margin, solve_congruences
 
 #: ``math.exp`` overflows above about 709: a Taylor bound needing more is infinite.
@@ -257,23 +259,22 @@ def cutting_planes(sdp: Callable, check: Callable, hs: list, rounds: int, margin
     `sdp(hs)` returns ``(failure, stats, t_opt, P)``; `check(P)` returns
     ``(margin, failing hold or None, P scaled)`` (see :func:`interval_check`);
     `certificate(status, margin, matrices, stats, hs)` builds the result. At
-    most `rounds` SDPs; an undecided check ends the rounds as ``BUDGET_SPENT``.
+    most `rounds` SDPs (:func:`~sampledata.lmi._rounds.refine_rounds`); an
+    undecided check ends the rounds as ``BUDGET_SPENT``.
     """
-    cert = certificate(Status.NOT_VERIFIED, math.nan, {}, None, hs)
-    for _ in range(rounds):
-        failure, stats, t_opt, P = sdp(hs)
-        if failure is not None:
-            return certificate(failure, t_opt, {}, stats, hs)
+    def propose(holds):
+        failure, stats, t_opt, P = sdp(holds)
+        return Stop(certificate(failure, t_opt, {}, stats, holds)) if failure is not None else (P, stats)
+
+    def checked(proposal, holds):
+        P, stats = proposal
         got, bad, P = check(P)
-        cert = certificate(_status(got, bad, margin), got, {"P": P}, stats, hs)
-        if cert.certified or bad is None or bad in hs:
-            break
-        hs = sorted(hs + [bad])
-    return cert
+        return certificate(_status(got, bad, margin), got, {"P": P}, stats, holds), bad
+
+    return refine_rounds(propose, checked, hs, rounds, add_failing_hold)
 
 
-def interval_certificate(family: Family, delta: float, shortest: float, form: Form, *, grid_size: int,
-                         solver: str | None, margin: float, rounds: int, budget: int,
+def interval_certificate(family: Family, delta: float, shortest: float, form: Form, options: CertifyOptions, *,
                          reaction_delay: float = 0.0,
                          candidates: Sequence[NDArray[np.float64]] = ()) -> Certificate:
     """A lifted certificate for holds in ``[shortest, delta]`` (arguments validated by the caller).
@@ -285,8 +286,8 @@ def interval_certificate(family: Family, delta: float, shortest: float, form: Fo
         The interval of holds, ``0 <= shortest <= delta``.
     form : Form
         Recorded on the certificate.
-    grid_size, solver, margin, rounds, budget
-        As in :func:`sampledata.lifted_certificate`.
+    options : CertifyOptions
+        Grid size, rounds, budget, solver and margin (:mod:`sampledata.options`).
     reaction_delay : float, optional
         Recorded on the certificate.
     candidates : sequence of ndarray, optional
@@ -297,7 +298,8 @@ def interval_certificate(family: Family, delta: float, shortest: float, form: Fo
     Certificate
         `form` with ``P`` and the SDP's hold grid (empty for a candidate).
     """
-    name = choose_solver(solver, family.nstates, dense=True)
+    name = choose_solver(options.solver, family.nstates, dense=True)
+    margin, budget = options.margin, options.budget
     family = family.cached()  # one matrix exponential per hold, shared by the SDP rounds and the checks
 
     def certificate(status, got, mats, stats, hs):
@@ -315,5 +317,5 @@ def interval_certificate(family: Family, delta: float, shortest: float, form: Fo
         got, _, P = check(P)
         if got >= margin:
             return certificate(Status.CERTIFIED, got, {"P": P}, None, ())
-    hs = [float(h) for h in np.linspace(shortest, delta, grid_size)]
-    return cutting_planes(sdp, check, hs, rounds, margin, certificate)
+    hs = [float(h) for h in np.linspace(shortest, delta, options.grid_size)]
+    return cutting_planes(sdp, check, hs, options.rounds, margin, certificate)

@@ -37,16 +37,18 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from ..options import GUARANTEED_DEFAULTS, CertifyOptions
 from ..errors import InvalidValueError
 from ..results import Result, SolverStats, Status
 from ..scaling import normalise
 from ..system import SampledDataSystem
-from ..validation import as_count, as_matrix, as_positive, sym
+from ..validation import as_matrix, as_positive, sym
 from ._interval import interval_check
 from ._taylor import HeldFlow
 from .dense import Block, Stacked
+from ._rounds import Stop, add_failing_hold, refine_rounds
 from ._static import StaticFamily
-from .solve import DEFAULT_MARGIN, choose_solver, definiteness_margin, solve_blocks
+from .solve import choose_solver, definiteness_margin, solve_blocks
 
 __all__ = ["GuaranteedCost", "guaranteed_cost"]
 
@@ -140,11 +142,11 @@ def guaranteed_cost(
     *,
     X0: ArrayLike | None = None,
     candidates: Sequence[ArrayLike] = (),
-    grid_size: int = 10,
-    solver: str | None = None,
-    margin: float = DEFAULT_MARGIN,
-    rounds: int = 4,
-    budget: int = 4000,
+    grid_size: int = GUARANTEED_DEFAULTS.grid_size,
+    solver: str | None = GUARANTEED_DEFAULTS.solver,
+    margin: float = GUARANTEED_DEFAULTS.margin,
+    rounds: int = GUARANTEED_DEFAULTS.rounds,
+    budget: int = GUARANTEED_DEFAULTS.budget,
 ) -> GuaranteedCost:
     """The least verified bound of the cost ``int x^T Q x + u^T R u dt`` over every hold pattern up to `delta`.
 
@@ -170,7 +172,7 @@ def guaranteed_cost(
     margin : float, optional
         Verified margin of ``X_P(h) <= -margin ||P|| I`` (normalised coordinates).
     rounds : int, optional
-        SDP solves at most (each adds the hold where the last check failed).
+        SDP solves at most, each adding the hold where the last check failed (:mod:`sampledata.options`).
     budget : int, optional
         Interval splits per check.
 
@@ -180,9 +182,7 @@ def guaranteed_cost(
         The bound with its verified ``P``; ``status`` says why there is none.
     """
     delta = as_positive(delta, "delta")
-    margin = as_positive(margin, "margin")
-    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        as_count(value, name, least)
+    options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver, margin=margin)
     B, K = sys.require_input_data("a guaranteed cost")
     n, m = B.shape
     Qm = sym(as_matrix(Q, "Q", rows=n, cols=n, context="(nstates, nstates)"))
@@ -194,7 +194,7 @@ def guaranteed_cost(
           for i, P in enumerate(candidates)]
     if np.max(np.linalg.eigvals(sys.closed_loop_matrix).real) >= 0:
         return GuaranteedCost(Status.UNSTABLE_LOOP, math.inf, delta)
-    name = choose_solver(solver, n, dense=True)
+    name = choose_solver(options.solver, n, dense=True)
     norm = normalise(sys)
     d, c = norm.d, norm.c
     # x = D z, s = c t: int x'Qx + u'Ru dt = int z'(DQD/c)z + u'(R/c)u ds; x0'P x0 = z0'(DPD)z0
@@ -213,8 +213,8 @@ def guaranteed_cost(
         bad = None
         for eta in INFLATIONS:
             Pv = (1 + eta) * Pn
-            got, bad = fam.check(Pv, margin, budget)
-            if got >= margin:
+            got, bad = fam.check(Pv, options.margin, options.budget)
+            if got >= options.margin:
                 return Status.CERTIFIED, Pv, eta, got, None
         return (Status.NOT_VERIFIED if bad is not None else Status.BUDGET_SPENT), None, math.nan, -math.inf, bad
 
@@ -222,16 +222,17 @@ def guaranteed_cost(
         status, Pv, eta, got, _ = verify(P * d[:, None] * d[None, :])
         if status.certified:
             return restore(status, Pv, eta, got, (), None)
-    hs = [float(h) for h in np.linspace(0.0, fam.end, grid_size)]
-    out = GuaranteedCost(Status.NOT_VERIFIED, math.inf, delta)
-    for _ in range(rounds):
+    def propose(hs):
         failure, stats, sol, _ = solve_blocks(Stacked(((n, True),), n), fam.blocks(hs), -Xn, solver=name)
-        grid = tuple(h / c for h in hs)
         if failure is not None or sol is None:
-            return GuaranteedCost(failure or Status.SOLVER_FAILED, math.inf, delta, grid=grid, stats=stats)
+            return Stop(GuaranteedCost(failure or Status.SOLVER_FAILED, math.inf, delta,
+                                       grid=tuple(h / c for h in hs), stats=stats))
+        return sol, stats
+
+    def check(proposal, hs):
+        sol, stats = proposal
         status, Pv, eta, got, bad = verify(sym(sol))
-        out = restore(status, Pv, eta, got, grid, stats)
-        if status.certified or bad is None or bad in hs:
-            break
-        hs = sorted(hs + [bad])
-    return out
+        return restore(status, Pv, eta, got, tuple(h / c for h in hs), stats), bad
+
+    hs = [float(h) for h in np.linspace(0.0, fam.end, options.grid_size)]
+    return refine_rounds(propose, check, hs, options.rounds, add_failing_hold)

@@ -53,6 +53,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from ..exact import continuous_abscissa
+from ..options import CertifyOptions
 from ..results import Certificate, Form, Status
 from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
@@ -194,8 +195,7 @@ def box_check(family: JitterFamily, P: NDArray[np.float64], box: Box, margin: fl
     return got, bad, P
 
 
-def box_certificate(sys: SampledDataSystem, box: Box, *, grid_size: int, delay_grid: int, solver: str | None,
-                    margin: float, rounds: int, budget: int,
+def box_certificate(sys: SampledDataSystem, box: Box, options: CertifyOptions, *, delay_grid: int,
                     candidates: Sequence[NDArray[np.float64]] = ()) -> JitterCertificate:
     """The ``Form.LIFTED_JITTER`` certificate of the normalised loop `sys` on `box` (validated by the caller).
 
@@ -203,7 +203,8 @@ def box_certificate(sys: SampledDataSystem, box: Box, *, grid_size: int, delay_g
     """
     a, b, c, d = box
     family = JitterFamily(sys)
-    name = choose_solver(solver, family.nstates, dense=True)
+    name = choose_solver(options.solver, family.nstates, dense=True)
+    margin, budget = options.margin, options.budget
 
     def certificate(status, got, mats, stats, points):
         return JitterCertificate(status, b, got, mats, stats, form=LIFTED_JITTER, reaction_delay=c,
@@ -217,15 +218,16 @@ def box_certificate(sys: SampledDataSystem, box: Box, *, grid_size: int, delay_g
         got, _, P = box_check(family, P, box, margin, budget)
         if got >= margin:
             return certificate(Status.CERTIFIED, got, {"P": P}, None, [])
-    holds = np.unique(np.linspace(a, b, grid_size))  # one hold when the sampling is periodic (a = b)
+    holds = np.unique(np.linspace(a, b, options.grid_size))  # one hold when the sampling is periodic (a = b)
     delays = np.unique(np.linspace(c, d, delay_grid))
     points = [(float(h), float(t)) for h, t in itertools.product(holds, delays)]
     return cast(JitterCertificate, cutting_planes(sdp, lambda P: box_check(family, P, box, margin, budget), points,
-                                                  rounds, margin, certificate))
+                                                  options.rounds, margin, certificate))
 
 
 def jitter_certificate(sys: SampledDataSystem, delta: float, delays: tuple[float, float], shortest: float,
-                       options: dict, candidates: Sequence[NDArray[np.float64]] = ()) -> JitterCertificate:
+                       options: CertifyOptions, delay_grid: int,
+                       candidates: Sequence[NDArray[np.float64]] = ()) -> JitterCertificate:
     """``Form.LIFTED_JITTER`` on the normalised loop, restored to the user's coordinates and seconds.
 
     `candidates` are matrices ``P`` of ``(x_k, u_{k-1})`` in the user's coordinates.
@@ -237,7 +239,7 @@ def jitter_certificate(sys: SampledDataSystem, delta: float, delays: tuple[float
     norm = normalise(sys)
     t = norm.time
     cert = box_certificate(norm.system, (t(shortest), t(delta), t(lo), t(hi)),
-                           candidates=[norm.normalised(P, 0) for P in candidates], **options)
+                           options, delay_grid=delay_grid, candidates=[norm.normalised(P, 0) for P in candidates])
     restored = cast(JitterCertificate, norm.restore(cert, delta, lo))
     return dataclasses.replace(restored, longest_delay=hi, delays=tuple(x / norm.c for x in cert.delays))
 

@@ -60,6 +60,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..options import DEFAULTS, CertifyOptions
 from ..specs import as_delay
 from ..validation import as_count, as_matrix, as_positive
 from ..errors import InvalidValueError
@@ -73,7 +74,7 @@ from ._static import StaticFamily, decrease, held_integrals
 from .jitter import jitter_certificate
 from .stein import balanced_normalisation, delayed_family, digital_family
 from .limit import lk_hold_limit
-from .solve import DEFAULT_MARGIN, DENSE, choose_solver
+from .solve import DENSE, choose_solver
 
 __all__ = ["lifted_certificate", "lifted_hold_limit", "lifted_lmi"]
 
@@ -104,11 +105,11 @@ def lifted_certificate(
     sys: SampledDataSystem,
     delta: float,
     *,
-    grid_size: int = 10,
-    solver: str | None = None,
-    margin: float = DEFAULT_MARGIN,
-    rounds: int = 8,
-    budget: int = 4000,
+    grid_size: int = DEFAULTS.grid_size,
+    solver: str | None = DEFAULTS.solver,
+    margin: float = DEFAULTS.margin,
+    rounds: int = DEFAULTS.rounds,
+    budget: int = DEFAULTS.budget,
     candidates: Sequence[ArrayLike] = (),
     shortest: float | None = None,
     reaction_delay: Any = 0.0,
@@ -136,7 +137,7 @@ def lifted_certificate(
         ``P >= margin I``, for ``P`` scaled to unit norm in the normalised
         coordinates of :mod:`sampledata.scaling`.
     rounds : int, optional
-        SDP solves at most (each adds the hold lengths where the last ``P`` failed).
+        SDP solves at most, each adding the hold where the last ``P`` failed (:mod:`sampledata.options`).
     budget : int, optional
         Interval splits (each at most one matrix exponential) the check may
         spend per candidate ``P``; an undecided check is not a certificate.
@@ -176,17 +177,14 @@ def lifted_certificate(
     """
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
-    size_name = "grid_size"
     if grid is not None:
         warnings.warn("lifted_certificate(..., grid=) is deprecated: the count is grid_size (as in "
                       "lifted_hold_limit); a certificate's grid is its tuple of holds", DeprecationWarning,
                       stacklevel=2)
-        grid_size, size_name = grid, "grid"
-    for name, value, least in ((size_name, grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2),
-                               ("delay_grid", delay_grid, 1)):
-        as_count(value, name, least)
+        grid_size = as_count(grid, "grid", 2)
+    options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver, margin=margin)
+    as_count(delay_grid, "delay_grid", 1)
     n = sys.nstates
-    options: dict[str, Any] = dict(grid_size=grid_size, solver=solver, margin=margin, rounds=rounds, budget=budget)
     spec = as_delay(reaction_delay, kinds=("constant", "range"), purpose="lifted_certificate")
     if spec.kind == "range":
         lo, hi = spec.lo, spec.hi
@@ -198,8 +196,8 @@ def lifted_certificate(
         size = n + sys.require_input_data("a lifted certificate with varying reaction delays")[0].shape[1]
         pairs = [as_matrix(P, f"candidates[{i}]", rows=size, cols=size, context="(nstates + ninputs, the same)")
                  for i, P in enumerate(candidates)]
-        return jitter_certificate(sys, delta, (lo, hi), _shortest(sys, shortest, delta, hi),
-                                  dict(options, delay_grid=delay_grid), pairs)
+        return jitter_certificate(sys, delta, (lo, hi), _shortest(sys, shortest, delta, hi), options, delay_grid,
+                                  pairs)
     sigma = spec.lo
     if sys.continuous_abscissa() is None:  # a loop analysed from its own shortest hold: a digital loop
         if sigma > 0:
@@ -207,7 +205,7 @@ def lifted_certificate(
         # in balanced coordinates (exact powers of two), so that the answer does not depend on the user's
         balanced = balanced_normalisation(sys)
         cert = interval_certificate(digital_family(balanced.system), delta, _shortest(sys, shortest, delta),
-                                    Form.LIFTED_DIGITAL, **options)
+                                    Form.LIFTED_DIGITAL, options)
         return balanced.restore(cert, delta)
     if sigma > 0:
         return _delayed_certificate(sys, delta, sigma, _shortest(sys, shortest, delta, sigma), options)
@@ -215,11 +213,10 @@ def lifted_certificate(
           for i, P in enumerate(candidates)]
     if continuous_abscissa(sys) >= 0:
         return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.LIFTED)
-    name = choose_solver(solver, n, dense=True)
     norm = normalise(sys)
     nsys, d = norm.system, norm.d
-    cert = _certify(nsys, norm.time(delta), [d[:, None] * P * d[None, :] for P in Ps], grid_size, name, margin,
-                    rounds, budget)
+    cert = _certify(nsys, norm.time(delta), [d[:, None] * P * d[None, :] for P in Ps],
+                    options.replace(solver=choose_solver(solver, n, dense=True)))
     return norm.restore(cert, delta)
 
 
@@ -243,22 +240,22 @@ def _shortest(sys, shortest: float | None, delta: float, reaction_delay: float =
 
 
 def _delayed_certificate(sys: SampledDataSystem, delta: float, sigma: float, a0: float,
-                         options: dict) -> Certificate:
+                         options: CertifyOptions) -> Certificate:
     """The ``Form.LIFTED_DELAY`` certificate, computed on the normalised loop."""
     if continuous_abscissa(sys) >= 0:
         return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.LIFTED_DELAY, reaction_delay=sigma,
                            shortest_hold=a0)
     norm = normalise(sys)
     fam = delayed_family(norm.system, norm.time(sigma))
-    cert = interval_certificate(fam, norm.time(delta), norm.time(a0), Form.LIFTED_DELAY,
-                                reaction_delay=norm.time(sigma), **options)
+    cert = interval_certificate(fam, norm.time(delta), norm.time(a0), Form.LIFTED_DELAY, options,
+                                reaction_delay=norm.time(sigma))
     return norm.restore(cert, delta, sigma)
 
 
-def _certify(sys, delta, candidates, grid_size, solver, margin, rounds, budget) -> Certificate:
+def _certify(sys: SampledDataSystem, delta: float, candidates: Sequence[NDArray[np.float64]],
+             options: CertifyOptions) -> Certificate:
     """:func:`lifted_certificate` on the normalised loop."""
-    return interval_certificate(StaticFamily.of(sys), delta, 0.0, Form.LIFTED, grid_size=grid_size, solver=solver,
-                                margin=margin, rounds=rounds, budget=budget, candidates=candidates)
+    return interval_certificate(StaticFamily.of(sys), delta, 0.0, Form.LIFTED, options, candidates=candidates)
 
 
 def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
@@ -288,12 +285,12 @@ def lifted_hold_limit(
     lower: float | None = None,
     upper: float | None = None,
     h_max: float | None = None,
-    solver: str | None = None,
-    margin: float = DEFAULT_MARGIN,
-    grid_size: int = 10,
-    rounds: int = 8,
-    budget: int = 4000,
-    time_limit: float | None = None,
+    solver: str | None = DEFAULTS.solver,
+    margin: float = DEFAULTS.margin,
+    grid_size: int = DEFAULTS.grid_size,
+    rounds: int = DEFAULTS.rounds,
+    budget: int = DEFAULTS.budget,
+    time_limit: float | None = DEFAULTS.time_limit,
     shortest: float | None = None,
     reaction_delay: float = 0.0,
 ) -> CertifiedHoldLimit:

@@ -55,17 +55,19 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from ..options import SYNTHESIS_DEFAULTS, CertifyOptions
 from ..cost import discretised_weights
 from ..errors import InvalidValueError
 from ..results import Certificate, Result, SolverStats, Status
 from ..scaling import normalise
 from ..system import SampledDataSystem, continuous_plant
-from ..validation import as_count, as_matrix, as_positive, sym
+from ..validation import as_matrix, as_positive, sym
 from .dense import Block, Stacked
 from .guaranteed import GuaranteedCost, guaranteed_cost
+from ._rounds import Stop, finer_grid, refine_rounds
 from ._static import held_integrals
 from .lifted import lifted_certificate
-from .solve import DEFAULT_MARGIN, choose_solver, solve_blocks
+from .solve import choose_solver, solve_blocks
 
 __all__ = ["LiftedSynthesis", "lifted_state_feedback"]
 
@@ -264,11 +266,11 @@ def lifted_state_feedback(
     Q: ArrayLike | None = None,
     R: ArrayLike | None = None,
     X0: ArrayLike | None = None,
-    grid_size: int = 10,
-    solver: str | None = None,
-    margin: float = DEFAULT_MARGIN,
-    rounds: int = 3,
-    budget: int = 4000,
+    grid_size: int = SYNTHESIS_DEFAULTS.grid_size,
+    solver: str | None = SYNTHESIS_DEFAULTS.solver,
+    margin: float = SYNTHESIS_DEFAULTS.margin,
+    rounds: int = SYNTHESIS_DEFAULTS.rounds,
+    budget: int = SYNTHESIS_DEFAULTS.budget,
 ) -> LiftedSynthesis:
     """State feedback ``u = -K x(t_k)`` designed for every hold pattern in ``(0, delta]`` by the lifted maps.
 
@@ -296,7 +298,8 @@ def lifted_state_feedback(
     margin : float, optional
         Verified margin of the certificates.
     rounds : int, optional
-        Syntheses at most.
+        SDP solves (syntheses) at most, each on a grid with every midpoint of the last added
+        (:mod:`sampledata.options`).
     budget : int, optional
         Interval splits per check.
 
@@ -307,43 +310,42 @@ def lifted_state_feedback(
         ``certified`` only when every check passed.
     """
     delta = as_positive(delta, "delta")
-    margin = as_positive(margin, "margin")
-    for name, count, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        as_count(count, name, least)
+    options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver, margin=margin)
     if objective not in _OBJECTIVES:
         raise InvalidValueError(f"objective must be one of {_OBJECTIVES}; got {objective!r}")
     if objective == "cost" and (Q is None or R is None):
         raise InvalidValueError("objective='cost' needs the weights Q and R")
     prob = _Problem.of(plant, Q, R, X0) if objective == "cost" else _Problem.of(plant)
     plant = prob.plant
-    name = choose_solver(solver, prob.A.shape[0], dense=True)
+    name = choose_solver(options.solver, prob.A.shape[0], dense=True)
     unknown = prob.unknown
-    out = LiftedSynthesis(None, delta, objective, Certificate(Status.NOT_FEASIBLE, delta))
-    size = grid_size
-    for _ in range(rounds):
-        hs = [float(h) for h in np.linspace(0.0, delta * prob.c, size)]
+
+    def propose(hs):
         blocks = synthesis_blocks(prob.A, prob.B, hs, unknown, weights=prob.weights, X0h=prob.X0h)
         failure, stats, Xs, t = solve_blocks(unknown, blocks, prob.goal, t_weight=1.0, solver=name)
         grid = tuple(h / prob.c for h in hs)
         if failure is not None or Xs is None:
-            return LiftedSynthesis(None, delta, objective, Certificate(failure or Status.SOLVER_FAILED, delta),
-                                   grid=grid, stats=stats)
+            return Stop(LiftedSynthesis(None, delta, objective, Certificate(failure or Status.SOLVER_FAILED, delta),
+                                        grid=grid, stats=stats))
         Qs, Y, *bound = unknown.split(Xs)
-        value = float(np.trace(bound[0])) if bound else float(t)
         try:
             K, P = prob.gain(Qs, Y)
         except np.linalg.LinAlgError:
-            return LiftedSynthesis(None, delta, objective, Certificate(Status.SOLVER_FAILED, delta), grid=grid,
-                                   stats=stats)
+            return Stop(LiftedSynthesis(None, delta, objective, Certificate(Status.SOLVER_FAILED, delta), grid=grid,
+                                        stats=stats))
+        return K, P, float(np.trace(bound[0])) if bound else float(t), grid, stats
+
+    def check(proposal, hs):
+        K, P, value, grid, stats = proposal
         sys = SampledDataSystem(plant, K)
-        cert = lifted_certificate(sys, delta, solver=solver, margin=margin, budget=budget, candidates=[P])
+        checks = dict(solver=options.solver, margin=options.margin, budget=options.budget)
+        cert = lifted_certificate(sys, delta, candidates=[P], **checks)
         cost = None if Q is None or R is None or objective != "cost" else guaranteed_cost(
-            sys, Q, R, delta, X0=X0, candidates=[P], solver=solver, margin=margin, budget=budget)
-        out = LiftedSynthesis(K, delta, objective, cert, cost, value, grid, stats)
-        if out.certified:
-            break
-        size = 2 * size - 1  # the old grid and every midpoint
-    return out
+            sys, Q, R, delta, X0=X0, candidates=[P], **checks)
+        return LiftedSynthesis(K, delta, objective, cert, cost, value, grid, stats), None
+
+    hs = [float(h) for h in np.linspace(0.0, delta * prob.c, options.grid_size)]
+    return refine_rounds(propose, check, hs, options.rounds, finer_grid)
 
 
 def expected_blocks(A, B, hs, ws, unknown: Stacked, weights, X0h) -> list[Block]:

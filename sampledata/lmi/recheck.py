@@ -6,17 +6,17 @@ import dataclasses
 import math
 
 
+from ..options import DEFAULTS
 from ..errors import InvalidValueError
 from ..loop import HeldLoop
 from ..results import Certificate, Status
 from ..validation import as_count, as_positive
-from .solve import DEFAULT_MARGIN
 
 __all__ = ["verify_certificate"]
 
 
-def verify_certificate(loop: HeldLoop, cert: Certificate, *, margin: float = DEFAULT_MARGIN,
-                       budget: int = 4000) -> Certificate:
+def verify_certificate(loop: HeldLoop, cert: Certificate, *, margin: float = DEFAULTS.margin,
+                       budget: int = DEFAULTS.budget) -> Certificate:
     """Check a certificate's matrices for `loop` again, in numpy, as its form says.
 
     Nothing of the solve is trusted: the matrices are taken to the form's

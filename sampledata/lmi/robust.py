@@ -25,17 +25,18 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..options import DEFAULTS, CertifyOptions
 from ..errors import DimensionError, InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise, rescaled
 from ..search import descending_search
 from ..system import SampledDataSystem
-from ..validation import as_count, as_matrix, as_positive
+from ..validation import as_matrix, as_positive
 from ._interval import Verifier, _status, cutting_planes
 from ._static import StaticFamily
 from .lifted import DESCENT_PROBES
-from .solve import DEFAULT_MARGIN, choose_solver, solve_congruences
+from .solve import choose_solver, solve_congruences
 
 __all__ = ["LoopSet", "RobustCertificate", "robust_certificate", "robust_hold_limit"]
 
@@ -144,11 +145,11 @@ def robust_certificate(
     loops: LoopSet | Sequence[SampledDataSystem],
     delta: float,
     *,
-    grid_size: int = 10,
-    solver: str | None = None,
-    margin: float = DEFAULT_MARGIN,
-    rounds: int = 8,
-    budget: int = 4000,
+    grid_size: int = DEFAULTS.grid_size,
+    solver: str | None = DEFAULTS.solver,
+    margin: float = DEFAULTS.margin,
+    rounds: int = DEFAULTS.rounds,
+    budget: int = DEFAULTS.budget,
     candidates: Sequence[ArrayLike] = (),
 ) -> Certificate:
     """Certificate that every loop of a set is stable for every sampling pattern with holds in ``(0, delta]``.
@@ -172,9 +173,7 @@ def robust_certificate(
     """
     loops = _loops(loops)
     delta = as_positive(delta, "delta")
-    margin = as_positive(margin, "margin")
-    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        as_count(value, name, least)
+    options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver, margin=margin)
     n = loops.nstates
     Ps = [as_matrix(P, f"candidates[{i}]", rows=n, cols=n, context="(nstates, nstates)")
           for i, P in enumerate(candidates)]
@@ -183,23 +182,23 @@ def robust_certificate(
     norm = robust_normalisation(loops)
     families = [StaticFamily.of(s).cached() for s in norm.system.systems]
     end = norm.time(delta)
-    name = choose_solver(solver, n, dense=True)
+    name = choose_solver(options.solver, n, dense=True)
 
     def certificate(status, got, mats, stats, hs):
         return RobustCertificate(status, end, got, mats, stats, form=Form.LIFTED_ROBUST, grid=hs, loops=len(loops))
 
     def check(P):
-        return _check(families, P, budget, end, margin)
+        return _check(families, P, options.budget, end, options.margin)
 
     def sdp(hs):
         return solve_congruences([f.terms(h) for f in families for h in hs], n, name)
 
     for P in Ps:
         got, _, P = check(norm.normalised(P, 0))
-        if got >= margin:
+        if got >= options.margin:
             return norm.restore(certificate(Status.CERTIFIED, got, {"P": P}, None, ()), delta)
-    hs = [float(h) for h in np.linspace(0.0, end, grid_size)]
-    return norm.restore(cutting_planes(sdp, check, hs, rounds, margin, certificate), delta)
+    hs = [float(h) for h in np.linspace(0.0, end, options.grid_size)]
+    return norm.restore(cutting_planes(sdp, check, hs, options.rounds, options.margin, certificate), delta)
 
 
 def robust_hold_limit(
@@ -208,12 +207,12 @@ def robust_hold_limit(
     *,
     upper: float | None = None,
     h_max: float | None = None,
-    solver: str | None = None,
-    margin: float = DEFAULT_MARGIN,
-    grid_size: int = 10,
-    rounds: int = 8,
-    budget: int = 4000,
-    time_limit: float | None = None,
+    solver: str | None = DEFAULTS.solver,
+    margin: float = DEFAULTS.margin,
+    grid_size: int = DEFAULTS.grid_size,
+    rounds: int = DEFAULTS.rounds,
+    budget: int = DEFAULTS.budget,
+    time_limit: float | None = DEFAULTS.time_limit,
 ) -> CertifiedHoldLimit:
     """Largest ``delta`` on the grid ``k * resolution`` with one lifted certificate for every loop of a set.
 

@@ -14,6 +14,7 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
+from ..options import DEFAULT_MARGIN
 from ..validation import sym
 from ..errors import InvalidValueError
 from ..results import SolverStats, Status
@@ -23,8 +24,6 @@ __all__ = ["SOLVERS", "DENSE", "DEFAULT_MARGIN", "FEASIBILITY_EPS", "HINF_EPS", 
            "solve_for_margin", "solve_congruences",
            "solve_blocks", "definiteness_margin", "verify", "neg_def", "pos_def"]
 
-#: Default verified margin of every certificate (its matrices scaled as each form says).
-DEFAULT_MARGIN = 1e-9
 
 #: Strictness the feasibility forms ask of the solver (``M <= -eps I``, ``P >= eps I``): it only shapes the
 #: candidate, the numpy re-check with the verified margin decides. Prop. 2 and Cor. 1 at 1e-6; Prop. 4's

@@ -44,16 +44,17 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from ..options import CertifyOptions, STAGGERED_DEFAULTS
 from ..errors import HoldLimitWarning, InvalidValueError
 from ..exact import continuous_abscissa, periodic_hold_limit
 from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise
 from ..search import descending_search
 from ..staggered import StaggeredLoop
-from ..validation import as_count, as_matrix, as_positive
+from ..validation import as_matrix, as_positive
 from ._interval import cutting_planes, log_norm, verified, Verifier
 from .lifted import DESCENT_PROBES
-from .solve import DEFAULT_MARGIN, choose_solver, neg_def, pos_def, solve_congruences, solve_for_margin
+from .solve import choose_solver, neg_def, pos_def, solve_congruences, solve_for_margin
 from .stein import HoldFamily
 
 __all__ = ["staggered_certificate", "staggered_hold_limit"]
@@ -198,11 +199,11 @@ def staggered_certificate(
     delta: float,
     *,
     shortest: float,
-    grid_size: int = 6,
-    solver: str | None = None,
-    margin: float = DEFAULT_MARGIN,
-    rounds: int = 8,
-    budget: int = 4000,
+    grid_size: int = STAGGERED_DEFAULTS.grid_size,
+    solver: str | None = STAGGERED_DEFAULTS.solver,
+    margin: float = STAGGERED_DEFAULTS.margin,
+    rounds: int = STAGGERED_DEFAULTS.rounds,
+    budget: int = STAGGERED_DEFAULTS.budget,
     symmetry: ArrayLike | None = None,
 ) -> Certificate:
     """Certificate that every cycle of updates with gaps in ``[shortest, delta]`` is stable.
@@ -227,7 +228,7 @@ def staggered_certificate(
         Verified margin (``D_i(h) <= -margin I`` and ``P_i >= margin I`` for
         ``P`` of unit norm, in normalised coordinates).
     rounds : int, optional
-        SDP solves at most (each adds the gaps where the last matrices failed).
+        SDP solves at most, each adding the gap where the last matrices failed (:mod:`sampledata.options`).
     budget : int, optional
         Interval splits of the check.
     symmetry : array_like, shape (nstates, nstates), optional
@@ -246,11 +247,9 @@ def staggered_certificate(
         raise InvalidValueError(f"loop must be a sampledata.StaggeredLoop; got {type(loop).__name__}")
     delta = as_positive(delta, "delta")
     shortest = as_positive(shortest, "shortest")
-    margin = as_positive(margin, "margin")
     if shortest > delta:
         raise InvalidValueError(f"shortest={shortest:g} exceeds delta={delta:g}")
-    for name, value, least in (("grid_size", grid_size, 2), ("rounds", rounds, 1), ("budget", budget, 2)):
-        as_count(value, name, least)
+    options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver, margin=margin)
     if continuous_abscissa(loop.system) >= 0:
         return Certificate(Status.UNSTABLE_LOOP, delta, form=Form.STAGGERED, shortest_hold=shortest)
     norm = staggered_normalisation(loop)
@@ -259,14 +258,14 @@ def staggered_certificate(
     a, b = norm.time(shortest), norm.time(delta)
     N, p = scaled.nstates, scaled.ngroups
     R = None if symmetry is None else _symmetry(loop, symmetry, norm, (shortest, delta))
-    name = choose_solver(solver, N, dense=R is not None)
+    name = choose_solver(options.solver, N, dense=R is not None)
 
     def certificate(status, got, mats, stats, hs):
         return Certificate(status, b, got, mats, stats, form=Form.STAGGERED, grid=hs, shortest_hold=a)
 
     def check(P):
-        verifier = Verifier(family, (P + P.T) / 2, budget)
-        return (*verifier.run(a, b, margin), verifier.P)
+        verifier = Verifier(family, (P + P.T) / 2, options.budget)
+        return (*verifier.run(a, b, options.margin), verifier.P)
 
     # the event maps of the SDP's gaps come from the family's cache, shared with the interval checks
     def symmetric_sdp(hs):
@@ -293,8 +292,8 @@ def staggered_certificate(
         P = None if failure is not None else scipy.linalg.block_diag(*[X.value for X in Ps])
         return failure, stats, t_opt, P
 
-    hs = [float(h) for h in np.linspace(a, b, grid_size)]
-    return norm.restore(cutting_planes(sdp, check, hs, rounds, margin, certificate), delta)
+    hs = [float(h) for h in np.linspace(a, b, options.grid_size)]
+    return norm.restore(cutting_planes(sdp, check, hs, options.rounds, options.margin, certificate), delta)
 
 
 def staggered_hold_limit(
@@ -304,12 +303,12 @@ def staggered_hold_limit(
     spread: float = 0.5,
     upper: float | None = None,
     symmetry: ArrayLike | None = None,
-    solver: str | None = None,
-    margin: float = DEFAULT_MARGIN,
-    grid_size: int = 6,
-    rounds: int = 8,
-    budget: int = 4000,
-    time_limit: float | None = None,
+    solver: str | None = STAGGERED_DEFAULTS.solver,
+    margin: float = STAGGERED_DEFAULTS.margin,
+    grid_size: int = STAGGERED_DEFAULTS.grid_size,
+    rounds: int = STAGGERED_DEFAULTS.rounds,
+    budget: int = STAGGERED_DEFAULTS.budget,
+    time_limit: float | None = STAGGERED_DEFAULTS.time_limit,
 ) -> CertifiedHoldLimit:
     """The longest gap ``delta`` on the grid ``k * resolution`` certified for gaps in ``[(1 - spread) delta, delta]``.
 

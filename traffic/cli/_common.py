@@ -106,7 +106,7 @@ def _positions(text: str) -> tuple[int, ...]:
 def _where(road: Road) -> str:
     who = ("guided vehicle " if road.ninputs == 1 else "guided vehicles ") + ",".join(map(str, road.guided))
     drivers = "" if road.homogeneous else ", drivers who differ"
-    if isinstance(road, OpenRoad):
+    if not road.closed:
         return f"open road, n={road.n} at {road.equilibrium[0]:g} m, {who}{drivers}"
     return f"ring, n={road.n}, L={road.length} m, {who}{drivers}"
 

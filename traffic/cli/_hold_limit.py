@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from typing import Any
 
 import sampledata as sd
 
@@ -77,7 +78,7 @@ def run(args) -> int:
     what = "" if args.no_lifted else ", lifted maps"
     t0 = _progress(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", quiet)
     lim = hold_limits(road, K, resolution=args.resolution, lifted=not args.no_lifted)
-    out = {
+    out: dict[str, Any] = {
         "exact_periodic": lim.exact,
         "lk": lim.lk,
         "lk_certified": lim.lk_result.certified,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from sampledata.errors import InvalidValueError
 
-from ..open_road import OpenRoad
 from ..scenarios import wave_amplification
 from ..simulate import PAPER_PERTURBATION, simulate
 from ._common import _brake, _default, _figures, _pair_of_floats, _progress, _road
@@ -38,7 +37,7 @@ def run(args) -> int:
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
                                                           convention=args.convention)
     _progress("simulating the uncontrolled road ..." if K is None else f"simulating hold {args.hold} s ...", False)
-    open_road = isinstance(road, OpenRoad)
+    open_road = not road.closed
     if args.head_brake is not None and not open_road:
         raise InvalidValueError("--head-brake is for the open road (--road open)")
     head = {"head": args.head_brake} if open_road else {}

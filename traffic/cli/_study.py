@@ -1,4 +1,9 @@
-"""traffic study: the paper's studies and the project's own, as resumable tables and figures."""
+"""traffic study: the paper's studies and the project's own, as resumable tables and figures.
+
+Each study is one entry of :data:`STUDIES`: its help, its own options and the
+function that runs it, prints its table and draws its figure. Adding a study
+is its module (rows and checkpoints, in ``traffic/``) and one entry here.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,11 @@ import argparse
 import math
 import pathlib
 import time
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any, Callable
+
+from matplotlib.figure import Figure
 
 from sampledata.errors import InvalidValueError
 
@@ -13,6 +23,8 @@ from .. import studies, sweep
 from ..design import PAPER_DESIGN_LIMITS, design_study
 from ..hold_designs import FAMILIES, hold_designs
 from ..mixed_study import COUNTS, drivers_study, penetration_study
+from ..ring import RingRoad
+from ..road import Road
 from ..studies import SENSITIVITY_SWEEPS
 from ..safety_study import safety_study
 from ..timing_study import jitter_study, timing_study
@@ -21,77 +33,323 @@ from ._common import (_ABOVE, _Formatter, _default, _figures, _is_default, _pair
                       _road, _sim, _where)
 
 
+@dataclass(frozen=True)
+class Study:
+    """One study of ``traffic study``.
+
+    Attributes
+    ----------
+    help : str
+        Its line in ``traffic study --help``.
+    run : callable
+        ``run(args, road, out, opts, plots) -> Figure``: computes the rows
+        (resumable under `out`), prints the table and draws the figure.
+    arguments : callable, optional
+        ``arguments(parser)`` adds the study's own options.
+    road : str, optional
+        The road the study is about whatever ``--road`` says (``"open"``).
+    """
+
+    help: str
+    run: Callable[[argparse.Namespace, Road, pathlib.Path, dict[str, Any], ModuleType], Figure]
+    arguments: Callable[[argparse.ArgumentParser], None] | None = None
+    road: str | None = None
+
+
+def _table_iii_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--deltas", type=float, nargs="+", default=list(_default(studies.table_iii, "deltas")),
+                        help="design holds Delta_in (s)")
+    parser.add_argument("--objectives", nargs="+", choices=("feasibility", "max_margin"),
+                        default=list(_default(studies.table_iii, "objectives")),
+                        help="Cor. 1 objectives: any feasible gain, or the largest margin")
+
+
+def _table_iii(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+               plots: ModuleType) -> Figure:
+    rows = studies.table_iii(road, args.deltas, args.objectives, checkpoint=out / "table_iii.jsonl", **opts)
+    paper = dict(zip(range(1, 9), studies.PAPER_TABLE_III)) if _is_default(args) else {}
+    print("Delta_in  objective    certified  simulation  above         exact periodic  paper")
+    for r in rows:
+        print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {_sim(r.simulation):>10s}  "
+              f"{r.simulation_verdict:12s}  {r.exact:14.3f}  {_paper(paper, r.delta_in)}")
+    print(_ABOVE)
+    return plots.design_figure(rows, paper or None)[0]
+
+
+def _sensitivity_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--parameter", nargs="+", choices=list(SENSITIVITY_SWEEPS), default=list(SENSITIVITY_SWEEPS),
+                        help="parameters to sweep (default: all ten)")
+    parser.add_argument("--values", type=float, nargs="+",
+                        help="sweep values, in the parameter's unit (one parameter only; default: its paper sweep)")
+
+
+def _sensitivity(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+                 plots: ModuleType) -> Figure:
+    if not isinstance(road, RingRoad):
+        raise InvalidValueError("the sensitivity study varies the ring's parameters: it needs --road ring")
+    if args.values is not None and len(args.parameter) != 1:
+        raise InvalidValueError("--values needs exactly one --parameter")
+    rows = sum((studies.sensitivity(p, args.values, road, checkpoint=out / "sensitivity.jsonl", **opts)
+                for p in args.parameter), ())
+    paper = studies.PAPER_K_MULT if _is_default(args) else {}
+    print("parameter  value     simulation  above         exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  "
+          "OVM criterion  paper")
+    for r in rows:
+        exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
+        quoted = _paper(paper, r.value) if r.parameter == "k_mult" else "-"
+        print(f"{r.parameter:9s}  {r.value:8g}  {_sim(r.simulation):>10s}  {r.simulation_verdict:12s}  "
+              f"{exact:>14s}  {r.lk:12.2f}  {r.lyapunov:18.3e}  {r.string_stability:13.4f}  {quoted}")
+    print(_ABOVE)
+    print("(>= 10: stable at the top of the paper's search range; exact 'none <= 100': no loss of "
+          "stability up to 100 s, so the LK search stops there)")
+    print("Table II (min, max over each sweep): Lyapunov bound | OVM criterion; the paper's in brackets")
+    for p, (lyap, ovm) in studies.table_ii(rows).items():
+        ref_l, ref_o = studies.PAPER_TABLE_II[p] if paper else (None, None)
+        print(f"  {p:9s}  ({lyap[0]:.3g}, {lyap[1]:.3g}) [{_pair(ref_l)}] | "
+              f"({ovm[0]:.3g}, {ovm[1]:.3g}) [{_pair(ref_o)}]")
+    return plots.sensitivity_figure(rows)[0]
+
+
+def _design(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+            plots: ModuleType) -> Figure:
+    rows = design_study(road, checkpoint=out / "design.jsonl", **opts)
+    print("family               parameter  exact periodic  certified (P2)  simulation  above         "
+          "held cost  |K|")
+    for r in rows:
+        exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
+        print(f"{r.family:20s} {r.parameter:9g}  {exact:>14s}  {r.certified:14.2f}  {_sim(r.simulation):>10s}  "
+              f"{r.simulation_verdict:12s}  {r.cost:9.4g}  {r.gain_norm:.3g}")
+    print(_ABOVE)
+    print("paper (simulation): " + ", ".join(f"{k} {v} s" for k, v in PAPER_DESIGN_LIMITS.items()))
+    return plots.design_front_figure(rows, PAPER_DESIGN_LIMITS)[0]
+
+
+def _designs_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--holds", type=float, nargs="+", default=list(_default(hold_designs, "holds")),
+                        help="holds designed for (s)")
+    parser.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES), help="design families")
+    parser.add_argument("--no-simulation", action="store_true", help="skip the simulated hold limits")
+
+
+def _designs(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+             plots: ModuleType) -> Figure:
+    rows = hold_designs(road, args.holds, args.families, simulate=not args.no_simulation,
+                        checkpoint=out / "designs.jsonl", **opts)
+    print("hold  family              certified  exact    simulation  held cost  guaranteed  design (s)")
+    for r in rows:
+        exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none<=100"
+        print(f"{r.hold:4g}  {r.family:18s}  {r.certified:9.2f}  {exact:>7s}  {_sim(r.simulation):>10s}  "
+              f"{r.cost:9.4g}  {r.guaranteed_cost:10.4g}  {r.seconds:9.1f}")
+    print("(certified: the lifted limit, every hold pattern up to it; held cost at the periodic hold; guaranteed: "
+          "the verified bound over every hold pattern up to the hold, inf where the gain is not certified)")
+    return plots.hold_designs_figure(rows)[0]
+
+
+def _open_road_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--holds", type=float, nargs="+", default=list(_default(wave_study, "holds")), help="holds (s)")
+    parser.add_argument("--positions", type=int, nargs="+", help="guided positions (default: 1, n / 2, n)")
+
+
+def _open_road(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+               plots: ModuleType) -> Figure:
+    rows = wave_study(road, args.positions, args.holds, horizon=args.horizon, checkpoint=out / "open_road.jsonl")
+    print(f"open road, n={road.n} at {road.equilibrium[0]:g} m: the head brakes; amplification at the tail")
+    print("guided  hold   peak ratio  L2 ratio  Prop. 4 level  exact periodic")
+    for r in rows:
+        who = "none" if r.position == 0 else str(r.position)
+        print(f"{who:>6s}  {r.hold:5.2f}  {r.peak:10.3f}  {r.l2:8.3f}  {r.level:13.3f}  {r.exact:14.3f}")
+    print("(guided none: the platoon without guidance; level inf: Prop. 4 certifies no level at that hold)")
+    return plots.wave_figure(rows)[0]
+
+
+def _human_error_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--d-nv", type=float, nargs="+",
+                        default=list(_default(studies.magnitude_error_study, "levels")),
+                        help="non-vanishing magnitude errors d_nv (m/s^2)")
+    parser.add_argument("--d-v", type=float, nargs="+",
+                        default=list(_default(studies.vanishing_error_study, "levels")),
+                        help="vanishing magnitude errors d_v (1/s^2, times ||x||)")
+    parser.add_argument("--reaction-delay", "--sigma", type=float, nargs="+", dest="reaction_delay",
+                        default=list(_default(studies.reaction_delay_study, "levels")),
+                        help="reaction delays Sigma (s)")
+    parser.add_argument("--hold", type=float, default=_default(studies.magnitude_error_study, "hold"),
+                        help="hold of the ultimate-bound runs (s)")
+
+
+def _human_error(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+                 plots: ModuleType) -> Figure:
+    mag = studies.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
+    van = studies.vanishing_error_study(road, args.d_v, checkpoint=out / "vanishing.jsonl", **opts)
+    dly = studies.reaction_delay_study(road, args.reaction_delay, checkpoint=out / "reaction_delay.jsonl", **opts)
+    for title, rows, what in (("non-vanishing error d_nv", mag, "ultimate bound"),
+                              ("vanishing error d_v", van, "hold limit (s)"),
+                              ("reaction delay Sigma (s)", dly, "hold limit (s)")):
+        verdict = "verdict of the runs" if rows is mag else "above the limit"
+        print(f"{title}: level, simulated {what}, {verdict}, Lyapunov theory, exact periodic, LK certificate")
+        for r in rows:
+            print(f"  {r.level:6g}  {r.simulated:10.4g}  {r.verdict:12s}  {r.theory:10.4g}  {r.exact:10.4g}  "
+                  f"{r.lk:10.4g}")
+    print(_ABOVE)
+    return plots.human_error_figure(mag, van, dly)[0]
+
+
+def _timing_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--means", type=float, nargs="+", default=list(_default(timing_study, "means")),
+                        help="mean holds (s)")
+    parser.add_argument("--spreads", type=float, nargs="+", default=list(_default(timing_study, "spreads")),
+                        help="spreads w of uniform holds on [(1 - w) a, a]")
+    parser.add_argument("--jitter-delays", type=float, nargs="*", default=list(_default(jitter_study, "delays")),
+                        help="shortest reaction delays L of the jitter margin J(L) (none: skip it)")
+    parser.add_argument("--jitter-period", type=float, default=_default(jitter_study, "period"),
+                        help="sampling period of the jitter margin (s)")
+
+
+def _timing(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+            plots: ModuleType) -> Figure:
+    if any(not 0 < w <= 1 for w in args.spreads):
+        raise InvalidValueError(f"--spreads must be in (0, 1]; got {args.spreads}")
+    if any(not m > 0 for m in args.means):
+        raise InvalidValueError(f"--means must be > 0; got {args.means}")
+    limits, rows = timing_study(road, args.means, args.spreads, checkpoint=out / "timing", **opts)
+    jitter = jitter_study(road, args.jitter_delays, period=args.jitter_period,
+                          checkpoint=out / "timing.jitter.jsonl") if args.jitter_delays else ()
+    print("limits (s): " + ", ".join(
+        f"{r.family}{f' w={r.spread:g}' if r.family == 'uniform' else ''} {r.limit:.3f}"
+        + (f" (almost sure {r.almost_sure:.3f})" if r.family in ("uniform", "exponential") else "")
+        for r in limits))
+    print("(certified: every pattern of holds up to it; periodic: one hold repeated; uniform and exponential: "
+          "the mean hold where mean-square stability is lost, and in brackets the mean hold up to which "
+          "almost-sure stability is certified)")
+    print("family       spread  mean hold  ms radius  expected cost  converged  collided")
+    for r in rows:
+        print(f"{r.family:11s}  {r.spread:6g}  {r.mean:9.3g}  {r.radius:9.4f}  {r.cost:13.4g}  "
+              f"{r.converged:4d}/{r.runs:<4d}  {r.collided:8d}")
+    if jitter:
+        print(f"jitter margin at a period of {args.jitter_period:g} s (every delay in [L, L + J]):")
+        print("    L (s)  lifted J  Kao-Lincoln J  exact bound  seconds")
+        for j in jitter:
+            print(f"  {j.delay:7g}  {j.lifted:8.4f}  {j.frequency:13.4f}  {j.upper:11.4f}  {j.seconds:7.1f}")
+    return plots.timing_figure(limits, rows, jitter)[0]
+
+
+def _penetration_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--counts", type=int, nargs="+", default=list(COUNTS),
+                        help="numbers of evenly spaced guided vehicles")
+    parser.add_argument("--positions", type=_positions, nargs="+", metavar="I,J,...",
+                        help="guided positions of each row instead (for the open road)")
+    parser.add_argument("--no-staggered", action="store_true", help="synchronous instructions only")
+    parser.add_argument("--no-prop2", action="store_true", help="skip Prop. 2 (its LMIs grow with the inputs)")
+
+
+def _penetration(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+                 plots: ModuleType) -> Figure:
+    rows = penetration_study(road, args.counts, positions=args.positions, staggered=not args.no_staggered,
+                             prop2=not args.no_prop2, checkpoint=out / "penetration.jsonl", **opts)
+    print("guided              timing       exact   certified  Prop. 2  simulated  seconds")
+    for r in rows:
+        print(f"{r.guided:18s}  {r.timing:11s}  {r.exact:6.3f}  {r.certified:9.2f}  {r.prop2:7.2f}  "
+              f"{_sim(r.simulated):>9s}  {r.seconds:7.1f}")
+    print("(staggered: the period at which each guided driver is refreshed, driver i at i / count of it; "
+          "certified: every cycle in that order with consecutive updates between half and one period / count "
+          "apart)")
+    return plots.penetration_figure(rows)[0]
+
+
+def _drivers_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--spreads", type=float, nargs="+", default=list(_default(drivers_study, "spreads")),
+                        help="relative spreads of the drivers' parameters")
+    parser.add_argument("--populations", type=int, default=_default(drivers_study, "populations"),
+                        help="random populations per spread")
+    parser.add_argument("--robust", type=int, help="populations covered by the common certificate (default: all)")
+
+
+def _drivers(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+             plots: ModuleType) -> Figure:
+    rows, robust = drivers_study(road, args.spreads, populations=args.populations, robust=args.robust,
+                                 checkpoint=out / "drivers")
+    print("spread  population  exact   lifted")
+    for r in rows:
+        print(f"{r.spread:6g}  {r.population:10d}  {r.exact:6.3f}  {r.lifted:6.2f}")
+    for c in robust:
+        print(f"spread {c.spread:g}: one certificate for {c.populations} populations up to {c.robust:.2f} s "
+              f"(least exact limit {c.least_exact:.3f} s; {c.seconds:.0f} s)")
+    return plots.drivers_figure(rows, robust)[0]
+
+
+def _safety_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--holds", type=float, nargs="+", default=list(_default(safety_study, "holds")),
+                        help="longest holds (s)")
+    parser.add_argument("--positions", type=int, nargs="+",
+                        help="guided positions on the open road (default: 1, n / 2, n)")
+
+
+
+def _safety(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+            plots: ModuleType) -> Figure:
+    ring, open_road = (_road(argparse.Namespace(**{**vars(args), "road": kind})) for kind in ("ring", "open"))
+    rings, opens = safety_study(args.holds, args.positions, ring=ring, open_road=open_road,  # type: ignore[arg-type]
+                                checkpoint=out / "safety", **opts)
+    print("ring: the paper's perturbation (7.5 m, 4.5 m/s) scaled, every hold pattern up to delta, "
+          "no collision and no emergency brake")
+    print("delta  linear   nonlinear  binding      simulated unsafe  collision  seconds")
+    for r in rings:
+        print(f"{r.delta:5g}  {r.paper_scale:7.4f}  {r.nonlinear_scale:9.5f}  {r.binding:11s}  "
+              f"{r.unsafe_scale:16.3f}  {r.collision_scale:9.3f}  {r.seconds:7.1f}")
+    print("open road: head braking depth (m/s) from equilibrium, every hold pattern up to delta")
+    print("guided  delta  linear   nonlinear  simulated unsafe  collision  seconds")
+    for o in opens:
+        print(f"{o.guided:6d}  {o.delta:5g}  {o.depth:7.4f}  {o.nonlinear_depth:9.5f}  {o.unsafe_depth:16.3f}  "
+              f"{o.collision_depth:9.3f}  {o.seconds:7.1f}")
+    print("(simulated unsafe: the least size at which a run braked or collided, collision: collided with the "
+          "brake acting; random starts with the periodic hold and holds chosen to push towards a face; inf: none "
+          "up to the paper's perturbation, or to a stop)")
+    return plots.safety_figure(rings, opens)[0]
+
+
+#: Every study: ``traffic study NAME`` runs ``STUDIES[NAME]``; its figure is ``NAME.png`` (``-`` as ``_``).
+STUDIES: dict[str, Study] = {
+    "table-iii": Study(
+        "Cor. 1 designs (Table III)",
+        _table_iii, arguments=_table_iii_arguments),
+    "sensitivity": Study(
+        "one parameter at a time (Fig. 4, Table II)",
+        _sensitivity, arguments=_sensitivity_arguments),
+    "design": Study(
+        "H2 x k_mult, Cor. 1 and lqrd designs: hold limits and held cost (the front)",
+        _design),
+    "designs": Study(
+        "H2, Cor. 1, lqrd and lifted guaranteed-cost designs for each hold (Table III redone)",
+        _designs, arguments=_designs_arguments),
+    "open-road": Study(
+        "wave amplification behind a braking head versus hold and guided position",
+        _open_road, arguments=_open_road_arguments, road="open"),
+    "human-error": Study(
+        "magnitude error and delay (Fig. 8)",
+        _human_error, arguments=_human_error_arguments),
+    "timing": Study(
+        "random holds: mean-square limits, expected cost, simulations (drivers at random moments)",
+        _timing, arguments=_timing_arguments),
+    "penetration": Study(
+        "hold limits against the number of guided vehicles, synchronous and staggered",
+        _penetration, arguments=_penetration_arguments),
+    "drivers": Study(
+        "hold limits of random populations of drivers, and one certificate for them all",
+        _drivers, arguments=_drivers_arguments),
+    "safety": Study(
+        "certified collision-free perturbations (ring) and braking depths (open road) against the hold, "
+        "beside the simulated unsafe ones",
+        _safety, arguments=_safety_arguments),
+}
+
+
 def add(command, scenario, control, study) -> None:
     """The subcommand's parser."""
     sp = command("study", help="the paper's studies: tables, resumable, and figures")
     which = sp.add_subparsers(dest="study", required=True, metavar="STUDY")
-
-    def study_command(name, **kw):
-        return which.add_parser(name, formatter_class=_Formatter, **kw)
-
-    t3 = study_command("table-iii", parents=[scenario, study], help="Cor. 1 designs (Table III)")
-    t3.add_argument("--deltas", type=float, nargs="+", default=list(_default(studies.table_iii, "deltas")),
-                    help="design holds Delta_in (s)")
-    t3.add_argument("--objectives", nargs="+", choices=("feasibility", "max_margin"),
-                    default=list(_default(studies.table_iii, "objectives")),
-                    help="Cor. 1 objectives: any feasible gain, or the largest margin")
-    se = study_command("sensitivity", parents=[scenario, study], help="one parameter at a time (Fig. 4, Table II)")
-    se.add_argument("--parameter", nargs="+", choices=list(SENSITIVITY_SWEEPS), default=list(SENSITIVITY_SWEEPS),
-                    help="parameters to sweep (default: all ten)")
-    se.add_argument("--values", type=float, nargs="+",
-                    help="sweep values, in the parameter's unit (one parameter only; default: its paper sweep)")
-    study_command("design", parents=[scenario, study],
-                  help="H2 x k_mult, Cor. 1 and lqrd designs: hold limits and held cost (the front)")
-    hd = study_command("designs", parents=[scenario, study],
-                       help="H2, Cor. 1, lqrd and lifted guaranteed-cost designs for each hold (Table III redone)")
-    hd.add_argument("--holds", type=float, nargs="+", default=list(_default(hold_designs, "holds")),
-                    help="holds designed for (s)")
-    hd.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES), help="design families")
-    hd.add_argument("--no-simulation", action="store_true", help="skip the simulated hold limits")
-    wv = study_command("open-road", parents=[scenario, study],
-                       help="wave amplification behind a braking head versus hold and guided position")
-    wv.add_argument("--holds", type=float, nargs="+", default=list(_default(wave_study, "holds")), help="holds (s)")
-    wv.add_argument("--positions", type=int, nargs="+", help="guided positions (default: 1, n / 2, n)")
-    he = study_command("human-error", parents=[scenario, study], help="magnitude error and delay (Fig. 8)")
-    he.add_argument("--d-nv", type=float, nargs="+", default=list(_default(studies.magnitude_error_study, "levels")),
-                    help="non-vanishing magnitude errors d_nv (m/s^2)")
-    he.add_argument("--d-v", type=float, nargs="+", default=list(_default(studies.vanishing_error_study, "levels")),
-                    help="vanishing magnitude errors d_v (1/s^2, times ||x||)")
-    he.add_argument("--reaction-delay", "--sigma", type=float, nargs="+", dest="reaction_delay",
-                    default=list(_default(studies.reaction_delay_study, "levels")), help="reaction delays Sigma (s)")
-    he.add_argument("--hold", type=float, default=_default(studies.magnitude_error_study, "hold"),
-                    help="hold of the ultimate-bound runs (s)")
-    tm = study_command("timing", parents=[scenario, study],
-                       help="random holds: mean-square limits, expected cost, simulations (drivers at random moments)")
-    tm.add_argument("--means", type=float, nargs="+", default=list(_default(timing_study, "means")),
-                    help="mean holds (s)")
-    tm.add_argument("--spreads", type=float, nargs="+", default=list(_default(timing_study, "spreads")),
-                    help="spreads w of uniform holds on [(1 - w) a, a]")
-    tm.add_argument("--jitter-delays", type=float, nargs="*", default=list(_default(jitter_study, "delays")),
-                    help="shortest reaction delays L of the jitter margin J(L) (none: skip it)")
-    tm.add_argument("--jitter-period", type=float, default=_default(jitter_study, "period"),
-                    help="sampling period of the jitter margin (s)")
-    pn = study_command("penetration", parents=[scenario, study],
-                       help="hold limits against the number of guided vehicles, synchronous and staggered")
-    pn.add_argument("--counts", type=int, nargs="+", default=list(COUNTS),
-                    help="numbers of evenly spaced guided vehicles")
-    pn.add_argument("--positions", type=_positions, nargs="+", metavar="I,J,...",
-                    help="guided positions of each row instead (for the open road)")
-    pn.add_argument("--no-staggered", action="store_true", help="synchronous instructions only")
-    pn.add_argument("--no-prop2", action="store_true", help="skip Prop. 2 (its LMIs grow with the inputs)")
-    dr = study_command("drivers", parents=[scenario, study],
-                       help="hold limits of random populations of drivers, and one certificate for them all")
-    dr.add_argument("--spreads", type=float, nargs="+", default=list(_default(drivers_study, "spreads")),
-                    help="relative spreads of the drivers' parameters")
-    dr.add_argument("--populations", type=int, default=_default(drivers_study, "populations"),
-                    help="random populations per spread")
-    dr.add_argument("--robust", type=int, help="populations covered by the common certificate (default: all)")
-    sa = study_command("safety", parents=[scenario, study],
-                       help="certified collision-free perturbations (ring) and braking depths (open road) against "
-                            "the hold, beside the simulated unsafe ones")
-    sa.add_argument("--holds", type=float, nargs="+", default=list(_default(safety_study, "holds")),
-                    help="longest holds (s)")
-    sa.add_argument("--positions", type=int, nargs="+", help="guided positions on the open road (default: 1, n / 2, n)")
+    for name, entry in STUDIES.items():
+        parser = which.add_parser(name, formatter_class=_Formatter, parents=[scenario, study], help=entry.help)
+        if entry.arguments is not None:
+            entry.arguments(parser)
 
 
 def run(args) -> int:
@@ -104,158 +362,17 @@ def _run_study(args) -> int:
     _figures()
     from .. import plots
 
+    entry = STUDIES[args.study]
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if args.study == "open-road":
-        args.road = "open"
+    if entry.road is not None:
+        args.road = entry.road
     road = _road(args)
     opts = dict(trajectories=args.trajectories, seed=args.seed, horizon=args.horizon)
     t0 = _progress(f"study {args.study} on the {_where(road)}; rows resume from {out}/", False)
+    fig = entry.run(args, road, out, opts, plots)
     name = args.study.replace("-", "_")
-    if args.study == "table-iii":
-        rows = studies.table_iii(road, args.deltas, args.objectives, checkpoint=out / "table_iii.jsonl", **opts)
-        paper = dict(zip(range(1, 9), studies.PAPER_TABLE_III)) if _is_default(args) else {}
-        print("Delta_in  objective    certified  simulation  above         exact periodic  paper")
-        for r in rows:
-            print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {_sim(r.simulation):>10s}  "
-                  f"{r.simulation_verdict:12s}  {r.exact:14.3f}  {_paper(paper, r.delta_in)}")
-        print(_ABOVE)
-        fig, _ = plots.design_figure(rows, paper or None)
-    elif args.study == "sensitivity":
-        if args.values is not None and len(args.parameter) != 1:
-            raise InvalidValueError("--values needs exactly one --parameter")
-        rows = sum((studies.sensitivity(p, args.values, road, checkpoint=out / "sensitivity.jsonl", **opts)
-                    for p in args.parameter), ())
-        paper = studies.PAPER_K_MULT if _is_default(args) else {}
-        print("parameter  value     simulation  above         exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  "
-              "OVM criterion  paper")
-        for r in rows:
-            exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
-            quoted = _paper(paper, r.value) if r.parameter == "k_mult" else "-"
-            print(f"{r.parameter:9s}  {r.value:8g}  {_sim(r.simulation):>10s}  {r.simulation_verdict:12s}  "
-                  f"{exact:>14s}  {r.lk:12.2f}  {r.lyapunov:18.3e}  {r.string_stability:13.4f}  {quoted}")
-        print(_ABOVE)
-        print("(>= 10: stable at the top of the paper's search range; exact 'none <= 100': no loss of "
-              "stability up to 100 s, so the LK search stops there)")
-        print("Table II (min, max over each sweep): Lyapunov bound | OVM criterion; the paper's in brackets")
-        for p, (lyap, ovm) in studies.table_ii(rows).items():
-            ref_l, ref_o = studies.PAPER_TABLE_II[p] if paper else (None, None)
-            print(f"  {p:9s}  ({lyap[0]:.3g}, {lyap[1]:.3g}) [{_pair(ref_l)}] | "
-                  f"({ovm[0]:.3g}, {ovm[1]:.3g}) [{_pair(ref_o)}]")
-        fig, _ = plots.sensitivity_figure(rows)
-    elif args.study == "design":
-        rows = design_study(road, checkpoint=out / "design.jsonl", **opts)
-        print("family               parameter  exact periodic  certified (P2)  simulation  above         "
-              "held cost  |K|")
-        for r in rows:
-            exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
-            print(f"{r.family:20s} {r.parameter:9g}  {exact:>14s}  {r.certified:14.2f}  {_sim(r.simulation):>10s}  "
-                  f"{r.simulation_verdict:12s}  {r.cost:9.4g}  {r.gain_norm:.3g}")
-        print(_ABOVE)
-        print("paper (simulation): " + ", ".join(f"{k} {v} s" for k, v in PAPER_DESIGN_LIMITS.items()))
-        fig, _ = plots.design_front_figure(rows, PAPER_DESIGN_LIMITS)
-    elif args.study == "designs":
-        rows = hold_designs(road, args.holds, args.families, simulate=not args.no_simulation,
-                            checkpoint=out / "designs.jsonl", **opts)
-        print("hold  family              certified  exact    simulation  held cost  guaranteed  design (s)")
-        for r in rows:
-            exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none<=100"
-            print(f"{r.hold:4g}  {r.family:18s}  {r.certified:9.2f}  {exact:>7s}  {_sim(r.simulation):>10s}  "
-                  f"{r.cost:9.4g}  {r.guaranteed_cost:10.4g}  {r.seconds:9.1f}")
-        print("(certified: the lifted limit, every hold pattern up to it; held cost at the periodic hold; guaranteed: "
-              "the verified bound over every hold pattern up to the hold, inf where the gain is not certified)")
-        fig, _ = plots.hold_designs_figure(rows)
-    elif args.study == "open-road":
-        rows = wave_study(road, args.positions, args.holds, horizon=args.horizon, checkpoint=out / "open_road.jsonl")
-        print(f"open road, n={road.n} at {road.equilibrium[0]:g} m: the head brakes; amplification at the tail")
-        print("guided  hold   peak ratio  L2 ratio  Prop. 4 level  exact periodic")
-        for r in rows:
-            who = "none" if r.position == 0 else str(r.position)
-            print(f"{who:>6s}  {r.hold:5.2f}  {r.peak:10.3f}  {r.l2:8.3f}  {r.level:13.3f}  {r.exact:14.3f}")
-        print("(guided none: the platoon without guidance; level inf: Prop. 4 certifies no level at that hold)")
-        fig, _ = plots.wave_figure(rows)
-    elif args.study == "timing":
-        if any(not 0 < w <= 1 for w in args.spreads):
-            raise InvalidValueError(f"--spreads must be in (0, 1]; got {args.spreads}")
-        if any(not m > 0 for m in args.means):
-            raise InvalidValueError(f"--means must be > 0; got {args.means}")
-        limits, rows = timing_study(road, args.means, args.spreads, checkpoint=out / "timing", **opts)
-        jitter = jitter_study(road, args.jitter_delays, period=args.jitter_period,
-                              checkpoint=out / "timing.jitter.jsonl") if args.jitter_delays else ()
-        print("limits (s): " + ", ".join(
-            f"{r.family}{f' w={r.spread:g}' if r.family == 'uniform' else ''} {r.limit:.3f}"
-            + (f" (almost sure {r.almost_sure:.3f})" if r.family in ("uniform", "exponential") else "")
-            for r in limits))
-        print("(certified: every pattern of holds up to it; periodic: one hold repeated; uniform and exponential: "
-              "the mean hold where mean-square stability is lost, and in brackets the mean hold up to which "
-              "almost-sure stability is certified)")
-        print("family       spread  mean hold  ms radius  expected cost  converged  collided")
-        for r in rows:
-            print(f"{r.family:11s}  {r.spread:6g}  {r.mean:9.3g}  {r.radius:9.4f}  {r.cost:13.4g}  "
-                  f"{r.converged:4d}/{r.runs:<4d}  {r.collided:8d}")
-        if jitter:
-            print(f"jitter margin at a period of {args.jitter_period:g} s (every delay in [L, L + J]):")
-            print("    L (s)  lifted J  Kao-Lincoln J  exact bound  seconds")
-            for j in jitter:
-                print(f"  {j.delay:7g}  {j.lifted:8.4f}  {j.frequency:13.4f}  {j.upper:11.4f}  {j.seconds:7.1f}")
-        fig, _ = plots.timing_figure(limits, rows, jitter)
-    elif args.study == "penetration":
-        rows = penetration_study(road, args.counts, positions=args.positions, staggered=not args.no_staggered,
-                                 prop2=not args.no_prop2, checkpoint=out / "penetration.jsonl", **opts)
-        print("guided              timing       exact   certified  Prop. 2  simulated  seconds")
-        for r in rows:
-            print(f"{r.guided:18s}  {r.timing:11s}  {r.exact:6.3f}  {r.certified:9.2f}  {r.prop2:7.2f}  "
-                  f"{_sim(r.simulated):>9s}  {r.seconds:7.1f}")
-        print("(staggered: the period at which each guided driver is refreshed, driver i at i / count of it; "
-              "certified: every cycle in that order with consecutive updates between half and one period / count "
-              "apart)")
-        fig, _ = plots.penetration_figure(rows)
-    elif args.study == "safety":
-        ring, open_road = (_road(argparse.Namespace(**{**vars(args), "road": kind})) for kind in ("ring", "open"))
-        rings, opens = safety_study(args.holds, args.positions, ring=ring, open_road=open_road,  # type: ignore[arg-type]
-                                    checkpoint=out / "safety", **opts)
-        print("ring: the paper's perturbation (7.5 m, 4.5 m/s) scaled, every hold pattern up to delta, "
-              "no collision and no emergency brake")
-        print("delta  linear   nonlinear  binding      simulated unsafe  collision  seconds")
-        for r in rings:
-            print(f"{r.delta:5g}  {r.paper_scale:7.4f}  {r.nonlinear_scale:9.5f}  {r.binding:11s}  "
-                  f"{r.unsafe_scale:16.3f}  {r.collision_scale:9.3f}  {r.seconds:7.1f}")
-        print("open road: head braking depth (m/s) from equilibrium, every hold pattern up to delta")
-        print("guided  delta  linear   nonlinear  simulated unsafe  collision  seconds")
-        for o in opens:
-            print(f"{o.guided:6d}  {o.delta:5g}  {o.depth:7.4f}  {o.nonlinear_depth:9.5f}  {o.unsafe_depth:16.3f}  "
-                  f"{o.collision_depth:9.3f}  {o.seconds:7.1f}")
-        print("(simulated unsafe: the least size at which a run braked or collided, collision: collided with the "
-              "brake acting; random starts with the periodic hold and holds chosen to push towards a face; inf: none "
-              "up to the paper's perturbation, or to a stop)")
-        fig, _ = plots.safety_figure(rings, opens)
-    elif args.study == "drivers":
-        rows, robust = drivers_study(road, args.spreads, populations=args.populations, robust=args.robust,
-                                     checkpoint=out / "drivers")
-        print("spread  population  exact   lifted")
-        for r in rows:
-            print(f"{r.spread:6g}  {r.population:10d}  {r.exact:6.3f}  {r.lifted:6.2f}")
-        for r in robust:
-            print(f"spread {r.spread:g}: one certificate for {r.populations} populations up to {r.robust:.2f} s "
-                  f"(least exact limit {r.least_exact:.3f} s; {r.seconds:.0f} s)")
-        fig, _ = plots.drivers_figure(rows, robust)
-    else:
-        name = "human_error"
-        mag = studies.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
-        van = studies.vanishing_error_study(road, args.d_v, checkpoint=out / "vanishing.jsonl", **opts)
-        dly = studies.reaction_delay_study(road, args.reaction_delay, checkpoint=out / "reaction_delay.jsonl", **opts)
-        for title, rows, what in (("non-vanishing error d_nv", mag, "ultimate bound"),
-                                  ("vanishing error d_v", van, "hold limit (s)"),
-                                  ("reaction delay Sigma (s)", dly, "hold limit (s)")):
-            verdict = "verdict of the runs" if rows is mag else "above the limit"
-            print(f"{title}: level, simulated {what}, {verdict}, Lyapunov theory, exact periodic, LK certificate")
-            for r in rows:
-                print(f"  {r.level:6g}  {r.simulated:10.4g}  {r.verdict:12s}  {r.theory:10.4g}  {r.exact:10.4g}  "
-                      f"{r.lk:10.4g}")
-        print(_ABOVE)
-        fig, _ = plots.human_error_figure(mag, van, dly)
     fig.savefig(out / f"{name}.png", dpi=120)
     print(f"figure written to {out / (name + '.png')}")
     _progress(f"study {args.study}: {time.perf_counter() - t0:.1f} s", False)
     return 0
-
