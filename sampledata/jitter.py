@@ -61,6 +61,7 @@ from .lmi.jitter import JitterCertificate
 from .lmi._interval import log_norm
 from .lmi.lifted import lifted_certificate
 from .results import AnswerKind, Result
+from .search import Deadline
 from .specs import Delay
 from .system import SampledDataSystem
 from .validation import as_positive, sym
@@ -107,6 +108,8 @@ class JitterMargin(Result):
         The proved upper bound of ``sup_w S(w)`` behind ``frequency`` (nan if not computed).
     frequency_evaluations : int
         Frequencies at which ``S`` was evaluated.
+    spent : bool
+        True when the time limit stopped a search: each bound is then what was proved by that time.
     """
 
     delay: float
@@ -120,6 +123,7 @@ class JitterMargin(Result):
     upper_proved: bool = True
     frequency_supremum: float = math.nan
     frequency_evaluations: int = 0
+    spent: bool = False
 
     @property
     def kind(self) -> AnswerKind:
@@ -139,7 +143,8 @@ class JitterMargin(Result):
                 f"  lifted certificate: every delay in [L, L + {self.lifted:.4g}] ({len(self.probes)} probes)\n"
                 f"  Kao-Lincoln (small gain, periodic): J < {self.frequency:.4g}\n"
                 f"  upper bound (a constant delay unstable): J < {self.upper:.4g}"
-                f"{'' if self.upper_proved else ' (an estimate: the scan spent its budget)'}")
+                f"{'' if self.upper_proved else ' (an estimate: the scan spent its budget)'}"
+                f"{chr(10) + '  the time limit stopped the search' if self.spent else ''}")
 
 
 #: Constant delays scanned for the upper bound, in periods.
@@ -148,7 +153,7 @@ MAX_DELAY_PERIODS = 8
 
 def jitter_margin(loop: SampledDataSystem, L: float, *, period: float, shortest: float | None = None,
                   method: str = "both", resolution: float | None = None, frequencies: int = FREQUENCIES,
-                  **options) -> JitterMargin:
+                  time_limit: float | None = None, **options) -> JitterMargin:
     """The largest variation ``J`` of the reaction delay, every delay in ``[L, L + J]``, that keeps the loop stable.
 
     Parameters
@@ -168,6 +173,9 @@ def jitter_margin(loop: SampledDataSystem, L: float, *, period: float, shortest:
         The lifted search's resolution in ``J`` (``period / 200`` by default).
     frequencies : int, optional
         Grid points of the frequency test.
+    time_limit : float, optional
+        Seconds for the three searches together; once spent no new step
+        starts and each bound is what was proved by then (``spent`` True).
     **options
         Passed to :func:`lifted_certificate` (``grid_size``, ``budget``, ...).
 
@@ -186,19 +194,20 @@ def jitter_margin(loop: SampledDataSystem, L: float, *, period: float, shortest:
     if isinstance(frequencies, bool) or not isinstance(frequencies, (int, np.integer)) or frequencies < 10:
         raise InvalidValueError(f"frequencies must be an integer >= 10; got {frequencies!r}")
     resolution = period / 200 if resolution is None else as_positive(resolution, "resolution")
-    upper, proved = _constant_delay_limit(loop, L, period, resolution)
+    deadline = Deadline(time_limit)
+    upper, proved = _constant_delay_limit(loop, L, period, resolution, deadline)
     frequency, supremum, evaluations = math.nan, math.nan, 0
     if method != "lifted":  # the small-gain test needs the nominal loop stable
         if upper > 0:
-            frequency, supremum, evaluations = _kao_lincoln(loop.A, B, K, L, period, int(frequencies))
+            frequency, supremum, evaluations = _kao_lincoln(loop.A, B, K, L, period, int(frequencies), deadline)
         else:
             frequency = 0.0
     lifted, cert, probes = math.nan, None, []  # type: ignore[var-annotated]
     if method != "frequency":
         lifted, cert, probes = _lifted_search(loop, L, period, shortest, min(upper, shortest - L), resolution,
-                                              options)
+                                              options, deadline)
     return JitterMargin(L, period, shortest, lifted, frequency, upper, cert, tuple(probes), proved, supremum,
-                        evaluations)
+                        evaluations, deadline.spent)
 
 
 def _switch(loop: SampledDataSystem, h: float, d: int) -> NDArray[np.float64]:
@@ -252,8 +261,8 @@ def _contracting(loop: SampledDataSystem, h: float, d: int, a: float, b: float) 
     return bound < 1
 
 
-def _constant_delay_limit(loop: SampledDataSystem, L: float, h: float, resolution: float
-                          ) -> tuple[float, bool]:
+def _constant_delay_limit(loop: SampledDataSystem, L: float, h: float, resolution: float,
+                          deadline: Deadline) -> tuple[float, bool]:
     """The least ``J`` with ``rho(Phi_{L + J}(h)) >= 1``, every smaller one proved stable (module notes).
 
     Returns ``(J, proved)``; ``J`` is inf when every delay up to ``MAX_DELAY_PERIODS`` periods is proved stable.
@@ -274,7 +283,7 @@ def _constant_delay_limit(loop: SampledDataSystem, L: float, h: float, resolutio
         if b <= J:  # rounding at a segment's end
             b = min(J + floor, top)
         checks += 1
-        if checks > DELAY_BUDGET:
+        if checks > DELAY_BUDGET or deadline.expired():
             return J, False
         if _contracting(loop, h, d, L + J, L + b):
             J, width = b, 2 * width
@@ -290,7 +299,8 @@ def _constant_delay_limit(loop: SampledDataSystem, L: float, h: float, resolutio
 
 
 def _lifted_search(loop: SampledDataSystem, L: float, period: float, shortest: float, cap: float,
-                   resolution: float, options: dict) -> tuple[float, JitterCertificate | None, list]:
+                   resolution: float, options: dict, deadline: Deadline
+                   ) -> tuple[float, JitterCertificate | None, list]:
     """Bisection on ``J`` in ``(0, cap]`` with the box certificate; every probe recorded."""
     probes: list[tuple[float, bool]] = []
     if cap <= 0:
@@ -309,16 +319,18 @@ def _lifted_search(loop: SampledDataSystem, L: float, period: float, shortest: f
         return cert.certified
 
     lo, hi = 0.0, cap
+    if deadline.expired():
+        return 0.0, best, probes
     if certified(hi):
         return hi, best, probes
-    while hi - lo > resolution:  # log2(cap / resolution) certificates at most
+    while hi - lo > resolution and not deadline.expired():  # log2(cap / resolution) certificates at most
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if certified(mid) else (lo, mid)
     return lo, best, probes
 
 
 def _kao_lincoln(A: NDArray[np.float64], B: NDArray[np.float64], K: NDArray[np.float64], L: float, h: float,
-                 frequencies: int) -> tuple[float, float, int]:
+                 frequencies: int, deadline: Deadline) -> tuple[float, float, int]:
     """``min(h, h / sup_w S(w))`` with the supremum proved (module notes); the supremum and the evaluations."""
     alias = _Alias(A, B, K, L, h)
     grid = np.unique(np.concatenate([[0.0], np.geomspace(1e-4, np.pi, frequencies // 2),
@@ -330,7 +342,7 @@ def _kao_lincoln(A: NDArray[np.float64], B: NDArray[np.float64], K: NDArray[np.f
     heapq.heapify(heap)
     seen = max(p[0] for p in parts)
     evaluations = len(grid)
-    while heap and evaluations < frequencies + FREQUENCY_BUDGET:
+    while heap and evaluations < frequencies + FREQUENCY_BUDGET and not deadline.expired():
         top = -heap[0][0]
         if top <= seen * (1 + FREQUENCY_RTOL):
             break

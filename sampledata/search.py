@@ -16,6 +16,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+import numpy as np
+
 from .exact import periodic_hold_limit
 from .errors import InvalidValueError
 from .results import Certificate, CertifiedHoldLimit, Form, Probe, ProbeKind, Status
@@ -23,8 +25,105 @@ from .scaling import time_unit
 from .system import SampledDataSystem
 from .validation import as_positive
 
-__all__ = ["GridSearch", "grid_bracket", "grid_point", "default_resolution", "nothing_certifiable",
-           "descending_search"]
+__all__ = ["GridSearch", "Deadline", "scan_and_bisect", "grid_bracket", "grid_point", "default_resolution",
+           "nothing_certifiable", "descending_search"]
+
+#: Halvings a bisection may take at most (far more than any rtol a float resolves).
+BISECTIONS = 200
+
+
+@dataclass
+class Deadline:
+    """Seconds a search may take: once they are spent no new evaluation starts.
+
+    Parameters
+    ----------
+    time_limit : float, optional
+        Seconds from now (``None``: no limit), > 0.
+
+    Examples
+    --------
+    >>> from sampledata.search import Deadline
+    >>> Deadline(None).expired()
+    False
+    """
+
+    time_limit: float | None = None
+    start: float = field(default_factory=time.perf_counter)
+    spent: bool = False
+
+    def __post_init__(self) -> None:
+        if self.time_limit is not None:
+            self.time_limit = as_positive(self.time_limit, "time_limit")
+
+    def expired(self) -> bool:
+        """Whether the time is spent (then `spent` stays True).
+
+        Returns
+        -------
+        bool
+        """
+        if self.time_limit is not None and time.perf_counter() - self.start >= self.time_limit:
+            self.spent = True
+        return self.spent
+
+    def remaining(self) -> float | None:
+        """Seconds left, for a nested search: one deadline for both.
+
+        Returns
+        -------
+        float or None
+            None without a limit; at most 0 once spent.
+        """
+        if self.time_limit is None:
+            return None
+        return self.time_limit - (time.perf_counter() - self.start)
+
+
+def scan_and_bisect(ok: Callable[[float], bool], upper: float, scan: int, rtol: float,
+                    deadline: Deadline | None = None) -> tuple[float, float | None]:
+    """The last point of ``(0, upper]`` where `ok` holds before the first where it fails, to a relative `rtol`.
+
+    `ok` is evaluated on `scan` equally spaced points up to the first failure,
+    then the bracket is bisected until ``hi - lo <= rtol hi``. Nothing is
+    learnt between scan points: a narrow failing window there is missed.
+
+    Parameters
+    ----------
+    ok : callable
+        ``ok(a) -> bool``.
+    upper : float
+        The scan's end, > 0.
+    scan : int
+        Scan points, >= 1.
+    rtol : float
+        Relative width of the final bracket.
+    deadline : Deadline, optional
+        No evaluation starts once it is spent; the bracket is then what was reached
+        (``hi`` the first point not evaluated when the scan was cut short).
+
+    Returns
+    -------
+    lo : float
+        The last point where `ok` held (0 when none did).
+    hi : float or None
+        The first where it failed or was not evaluated; None when it held at every scan point.
+    """
+    deadline = deadline or Deadline()
+    lo, hi = 0.0, None
+    for a in np.linspace(upper / scan, upper, scan):
+        if deadline.expired() or not ok(float(a)):
+            hi = float(a)
+            break
+        lo = float(a)
+    if hi is None:
+        return lo, None
+    for _ in range(BISECTIONS):
+        if hi - lo <= rtol * hi or deadline.expired():
+            break
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo, hi
 
 
 def grid_point(j: int, resolution: float) -> float:

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 import sampledata as sd
 from sampledata.errors import InvalidValueError
 from sampledata.results import AnswerKind, Result, Summarised
+from sampledata.search import Deadline
 from sampledata.validation import as_positive
 
 from .road import Road
@@ -101,12 +102,15 @@ class SimulationHoldLimit(Result):
         Grid spacing (s).
     upper : float
         The top of the search range (s); ``delta == upper`` means no failure was found.
+    spent : bool
+        True when the time limit stopped the search: holds not simulated count as not stable.
     """
 
     delta: float
     probes: tuple[SimulationProbe, ...] = field(default=())
     resolution: float = 0.01
     upper: float = SEARCH_UPPER
+    spent: bool = False
 
     @property
     def capped(self) -> bool:
@@ -127,9 +131,11 @@ class SimulationHoldLimit(Result):
 
     @property
     def above(self) -> str:
-        """What is just above the limit in a word: ``capped``, ``diverging`` or ``inconclusive``."""
+        """What is just above the limit in a word: ``capped``, ``diverging``, ``inconclusive`` or ``spent``."""
         verdict = self.verdict
-        return "capped" if verdict is None else verdict.label
+        if verdict is None:
+            return "spent" if self.spent and not self.capped else "capped"
+        return verdict.label
 
     @property
     def kind(self) -> AnswerKind:
@@ -153,7 +159,8 @@ class SimulationHoldLimit(Result):
             lines.append(f"  above it: {probe.describe()}")
             if probe.verdict is Verdict.INCONCLUSIVE:
                 lines.append("  the simulation cannot place the limit: the runs above neither converge nor diverge")
-        lines.append(f"  {len(self.probes)} simulated holds")
+        lines.append(f"  {len(self.probes)} simulated holds"
+                     + ("; the time limit stopped the search" if self.spent else ""))
         return "\n".join(lines)
 
     def plot(self, ax=None):
@@ -181,6 +188,7 @@ def simulation_hold_limit(
     upper: float = SEARCH_UPPER,
     bracket: tuple[float, float] | str | None = None,
     phases: ArrayLike | None = None,
+    time_limit: float | None = None,
     **sim_options,
 ) -> SimulationHoldLimit:
     """The paper's binary search for the longest hold stable in simulation.
@@ -204,6 +212,9 @@ def simulation_hold_limit(
         Staggered instructions: guided vehicle ``i`` at ``phases[i]`` times
         the hold into each period (fractions in ``[0, 1)``; ``simulate``'s
         `offsets` at every probed hold).
+    time_limit : float, optional
+        Seconds after which no new hold is simulated; holds not simulated count
+        as not stable, so `delta` is still a hold whose runs all converged.
     **sim_options
         Passed to :func:`simulate` (``stop_on_failure`` defaults to True).
 
@@ -218,11 +229,14 @@ def simulation_hold_limit(
     sim_options.setdefault("record_every", None)
     probes: list[SimulationProbe] = []
     cache: dict[int, bool] = {}
+    deadline = Deadline(time_limit)
 
     fractions = None if phases is None else np.asarray(phases, dtype=float)
 
     def stable(j: int) -> bool:
         if j not in cache:
+            if deadline.expired():
+                return False  # not simulated: not shown stable
             hold = round(j * resolution, 12)
             offsets = None if fractions is None else fractions * hold
             sim = simulate(road, K, hold, offsets=offsets, **sim_options)
@@ -248,14 +262,14 @@ def simulation_hold_limit(
             lo, hi = a, b
     top = round(j_top * resolution, 12)
     if hi == j_top + 1 and stable(j_top):
-        return SimulationHoldLimit(top, tuple(probes), resolution, top)
+        return SimulationHoldLimit(top, tuple(probes), resolution, top, deadline.spent)
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if stable(mid):
             lo = mid
         else:
             hi = mid
-    return SimulationHoldLimit(round(lo * resolution, 12), tuple(probes), resolution, top)
+    return SimulationHoldLimit(round(lo * resolution, 12), tuple(probes), resolution, top, deadline.spent)
 
 
 def _exact_bracket(road, K, resolution, j_top, stable, reaction_delay, phases=None) -> tuple[int, int]:

@@ -46,6 +46,7 @@ from ..errors import InvalidValueError
 from ..laws import Atoms, Continuous, Lattice, Law
 from ..loop import HeldLoop
 from ..results import AnswerKind, Result, Verdict
+from ..search import Deadline, scan_and_bisect
 from ..specs import HoldFamily, TimingModes, as_delay, as_family, as_holds
 from ..exact import periodic_hold_limit
 from ..validation import as_count, as_positive, sym
@@ -435,9 +436,12 @@ class AlmostSureLimit(Enclosed):
     kind : AnswerKind
         ``CERTIFIED`` (certified at the value) or ``NONE``.
     seconds : float
+    spent : bool
+        True when the time limit stopped the search: the bracket is then wider than asked.
     """
 
-    __slots__ = ("bracket", "estimated", "family", "parameter", "mean_hold", "bounded", "probes", "kind", "seconds")
+    __slots__ = ("bracket", "estimated", "family", "parameter", "mean_hold", "bounded", "probes", "kind", "seconds",
+                 "spent")
     bracket: tuple[float, float]
     estimated: float
     family: HoldFamily
@@ -447,6 +451,7 @@ class AlmostSureLimit(Enclosed):
     probes: tuple
     kind: AnswerKind
     seconds: float
+    spent: bool
 
     def summary(self) -> str:
         """The limit and what it is, in a few lines.
@@ -456,6 +461,8 @@ class AlmostSureLimit(Enclosed):
         str
         """
         top = "every scan point certified" if self.bounded else f"not certified from {self.bracket[1]:.6g}"
+        if self.spent:
+            top += " (the time limit stopped the search)"
         est = "" if math.isnan(self.estimated) else f"; the Monte Carlo exponent crosses 0 at {self.estimated:.4g}"
         return (f"AlmostSureLimit {float(self):.6g} ({self.parameter}, {self.family.name} holds; mean hold "
                 f"{self.mean_hold:.4g}): almost surely stable there (certified)\n  {top}{est}; "
@@ -488,7 +495,8 @@ def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: 
 
 def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, spread: float = 1.0,
                            upper: float | None = None, scan: int = 24, rtol: float = 1e-3, budget: int = PANELS,
-                           estimate: bool = False, samples: int = 10_000, seed: Any = 0) -> AlmostSureLimit:
+                           estimate: bool = False, samples: int = 10_000, seed: Any = 0,
+                           time_limit: float | None = None) -> AlmostSureLimit:
     """The largest parameter of a hold family where almost-sure stability is certified (``upper < 0``).
 
     The scan bounds the exponent (:func:`lyapunov_exponent`'s certified bound,
@@ -513,6 +521,9 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
         Also bisect where the Monte Carlo estimate crosses 0 (common random numbers: one seed).
     samples, seed
         Of the Monte Carlo estimate.
+    time_limit : float, optional
+        Seconds after which no new bound (or estimate) starts; the answer is
+        then what was certified by that time (``spent`` True).
 
     Returns
     -------
@@ -525,6 +536,7 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
     if upper is None:
         upper = 4.0 * float(periodic_hold_limit(loop))
     upper = as_positive(upper, "upper")
+    deadline = Deadline(time_limit)
     probes: list[tuple[float, float]] = []
 
     def certified(a: float) -> bool:
@@ -534,38 +546,19 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
         probes.append((a, u))
         return u < 0
 
-    lo, hi = 0.0, None
-    for a in np.linspace(upper / scan, upper, scan):
-        if not certified(float(a)):
-            hi = float(a)
-            break
-        lo = float(a)
+    lo, hi = scan_and_bisect(certified, upper, scan, rtol, deadline)
     bounded = hi is None
-    if hi is not None:
-        for _ in range(200):
-            if hi - lo <= rtol * hi:
-                break
-            mid = (lo + hi) / 2
-            lo, hi = (mid, hi) if certified(mid) else (lo, mid)
     estimated = math.nan
     if estimate:
         def exponent(a: float) -> float:
             chain = _Chain(loop, fam.at(a), 0.0, "the almost-sure hold limit")
             return _monte_carlo(chain, samples, 2, seed, 0.5)[0]
 
-        e_lo, e_hi = 0.0, None
-        for a in np.linspace(upper / scan, upper, scan):
-            if exponent(float(a)) >= 0:
-                e_hi = float(a)
-                break
-            e_lo = float(a)
-        if e_hi is not None:
-            while e_hi - e_lo > rtol * e_hi:
-                mid = (e_lo + e_hi) / 2
-                e_lo, e_hi = (e_lo, mid) if exponent(mid) >= 0 else (mid, e_hi)
+        e_lo, e_hi = scan_and_bisect(lambda a: not exponent(a) >= 0, upper, scan, rtol, deadline)
+        if e_hi is not None and not deadline.spent:  # a scan cut short estimates nothing
             estimated = (e_lo + e_hi) / 2
     top = upper if hi is None else hi
     return AlmostSureLimit(lo, bracket=(lo, top), estimated=estimated, family=fam, parameter=fam.parameter,
                            mean_hold=fam.mean(lo) if lo > 0 else 0.0, bounded=bounded, probes=tuple(probes),
                            kind=AnswerKind.CERTIFIED if lo > 0 else AnswerKind.NONE,
-                           seconds=time.perf_counter() - t0)
+                           seconds=time.perf_counter() - t0, spent=deadline.spent)

@@ -44,6 +44,7 @@ from ..errors import InvalidValueError
 from ..exact import periodic_hold_limit
 from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
+from ..search import Deadline, scan_and_bisect
 from ..validation import as_count, as_matrix, as_positive, sym
 from .enclose import BUDGET, Cost, Enclosure, Flow, Gram, Plain, combine, enclose
 from .growth import gramian
@@ -562,10 +563,12 @@ class MeanSquareLimit(Enclosed):
     kind : AnswerKind
         ``BOUNDED`` (proved stable at the value) or ``NONE`` (nothing proved: the value is 0).
     seconds : float
+    spent : bool
+        True when the time limit stopped the search: the bracket is then wider than asked.
     """
 
     __slots__ = ("bracket", "unstable_at", "family", "parameter", "mean_hold", "bounded", "probes", "kind",
-                 "seconds")
+                 "seconds", "spent")
     bracket: tuple[float, float]
     unstable_at: float
     family: HoldFamily
@@ -575,6 +578,7 @@ class MeanSquareLimit(Enclosed):
     probes: tuple
     kind: AnswerKind
     seconds: float
+    spent: bool
 
     def summary(self) -> str:
         """The limit, its bracket and what it is, in a few lines.
@@ -586,6 +590,8 @@ class MeanSquareLimit(Enclosed):
         top = "no crossing up to the scan's end" if self.bounded else (
             f"not proved stable from {self.bracket[1]:.6g}"
             + (f", proved unstable at {self.unstable_at:.6g}" if math.isfinite(self.unstable_at) else ""))
+        if self.spent:
+            top += " (the time limit stopped the search)"
         return (f"MeanSquareLimit {float(self):.6g} ({self.parameter}, {self.family.name} holds; mean hold "
                 f"{self.mean_hold:.4g}): mean-square stable there (proved)\n  {top}; {len(self.probes)} "
                 f"enclosures, {self.seconds:.2g} s")
@@ -596,7 +602,8 @@ class MeanSquareLimit(Enclosed):
 
 def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: float = 1.0,
                            upper: float | None = None, scan: int = 40, rtol: float = 1e-6,
-                           budget: int = BUDGET, nodes: Any = None) -> MeanSquareLimit:
+                           budget: int = BUDGET, time_limit: float | None = None,
+                           nodes: Any = None) -> MeanSquareLimit:
     """The parameter of a hold family where mean-square stability is lost, with its stable side proved.
 
     The scan evaluates the radius (its point value, which is ``inf`` where the
@@ -623,6 +630,9 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
         Relative accuracy of the bisection, in ``(0, 1)``.
     budget : int, optional
         Quadrature panels per enclosure.
+    time_limit : float, optional
+        Seconds after which no new enclosure starts (the answer is then what
+        was proved by that time, ``spent`` True).
     nodes
         Deprecated and ignored.
 
@@ -639,6 +649,7 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
     if upper is None:
         upper = 4.0 * float(periodic_hold_limit(loop))
     upper = as_positive(upper, "upper")
+    deadline = Deadline(time_limit)
     probes: list[tuple[float, MeanSquareRadius]] = []
 
     def radius(a: float, tol: float = 1e-8) -> MeanSquareRadius:
@@ -646,27 +657,14 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
         probes.append((a, r))
         return r
 
-    lo, hi = 0.0, None
-    for a in np.linspace(upper / scan, upper, scan):
-        if float(radius(float(a), 1e-6)) >= 1.0:
-            hi = float(a)
-            break
-        lo = float(a)
-    if hi is None:
-        value, top, bounded = float(upper), float(upper), True
-    else:
-        bounded = False
-        for _ in range(200):  # log2(1 / rtol) halvings at most
-            if hi - lo <= rtol * hi:
-                break
-            mid = (lo + hi) / 2
-            lo, hi = (lo, mid) if float(radius(mid, 1e-6)) >= 1.0 else (mid, hi)
-        value, top = lo, hi
+    lo, hi = scan_and_bisect(lambda a: not float(radius(a, 1e-6)) >= 1.0, upper, scan, rtol, deadline)
+    bounded = hi is None
+    value, top = (float(upper), float(upper)) if hi is None else (lo, hi)
     # prove the stable side: step down from the crossing until the enclosure says stable
     step = max(rtol * value, 1e-12 * upper)
     proved = None
     for _ in range(60):
-        if value <= 0:
+        if value <= 0 or deadline.expired():
             break
         r = radius(value)
         if r.stable:
@@ -681,4 +679,4 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
                            family=fam, parameter=fam.parameter, mean_hold=fam.mean(value) if value > 0 else 0.0,
                            bounded=bounded, probes=tuple(probes),
                            kind=AnswerKind.BOUNDED if proved is not None else AnswerKind.NONE,
-                           seconds=time.perf_counter() - t0)
+                           seconds=time.perf_counter() - t0, spent=deadline.spent)

@@ -116,7 +116,8 @@ def run(args) -> int:
     if "simulation" in out:
         above = {"capped": f"stable up to the search's top, {SEARCH_UPPER:g} s",
                  "diverging": "diverging one step above",
-                 "inconclusive": "one step above neither converged nor diverging within the horizon"}
+                 "inconclusive": "one step above neither converged nor diverging within the horizon",
+                 "spent": "the time limit stopped the search"}
         print(f"  simulation hold limit      {out['simulation']:.2f} s   (all {args.trajectories} runs converge; "
               f"{above[out['simulation_above']]}; {out['simulation_probes']} simulated holds)")
     cert = "certified" if out["lk_certified"] else "not certified"
