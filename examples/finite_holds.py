@@ -36,7 +36,7 @@ def _verify(norm, cert, mats, margin, budget):
 FINITE_HOLDS = sd.Form.register(sd.Form(
     "FINITE_HOLDS",
     claim="common quadratic Lyapunov function of the samples: stability for every sequence of holds drawn from the "
-          "certificate's grid (the longest is delta), and no other holds",
+          "certificate's grid (the longest is {delta}), and no other holds",
     rate_powers={"P": 0},  # x^T P x does not depend on the time unit
     applies_to="a static gain (SampledDataSystem) without reaction delay",
     certificate="finite_holds_certificate", search="none: the set of holds is the question",

@@ -61,6 +61,7 @@ from .errors import (
     DimensionError,
     HoldLimitWarning,
     IllConditionedError,
+    InvalidTypeError,
     InvalidValueError,
     MapOverflowError,
     MissingDataError,
@@ -140,13 +141,13 @@ from .timing import (
     lyapunov_exponent,
     mean_square_hold_limit,
     mean_square_radius,
-    simulate,
+    held_response,
 )
 
 __all__ = [
     "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius",
     "stability_map", "periodic_hold_limit", "continuous_abscissa", "StaggeredLoop", "Holds", "Delay", "HoldFamily",
-    "TimingModes", "simulate", "hold_distribution", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
+    "TimingModes", "held_response", "hold_distribution", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
     "mean_square_radius", "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern",
     "LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit", "JitterMargin",
     "jitter_margin", "lyapunov_hold_bound", "lyapunov_matrix", "lyapunov_ultimate_bound", "lk_certificate",
@@ -159,7 +160,18 @@ __all__ = [
     "random_hold_state_feedback", "SafeSet", "safe_level", "largest_safe_set", "fastest_decay", "Summarised",
     "Result", "AnswerKind", "Verdict", "Status", "Form", "LyapunovForm", "LimitReason", "ProbeKind", "SolverStats",
     "Certificate", "Probe", "CertifiedHoldLimit", "LyapunovBound", "StabilityMap", "PeriodicHoldLimit",
-    "UltimateBound", "SampledDataError", "DimensionError", "InvalidValueError", "MapOverflowError",
+    "UltimateBound", "SampledDataError", "DimensionError", "InvalidValueError", "InvalidTypeError", "MapOverflowError",
     "TimeDomainError", "UnstableLoopError", "MissingDataError", "IllConditionedError", "UnknownFormError",
     "HoldLimitWarning", "scaling", "search", "validation", "specs", "laws",
 ]
+
+
+def __getattr__(name: str):
+    # sampledata.simulate (0.2) is held_response: traffic.simulate is the traffic simulator
+    if name == "simulate":
+        import warnings
+
+        warnings.warn("sampledata.simulate is deprecated: it is sampledata.held_response (traffic.simulate is the "
+                      "nonlinear traffic simulator)", DeprecationWarning, stacklevel=2)
+        return held_response
+    raise AttributeError(f"module 'sampledata' has no attribute {name!r}")

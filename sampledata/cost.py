@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidValueError
+from .specs import Holds, TimingModes
 from .system import SampledDataSystem
 from .validation import as_matrix, as_positive, sym
 
@@ -227,6 +229,27 @@ def delayed_step_cost(A, B, Q, R, N, h: float, r: float, Ex, old,
         C += E2.T @ block_weight(Qh, Rh, Nh) @ E2
         x_r = Phi_h @ x_r + Gamma_h @ late
     return sym(C), x_r
+
+
+def timing_last(func: str, Q: Any, R: Any, timing: Any) -> tuple[Any, Any, Any]:
+    """``(Q, R, timing)`` of a cost call in either order; the old ``(timing, Q, R)`` (a timing value first) warns.
+
+    Parameters
+    ----------
+    func : str
+        The function's name, for the warning.
+    Q, R, timing
+        The arguments as passed, in the order ``(Q, R, timing)``.
+
+    Returns
+    -------
+    Q, R, timing
+    """
+    if isinstance(Q, (Holds, TimingModes)) or hasattr(Q, "rvs"):  # a hold law where the state weight belongs
+        warnings.warn(f"{func}(loop, holds, Q, R) is deprecated: the order is now {func}(loop, Q, R, holds), as "
+                      "in held_cost, guaranteed_cost and lqrd", DeprecationWarning, stacklevel=3)
+        return R, timing, Q
+    return Q, R, timing
 
 
 def _lqrd_order(sys, Q, R, h):

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .cost import discretised_weights, held_cost
+from .cost import discretised_weights, held_cost, timing_last
 from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, UnstableLoopError
 from .exact import periodic_hold_limit
 from .lmi import (GuaranteedCost, LiftedSynthesis, guaranteed_cost, lifted_certificate, lifted_state_feedback,
@@ -451,9 +451,9 @@ def _design_points(holds: Any, points: int) -> tuple[NDArray[np.float64], NDArra
 
 def random_hold_state_feedback(
     plant: control.StateSpace,
-    holds: Any,
     Q: ArrayLike,
     R: ArrayLike,
+    holds: Any,
     *,
     X0: ArrayLike | None = None,
     points: int = 8,
@@ -465,16 +465,18 @@ def random_hold_state_feedback(
     the holds (one LMI: :func:`~sampledata.lmi.lifted_synthesis.expected_cost_design`);
     its mean-square radius and expected cost are then enclosed on the whole law
     (:func:`~sampledata.mean_square_radius`, :func:`~sampledata.expected_cost`),
-    and only those enclosures certify it.
+    and only those enclosures certify it. The arguments are in :func:`lqrd`'s
+    order, ``(plant, Q, R, holds)``; ``(plant, holds, Q, R)`` of 0.2 still
+    works for one release with a :class:`DeprecationWarning`.
 
     Parameters
     ----------
     plant : control.StateSpace
         Continuous-time plant.
-    holds : Holds or scipy.stats distribution
-        The hold law (:class:`~sampledata.Holds`).
     Q, R : array_like
         The continuous cost, as in :func:`~sampledata.lqrd`.
+    holds : Holds or scipy.stats distribution
+        The hold law (:class:`~sampledata.Holds`).
     X0 : array_like, shape (nstates, nstates), optional
         Covariance of the initial state (identity by default).
     points : int, optional
@@ -487,6 +489,7 @@ def random_hold_state_feedback(
     -------
     RandomHoldSynthesis
     """
+    Q, R, holds = timing_last("random_hold_state_feedback", Q, R, holds)
     as_count(points, "points", 1)
     hs, ws = _design_points(holds, points)
     K, value, failure, stats = expected_cost_design(plant, hs, ws, Q, R, X0=X0, solver=solver)
@@ -496,7 +499,7 @@ def random_hold_state_feedback(
                                    stats)
     sys = SampledDataSystem(plant, K)
     radius = mean_square_radius(sys, holds)
-    cost = expected_cost(sys, holds, Q, R, X0=X0)
+    cost = expected_cost(sys, Q, R, holds, X0=X0)
     proved = radius.stable and math.isfinite(cost.upper)
     return RandomHoldSynthesis(K, cost, radius, value, *points_, Status.CERTIFIED if proved else Status.NOT_VERIFIED,
                                stats)

@@ -20,6 +20,7 @@ of the stable interval that contains the controller's own period ``dt``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import scipy.linalg
 
@@ -81,6 +82,7 @@ class DigitalLoop(HeldLoop):
         If the loop is ill posed (``I + Dc D`` singular).
     """
 
+    is_digital: ClassVar[bool] = True
     A: NDArray[np.float64]
     B: NDArray[np.float64]
     C: NDArray[np.float64]
@@ -292,7 +294,7 @@ def require_static(sys, purpose: str) -> None:
     InvalidValueError
         For a :class:`DigitalLoop`, saying why and what applies instead.
     """
-    if sys.continuous_abscissa() is None:
+    if sys.is_digital:
         raise static_only(purpose)
 
 

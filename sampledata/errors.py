@@ -4,6 +4,7 @@ __all__ = [
     "SampledDataError",
     "DimensionError",
     "InvalidValueError",
+    "InvalidTypeError",
     "MapOverflowError",
     "TimeDomainError",
     "UnstableLoopError",
@@ -24,6 +25,10 @@ class DimensionError(SampledDataError, ValueError):
 
 class InvalidValueError(SampledDataError, ValueError):
     """A value is NaN, infinite, or outside its admissible range."""
+
+
+class InvalidTypeError(InvalidValueError, TypeError):
+    """An argument has the wrong type (a ``TypeError`` too, for code that catches that)."""
 
 
 class MapOverflowError(InvalidValueError):

@@ -18,6 +18,7 @@ certificate" walks through a new one.
 
 from __future__ import annotations
 
+import string
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Iterator, Mapping
@@ -77,8 +78,10 @@ class Form(metaclass=_FormTable):
     name : str
         Upper-case identifier, ``Form.<name>``.
     claim : str
-        What a certificate covers; ``delta``, ``reaction_delay`` and
-        ``shortest_hold`` are replaced by the certificate's numbers.
+        What a certificate covers: a :meth:`str.format` template whose fields
+        (``{delta}``, ``{reaction_delay}``, ``{shortest_hold}``, and those a
+        certificate class adds, :meth:`~sampledata.Certificate.claim_fields`)
+        are filled with the certificate's numbers; literal braces are doubled.
     rate_powers : Mapping[str, int]
         Each matrix's power of the time scale ``c``: the matrix in the user's
         coordinates is ``c**k D^-1 M D^-1`` for the normalised ``M``
@@ -110,6 +113,12 @@ class Form(metaclass=_FormTable):
     def __post_init__(self) -> None:
         if not (self.name.isidentifier() and self.name.isupper()):
             raise InvalidValueError(f"name must be an upper-case identifier; got {self.name!r}")
+        try:
+            fields = [f for _, f, _, _ in string.Formatter().parse(self.claim) if f is not None]
+        except ValueError as exc:
+            raise InvalidValueError(f"claim must be a str.format template (double a literal brace): {exc}") from None
+        if any(not f.isidentifier() for f in fields):
+            raise InvalidValueError(f"claim's fields must be names such as {{delta}}; got {fields}")
         for key, power in self.rate_powers.items():
             if not isinstance(power, int) or isinstance(power, bool):
                 raise InvalidValueError(f"rate_powers[{key!r}] must be an integer; got {power!r}")

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,31 +152,34 @@ class JitterMargin(Result):
 MAX_DELAY_PERIODS = 8
 
 
-def jitter_margin(loop: SampledDataSystem, L: float, *, period: float, shortest: float | None = None,
-                  method: str = "both", resolution: float | None = None, frequencies: int = FREQUENCIES,
-                  time_limit: float | None = None, **options) -> JitterMargin:
+def jitter_margin(loop: SampledDataSystem, reaction_delay: float, hold: float | None = None, *,
+                  shortest: float | None = None, method: str = "both", resolution: float | None = None,
+                  frequencies: int = FREQUENCIES, time_limit: float | None = None, period: float | None = None,
+                  **options) -> JitterMargin:
     """The largest variation ``J`` of the reaction delay, every delay in ``[L, L + J]``, that keeps the loop stable.
 
     Parameters
     ----------
     loop : SampledDataSystem
         A static gain built from a plant (``B`` and ``K``).
-    L : float
-        The shortest reaction delay, >= 0.
-    period : float
-        The sampling period (the longest hold of the lifted certificate).
+    reaction_delay : float
+        The shortest reaction delay ``L``, >= 0.
+    hold : float
+        The sampling period ``h`` (the longest hold of the lifted certificate), > 0.
     shortest : float, optional
-        The shortest hold of the lifted certificate (``period`` by default:
+        The shortest hold of the lifted certificate (`hold` by default:
         periodic sampling, the frequency test's setting).
     method : {"both", "lifted", "frequency"}, optional
         Which sufficient test to run (the exact upper bound always is).
     resolution : float, optional
-        The lifted search's resolution in ``J`` (``period / 200`` by default).
+        The lifted search's resolution in ``J`` (``hold / 200`` by default).
     frequencies : int, optional
         Grid points of the frequency test.
     time_limit : float, optional
         Seconds for the three searches together; once spent no new step
         starts and each bound is what was proved by then (``spent`` True).
+    period : float, optional
+        Deprecated spelling of `hold`; warns.
     **options
         Passed to :func:`lifted_certificate` (``grid_size``, ``budget``, ...).
 
@@ -184,11 +188,20 @@ def jitter_margin(loop: SampledDataSystem, L: float, *, period: float, shortest:
     JitterMargin
     """
     B, K = loop.require_input_data("the jitter margin")
-    L = as_positive(L, "L", allow_zero=True)
-    period = as_positive(period, "period")
+    L = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
+    name = "hold"
+    if period is not None:
+        if hold is not None:
+            raise InvalidValueError("give hold alone (period is its deprecated spelling)")
+        warnings.warn("jitter_margin(loop, L, period=h) is deprecated: jitter_margin(loop, reaction_delay, hold)",
+                      DeprecationWarning, stacklevel=2)
+        hold, name = period, "period"
+    if hold is None:
+        raise InvalidValueError("hold (the sampling period) is required")
+    period = as_positive(hold, name)
     shortest = period if shortest is None else as_positive(shortest, "shortest")
     if shortest > period:
-        raise InvalidValueError(f"shortest={shortest:g} exceeds period={period:g}")
+        raise InvalidValueError(f"shortest={shortest:g} exceeds {name}={period:g}")
     if method not in ("both", "lifted", "frequency"):
         raise InvalidValueError(f"method must be 'both', 'lifted' or 'frequency'; got {method!r}")
     if isinstance(frequencies, bool) or not isinstance(frequencies, (int, np.integer)) or frequencies < 10:

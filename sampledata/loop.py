@@ -10,7 +10,7 @@ holds, several asynchronously held inputs) subclasses :class:`HeldLoop`.
 from __future__ import annotations
 
 import abc
-from typing import Callable
+from typing import Callable, ClassVar
 
 import numpy as np
 import scipy.linalg
@@ -132,9 +132,17 @@ class HeldLoop(abc.ABC):
 
     Subclasses give the maps of their sampled state; the lifted map of a hold
     and the augmented matrix are common to all.
+
+    Attributes
+    ----------
+    is_digital : bool
+        True for a loop whose controller runs on its own clock (a
+        :class:`~sampledata.DigitalLoop`): it has no continuous counterpart
+        ``A + A1`` and is analysed from its :meth:`shortest_hold`.
     """
 
     A: NDArray[np.float64]
+    is_digital: ClassVar[bool] = False
 
     @property
     @abc.abstractmethod

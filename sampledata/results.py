@@ -8,11 +8,12 @@ import html
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
+from typing import ClassVar, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import InvalidTypeError, InvalidValueError
 from .forms import Form
 
 __all__ = [
@@ -228,14 +229,17 @@ class Certificate(Result):
     reaction_delay: float = 0.0
     grid: tuple[float, ...] = ()
     shortest_hold: float = 0.0
+    #: Fields in seconds besides ``delta`` and ``reaction_delay`` (numbers or tuples of them): the normalised
+    #: loop's values divided by its rate scale (:meth:`sampledata.scaling.Normalisation.restore`).
+    TIME_FIELDS: ClassVar[tuple[str, ...]] = ("grid", "shortest_hold")
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, Status):
-            raise TypeError(f"status must be a Status; got {self.status!r}")
+            raise InvalidTypeError(f"status must be a Status; got {self.status!r}")
         if self.form is not None and not isinstance(self.form, Form):
-            raise TypeError(f"form must be a Form or None; got {self.form!r}")
+            raise InvalidTypeError(f"form must be a Form or None; got {self.form!r}")
         if not self.delta >= 0:
-            raise ValueError(f"delta must be >= 0; got {self.delta}")
+            raise InvalidValueError(f"delta must be >= 0; got {self.delta}")
         object.__setattr__(self, "matrices", _frozen_arrays(self.matrices))
         object.__setattr__(self, "grid", tuple(float(h) for h in self.grid))
 
@@ -247,14 +251,23 @@ class Certificate(Result):
     def message(self) -> str:
         return self.status.message
 
+    def claim_fields(self) -> dict[str, str]:
+        """The numbers a form's claim template is filled with (a subclass adds its own).
+
+        Returns
+        -------
+        dict of str to str
+            ``delta``, ``reaction_delay`` and ``shortest_hold``, formatted.
+        """
+        return {"delta": f"{self.delta:g}", "reaction_delay": f"{self.reaction_delay:g}",
+                "shortest_hold": f"{self.shortest_hold:g}"}
+
     @property
     def claim(self) -> str:
         """What a certified result covers, with its numbers; the status message otherwise."""
         if not self.certified or self.form is None:
             return self.message
-        text = self.form.claim.replace("shortest_hold", f"{self.shortest_hold:g}")
-        text = text.replace("reaction_delay", f"{self.reaction_delay:g}")
-        return text.replace("delta", f"{self.delta:g}")
+        return self.form.claim.format_map(self.claim_fields())
 
     def summary(self) -> str:
         """The form, the hold, the status and claim, the verified margin and the solve, in a few lines.
@@ -432,7 +445,7 @@ class LyapunovBound(Result):
         try:
             object.__setattr__(self, "form", LyapunovForm(self.form))
         except ValueError:
-            raise ValueError(f"form must be 'paper' or 'transposed'; got {self.form!r}") from None
+            raise InvalidValueError(f"form must be 'paper' or 'transposed'; got {self.form!r}") from None
         for name in ("P", "Q"):
             arr = np.array(getattr(self, name), dtype=float)
             arr.setflags(write=False)
@@ -590,7 +603,7 @@ class PeriodicHoldLimit(float):
 
     def __new__(cls, delta: float, reason: LimitReason, detail: str, h_max: float, step: float):
         if not isinstance(reason, LimitReason):
-            raise TypeError(f"reason must be a LimitReason; got {reason!r}")
+            raise InvalidTypeError(f"reason must be a LimitReason; got {reason!r}")
         obj = super().__new__(cls, delta)
         for name, value in (("reason", reason), ("detail", detail), ("h_max", float(h_max)), ("step", float(step))):
             object.__setattr__(obj, name, value)

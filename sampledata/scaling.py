@@ -156,12 +156,17 @@ class Normalisation(Generic[Loop]):
         Returns
         -------
         Certificate
-            The same certificate with the matrices in the user's coordinates.
+            The same certificate with the matrices in the user's coordinates and
+            every field of its class's ``TIME_FIELDS`` in seconds.
         """
         powers = _powers(cert) if cert.matrices else {}
         mats = {k: self.matrix(M, powers[k]) for k, M in cert.matrices.items()}
-        return dataclasses.replace(cert, delta=delta, matrices=mats, reaction_delay=reaction_delay,
-                                   grid=tuple(g / self.c for g in cert.grid), shortest_hold=cert.shortest_hold / self.c)
+        times = {name: self._seconds(getattr(cert, name)) for name in type(cert).TIME_FIELDS}
+        return dataclasses.replace(cert, delta=delta, matrices=mats, reaction_delay=reaction_delay, **times)
+
+    def _seconds(self, value):
+        """A time (or a tuple of times) of the normalised loop in seconds: exact, ``c`` being a power of two."""
+        return tuple(v / self.c for v in value) if isinstance(value, tuple) else value / self.c
 
 
 def time_unit(sys: SampledDataSystem) -> float:

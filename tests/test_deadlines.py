@@ -36,7 +36,7 @@ def test_a_spent_deadline_starts_nothing(classic):
     assert "time limit" in ms.summary()
     a_s = sd.almost_sure_hold_limit(classic, "exponential", time_limit=1e-12, estimate=True)
     assert a_s.spent and float(a_s) == 0.0 and a_s.probes == () and np.isnan(a_s.estimated)
-    jm = sd.jitter_margin(classic, 0.1, period=1.0, time_limit=1e-12)
+    jm = sd.jitter_margin(classic, 0.1, 1.0, time_limit=1e-12)
     assert jm.spent and jm.lifted == 0.0 and jm.probes == () and not jm.upper_proved
     sim = traffic.simulation_hold_limit(traffic.RingRoad(n=8, length=160.0), traffic.RingRoad(
         n=8, length=160.0).h2_controller(), time_limit=1e-12)
@@ -55,9 +55,9 @@ def test_the_mean_square_limit_cut_short_is_still_proved(classic, after):
 
 
 def test_the_jitter_margin_cut_short_is_never_above_the_full_one(classic, after):
-    full = sd.jitter_margin(classic, 0.1, period=1.0)
+    full = sd.jitter_margin(classic, 0.1, 1.0)
     after(40)
-    cut = sd.jitter_margin(classic, 0.1, period=1.0)
+    cut = sd.jitter_margin(classic, 0.1, 1.0)
     assert cut.spent
     assert cut.lifted <= full.lifted
     # a stopped refinement of the proved supremum is a larger (sound) bound: a smaller margin

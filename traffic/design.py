@@ -13,6 +13,7 @@ its held cost at its certified hold.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -61,6 +62,11 @@ class RoadDesign(Result):
     def certified(self) -> bool:
         return self.design.certified
 
+    @property
+    def delta(self) -> float:
+        """The longest hold certified, as on a certificate (the field `hold`)."""
+        return self.hold
+
     def summary(self) -> str:
         """The design, its certificate and the simulation check, in a few lines.
 
@@ -107,14 +113,18 @@ class RoadDesign(Result):
         }
 
 
-def design_for_hold(road: Road, hold: float, *, method: str = "lqrd", certificate: str = "lk",
-                    weights: dict | None = None, check: bool = True, **sim_options) -> RoadDesign:
-    """The operator's question: the cheapest gain certified for every hold up to `hold`.
+def design_for_hold(road: Road, delta: float | None = None, *, method: str = "lqrd", certificate: str = "lk",
+                    weights: dict | None = None, check: bool = True, hold: float | None = None,
+                    **sim_options) -> RoadDesign:
+    """The operator's question: the cheapest gain certified for every hold up to `delta`.
+
+    The road's :func:`sampledata.design_for_hold`, in the same order (the plant
+    and weights come from the road), checked in simulation.
 
     Parameters
     ----------
     road : RingRoad or OpenRoad
-    hold : float
+    delta : float
         Longest hold (s), > 0.
     method : {"lqrd", "lifted"}, optional
         The design: the lqrd family, or the lifted guaranteed-cost synthesis
@@ -124,7 +134,9 @@ def design_for_hold(road: Road, hold: float, *, method: str = "lqrd", certificat
     weights : dict, optional
         ``gamma_s``, ``gamma_v``, ``gamma_u`` of the cost (Table I by default).
     check : bool, optional
-        Simulate the answer at the periodic hold `hold`.
+        Simulate the answer at the periodic hold `delta`.
+    hold : float, optional
+        Deprecated spelling of `delta`; warns.
     **sim_options
         Passed to :func:`traffic.simulate`.
 
@@ -132,12 +144,18 @@ def design_for_hold(road: Road, hold: float, *, method: str = "lqrd", certificat
     -------
     RoadDesign
     """
+    if hold is not None:
+        warnings.warn("traffic.design_for_hold(..., hold=) is deprecated: the longest hold is delta, as in "
+                      "sampledata.design_for_hold", DeprecationWarning, stacklevel=2)
+        delta = hold if delta is None else delta
+    if delta is None:
+        raise sd.InvalidValueError("delta (the longest hold, s) is required")
     Q, R = road.cost_weights(**(weights or {}))
-    design = sd.design_for_hold(road.analysis_plant(), Q, R, hold, method=method, certificate=certificate)
+    design = sd.design_for_hold(road.analysis_plant(), Q, R, delta, method=method, certificate=certificate)
     if design.K is None:
         return RoadDesign(design.hold, None, design, None)
     K = road.full_gain(design.K)
-    sim = simulate(road, K, hold, record_every=None, **sim_options) if check else None
+    sim = simulate(road, K, design.hold, record_every=None, **sim_options) if check else None
     return RoadDesign(design.hold, K, design, sim)
 
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -41,7 +42,7 @@ from .road import Road
 from .simulate import simulate
 from .sweep import resume
 
-__all__ = ["TimingLimitRow", "TimingRow", "JitterRow", "timing_study", "jitter_study", "hold_distribution",
+__all__ = ["TimingLimitRow", "TimingRow", "JitterRow", "timing_study", "jitter_study", "hold_law",
            "mean_square_limit", "almost_sure_limit", "limit_of", "SPREADS"]
 
 #: The spreads of the uniform family swept by default (the exponential family is always added).
@@ -154,14 +155,14 @@ def jitter_study(road: Road | None = None, delays: Sequence[float] = (0.0, 0.1, 
 
     def compute(L):
         t0 = time.perf_counter()
-        res = sd.jitter_margin(sys, L, period=period)
+        res = sd.jitter_margin(sys, L, period)
         return JitterRow(float(L), float(period), res.lifted, res.frequency, res.upper,
                          round(time.perf_counter() - t0, 2))
 
     return resume(checkpoint, JitterRow, [float(L) for L in delays], lambda r: r.delay, compute)
 
 
-def hold_distribution(family: str, spread: float, mean: float):
+def hold_law(family: str, spread: float, mean: float):
     """The frozen ``scipy.stats`` distribution of a family at a mean hold.
 
     Parameters
@@ -183,7 +184,7 @@ def hold_distribution(family: str, spread: float, mean: float):
 
 
 def mean_square_limit(sys: sd.SampledDataSystem, family: str, spread: float, *, rtol: float = 1e-6) -> float:
-    """The mean hold at which a family of :func:`hold_distribution` loses mean-square stability.
+    """The mean hold at which a family of :func:`hold_law` loses mean-square stability.
 
     Parameters
     ----------
@@ -213,7 +214,7 @@ ALMOST_SURE_PANELS = 300
 
 
 def almost_sure_limit(sys: sd.SampledDataSystem, family: str, spread: float, *, rtol: float = 1e-2) -> float:
-    """The mean hold up to which a family of :func:`hold_distribution` is certified almost surely stable.
+    """The mean hold up to which a family of :func:`hold_law` is certified almost surely stable.
 
     Parameters
     ----------
@@ -278,9 +279,9 @@ def timing_study(road: Road | None = None, means: Sequence[float] = MEANS,
 
     def point(key):
         family, spread, mean = key
-        dist = hold_distribution(family, spread, mean)
+        dist = hold_law(family, spread, mean)
         sim = simulate(road, K, dist, trajectories=trajectories, seed=seed, horizon=horizon, record_every=None)
-        return TimingRow(family, spread, mean, sd.mean_square_radius(sys, dist), sd.expected_cost(sys, dist, Q, R),
+        return TimingRow(family, spread, mean, sd.mean_square_radius(sys, dist), sd.expected_cost(sys, Q, R, dist),
                          int(sim.converged.sum()), trajectories, int(sim.collided.sum()))
 
     stem = None if checkpoint is None else str(checkpoint)
@@ -306,3 +307,12 @@ def limit_of(limits: Sequence[TimingLimitRow], family: str, spread: float = 0.0)
     float
     """
     return next((r.limit for r in limits if r.family == family and math.isclose(r.spread, spread)), math.nan)
+
+
+def __getattr__(name: str):
+    # 0.2's hold_distribution shadowed sampledata.hold_distribution with other arguments
+    if name == "hold_distribution":
+        warnings.warn("traffic.timing_study.hold_distribution is deprecated: it is hold_law(family, spread, mean) "
+                      "(sampledata.hold_distribution is another function)", DeprecationWarning, stacklevel=2)
+        return hold_law
+    raise AttributeError(f"module 'traffic.timing_study' has no attribute {name!r}")

@@ -64,6 +64,7 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import InvalidValueError
 from ..results import Certificate, Form, SolverStats, Status
 from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
@@ -85,16 +86,16 @@ def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, mar
 # Double integrals and int x^T S x carry one factor c more than Prop. 2's matrices.
 SAWTOOTH_DELAY = Form.register(Form(
     "SAWTOOTH_DELAY",
-    claim="sawtooth reaction-delay functional: stability for every sampling pattern with holds <= delta and any "
-          "constant reaction delay in [0, reaction_delay]",
+    claim="sawtooth reaction-delay functional: stability for every sampling pattern with holds <= {delta} and any "
+          "constant reaction delay in [0, {reaction_delay}]",
     rate_powers={"P": 0, "U": 0, "R": 1, "P2": 0, "P3": -1},
     applies_to="a static gain (SampledDataSystem) with a reaction delay",
     certificate="lk_certificate", search="lk_hold_limit", verify=_verify, normalise=normalise))
 INTERVAL_DELAY = Form.register(Form(
     "INTERVAL_DELAY",
-    claim="interval-delay functional: stability for every sampling pattern with holds <= delta and the constant "
-          "reaction delay reaction_delay exactly (more generally any time-varying delay whose acting instruction is "
-          "between reaction_delay and reaction_delay + delta old); it does not cover other constant delays",
+    claim="interval-delay functional: stability for every sampling pattern with holds <= {delta} and the constant "
+          "reaction delay {reaction_delay} exactly (more generally any time-varying delay whose acting instruction is "
+          "between {reaction_delay} and {reaction_delay} + {delta} old); it does not cover other constant delays",
     rate_powers={"P": 0, "S0": 1, "S1": 1, "R0": 1, "R1": 1, "S12": 1, "P2": 0, "P3": -1},
     applies_to="a static gain (SampledDataSystem) with a reaction delay, where the sawtooth form fails",
     certificate="lk_certificate", search="lk_hold_limit", verify=_verify, normalise=normalise))
@@ -161,7 +162,7 @@ def delay_lmis(A, A1, delta, sigma, form: Form | None = None,
         N0, N1 = sawtooth_lmis(A, A1, delta, sigma, m["P"], m["U"], m["R"], m["P2"], m["P3"])
         return [N0, N1], [m["P"], m["U"], m["R"]]
     if form is not Form.INTERVAL_DELAY:
-        raise ValueError(f"form must be a delay form; got {form!r}")
+        raise InvalidValueError(f"form must be a delay form; got {form!r}")
     Psi, park = interval_lmis(A, A1, sigma**2, delta**2, **m)
     return [Psi], [park, m["P"], m["S0"], m["S1"], m["R0"], m["R1"]]
 

@@ -313,7 +313,7 @@ def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, mar
 #: Prop. 4 weighs |x|^2 and |d|^2 per unit time: its matrices carry one 1/c more than Prop. 2's.
 HINF = Form.register(Form(
     "HINF",
-    claim="Prop. 4: stability and L2 gain ||x||_2 <= gamma ||d||_2 for every sampling pattern with holds <= delta, "
+    claim="Prop. 4: stability and L2 gain ||x||_2 <= gamma ||d||_2 for every sampling pattern with holds <= {delta}, "
           "no reaction delay",
     rate_powers={"P": -1, "U": -1, "P2": -1, "P3": -2},
     applies_to="a static gain (SampledDataSystem) without reaction delay, with a disturbance input Bd",

@@ -41,12 +41,11 @@ proposes ``P`` and a failing corner is added to the grid (the cutting planes of
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Any, Sequence, cast
+from typing import Any, ClassVar, Sequence, cast
 
 import numpy as np
 import scipy.linalg
@@ -80,15 +79,20 @@ class JitterCertificate(Certificate):
 
     longest_delay: float = 0.0
     delays: tuple[float, ...] = ()
+    TIME_FIELDS: ClassVar[tuple[str, ...]] = (*Certificate.TIME_FIELDS, "longest_delay", "delays")
 
     def __post_init__(self) -> None:
         super().__post_init__()
         object.__setattr__(self, "delays", tuple(float(t) for t in self.delays))
 
-    @property
-    def claim(self) -> str:
-        """What a certified result covers, with its numbers; the status message otherwise."""
-        return super().claim.replace("longest_delay", f"{self.longest_delay:g}")
+    def claim_fields(self) -> dict[str, str]:
+        """The claim's numbers, with the longest delay (``longest_delay``).
+
+        Returns
+        -------
+        dict of str to str
+        """
+        return {**super().claim_fields(), "longest_delay": f"{self.longest_delay:g}"}
 
 
 class JitterFamily:
@@ -240,8 +244,7 @@ def jitter_certificate(sys: SampledDataSystem, delta: float, delays: tuple[float
     t = norm.time
     cert = box_certificate(norm.system, (t(shortest), t(delta), t(lo), t(hi)),
                            options, delay_grid=delay_grid, candidates=[norm.normalised(P, 0) for P in candidates])
-    restored = cast(JitterCertificate, norm.restore(cert, delta, lo))
-    return dataclasses.replace(restored, longest_delay=hi, delays=tuple(x / norm.c for x in cert.delays))
+    return cast(JitterCertificate, norm.restore(cert, delta, lo))
 
 
 def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, margin: float,
@@ -258,9 +261,9 @@ def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, mar
 LIFTED_JITTER = Form.register(Form(
     "LIFTED_JITTER",
     claim="lifted maps with a varying reaction delay (one quadratic Lyapunov function of the state and the pending "
-          "instruction at the samples): stability for every sampling pattern with holds in [shortest_hold, delta] "
-          "whose instructions each act after their own delay in [reaction_delay, longest_delay] (longest_delay <= "
-          "shortest_hold: one instruction pending at most)",
+          "instruction at the samples): stability for every sampling pattern with holds in [{shortest_hold}, {delta}] "
+          "whose instructions each act after their own delay in [{reaction_delay}, {longest_delay}] "
+          "({longest_delay} <= {shortest_hold}: one instruction pending at most)",
     rate_powers={"P": 0},
     applies_to="a static gain (SampledDataSystem built from a plant and a gain) with a varying reaction delay",
     certificate="lifted_certificate", search="jitter_margin", verify=_verify, normalise=normalise))

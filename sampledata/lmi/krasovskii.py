@@ -69,7 +69,7 @@ def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, mar
 #: from xdot^T xdot dt; the descriptor multiplier of xdot (P3) one 1/c.
 PROP2 = Form.register(Form(
     "PROP2",
-    claim="Prop. 2 (Fridman's functional): stability for every sampling pattern with holds t_{k+1} - t_k <= delta, "
+    claim="Prop. 2 (Fridman's functional): stability for every sampling pattern with holds t_{{k+1}} - t_k <= {delta}, "
           "no reaction delay",
     rate_powers={"P": 0, "U": 0, "P2": 0, "P3": -1},
     applies_to="a static gain (SampledDataSystem) without reaction delay",

@@ -191,7 +191,7 @@ def lifted_certificate(
         if hi == 0:
             raise InvalidValueError("reaction_delay as a range must be (tau_min, tau_max) with 0 <= tau_min <= "
                                     "tau_max, tau_max > 0; got [0, 0] (a delay of 0 is the plain lifted form)")
-        if sys.continuous_abscissa() is None:
+        if sys.is_digital:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
         size = n + sys.require_input_data("a lifted certificate with varying reaction delays")[0].shape[1]
         pairs = [as_matrix(P, f"candidates[{i}]", rows=size, cols=size, context="(nstates + ninputs, the same)")
@@ -199,7 +199,7 @@ def lifted_certificate(
         return jitter_certificate(sys, delta, (lo, hi), _shortest(sys, shortest, delta, hi), options, delay_grid,
                                   pairs)
     sigma = spec.lo
-    if sys.continuous_abscissa() is None:  # a loop analysed from its own shortest hold: a digital loop
+    if sys.is_digital:  # analysed from its own shortest hold
         if sigma > 0:
             raise InvalidValueError("reaction_delay is not supported by the lifted certificate of a DigitalLoop")
         # in balanced coordinates (exact powers of two), so that the answer does not depend on the user's
@@ -225,10 +225,10 @@ def _shortest(sys, shortest: float | None, delta: float, reaction_delay: float =
     if shortest is None:
         if reaction_delay > 0:
             shortest = reaction_delay
-        elif np.isnan(sys.dt):
+        elif sys.shortest_hold() is None:
             raise InvalidValueError("shortest is required for a DigitalLoop whose controller has dt=True")
         else:
-            shortest = sys.dt
+            shortest = sys.shortest_hold()
     shortest = as_positive(shortest, "shortest")
     if shortest < reaction_delay:
         raise InvalidValueError(
@@ -268,7 +268,7 @@ def _verify(norm: Normalisation[SampledDataSystem], cert: Certificate, mats, mar
 LIFTED = Form.register(Form(
     "LIFTED",
     claim="lifted maps (one quadratic Lyapunov function of the samples): stability for every sampling pattern with "
-          "holds <= delta, no reaction delay",
+          "holds <= {delta}, no reaction delay",
     rate_powers={"P": 0},
     applies_to="a static gain (SampledDataSystem) without reaction delay",
     certificate="lifted_certificate", search="lifted_hold_limit", verify=_verify, normalise=normalise))
@@ -338,7 +338,7 @@ def lifted_hold_limit(
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max, reaction_delay=sigma)
     grid = GridSearch(resolution, time_limit)
-    digital = sys.continuous_abscissa() is None
+    digital = sys.is_digital
     form = Form.LIFTED_DIGITAL if digital else (Form.LIFTED_DELAY if sigma > 0 else Form.LIFTED)
     if j_max == 0:
         return grid.result(nothing_certifiable(sys, form, sigma), upper)

@@ -94,10 +94,14 @@ class RobustCertificate(Certificate):
 
     loops: int = 0
 
-    @property
-    def claim(self) -> str:
-        """What a certified result covers, with its numbers; the status message otherwise."""
-        return super().claim.replace("each loop of the set", f"each of the {self.loops} loops of the set")
+    def claim_fields(self) -> dict[str, str]:
+        """The claim's numbers, with the number of loops (``loops``).
+
+        Returns
+        -------
+        dict of str to str
+        """
+        return {**super().claim_fields(), "loops": str(self.loops)}
 
 
 def _loops(loops: LoopSet | Sequence[SampledDataSystem] | SampledDataSystem) -> LoopSet:
@@ -268,9 +272,9 @@ def _normalise(loops) -> Normalisation:
 # One quadratic form of the samples: x^T P x does not depend on the time unit.
 LIFTED_ROBUST = Form.register(Form(
     "LIFTED_ROBUST",
-    claim="lifted maps of a set of loops (one quadratic Lyapunov function common to all): stability of each loop "
-          "of the set, and of any switching among them at the samples, for every sampling pattern with holds <= "
-          "delta, no reaction delay; nothing is claimed for loops outside the set",
+    claim="lifted maps of a set of loops (one quadratic Lyapunov function common to all): stability of each of the "
+          "{loops} loops of the set, and of any switching among them at the samples, for every sampling pattern with "
+          "holds <= {delta}, no reaction delay; nothing is claimed for loops outside the set",
     rate_powers={"P": 0},
     applies_to="a LoopSet (static gains of one size, e.g. one road with several populations of drivers)",
     certificate="robust_certificate", search="robust_hold_limit", verify=_verify, normalise=_normalise))

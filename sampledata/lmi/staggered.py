@@ -389,7 +389,7 @@ STAGGERED = Form.register(Form(
     "STAGGERED",
     claim="staggered updates (one quadratic Lyapunov function of the state and the held inputs per phase of the "
           "cycle): stability for every sequence of updates of the input groups in their fixed cyclic order, "
-          "consecutive updates between shortest_hold and delta apart, no reaction delay",
+          "consecutive updates between {shortest_hold} and {delta} apart, no reaction delay",
     rate_powers={"P": 0},
     applies_to="a StaggeredLoop (a static gain whose groups of inputs are refreshed one after another)",
     certificate="staggered_certificate", search="staggered_hold_limit", verify=_verify,

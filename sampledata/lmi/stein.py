@@ -260,7 +260,7 @@ def _verify_delayed(norm: Normalisation[SampledDataSystem], cert: Certificate, m
 LIFTED_DIGITAL = Form.register(Form(
     "LIFTED_DIGITAL",
     claim="lifted maps of a digital loop (one quadratic Lyapunov function of the plant and controller samples): "
-          "stability for every sampling pattern with holds in [shortest_hold, delta], no reaction delay",
+          "stability for every sampling pattern with holds in [{shortest_hold}, {delta}], no reaction delay",
     rate_powers={"P": 0},
     applies_to="a DigitalLoop (a plant under a discrete-time controller), holds from the controller's period",
     certificate="lifted_certificate", search="lifted_hold_limit", verify=_verify_digital,
@@ -268,9 +268,10 @@ LIFTED_DIGITAL = Form.register(Form(
 LIFTED_DELAY = Form.register(Form(
     "LIFTED_DELAY",
     claim="lifted maps with a reaction delay (one quadratic Lyapunov function of the state and the pending "
-          "instruction at the samples): stability for every sampling pattern with holds in [shortest_hold, delta] "
-          "whose instructions each act exactly reaction_delay after their sample (shortest_hold >= reaction_delay: "
-          "one instruction pending at most); it does not cover other delays or shorter holds",
+          "instruction at the samples): stability for every sampling pattern with holds in [{shortest_hold}, {delta}] "
+          "whose instructions each act exactly {reaction_delay} after their sample "
+          "({shortest_hold} >= {reaction_delay}: one instruction pending at most); it does not cover other delays or "
+          "shorter holds",
     rate_powers={"P": 0},
     applies_to="a static gain (SampledDataSystem built from a plant and a gain) with a reaction delay",
     certificate="lifted_certificate", search="lifted_hold_limit", verify=_verify_delayed, normalise=normalise))

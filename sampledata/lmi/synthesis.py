@@ -28,7 +28,7 @@ def h2_state_feedback(
     H: ArrayLike | None = None,
     *,
     method: str = "riccati",
-    solver: str = "CLARABEL",
+    solver: str | None = None,
 ) -> NDArray[np.float64]:
     """H2-optimal state feedback ``u = -K x`` for ``x' = A x + B u + H w``.
 
@@ -53,8 +53,8 @@ def h2_state_feedback(
     H : array_like, shape (nstates, nw), optional
         Disturbance input matrix; the identity by default.
     method : {"riccati", "sdp"}
-    solver : str
-        SDP solver for ``method="sdp"``.
+    solver : str, optional
+        SDP solver for ``method="sdp"`` (None: Clarabel, to tight tolerances).
 
     Returns
     -------
@@ -81,6 +81,7 @@ def h2_state_feedback(
             raise UnstableLoopError(f"no stabilising H2/LQR gain: {exc}") from exc
         K = np.asarray(K, dtype=float)
     elif method == "sdp":
+        solver = "CLARABEL" if solver is None else solver
         X = cp.Variable((n, n), symmetric=True)
         Y = cp.Variable((m, m), symmetric=True)
         Z = cp.Variable((m, n))

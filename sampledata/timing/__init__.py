@@ -1,6 +1,6 @@
 """Timing as it is: responses for any holds, and holds and delays drawn at random.
 
-* :mod:`~sampledata.timing.response`: :func:`simulate`, the exact response to
+* :mod:`~sampledata.timing.response`: :func:`held_response`, the exact response to
   any sequence of holds and reaction delays;
 * :mod:`~sampledata.timing.moments`: mean-square stability and the expected
   cost under random holds (and delays, and Markov timing modes), as proved
@@ -39,8 +39,8 @@ from .moments import (
     mean_square_radius,
 )
 from .patterns import HoldPattern, destabilising_pattern
-from .response import simulate
+from .response import held_response
 
-__all__ = ["simulate", "hold_distribution", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
+__all__ = ["held_response", "hold_distribution", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
            "mean_square_radius", "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern",
            "LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit"]

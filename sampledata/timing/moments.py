@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._symmetric import Svec
-from ..cost import cost_weights
+from ..cost import cost_weights, timing_last
 from ..errors import InvalidValueError
 from ..exact import periodic_hold_limit
 from ..loop import HeldLoop
@@ -442,7 +442,7 @@ def _eta(A: Sequence[NDArray[np.float64]], B: Sequence[NDArray[np.float64]], a: 
     return eta
 
 
-def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: ArrayLike | None = None, *,
+def expected_cost(loop: HeldLoop, Q: ArrayLike, R: ArrayLike, holds: Any, X0: ArrayLike | None = None, *,
                   N: ArrayLike | None = None, reaction_delay: Any = 0.0, rtol: float = RTOL, budget: int = BUDGET,
                   nodes: Any = None) -> ExpectedCost:
     """Expected infinite-horizon cost ``E int x^T Q x + 2 x^T N u + u^T R u dt`` under random holds, enclosed.
@@ -455,12 +455,16 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
     :func:`held_cost`. The enclosure is proved (module notes); the cost is
     unbounded when the loop is not mean-square stable.
 
+    The arguments are in :func:`held_cost`'s order, ``(loop, Q, R, holds)``;
+    the order ``(loop, holds, Q, R)`` of 0.2 still works for one release with
+    a :class:`DeprecationWarning` (a hold law where ``Q`` belongs).
+
     Parameters
     ----------
     loop : SampledDataSystem or DigitalLoop
-    holds : Holds, TimingModes or scipy.stats distribution
     Q, R, N
         The continuous cost, as in :func:`lqrd`.
+    holds : Holds, TimingModes or scipy.stats distribution
     X0 : array_like, shape (nstates, nstates), optional
         Covariance of the initial state (positive semidefinite; identity by default).
     reaction_delay : float or Delay, optional
@@ -478,6 +482,7 @@ def expected_cost(loop: HeldLoop, holds: Any, Q: ArrayLike, R: ArrayLike, X0: Ar
         with ``lower``, ``upper``, ``verdict`` and ``kind``.
     """
     _legacy(nodes, None)
+    Q, R, holds = timing_last("expected_cost", Q, R, holds)
     t0 = time.perf_counter()
     rtol = check_rtol(rtol)
     as_count(budget, "budget", 1)

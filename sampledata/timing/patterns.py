@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -90,8 +91,9 @@ class HoldPattern(Result):
 
 
 def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | None = None,
-                          reaction_delay: Any = 0.0, length: int = 4, grid: int = 16,
-                          delay_grid: int = 4, max_products: int = 100_000, refine: int = 3) -> HoldPattern:
+                          reaction_delay: Any = 0.0, length: int = 4, grid_size: int = 16,
+                          delay_grid: int = 4, max_products: int = 100_000, refine: int = 3,
+                          grid: int | None = None) -> HoldPattern:
     """Search for a repeated pattern of holds in ``[shortest, delta]`` (and delays) that makes the loop unstable.
 
     Every pattern of up to `length` holds from an equally spaced grid of the
@@ -109,7 +111,7 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
         The longest hold, > 0.
     shortest : float, optional
         The shortest hold: the loop's own (a digital loop's period), the
-        (longest) reaction delay, or ``delta / grid`` by default.
+        (longest) reaction delay, or ``delta / grid_size`` by default.
     reaction_delay : float or Delay, optional
         A constant delay of every instruction (a number or ``Delay.constant``),
         or ``Delay.range(tau_min, tau_max)``, in which each instruction's delay
@@ -118,7 +120,7 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
         ``(tau_min, tau_max)`` is the deprecated spelling of the range.
     length : int, optional
         Longest pattern tried on the grid.
-    grid : int, optional
+    grid_size : int, optional
         Grid holds in the box.
     delay_grid : int, optional
         Grid delays in a range of delays.
@@ -126,6 +128,8 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
         Products of maps evaluated at most (the search's budget).
     refine : int, optional
         Sweeps of the golden-section refinement.
+    grid : int, optional
+        Deprecated spelling of `grid_size`; warns.
 
     Returns
     -------
@@ -135,12 +139,17 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
     spec = as_delay(reaction_delay, kinds=("constant", "range"), purpose="destabilising_pattern")
     ranged = spec.kind == "range" and spec.hi > spec.lo
     lo, hi = spec.lo, spec.hi
-    for name, value, least in (("length", length, 1), ("grid", grid, 1), ("max_products", max_products, 1),
+    size_name = "grid_size"
+    if grid is not None:
+        warnings.warn("destabilising_pattern(..., grid=) is deprecated: the count is grid_size, as everywhere",
+                      DeprecationWarning, stacklevel=2)
+        grid_size, size_name = grid, "grid"
+    for name, value, least in (("length", length, 1), (size_name, grid_size, 1), ("max_products", max_products, 1),
                                ("refine", refine, 0), ("delay_grid", delay_grid, 1)):
         as_count(value, name, least)
     if shortest is None:
         own = loop.shortest_hold()
-        shortest = max(hi, own if own is not None else delta / grid)
+        shortest = max(hi, own if own is not None else delta / grid_size)
     shortest = as_positive(shortest, "shortest")
     if shortest > delta or shortest < hi:
         raise InvalidValueError(f"shortest must be in [reaction_delay, delta] = [{hi:g}, {delta:g}]; "
@@ -153,7 +162,7 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
         return jitter.maps(h, tau)[0] if jitter is not None else loop.lifted_matrix(h)
 
     taus = np.linspace(lo, hi, delay_grid) if ranged else np.array([lo])
-    symbols = [(float(h), float(t)) for h in np.linspace(shortest, delta, grid) for t in taus]
+    symbols = [(float(h), float(t)) for h in np.linspace(shortest, delta, grid_size) for t in taus]
     maps = [phi(*p) for p in symbols]
 
     def growth(pattern: list[tuple[float, float]]) -> float:
@@ -179,7 +188,7 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
             if g > best_growth:
                 best, best_growth = [symbols[i] for i in word], g
     pattern = list(best)
-    steps: tuple[tuple[int, float, float, float], ...] = ((0, shortest, delta, (delta - shortest) / grid),
+    steps: tuple[tuple[int, float, float, float], ...] = ((0, shortest, delta, (delta - shortest) / grid_size),
                                                           (1, lo, hi, (hi - lo) / delay_grid))
     for _ in range(refine):  # golden-section ascent on each hold (and delay) in turn
         for i in range(len(pattern)):

@@ -2,7 +2,7 @@
 
 The loop samples at ``t_k``, computes ``u_k = L z_k`` and holds it; with a
 reaction delay ``tau_k`` the instruction acts from ``t_k + tau_k`` until a
-later one acts. :func:`simulate` gives the exact response (intersample
+later one acts. :func:`held_response` gives the exact response (intersample
 included) for any holds and delays, as python-control's ``TimeResponseData``.
 """
 
@@ -18,11 +18,11 @@ from ..loop import HeldLoop, augmented_matrix
 from ..specs import Delay
 from ..validation import as_real_array
 
-__all__ = ["simulate"]
+__all__ = ["held_response"]
 
 
-def simulate(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay: ArrayLike = 0.0,
-             points_per_hold: int = 16) -> control.TimeResponseData:
+def held_response(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay: ArrayLike = 0.0,
+                  points_per_hold: int = 16) -> control.TimeResponseData:
     """The exact response of a held loop to a sequence of holds and reaction delays.
 
     The loop samples at ``t_0 = 0`` and ``t_{k+1} = t_k + holds[k]``; the
@@ -59,8 +59,8 @@ def simulate(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay:
     K = h.size
     if isinstance(reaction_delay, Delay):
         if reaction_delay.kind != "constant":
-            raise InvalidValueError(f"simulate takes a constant delay or one delay per hold as reaction_delay; got "
-                                    f"{reaction_delay!r} (draw the delays first)")
+            raise InvalidValueError("held_response takes a constant delay or one delay per hold as reaction_delay; "
+                                    f"got {reaction_delay!r} (draw the delays first)")
         reaction_delay = reaction_delay.lo
     tau = as_real_array(reaction_delay, "reaction_delay")
     if tau.ndim > 1:

@@ -13,7 +13,7 @@ from ..limits import hold_limits
 from ..mixed_study import staggered_limits
 from ..road import Road
 from ..simulated_limit import SEARCH_UPPER, simulation_hold_limit
-from ..timing_study import almost_sure_limit, hold_distribution, mean_square_limit
+from ..timing_study import almost_sure_limit, hold_law, mean_square_limit
 from ._common import _default, _progress, _road, _where
 
 
@@ -46,10 +46,10 @@ def _random_holds(road, K, args, certified: float) -> dict:
     mean = certified if args.mean_hold is None else args.mean_hold
     if not mean > 0:
         raise ValueError(f"--mean-hold must be > 0; got {mean:g}")
-    dist = hold_distribution(args.holds, args.spread, mean)
+    dist = hold_law(args.holds, args.spread, mean)
     Q, R = road.cost_weights(args.gamma_s, args.gamma_v, args.gamma_u, convention=args.convention)
     limit = mean_square_limit(sys, args.holds, args.spread)
-    cost, periodic = sd.expected_cost(sys, dist, Q, R), sd.held_cost(sys, Q, R, mean)
+    cost, periodic = sd.expected_cost(sys, Q, R, dist), sd.held_cost(sys, Q, R, mean)
     return {"holds": args.holds, "spread": args.spread if args.holds == "uniform" else None,
             "mean_square_limit": limit,
             "almost_sure_limit": None if args.no_almost_sure else almost_sure_limit(sys, args.holds, args.spread),
