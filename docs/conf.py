@@ -5,7 +5,11 @@ Build with warnings as errors::
     python -m sphinx -W -b html docs docs/_build/html
 
 The tutorials are MyST notebooks executed at build time (myst-nb, cached in
-``docs/_build/.jupyter_cache``); an error in a cell fails the build. Math is
+``docs/_build/.jupyter_cache``); an error in a cell fails the build. Before
+Sphinx reads them, the notebooks not in the cache yet are executed side by side,
+one kernel per core (``HOLDLIMIT_DOCS_JOBS`` overrides the count), and cached;
+myst-nb then finds them there. A notebook that fails there is left to myst-nb,
+which executes it again and reports the error as usual. Math is
 rendered by MathJax 3 from its CDN, or from a local copy: set
 ``HOLDLIMIT_MATHJAX`` to a directory holding ``tex-mml-chtml.js`` (the ``es5``
 folder of the npm package ``mathjax@3``) for offline pages.
@@ -75,6 +79,53 @@ def _copy_mathjax(app, exception):
         shutil.copytree(_mathjax, pathlib.Path(app.outdir) / "_static" / "mathjax", dirs_exist_ok=True)
 
 
+def _run_notebook(job):
+    """Execute one notebook in its own kernel (in its folder); ``(notebook, failed, seconds)``."""
+    from jupyter_cache.executors.utils import single_nb_execution
+
+    path, nb = job
+    result = single_nb_execution(nb, cwd=str(path.parent), timeout=nb_execution_timeout, allow_errors=False)
+    return nb, result.err is not None, result.time
+
+
+def _execute_side_by_side(app):
+    """Fill myst-nb's cache with every notebook it lacks, several kernels at once."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from jupyter_cache import get_cache
+    from jupyter_cache.base import CacheBundleIn
+    from myst_nb.core.read import is_myst_markdown_notebook, read_myst_markdown_notebook
+
+    cache = get_cache(app.env.mystnb_config.execution_cache_path)
+    jobs = []
+    for path in sorted(pathlib.Path(app.srcdir).rglob("*.md")):
+        text = path.read_text()
+        if "_build" in path.relative_to(app.srcdir).parts or not is_myst_markdown_notebook(text):
+            continue
+        nb = read_myst_markdown_notebook(text, add_source_map=True, path=str(path))
+        try:
+            cache.match_cache_notebook(nb)
+        except KeyError:
+            jobs.append((path, nb))
+    workers = int(os.environ.get("HOLDLIMIT_DOCS_JOBS", 0)) or os.cpu_count() or 1
+    if len(jobs) < 2 or workers < 2:
+        return
+    # one core per kernel: BLAS and numba threads of side-by-side kernels would oversubscribe the cores
+    # (OpenBLAS's small products slow down a hundredfold), so each kernel gets one thread of each
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ[name] = "1"
+    # the longest notebooks first, so that the last one to finish is a short one (their length in code stands
+    # in for their run time)
+    jobs.sort(key=lambda job: -sum(len(c.source) for c in job[1].cells if c.cell_type == "code"))
+    # the kernels are processes: threads only wait on them
+    with ThreadPoolExecutor(workers) as pool:
+        for (path, _), (nb, failed, seconds) in zip(jobs, pool.map(_run_notebook, jobs)):
+            if not failed:
+                cache.cache_notebook_bundle(CacheBundleIn(nb, str(path), data={"execution_seconds": seconds}),
+                                            check_validity=False, overwrite=True)
+
+
 def setup(app):
+    app.connect("builder-inited", _execute_side_by_side)
     if _mathjax:
         app.connect("build-finished", _copy_mathjax)

@@ -260,3 +260,22 @@ def test_a_random_hold_design_is_certified_only_by_its_enclosures():
     assert design.certified == (design.radius.stable and math.isfinite(design.expected_cost.upper))
     assert design.kind is (sd.AnswerKind.BOUNDED if design.certified else sd.AnswerKind.NONE)
     assert "proved" in design.summary() if design.certified else "not" in design.summary()
+
+
+def test_the_perron_root_of_a_clustered_point_map_is_the_largest(monkeypatch):
+    # issue 35: on one BLAS thread ARPACK (2k + 1 Lanczos vectors) returned 0.92139 for this map, whose radius is
+    # 0.92189 (two eigenvalues 5e-4 apart); the resolvent witness then bounded the radius by 50, and the docs'
+    # almost-sure limit of the ring fell from 1.54 s to 0.18 s. Both the dense and the ARPACK path must find it.
+    import traffic
+    from sampledata.timing import model as timing_model
+
+    ring = traffic.RingRoad()
+    sys = ring.sampled_data(ring.h2_controller())
+    a = 4.0 * float(sd.periodic_hold_limit(sys)) / 24
+    G, _ = timing_model.point_map(timing_model.TimingModel(sys, sd.HoldFamily.uniform(0.5).at(a), 0.0, "a test"))
+    truth = float(np.max(np.abs(np.linalg.eigvals(G))))
+    assert timing_model.perron(G)[0] == pytest.approx(truth, rel=1e-12)
+    monkeypatch.setattr(timing_model, "DENSE_EIG_MAX", 0)  # the ARPACK path on the same map
+    rho, v = timing_model.perron(G)
+    assert rho == pytest.approx(truth, rel=1e-10)
+    assert np.linalg.norm(G @ v - rho * v) <= 1e-8 * np.linalg.norm(v)

@@ -129,7 +129,7 @@ def wave_study(
     roads = {p: placed(p) for p in positions}  # validates every position
     # from equilibrium: the wave is the head's alone, not a random start's
     sim_options: dict[str, Any] = dict(trajectories=1, horizon=horizon, record_every=record_every, head=brake,
-                       perturbation=(0.0, 0.0))
+                                       perturbation=(0.0, 0.0))
 
     def amplification(r: OpenRoad, K, hold: float) -> tuple[float, float]:
         sim = simulate(r, K, hold, **sim_options)

@@ -175,13 +175,20 @@ def point_map(model: TimingModel) -> tuple[NDArray[np.float64], list]:
     return G, maps
 
 
+#: Point maps up to this size get a dense eigendecomposition (about a second at 1200); larger ones ARPACK.
+DENSE_EIG_MAX = 1200
+#: ARPACK's Lanczos vectors: with the default 2k + 1 it returned 0.92139 for the 39-state ring's uniform holds
+#: (w = 0.5, a = 0.278) where the radius is 0.92189, two eigenvalues 5e-4 apart, on one BLAS thread.
+ARPACK_NCV = 40
+
+
 def perron(G: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
     """The spectral radius of a cone-preserving map and its eigenvector."""
-    if G.shape[0] <= 200:
+    if G.shape[0] <= DENSE_EIG_MAX:
         w, V = np.linalg.eig(G)
     else:
         try:
-            w, V = scipy.sparse.linalg.eigs(G, k=min(6, G.shape[0] - 2), which="LM", tol=1e-13, maxiter=20000,
+            w, V = scipy.sparse.linalg.eigs(G, k=6, ncv=ARPACK_NCV, which="LM", tol=1e-13, maxiter=20000,
                                             v0=np.ones(G.shape[0]))  # a fixed start: the same answer every run
         except scipy.sparse.linalg.ArpackNoConvergence:
             w, V = np.linalg.eig(G)
