@@ -1,8 +1,14 @@
-import control
-import numpy as np
-import pytest
+import os
 
-import sampledata as sd
+if os.environ.get("PYTEST_XDIST_WORKER"):  # one worker per core: a thread each, or BLAS oversubscribes the cores
+    for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(_name, "1")
+
+import control  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import sampledata as sd  # noqa: E402
 
 
 @pytest.fixture(scope="session")
