@@ -18,7 +18,8 @@
 * :mod:`~sampledata.cost`: the exact cost of a hold (Van Loan's discretised weights) and of a periodically
   held loop (``held_cost``), below the design, the expected cost and the syntheses;
 * :mod:`~sampledata.design`: design for a hold: the sampled-data LQ regulator (``lqrd``), the cheapest gain
-  certified for every hold up to a length;
+  certified for every hold up to a length; :mod:`~sampledata.random_design`: the gain of least expected cost
+  under random holds;
 * :mod:`~sampledata.safety`: safe and stable: level sets of a lifted certificate that held trajectories never
   leave, inside a polytope of safe states;
 * :mod:`~sampledata.search`: the one grid search behind every certified hold limit;
@@ -44,6 +45,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     loop as loop,
     lyapunov as lyapunov,
     options as options,
+    random_design as random_design,
     results as results,
     safety as safety,
     scaling as scaling,
