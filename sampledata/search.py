@@ -236,12 +236,16 @@ class GridSearch:
     resolution: float
     time_limit: float | None = None
     probes: list[Probe] = field(default_factory=list)
-    start: float = field(default_factory=time.perf_counter)
 
     def __post_init__(self) -> None:
         self.resolution = as_positive(self.resolution, "resolution")
-        if self.time_limit is not None:
-            self.time_limit = as_positive(self.time_limit, "time_limit")
+        self.deadline = Deadline(self.time_limit)
+        self.time_limit = self.deadline.time_limit
+
+    @property
+    def start(self) -> float:
+        """When the search began (``time.perf_counter``)."""
+        return self.deadline.start
 
     def delta(self, j: int) -> float:
         """The hold length of a grid index.
@@ -289,7 +293,7 @@ class GridSearch:
         -------
         bool
         """
-        if self.time_limit is None or time.perf_counter() - self.start < self.time_limit:
+        if not self.deadline.expired():
             return False
         if not self.probes or self.probes[-1].kind is not ProbeKind.BUDGET:
             self.probes.append(Probe(math.nan, ProbeKind.BUDGET, Status.BUDGET_SPENT))
@@ -308,9 +312,7 @@ class GridSearch:
         float or None
             None without a limit; at most 0 once spent.
         """
-        if self.time_limit is None:
-            return None
-        return self.time_limit - (time.perf_counter() - self.start)
+        return self.deadline.remaining()
 
     def nothing(self, cls: type[Certificate] = Certificate, **fields) -> Certificate:
         """The certificate of a search that certified nothing, saying whether its budget stopped it.
