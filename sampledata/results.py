@@ -25,6 +25,7 @@ __all__ = [
     "Form",
     "LyapunovForm",
     "LimitReason",
+    "Spent",
     "ProbeKind",
     "SolverStats",
     "Certificate",
@@ -128,6 +129,18 @@ class Status(enum.Enum):
         return self is Status.CERTIFIED
 
 
+class Spent(str, enum.Enum):
+    """Which budget a ``BUDGET_SPENT`` certificate ran out of (compares equal to its value)."""
+
+    SPLITS = "splits"  # an interval check's splits (``budget``): more of them may decide
+    TIME = "time"      # a search's ``time_limit``: nothing was certified before it ran out
+
+    @property
+    def message(self) -> str:
+        return {"splits": "not certified: the interval check spent its splits (budget) before it could decide",
+                "time": "not certified: the time limit ran out before the search certified any hold"}[self.value]
+
+
 class LyapunovForm(str, enum.Enum):
     """Which Lyapunov equation Prop. 1's ``P`` solves (compares equal to its value, ``"paper"`` or ``"transposed"``)."""
 
@@ -218,6 +231,10 @@ class Certificate(Result):
         Hold lengths the lifted form's SDP used (empty for other forms).
     shortest_hold : float
         The shortest hold covered (0 except for ``Form.LIFTED_DIGITAL`` and ``Form.LIFTED_DELAY``).
+    spent : Spent or None
+        Which budget a ``BUDGET_SPENT`` certificate ran out of: ``Spent.SPLITS``
+        (an interval check's, the default for that status) or ``Spent.TIME`` (a
+        search's time limit); None for every other status.
     """
 
     status: Status
@@ -229,6 +246,7 @@ class Certificate(Result):
     reaction_delay: float = 0.0
     grid: tuple[float, ...] = ()
     shortest_hold: float = 0.0
+    spent: Spent | None = None
     #: Fields in seconds besides ``delta`` and ``reaction_delay`` (numbers or tuples of them): the normalised
     #: loop's values divided by its rate scale (:meth:`sampledata.scaling.Normalisation.restore`).
     TIME_FIELDS: ClassVar[tuple[str, ...]] = ("grid", "shortest_hold")
@@ -242,6 +260,12 @@ class Certificate(Result):
             raise InvalidValueError(f"delta must be >= 0; got {self.delta}")
         object.__setattr__(self, "matrices", _frozen_arrays(self.matrices))
         object.__setattr__(self, "grid", tuple(float(h) for h in self.grid))
+        if self.status is Status.BUDGET_SPENT:
+            # only a search's time limit says TIME; every other undecided answer is an interval check's
+            object.__setattr__(self, "spent", Spent(self.spent or Spent.SPLITS))
+        elif self.spent is not None:
+            raise InvalidValueError(f"spent is only for a BUDGET_SPENT certificate; got {self.spent!r} with "
+                                    f"{self.status.name}")
 
     @property
     def certified(self) -> bool:
@@ -249,7 +273,8 @@ class Certificate(Result):
 
     @property
     def message(self) -> str:
-        return self.status.message
+        """The status message; for ``BUDGET_SPENT``, the budget's (:class:`Spent`)."""
+        return self.spent.message if self.spent is not None else self.status.message
 
     def claim_fields(self) -> dict[str, str]:
         """The numbers a form's claim template is filled with (a subclass adds its own).
@@ -359,6 +384,11 @@ class CertifiedHoldLimit(Result):
     @property
     def certified(self) -> bool:
         return self.certificate.certified
+
+    @property
+    def spent(self) -> bool:
+        """Whether the time limit stopped the search (`delta` is then what was certified by then)."""
+        return any(p.kind is ProbeKind.BUDGET for p in self.probes)
 
     def summary(self) -> str:
         """The limit, its claim, the search's bracket, probes and time, in a few lines.

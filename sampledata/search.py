@@ -11,6 +11,7 @@ is spent.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ import numpy as np
 
 from .exact import periodic_hold_limit
 from .errors import InvalidValueError
-from .results import Certificate, CertifiedHoldLimit, Form, Probe, ProbeKind, Status
+from .results import Certificate, CertifiedHoldLimit, Form, Probe, ProbeKind, Spent, Status
 from .scaling import time_unit
 from .system import SampledDataSystem
 from .validation import as_positive
@@ -329,7 +330,9 @@ class GridSearch:
         Certificate
             ``BUDGET_SPENT`` when the budget stopped the search, ``NOT_FEASIBLE`` otherwise.
         """
-        return cls(Status.BUDGET_SPENT if self.spent else Status.NOT_FEASIBLE, 0.0, **fields)
+        if self.spent:
+            return cls(Status.BUDGET_SPENT, 0.0, spent=Spent.TIME, **fields)
+        return cls(Status.NOT_FEASIBLE, 0.0, **fields)
 
     def record(self, cert: Certificate, kind: ProbeKind = ProbeKind.SOLVE) -> Certificate:
         """Append a certificate attempt as a probe.
@@ -472,4 +475,7 @@ def descending_search(certify: Callable[[float], Certificate], upper: float, res
 
     lo, best, hi = grid.descend(probe, j_max, 0, probes)
     best = grid.bisect(probe, lo, hi) or best
-    return grid.result(best or empty(Status.BUDGET_SPENT if grid.spent else Status.NOT_FEASIBLE), upper)
+    if best is None:
+        best = dataclasses.replace(empty(Status.BUDGET_SPENT), spent=Spent.TIME) if grid.spent else \
+            empty(Status.NOT_FEASIBLE)
+    return grid.result(best, upper)

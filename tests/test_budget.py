@@ -64,3 +64,21 @@ def test_random_digital_loops_have_a_budget_too(seed):
     assert res.delta <= float(exact)
     assert res.certified or res.certificate.status in (sd.Status.BUDGET_SPENT, sd.Status.NOT_VERIFIED,
                                                        sd.Status.NOT_FEASIBLE)
+
+
+def test_a_spent_budget_says_which():
+    # BUDGET_SPENT meant both "the time limit ran out" and "the interval check ran out of splits"
+    sys = _random_loop(0, inputs=2)
+    for res in (sd.lk_hold_limit(sys, time_limit=1e-6), sd.lifted_hold_limit(sys, time_limit=1e-6),
+                sd.hinf_hold_limit(sys, gamma=100.0, time_limit=1e-6)):
+        assert res.spent and res.certificate.spent is sd.Spent.TIME
+        assert "time limit" in res.certificate.message and "time limit" in res.summary()
+    # a stiff loop whose interval check needs about 100 splits at 10 s (tests/test_hardening.py)
+    stiff = sd.SampledDataSystem(control.ss([[-1, 20], [0, -2]], [[0], [1]], np.eye(2), 0), [[0, 0.1]])
+    split = sd.lifted_certificate(stiff, 10.0, budget=20, rounds=1)
+    assert split.status is sd.Status.BUDGET_SPENT and split.spent is sd.Spent.SPLITS
+    assert "splits" in split.message and "time" not in split.message
+    whole = sd.lifted_hold_limit(stiff, upper=2.0)
+    assert not whole.spent and whole.certificate.spent is None
+    with pytest.raises(sd.InvalidValueError, match="spent"):
+        sd.Certificate(sd.Status.CERTIFIED, 1.0, spent=sd.Spent.TIME)
