@@ -113,8 +113,8 @@ def random_hold_state_feedback(
     Q: ArrayLike,
     R: ArrayLike,
     holds: Any,
-    *,
     X0: ArrayLike | None = None,
+    *,
     points: int = 8,
     solver: str | None = None,
 ) -> RandomHoldSynthesis:

@@ -13,7 +13,7 @@ inequality). The guaranteed cost (:mod:`sampledata.lmi.guaranteed`) adds
 ``Q C(h) Q = [Q; -Y]^T (W(h) / h) [Q; -Y]``: with ``W(h) / h = F F^T`` a third
 row and column ``F^T [Q; -Y]`` and ``-I``. The objectives:
 
-* ``"margin"``: maximise ``t`` with every block ``<= -t I`` and ``t I <= Q <= I``;
+* ``"max_margin"``: maximise ``t`` with every block ``<= -t I`` and ``t I <= Q <= I``;
 * ``"cost"``: minimise ``trace(Z_c)`` with ``[[Z_c, X0^(1/2)], [X0^(1/2), Q]] >= 0``,
   so that ``trace(P X0) <= trace(Z_c)``.
 
@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import control
@@ -71,7 +72,8 @@ from .solve import choose_solver, solve_blocks
 
 __all__ = ["LiftedSynthesis", "lifted_state_feedback"]
 
-_OBJECTIVES = ("margin", "cost")
+# "max_margin" as in Cor. 1's lk_state_feedback; "margin" is the spelling of 0.1
+_OBJECTIVES = ("max_margin", "cost")
 
 
 @dataclass(frozen=True, repr=False)
@@ -84,12 +86,12 @@ class LiftedSynthesis(Result):
         Gain of ``u = -K x(t_k)``; None when the synthesis failed.
     delta : float
     objective : str
-        ``"margin"`` or ``"cost"``.
+        ``"max_margin"`` or ``"cost"``.
     certificate : Certificate
         The lifted certificate of the closed loop at `delta` (``Form.LIFTED``),
         computed from the gain alone.
     cost : GuaranteedCost or None
-        The verified bound for every hold pattern up to `delta` (``"cost"``; None for ``"margin"``).
+        The verified bound for every hold pattern up to `delta` (``"cost"``; None for ``"max_margin"``).
     value : float
         The SDP's optimum (the margin ``t``, or the cost bound ``trace(Z_c)``): a solver claim only.
     grid : tuple of float
@@ -262,7 +264,7 @@ def lifted_state_feedback(
     plant: control.StateSpace,
     delta: float,
     *,
-    objective: str = "margin",
+    objective: str = "max_margin",
     Q: ArrayLike | None = None,
     R: ArrayLike | None = None,
     X0: ArrayLike | None = None,
@@ -280,10 +282,12 @@ def lifted_state_feedback(
         Continuous-time plant ``x' = A x + B u``.
     delta : float
         Longest hold, > 0.
-    objective : {"margin", "cost"}, optional
-        ``"margin"``: the largest lifted margin at `delta`; ``"cost"``: the
-        least guaranteed cost ``int x^T Q x + u^T R u dt`` over every hold
-        pattern up to `delta` (`Q` and `R` required).
+    objective : {"max_margin", "cost"}, optional
+        ``"max_margin"``: the largest lifted margin at `delta` (the name of
+        :func:`~sampledata.lk_state_feedback`'s; ``"margin"``, the spelling of
+        0.1, still works for one release with a :class:`DeprecationWarning`);
+        ``"cost"``: the least guaranteed cost ``int x^T Q x + u^T R u dt`` over
+        every hold pattern up to `delta` (`Q` and `R` required).
     Q : array_like, shape (nstates, nstates), optional
         State weight, symmetric positive semidefinite.
     R : array_like, shape (ninputs, ninputs), optional
@@ -311,6 +315,10 @@ def lifted_state_feedback(
     """
     delta = as_positive(delta, "delta")
     options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver, margin=margin)
+    if objective == "margin":
+        warnings.warn("lifted_state_feedback(objective='margin') is deprecated: objective='max_margin', as in "
+                      "lk_state_feedback", DeprecationWarning, stacklevel=2)
+        objective = "max_margin"
     if objective not in _OBJECTIVES:
         raise InvalidValueError(f"objective must be one of {_OBJECTIVES}; got {objective!r}")
     if objective == "cost" and (Q is None or R is None):
