@@ -124,6 +124,7 @@ from .results import (
     Result,
     Summarised,
     UltimateBound,
+    Verifiable,
     Verdict,
 )
 from .safety import SafeSet, fastest_decay, largest_safe_set, safe_level
@@ -161,8 +162,8 @@ __all__ = [
     "GuaranteedCost", "guaranteed_cost", "LiftedSynthesis", "lifted_state_feedback", "verify_certificate",
     "discretised_weights", "held_cost", "LQRD", "HoldDesign", "lqrd", "design_for_hold", "RandomHoldSynthesis",
     "random_hold_state_feedback", "SafeSet", "safe_level", "largest_safe_set", "fastest_decay", "Summarised",
-    "Result", "AnswerKind", "Verdict", "Status", "Form", "LyapunovForm", "LimitReason", "Spent", "ProbeKind", "SolverStats",
-    "Certificate", "Probe", "CertifiedHoldLimit", "LyapunovBound", "StabilityMap", "PeriodicHoldLimit",
+    "Result", "Verifiable", "AnswerKind", "Verdict", "Status", "Form", "LyapunovForm", "LimitReason", "Spent",
+    "ProbeKind", "SolverStats", "Certificate", "Probe", "CertifiedHoldLimit", "LyapunovBound", "StabilityMap", "PeriodicHoldLimit",
     "UltimateBound", "SampledDataError", "DimensionError", "InvalidValueError", "InvalidTypeError", "MapOverflowError",
     "TimeDomainError", "UnstableLoopError", "MissingDataError", "IllConditionedError", "UnknownFormError",
     "HoldLimitWarning", "scaling", "search", "validation", "specs", "laws",

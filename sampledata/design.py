@@ -10,9 +10,11 @@ certified for every hold up to ``hold``, costs least at that hold?" (its cost:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import control
 import numpy as np
@@ -24,7 +26,8 @@ from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, Un
 from .exact import periodic_hold_limit
 from .lmi import (GuaranteedCost, LiftedSynthesis, guaranteed_cost, lifted_certificate, lifted_state_feedback,
                   lk_certificate)
-from .results import AnswerKind, Certificate, Result, Status
+from .lmi.recheck import closed_by, synthesis_certificate
+from .results import AnswerKind, Certificate, Result, Status, Verifiable
 from .system import SampledDataSystem, continuous_plant
 from .random_design import RandomHoldSynthesis, random_hold_state_feedback
 from .validation import as_matrix, as_positive, sym
@@ -145,7 +148,7 @@ def lqrd(plant: control.StateSpace, Q: ArrayLike, R: ArrayLike, h: float, N: Arr
 
 
 @dataclass(frozen=True, repr=False)
-class HoldDesign(Result):
+class HoldDesign(Result, Verifiable):
     """The lowest-cost certified gain for every hold up to `hold` (:func:`design_for_hold`).
 
     Attributes
@@ -201,6 +204,28 @@ class HoldDesign(Result):
     def guaranteed_cost(self) -> float:
         """The verified worst-case cost over every hold pattern up to `hold` (inf if none)."""
         return self.guaranteed.bound if self.guaranteed is not None and self.guaranteed.certified else math.inf
+
+    def recheck(self, loop: Any, *, margin: float, budget: int) -> HoldDesign:
+        """The design checked again: its certificate, its cost bound and its synthesis, for the loop its gain closes.
+
+        Parameters
+        ----------
+        loop : control.StateSpace or SampledDataSystem
+            The plant (or the loop it closes with `K`).
+        margin, budget
+            As for :func:`~sampledata.verify_certificate`.
+
+        Returns
+        -------
+        HoldDesign
+        """
+        cert = synthesis_certificate(loop, self.K, self.certificate, margin, budget)
+        if self.K is None:
+            return dataclasses.replace(self, certificate=cert)
+        sys = closed_by(loop, self.K)
+        guaranteed = None if self.guaranteed is None else self.guaranteed.recheck(sys, margin=margin, budget=budget)
+        synthesis = None if self.synthesis is None else self.synthesis.recheck(sys, margin=margin, budget=budget)
+        return dataclasses.replace(self, certificate=cert, guaranteed=guaranteed, synthesis=synthesis)
 
     def summary(self) -> str:
         """The design asked for, the cheapest certified candidate and its cost, in a few lines.

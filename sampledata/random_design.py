@@ -9,6 +9,7 @@ enclosures of its mean-square radius and expected cost on the whole law
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -21,7 +22,8 @@ from .cost import timing_last
 from .errors import InvalidValueError
 from .laws import Continuous
 from .lmi.lifted_synthesis import expected_cost_design
-from .results import AnswerKind, Result, SolverStats, Status
+from .lmi.recheck import closed_by
+from .results import AnswerKind, Result, SolverStats, Status, Verifiable
 from .specs import Holds, as_holds
 from .system import SampledDataSystem
 from .timing import expected_cost, hold_distribution, mean_square_radius
@@ -31,7 +33,7 @@ __all__ = ["RandomHoldSynthesis", "random_hold_state_feedback"]
 
 
 @dataclass(frozen=True, repr=False)
-class RandomHoldSynthesis(Result):
+class RandomHoldSynthesis(Result, Verifiable):
     """A gain of least expected cost under independent random holds (:func:`random_hold_state_feedback`).
 
     Attributes
@@ -54,6 +56,10 @@ class RandomHoldSynthesis(Result):
         (the radius's upper end below 1) with a bounded expected cost; the SDP on
         the quadrature points proves nothing by itself. ``NOT_VERIFIED`` otherwise.
     stats : SolverStats or None
+    law : Holds or None
+        The hold law the enclosures are of.
+    Q, R, X0 : ndarray or None
+        The cost's weights and initial covariance (None: the identity).
     """
 
     K: NDArray[np.float64] | None
@@ -64,10 +70,45 @@ class RandomHoldSynthesis(Result):
     weights: tuple[float, ...]
     status: Status
     stats: SolverStats | None = field(default=None, compare=False)
+    law: Any = field(default=None, compare=False)
+    Q: Any = field(default=None, compare=False)
+    R: Any = field(default=None, compare=False)
+    X0: Any = field(default=None, compare=False)
 
     @property
     def certified(self) -> bool:
         return self.status.certified
+
+    def recheck(self, loop: Any, *, margin: float, budget: int) -> RandomHoldSynthesis:
+        """The design checked again: its radius and expected cost enclosed afresh for the loop its gain closes.
+
+        Parameters
+        ----------
+        loop : control.StateSpace or SampledDataSystem
+            The plant (or the loop it closes with `K`).
+        margin, budget
+            Not used: the enclosures have their own accuracy (:func:`~sampledata.mean_square_radius`).
+
+        Returns
+        -------
+        RandomHoldSynthesis
+            With the fresh enclosures; certified only if they prove it and the
+            stored upper ends are not below them.
+        """
+        if self.K is None:
+            return dataclasses.replace(self, status=Status.NOT_VERIFIED) if self.certified else self
+        if self.law is None or self.Q is None or self.R is None:
+            raise InvalidValueError("this RandomHoldSynthesis has no hold law or weights: there is nothing to check "
+                                    "it by")
+        sys = closed_by(loop, self.K)
+        radius = mean_square_radius(sys, self.law)
+        cost = expected_cost(sys, self.Q, self.R, self.law, self.X0)
+        slack = 1 + 1e-12
+        claimed = (getattr(self.radius, "upper", math.nan), getattr(self.expected_cost, "upper", math.nan))
+        kept = (radius.stable and math.isfinite(cost.upper) and claimed[0] * slack >= radius.upper
+                and claimed[1] * slack >= cost.upper)
+        return dataclasses.replace(self, expected_cost=cost, radius=radius,
+                                   status=Status.CERTIFIED if kept else Status.NOT_VERIFIED)
 
     @property
     def kind(self) -> AnswerKind:
@@ -153,12 +194,13 @@ def random_hold_state_feedback(
     hs, ws = _design_points(holds, points)
     K, value, failure, stats = expected_cost_design(plant, hs, ws, Q, R, X0=X0, solver=solver)
     points_ = (tuple(float(h) for h in hs), tuple(float(x) for x in ws))
+    asked = dict(law=holds, Q=Q, R=R, X0=X0)
     if K is None:
         return RandomHoldSynthesis(None, math.inf, math.nan, math.nan, *points_, failure or Status.SOLVER_FAILED,
-                                   stats)
+                                   stats, **asked)
     sys = SampledDataSystem(plant, K)
     radius = mean_square_radius(sys, holds)
     cost = expected_cost(sys, Q, R, holds, X0=X0)
     proved = radius.stable and math.isfinite(cost.upper)
     return RandomHoldSynthesis(K, cost, radius, value, *points_, Status.CERTIFIED if proved else Status.NOT_VERIFIED,
-                               stats)
+                               stats, **asked)

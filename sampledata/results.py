@@ -8,7 +8,7 @@ import html
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import ClassVar, Mapping
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +19,7 @@ from .forms import Form
 __all__ = [
     "Summarised",
     "Result",
+    "Verifiable",
     "AnswerKind",
     "Verdict",
     "Status",
@@ -101,6 +102,33 @@ class Result(Summarised):
     def kind(self) -> "AnswerKind":
         """The kind of the answer (:class:`AnswerKind`)."""
         return AnswerKind.CERTIFIED if getattr(self, "certified", False) else AnswerKind.NONE
+
+
+class Verifiable(abc.ABC):
+    """A result whose evidence :func:`~sampledata.verify_certificate` checks again.
+
+    Safe sets, guaranteed costs and the syntheses implement :meth:`recheck`;
+    a :class:`Certificate` is checked by its form instead.
+    """
+
+    @abc.abstractmethod
+    def recheck(self, loop: Any, *, margin: float, budget: int) -> "Verifiable":
+        """This result with the status of a fresh check of its evidence for `loop`; nothing of the solve is trusted.
+
+        Parameters
+        ----------
+        loop : SampledDataSystem or control.StateSpace
+            The loop it claims something of (a synthesis: the plant its gain closes).
+        margin : float
+            The margin to demand of the certificates' inequalities.
+        budget : int
+            Interval splits per check.
+
+        Returns
+        -------
+        Verifiable
+            The same result, certified only if every claim it makes passes.
+        """
 
 
 def _seconds(value: float | None) -> str:

@@ -50,7 +50,8 @@ set (the remainder of a linearisation, :mod:`traffic.safety`).
 Not a certificate form of its own: the evidence is the lifted certificate
 (``Form.LIFTED``, checked again by :func:`sampledata.verify_certificate`
 whenever one is given), the levels follow from its ``P`` in closed form, and
-the disturbance's rates are proved on every call.
+the disturbance's rates are proved on every call. ``verify_certificate(sys,
+safe_set)`` repeats all of it (:meth:`SafeSet.recheck`).
 
 What it covers: the linear held loop ``x' = A x - B K x_k`` (with the bounded
 disturbance when one is given), without reaction delay, every pattern of holds in ``(0, delta]``.
@@ -58,6 +59,7 @@ disturbance when one is given), without reaction delay, every pattern of holds i
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -77,7 +79,7 @@ from .lmi._static import held_integrals
 from .lmi.lifted import lifted_certificate
 from .lmi.recheck import verify_certificate
 from .lmi.solve import choose_solver, solve_blocks
-from .results import Certificate, Result, SolverStats, Status
+from .results import Certificate, Result, SolverStats, Status, Verifiable
 from .scaling import normalise
 from .system import SampledDataSystem
 from .validation import as_count, as_matrix, as_positive, as_real_array, sym
@@ -95,7 +97,7 @@ DECAY_FRACTIONS = (0.25, 0.5, 0.75)
 
 
 @dataclass(frozen=True, repr=False)
-class SafeSet(Result):
+class SafeSet(Result, Verifiable):
     """A level set ``{x : x^T P x <= level}`` whose held trajectories stay in ``{H x <= b}``.
 
     Attributes
@@ -129,6 +131,12 @@ class SafeSet(Result):
     w_max : float
         The largest bound ``|w_j(t)| <= w_max`` (every channel, every time)
         that keeps the set invariant: ``sqrt(level) / sum(gains)`` (0 when not proved).
+    input_bounds : ndarray, shape (ninputs,), or None
+        The held inputs' bounds asked for (inf: unbounded).
+    output_bounds : (C, D, y) or None
+        The outputs' bounds asked for.
+    tol : float
+        The relative accuracy of the outputs' proved maxima.
     """
 
     status: Status
@@ -144,10 +152,46 @@ class SafeSet(Result):
     gains: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), compare=False)
     decay: float = 0.0
     w_max: float = 0.0
+    input_bounds: NDArray[np.float64] | None = field(default=None, compare=False)
+    output_bounds: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None = field(
+        default=None, compare=False)
+    tol: float = 1e-3
 
     @property
     def certified(self) -> bool:
         return self.status.certified
+
+    def recheck(self, loop: Any, *, margin: float, budget: int) -> SafeSet:
+        """The set checked again for `loop`: its lifted certificate, then every level recomputed from its ``P``.
+
+        Parameters
+        ----------
+        loop : SampledDataSystem
+            The loop the set is of.
+        margin : float
+            Demanded of the lifted certificate.
+        budget : int
+            Interval splits of the certificate's check and of each proved maximum.
+
+        Returns
+        -------
+        SafeSet
+            Certified only if the certificate passes, ``P`` is its matrix and no
+            level, rate or bound claimed exceeds the recomputed one.
+        """
+        cert = verify_certificate(loop, self.certificate, margin=margin, budget=budget)
+        P = cert.matrices.get("P") if cert.certified and cert.delta >= self.delta else None
+        if P is None or self.P is None or P.shape != self.P.shape or not np.array_equal(sym(P), self.P):
+            status = cert.status if not cert.certified else Status.NOT_VERIFIED
+            return dataclasses.replace(self, status=status, certificate=cert)
+        rows = _polytope(loop, self.H, self.b, self.input_bounds, self.output_bounds, self.disturbance)
+        fresh = _result(cert.status, self.P, self.delta, rows, loop, cert, None, self.tol, budget)
+        slack = 1 + 1e-12  # the recomputation repeats the same operations: equal but for the summation order
+        kept = (fresh.certified and self.level <= fresh.level * slack and self.w_max <= fresh.w_max * slack
+                and self.decay <= fresh.decay * slack and self.row_levels.shape == fresh.row_levels.shape
+                and bool(np.all(self.row_levels <= fresh.row_levels * slack))
+                and bool(np.all(self.gains * slack >= fresh.gains)))
+        return dataclasses.replace(self, status=Status.CERTIFIED if kept else Status.NOT_VERIFIED, certificate=cert)
 
     @property
     def binding(self) -> int:
@@ -265,6 +309,12 @@ class _Rows:
     D: NDArray[np.float64]
     y: NDArray[np.float64]
     Bw: NDArray[np.float64] | None = None
+    inputs: NDArray[np.float64] | None = None
+    outputs: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None = None
+
+    def asked(self, tol: float) -> dict[str, Any]:
+        """The bounds as asked for, kept on the result to check it again."""
+        return dict(input_bounds=self.inputs, output_bounds=self.outputs, tol=tol)
 
     @property
     def closed(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -308,7 +358,7 @@ def _polytope(sys: SampledDataSystem, H: ArrayLike, b: ArrayLike, input_bounds: 
         if len(y):
             raise InvalidValueError("output_bounds with a disturbance are not supported (the output's peak "
                                     "between updates is proved for the undisturbed loop only)")
-    return _Rows(Hm, bv, K[bounded], u[bounded], C, D, y, Bw)
+    return _Rows(Hm, bv, K[bounded], u[bounded], C, D, y, Bw, u, None if output_bounds is None else (C, D, y))
 
 
 def _offsets(b: ArrayLike, name: str, rows: int, of: str) -> NDArray[np.float64]:
@@ -321,12 +371,13 @@ def _offsets(b: ArrayLike, name: str, rows: int, of: str) -> NDArray[np.float64]
 
 
 def _result(status, P, delta, rows: _Rows, sys, certificate, stats=None, tol: float = 1e-3,
-            budget: int = 4000) -> SafeSet:
+            budget: int = SAFE_SET_DEFAULTS.budget) -> SafeSet:
     R, bounds = rows.closed
     count = len(bounds) + len(rows.y)
     none = () if rows.Bw is None else (rows.Bw, np.full(rows.Bw.shape[1], math.inf))
+    asked = rows.asked(tol)
     if not status.certified or P is None:
-        return SafeSet(status, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate, stats, *none)
+        return SafeSet(status, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate, stats, *none, **asked)
     reach = np.einsum("ij,ji->i", R, scipy.linalg.cho_solve(scipy.linalg.cho_factor(P), R.T))
     levels = list(bounds ** 2 / reach)
     if len(rows.y):
@@ -345,15 +396,15 @@ def _result(status, P, delta, rows: _Rows, sys, certificate, stats=None, tol: fl
                                norm.time(delta), tol, budget)
             if not proved:
                 return SafeSet(Status.BUDGET_SPENT, 0.0, delta, None, rows.H, rows.b, np.zeros(count), certificate,
-                               stats, *none)
+                               stats, *none, **asked)
             levels.append(y * y / ((1 + tol) * top))
     out = np.array(levels) * (1 - ROUNDING)
     out.setflags(write=False)
     level = float(out.min())
     if rows.Bw is None:
-        return SafeSet(status, level, delta, P, rows.H, rows.b, out, certificate, stats)
+        return SafeSet(status, level, delta, P, rows.H, rows.b, out, certificate, stats, **asked)
     return SafeSet(status, level, delta, P, rows.H, rows.b, out, certificate, stats, rows.Bw,
-                   *_disturbance(sys, P, delta, rows.Bw, level, tol, budget))
+                   *_disturbance(sys, P, delta, rows.Bw, level, tol, budget), **asked)
 
 
 def _disturbance(sys, P, delta, Bw, level, tol, budget) -> tuple[NDArray[np.float64], float, float]:
@@ -502,7 +553,7 @@ def largest_safe_set(
     n = sys.nstates
     W = _shape(shape, n)
     if np.max(np.linalg.eigvals(sys.closed_loop_matrix).real) >= 0:
-        return _result(Status.UNSTABLE_LOOP, None, delta, rows, sys, lifted_certificate(sys, delta))
+        return _result(Status.UNSTABLE_LOOP, None, delta, rows, sys, lifted_certificate(sys, delta), tol=tol)
     name = choose_solver(options.solver, n, dense=True)
     norm = normalise(sys)
     d, nsys = norm.d, norm.system

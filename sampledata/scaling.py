@@ -25,7 +25,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from dataclasses import dataclass
-from typing import Generic, Mapping, TypeVar
+from typing import Any, Generic, Mapping, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -161,11 +161,22 @@ class Normalisation(Generic[Loop]):
         """
         powers = _powers(cert) if cert.matrices else {}
         mats = {k: self.matrix(M, powers[k]) for k, M in cert.matrices.items()}
-        times = {name: self._seconds(getattr(cert, name)) for name in type(cert).TIME_FIELDS}
+        times: dict[str, Any] = {name: self.seconds(getattr(cert, name)) for name in type(cert).TIME_FIELDS}
         return dataclasses.replace(cert, delta=delta, matrices=mats, reaction_delay=reaction_delay, **times)
 
-    def _seconds(self, value):
-        """A time (or a tuple of times) of the normalised loop in seconds: exact, ``c`` being a power of two."""
+    def seconds(self, value: float | tuple[float, ...]) -> float | tuple[float, ...]:
+        """A time (or a tuple of times) of the normalised loop in seconds: exact, ``c`` being a power of two.
+
+        Parameters
+        ----------
+        value : float or tuple of float
+            In the normalised time unit.
+
+        Returns
+        -------
+        float or tuple of float
+            ``value / c``.
+        """
         return tuple(v / self.c for v in value) if isinstance(value, tuple) else value / self.c
 
 

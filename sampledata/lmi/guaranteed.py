@@ -29,9 +29,10 @@ lifted certificates.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -39,8 +40,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..options import GUARANTEED_DEFAULTS, CertifyOptions
 from ..errors import InvalidValueError
-from ..results import Result, SolverStats, Status
-from ..scaling import normalise
+from ..results import Result, SolverStats, Status, Verifiable
+from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
 from ..validation import as_matrix, as_positive, sym
 from ._interval import interval_check
@@ -57,7 +58,7 @@ INFLATIONS = (1e-4, 1e-3, 1e-2, 3e-2, 0.1)
 
 
 @dataclass(frozen=True, repr=False)
-class GuaranteedCost(Result):
+class GuaranteedCost(Result, Verifiable):
     """A verified bound of the cost for every hold pattern up to `delta` (:func:`guaranteed_cost`).
 
     Attributes
@@ -78,6 +79,9 @@ class GuaranteedCost(Result):
     grid : tuple of float
         The SDP's holds (s); empty when a candidate verified.
     stats : SolverStats or None
+    Q, R, X0 : ndarray or None
+        The weights and the initial covariance the bound is of (user
+        coordinates), what :func:`~sampledata.verify_certificate` checks it with.
     """
 
     status: Status
@@ -88,10 +92,48 @@ class GuaranteedCost(Result):
     margin: float = math.nan
     grid: tuple[float, ...] = ()
     stats: SolverStats | None = field(default=None, compare=False)
+    Q: NDArray[np.float64] | None = field(default=None, compare=False)
+    R: NDArray[np.float64] | None = field(default=None, compare=False)
+    X0: NDArray[np.float64] | None = field(default=None, compare=False)
 
     @property
     def certified(self) -> bool:
         return self.status.certified
+
+    def recheck(self, loop: Any, *, margin: float, budget: int) -> GuaranteedCost:
+        """The bound checked again for `loop`: ``X_P(h) <= 0`` on ``[0, delta]`` and ``trace(P X0)`` recomputed.
+
+        Parameters
+        ----------
+        loop : SampledDataSystem
+            The loop the bound is of.
+        margin : float
+            Demanded of ``X_P(h) <= -margin ||P|| I`` (normalised coordinates).
+        budget : int
+            Interval splits.
+
+        Returns
+        -------
+        GuaranteedCost
+            Certified only if ``P`` passes and the stored bound is at least ``trace(P X0)``.
+        """
+        if self.P is None:
+            return dataclasses.replace(self, status=Status.NOT_VERIFIED, bound=math.inf, margin=-math.inf)
+        if self.Q is None or self.R is None or self.X0 is None:
+            raise InvalidValueError("this GuaranteedCost has no weights (Q, R, X0): there is nothing to check it by")
+        if not isinstance(loop, SampledDataSystem):
+            raise InvalidValueError(f"loop must be the SampledDataSystem the bound is of; got {type(loop).__name__}")
+        n = loop.nstates
+        if self.P.shape != (n, n) or self.Q.shape != (n, n):
+            raise InvalidValueError(f"the bound's P has shape {self.P.shape}; expected ({n}, {n}) for this loop")
+        norm = normalise(loop)
+        fam = _CostFamily.of(norm, self.Q, self.R, self.delta)
+        got, bad = fam.check(norm.normalised(self.P, 0), margin, budget)
+        status = _verdict(got, bad, margin)
+        # the claim is the stored bound: it may not be below what P gives (rounding aside)
+        if status.certified and not self.bound >= float(np.trace(self.P @ self.X0)) * (1 - 1e-12):
+            status = Status.NOT_VERIFIED
+        return dataclasses.replace(self, status=status, margin=got)
 
     def summary(self) -> str:
         """The bound, the holds it covers and its status, in a few lines.
@@ -107,8 +149,21 @@ class GuaranteedCost(Result):
                 f"intersample included\n  verified with P inflated by {self.eta:g} (margin {self.margin:.2e})")
 
 
+def _verdict(got: float, bad: float | None, margin: float) -> Status:
+    """Certified at the margin, failing at a hold, or undecided within the splits."""
+    if got >= margin:
+        return Status.CERTIFIED
+    return Status.NOT_VERIFIED if bad is not None else Status.BUDGET_SPENT
+
+
 class _CostFamily:
     """``X_P(h) = F_P(h) + C(h)`` of a normalised loop: the lifted terms and the held flow with the cost."""
+
+    @classmethod
+    def of(cls, norm: Normalisation, Q: NDArray[np.float64], R: NDArray[np.float64], delta: float) -> _CostFamily:
+        """The family of a loop's normalisation for the user's weights and longest hold."""
+        # x = D z, s = c t: int x'Qx + u'Ru dt = int z'(DQD/c)z + u'(R/c)u ds
+        return cls(norm.system, norm.normalised(Q, 1), R / norm.c, norm.time(delta))
 
     def __init__(self, sys: SampledDataSystem, Qn: NDArray[np.float64], Rn: NDArray[np.float64], end: float):
         B, K = sys.require_input_data("a guaranteed cost")
@@ -196,18 +251,19 @@ def guaranteed_cost(
         return GuaranteedCost(Status.UNSTABLE_LOOP, math.inf, delta)
     name = choose_solver(options.solver, n, dense=True)
     norm = normalise(sys)
-    d, c = norm.d, norm.c
-    # x = D z, s = c t: int x'Qx + u'Ru dt = int z'(DQD/c)z + u'(R/c)u ds; x0'P x0 = z0'(DPD)z0
-    fam = _CostFamily(norm.system, Qm * d[:, None] * d[None, :] / c, Rm / c, norm.time(delta))
-    Xn = X / d[:, None] / d[None, :]
+    fam = _CostFamily.of(norm, Qm, Rm, delta)
+    # x0'P x0 = z0'(DPD)z0: the covariance of z0 is D^-1 X0 D^-1 (P's inverse scaling)
+    Xn = norm.matrix(X, 0)
+    weights = dict(Q=Qm, R=Rm, X0=X)
 
     def restore(status, Pn, eta, got, hs, stats):
+        grid = norm.seconds(tuple(hs))
         if Pn is None:
-            return GuaranteedCost(status, math.inf, delta, grid=hs, stats=stats)
-        P = Pn / d[:, None] / d[None, :]
+            return GuaranteedCost(status, math.inf, delta, grid=grid, stats=stats, **weights)
+        P = norm.matrix(Pn, 0)
         P.setflags(write=False)
         bound = float(np.trace(Pn @ Xn)) if status.certified else math.inf
-        return GuaranteedCost(status, bound, delta, P, eta, got, hs, stats)
+        return GuaranteedCost(status, bound, delta, P, eta, got, grid, stats, **weights)
 
     def verify(Pn):
         bad = None
@@ -216,23 +272,23 @@ def guaranteed_cost(
             got, bad = fam.check(Pv, options.margin, options.budget)
             if got >= options.margin:
                 return Status.CERTIFIED, Pv, eta, got, None
-        return (Status.NOT_VERIFIED if bad is not None else Status.BUDGET_SPENT), None, math.nan, -math.inf, bad
+        return _verdict(-math.inf, bad, options.margin), None, math.nan, -math.inf, bad
 
     for P in Ps:
-        status, Pv, eta, got, _ = verify(P * d[:, None] * d[None, :])
+        status, Pv, eta, got, _ = verify(norm.normalised(P, 0))
         if status.certified:
             return restore(status, Pv, eta, got, (), None)
+
     def propose(hs):
         failure, stats, sol, _ = solve_blocks(Stacked(((n, True),), n), fam.blocks(hs), -Xn, solver=name)
         if failure is not None or sol is None:
-            return Stop(GuaranteedCost(failure or Status.SOLVER_FAILED, math.inf, delta,
-                                       grid=tuple(h / c for h in hs), stats=stats))
+            return Stop(restore(failure or Status.SOLVER_FAILED, None, math.nan, math.nan, hs, stats))
         return sol, stats
 
     def check(proposal, hs):
         sol, stats = proposal
         status, Pv, eta, got, bad = verify(sym(sol))
-        return restore(status, Pv, eta, got, tuple(h / c for h in hs), stats), bad
+        return restore(status, Pv, eta, got, hs, stats), bad
 
     hs = [float(h) for h in np.linspace(0.0, fam.end, options.grid_size)]
     return refine_rounds(propose, check, hs, options.rounds, add_failing_hold)

@@ -50,6 +50,7 @@ import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import control
 import numpy as np
@@ -59,7 +60,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..options import SYNTHESIS_DEFAULTS, CertifyOptions
 from ..cost import discretised_weights
 from ..errors import InvalidValueError
-from ..results import Certificate, Result, SolverStats, Status
+from ..results import Certificate, Result, SolverStats, Status, Verifiable
 from ..scaling import normalise
 from ..system import SampledDataSystem, continuous_plant
 from ..validation import as_matrix, as_positive, sym
@@ -68,6 +69,7 @@ from .guaranteed import GuaranteedCost, guaranteed_cost
 from ._rounds import Stop, finer_grid, refine_rounds
 from ._static import held_integrals
 from .lifted import lifted_certificate
+from .recheck import closed_by, synthesis_certificate
 from .solve import choose_solver, solve_blocks
 
 __all__ = ["LiftedSynthesis", "lifted_state_feedback"]
@@ -77,7 +79,7 @@ _OBJECTIVES = ("max_margin", "cost")
 
 
 @dataclass(frozen=True, repr=False)
-class LiftedSynthesis(Result):
+class LiftedSynthesis(Result, Verifiable):
     """A gain designed from the lifted maps and its independent certificates (:func:`lifted_state_feedback`).
 
     Attributes
@@ -117,6 +119,26 @@ class LiftedSynthesis(Result):
     def guaranteed_cost(self) -> float:
         """The verified cost bound (inf if none or not verified)."""
         return self.cost.bound if self.cost is not None and self.cost.certified else math.inf
+
+    def recheck(self, loop: Any, *, margin: float, budget: int) -> LiftedSynthesis:
+        """The design checked again: its lifted certificate and its cost bound, for the loop its gain closes.
+
+        Parameters
+        ----------
+        loop : control.StateSpace or SampledDataSystem
+            The plant (or the loop it closes with `K`).
+        margin, budget
+            As for :func:`~sampledata.verify_certificate`.
+
+        Returns
+        -------
+        LiftedSynthesis
+        """
+        cert = synthesis_certificate(loop, self.K, self.certificate, margin, budget)
+        if self.K is None or self.cost is None:
+            return dataclasses.replace(self, certificate=cert)
+        cost = self.cost.recheck(closed_by(loop, self.K), margin=margin, budget=budget)
+        return dataclasses.replace(self, certificate=cert, cost=cost)
 
     def summary(self) -> str:
         """The design, its certificate and its cost bound, in a few lines.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -13,9 +14,10 @@ from numpy.typing import ArrayLike, NDArray
 from ..validation import as_matrix
 from ..validation import as_positive
 from ..errors import InvalidValueError, UnstableLoopError
-from ..results import Certificate, Form, Result, SolverStats, Status
+from ..results import Certificate, Form, Result, SolverStats, Status, Verifiable
 from ..system import SampledDataSystem, continuous_plant
 from .krasovskii import lk_certificate
+from .recheck import synthesis_certificate
 from .solve import FEASIBILITY_EPS, H2_EPS, choose_solver, neg_def, pos_def, solve
 
 __all__ = ["h2_state_feedback", "lk_state_feedback", "LKSynthesis"]
@@ -109,7 +111,7 @@ _OBJECTIVES = ("max_margin", "feasibility")
 
 
 @dataclass(frozen=True, repr=False)
-class LKSynthesis(Result):
+class LKSynthesis(Result, Verifiable):
     """A gain designed by Cor. 1 and its Prop. 2 re-certification.
 
     Attributes
@@ -140,6 +142,24 @@ class LKSynthesis(Result):
     @property
     def certified(self) -> bool:
         return self.certificate.certified
+
+    def recheck(self, loop: Any, *, margin: float, budget: int) -> LKSynthesis:
+        """The design checked again: its Prop. 2 certificate of the loop its gain closes.
+
+        Parameters
+        ----------
+        loop : control.StateSpace or SampledDataSystem
+            The plant (or the loop it closes with `K`).
+        margin, budget
+            As for :func:`~sampledata.verify_certificate`.
+
+        Returns
+        -------
+        LKSynthesis
+            With the certificate of the fresh check (not certified without a gain).
+        """
+        return dataclasses.replace(self, certificate=synthesis_certificate(loop, self.K, self.certificate,
+                                                                           margin, budget))
 
     def summary(self) -> str:
         """The design asked for, its outcome and the re-certification, in a few lines.
