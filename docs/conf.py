@@ -7,7 +7,8 @@ Build with warnings as errors::
 The tutorials are MyST notebooks executed at build time (myst-nb, cached in
 ``docs/_build/.jupyter_cache``); an error in a cell fails the build. Before
 Sphinx reads them, the notebooks not in the cache yet are executed side by side,
-one kernel per core (``HOLDLIMIT_DOCS_JOBS`` overrides the count), and cached;
+one kernel per core (``HOLDLIMIT_DOCS_JOBS`` overrides the count), the longest
+first by the seconds ``docs/execution_seconds.json`` recorded, and cached;
 myst-nb then finds them there. A notebook that fails there is left to myst-nb,
 which executes it again and reports the error as usual. Math is
 rendered by MathJax 3 from its CDN, or from a local copy: set
@@ -16,6 +17,8 @@ folder of the npm package ``mathjax@3``) for offline pages.
 """
 
 import importlib.metadata
+import json
+import math
 import os
 import pathlib
 import shutil
@@ -114,15 +117,42 @@ def _execute_side_by_side(app):
     # (OpenBLAS's small products slow down a hundredfold), so each kernel gets one thread of each
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ[name] = "1"
-    # the longest notebooks first, so that the last one to finish is a short one (their length in code stands
-    # in for their run time)
-    jobs.sort(key=lambda job: -sum(len(c.source) for c in job[1].cells if c.cell_type == "code"))
+    # the longest notebooks first, so that the last one to finish is a short one: longest by the seconds the
+    # last build measured (a new notebook counts as the longest)
+    known = _measured()
+    srcdir = pathlib.Path(app.srcdir)
+    jobs.sort(key=lambda job: -known.get(job[0].relative_to(srcdir).as_posix(), math.inf))
+    measured = {}
     # the kernels are processes: threads only wait on them
     with ThreadPoolExecutor(workers) as pool:
         for (path, _), (nb, failed, seconds) in zip(jobs, pool.map(_run_notebook, jobs)):
             if not failed:
+                measured[path.relative_to(srcdir).as_posix()] = seconds
                 cache.cache_notebook_bundle(CacheBundleIn(nb, str(path), data={"execution_seconds": seconds}),
                                             check_validity=False, overwrite=True)
+    _record(known, measured)
+
+
+#: The seconds each notebook took when last executed from nothing, for the order of the next build.
+SECONDS = pathlib.Path(__file__).with_name("execution_seconds.json")
+
+
+def _measured() -> dict:
+    try:
+        return json.loads(SECONDS.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _record(known: dict, measured: dict) -> None:
+    """Keep the measured seconds when a notebook is new or its time moved by more than a quarter."""
+    moved = {k: round(v, 1) for k, v in measured.items()
+             if k not in known or not 0.75 <= v / max(known[k], 1e-9) <= 1.25}
+    if moved:
+        try:
+            SECONDS.write_text(json.dumps(dict(sorted({**known, **moved}.items())), indent=1) + "\n")
+        except OSError:  # a read-only checkout: the order is only a hint
+            pass
 
 
 def setup(app):
