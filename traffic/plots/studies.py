@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import NullFormatter, NullLocator
+from matplotlib.ticker import LogFormatter, NullFormatter, NullLocator
 
 from ._axes import figure_axes, figure_legend, finite, plot_seen
 
@@ -139,6 +139,10 @@ def timing_figure(limits, points, jitter=()):
         ax.axvline(periodic, color="k", lw=0.8, ls="--", label="exact periodic limit")
         ax.set(xlabel="mean hold (s)", xlim=(0, right))
     a2.set(yscale="log", ylabel="expected cost (linearised loop)", title="expected cost (dotted: mean-square limits)")
+    # within a decade matplotlib labels the minor ticks as 5x10^0: plain numbers read better (which ticks get a
+    # label is still the log formatter's choice)
+    a2.yaxis.set_major_formatter(LogFormatter())
+    a2.yaxis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(1.5, 0.6)))
     a3.set(ylim=(-0.03, 1.03), ylabel="share of simulations converging",
            title="nonlinear runs, random holds\n(dash-dot: almost-sure limits)")
     if jitter:
