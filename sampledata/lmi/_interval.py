@@ -253,15 +253,23 @@ def verified(family: Family, P: NDArray[np.float64], budget: int, start: float, 
 
 
 def cutting_planes(sdp: Callable, check: Callable, hs: list, rounds: int, margin: float,
-                   certificate: Callable[..., Certificate]) -> Certificate:
+                   certificate: Callable[..., Certificate],
+                   candidates: Sequence[NDArray[np.float64]] = ()) -> Certificate:
     """Propose ``P`` by an SDP on the holds `hs`, check it on the whole interval, add the failing hold, repeat.
 
     `sdp(hs)` returns ``(failure, stats, t_opt, P)``; `check(P)` returns
     ``(margin, failing hold or None, P scaled)`` (see :func:`interval_check`);
-    `certificate(status, margin, matrices, stats, hs)` builds the result. At
-    most `rounds` SDPs (:func:`~sampledata.lmi._rounds.refine_rounds`); an
-    undecided check ends the rounds as ``BUDGET_SPENT``.
+    `certificate(status, margin, matrices, stats, hs)` builds the result. The
+    `candidates` are checked first, and the first that verifies is returned
+    (with no grid). At most `rounds` SDPs
+    (:func:`~sampledata.lmi._rounds.refine_rounds`); an undecided check ends
+    the rounds as ``BUDGET_SPENT``.
     """
+    for P in candidates:
+        got, _, P = check(P)
+        if got >= margin:
+            return certificate(Status.CERTIFIED, got, {"P": P}, None, ())
+
     def propose(holds):
         failure, stats, t_opt, P = sdp(holds)
         return Stop(certificate(failure, t_opt, {}, stats, holds)) if failure is not None else (P, stats)
@@ -313,9 +321,5 @@ def interval_certificate(family: Family, delta: float, shortest: float, form: Fo
     def sdp(hs):
         return solve_congruences([family.terms(h) for h in hs], family.nstates, name)
 
-    for P in candidates:
-        got, _, P = check(P)
-        if got >= margin:
-            return certificate(Status.CERTIFIED, got, {"P": P}, None, ())
     hs = [float(h) for h in np.linspace(shortest, delta, options.grid_size)]
-    return cutting_planes(sdp, check, hs, options.rounds, margin, certificate)
+    return cutting_planes(sdp, check, hs, options.rounds, margin, certificate, candidates)

@@ -218,15 +218,11 @@ def box_certificate(sys: SampledDataSystem, box: Box, options: CertifyOptions, *
     def sdp(points):
         return solve_congruences([family.terms(p) for p in points], family.nstates, name)
 
-    for P in candidates:
-        got, _, P = box_check(family, P, box, margin, budget)
-        if got >= margin:
-            return certificate(Status.CERTIFIED, got, {"P": P}, None, [])
     holds = np.unique(np.linspace(a, b, options.grid_size))  # one hold when the sampling is periodic (a = b)
     delays = np.unique(np.linspace(c, d, delay_grid))
     points = [(float(h), float(t)) for h, t in itertools.product(holds, delays)]
     return cast(JitterCertificate, cutting_planes(sdp, lambda P: box_check(family, P, box, margin, budget), points,
-                                                  options.rounds, margin, certificate))
+                                                  options.rounds, margin, certificate, candidates))
 
 
 def jitter_certificate(sys: SampledDataSystem, delta: float, delays: tuple[float, float], shortest: float,

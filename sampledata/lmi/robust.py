@@ -197,12 +197,9 @@ def robust_certificate(
     def sdp(hs):
         return solve_congruences([f.terms(h) for f in families for h in hs], n, name)
 
-    for P in Ps:
-        got, _, P = check(norm.normalised(P, 0))
-        if got >= options.margin:
-            return norm.restore(certificate(Status.CERTIFIED, got, {"P": P}, None, ()), delta)
     hs = [float(h) for h in np.linspace(0.0, end, options.grid_size)]
-    return norm.restore(cutting_planes(sdp, check, hs, options.rounds, options.margin, certificate), delta)
+    return norm.restore(cutting_planes(sdp, check, hs, options.rounds, options.margin, certificate,
+                                       [norm.normalised(P, 0) for P in Ps]), delta)
 
 
 def robust_hold_limit(
