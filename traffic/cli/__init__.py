@@ -20,12 +20,13 @@ COMMANDS = {"hold-limit": _hold_limit, "design": _design, "safety": _safety, "si
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="traffic", description=__doc__, formatter_class=_Formatter)
+    # no prefix matching: "--hold 1.5" was taken for "--holds" and failed as an invalid distribution
+    ap = argparse.ArgumentParser(prog="traffic", description=__doc__, formatter_class=_Formatter, allow_abbrev=False)
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     scenario, control, study = parents()
 
     def command(name, **kw):
-        return sub.add_parser(name, formatter_class=_Formatter, **kw)
+        return sub.add_parser(name, formatter_class=_Formatter, allow_abbrev=False, **kw)
 
     for module in COMMANDS.values():
         module.add(command, scenario, control, study)

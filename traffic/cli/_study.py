@@ -347,7 +347,8 @@ def add(command, scenario, control, study) -> None:
     sp = command("study", help="the paper's studies: tables, resumable, and figures")
     which = sp.add_subparsers(dest="study", required=True, metavar="STUDY")
     for name, entry in STUDIES.items():
-        parser = which.add_parser(name, formatter_class=_Formatter, parents=[scenario, study], help=entry.help)
+        parser = which.add_parser(name, formatter_class=_Formatter, parents=[scenario, study], help=entry.help,
+                                  allow_abbrev=False)
         if entry.arguments is not None:
             entry.arguments(parser)
 
