@@ -1,6 +1,8 @@
 """The command line takes options by their whole names only (issue 37: "--hold 1.5" was read as "--holds")."""
 
 import argparse
+import json
+import math
 
 import pytest
 
@@ -39,3 +41,89 @@ def test_the_audits_case_names_the_unknown_option(capsys):
     err = capsys.readouterr().err
     assert stop.value.code == 2
     assert "unrecognized arguments: --hold" in err and "invalid choice" not in err
+
+
+def _strict(text: str):
+    """JSON as a strict reader (JavaScript, jq) takes it: NaN and Infinity are not numbers there."""
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON constant {token}")
+    return json.loads(text, parse_constant=refuse)
+
+
+SMALL = ["--n", "5", "--length", "100"]
+
+
+def test_hold_limit_opens_with_its_answer(capsys):
+    assert cli.main(["hold-limit", "--no-simulation", *SMALL]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert cli.main(["hold-limit", "--no-simulation", "--json", *SMALL]) == 0
+    out = _strict(capsys.readouterr().out)
+    assert out["lifted_certified"]
+    assert first.startswith(f"The instruction may be held up to {out['lifted']:.2f} s between updates, for every "
+                            "pattern of holds (certified by the lifted maps)")
+    assert f"held periodically, up to {out['exact_periodic']:.4f} s (exact)" in first
+
+
+def test_the_random_holds_option_has_one_name(capsys):
+    args = ["hold-limit", "--no-simulation", "--no-lifted", "--no-almost-sure", "--json", *SMALL]
+    assert cli.main([*args, "--random-holds", "exponential"]) == 0
+    new = _strict(capsys.readouterr().out)
+    assert cli.main([*args, "--holds", "exponential"]) == 0
+    captured = capsys.readouterr()
+    assert _strict(captured.out)["mean_square_limit"] == new["mean_square_limit"]
+    assert "--random-holds" in captured.err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["hold-limit", "--random-holds", "uniform", "--spread", "2"], "--spread must be in (0, 1]"),
+    (["hold-limit", "--mean-hold", "-1"], "--mean-hold must be > 0"),
+    (["hold-limit", "--driver-spread", "2"], "--driver-spread must be in [0, 1)"),
+    (["safety", "--hold", "1", "--trajectories", "5"], "--trajectories has no effect on traffic safety"),
+    (["simulate", "--hold", "1", "--out", "no_such_folder/x.png"], "does not exist"),
+])
+def test_bad_values_are_refused_before_any_work(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main([*argv, *SMALL]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "certifying" not in err and "simulating" not in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["study", "drivers", "--horizon", "10"], "--horizon has no effect on study drivers"),
+    (["study", "open-road", "--trajectories", "3"], "--trajectories has no effect on study open-road"),
+    (["study", "penetration", "--guided", "2"], "--guided has no effect on study penetration"),
+])
+def test_a_study_refuses_the_options_it_does_not_use(argv, message, capsys, tmp_path):
+    out = tmp_path / "out"
+    assert cli.main([*argv, "--out", str(out), *SMALL]) == 2
+    assert message in capsys.readouterr().err and not out.exists()
+
+
+def test_a_bad_study_value_stops_before_the_output_exists(capsys, tmp_path):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as stop:
+        cli.main(["study", "timing", "--means", "-1", "--out", str(out)])
+    assert stop.value.code == 2 and "--means" in capsys.readouterr().err and not out.exists()
+
+
+def test_ctrl_c_ends_with_a_line_not_a_traceback(capsys, monkeypatch):
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli._hold_limit, "run", interrupted)
+    assert cli.main(["hold-limit"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_a_checkpoint_is_standard_json_and_reads_back(tmp_path):
+    from traffic import sweep
+    from traffic.studies import ErrorRow
+
+    path = tmp_path / "rows.jsonl"
+    rows = sweep.resume(path, ErrorRow, [0.1, 0.2], lambda r: r.level,
+                        lambda k: ErrorRow(k, math.inf if k < 0.15 else math.nan, -math.inf))
+    for line in path.read_text().splitlines():
+        _strict(line)
+    again = sweep.read_rows(path, ErrorRow, lambda r: r.level)
+    assert again[0.1].simulated == math.inf and again[0.1].theory == -math.inf and math.isnan(again[0.2].simulated)
+    assert [r.level for r in rows] == [0.1, 0.2]

@@ -21,6 +21,7 @@ import contextlib
 import contextvars
 import dataclasses
 import json
+import math
 import os
 import pathlib
 import sys
@@ -89,8 +90,25 @@ def config(jobs: int = 1, scheduler: str | None = None, progress: bool | None = 
         _CONFIG.reset(token)
 
 
+#: How a checkpoint writes the floats JSON has no numbers for (standard JSON, which other tools read).
+NON_FINITE = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
+
+
 def _key(value):
+    if isinstance(value, str) and value in NON_FINITE:
+        return NON_FINITE[value]
     return tuple(_key(v) for v in value) if isinstance(value, list) else value
+
+
+def strict(value):
+    """`value` with every non-finite float as its name in :data:`NON_FINITE` (standard JSON; read back by `_key`)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return "NaN" if value != value else ("Infinity" if value > 0 else "-Infinity")
+    if isinstance(value, dict):
+        return {k: strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict(v) for v in value]
+    return value
 
 
 def read_rows(path, row_type, key_of: Callable) -> dict:
@@ -241,7 +259,7 @@ def resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Call
                 done[key] = row
             if path is not None:
                 with path.open("a") as fh:
-                    fh.write(json.dumps(record) + "\n")
+                    fh.write(json.dumps(strict(record), allow_nan=False) + "\n")
             if bar is not None:
                 bar.update()
     finally:

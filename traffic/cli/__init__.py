@@ -44,7 +44,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit status: 0, or 2 for bad input (the message on stderr).
+        The exit status: 0, 2 for bad input (the message on stderr), 130 when interrupted (Ctrl-C).
     """
     args = _parser().parse_args(argv)
     try:
@@ -54,3 +54,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"traffic: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # every finished point of a study is on disk already (appended as it ends)
+        print("traffic: interrupted; a study's finished points are kept in its --out directory and a rerun "
+              "resumes from them", file=sys.stderr)
+        return 130

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import json
+import math
 import sys
 import time
 
@@ -88,7 +90,17 @@ def parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser, argpars
     return scenario, control, study
 
 
+def refuse_unused(args, names, what: str) -> None:
+    """An option the command does not use, given a value of its own, is an error before any work starts."""
+    defaults = vars(parents()[0].parse_args([])) | vars(parents()[2].parse_args([]))
+    for name in names:
+        if getattr(args, name, defaults[name]) != defaults[name]:
+            raise ValueError(f"--{name.replace('_', '-')} has no effect on {what}; leave it out")
+
+
 def _road(args) -> Road:
+    if not 0 <= args.driver_spread < 1:
+        raise ValueError(f"--driver-spread must be in [0, 1) (a relative spread); got {args.driver_spread:g}")
     ovm = OVM(args.alpha, args.beta, args.s_st, args.s_go, args.v_max)
     drivers = random_drivers(args.n, args.driver_spread, seed=args.seed, ovm=ovm) if args.driver_spread else ovm
     if args.road == "open":
@@ -111,6 +123,37 @@ def _where(road: Road) -> str:
     return f"ring, n={road.n}, L={road.length} m, {who}{drivers}"
 
 
+def _number(text: str, low: float, strict: bool) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number; got {text!r}") from None
+    if not (value > low if strict else value >= low) or value != value:
+        raise argparse.ArgumentTypeError(f"expected a number {'>' if strict else '>='} {low:g}; got {text!r}")
+    return value
+
+
+def positive(text: str) -> float:
+    """A number > 0 (an option's type: checked as the command line is read, before any work)."""
+    return _number(text, 0.0, True)
+
+
+def nonnegative(text: str) -> float:
+    """A number >= 0."""
+    return _number(text, 0.0, False)
+
+
+def count(text: str) -> int:
+    """An integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer; got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {text!r}")
+    return value
+
+
 def _pair_of_floats(text: str) -> tuple[float, float]:
     try:
         a, b = (float(v) for v in text.split(","))
@@ -130,6 +173,20 @@ def _brake(text: str) -> HeadBrake:
         return HeadBrake(depth, duration)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def print_json(out: dict) -> None:
+    """One JSON object, standard: a value that is not a finite number (nan, inf) is null."""
+    def finite(value):
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        if isinstance(value, dict):
+            return {k: finite(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [finite(v) for v in value]
+        return value
+
+    print(json.dumps(finite(out), allow_nan=False))
 
 
 def _progress(msg: str, quiet: bool) -> float:

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 
 import numpy as np
 
 from ..design import design_for_hold
-from ._common import _progress, _road
+from ._common import _progress, _road, print_json
 
 
 def add(command, scenario, control, study) -> None:
@@ -32,22 +31,30 @@ def run(args) -> int:
                           trajectories=args.trajectories, seed=args.seed)
     out = res.as_dict()
     if args.json:
-        print(json.dumps(out))
+        print_json(out)
         return 0
     if not res.certified:
-        print(f"no candidate certified for every hold up to {args.hold} s ({res.design.certificate.message})")
+        print(f"No gain is certified for every hold up to {args.hold:g} s: {res.design.certificate.message}")
         return 0
+    cert = res.design.certificate
     if args.method == "lifted":
-        print(f"hold {args.hold} s: lifted guaranteed-cost synthesis")
+        what = "the lifted guaranteed-cost synthesis"
     else:
-        print(f"hold {args.hold} s: lqrd designed at {out['lqrd_design_hold']:g} s, scaled by {out['scale']:g}")
-    print(f"  certified      {out['certificate']} (margin {out['margin']:.1e}) for every hold <= {args.hold} s")
+        what = f"the lqrd gain of a {out['lqrd_design_hold']:g} s hold, scaled by {out['scale']:g}"
+    form = cert.form.title if cert.form else "no form"
+    print(f"A gain for every hold up to {args.hold:g} s: {what}, certified by {form}; its cost is "
+          f"{out['cost']:.4g} held periodically for {args.hold:g} s and at most "
+          f"{out['guaranteed_cost']:.4g} for any pattern of holds.")
+    print(f"  certified      {form} (margin {out['margin']:.1e}) for every hold <= {args.hold} s")
     print(f"  exact periodic {out['exact_periodic']:.3f} s")
     print(f"  held cost      {out['cost']:.4g} (paper's H2 weights, at the periodic hold {args.hold} s)")
     print(f"  guaranteed     {out['guaranteed_cost']:.4g} (the cost of every hold pattern up to {args.hold} s, "
           "intersample included)")
     print(f"  simulation     {out['simulation_verdict']} at the periodic hold {args.hold} s (paper's criterion: "
           f"{'stable' if out['simulation'] else 'not stable'}), {out['collisions']} trajectories with collisions")
-    print(f"  gain (s~1, v~1, ...): {np.array2string(np.array(out['gain']), precision=3, max_line_width=110)}")
+    K = np.atleast_2d(np.array(out["gain"]))
+    labels = road.plant().state_labels
+    row, col = np.unravel_index(int(np.argmax(np.abs(K))), K.shape)
+    where = f" on {labels[col]}" if col < len(labels) else ""
+    print(f"  gain           {K.size} entries, largest |K| {abs(K[row, col]):.3g}{where} (every entry: --json)")
     return 0
-

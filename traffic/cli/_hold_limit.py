@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import json
+import argparse
 import math
+import sys
 import time
 from typing import Any
 
@@ -14,7 +15,7 @@ from ..mixed_study import staggered_limits
 from ..road import Road
 from ..simulated_limit import SEARCH_UPPER, simulation_hold_limit
 from ..timing_study import almost_sure_limit, hold_law, mean_square_limit
-from ._common import _default, _progress, _road, _where
+from ._common import _default, _progress, _road, _where, print_json
 
 
 def add(command, scenario, control, study) -> None:
@@ -24,8 +25,10 @@ def add(command, scenario, control, study) -> None:
                     help="grid of the certified and simulated limits (s)")
     hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
     hl.add_argument("--json", action="store_true", help="print one JSON object")
-    hl.add_argument("--holds", choices=("uniform", "exponential"),
-                    help="random independent holds: also the mean-square and almost-sure limits and the expected cost")
+    hl.add_argument("--random-holds", "--holds", dest="holds", choices=("uniform", "exponential"),
+                    action=_OldSpelling,
+                    help="random independent holds: also the mean-square and almost-sure limits and the expected cost "
+                         "(--holds, its spelling of 0.2, is a list of holds in the studies)")
     hl.add_argument("--spread", type=float, default=1.0,
                     help="uniform holds on [(1 - spread) a, a] (default 1: on [0, a])")
     hl.add_argument("--mean-hold", type=float,
@@ -38,14 +41,30 @@ def add(command, scenario, control, study) -> None:
                     help="also each guided driver's instruction at its own phase of the period (i / count)")
 
 
-def _random_holds(road, K, args, certified: float) -> dict:
-    """The mean-square and almost-sure limits of the holds' family, and the expected cost at a mean hold."""
+class _OldSpelling(argparse.Action):
+    """``--holds`` still works in hold-limit for one release, with a note: it names a list of holds elsewhere."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if option_string == "--holds":
+            print("traffic: note: hold-limit --holds is now --random-holds (--holds is a list of holds in the "
+                  "studies)", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def _check(args) -> None:
+    """The values, before any work starts."""
+    if not args.resolution > 0:
+        raise ValueError(f"--resolution must be > 0; got {args.resolution:g}")
     if not 0 < args.spread <= 1:
         raise ValueError(f"--spread must be in (0, 1]; got {args.spread:g}")
+    if args.mean_hold is not None and not args.mean_hold > 0:
+        raise ValueError(f"--mean-hold must be > 0; got {args.mean_hold:g}")
+
+
+def _random_holds(road, K, args, certified: float) -> dict:
+    """The mean-square and almost-sure limits of the holds' family, and the expected cost at a mean hold."""
     sys = road.sampled_data(K)
     mean = certified if args.mean_hold is None else args.mean_hold
-    if not mean > 0:
-        raise ValueError(f"--mean-hold must be > 0; got {mean:g}")
     dist = hold_law(args.holds, args.spread, mean)
     Q, R = road.cost_weights(args.gamma_s, args.gamma_v, args.gamma_u, convention=args.convention)
     limit = mean_square_limit(sys, args.holds, args.spread)
@@ -70,9 +89,30 @@ def _staggered(road: Road, K, args) -> dict:
     return out
 
 
+def _answer(out: dict, args) -> str:
+    """The plain sentence first: the hold certified for every pattern, the periodic limit, what simulation saw."""
+    methods = [(out.get("lifted_certified"), out.get("lifted"), "the lifted maps"),
+               (out["lk_certified"], out["lk"], "Prop. 2, Lyapunov-Krasovskii")]
+    certified = max(((v, how) for ok, v, how in methods if ok and v and v > 0), default=None)
+    if certified is None:
+        head = "No hold is certified for every pattern of holds"
+    else:
+        head = (f"The instruction may be held up to {certified[0]:.2f} s between updates, for every pattern of "
+                f"holds (certified by {certified[1]})")
+    text = f"{head}; held periodically, up to {out['exact_periodic']:.4f} s (exact)"
+    if "simulation" in out:
+        text += f"; {args.trajectories} nonlinear simulations converge up to {out['simulation']:.2f} s"
+    text += "."
+    if "simulation" in out and certified is not None and out["simulation"] < certified[0]:
+        text += ("\nThe simulations stop below the certified hold: the certificate is of the linearised loop, and "
+                 "a run counts only if it converges within the horizon from its perturbation.")
+    return text
+
+
 def run(args) -> int:
     """Carry the subcommand out; the exit status."""
     quiet = args.json
+    _check(args)
     road = _road(args)
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
     what = "" if args.no_lifted else ", lifted maps"
@@ -110,9 +150,11 @@ def run(args) -> int:
         out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
         _progress(f"  simulated in {out['seconds_simulation']:.1f} s", quiet)
     if args.json:
-        print(json.dumps(out))
+        print_json(out)
         return 0
-    print(f"scenario: {_where(road)}, {road.drivers[0] if road.homogeneous else 'drivers'}, k_mult={args.k_mult}")
+    print(_answer(out, args))
+    print(f"scenario: {_where(road)}, {road.drivers[0] if road.homogeneous else 'drivers who differ'}; "
+          f"controller: the road's H2 state feedback, k_mult {args.k_mult:g}")
     if "simulation" in out:
         above = {"capped": f"stable up to the search's top, {SEARCH_UPPER:g} s",
                  "diverging": "diverging one step above",
@@ -143,6 +185,7 @@ def run(args) -> int:
                                            if "staggered_simulation" in out else ""))
     print(f"  Lyapunov bound (P1, c'=1)  {out['lyapunov']:.3e} s")
     print(f"  exact periodic limit       {out['exact_periodic']:.4f} s")
-    print(f"  OVM string stability       {out['string_stability']:+.4f}  (< 0: the uncontrolled road forms waves)")
+    print(f"  OVM string stability       {out['string_stability']:+.4f} 1/s  (alpha + 2 beta - 2 V'(s); < 0: the "
+          "uncontrolled road forms waves)")
     return 0
 

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import time
 
 from ..open_road import OpenRoad
 from ..safety import braking_depth, safe_perturbation
 from ..simulate import PAPER_PERTURBATION
-from ._common import _progress, _road, _where
+from ._common import _progress, _road, _where, refuse_unused, print_json
 
 
 def add(command, scenario, control, study) -> None:
@@ -31,6 +30,7 @@ def _box(scale: float) -> dict:
 
 def run(args) -> int:
     """Carry the subcommand out; the exit status."""
+    refuse_unused(args, ("trajectories",), "traffic safety (it certifies, it does not simulate)")
     road = _road(args)
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
     brake = not args.allow_brake
@@ -48,14 +48,20 @@ def run(args) -> int:
                                 "nonlinear": depth.nonlinear_depth}
     out["seconds"] = round(time.perf_counter() - t0, 2)
     if args.json:
-        print(json.dumps(out))
+        print_json(out)
         return 0
-    print(f"scenario: {_where(road)}; every hold pattern up to {args.hold:g} s; spacings above the safe distance"
-          + (", emergency brake untriggered" if brake else ""))
     if not res.certified:
-        print(f"  not certified: {res.safe.status.message}")
+        print(f"No initial perturbation is certified collision-free for every hold pattern up to {args.hold:g} s: "
+              f"{res.safe.status.message}")
         return 0
     p = out["perturbation"]
+    best = out["nonlinear"] if out["nonlinear"] is not None and out["nonlinear"]["scale"] > 0 else p
+    which = "the nonlinear OVM" if best is out["nonlinear"] else "the linearised loop"
+    print(f"Every start within |dp| <= {best['dp']:.3g} m and |dv| <= {best['dv']:.3g} m/s of equilibrium keeps every "
+          f"spacing above the safe distance{' with the emergency brake untriggered' if brake else ''}, for every "
+          f"hold pattern up to {args.hold:g} s (certified for {which}).")
+    print(f"scenario: {_where(road)}; every hold pattern up to {args.hold:g} s; spacings above the safe distance"
+          + (", emergency brake untriggered" if brake else ""))
     print(f"  linear loop     the paper's perturbation x {p['scale']:.4f}: |dp| <= {p['dp']:.3g} m, "
           f"|dv| <= {p['dv']:.3g} m/s (any shape: |(dp, dv)| <= {p['radius']:.3g}); binding: {p['binding']}")
     if out["nonlinear"] is not None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pathlib
+
 from sampledata.errors import InvalidValueError
 
 from ..scenarios import wave_amplification
@@ -28,11 +30,22 @@ def add(command, scenario, control, study) -> None:
     sm.add_argument("--out", default="traffic.png", help="figure file (time-space and time-velocity diagrams)")
 
 
+def _answer(sim, args) -> str:
+    """The plain sentence first: what the runs did."""
+    runs = len(sim.converged)
+    held = "without guidance" if args.uncontrolled else f"with the instruction held for {args.hold:g} s"
+    return (f"{held.capitalize()}, {int(sim.converged.sum())} of {runs} runs converged to the equilibrium and "
+            f"{int(sim.collided.sum())} collided within {args.horizon:g} s ({sim.verdict.label}).")
+
+
 def run(args) -> int:
     """Carry the subcommand out; the exit status."""
     plt = _figures()
     from ..plots import time_space, time_velocity
 
+    folder = pathlib.Path(args.out).resolve().parent
+    if not folder.is_dir():  # before the run, not after it
+        raise InvalidValueError(f"--out {args.out}: the folder {folder} does not exist")
     road = _road(args)
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
                                                           convention=args.convention)
@@ -49,6 +62,7 @@ def run(args) -> int:
     time_space(sim, None if open_road else road.length, title=title, ax=a1)
     time_velocity(sim, guided=sim.guided, title=title, ax=a2)
     fig.savefig(args.out, dpi=120)
+    print(_answer(sim, args))
     print(sim.summary())
     print(f"figure written to {args.out} (trajectory 0)")
     if open_road and not sim.collided.any():

@@ -30,7 +30,7 @@ from ..safety_study import safety_study
 from ..timing_study import jitter_study, timing_study
 from ..waves import wave_study
 from ._common import (_ABOVE, _Formatter, _default, _figures, _is_default, _pair, _paper, _positions, _progress,
-                      _road, _sim, _where)
+                      _road, _sim, _where, count, nonnegative, positive, refuse_unused)
 
 
 @dataclass(frozen=True)
@@ -48,16 +48,20 @@ class Study:
         ``arguments(parser)`` adds the study's own options.
     road : str, optional
         The road the study is about whatever ``--road`` says (``"open"``).
+    unused : tuple of str
+        The shared options it does not use: given a value, they are refused
+        before any work (an option accepted and ignored misleads).
     """
 
     help: str
     run: Callable[[argparse.Namespace, Road, pathlib.Path, dict[str, Any], ModuleType], Figure]
     arguments: Callable[[argparse.ArgumentParser], None] | None = None
     road: str | None = None
+    unused: tuple[str, ...] = ()
 
 
 def _table_iii_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--deltas", type=float, nargs="+", default=list(_default(studies.table_iii, "deltas")),
+    parser.add_argument("--deltas", type=positive, nargs="+", default=list(_default(studies.table_iii, "deltas")),
                         help="design holds Delta_in (s)")
     parser.add_argument("--objectives", nargs="+", choices=("feasibility", "max_margin"),
                         default=list(_default(studies.table_iii, "objectives")),
@@ -125,7 +129,7 @@ def _design(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[
 
 
 def _designs_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--holds", type=float, nargs="+", default=list(_default(hold_designs, "holds")),
+    parser.add_argument("--holds", type=positive, nargs="+", default=list(_default(hold_designs, "holds")),
                         help="holds designed for (s)")
     parser.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES), help="design families")
     parser.add_argument("--no-simulation", action="store_true", help="skip the simulated hold limits")
@@ -146,8 +150,9 @@ def _designs(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict
 
 
 def _open_road_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--holds", type=float, nargs="+", default=list(_default(wave_study, "holds")), help="holds (s)")
-    parser.add_argument("--positions", type=int, nargs="+", help="guided positions (default: 1, n / 2, n)")
+    parser.add_argument("--holds", type=positive, nargs="+", default=list(_default(wave_study, "holds")),
+                        help="holds (s)")
+    parser.add_argument("--positions", type=count, nargs="+", help="guided positions (default: 1, n / 2, n)")
 
 
 def _open_road(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
@@ -163,16 +168,16 @@ def _open_road(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: di
 
 
 def _human_error_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--d-nv", type=float, nargs="+",
+    parser.add_argument("--d-nv", type=nonnegative, nargs="+",
                         default=list(_default(studies.magnitude_error_study, "levels")),
                         help="non-vanishing magnitude errors d_nv (m/s^2)")
-    parser.add_argument("--d-v", type=float, nargs="+",
+    parser.add_argument("--d-v", type=nonnegative, nargs="+",
                         default=list(_default(studies.vanishing_error_study, "levels")),
                         help="vanishing magnitude errors d_v (1/s^2, times ||x||)")
-    parser.add_argument("--reaction-delay", "--sigma", type=float, nargs="+", dest="reaction_delay",
+    parser.add_argument("--reaction-delay", "--sigma", type=nonnegative, nargs="+", dest="reaction_delay",
                         default=list(_default(studies.reaction_delay_study, "levels")),
                         help="reaction delays Sigma (s)")
-    parser.add_argument("--hold", type=float, default=_default(studies.magnitude_error_study, "hold"),
+    parser.add_argument("--hold", type=positive, default=_default(studies.magnitude_error_study, "hold"),
                         help="hold of the ultimate-bound runs (s)")
 
 
@@ -194,13 +199,13 @@ def _human_error(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
 
 
 def _timing_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--means", type=float, nargs="+", default=list(_default(timing_study, "means")),
+    parser.add_argument("--means", type=positive, nargs="+", default=list(_default(timing_study, "means")),
                         help="mean holds (s)")
-    parser.add_argument("--spreads", type=float, nargs="+", default=list(_default(timing_study, "spreads")),
+    parser.add_argument("--spreads", type=nonnegative, nargs="+", default=list(_default(timing_study, "spreads")),
                         help="spreads w of uniform holds on [(1 - w) a, a]")
-    parser.add_argument("--jitter-delays", type=float, nargs="*", default=list(_default(jitter_study, "delays")),
+    parser.add_argument("--jitter-delays", type=nonnegative, nargs="*", default=list(_default(jitter_study, "delays")),
                         help="shortest reaction delays L of the jitter margin J(L) (none: skip it)")
-    parser.add_argument("--jitter-period", type=float, default=_default(jitter_study, "period"),
+    parser.add_argument("--jitter-period", type=positive, default=_default(jitter_study, "period"),
                         help="sampling period of the jitter margin (s)")
 
 
@@ -233,7 +238,7 @@ def _timing(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[
 
 
 def _penetration_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--counts", type=int, nargs="+", default=list(COUNTS),
+    parser.add_argument("--counts", type=count, nargs="+", default=list(COUNTS),
                         help="numbers of evenly spaced guided vehicles")
     parser.add_argument("--positions", type=_positions, nargs="+", metavar="I,J,...",
                         help="guided positions of each row instead (for the open road)")
@@ -256,11 +261,11 @@ def _penetration(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
 
 
 def _drivers_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--spreads", type=float, nargs="+", default=list(_default(drivers_study, "spreads")),
+    parser.add_argument("--spreads", type=nonnegative, nargs="+", default=list(_default(drivers_study, "spreads")),
                         help="relative spreads of the drivers' parameters")
-    parser.add_argument("--populations", type=int, default=_default(drivers_study, "populations"),
+    parser.add_argument("--populations", type=count, default=_default(drivers_study, "populations"),
                         help="random populations per spread")
-    parser.add_argument("--robust", type=int, help="populations covered by the common certificate (default: all)")
+    parser.add_argument("--robust", type=count, help="populations covered by the common certificate (default: all)")
 
 
 def _drivers(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
@@ -277,9 +282,9 @@ def _drivers(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict
 
 
 def _safety_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--holds", type=float, nargs="+", default=list(_default(safety_study, "holds")),
+    parser.add_argument("--holds", type=positive, nargs="+", default=list(_default(safety_study, "holds")),
                         help="longest holds (s)")
-    parser.add_argument("--positions", type=int, nargs="+",
+    parser.add_argument("--positions", type=count, nargs="+",
                         help="guided positions on the open road (default: 1, n / 2, n)")
 
 
@@ -322,7 +327,7 @@ STUDIES: dict[str, Study] = {
         _designs, arguments=_designs_arguments),
     "open-road": Study(
         "wave amplification behind a braking head versus hold and guided position",
-        _open_road, arguments=_open_road_arguments, road="open"),
+        _open_road, arguments=_open_road_arguments, road="open", unused=("trajectories", "seed", "guided")),
     "human-error": Study(
         "magnitude error and delay (Fig. 8)",
         _human_error, arguments=_human_error_arguments),
@@ -331,10 +336,10 @@ STUDIES: dict[str, Study] = {
         _timing, arguments=_timing_arguments),
     "penetration": Study(
         "hold limits against the number of guided vehicles, synchronous and staggered",
-        _penetration, arguments=_penetration_arguments),
+        _penetration, arguments=_penetration_arguments, unused=("guided",)),
     "drivers": Study(
         "hold limits of random populations of drivers, and one certificate for them all",
-        _drivers, arguments=_drivers_arguments),
+        _drivers, arguments=_drivers_arguments, unused=("trajectories", "seed", "horizon")),
     "safety": Study(
         "certified collision-free perturbations (ring) and braking depths (open road) against the hold, "
         "beside the simulated unsafe ones",
@@ -364,11 +369,12 @@ def _run_study(args) -> int:
     from .. import plots
 
     entry = STUDIES[args.study]
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    refuse_unused(args, entry.unused, f"study {args.study}")
     if entry.road is not None:
         args.road = entry.road
     road = _road(args)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     opts = dict(trajectories=args.trajectories, seed=args.seed, horizon=args.horizon)
     t0 = _progress(f"study {args.study} on the {_where(road)}; rows resume from {out}/", False)
     fig = entry.run(args, road, out, opts, plots)
