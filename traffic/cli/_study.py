@@ -33,6 +33,14 @@ from ._common import (_ABOVE, _Formatter, _default, _figures, _is_default, _pair
                       _road, _sim, _where, count, nonnegative, positive, refuse_unused)
 
 
+def _num(value: float, spec: str) -> str:
+    """A table cell: a number as `spec` formats it, or "-" where the study left it out (nan)."""
+    if value != value:
+        width = spec.split(".")[0]
+        return "-".rjust(int(width)) if width.isdigit() else "-"
+    return format(value, spec)
+
+
 @dataclass(frozen=True)
 class Study:
     """One study of ``traffic study``.
@@ -192,8 +200,8 @@ def _human_error(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
         verdict = "verdict of the runs" if rows is mag else "above the limit"
         print(f"{title}: level, simulated {what}, {verdict}, Lyapunov theory, exact periodic, LK certificate")
         for r in rows:
-            print(f"  {r.level:6g}  {r.simulated:10.4g}  {r.verdict:12s}  {r.theory:10.4g}  {r.exact:10.4g}  "
-                  f"{r.lk:10.4g}")
+            print(f"  {r.level:6g}  {_num(r.simulated, '10.4g')}  {r.verdict or '-':12s}  {_num(r.theory, '10.4g')}  "
+                  f"{_num(r.exact, '10.4g')}  {_num(r.lk, '10.4g')}")
     print(_ABOVE)
     return plots.human_error_figure(mag, van, dly)[0]
 
@@ -252,7 +260,7 @@ def _penetration(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
                              prop2=not args.no_prop2, checkpoint=out / "penetration.jsonl", **opts)
     print("guided              timing       exact   certified  Prop. 2  simulated  seconds")
     for r in rows:
-        print(f"{r.guided:18s}  {r.timing:11s}  {r.exact:6.3f}  {r.certified:9.2f}  {r.prop2:7.2f}  "
+        print(f"{r.guided:18s}  {r.timing:11s}  {r.exact:6.3f}  {r.certified:9.2f}  {_num(r.prop2, '7.2f')}  "
               f"{_sim(r.simulated):>9s}  {r.seconds:7.1f}")
     print("(staggered: the period at which each guided driver is refreshed, driver i at i / count of it; "
           "certified: every cycle in that order with consecutive updates between half and one period / count "
