@@ -4,6 +4,7 @@ The check measures each text's extent through matplotlib's renderer, so a figure
 labels, legends, titles or axis labels collide (or leave the canvas) fails here.
 """
 
+import dataclasses
 import itertools
 import math
 
@@ -66,7 +67,36 @@ def assert_readable(fig):
             assert ax.get_title() or any(o.get_title() for o in fig.axes if o.bbox.overlaps(ax.bbox)), \
                 f"the panel of {ax.get_xlabel()!r} has no title"
             assert ax.get_ylabel() or ax.get_yticklabels() == [] or ax.get_label() == "twin", "a y axis without label"
+    _assert_honest(fig)
     plt.close(fig)
+
+
+def _assert_honest(fig):
+    """No twin axes (unlike scales drawn over each other look like agreement), no legend over the data, and a
+    logarithmic axis with at least two labelled ticks (one label does not say the scale)."""
+    r = fig.canvas.get_renderer()
+    panels = [ax for ax in fig.axes if ax.get_visible() and ax.get_label() != "<colorbar>"]
+    for a, b in itertools.combinations(panels, 2):
+        assert not np.allclose(a.get_position().bounds, b.get_position().bounds), \
+            f"twin axes: {a.get_ylabel()!r} and {b.get_ylabel()!r} drawn on one panel"
+    for ax in panels:
+        legend = ax.get_legend()
+        if legend is not None:
+            box = legend.get_window_extent(r)
+            for line in ax.get_lines():
+                xy = np.column_stack(line.get_data()).astype(float)
+                xy = xy[np.all(np.isfinite(xy), axis=1)]
+                if len(xy) and line.get_visible():
+                    points = ax.transData.transform(xy)
+                    inside = (points[:, 0] > box.x0) & (points[:, 0] < box.x1) & (points[:, 1] > box.y0) & (
+                        points[:, 1] < box.y1)
+                    assert not inside.any(), f"the legend of {ax.get_title()!r} covers {line.get_label()!r}"
+        for axis, lim, ticks in ((ax.xaxis, ax.get_xlim(), ax.get_xticklabels(which="both")),
+                                 (ax.yaxis, ax.get_ylim(), ax.get_yticklabels(which="both"))):
+            if axis.get_scale() == "log" and axis.get_visible():
+                where = (lambda t: t.get_position()[0]) if axis is ax.xaxis else (lambda t: t.get_position()[1])
+                shown = {t.get_text() for t in ticks if t.get_text().strip() and _in_view(where(t), lim)}
+                assert len(shown) >= 2, f"a log axis of {ax.get_title()!r} with {len(shown)} labelled tick(s)"
 
 
 def test_the_checker_sees_an_overlap():
@@ -74,6 +104,30 @@ def test_the_checker_sees_an_overlap():
     ax.set_xticks(np.linspace(0, 1, 30))
     ax.set(title="t", xlabel="x (s)", ylabel="y (s)")
     with pytest.raises(AssertionError, match="overlaps"):
+        assert_readable(fig)
+
+
+def test_the_checker_sees_what_misleads():
+    def panel():
+        fig, ax = plt.subplots(figsize=(4, 3), constrained_layout=True)
+        ax.set(title="t", xlabel="x (s)", ylabel="y (s)")
+        return fig, ax
+
+    fig, ax = panel()
+    ax.plot([0, 1], [0, 1])
+    ax.twinx().set_ylabel("other (s)")
+    with pytest.raises(AssertionError, match="twin axes"):
+        assert_readable(fig)
+    fig, ax = panel()
+    ax.plot(np.linspace(0, 1, 50), np.full(50, 0.5), label="data")
+    ax.legend(loc="center")
+    with pytest.raises(AssertionError, match="covers"):
+        assert_readable(fig)
+    fig, ax = panel()
+    ax.plot([1, 2], [0.5, 4.0])
+    ax.set_yscale("log")
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # as the wave figure had it: "10^0" alone
+    with pytest.raises(AssertionError, match="log axis"):
         assert_readable(fig)
 
 
@@ -148,3 +202,58 @@ def test_study_figures():
     front = [FrontRow(f, x, 2.0 + x, 1.0 + x, 1.5 + x, 10.0 * (x + 1), 1.0) for f in ("H2 x k_mult", "lqrd")
              for x in (0.1, 0.5, 1.0)]
     assert_readable(plots.design_front_figure(front, {"H2 x 0.2": 4.78, "Cor. 1": 4.55})[0])
+
+
+def test_the_study_figures_are_honest():
+    from traffic.hold_designs import HoldDesignRow
+    from traffic.mixed_study import DriversRow, PenetrationRow, RobustRow
+    from traffic.safety_study import BrakingRow, SafetyRow
+    from traffic.timing_study import JitterRow, TimingLimitRow, TimingRow
+
+    nan = math.nan
+    unsimulated = [HoldDesignRow(h, f, True, 0.9 * h, 1.2 * h, nan, 3.0 + h, 3.5 + h, 1.0, 0.5, "")
+                   for h in (1.0, 2.0, 4.0) for f in ("H2", "lifted")]
+    fig, (left, _) = plots.hold_designs_figure(unsimulated)
+    assert "simulated" not in left.get_title()  # nothing was simulated: the title does not say so
+    assert_readable(fig)
+    simulated = [dataclasses.replace(r, simulation=0.95 * r.hold) for r in unsimulated]
+    fig, (left, _) = plots.hold_designs_figure(simulated)
+    assert "simulated" in left.get_title()
+    assert_readable(fig)
+    limits = [TimingLimitRow("certified", 0.0, 1.66), TimingLimitRow("periodic", 0.0, 1.667),
+              TimingLimitRow("uniform", 0.5, 1.8, 1.79), TimingLimitRow("uniform", 1.0, 1.28, 1.27),
+              TimingLimitRow("exponential", 0.0, 0.71, 0.71)]
+    points = [TimingRow(f, w, m, 0.5 + m / 2, 5.0 + m, 9, 10, 0) for f, w in (("uniform", 0.5), ("uniform", 1.0),
+                                                                         ("exponential", 0.0))
+              for m in (0.5, 1.0, 1.5)]
+    jitter = [JitterRow(L, 1.0, 0.2 - L / 4, 0.25 - L / 4, 0.3 - L / 4, 1.0) for L in (0.0, 0.2, 0.4)]
+    assert_readable(plots.timing_figure(limits, points, jitter)[0])
+    pen = [PenetrationRow(",".join(map(str, range(1, c + 1))), c, t, 1.6 + c / 10, 1.5 + c / 10, nan, 1.55 + c / 10,
+                          1.0) for c in (1, 2, 4) for t in ("synchronous", "staggered")]
+    assert_readable(plots.penetration_figure(pen)[0])
+    drivers = [DriversRow(w, p, 1.6 - w - p / 100, 1.5 - w - p / 100, 1.0) for w in (0.0, 0.05, 0.1) for p in range(4)]
+    fig, ax = plots.drivers_figure(drivers, [RobustRow(w, 4, 1.4 - w, 1.5 - w, 1.0) for w in (0.0, 0.05, 0.1)])
+    # every population is drawn at its own spread, not beside it
+    xs = {float(x) for line in ax.get_lines() for x in line.get_xdata()}
+    assert xs <= {0.0, 5.0, 10.0}
+    assert_readable(fig)
+    rings = [SafetyRow(d, 0.5 / d, 1.0, 0.05 / d, "spacing 1", 0.8 / d, math.inf, 1.0) for d in (0.5, 1.0, 1.5)]
+    opens = [BrakingRow(g, d, 4.0 / d, 1.0 / d, 6.0 / d, math.inf, 1.0) for g in (1, 5) for d in (0.5, 1.0, 1.5)]
+    assert_readable(plots.safety_figure(rings, opens)[0])
+
+
+def test_a_collided_run_is_drawn_up_to_its_collision():
+    import warnings
+
+    ring = traffic.RingRoad(8, 160.0)
+    # a hold far beyond the ring's periodic limit (2.04 s): the run ends in a collision
+    sim = traffic.simulate(ring, ring.h2_controller(), 3.5, trajectories=1, horizon=200.0, settle=0.0, diverge=0.0)
+    assert sim.collided[0]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "All-NaN slice" from the frames after the collision
+        plots.time_space(sim, ring.length, ax=a1)
+        plots.time_velocity(sim, guided=sim.guided, ax=a2)
+    assert "collided at" in a1.get_title() and a1.get_xlim()[1] < 200.0
+    assert len(a2.get_lines()) > 1
+    assert_readable(fig)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import NullFormatter, NullLocator
+from matplotlib.ticker import LogFormatter, NullFormatter, NullLocator
 
-__all__ = ["figure_axes", "log_ticks", "finite", "figure_legend", "plot_seen"]
+__all__ = ["figure_axes", "log_ticks", "plain_log", "finite", "figure_legend", "plot_seen"]
 
 
 def figure_axes(ax):
@@ -26,6 +26,16 @@ def log_ticks(ax, xs) -> None:
     ax.set_xticks(marks, [f"{x:g}" for x in marks])
     ax.xaxis.set_minor_locator(NullLocator())
     ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+def plain_log(axis) -> None:
+    """A logarithmic axis labelled in plain numbers, minor ticks too where the range is short.
+
+    Within a decade matplotlib's default labels one tick, or writes 5x10^0;
+    the log formatter still chooses which ticks get a label (no crowding).
+    """
+    axis.set_major_formatter(LogFormatter())
+    axis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(1.5, 0.6)))
 
 
 def finite(values) -> np.ndarray:

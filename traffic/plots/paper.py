@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import NullFormatter
 
-from ._axes import figure_axes, figure_legend, finite, log_ticks
+from ._axes import figure_axes, figure_legend, finite, log_ticks, plain_log
 
 __all__ = ["design_figure", "sensitivity_figure", "human_error_figure", "wave_figure", "lyapunov_parts_figure",
            "ov_function_figure", "gain_profile_figure"]
@@ -53,11 +52,12 @@ def design_figure(rows, reference: dict[float, float] | None = None):
 
 
 def sensitivity_figure(rows):
-    """Fig. 4: one panel per parameter of the sensitivity rows.
+    """Fig. 4: one column per parameter of the sensitivity rows, each quantity on its own axis.
 
-    Simulation, exact periodic and LK limits are in seconds; the Lyapunov bound
-    and the OVM criterion, on other scales, are drawn min-max rescaled onto each
-    panel as in the paper (their scales are Table II: ``studies.table_ii``).
+    Top the hold limits in seconds (simulation, exact periodic, LK); below the
+    Lyapunov bound (s, logarithmic: it lies orders of magnitude lower) and the
+    OVM criterion (1/s). The paper draws the last two rescaled onto the limits'
+    axis; on one axis unlike scales look like agreement, so each has its own.
 
     Parameters
     ----------
@@ -66,41 +66,48 @@ def sensitivity_figure(rows):
     Returns
     -------
     (fig, axes)
+        ``axes`` of shape (3 * groups, columns): rows of limits, bounds and
+        criteria for each group of up to five parameters.
     """
     params = list(dict.fromkeys(r.parameter for r in rows))
     cols = min(5, len(params))
-    nrows = -(-len(params) // cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.8 * nrows + 0.6), constrained_layout=True,
-                             squeeze=False)
-    for ax in axes.flat[len(params):]:
-        ax.set_visible(False)
-    for ax, name in zip(axes.flat, params):
+    groups = -(-len(params) // cols)
+    fig, axes = plt.subplots(3 * groups, cols, figsize=(3.2 * cols, 6.3 * groups + 0.6), constrained_layout=True,
+                             squeeze=False, height_ratios=[1.4, 1.0, 1.0] * groups)
+    for k in range(len(params), groups * cols):
+        for a in axes[3 * (k // cols):3 * (k // cols) + 3, k % cols]:
+            a.set_visible(False)
+    for k, name in enumerate(params):
+        top, mid, low = axes[3 * (k // cols):3 * (k // cols) + 3, k % cols]
         mine = sorted((r for r in rows if r.parameter == name), key=lambda r: r.value)
         xs = [r.value for r in mine]
-        top = 0.0
         for field, label, style in (("simulation", "simulation", "-o"), ("exact", "exact periodic", "--^"),
                                     ("lk", "Lyapunov-Krasovskii", "-.s")):
-            ys = finite([getattr(r, field) for r in mine])
-            ax.plot(xs, ys, style, ms=3, label=label)
-            top = max(top, float(np.nanmax(ys)) if np.any(np.isfinite(ys)) else 0.0)
-        for field, label, style in (("lyapunov", "Lyapunov (rescaled)", ":x"),
-                                    ("string_stability", "OVM criterion (rescaled)", ":+")):
-            ys = np.array([getattr(r, field) for r in mine], dtype=float)
-            span = np.ptp(ys)
-            if span > 0:  # a constant (the OVM criterion under control parameters) says nothing here
-                ax.plot(xs, (ys - ys.min()) / span * top, style, ms=3,
-                        color="0.45" if field == "lyapunov" else "tab:purple", label=label)
-        if name in ("k_mult", "gamma_s"):
-            log_ticks(ax, xs)
-        if name == "joint":
-            ax.set_xticks(xs)
-        ax.set(xlabel=_PARAMETER_LABELS.get(name, name), ylabel="hold limit (s)", title=f"varying {name}")
+            top.plot(xs, finite([getattr(r, field) for r in mine]), style, ms=3, label=label)
+        mid.plot(xs, finite([r.lyapunov for r in mine]), ":x", ms=3, color="0.45", label="Lyapunov bound (Prop. 1)")
+        low.plot(xs, [r.string_stability for r in mine], ":+", ms=3, color="tab:purple",
+                 label="OVM criterion alpha + 2 beta - 2 V'(s)")
+        low.axhline(0.0, color="0.7", lw=0.6)
+        for a in (top, mid, low):
+            if name in ("k_mult", "gamma_s"):
+                log_ticks(a, xs)
+            if name == "joint":
+                a.set_xticks(xs)
+        mid.set_yscale("log")
+        plain_log(mid.yaxis)
+        top.set(ylabel="hold limit (s)", title=f"varying {name}")
+        mid.set(ylabel="bound (s)", title="Prop. 1 bound (c' = 1)")
+        low.set(xlabel=_PARAMETER_LABELS.get(name, name), ylabel="criterion (1/s)", title="OVM criterion")
     figure_legend(fig, axes.flat)
     return fig, axes
 
 
 def human_error_figure(magnitude, vanishing, delay):
-    """Fig. 8: simulated quantities beside the matching theory, one panel per error.
+    """Fig. 8: simulated quantities above, the matching theory below, one column per error.
+
+    The theory (Props. 3 and 5 with ``c' = c'' = 1``) lies orders of magnitude
+    from the simulation, so it has its own panel and axis: drawn on a second
+    axis over the simulation, unlike scales would look like agreement.
 
     Parameters
     ----------
@@ -112,28 +119,25 @@ def human_error_figure(magnitude, vanishing, delay):
     Returns
     -------
     (fig, axes)
+        ``axes[0]`` the simulations, ``axes[1]`` the theory, shape (2, 3).
     """
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), constrained_layout=True)
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.6), sharex="col", constrained_layout=True)
     panels = ((magnitude, "non-vanishing error d_nv (m/s^2)", "ultimate bound ||x|| (m, m/s)", "Prop. 3 bound",
                "non-vanishing magnitude error"),
               (vanishing, "vanishing error d_v (1/s^2)", "simulation hold limit (s)", "Prop. 3 hold bound (s)",
                "vanishing magnitude error"),
               (delay, "reaction delay Sigma (s)", "hold limit (s)", "Prop. 5 hold bound (s)", "reaction delay"))
-    for ax, (rows, xlabel, ylabel, theory, title) in zip(axes, panels):
+    for top, low, (rows, xlabel, ylabel, theory, title) in zip(axes[0], axes[1], panels):
         xs = [r.level for r in rows]
-        ax.plot(xs, [r.simulated for r in rows], marker="o", label="simulation")
+        top.plot(xs, [r.simulated for r in rows], marker="o", label="simulation")
         if any(np.isfinite(r.exact) for r in rows):
-            ax.plot(xs, finite([r.exact for r in rows]), marker="^", ls="--", label="exact periodic")
+            top.plot(xs, finite([r.exact for r in rows]), marker="^", ls="--", label="exact periodic")
         if any(np.isfinite(r.lk) for r in rows):
-            ax.plot(xs, finite([r.lk for r in rows]), marker="s", ls="-.", label="LK certificate")
-        right = ax.twinx()
-        right.plot(xs, [r.theory for r in rows], color="0.4", ls=":", marker="x", label=theory)
-        right.set_ylabel(theory)
-        ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
-        handles, labels = ax.get_legend_handles_labels()
-        more, names = right.get_legend_handles_labels()
-        ax.legend(handles + more, labels + names, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2,
-                  fontsize=7, frameon=False)
+            top.plot(xs, finite([r.lk for r in rows]), marker="s", ls="-.", label="LK certificate")
+        top.set(ylabel=ylabel, title=f"{title}: simulation")
+        top.legend(loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=3, fontsize=7, frameon=False)
+        low.plot(xs, [r.theory for r in rows], color="0.4", ls=":", marker="x")
+        low.set(xlabel=xlabel, ylabel=theory, title=f"{title}: theory (c' = 1)")
     return fig, axes
 
 
@@ -166,13 +170,13 @@ def wave_figure(rows):
         ax.set(xlabel="hold (s)")
     a1.set(ylabel="peak |v_n - v*| / peak |v_0 - v*|", title="peak amplification at the tail")
     a2.set(ylabel="||v_n - v*||_2 / ||v_0 - v*||_2", yscale="log", title="L2 amplification at the tail")
-    a2.yaxis.set_minor_formatter(NullFormatter())
+    plain_log(a2.yaxis)
     figure_legend(fig, (a1, a2))
     return fig, (a1, a2)
 
 
 def lyapunov_parts_figure(rows):
-    """Fig. 5: the denominator parts of Prop. 1 and its bound along each parameter.
+    """Fig. 5: the denominator parts of Prop. 1 above, its bound below, along each parameter.
 
     Parameters
     ----------
@@ -181,27 +185,23 @@ def lyapunov_parts_figure(rows):
     Returns
     -------
     (fig, axes)
-        One panel per parameter; the bound on the right axis.
+        One column per parameter: ``axes[0]`` the singular values, ``axes[1]``
+        the bound (s), each on its own axis.
     """
     params = list(dict.fromkeys(r.parameter for r in rows))
-    fig, axes = plt.subplots(1, len(params), figsize=(3.4 * len(params), 3.0), constrained_layout=True,
-                             squeeze=False)
-    twins = []
-    for ax, name in zip(axes[0], params):
+    fig, axes = plt.subplots(2, len(params), figsize=(3.4 * len(params), 5.4), sharex="col",
+                             constrained_layout=True, squeeze=False)
+    for ax, low, name in zip(axes[0], axes[1], params):
         mine = sorted((r for r in rows if r.parameter == name), key=lambda r: r.value)
         xs = [r.value for r in mine]
         for field, label, style, color in (("sigma_max_P", "sigma_max(P)", "--", "tab:green"),
                                            ("sigma_max_A", "sigma_max(A)", ":", "tab:red"),
                                            ("sigma_max_A1", "sigma_max(A1)", "-.", "tab:orange")):
             ax.plot(xs, [getattr(r, field) for r in mine], style, color=color, label=label)
-        twin = ax.twinx()
-        twins.append(twin)
-        twin.plot(xs, [r.bound for r in mine], "b-", label="Lyapunov bound (s)")
-        twin.set_ylabel("bound (s)", color="b")
-        ax.set(xlabel=_PARAMETER_LABELS.get(name, name), ylabel="singular value", yscale="log",
-               title=f"varying {name}")
-        ax.yaxis.set_minor_formatter(NullFormatter())  # the minor labels of a short log axis crowd it
-    figure_legend(fig, [*axes[0], *twins])
+        ax.set(ylabel="singular value", yscale="log", title=f"varying {name}: parts")
+        low.plot(xs, [r.bound for r in mine], "b-", label="Lyapunov bound (s)")
+        low.set(xlabel=_PARAMETER_LABELS.get(name, name), ylabel="bound (s)", title=f"varying {name}: bound")
+    figure_legend(fig, [*axes[0], *axes[1]])
     return fig, axes
 
 

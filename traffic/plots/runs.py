@@ -50,14 +50,18 @@ def time_space(sim: Simulation, length: float | None, *, trajectory: int = 0, ti
     t, pos, vel = t[::every], pos[::every], vel[::every]
     pts = ax.scatter(np.repeat(t, n), pos.ravel(), c=vel.ravel(), s=1.0, cmap="viridis", vmin=lo, vmax=hi)
     where = "position - v* t (m)" if length is None else "position on the ring (m)"
-    ax.set(xlabel="time (s)", ylabel=where, title=title or _title(sim))
+    ax.set(xlabel="time (s)", ylabel=where, title=title or _title(sim, trajectory))
     ax.set_xlim(0, end)
     fig.colorbar(pts, ax=ax, label="velocity (m/s)")
     return fig, ax
 
 
-def _title(sim: Simulation) -> str:
-    return f"hold {sim.hold:.2f} s" if sim.controlled else "uncontrolled"
+def _title(sim: Simulation, trajectory: int) -> str:
+    head = f"hold {sim.hold:.2f} s" if sim.controlled else "uncontrolled"
+    recorded = np.flatnonzero(np.isfinite(sim.velocities[trajectory]).any(axis=1))
+    if sim.collided[trajectory] and recorded.size:
+        return f"{head}: collided at {sim.times[recorded[-1]]:.1f} s"
+    return head
 
 
 def _span(values) -> tuple[float, float]:
@@ -70,10 +74,18 @@ def _span(values) -> tuple[float, float]:
 def _transient_end(sim: Simulation, trajectory: int) -> float:
     """Where the motion has died down (the whole horizon if it never does): the time axis fits the transient."""
     v_star = sim.equilibrium[1]
-    dev = np.nanmax(np.abs(sim.velocities[trajectory] - v_star), axis=1)
+    vel = sim.velocities[trajectory]
+    recorded = np.isfinite(vel).any(axis=1)  # a collided run stops: nothing is recorded after it
+    if not recorded.any():
+        return float(sim.times[-1])
+    last = float(sim.times[np.flatnonzero(recorded)[-1]])
+    dev = np.zeros(len(sim.times))
+    dev[recorded] = np.nanmax(np.abs(vel[recorded] - v_star), axis=1)
     if sim.head_velocity is not None and sim.head_velocity.size == dev.size:
-        dev = np.maximum(dev, np.abs(sim.head_velocity - v_star))
-    active = np.flatnonzero(dev > 0.02 * np.nanmax(dev)) if np.nanmax(dev) > 0 else np.zeros(0, int)
+        dev = np.maximum(dev, np.nan_to_num(np.abs(sim.head_velocity - v_star)))
+    if not recorded[-1]:
+        return last  # the run ended at the collision: show it all
+    active = np.flatnonzero(dev > 0.02 * dev.max()) if dev.max() > 0 else np.zeros(0, int)
     end = sim.times[active[-1]] if active.size else sim.times[-1]
     return float(min(sim.times[-1], max(1.2 * end, 0.1 * sim.times[-1])))
 
@@ -111,7 +123,7 @@ def time_velocity(sim: Simulation, *, trajectory: int = 0, guided: int | Sequenc
         ax.plot(sim.times, vel[:, g - 1], color="red", lw=1.0, label=label)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
-    ax.set(xlabel="time (s)", ylabel="velocity (m/s)", title=title or _title(sim))
+    ax.set(xlabel="time (s)", ylabel="velocity (m/s)", title=title or _title(sim, trajectory))
     return fig, ax
 
 

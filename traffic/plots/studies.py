@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import LogFormatter, NullFormatter, NullLocator
+from matplotlib.ticker import NullLocator
 
-from ._axes import figure_axes, figure_legend, finite, plot_seen
+from ._axes import figure_axes, figure_legend, finite, plain_log, plot_seen
 
 __all__ = ["design_front_figure", "hold_designs_figure", "timing_figure", "penetration_figure", "drivers_figure",
            "safety_figure"]
@@ -34,9 +34,9 @@ def design_front_figure(rows, marks: dict[str, float] | None = None):
     for i, (label, hold) in enumerate((marks or {}).items()):
         ax.axvline(hold, color="0.5", linestyle=("--", ":")[i % 2], label=f"{label}: {hold} s (simulated)")
     ax.set_yscale("log")
-    ax.yaxis.set_minor_formatter(NullFormatter())
+    plain_log(ax.yaxis)
     ax.set(xlabel="certified hold (Prop. 2, s)", ylabel="held cost at that hold", title="cost against certified hold")
-    ax.legend(fontsize=7)
+    figure_legend(fig, [ax])
     return fig, ax
 
 
@@ -57,6 +57,7 @@ def hold_designs_figure(rows):
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     holds = sorted({r.hold for r in rows})
     a1.plot(holds, holds, color="0.7", lw=0.8, label="hold designed for")
+    simulated = any(np.isfinite(r.simulation) for r in rows if r.designed)
     for family in dict.fromkeys(r.family for r in rows):
         mine = sorted((r for r in rows if r.family == family and r.designed), key=lambda r: r.hold)
         hs = [r.hold for r in mine]
@@ -68,10 +69,12 @@ def hold_designs_figure(rows):
                 label=f"{family}: guaranteed")
         a2.plot(hs, finite([r.cost for r in mine]), ":", color=line.get_color(), lw=0.8,
                 label=f"{family}: held, periodic")
-    a1.set(xlabel="hold designed for (s)", ylabel="hold limit (s)", title="certified (lifted) and simulated limits")
+    # "simulated" only where something was (hold_designs(..., simulate=False) runs no simulation)
+    a1.set(xlabel="hold designed for (s)", ylabel="hold limit (s)",
+           title="certified (lifted) and simulated limits" if simulated else "certified (lifted) limits")
     a2.set(xlabel="hold designed for (s)", ylabel="cost (paper's H2 weights)", yscale="log",
            title="cost of every hold pattern up to the hold")
-    a2.yaxis.set_minor_formatter(NullFormatter())
+    plain_log(a2.yaxis)
     figure_legend(fig, (a1, a2))
     return fig, (a1, a2)
 
@@ -139,10 +142,7 @@ def timing_figure(limits, points, jitter=()):
         ax.axvline(periodic, color="k", lw=0.8, ls="--", label="exact periodic limit")
         ax.set(xlabel="mean hold (s)", xlim=(0, right))
     a2.set(yscale="log", ylabel="expected cost (linearised loop)", title="expected cost (dotted: mean-square limits)")
-    # within a decade matplotlib labels the minor ticks as 5x10^0: plain numbers read better (which ticks get a
-    # label is still the log formatter's choice)
-    a2.yaxis.set_major_formatter(LogFormatter())
-    a2.yaxis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(1.5, 0.6)))
+    plain_log(a2.yaxis)
     a3.set(ylim=(-0.03, 1.03), ylabel="share of simulations converging",
            title="nonlinear runs, random holds\n(dash-dot: almost-sure limits)")
     if jitter:
@@ -210,22 +210,24 @@ def drivers_figure(rows, robust=()):
         Each population's exact limit (dots) and lifted certificate
         (triangles), and the one certificate for every population of a spread.
     """
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
     spreads = sorted({r.spread for r in rows})
-    step = 0.15 * (np.diff(spreads).min() if len(spreads) > 1 else 0.1) * 100
     for i, w in enumerate(spreads):
+        # every population at its own spread (shifted sideways they looked like other spreads), see-through
         mine = [r for r in rows if r.spread == w]
-        x = 100 * w + np.linspace(-step, step, len(mine)) if len(mine) > 1 else np.full(1, 100 * w)
-        ax.plot(x, [r.exact for r in mine], "o", ms=4, color="#3b6fb6", label="exact periodic" if i == 0 else None)
-        ax.plot(x, [r.lifted for r in mine], "^", ms=4, mfc="none", color="#3d8b3d",
-                label="lifted certificate" if i == 0 else None)
+        x = np.full(len(mine), 100 * w)
+        ax.plot(x, [r.exact for r in mine], "o", ms=5, alpha=0.5, color="#3b6fb6",
+                label="exact periodic, each population" if i == 0 else None)
+        ax.plot(x, [r.lifted for r in mine], "^", ms=5, mfc="none", alpha=0.7, color="#3d8b3d",
+                label="lifted certificate, each population" if i == 0 else None)
+    ax.set_xticks([100 * w for w in spreads], [f"{100 * w:g}" for w in spreads])
     if robust:
         rob = sorted(robust, key=lambda r: r.spread)
         ax.plot([100 * r.spread for r in rob], [r.robust for r in rob], "-D", ms=5, color="#b03a2e",
                 label="one certificate for every population")
     ax.set(xlabel="spread of the drivers' parameters (%)", ylabel="hold limit (s)",
            title="drivers who differ (nominal gain)")
-    ax.legend(fontsize=7, loc="best")
+    figure_legend(fig, [ax])
     return fig, ax
 
 
@@ -259,9 +261,11 @@ def safety_figure(rings, opens=()):
     plot_seen(a1, x, [r.collision_scale for r in mine], "+", "#7b241c",
               "simulated: least scale colliding (brake acting)", "no simulated collision up to the paper's box")
     a1.set_yscale("log")
+    plain_log(a1.yaxis)
     a1.set(xlabel="longest hold delta (s)", ylabel="scale of the paper's perturbation (7.5 m, 4.5 m/s)",
            title="ring: safe initial perturbation")
-    a1.legend(fontsize=7, loc="best")
+    # beside the panel: inside it covered the nonlinear curve
+    a1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     colours = ("#3b6fb6", "#d9822b", "#2e8b57", "#8e44ad")
     for k, g in enumerate(sorted({r.guided for r in opens})):
         rows = sorted((r for r in opens if r.guided == g), key=lambda r: r.delta)
@@ -275,6 +279,7 @@ def safety_figure(rings, opens=()):
         plot_seen(a2, x, [r.collision_depth for r in rows], "+", c, f"guided {g}: simulated collision",
               f"guided {g}: no simulated collision up to a stop")
     a2.set_yscale("log")
+    plain_log(a2.yaxis)
     a2.set(xlabel="longest hold delta (s)", ylabel="head braking depth (m/s)", title="open road: safe braking depth")
     if opens:
         a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
