@@ -61,3 +61,37 @@ def test_plot_methods_draw_on_given_axes(classic):
     res = sd.lk_hold_limit(classic)
     assert res.plot(ax=b) is b and b.get_xlabel() == "hold length delta"
     plt.close(fig)
+
+
+def test_a_response_and_a_road_print_short(classic):
+    # issue 37: print(sd.held_response(...)) was a bare object repr, a road of drivers who differ 2,654 characters
+    res = sd.held_response(classic, [0.5, 1.0, 1.5], [1.0, 0.0])
+    text = _short(res, "HeldResponse", "3 holds of 0.5 to 1.5 s", "2 states, 1 input;")
+    assert f"{np.linalg.norm(res.states[:, -1]):.3g} at the last sample" in text
+    assert res.states.shape == (2, res.time.size)  # still python-control's response
+    from traffic.drivers import random_drivers
+
+    ring = traffic.RingRoad(20, 400.0, random_drivers(20, 0.1, seed=0))
+    text = repr(ring)
+    assert len(text) < 300 and "20 drivers who differ" in text
+    assert f"alpha {min(d.alpha for d in ring.drivers):.4g}" in text
+    assert repr(traffic.RingRoad()) == ("RingRoad(n=20, length=400.0, ovm=OVM(alpha=0.6, beta=0.9, s_st=5.0, "
+                                        "s_go=35.0, v_max=30.0), guidance='acceleration')")
+
+
+def test_a_safe_set_draws_its_slice(classic):
+    import matplotlib.pyplot as plt
+
+    H, b = np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]]), np.array([1.0, 1.0, 0.5, 0.5])
+    loop = sd.SampledDataSystem(control.ss(classic.A, classic.B, np.eye(2), 0), classic.K)
+    safe = sd.largest_safe_set(loop, H, b, 1.0)
+    fig, ax = plt.subplots()
+    assert safe.plot(ax=ax) is ax
+    ring = ax.get_lines()[0].get_xydata()
+    # the drawn ellipse is the level set: x'Px = level on it, and inside every row of the box
+    assert np.allclose(np.einsum("ti,ij,tj->t", ring, safe.P, ring), safe.level, rtol=1e-9)
+    assert np.all(ring @ H.T <= b * (1 + 1e-9))
+    assert len(ax.get_lines()) == 1 + len(b)
+    with pytest.raises(sd.InvalidValueError, match="states must be"):
+        safe.plot(states=(0, 0))
+    plt.close(fig)

@@ -73,7 +73,7 @@ class OpenRoad(Road):
     def __repr__(self) -> str:
         guided = self.guided[0] if self.ninputs == 1 else list(self.guided)
         return (f"OpenRoad(n={self.n}, spacing={self._spacing}, guided={guided}, "
-                f"ovm={self.ovm!r}, guidance={self.guidance!r})")
+                f"ovm={self._drivers_repr()}, guidance={self.guidance!r})")
 
     def _matrices(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         A, B, lead = self._chain()

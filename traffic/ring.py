@@ -75,7 +75,8 @@ class RingRoad(Road):
 
     def __repr__(self) -> str:
         guided = "" if self.guided == (1,) else f", guided={list(self.guided)}"
-        return f"RingRoad(n={self.n}, length={self.length}, ovm={self.ovm!r}, guidance={self.guidance!r}{guided})"
+        return (f"RingRoad(n={self.n}, length={self.length}, ovm={self._drivers_repr()}, "
+                f"guidance={self.guidance!r}{guided})")
 
     def _full(self):
         A, B, lead = self._chain()

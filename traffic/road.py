@@ -114,6 +114,15 @@ class Road(abc.ABC):
         """Whether every driver has the same OVM parameters."""
         return all(d == self.drivers[0] for d in self.drivers)
 
+    def _drivers_repr(self) -> str:
+        """The drivers for a repr: the one OVM, or each parameter's range (one OVM per vehicle is a page)."""
+        if self.homogeneous:
+            return repr(self.drivers[0])
+        ranges = ", ".join(f"{name} {min(getattr(d, name) for d in self.drivers):.4g}.."
+                           f"{max(getattr(d, name) for d in self.drivers):.4g}"
+                           for name in ("alpha", "beta", "s_st", "s_go", "v_max"))
+        return f"<{self.n} drivers who differ: {ranges}; road.drivers has each>"
+
     @property
     def ninputs(self) -> int:
         """Guided vehicles: the plant's inputs."""

@@ -39,8 +39,8 @@ from .moments import (
     mean_square_radius,
 )
 from .patterns import HoldPattern, destabilising_pattern
-from .response import held_response
+from .response import HeldResponse, held_response
 
-__all__ = ["held_response", "hold_distribution", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
+__all__ = ["held_response", "HeldResponse", "hold_distribution", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
            "mean_square_radius", "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern",
            "LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit"]

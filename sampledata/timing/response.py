@@ -8,6 +8,8 @@ included) for any holds and delays, as python-control's ``TimeResponseData``.
 
 from __future__ import annotations
 
+import html
+
 import control
 import numpy as np
 import scipy.linalg
@@ -18,11 +20,57 @@ from ..loop import HeldLoop, augmented_matrix
 from ..specs import Delay
 from ..validation import as_real_array
 
-__all__ = ["held_response"]
+__all__ = ["held_response", "HeldResponse"]
+
+
+def _count(k: int, noun: str) -> str:
+    return f"{k} {noun}" + ("" if k == 1 else "s")
+
+
+class HeldResponse(control.TimeResponseData):
+    """python-control's ``TimeResponseData`` of a held loop, with its holds, printed as a short summary.
+
+    Attributes
+    ----------
+    holds : ndarray, shape (K,)
+        The holds (s); the samples are their running sums from 0.
+    reaction_delay : ndarray, shape (K,)
+        Each instruction's delay (s).
+    """
+
+    def __init__(self, *args, holds: NDArray[np.float64], reaction_delay: NDArray[np.float64], **kwargs):
+        super().__init__(*args, **kwargs)
+        self.holds = holds
+        self.reaction_delay = reaction_delay
+
+    def summary(self) -> str:
+        """The holds, the time span and the state's norm at the first and last sample.
+
+        Returns
+        -------
+        str
+        """
+        x = np.asarray(self.states)
+        delay = f", reaction delays {self.reaction_delay.min():g} to {self.reaction_delay.max():g} s" \
+            if self.reaction_delay.any() else ""
+        return (f"HeldResponse: {self.holds.size} holds of {self.holds.min():g} to {self.holds.max():g} s over "
+                f"{float(self.time[-1]):g} s{delay}; {_count(x.shape[0], 'state')}, "
+                f"{_count(np.asarray(self.inputs).shape[0], 'input')}; "
+                f"|x| {float(np.linalg.norm(x[:, 0])):.3g} at t = 0, {float(np.linalg.norm(x[:, -1])):.3g} at the "
+                "last sample")
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def __repr__(self) -> str:
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        return f"<pre>{html.escape(self.summary())}</pre>"
 
 
 def held_response(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay: ArrayLike = 0.0,
-                  points_per_hold: int = 16) -> control.TimeResponseData:
+                  points_per_hold: int = 16) -> HeldResponse:
     """The exact response of a held loop to a sequence of holds and reaction delays.
 
     The loop samples at ``t_0 = 0`` and ``t_{k+1} = t_k + holds[k]``; the
@@ -46,9 +94,10 @@ def held_response(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_d
 
     Returns
     -------
-    control.TimeResponseData
-        ``time``, ``outputs`` and ``states`` the plant's states, ``inputs`` the
-        acting input; the samples ``t_k`` are among the instants.
+    HeldResponse
+        A ``control.TimeResponseData``: ``time``, ``outputs`` and ``states``
+        the plant's states, ``inputs`` the acting input; the samples ``t_k`` are
+        among the instants. It prints as a summary.
     """
     h = as_real_array(holds, "holds")
     if h.ndim > 1:
@@ -113,9 +162,9 @@ def held_response(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_d
     X = np.array(xs).T
     names = list(getattr(loop, "state_labels", ()) or [])
     labels = names[:n] if len(names) >= n else [f"x[{i}]" for i in range(n)]
-    return control.TimeResponseData(np.array(times), X, X, np.array(us).T, output_labels=labels,
-                                    state_labels=labels, input_labels=[f"u[{i}]" for i in range(m)],
-                                    title="held loop", sysname="held loop")
+    return HeldResponse(np.array(times), X, X, np.array(us).T, output_labels=labels, state_labels=labels,
+                        input_labels=[f"u[{i}]" for i in range(m)], title="held loop", sysname="held loop",
+                        holds=h, reaction_delay=tau)
 
 
 def _flow(M: NDArray[np.float64], s: float, x: NDArray[np.float64], Bu: NDArray[np.float64]) -> NDArray[np.float64]:
