@@ -6,6 +6,8 @@ import math
 
 import pytest
 
+import traffic
+
 from traffic import cli
 from traffic.cli import _parser
 
@@ -127,3 +129,30 @@ def test_a_checkpoint_is_standard_json_and_reads_back(tmp_path):
     again = sweep.read_rows(path, ErrorRow, lambda r: r.level)
     assert again[0.1].simulated == math.inf and again[0.1].theory == -math.inf and math.isnan(again[0.2].simulated)
     assert [r.level for r in rows] == [0.1, 0.2]
+
+
+def test_progress_lines_without_a_terminal_and_quiet_turns_them_off(capsys):
+    from traffic import sweep
+    from traffic.studies import ErrorRow
+
+    with sweep.config(progress=True):  # what the command line passes: stderr here is not a terminal
+        sweep.resume(None, ErrorRow, [0.1, 0.2], lambda r: r.level, lambda k: ErrorRow(k, 1.0, 2.0))
+    err = capsys.readouterr().err
+    assert "ErrorRow: 2 points to compute" in err and "ErrorRow: 2/2 points in" in err
+    with sweep.config():  # the library's default: nothing unless stderr is a terminal (notebooks stay clean)
+        sweep.resume(None, ErrorRow, [0.3], lambda r: r.level, lambda k: ErrorRow(k, 1.0, 2.0))
+    assert capsys.readouterr().err == ""
+    assert cli.main(["hold-limit", "--no-simulation", "--no-lifted", *SMALL]) == 0
+    assert "certified in" in capsys.readouterr().err
+    assert cli.main(["hold-limit", "--no-simulation", "--no-lifted", "--quiet", *SMALL]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and captured.out.startswith("The instruction may be held")
+
+
+def test_a_large_road_is_announced_with_an_estimate(capsys):
+    from traffic.cli._common import warn_size
+
+    warn_size(traffic.RingRoad(60, 1200.0), False)
+    assert "note: 60 vehicles (120 states): the certificates take roughly" in capsys.readouterr().err
+    warn_size(traffic.RingRoad(), False)  # the default ring: seconds, no note
+    assert capsys.readouterr().err == ""

@@ -151,7 +151,7 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
     scheduler : str, optional
         A Dask distributed scheduler's address instead.
     progress : bool, optional
-        Progress bars on stderr (default: when stderr is a terminal).
+        A line per stage on stderr, and the sweeps' progress (:class:`traffic.sweep.SweepConfig`); False: none.
     plan : Plan, optional
         Grids of one's own (instead of `quick`).
 
@@ -170,13 +170,11 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
     opts: dict[str, Any] = dict(trajectories=plan.trajectories, horizon=plan.horizon)
     times: dict[str, float] = {}
     start = time.perf_counter()
-    bars = progress if progress is not None else sys.stderr.isatty()
-
     def stage(name, fn):
         t0 = time.perf_counter()
         value = fn()
         times[name] = time.perf_counter() - t0
-        if not bars:  # a bar per sweep on a terminal; a line per stage otherwise (logs, CI)
+        if progress is not False:  # a line per stage, terminal or not (and the sweeps' own progress)
             print(f"[{time.perf_counter() - start:7.1f} s] {name}: {times[name]:.1f} s", file=sys.stderr, flush=True)
         return value
 

@@ -25,9 +25,10 @@ import math
 import os
 import pathlib
 import sys
+import time
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Iterable, Iterator
+from typing import Any, Callable, Iterable, Iterator
 
 from sampledata.errors import InvalidValueError
 
@@ -49,7 +50,10 @@ class SweepConfig:
     scheduler : str or None
         Address of a Dask distributed scheduler; when given, `jobs` is not used.
     progress : bool or None
-        A progress bar on stderr (None: only when stderr is a terminal).
+        Progress on stderr: a bar on a terminal, otherwise a line at most every
+        :data:`LINE_EVERY` seconds (True); nothing (False); a bar on a terminal
+        and nothing otherwise (None, the library's default: a notebook's
+        output stays clean). The command line passes True unless ``--quiet``.
     """
 
     jobs: int = 1
@@ -77,7 +81,7 @@ def config(jobs: int = 1, scheduler: str | None = None, progress: bool | None = 
     scheduler : str, optional
         A Dask distributed scheduler's address.
     progress : bool, optional
-        Progress bar on stderr (default: when stderr is a terminal).
+        Progress on stderr (:class:`SweepConfig`; default: a bar when stderr is a terminal).
 
     Yields
     ------
@@ -172,6 +176,38 @@ def failed_points(path) -> dict:
     return failed
 
 
+#: Seconds between two progress lines when stderr is not a terminal (a log, CI, a pipe).
+LINE_EVERY = 10.0
+
+
+class _Lines:
+    """Progress as lines, for a stderr that is not a terminal: points done, time spent, time left."""
+
+    def __init__(self, what: str, total: int, resumed: int):
+        self.what, self.total, self.resumed, self.done = what, total, resumed, 0
+        self.start = self.last = time.perf_counter()
+        kept = f" ({resumed} resumed from the checkpoint)" if resumed else ""
+        print(f"  {what}: {total} points to compute{kept}", file=sys.stderr, flush=True)
+
+    def update(self) -> None:
+        self.done += 1
+        now = time.perf_counter()
+        if now - self.last >= LINE_EVERY or self.done == self.total:
+            self.last = now
+            spent = now - self.start
+            left = spent / self.done * (self.total - self.done)
+            tail = f", about {_duration(left)} left" if self.done < self.total else ""
+            print(f"  {self.what}: {self.done}/{self.total} points in {_duration(spent)}{tail}", file=sys.stderr,
+                  flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
+
+
 def _attempt(compute: Callable, key, single_threaded: bool):
     """One point, with its error instead of an exception (runs in the worker)."""
     if single_threaded:
@@ -245,11 +281,13 @@ def resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Call
         if torn:  # a run killed mid-line: start the next row on a line of its own
             with path.open("a") as fh:
                 fh.write("\n")
-    bar = None
-    if todo and (cfg.progress or (cfg.progress is None and sys.stderr.isatty())):
+    bar: Any = None
+    if todo and cfg.progress is not False and sys.stderr.isatty():
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), file=sys.stderr, desc=row_type.__name__, leave=False)
+    elif todo and cfg.progress:
+        bar = _Lines(row_type.__name__, len(todo), len(keys) - len(todo))
     try:
         for key, row, error in _results(compute, todo, cfg):
             record = {"__failed__": key, "error": error} if error else dataclasses.asdict(row)

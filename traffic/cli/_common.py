@@ -73,6 +73,8 @@ def parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser, argpars
                    help="simulated runs per hold, each from its own random initial perturbation")
     g.add_argument("--seed", type=int, default=_default(simulate, "seed"),
                    help="seed of the random initial perturbations (and of the drivers, with --driver-spread)")
+    scenario.add_argument("--quiet", action="store_true",
+                          help="no progress lines on stderr (they are printed whether or not it is a terminal)")
     control = argparse.ArgumentParser(add_help=False)
     c = control.add_argument_group("H2 controller")
     h2 = RingRoad.h2_controller
@@ -190,9 +192,35 @@ def print_json(out: dict) -> None:
 
 
 def _progress(msg: str, quiet: bool) -> float:
+    """A progress line on stderr (not with --quiet or --json: a JSON object alone on stdout); its start time."""
     if not quiet:
         print(msg, file=sys.stderr, flush=True)
     return time.perf_counter()
+
+
+def _done(start: float, what: str, quiet: bool) -> None:
+    """The time line of a stage that has ended."""
+    _progress(f"  {what} in {time.perf_counter() - start:.1f} s", quiet)
+
+
+#: Seconds the certificates of the default 20-vehicle ring (39 states) take on 2 cores, measured with
+#: ``traffic hold-limit`` (2.9 s), and how they grow with the states (the LMIs' size cubed).
+CERTIFY_SECONDS_39, CERTIFY_POWER = 3.0, 3
+
+
+def warn_size(road: Road, hush: bool) -> None:
+    """Before work that takes minutes: a line with its estimate (a large road's certificates)."""
+    states = road.plant().nstates
+    estimate = CERTIFY_SECONDS_39 * (states / 39) ** CERTIFY_POWER
+    if estimate >= 60:
+        _progress(f"note: {road.n} vehicles ({states} states): the certificates take roughly {estimate / 60:.0f} min "
+                  f"(about {CERTIFY_SECONDS_39:g} s at 39 states, growing as the cube; --no-lifted skips the "
+                  "slowest where offered)", hush)
+
+
+def quiet(args) -> bool:
+    """Whether progress lines are off: ``--quiet``, or ``--json`` (the object alone)."""
+    return bool(getattr(args, "quiet", False) or getattr(args, "json", False))
 
 
 def _figures():

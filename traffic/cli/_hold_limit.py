@@ -15,7 +15,7 @@ from ..mixed_study import staggered_limits
 from ..road import Road
 from ..simulated_limit import SEARCH_UPPER, simulation_hold_limit
 from ..timing_study import almost_sure_limit, hold_law, mean_square_limit
-from ._common import _default, _progress, _road, _where, print_json
+from ._common import _default, _done, _progress, _road, _where, print_json, quiet, warn_size
 
 
 def add(command, scenario, control, study) -> None:
@@ -111,12 +111,13 @@ def _answer(out: dict, args) -> str:
 
 def run(args) -> int:
     """Carry the subcommand out; the exit status."""
-    quiet = args.json
+    hush = quiet(args)
     _check(args)
     road = _road(args)
+    warn_size(road, quiet(args))
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
     what = "" if args.no_lifted else ", lifted maps"
-    t0 = _progress(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", quiet)
+    t0 = _progress(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", hush)
     lim = hold_limits(road, K, resolution=args.resolution, lifted=not args.no_lifted)
     out: dict[str, Any] = {
         "exact_periodic": lim.exact,
@@ -127,28 +128,30 @@ def run(args) -> int:
         "string_stability": lim.string_stability,
         "seconds_theory": round(time.perf_counter() - t0, 3),
     }
-    _progress(f"  certified in {out['seconds_theory']:.1f} s", quiet)
+    _progress(f"  certified in {out['seconds_theory']:.1f} s", hush)
     if lim.lifted_result is not None:
         out["lifted"] = lim.lifted
         out["lifted_certified"] = lim.lifted_result.certified
         out["seconds_lifted"] = round(lim.lifted_result.wall_time, 3)
     if args.staggered:
-        t3 = _progress("staggered instructions: exact and certified periods ...", quiet)
+        t3 = _progress("staggered instructions: exact and certified periods ...", hush)
         out.update(_staggered(road, K, args))
         out["seconds_staggered"] = round(time.perf_counter() - t3, 3)
+        _done(t3, "staggered", hush)
     if args.holds:
-        t2 = _progress(f"random holds ({args.holds}): mean-square and almost-sure limits, expected cost ...", quiet)
+        t2 = _progress(f"random holds ({args.holds}): mean-square and almost-sure limits, expected cost ...", hush)
         out.update(_random_holds(road, K, args, out.get("lifted", out["lk"])))
         out["seconds_random_holds"] = round(time.perf_counter() - t2, 3)
+        _done(t2, "random holds", hush)
     if not args.no_simulation:
-        t1 = _progress(f"simulating {args.trajectories} trajectories per hold (binary search) ...", quiet)
+        t1 = _progress(f"simulating {args.trajectories} trajectories per hold (binary search) ...", hush)
         sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",
                                     trajectories=args.trajectories, seed=args.seed)
         out["simulation"] = sim.delta
         out["simulation_above"] = sim.above
         out["simulation_probes"] = len(sim.probes)
         out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
-        _progress(f"  simulated in {out['seconds_simulation']:.1f} s", quiet)
+        _progress(f"  simulated in {out['seconds_simulation']:.1f} s", hush)
     if args.json:
         print_json(out)
         return 0

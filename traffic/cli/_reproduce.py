@@ -12,6 +12,7 @@ def add(command, scenario, control, study) -> None:
     rp.add_argument("--quick", action="store_true", help="coarse grids (a few minutes)")
     rp.add_argument("--jobs", type=int, default=0, help="local worker processes (default 0: every core)")
     rp.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
+    rp.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
 def run(args) -> int:
@@ -19,8 +20,9 @@ def run(args) -> int:
     from ..reproduce import reproduce
 
     _progress(f"reproducing the paper's numerical section into {args.out}/ ({'quick' if args.quick else 'full'})",
-              False)
-    report = reproduce(args.out, quick=args.quick, jobs=args.jobs, scheduler=args.scheduler)
+              args.quiet)
+    report = reproduce(args.out, quick=args.quick, jobs=args.jobs, scheduler=args.scheduler,
+                       progress=not args.quiet)
     print(f"report written to {report}")
     return 0
 

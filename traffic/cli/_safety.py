@@ -7,7 +7,7 @@ import time
 from ..open_road import OpenRoad
 from ..safety import braking_depth, safe_perturbation
 from ..simulate import PAPER_PERTURBATION
-from ._common import _progress, _road, _where, refuse_unused, print_json
+from ._common import _done, _progress, _road, _where, print_json, quiet, refuse_unused, warn_size
 
 
 def add(command, scenario, control, study) -> None:
@@ -32,18 +32,22 @@ def run(args) -> int:
     """Carry the subcommand out; the exit status."""
     refuse_unused(args, ("trajectories",), "traffic safety (it certifies, it does not simulate)")
     road = _road(args)
+    warn_size(road, quiet(args))
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
     brake = not args.allow_brake
-    t0 = _progress(f"certifying a safe perturbation for every hold pattern up to {args.hold:g} s ...", args.json)
+    hush = quiet(args)
+    t0 = _progress(f"certifying a safe perturbation for every hold pattern up to {args.hold:g} s ...", hush)
     res = safe_perturbation(road, K, args.hold, brake=brake, nonlinear=not args.linear_only)
+    _done(t0, "certified", hush)
     out: dict = {"hold": args.hold, "brake_untriggered": brake, "certified": res.certified,
                  "perturbation": dict(_box(res.paper_scale), radius=res.radius, binding=res.binding),
                  "nonlinear": None if args.linear_only else dict(_box(res.nonlinear_scale),
                                                                  radius=res.nonlinear_radius),
                  "braking_depth": None}
     if isinstance(road, OpenRoad):
-        _progress("  the head's braking depth ...", args.json)
+        t1 = _progress("the head's braking depth ...", hush)
         depth = braking_depth(road, K, args.hold, brake=brake)
+        _done(t1, "braking depth", hush)
         out["braking_depth"] = {"certified": depth.certified, "linear": depth.depth,
                                 "nonlinear": depth.nonlinear_depth}
     out["seconds"] = round(time.perf_counter() - t0, 2)

@@ -8,7 +8,7 @@ from sampledata.errors import InvalidValueError
 
 from ..scenarios import wave_amplification
 from ..simulate import PAPER_PERTURBATION, simulate
-from ._common import _brake, _default, _figures, _pair_of_floats, _progress, _road
+from ._common import _brake, _default, _done, _figures, _pair_of_floats, _progress, _road, quiet
 
 
 def add(command, scenario, control, study) -> None:
@@ -49,7 +49,8 @@ def run(args) -> int:
     road = _road(args)
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
                                                           convention=args.convention)
-    _progress("simulating the uncontrolled road ..." if K is None else f"simulating hold {args.hold} s ...", False)
+    t0 = _progress("simulating the uncontrolled road ..." if K is None else f"simulating hold {args.hold} s ...",
+                   quiet(args))
     open_road = not road.closed
     if args.head_brake is not None and not open_road:
         raise InvalidValueError("--head-brake is for the open road (--road open)")
@@ -57,6 +58,7 @@ def run(args) -> int:
     sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                    settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
                    perturbation=args.perturbation, **head)
+    _done(t0, "simulated", quiet(args))
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     title = "uncontrolled" if K is None else None
     time_space(sim, None if open_road else road.length, title=title, ax=a1)

@@ -368,7 +368,7 @@ def add(command, scenario, control, study) -> None:
 
 def run(args) -> int:
     """Carry the subcommand out; the exit status."""
-    with sweep.config(args.jobs, args.scheduler):
+    with sweep.config(args.jobs, args.scheduler, progress=not args.quiet):
         return _run_study(args)
 
 
@@ -384,10 +384,10 @@ def _run_study(args) -> int:
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     opts = dict(trajectories=args.trajectories, seed=args.seed, horizon=args.horizon)
-    t0 = _progress(f"study {args.study} on the {_where(road)}; rows resume from {out}/", False)
+    t0 = _progress(f"study {args.study} on the {_where(road)}; rows resume from {out}/", args.quiet)
     fig = entry.run(args, road, out, opts, plots)
     name = args.study.replace("-", "_")
     fig.savefig(out / f"{name}.png", dpi=120)
     print(f"figure written to {out / (name + '.png')}")
-    _progress(f"study {args.study}: {time.perf_counter() - t0:.1f} s", False)
+    _progress(f"study {args.study}: {time.perf_counter() - t0:.1f} s", args.quiet)
     return 0
