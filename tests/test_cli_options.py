@@ -156,3 +156,13 @@ def test_a_large_road_is_announced_with_an_estimate(capsys):
     assert "note: 60 vehicles (120 states): the certificates take roughly" in capsys.readouterr().err
     warn_size(traffic.RingRoad(), False)  # the default ring: seconds, no note
     assert capsys.readouterr().err == ""
+
+
+def test_the_default_mean_hold_has_a_finite_cost(capsys):
+    # the certified hold as the default mean lay beyond the mean-square limit: the cost always printed "unbounded"
+    for family in ("uniform", "exponential"):
+        assert cli.main(["hold-limit", "--no-simulation", "--no-lifted", "--no-almost-sure", "--json",
+                         "--random-holds", family, *SMALL]) == 0
+        out = _strict(capsys.readouterr().out)
+        assert out["mean_hold"] == pytest.approx(0.5 * out["mean_square_limit"], rel=1e-12)
+        assert out["mean_square_stable"] and out["expected_cost"] is not None and out["expected_cost"] > 0

@@ -125,6 +125,18 @@ def _where(road: Road) -> str:
     return f"ring, n={road.n}, L={road.length} m, {who}{drivers}"
 
 
+def renamed(old: str, new: str, why: str) -> type[argparse.Action]:
+    """An option's action that takes its spelling of 0.2, `old`, with a note on stderr (for one release)."""
+
+    class Renamed(argparse.Action):
+        def __call__(self, parser, namespace, values, option_string=None):
+            if option_string == old:
+                print(f"traffic: note: {old} is now {new} ({why})", file=sys.stderr)
+            setattr(namespace, self.dest, values)
+
+    return Renamed
+
+
 def _number(text: str, low: float, strict: bool) -> float:
     try:
         value = float(text)

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import time
 from typing import Any
 
@@ -15,7 +13,7 @@ from ..mixed_study import staggered_limits
 from ..road import Road
 from ..simulated_limit import SEARCH_UPPER, simulation_hold_limit
 from ..timing_study import almost_sure_limit, hold_law, mean_square_limit
-from ._common import _default, _done, _progress, _road, _where, print_json, quiet, warn_size
+from ._common import _default, _done, _progress, _road, _where, print_json, quiet, renamed, warn_size
 
 
 def add(command, scenario, control, study) -> None:
@@ -26,29 +24,20 @@ def add(command, scenario, control, study) -> None:
     hl.add_argument("--no-simulation", action="store_true", help="skip the nonlinear simulation search")
     hl.add_argument("--json", action="store_true", help="print one JSON object")
     hl.add_argument("--random-holds", "--holds", dest="holds", choices=("uniform", "exponential"),
-                    action=_OldSpelling,
+                    action=renamed("--holds", "--random-holds", "--holds is a list of holds in the studies"),
                     help="random independent holds: also the mean-square and almost-sure limits and the expected cost "
                          "(--holds, its spelling of 0.2, is a list of holds in the studies)")
     hl.add_argument("--spread", type=float, default=1.0,
                     help="uniform holds on [(1 - spread) a, a] (default 1: on [0, a])")
     hl.add_argument("--mean-hold", type=float,
-                    help="mean hold of the expected cost (default: the certified hold)")
+                    help="mean hold of the expected cost (default: half the mean-square limit, where the cost is "
+                         "finite; the limits are mean holds, as the API's timing study gives them)")
     hl.add_argument("--no-almost-sure", action="store_true",
                     help="with --holds, skip the almost-sure limit (its scan bounds the Lyapunov exponent many times)")
     hl.add_argument("--no-lifted", action="store_true",
                     help="skip the lifted-map certificate (tighter than Prop. 2; seconds for 20 vehicles)")
     hl.add_argument("--staggered", action="store_true",
                     help="also each guided driver's instruction at its own phase of the period (i / count)")
-
-
-class _OldSpelling(argparse.Action):
-    """``--holds`` still works in hold-limit for one release, with a note: it names a list of holds elsewhere."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        if option_string == "--holds":
-            print("traffic: note: hold-limit --holds is now --random-holds (--holds is a list of holds in the "
-                  "studies)", file=sys.stderr)
-        setattr(namespace, self.dest, values)
 
 
 def _check(args) -> None:
@@ -61,13 +50,14 @@ def _check(args) -> None:
         raise ValueError(f"--mean-hold must be > 0; got {args.mean_hold:g}")
 
 
-def _random_holds(road, K, args, certified: float) -> dict:
+def _random_holds(road, K, args) -> dict:
     """The mean-square and almost-sure limits of the holds' family, and the expected cost at a mean hold."""
     sys = road.sampled_data(K)
-    mean = certified if args.mean_hold is None else args.mean_hold
+    limit = mean_square_limit(sys, args.holds, args.spread)
+    # the certified hold as a mean lay beyond the limit: the default cost was always unbounded
+    mean = 0.5 * limit if args.mean_hold is None else args.mean_hold
     dist = hold_law(args.holds, args.spread, mean)
     Q, R = road.cost_weights(args.gamma_s, args.gamma_v, args.gamma_u, convention=args.convention)
-    limit = mean_square_limit(sys, args.holds, args.spread)
     cost, periodic = sd.expected_cost(sys, Q, R, dist), sd.held_cost(sys, Q, R, mean)
     return {"holds": args.holds, "spread": args.spread if args.holds == "uniform" else None,
             "mean_square_limit": limit,
@@ -140,7 +130,7 @@ def run(args) -> int:
         _done(t3, "staggered", hush)
     if args.holds:
         t2 = _progress(f"random holds ({args.holds}): mean-square and almost-sure limits, expected cost ...", hush)
-        out.update(_random_holds(road, K, args, out.get("lifted", out["lk"])))
+        out.update(_random_holds(road, K, args))
         out["seconds_random_holds"] = round(time.perf_counter() - t2, 3)
         _done(t2, "random holds", hush)
     if not args.no_simulation:
@@ -172,8 +162,10 @@ def run(args) -> int:
         print(f"  lifted maps (aperiodic)    {out['lifted']:.2f} s   ({cert})")
     if "mean_square_limit" in out:
         family = "uniform" if args.holds == "uniform" else "exponential"
-        print(f"  mean-square limit          {out['mean_square_limit']:.4f} s   (mean of {family} random holds"
-              f"{f', spread {args.spread:g}' if family == 'uniform' else ''}; proved stable at it)")
+        longest = (f"; their longest hold is {out['mean_square_limit'] / (1 - args.spread / 2):.4f} s"
+                   if family == "uniform" else "")
+        print(f"  mean-square limit          {out['mean_square_limit']:.4f} s   (mean hold of {family} random holds"
+              f"{f', spread {args.spread:g}' if family == 'uniform' else ''}{longest}; proved stable at it)")
         if out["almost_sure_limit"] is not None:
             print(f"  almost-sure limit          {out['almost_sure_limit']:.4f} s   (mean hold up to which one run is "
                   f"certified to converge: the Lyapunov exponent's bound < 0)")

@@ -30,7 +30,7 @@ from ..safety_study import safety_study
 from ..timing_study import jitter_study, timing_study
 from ..waves import wave_study
 from ._common import (_ABOVE, _Formatter, _default, _figures, _is_default, _pair, _paper, _positions, _progress,
-                      _road, _sim, _where, count, nonnegative, positive, refuse_unused)
+                      _road, _sim, _where, count, nonnegative, positive, refuse_unused, renamed)
 
 
 def _num(value: float, spec: str) -> str:
@@ -248,8 +248,10 @@ def _timing(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[
 def _penetration_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--counts", type=count, nargs="+", default=list(COUNTS),
                         help="numbers of evenly spaced guided vehicles")
-    parser.add_argument("--positions", type=_positions, nargs="+", metavar="I,J,...",
-                        help="guided positions of each row instead (for the open road)")
+    parser.add_argument("--guided-sets", "--positions", dest="positions", type=_positions, nargs="+",
+                        metavar="I,J,...", action=renamed("--positions", "--guided-sets", "--positions is one guided "
+                                                          "position per row in the other studies"),
+                        help="the guided vehicles of each row instead of --counts (for the open road)")
     parser.add_argument("--no-staggered", action="store_true", help="synchronous instructions only")
     parser.add_argument("--no-prop2", action="store_true", help="skip Prop. 2 (its LMIs grow with the inputs)")
 
