@@ -166,3 +166,15 @@ def test_the_default_mean_hold_has_a_finite_cost(capsys):
         out = _strict(capsys.readouterr().out)
         assert out["mean_hold"] == pytest.approx(0.5 * out["mean_square_limit"], rel=1e-12)
         assert out["mean_square_stable"] and out["expected_cost"] is not None and out["expected_cost"] > 0
+
+
+def test_a_study_opens_with_its_answer(capsys, tmp_path):
+    args = ["study", "penetration", "--counts", "1", "2", "--no-staggered", "--no-prop2", "--trajectories", "2",
+            "--horizon", "60", "--quiet", "--out", str(tmp_path), *SMALL]
+    assert cli.main(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("Every pattern of holds is certified up to ") and "with 2 guided vehicles" in lines[0]
+    assert "nan" not in "\n".join(lines)  # Prop. 2 skipped: "-", not nan
+    for spread in ("0", "2"):
+        assert cli.main(["study", "timing", "--spreads", spread, "--out", str(tmp_path / "t")]) == 2
+        assert "--spreads must be in (0, 1]" in capsys.readouterr().err and not (tmp_path / "t").exists()

@@ -187,7 +187,7 @@ class _Lines:
         self.what, self.total, self.resumed, self.done = what, total, resumed, 0
         self.start = self.last = time.perf_counter()
         kept = f" ({resumed} resumed from the checkpoint)" if resumed else ""
-        print(f"  {what}: {total} points to compute{kept}", file=sys.stderr, flush=True)
+        print(f"  {what}: {total} point{'s' if total != 1 else ''} to compute{kept}", file=sys.stderr, flush=True)
 
     def update(self) -> None:
         self.done += 1

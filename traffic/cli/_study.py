@@ -59,6 +59,9 @@ class Study:
     unused : tuple of str
         The shared options it does not use: given a value, they are refused
         before any work (an option accepted and ignored misleads).
+    check : callable, optional
+        ``check(args)`` raises on a bad value of its own options, before the
+        output directory is made.
     """
 
     help: str
@@ -66,6 +69,7 @@ class Study:
     arguments: Callable[[argparse.ArgumentParser], None] | None = None
     road: str | None = None
     unused: tuple[str, ...] = ()
+    check: Callable[[argparse.Namespace], None] | None = None
 
 
 def _table_iii_arguments(parser: argparse.ArgumentParser) -> None:
@@ -80,6 +84,10 @@ def _table_iii(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: di
                plots: ModuleType) -> Figure:
     rows = studies.table_iii(road, args.deltas, args.objectives, checkpoint=out / "table_iii.jsonl", **opts)
     paper = dict(zip(range(1, 9), studies.PAPER_TABLE_III)) if _is_default(args) else {}
+    best = max(rows, key=lambda r: r.simulation)
+    print(f"{sum(r.certified for r in rows)} of {len(rows)} Cor. 1 designs are certified for every hold up to the "
+          f"Delta_in they were designed for; the longest simulated limit is {_sim(best.simulation)} s "
+          f"(Delta_in {best.delta_in:g} s, {best.objective}).")
     print("Delta_in  objective    certified  simulation  above         exact periodic  paper")
     for r in rows:
         print(f"{r.delta_in:8g}  {r.objective:11s}  {str(r.certified):9s}  {_sim(r.simulation):>10s}  "
@@ -104,6 +112,7 @@ def _sensitivity(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
     rows = sum((studies.sensitivity(p, args.values, road, checkpoint=out / "sensitivity.jsonl", **opts)
                 for p in args.parameter), ())
     paper = studies.PAPER_K_MULT if _is_default(args) else {}
+    print(_sensitivity_answer(rows))
     print("parameter  value     simulation  above         exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  "
           "OVM criterion  paper")
     for r in rows:
@@ -122,9 +131,30 @@ def _sensitivity(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
     return plots.sensitivity_figure(rows)[0]
 
 
+def _sensitivity_answer(rows) -> str:
+    """Which parameter lengthens the exact periodic limit most over its sweep, and which shortens it most."""
+    change = {}
+    for p in dict.fromkeys(r.parameter for r in rows):
+        mine = sorted((r for r in rows if r.parameter == p and math.isfinite(r.exact)), key=lambda r: r.value)
+        if len(mine) > 1:
+            change[p] = (mine[0], mine[-1])
+    if not change:
+        return "No sweep has two points with a finite exact periodic limit."
+    up = max(change, key=lambda p: change[p][1].exact - change[p][0].exact)
+    down = min(change, key=lambda p: change[p][1].exact - change[p][0].exact)
+    a, b = change[up]
+    c, d = change[down]
+    return (f"The exact periodic hold limit grows most with {up} ({a.exact:.3f} s at {a.value:g} to {b.exact:.3f} s "
+            f"at {b.value:g}) and falls most with {down} ({c.exact:.3f} s at {c.value:g} to {d.exact:.3f} s at "
+            f"{d.value:g}).")
+
+
 def _design(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
             plots: ModuleType) -> Figure:
     rows = design_study(road, checkpoint=out / "design.jsonl", **opts)
+    best = max(rows, key=lambda r: r.certified)
+    print(f"The longest hold certified by Prop. 2 is {best.certified:.2f} s, by {best.family} at {best.parameter:g} "
+          f"(held cost {best.cost:.4g} there).")
     print("family               parameter  exact periodic  certified (P2)  simulation  above         "
           "held cost  |K|")
     for r in rows:
@@ -147,6 +177,13 @@ def _designs(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict
              plots: ModuleType) -> Figure:
     rows = hold_designs(road, args.holds, args.families, simulate=not args.no_simulation,
                         checkpoint=out / "designs.jsonl", **opts)
+    cheapest = []
+    for hold in sorted({r.hold for r in rows}):
+        mine = [r for r in rows if r.hold == hold and math.isfinite(r.guaranteed_cost)]
+        if mine:
+            best = min(mine, key=lambda r: r.guaranteed_cost)
+            cheapest.append(f"{hold:g} s {best.family} ({best.guaranteed_cost:.4g})")
+    print("The least cost guaranteed for every hold pattern up to each hold: " + (", ".join(cheapest) or "none") + ".")
     print("hold  family              certified  exact    simulation  held cost  guaranteed  design (s)")
     for r in rows:
         exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none<=100"
@@ -166,6 +203,12 @@ def _open_road_arguments(parser: argparse.ArgumentParser) -> None:
 def _open_road(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
                plots: ModuleType) -> Figure:
     rows = wave_study(road, args.positions, args.holds, horizon=args.horizon, checkpoint=out / "open_road.jsonl")
+    free = [r for r in rows if r.position == 0]
+    guided = [r for r in rows if r.position and math.isfinite(r.l2)]
+    if free and guided:
+        best = min(guided, key=lambda r: r.l2)
+        print(f"Without guidance the head's dip reaches the tail {free[0].l2:.3g} times as large (L2 ratio); the "
+              f"least ratio guided is {best.l2:.3g}, guiding vehicle {best.position} with a {best.hold:g} s hold.")
     print(f"open road, n={road.n} at {road.equilibrium[0]:g} m: the head brakes; amplification at the tail")
     print("guided  hold   peak ratio  L2 ratio  Prop. 4 level  exact periodic")
     for r in rows:
@@ -194,6 +237,10 @@ def _human_error(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
     mag = studies.magnitude_error_study(road, args.d_nv, args.hold, checkpoint=out / "magnitude.jsonl", **opts)
     van = studies.vanishing_error_study(road, args.d_v, checkpoint=out / "vanishing.jsonl", **opts)
     dly = studies.reaction_delay_study(road, args.reaction_delay, checkpoint=out / "reaction_delay.jsonl", **opts)
+    if dly:
+        first, last = dly[0], dly[-1]
+        print(f"The simulated hold limit goes from {_sim(first.simulated)} s without delay to {_sim(last.simulated)} s "
+              f"at a reaction delay of {last.level:g} s; the magnitude errors' rows follow.")
     for title, rows, what in (("non-vanishing error d_nv", mag, "ultimate bound"),
                               ("vanishing error d_v", van, "hold limit (s)"),
                               ("reaction delay Sigma (s)", dly, "hold limit (s)")):
@@ -217,15 +264,21 @@ def _timing_arguments(parser: argparse.ArgumentParser) -> None:
                         help="sampling period of the jitter margin (s)")
 
 
-def _timing(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
-            plots: ModuleType) -> Figure:
+def _timing_check(args: argparse.Namespace) -> None:
     if any(not 0 < w <= 1 for w in args.spreads):
         raise InvalidValueError(f"--spreads must be in (0, 1]; got {args.spreads}")
-    if any(not m > 0 for m in args.means):
-        raise InvalidValueError(f"--means must be > 0; got {args.means}")
+
+
+def _timing(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+            plots: ModuleType) -> Figure:
     limits, rows = timing_study(road, args.means, args.spreads, checkpoint=out / "timing", **opts)
     jitter = jitter_study(road, args.jitter_delays, period=args.jitter_period,
                           checkpoint=out / "timing.jitter.jsonl") if args.jitter_delays else ()
+    lim = {(r.family, r.spread): r.limit for r in limits}
+    forms = [f"{lim[('uniform', w)]:.3f} s (uniform, spread {w:g})" for f, w in lim if f == "uniform"]
+    forms += [f"{lim[('exponential', 0.0)]:.3f} s (exponential)"] if ("exponential", 0.0) in lim else []
+    print(f"Every pattern of holds is certified up to {lim.get(('certified', 0.0), math.nan):.2f} s; random holds "
+          f"stay mean-square stable up to a mean hold of " + ", ".join(forms) + ".")
     print("limits (s): " + ", ".join(
         f"{r.family}{f' w={r.spread:g}' if r.family == 'uniform' else ''} {r.limit:.3f}"
         + (f" (almost sure {r.almost_sure:.3f})" if r.family in ("uniform", "exponential") else "")
@@ -260,6 +313,13 @@ def _penetration(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
                  plots: ModuleType) -> Figure:
     rows = penetration_study(road, args.counts, positions=args.positions, staggered=not args.no_staggered,
                              prop2=not args.no_prop2, checkpoint=out / "penetration.jsonl", **opts)
+    sync = sorted((r for r in rows if r.timing == "synchronous"), key=lambda r: r.count)
+    if sync:
+        def who(k: int) -> str:
+            return f"{k} guided vehicle" + ("" if k == 1 else "s")
+
+        print(f"Every pattern of holds is certified up to {sync[0].certified:.2f} s with {who(sync[0].count)} and "
+              f"up to {sync[-1].certified:.2f} s with {who(sync[-1].count)} (synchronous instructions).")
     print("guided              timing       exact   certified  Prop. 2  simulated  seconds")
     for r in rows:
         print(f"{r.guided:18s}  {r.timing:11s}  {r.exact:6.3f}  {r.certified:9.2f}  {_num(r.prop2, '7.2f')}  "
@@ -282,6 +342,12 @@ def _drivers(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict
              plots: ModuleType) -> Figure:
     rows, robust = drivers_study(road, args.spreads, populations=args.populations, robust=args.robust,
                                  checkpoint=out / "drivers")
+    worst = min(rows, key=lambda r: r.lifted) if rows else None
+    if worst is not None:
+        print(f"Every population drawn is certified for every hold pattern up to at least {worst.lifted:.2f} s "
+              f"(the least, at a spread of {worst.spread:g})"
+              + (f"; one certificate covers each spread's populations up to {min(c.robust for c in robust):.2f} s"
+                 if robust else "") + ".")
     print("spread  population  exact   lifted")
     for r in rows:
         print(f"{r.spread:6g}  {r.population:10d}  {r.exact:6.3f}  {r.lifted:6.2f}")
@@ -304,6 +370,11 @@ def _safety(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[
     ring, open_road = (_road(argparse.Namespace(**{**vars(args), "road": kind})) for kind in ("ring", "open"))
     rings, opens = safety_study(args.holds, args.positions, ring=ring, open_road=open_road,  # type: ignore[arg-type]
                                 checkpoint=out / "safety", **opts)
+    if rings:
+        print(f"On the ring, starts within {min(r.paper_scale for r in rings):.3g} times the paper's perturbation "
+              f"are certified collision-free for every hold pattern up to {max(r.delta for r in rings):g} s"
+              + (f"; on the open road the head may brake by at least {min(o.depth for o in opens):.3g} m/s"
+                 if opens else "") + " (linearised loop; the nonlinear OVM's columns follow).")
     print("ring: the paper's perturbation (7.5 m, 4.5 m/s) scaled, every hold pattern up to delta, "
           "no collision and no emergency brake")
     print("delta  linear   nonlinear  binding      simulated unsafe  collision  seconds")
@@ -343,7 +414,7 @@ STUDIES: dict[str, Study] = {
         _human_error, arguments=_human_error_arguments),
     "timing": Study(
         "random holds: mean-square limits, expected cost, simulations (drivers at random moments)",
-        _timing, arguments=_timing_arguments),
+        _timing, arguments=_timing_arguments, check=_timing_check),
     "penetration": Study(
         "hold limits against the number of guided vehicles, synchronous and staggered",
         _penetration, arguments=_penetration_arguments, unused=("guided",)),
@@ -380,6 +451,8 @@ def _run_study(args) -> int:
 
     entry = STUDIES[args.study]
     refuse_unused(args, entry.unused, f"study {args.study}")
+    if entry.check is not None:
+        entry.check(args)
     if entry.road is not None:
         args.road = entry.road
     road = _road(args)
