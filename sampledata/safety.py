@@ -282,36 +282,9 @@ class SafeSet(Result, Verifiable):
         -------
         matplotlib Axes
         """
-        import matplotlib.pyplot as plt
+        from ._safe_plot import draw_slice
 
-        n = self.H.shape[1]
-        i, j = (int(k) for k in states)
-        if not (0 <= i < n and 0 <= j < n and i != j):
-            raise InvalidValueError(f"states must be two different states in [0, {n}); got {states!r}")
-        if ax is None:
-            _, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
-        reach = []
-        if self.certified and self.P is not None:
-            Pij = self.P[np.ix_([i, j], [i, j])]
-            w, V = np.linalg.eigh(Pij)
-            angle = np.linspace(0.0, 2 * np.pi, 200)
-            ring = V @ (np.sqrt(self.level / w)[:, None] * np.vstack([np.cos(angle), np.sin(angle)]))
-            ax.plot(ring[0], ring[1], color="#3d8b3d", lw=1.5, label=f"x'Px <= {self.level:.3g} (certified)")
-            reach = [float(np.abs(ring).max())]
-        rows = [(h, b) for h, b in zip(self.H[:, [i, j]], self.b) if np.any(h != 0)]
-        reach += [float(b / np.abs(h).max()) for h, b in rows]
-        span = 1.3 * max(reach) if reach else 1.0
-        t = np.linspace(-span, span, 2)
-        for k, (h, b) in enumerate(rows):
-            label = "H x = b (a row)" if k == 0 else None
-            if abs(h[1]) >= abs(h[0]):
-                ax.plot(t, (b - h[0] * t) / h[1], color="#c0392b", lw=0.8, label=label)
-            else:
-                ax.plot((b - h[1] * t) / h[0], t, color="#c0392b", lw=0.8, label=label)
-        ax.set(xlim=(-span, span), ylim=(-span, span), xlabel=f"state {i}", ylabel=f"state {j}",
-               title=f"safe set, every hold pattern up to {self.delta:g} (other states 0)")
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, frameon=False)
-        return ax
+        return draw_slice(self, ax, states)
 
     def summary(self) -> str:
         """The level, its binding row and what it covers.

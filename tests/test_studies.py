@@ -1,4 +1,3 @@
-import json
 import math
 
 import pytest
@@ -93,7 +92,7 @@ def test_study_cli_table_iii_on_a_small_ring(tmp_path, capsys):
     argv = ["study", "table-iii", "--n", "5", "--length", "100", "--out", str(tmp_path), "--trajectories", "2",
             "--horizon", "60", "--deltas", "1", "--objectives", "max_margin"]
     assert main(argv) == 0
-    data = json.loads((tmp_path / "table_iii.jsonl").read_text())
+    data = sweep.load_line((tmp_path / "table_iii.jsonl").read_text())
     row = st.DesignRow(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
     assert row.certified and row.exact >= 1.0 and row.simulation > 0
     out = capsys.readouterr().out
@@ -121,7 +120,7 @@ def test_study_cli_sensitivity_prints_table_ii(tmp_path, capsys):
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "Table II" in out and "beta" in out and (tmp_path / "sensitivity.png").exists()
-    rows = [json.loads(line) for line in (tmp_path / "sensitivity.jsonl").read_text().splitlines()]
+    rows = [sweep.load_line(line) for line in (tmp_path / "sensitivity.jsonl").read_text().splitlines()]
     assert [r["value"] for r in rows] == [0.9, 1.1]
     assert all(r["lk"] <= r["exact"] for r in rows)
     # More damping (beta) makes the uncontrolled ring less string-unstable.
@@ -138,12 +137,13 @@ def test_timing_study_resumes_and_its_limits_order_the_answers(tmp_path, capsys)
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "exponential" in out and (tmp_path / "timing.png").exists()
-    saved = [json.loads(line) for line in (tmp_path / "timing.limits.jsonl").read_text().splitlines()]
+    # the checkpoints are standard JSON: an infinite cost is written "Infinity", read back by sweep.load_line
+    saved = [sweep.load_line(line) for line in (tmp_path / "timing.limits.jsonl").read_text().splitlines()]
     limits = {(r["family"], r["spread"]): r["limit"] for r in saved}
     sure = {(r["family"], r["spread"]): r["almost_sure"] for r in saved}
-    rows = [json.loads(line) for line in (tmp_path / "timing.points.jsonl").read_text().splitlines()]
+    rows = [sweep.load_line(line) for line in (tmp_path / "timing.points.jsonl").read_text().splitlines()]
     assert len(rows) == 4 and len(limits) == 4
-    jitter = json.loads((tmp_path / "timing.jitter.jsonl").read_text())
+    jitter = sweep.load_line((tmp_path / "timing.jitter.jsonl").read_text())
     assert 0 < jitter["lifted"] <= jitter["upper"] and 0 < jitter["frequency"] <= jitter["upper"]
     assert "jitter margin at a period of 1 s" in out
     # the certified hold is at most the periodic limit; exponential holds lose mean-square stability

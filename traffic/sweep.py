@@ -104,6 +104,28 @@ def _key(value):
     return tuple(_key(v) for v in value) if isinstance(value, list) else value
 
 
+def load_line(line: str) -> dict:
+    """One checkpoint line as a dict, its non-finite floats (written by name) as floats again.
+
+    Parameters
+    ----------
+    line : str
+        A line of a JSON-lines checkpoint (standard JSON; the older lines with
+        bare ``NaN`` and ``Infinity`` read too).
+
+    Returns
+    -------
+    dict
+    """
+    return {k: _float(v) for k, v in json.loads(line).items()}
+
+
+def _float(value):
+    if isinstance(value, str) and value in NON_FINITE:
+        return NON_FINITE[value]
+    return [_float(v) for v in value] if isinstance(value, list) else value
+
+
 def strict(value):
     """`value` with every non-finite float as its name in :data:`NON_FINITE` (standard JSON; read back by `_key`)."""
     if isinstance(value, float) and not math.isfinite(value):

@@ -30,6 +30,13 @@ def _count(k: int, noun: str) -> str:
 class HeldResponse(control.TimeResponseData):
     """python-control's ``TimeResponseData`` of a held loop, with its holds, printed as a short summary.
 
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of ``control.TimeResponseData``.
+    holds : ndarray, shape (K,)
+    reaction_delay : ndarray, shape (K,)
+
     Attributes
     ----------
     holds : ndarray, shape (K,)

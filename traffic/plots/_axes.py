@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import LogFormatter, NullFormatter, NullLocator
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter, NullLocator
 
 __all__ = ["figure_axes", "log_ticks", "plain_log", "finite", "figure_legend", "plot_seen"]
 
@@ -29,13 +29,22 @@ def log_ticks(ax, xs) -> None:
 
 
 def plain_log(axis) -> None:
-    """A logarithmic axis labelled in plain numbers, minor ticks too where the range is short.
+    """A logarithmic axis labelled in plain numbers, the minor ticks too where fewer than two powers of ten show.
 
-    Within a decade matplotlib's default labels one tick, or writes 5x10^0;
-    the log formatter still chooses which ticks get a label (no crowding).
+    Call it after the data are drawn (it reads the axis's range). There
+    matplotlib's default labels one tick, or writes 5x10^0.
     """
-    axis.set_major_formatter(LogFormatter())
-    axis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(1.5, 0.6)))
+    lo, hi = sorted(axis.get_view_interval())
+    axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:.3g}"))
+    decades = np.floor(np.log10(hi)) - np.ceil(np.log10(lo)) + 1 if lo > 0 else 2
+    if decades >= 2:  # two powers of ten in view say the scale
+        axis.set_minor_formatter(NullFormatter())
+        return
+    # fewer: label the minor ticks in view too, every k-th so that at most three carry a label
+    ticks = [t for t in LogLocator(subs=[2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]).tick_values(lo, hi) if lo <= t <= hi]
+    step = max(1, -(-len(ticks) // 3))
+    shown = {round(t, 12) for t in ticks[::step]}
+    axis.set_minor_formatter(FuncFormatter(lambda value, _: f"{value:.2g}" if round(value, 12) in shown else ""))
 
 
 def finite(values) -> np.ndarray:

@@ -199,6 +199,7 @@ def lyapunov_parts_figure(rows):
                                            ("sigma_max_A1", "sigma_max(A1)", "-.", "tab:orange")):
             ax.plot(xs, [getattr(r, field) for r in mine], style, color=color, label=label)
         ax.set(ylabel="singular value", yscale="log", title=f"varying {name}: parts")
+        plain_log(ax.yaxis)
         low.plot(xs, [r.bound for r in mine], "b-", label="Lyapunov bound (s)")
         low.set(xlabel=_PARAMETER_LABELS.get(name, name), ylabel="bound (s)", title=f"varying {name}: bound")
     figure_legend(fig, [*axes[0], *axes[1]])
