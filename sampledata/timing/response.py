@@ -8,8 +8,6 @@ included) for any holds and delays, as python-control's ``TimeResponseData``.
 
 from __future__ import annotations
 
-import html
-
 import control
 import numpy as np
 import scipy.linalg
@@ -17,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InvalidValueError
 from ..loop import HeldLoop, augmented_matrix
+from ..results import Summarised
 from ..specs import Delay
 from ..validation import as_real_array
 
@@ -27,7 +26,7 @@ def _count(k: int, noun: str) -> str:
     return f"{k} {noun}" + ("" if k == 1 else "s")
 
 
-class HeldResponse(control.TimeResponseData):
+class HeldResponse(Summarised, control.TimeResponseData):
     """python-control's ``TimeResponseData`` of a held loop, with its holds, printed as a short summary.
 
     Parameters
@@ -66,14 +65,6 @@ class HeldResponse(control.TimeResponseData):
                 f"|x| {float(np.linalg.norm(x[:, 0])):.3g} at t = 0, {float(np.linalg.norm(x[:, -1])):.3g} at the "
                 "last sample")
 
-    def __str__(self) -> str:
-        return self.summary()
-
-    def __repr__(self) -> str:
-        return self.summary()
-
-    def _repr_html_(self) -> str:
-        return f"<pre>{html.escape(self.summary())}</pre>"
 
 
 def held_response(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay: ArrayLike = 0.0,
