@@ -176,7 +176,8 @@ class HoldDesign(Result, Verifiable):
         The verified bound of the cost over every hold pattern up to `hold`
         (:func:`~sampledata.guaranteed_cost`; None without a gain).
     synthesis : LiftedSynthesis or None
-        The lifted synthesis (``method="lifted"``).
+        The lifted synthesis (``method="lifted"``): its certificate and cost
+        bound are `certificate` and `guaranteed`.
     """
 
     K: NDArray[np.float64] | None
@@ -219,13 +220,20 @@ class HoldDesign(Result, Verifiable):
         -------
         HoldDesign
         """
+        if self.K is not None and self.synthesis is not None:
+            # a lifted design's certificate and bound are its synthesis's: checked once, there
+            if self.synthesis.K is None or not np.array_equal(self.K, self.synthesis.K):
+                return dataclasses.replace(self, certificate=dataclasses.replace(
+                    self.certificate, status=Status.NOT_VERIFIED, spent=None))  # a gain that is not its design's
+            synthesis = self.synthesis.recheck(closed_by(loop, self.K), margin=margin, budget=budget)
+            return dataclasses.replace(self, certificate=synthesis.certificate, guaranteed=synthesis.cost,
+                                       synthesis=synthesis)
         cert = synthesis_certificate(loop, self.K, self.certificate, margin, budget)
         if self.K is None:
             return dataclasses.replace(self, certificate=cert)
-        sys = closed_by(loop, self.K)
-        guaranteed = None if self.guaranteed is None else self.guaranteed.recheck(sys, margin=margin, budget=budget)
-        synthesis = None if self.synthesis is None else self.synthesis.recheck(sys, margin=margin, budget=budget)
-        return dataclasses.replace(self, certificate=cert, guaranteed=guaranteed, synthesis=synthesis)
+        guaranteed = None if self.guaranteed is None else self.guaranteed.recheck(
+            closed_by(loop, self.K), margin=margin, budget=budget)
+        return dataclasses.replace(self, certificate=cert, guaranteed=guaranteed)
 
     def summary(self) -> str:
         """The design asked for, the cheapest certified candidate and its cost, in a few lines.

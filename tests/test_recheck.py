@@ -89,8 +89,9 @@ def test_the_syntheses_are_checked_again(classic, other):
     lifted = sd.lifted_state_feedback(plant, 2.0, objective="cost", Q=Q, R=R)
     lk = sd.lk_state_feedback(plant, 1.0)
     design = sd.design_for_hold(plant, Q, R, 1.0)
+    lifted_design = sd.design_for_hold(plant, Q, R, 2.0, method="lifted")  # checked through its synthesis
     random = sd.random_hold_state_feedback(plant, Q, R, scipy.stats.uniform(0.0, 1.0), points=4)
-    for res in (lifted, lk, design, random):
+    for res in (lifted, lk, design, lifted_design, random):
         assert res.certified, type(res).__name__
         again = sd.verify_certificate(plant, res)
         assert again.certified and np.array_equal(again.K, res.K), type(res).__name__
@@ -106,6 +107,7 @@ def test_the_syntheses_are_checked_again(classic, other):
         lifted, cost=dataclasses.replace(lifted.cost, bound=0.5 * lifted.cost.bound))).certified
     again = sd.verify_certificate(plant, random)
     assert again.radius.upper == random.radius.upper and again.expected_cost.upper == random.expected_cost.upper
-    for res in (lifted, lk, design, random):  # a certified result whose gain was dropped: there is nothing to check
+    # a certified result whose gain was dropped: there is nothing to check
+    for res in (lifted, lk, design, lifted_design, random):
         dropped = sd.verify_certificate(plant, dataclasses.replace(res, K=None))
         assert not dropped.certified, type(res).__name__

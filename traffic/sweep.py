@@ -32,7 +32,7 @@ from typing import Any, Callable, Iterable, Iterator
 
 from sampledata.errors import InvalidValueError
 
-__all__ = ["SweepWarning", "SweepConfig", "config", "resume", "read_rows", "failed_points"]
+__all__ = ["SweepWarning", "SweepConfig", "config", "resume", "read_rows", "failed_points", "load_line", "strict"]
 
 
 class SweepWarning(UserWarning):
@@ -105,7 +105,7 @@ def _key(value):
 
 
 def load_line(line: str) -> dict:
-    """One checkpoint line as a dict, its non-finite floats (written by name) as floats again.
+    """One checkpoint line as a dict, its non-finite floats (written by name) as floats again, lists as tuples.
 
     Parameters
     ----------
@@ -117,23 +117,36 @@ def load_line(line: str) -> dict:
     -------
     dict
     """
-    return {k: _float(v) for k, v in json.loads(line).items()}
+    return {k: _key(v) for k, v in json.loads(line).items()}
 
 
-def _float(value):
-    if isinstance(value, str) and value in NON_FINITE:
-        return NON_FINITE[value]
-    return [_float(v) for v in value] if isinstance(value, list) else value
+def _name(value: float) -> str:
+    return "NaN" if value != value else ("Infinity" if value > 0 else "-Infinity")
 
 
-def strict(value):
-    """`value` with every non-finite float as its name in :data:`NON_FINITE` (standard JSON; read back by `_key`)."""
+def strict(value, spell: Callable[[float], Any] = _name):
+    """`value` as standard JSON: every non-finite float as ``spell(x)``.
+
+    Parameters
+    ----------
+    value : JSON-like
+        Numbers, strings, dicts, lists and tuples, nested.
+    spell : callable, optional
+        What a non-finite float becomes; by default its name in
+        :data:`NON_FINITE` (a checkpoint's, read back by :func:`load_line`).
+        The command line's objects spell it null.
+
+    Returns
+    -------
+    JSON-like
+        Tuples as lists.
+    """
     if isinstance(value, float) and not math.isfinite(value):
-        return "NaN" if value != value else ("Infinity" if value > 0 else "-Infinity")
+        return spell(value)
     if isinstance(value, dict):
-        return {k: strict(v) for k, v in value.items()}
+        return {k: strict(v, spell) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [strict(v) for v in value]
+        return [strict(v, spell) for v in value]
     return value
 
 
@@ -162,10 +175,10 @@ def read_rows(path, row_type, key_of: Callable) -> dict:
         if not line.strip():
             continue
         try:
-            data = json.loads(line)
+            data = load_line(line)
             if "__failed__" in data:
                 continue
-            row = row_type(**{k: _key(v) for k, v in data.items()})
+            row = row_type(**data)
         except (ValueError, TypeError) as exc:
             warnings.warn(f"{path}:{i}: skipped an unreadable line ({exc}); its point is computed again",
                           SweepWarning, stacklevel=3)

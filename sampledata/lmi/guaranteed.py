@@ -44,7 +44,7 @@ from ..results import Result, SolverStats, Status, Verifiable
 from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
 from ..validation import as_matrix, as_positive, sym
-from ._interval import interval_check
+from ._interval import _status, interval_check
 from ._taylor import HeldFlow
 from .dense import Block, Stacked
 from ._rounds import Stop, add_failing_hold, refine_rounds
@@ -129,7 +129,7 @@ class GuaranteedCost(Result, Verifiable):
         norm = normalise(loop)
         fam = _CostFamily.of(norm, self.Q, self.R, self.delta)
         got, bad = fam.check(norm.normalised(self.P, 0), margin, budget)
-        status = _verdict(got, bad, margin)
+        status = _status(got, bad, margin)
         # the claim is the stored bound: it may not be below what P gives (rounding aside)
         if status.certified and not self.bound >= float(np.trace(self.P @ self.X0)) * (1 - 1e-12):
             status = Status.NOT_VERIFIED
@@ -147,13 +147,6 @@ class GuaranteedCost(Result, Verifiable):
         return (f"GuaranteedCost for every hold pattern up to {self.delta:g}: cost <= {self.bound:.6g}\n"
                 f"  claim: int x'Qx + u'Ru dt <= x0' P x0 for every sequence of holds in (0, {self.delta:g}], "
                 f"intersample included\n  verified with P inflated by {self.eta:g} (margin {self.margin:.2e})")
-
-
-def _verdict(got: float, bad: float | None, margin: float) -> Status:
-    """Certified at the margin, failing at a hold, or undecided within the splits."""
-    if got >= margin:
-        return Status.CERTIFIED
-    return Status.NOT_VERIFIED if bad is not None else Status.BUDGET_SPENT
 
 
 class _CostFamily:
@@ -272,7 +265,7 @@ def guaranteed_cost(
             got, bad = fam.check(Pv, options.margin, options.budget)
             if got >= options.margin:
                 return Status.CERTIFIED, Pv, eta, got, None
-        return _verdict(-math.inf, bad, options.margin), None, math.nan, -math.inf, bad
+        return _status(-math.inf, bad, options.margin), None, math.nan, -math.inf, bad
 
     for P in Ps:
         status, Pv, eta, got, _ = verify(norm.normalised(P, 0))

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
-import math
 import sys
 import time
 
@@ -18,6 +17,7 @@ from ..drivers import random_drivers
 from ..scenarios import HeadBrake
 from ..simulate import simulate
 from ..simulated_limit import SEARCH_UPPER
+from ..sweep import strict
 
 
 def _default(func, name: str):
@@ -94,7 +94,8 @@ def parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser, argpars
 
 def refuse_unused(args, names, what: str) -> None:
     """An option the command does not use, given a value of its own, is an error before any work starts."""
-    defaults = vars(parents()[0].parse_args([])) | vars(parents()[2].parse_args([]))
+    scenario, _, study = parents()
+    defaults = vars(scenario.parse_args([])) | vars(study.parse_args([]))
     for name in names:
         if getattr(args, name, defaults[name]) != defaults[name]:
             raise ValueError(f"--{name.replace('_', '-')} has no effect on {what}; leave it out")
@@ -191,16 +192,7 @@ def _brake(text: str) -> HeadBrake:
 
 def print_json(out: dict) -> None:
     """One JSON object, standard: a value that is not a finite number (nan, inf) is null."""
-    def finite(value):
-        if isinstance(value, float) and not math.isfinite(value):
-            return None
-        if isinstance(value, dict):
-            return {k: finite(v) for k, v in value.items()}
-        if isinstance(value, (list, tuple)):
-            return [finite(v) for v in value]
-        return value
-
-    print(json.dumps(finite(out), allow_nan=False))
+    print(json.dumps(strict(out, lambda _: None), allow_nan=False))
 
 
 def _progress(msg: str, quiet: bool) -> float:
