@@ -131,6 +131,35 @@ def test_a_checkpoint_is_standard_json_and_reads_back(tmp_path):
     assert [r.level for r in rows] == [0.1, 0.2]
 
 
+def test_a_long_point_still_gets_progress_lines(capsys, monkeypatch):
+    import time
+
+    from traffic import sweep
+    from traffic.studies import ErrorRow
+
+    monkeypatch.setattr(sweep, "LINE_EVERY", 0.05)
+
+    def slow(k):
+        time.sleep(0.4)
+        return ErrorRow(k, 1.0, 2.0)
+
+    with sweep.config(progress=True):
+        sweep.resume(None, ErrorRow, [0.1], lambda r: r.level, slow)
+    err = capsys.readouterr().err
+    assert "ErrorRow: 0/1 points in 0 s, the first still running" in err
+    assert err.rstrip().endswith("ErrorRow: 1/1 points in 0 s")
+
+
+def test_jobs_has_one_meaning_and_default_everywhere():
+    from traffic.cli import _parser
+
+    parser = _parser()
+    for argv in (["reproduce"], ["study", "timing"], ["study", "designs"]):
+        assert parser.parse_args(argv).jobs == 0, argv
+    with pytest.raises(SystemExit):
+        parser.parse_args(["study", "timing", "--jobs", "-1"])
+
+
 def test_progress_lines_without_a_terminal_and_quiet_turns_them_off(capsys):
     from traffic import sweep
     from traffic.studies import ErrorRow

@@ -25,6 +25,7 @@ import math
 import os
 import pathlib
 import sys
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -216,27 +217,51 @@ LINE_EVERY = 10.0
 
 
 class _Lines:
-    """Progress as lines, for a stderr that is not a terminal: points done, time spent, time left."""
+    """Progress as lines, for a stderr that is not a terminal: points done, time spent, time left.
+
+    A line comes at most every :data:`LINE_EVERY` seconds, and at least that
+    often while a long point runs (a heartbeat thread), so a log never falls silent.
+    """
 
     def __init__(self, what: str, total: int, resumed: int):
         self.what, self.total, self.resumed, self.done = what, total, resumed, 0
         self.start = self.last = time.perf_counter()
         kept = f" ({resumed} resumed from the checkpoint)" if resumed else ""
         print(f"  {what}: {total} point{'s' if total != 1 else ''} to compute{kept}", file=sys.stderr, flush=True)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._beat = threading.Thread(target=self._heartbeat, daemon=True)
+        self._beat.start()
+
+    def _line(self, now: float) -> None:
+        self.last = now
+        spent = now - self.start
+        if self.done == 0:
+            tail = ", the first still running"
+        elif self.done < self.total:
+            tail = f", about {_duration(spent / self.done * (self.total - self.done))} left"
+        else:
+            tail = ""
+        print(f"  {self.what}: {self.done}/{self.total} points in {_duration(spent)}{tail}", file=sys.stderr,
+              flush=True)
+
+    def _heartbeat(self) -> None:
+        while not self._stop.wait(LINE_EVERY / 4):
+            with self._lock:
+                now = time.perf_counter()
+                if now - self.last >= LINE_EVERY:
+                    self._line(now)
 
     def update(self) -> None:
-        self.done += 1
-        now = time.perf_counter()
-        if now - self.last >= LINE_EVERY or self.done == self.total:
-            self.last = now
-            spent = now - self.start
-            left = spent / self.done * (self.total - self.done)
-            tail = f", about {_duration(left)} left" if self.done < self.total else ""
-            print(f"  {self.what}: {self.done}/{self.total} points in {_duration(spent)}{tail}", file=sys.stderr,
-                  flush=True)
+        with self._lock:
+            self.done += 1
+            now = time.perf_counter()
+            if now - self.last >= LINE_EVERY or self.done == self.total:
+                self._line(now)
 
     def close(self) -> None:
-        pass
+        self._stop.set()
+        self._beat.join()
 
 
 def _duration(seconds: float) -> str:

@@ -87,8 +87,7 @@ def parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser, argpars
     s = study.add_argument_group("study output")
     s.add_argument("--out", default="study", help="directory for the rows (JSON lines, resumed) and the figure")
     s.add_argument("--horizon", type=float, default=_default(simulate, "horizon"), help="simulated time per run (s)")
-    s.add_argument("--jobs", type=int, default=1, help="local worker processes for the study's points (0: every core)")
-    s.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
+    add_parallel(s)
     return scenario, control, study
 
 
@@ -158,15 +157,26 @@ def nonnegative(text: str) -> float:
     return _number(text, 0.0, False)
 
 
-def count(text: str) -> int:
-    """An integer >= 1."""
+def _integer(text: str, low: int) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected an integer; got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {text!r}")
+    if value < low:
+        raise argparse.ArgumentTypeError(f"expected an integer >= {low}; got {text!r}")
     return value
+
+
+def count(text: str) -> int:
+    """An integer >= 1."""
+    return _integer(text, 1)
+
+
+def add_parallel(group) -> None:
+    """``--jobs`` and ``--scheduler``, one definition for the studies and ``reproduce``."""
+    group.add_argument("--jobs", type=lambda text: _integer(text, 0), default=0,
+                       help="local worker processes for the points (0: every core)")
+    group.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
 
 
 def _pair_of_floats(text: str) -> tuple[float, float]:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import _progress
+from ._common import _progress, add_parallel
 
 
 def add(command, scenario, control, study) -> None:
@@ -10,8 +10,7 @@ def add(command, scenario, control, study) -> None:
     rp = command("reproduce", help="the paper's whole numerical section: figures, CSV tables, report.md")
     rp.add_argument("--out", default="reproduce", help="directory (its rows are resumed)")
     rp.add_argument("--quick", action="store_true", help="coarse grids (a few minutes)")
-    rp.add_argument("--jobs", type=int, default=0, help="local worker processes (default 0: every core)")
-    rp.add_argument("--scheduler", help="a Dask distributed scheduler's address (pip install '.[cluster]')")
+    add_parallel(rp)
     rp.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
