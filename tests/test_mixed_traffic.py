@@ -121,7 +121,7 @@ def test_the_simulator_follows_the_staggered_linear_loop():
     (lambda: traffic.RingRoad(guided=[1, 1]), "guided lists a vehicle twice"),
     (lambda: traffic.RingRoad(guided=[0, 3]), r"guided must be an integer in \[1, n=20\]"),
     (lambda: traffic.OpenRoad(n=5, guided=[]), r"guided must be an integer in \[1, n=5\]"),
-    (lambda: traffic.RingRoad(n=4, length=80.0, ovm=drivers(3)), r"ovm has 3 drivers; expected one per vehicle"),
+    (lambda: traffic.RingRoad(n=4, length=80.0, ovm=drivers(3)), r"model has 3 drivers; expected one per vehicle"),
     (lambda: drivers(3, beta=[1.0, 2.0]), r"beta has shape \(2,\); expected a number or shape \(3,\)"),
     (lambda: drivers(3, gamma=1.0), "unknown OVM parameters"),
     (lambda: random_drivers(3, 1.5), r"spread must be a number in \[0, 1\)"),

@@ -77,5 +77,7 @@ def test_joint_scenarios_keep_the_equilibrium_inside():
 
 
 def test_cli_reproduce_refuses_a_bad_scheduler(tmp_path, capsys):
-    assert main(["reproduce", "--out", str(tmp_path), "--quick", "--jobs", "-1"]) == 2
-    assert "jobs must be an integer >= 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:  # refused as the command line is read, before any work
+        main(["reproduce", "--out", str(tmp_path), "--quick", "--jobs", "-1"])
+    assert stop.value.code == 2
+    assert "--jobs: expected an integer >= 0" in capsys.readouterr().err

@@ -137,7 +137,7 @@ def test_cli_bad_parameter_is_a_clean_error(capsys):
 def test_overlapping_initial_positions_are_reported():
     # s* = 14 m < 2 x 7.5 m: the paper's perturbation can start a vehicle behind its leader's rear.
     dense = traffic.RingRoad(20, 280.0)
-    with pytest.warns(traffic.InitialOverlapWarning, match="non-positive spacing"):
+    with pytest.warns(traffic.InitialOverlapWarning, match="non-positive gap"):
         sim = traffic.simulate(dense, dense.h2_controller(), 0.5, trajectories=50, horizon=1.0, record_every=None)
     assert sim.collided.any()
     with warnings.catch_warnings():

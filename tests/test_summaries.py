@@ -75,7 +75,7 @@ def test_a_response_and_a_road_print_short(classic):
     text = repr(ring)
     assert len(text) < 300 and "20 drivers who differ" in text
     assert f"alpha {min(d.alpha for d in ring.drivers):.4g}" in text
-    assert repr(traffic.RingRoad()) == ("RingRoad(n=20, length=400.0, ovm=OVM(alpha=0.6, beta=0.9, s_st=5.0, "
+    assert repr(traffic.RingRoad()) == ("RingRoad(n=20, length=400.0, model=OVM(alpha=0.6, beta=0.9, s_st=5.0, "
                                         "s_go=35.0, v_max=30.0), guidance='acceleration')")
 
 

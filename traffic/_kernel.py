@@ -1,4 +1,4 @@
-"""Compiled forward-Euler kernel of the nonlinear OVM roads, ring and open (numba)."""
+"""Compiled forward-Euler kernel of the nonlinear roads, ring and open, for every car-following model (numba)."""
 
 from __future__ import annotations
 
@@ -39,6 +39,21 @@ def _V(s, s_st, s_go, v_max):
 
 
 @numba.njit(cache=True, inline="always")
+def _accel(kind, q, s, v, lead):
+    """The driver's acceleration; `kind` and `q` as :meth:`CarFollowingModel.KERNEL` and ``kernel_parameters``."""
+    if kind == 0:  # OVM: alpha, beta, s_st, s_go, v_max
+        return q[0] * (_V(s, q[2], q[3], q[4]) - v) + q[1] * (lead - v)
+    if kind == 1:  # IDM: v0, T, a, b, delta, s0, length
+        gap = s - q[6]
+        if gap <= 0.0:
+            return -math.inf
+        desired = q[5] + max(0.0, v * q[1] + v * (v - lead) / (2 * math.sqrt(q[2] * q[3])))
+        return q[2] * (1 - (v / q[0]) ** q[4] - (desired / gap) ** 2)
+    # FVDM: kappa, lam, V1, V2, C1, C2, length
+    return q[0] * (q[2] + q[3] * math.tanh(q[4] * (s - q[6]) - q[5]) - v) + q[1] * (lead - v)
+
+
+@numba.njit(cache=True, inline="always")
 def _spacings(p, v, s, lead, ring, L, head_p, head_v, k):
     """Spacings and leaders' velocities: vehicle 1 follows vehicle n on the ring, the head on the open road."""
     n = p.size
@@ -54,11 +69,15 @@ def _spacings(p, v, s, lead, ring, L, head_p, head_v, k):
 
 
 @numba.njit(cache=True, parallel=True)
-def run_road(p0, v0, head_v, ovm, s_star, K, guided, sigma, updates, acts, channels, cfg, out_p, out_v, sampled):
+def run_road(p0, v0, head_v, kinds, params, lengths, s_star, K, guided, sigma, updates, acts, channels, cfg, out_p,
+             out_v, sampled):
     """Integrate every trajectory; return per-trajectory flags and norms.
 
-    `ovm` (n, 5) holds each driver's ``alpha, beta, s_st, s_go, v_max`` and
-    `s_star` (n,) the equilibrium spacings; the guided vehicles' indices
+    Driver i follows the model ``kinds[i]`` with the parameters
+    ``params[i]`` (:func:`_accel`; velocity guidance reads its relaxation and
+    velocity-difference gain from ``params[i, 0:2]``), a spacing below
+    ``lengths[i]`` is a collision, and `s_star` (n,) holds the equilibrium
+    spacings; the guided vehicles' indices
     (0-based) are `guided` (m,), their instructions ``u = -K x`` (K of shape
     (m, 2n)). ``updates[j]`` are the steps at which trajectory j's
     instructions are computed (non-decreasing, from 0; padded past
@@ -142,7 +161,7 @@ def run_road(p0, v0, head_v, ovm, s_star, K, guided, sigma, updates, acts, chann
                         u_hist[computed, c] = u
                 computed += 1
             for i in range(n):
-                a[i] = ovm[i, 0] * (_V(s[i], ovm[i, 2], ovm[i, 3], ovm[i, 4]) - v[i]) + ovm[i, 1] * (lead[i] - v[i])
+                a[i] = _accel(kinds[i], params[i], s[i], v[i], lead[i])
             if mode != 0:
                 for c in range(m):
                     for e in range(computed - 1, acting[c], -1):
@@ -154,7 +173,7 @@ def run_road(p0, v0, head_v, ovm, s_star, K, guided, sigma, updates, acts, chann
                     if mode == 1:
                         a[g] = u
                     else:
-                        a[g] = ovm[g, 0] * (v_star + u - v[g]) + ovm[g, 1] * (lead[g] - v[g])
+                        a[g] = params[g, 0] * (v_star + u - v[g]) + params[g, 1] * (lead[g] - v[g])
             for i in range(n):
                 if sigma[j, i] != 0.0:
                     a[i] += d_nv + d_v * norm
@@ -174,7 +193,7 @@ def run_road(p0, v0, head_v, ovm, s_star, K, guided, sigma, updates, acts, chann
                     clamps[j] += 1
             _spacings(p, v, s, lead, ring, L, head_p, head_v, k + 1)
             for i in range(n):
-                if s[i] < 0:
+                if s[i] < lengths[i]:
                     hit = True
             k += 1
             if hit:

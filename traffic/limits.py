@@ -75,7 +75,7 @@ class HoldLimits(Result):
         if self.lifted_result is not None:
             lines.append(f"  lifted maps       {self.lifted:.2f} s ({cert(self.lifted_result)})")
         lines += [f"  Prop. 1 bound     {self.lyapunov:.3e} s (c' = 1: a trend, not a certificate)",
-                  f"  OVM string stability {self.string_stability:+.4f} (< 0: the uncontrolled road forms waves)"]
+                  f"  string stability  {self.string_stability:+.4f} (< 0: the uncontrolled road forms waves)"]
         return "\n".join(lines)
 
 

@@ -144,9 +144,9 @@ class RobustRow:
     seconds: float
 
 
-def _with(road: Road, guided=None, ovm=None) -> Road:
+def _with(road: Road, guided=None, model=None) -> Road:
     """The same road with other guided vehicles or drivers."""
-    return road.replace(guided=guided, ovm=ovm)
+    return road.replace(guided=guided, model=model)
 
 
 def _exact(loop) -> float:
@@ -300,7 +300,7 @@ def drivers_study(road: Road | None = None, spreads: Sequence[float] = SPREADS, 
     covered = populations if robust is None else robust
 
     def system(spread, seed):
-        return _with(road, ovm=random_drivers(road.n, spread, seed=seed, ovm=road.drivers[0])).sampled_data(K)
+        return _with(road, model=random_drivers(road.n, spread, seed=seed, model=road.drivers[0])).sampled_data(K)
 
     def population(key):
         spread, seed = key

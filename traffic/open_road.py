@@ -9,14 +9,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._blocks import labels
-from .ovm import OVM
+from .car_following import CarFollowingModel
+from .drivers import renamed_model
 from .road import Road
 
 __all__ = ["OpenRoad"]
 
 
 class OpenRoad(Road):
-    """``n`` OVM vehicles behind a head vehicle; the vehicles `guided` are guided.
+    """``n`` car-following vehicles behind a head vehicle; the vehicles `guided` are guided.
 
     Vehicle 1 follows the head vehicle, whose velocity error ``v~0`` enters
     as a disturbance (the last input of ``plant(disturbance=True)``); the
@@ -39,41 +40,50 @@ class OpenRoad(Road):
     n : int
         Number of following vehicles, >= 2.
     spacing : float
-        Equilibrium spacing (m); must lie in ``(s_st, s_go)``. With a driver
-        per vehicle: the mean spacing of their common equilibrium.
+        Equilibrium spacing (m); must lie in the model's spacing range (the
+        OVM's ``(s_st, s_go)``). With a driver per vehicle: the mean spacing
+        of their common equilibrium.
     guided : int or sequence of int
         Positions of the guided vehicles, 1 (right behind the head) to n.
-    ovm : OVM or sequence of OVM
+    model : car-following model or sequence of them, optional
+        As on :class:`RingRoad` (the paper's :class:`~traffic.OVM` by default).
     guidance : {"acceleration", "velocity"}
+    ovm : optional
+        The old name of `model`.
     """
 
     closed = False
 
     def __init__(self, n: int = 20, spacing: float = 20.0, guided: int | Sequence[int] = 1,
-                 ovm: OVM | Sequence[OVM] = OVM(), guidance: str = "acceleration"):
-        super().__init__(n, spacing, ovm, guidance, guided)
+                 model: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
+                 guidance: str = "acceleration", *,
+                 ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None):
+        super().__init__(n, spacing, renamed_model(model, ovm), guidance, guided)
         self.length = float(np.sum(self.spacings))
 
     def replace(self, *, guided: int | Sequence[int] | None = None,
-                ovm: OVM | Sequence[OVM] | None = None) -> "OpenRoad":
+                model: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
+                ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None) -> "OpenRoad":
         """The same open road with other guided vehicles or drivers (:meth:`Road.replace`).
 
         Parameters
         ----------
         guided : int or sequence of int, optional
-        ovm : OVM or sequence of OVM, optional
+        model : car-following model or sequence of them, optional
+        ovm : optional
+            The old name of `model`.
 
         Returns
         -------
         OpenRoad
         """
-        return OpenRoad(self.n, self._spacing, self.guided if guided is None else guided,
-                        self.ovm if ovm is None else ovm, self.guidance)
+        model = renamed_model(model, ovm) if model is not None or ovm is not None else self.model
+        return OpenRoad(self.n, self._spacing, self.guided if guided is None else guided, model, self.guidance)
 
     def __repr__(self) -> str:
         guided = self.guided[0] if self.ninputs == 1 else list(self.guided)
         return (f"OpenRoad(n={self.n}, spacing={self._spacing}, guided={guided}, "
-                f"ovm={self._drivers_repr()}, guidance={self.guidance!r})")
+                f"model={self._drivers_repr()}, guidance={self.guidance!r})")
 
     def _matrices(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         A, B, lead = self._chain()

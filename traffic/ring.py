@@ -12,7 +12,8 @@ import sampledata as sd
 from sampledata.validation import as_matrix, as_positive
 
 from ._blocks import labels
-from .ovm import OVM
+from .car_following import CarFollowingModel
+from .drivers import renamed_model
 from .road import Road
 
 __all__ = ["RingRoad"]
@@ -30,14 +31,17 @@ class RingRoad(Road):
         Number of vehicles, >= 2.
     length : float
         Circumference (m); the mean equilibrium spacing is ``length / n``.
-    ovm : OVM or sequence of OVM
-        The drivers, alike or one per vehicle (their spacings then differ:
-        :func:`traffic.drivers.common_equilibrium`).
+    model : car-following model or sequence of them, optional
+        The drivers (the paper's :class:`~traffic.OVM` by default; :class:`~traffic.IDM`,
+        :class:`~traffic.FVDM`), alike or one per vehicle (their spacings then
+        differ: :func:`traffic.drivers.common_equilibrium`).
     guidance : {"acceleration", "velocity"}
         What the held instruction sets: the guided vehicle's acceleration, or
         its desired velocity (the paper's C1, C2, B1 for velocity guidance).
     guided : int or sequence of int, optional
         The guided vehicles, one input each (vehicle 1 by default).
+    ovm : optional
+        The old name of `model`.
 
     Notes
     -----
@@ -51,31 +55,36 @@ class RingRoad(Road):
 
     closed = True
 
-    def __init__(self, n: int = 20, length: float = 400.0, ovm: OVM | Sequence[OVM] = OVM(),
-                 guidance: str = "acceleration", guided: int | Sequence[int] = 1):
+    def __init__(self, n: int = 20, length: float = 400.0,
+                 model: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
+                 guidance: str = "acceleration", guided: int | Sequence[int] = 1, *,
+                 ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None):
         self.length = as_positive(length, "length")
-        super().__init__(n, self.length / n if isinstance(n, (int, np.integer)) and n > 0 else 1.0, ovm, guidance,
-                         guided)
+        super().__init__(n, self.length / n if isinstance(n, (int, np.integer)) and n > 0 else 1.0,
+                         renamed_model(model, ovm), guidance, guided)
 
     def replace(self, *, guided: int | Sequence[int] | None = None,
-                ovm: OVM | Sequence[OVM] | None = None) -> "RingRoad":
+                model: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
+                ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None) -> "RingRoad":
         """The same ring with other guided vehicles or drivers (:meth:`Road.replace`).
 
         Parameters
         ----------
         guided : int or sequence of int, optional
-        ovm : OVM or sequence of OVM, optional
+        model : car-following model or sequence of them, optional
+        ovm : optional
+            The old name of `model`.
 
         Returns
         -------
         RingRoad
         """
-        return RingRoad(self.n, self.length, self.ovm if ovm is None else ovm, self.guidance,
-                        self.guided if guided is None else guided)
+        model = renamed_model(model, ovm) if model is not None or ovm is not None else self.model
+        return RingRoad(self.n, self.length, model, self.guidance, self.guided if guided is None else guided)
 
     def __repr__(self) -> str:
         guided = "" if self.guided == (1,) else f", guided={list(self.guided)}"
-        return (f"RingRoad(n={self.n}, length={self.length}, ovm={self._drivers_repr()}, "
+        return (f"RingRoad(n={self.n}, length={self.length}, model={self._drivers_repr()}, "
                 f"guidance={self.guidance!r}{guided})")
 
     def _full(self):

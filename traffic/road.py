@@ -14,6 +14,7 @@ from sampledata.validation import as_matrix, as_positive
 from sampledata.errors import DimensionError, InvalidValueError
 
 from ._blocks import GUIDANCE, blocks
+from .car_following import CarFollowingModel
 from .drivers import as_drivers, common_equilibrium
 from .ovm import OVM
 
@@ -27,7 +28,7 @@ H2_CONVENTIONS = ("code", "text")
 
 
 class Road(abc.ABC):
-    """Base of :class:`RingRoad` and :class:`OpenRoad`: n OVM vehicles, some of them guided.
+    """Base of :class:`RingRoad` and :class:`OpenRoad`: n car-following vehicles, some of them guided.
 
     Parameters
     ----------
@@ -35,13 +36,17 @@ class Road(abc.ABC):
         Vehicles, >= 2.
     spacing : float
         Mean equilibrium spacing (m). With one driver model it is every
-        vehicle's spacing s* and must lie inside ``(s_st, s_go)``; with a
-        driver per vehicle the spacings are those of the common equilibrium
+        vehicle's spacing s* and must lie inside the model's spacing range
+        (the OVM's ``(s_st, s_go)``); with a driver per vehicle the spacings
+        are those of the common equilibrium
         (:func:`traffic.drivers.common_equilibrium`).
-    ovm : OVM or sequence of OVM
-        The drivers' model, or one per vehicle (:func:`traffic.drivers.drivers`).
+    model : car-following model or sequence of them
+        The drivers' model (:class:`~traffic.OVM`, :class:`~traffic.IDM`,
+        :class:`~traffic.FVDM`), or one per vehicle, of one kind or several
+        (:func:`traffic.drivers.drivers`).
     guidance : {"acceleration", "velocity"}
-        What the held instructions set.
+        What the held instructions set: the acceleration (any model), or the
+        desired velocity (models with a relaxation to one: the OVM, the FVDM).
     guided : int or sequence of int
         The guided vehicles (1..n, distinct), one input each, in increasing
         order of position.
@@ -59,25 +64,27 @@ class Road(abc.ABC):
     closed: ClassVar[bool]
     length: float
 
-    def __init__(self, n: int, spacing: float, ovm: OVM | Sequence[OVM], guidance: str,
-                 guided: int | Sequence[int] = 1) -> None:
+    def __init__(self, n: int, spacing: float, model: CarFollowingModel | Sequence[CarFollowingModel],
+                 guidance: str, guided: int | Sequence[int] = 1) -> None:
         if not isinstance(n, (int, np.integer)) or n < 2:
             raise InvalidValueError(f"n must be an integer >= 2; got {n!r}")
-        population = as_drivers(ovm, int(n))
+        population = as_drivers(model, int(n))
         if guidance not in GUIDANCE:
             raise InvalidValueError(f"guidance must be one of {GUIDANCE}; got {guidance!r}")
         spacing = as_positive(spacing, "spacing")
         self.n, self.guidance, self.drivers = int(n), guidance, population
         self.guided = _guided(guided, self.n)
-        self.ovm = population[0] if self.homogeneous else population
+        if guidance == "velocity":
+            for g in self.guided:
+                if population[g - 1].relaxation is None:
+                    raise InvalidValueError(f"guidance='velocity' sets a desired velocity, which "
+                                            f"{type(population[g - 1]).__name__} (vehicle {g}) does not have; "
+                                            "use guidance='acceleration'")
+        self.model = population[0] if self.homogeneous else population
         if self.homogeneous:
             first = population[0]
-            if not first.s_st < spacing < first.s_go:
-                raise InvalidValueError(
-                    f"equilibrium spacing {spacing:.6g} m lies outside (s_st, s_go) = ({first.s_st}, {first.s_go}); "
-                    "there V'(s*) = 0 and the linearised drivers ignore spacing"
-                )
-            self.spacings, self._velocity = np.full(self.n, spacing), float(first.V(spacing))
+            first.check_spacing(spacing)
+            self.spacings, self._velocity = np.full(self.n, spacing), float(first.equilibrium_velocity(spacing))
         else:
             self.spacings, self._velocity = common_equilibrium(population, self.n * spacing)
         self.spacings.setflags(write=False)
@@ -85,19 +92,27 @@ class Road(abc.ABC):
 
     @abc.abstractmethod
     def replace(self, *, guided: int | Sequence[int] | None = None,
-                ovm: OVM | Sequence[OVM] | None = None) -> "Road":
+                model: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
+                ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None) -> "Road":
         """The same road with other guided vehicles or drivers.
 
         Parameters
         ----------
         guided : int or sequence of int, optional
-        ovm : OVM or sequence of OVM, optional
+        model : car-following model or sequence of them, optional
+        ovm : optional
+            The old name of `model`.
 
         Returns
         -------
         Road
             Of the same kind, the rest unchanged.
         """
+
+    @property
+    def ovm(self) -> CarFollowingModel | tuple[CarFollowingModel, ...]:
+        """The old name of :attr:`model`: the one driver model, or the drivers."""
+        return self.model
 
     def rotation(self) -> NDArray[np.float64] | None:
         """A symmetry of the staggered loop from one guided vehicle to the next (:meth:`RingRoad.rotation`).
@@ -111,17 +126,20 @@ class Road(abc.ABC):
 
     @property
     def homogeneous(self) -> bool:
-        """Whether every driver has the same OVM parameters."""
+        """Whether every driver has the same model and parameters."""
         return all(d == self.drivers[0] for d in self.drivers)
 
     def _drivers_repr(self) -> str:
-        """The drivers for a repr: the one OVM, or each parameter's range (one OVM per vehicle is a page)."""
+        """The drivers for a repr: the one model, or each kind's count and parameters' ranges (one per vehicle is a page)."""
         if self.homogeneous:
             return repr(self.drivers[0])
-        ranges = ", ".join(f"{name} {min(getattr(d, name) for d in self.drivers):.4g}.."
-                           f"{max(getattr(d, name) for d in self.drivers):.4g}"
-                           for name in ("alpha", "beta", "s_st", "s_go", "v_max"))
-        return f"<{self.n} drivers who differ: {ranges}; road.drivers has each>"
+        kinds = []
+        for kind in dict.fromkeys(type(d) for d in self.drivers):
+            some = [d for d in self.drivers if type(d) is kind]
+            ranges = ", ".join(f"{name} {min(getattr(d, name) for d in some):.4g}.."
+                               f"{max(getattr(d, name) for d in some):.4g}" for name in kind.PARAMETERS)
+            kinds.append(f"{len(some)} {kind.__name__} ({ranges})")
+        return f"<{self.n} drivers who differ: {'; '.join(kinds)}; road.drivers has each>"
 
     @property
     def ninputs(self) -> int:
@@ -135,8 +153,24 @@ class Road(abc.ABC):
 
     @property
     def string_stability(self) -> float:
-        """OVM criterion ``alpha + 2 beta - 2 V'(s*)`` of the worst driver (negative: stop-and-go waves)."""
-        return min(d.string_stability(s) for d, s in zip(self.drivers, self.spacings))
+        """The worst driver's string-stability criterion (negative: stop-and-go waves).
+
+        OVM drivers: the paper's ``alpha + 2 beta - 2 V'(s*)`` (1/s); any
+        other model, or a mix: ``a2^2 - a3^2 - 2 a1`` (1/s^2,
+        :meth:`traffic.car_following.CarFollowingModel.string_stability`).
+        """
+        if self._paper_criterion:
+            return min(d.string_stability(s) for d, s in zip(self.drivers, self.spacings))
+        return min(CarFollowingModel.string_stability(d, s) for d, s in zip(self.drivers, self.spacings))
+
+    @property
+    def _paper_criterion(self) -> bool:
+        return all(isinstance(d, OVM) for d in self.drivers)
+
+    @property
+    def string_criterion(self) -> str:
+        """:attr:`string_stability`'s unit and formula, for a printed line."""
+        return "1/s (alpha + 2 beta - 2 V'(s))" if self._paper_criterion else "1/s^2 (a2^2 - a3^2 - 2 a1)"
 
     def _chain(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """``A`` and ``B`` of the vehicles in a line, and vehicle 1's block on its leader's state."""
@@ -144,8 +178,9 @@ class Road(abc.ABC):
         A, B = np.zeros((N, N)), np.zeros((N, self.ninputs))
         lead = np.zeros((2, 2))
         for i, (driver, s) in enumerate(zip(self.drivers, self.spacings)):
-            D1, D2, C1, C2, B1 = blocks(*driver.coefficients(float(s)), driver.alpha, self.guidance)
             guided = i + 1 in self.guided
+            D1, D2, C1, C2, B1 = blocks(*driver.coefficients(float(s)), driver.relaxation if guided else 0.0,
+                                        self.guidance)
             diag, sub = (C1, C2) if guided else (D1, D2)
             A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = diag
             if i > 0:

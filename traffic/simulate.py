@@ -79,11 +79,35 @@ from .road import Road
 from .scenarios import head_profile
 from .verdict import Verdict, overall
 
-__all__ = ["simulate", "Simulation", "InitialOverlapWarning", "PAPER_PERTURBATION", "A_MIN", "S_D"]
+__all__ = ["simulate", "Simulation", "InitialOverlapWarning", "PAPER_PERTURBATION", "default_perturbation", "A_MIN",
+           "S_D"]
 
 
 #: The paper's uniform initial perturbation: half-widths of position (m) and velocity (m/s).
 PAPER_PERTURBATION = (7.5, 4.5)
+
+
+def default_perturbation(road: Road) -> tuple[float, float]:
+    """The initial perturbation's half-widths a road's runs start from by default (m, m/s).
+
+    The paper's :data:`PAPER_PERTURBATION` for point vehicles (the OVM's); for
+    vehicles of a length (the IDM's, the FVDM's) each half-width is at most a
+    quarter of the smallest equilibrium gap and of ``v*``, so that no run
+    starts with vehicles overlapping or standing (the paper's 7.5 m would on
+    Sugiyama's ring, whose gaps are 5.45 m).
+
+    Parameters
+    ----------
+    road : Road
+
+    Returns
+    -------
+    (float, float)
+    """
+    if all(d.length == 0 for d in road.drivers):
+        return PAPER_PERTURBATION
+    gap = min(float(s) - d.length for d, s in zip(road.drivers, road.spacings))
+    return min(PAPER_PERTURBATION[0], gap / 4), min(PAPER_PERTURBATION[1], road.equilibrium[1] / 4)
 
 
 class InitialOverlapWarning(UserWarning):
@@ -277,8 +301,9 @@ def simulate(
         distribution of delays >= 0, drawn per instruction.
     perturbation : (float, float), optional
         Half-widths of the uniform position (m) and velocity (m/s)
-        perturbations: the paper's (7.5, 4.5) by default on both roads (the
-        open road's head brakes as well); ``(0, 0)`` starts at equilibrium.
+        perturbations: by default :func:`default_perturbation` (the paper's
+        (7.5, 4.5) for its point vehicles, on both roads: the open road's head
+        brakes as well); ``(0, 0)`` starts at equilibrium.
     emergency_braking : bool
         Switch the braking rule off to see whether a verdict depends on it.
     head : HeadBrake or callable, optional
@@ -330,7 +355,7 @@ def simulate(
     s_star, v_star = road.equilibrium
     nsteps = int(round(horizon / dt))
     rng = np.random.default_rng(seed)
-    ds, dv = PAPER_PERTURBATION if perturbation is None else perturbation
+    ds, dv = default_perturbation(road) if perturbation is None else perturbation
     if road.homogeneous:
         offset = 0 if ring else 1  # the open road's head is at 0 m, vehicle 1 one spacing behind it
         places = -(np.arange(n) + offset) * s_star
@@ -346,11 +371,13 @@ def simulate(
         p0, v0 = places + x0[:, 0::2], v_star + x0[:, 1::2]
     first = (p0[:, -1:] + road.length) if ring else np.zeros((trajectories, 1))
     gaps = np.concatenate([first - p0[:, :1], p0[:, :-1] - p0[:, 1:]], axis=1)
-    if np.any(gaps <= 0):
+    lengths = np.array([d.length for d in road.drivers], dtype=float)
+    overlap = np.any(gaps <= lengths, axis=1)
+    if np.any(overlap):
         # With s* < 2 * ds the paper's perturbation can start vehicles overlapping.
         how = "the given starts" if start is not None else f"position perturbation +-{ds:g} m"
-        warnings.warn(f"{int(np.any(gaps <= 0, axis=1).sum())} of {trajectories} trajectories start with a "
-                      f"non-positive spacing (s* = {s_star:g} m, {how}); they count as collisions",
+        warnings.warn(f"{int(overlap.sum())} of {trajectories} trajectories start with a "
+                      f"non-positive gap, vehicles overlapping (s* = {s_star:g} m, {how}); they count as collisions",
                       InitialOverlapWarning, stacklevel=2)
     sigma = rng.integers(0, 2, size=(trajectories, n)).astype(float)
     if d_nv == 0.0 and d_v == 0.0:
@@ -369,12 +396,16 @@ def simulate(
     out_v = np.full((trajectories, nrec, n), np.nan)
     window_start = int(math.floor(0.9 * nsteps))
     sampled = np.full((trajectories, nsteps // hold_steps + 1), np.nan)
-    drivers = np.array([[d.alpha, d.beta, d.s_st, d.s_go, d.v_max] for d in road.drivers])
+    kinds = np.array([d.KERNEL for d in road.drivers], dtype=np.int64)
+    params = np.zeros((n, 7))
+    for i, d in enumerate(road.drivers):
+        q = d.kernel_parameters()
+        params[i, :len(q)] = q
     cfg = Settings(float(road.length) if ring else 0.0, float(v_star), mode, hold_steps,
                    nsteps, float(dt), A_MIN, S_D if emergency_braking else -math.inf,
                    float(d_nv), float(d_v), float(settle), float(diverge), bool(stop_on_failure), rec, window_start)
     collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_road(
-        p0, v0, head_v, drivers, np.array(road.spacings, dtype=float), Kv,
+        p0, v0, head_v, kinds, params, lengths, np.array(road.spacings, dtype=float), Kv,
         np.array(road.guided, dtype=np.int64) - 1, sigma, updates, acts, channels, cfg, out_p, out_v, sampled)
     if not ring:
         # the scale of the disturbance; with none at all, the spacing's

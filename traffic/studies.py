@@ -231,7 +231,7 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
     """
     _check_parameter(parameter)
     road = road or RingRoad()
-    n, length, ovm = road.n, road.length, road.ovm
+    n, length, ovm = road.n, road.length, road.model
     if (parameter in _OVM_PARAMETERS or parameter == "joint") and not road.homogeneous:
         raise InvalidValueError(f"varying {parameter} changes one driver model: road must have alike drivers")
     driver = road.drivers[0]

@@ -124,7 +124,7 @@ def wave_study(
     positions = (1, n // 2, n) if positions is None else tuple(int(p) for p in positions)
 
     def placed(p: int) -> OpenRoad:
-        return OpenRoad(n, road.equilibrium[0], p, road.ovm, road.guidance)
+        return OpenRoad(n, road.equilibrium[0], p, road.model, road.guidance)
 
     roads = {p: placed(p) for p in positions}  # validates every position
     # from equilibrium: the wave is the head's alone, not a random start's

@@ -180,7 +180,7 @@ def run(args) -> int:
                                            if "staggered_simulation" in out else ""))
     print(f"  Lyapunov bound (P1, c'=1)  {out['lyapunov']:.3e} s")
     print(f"  exact periodic limit       {out['exact_periodic']:.4f} s")
-    print(f"  OVM string stability       {out['string_stability']:+.4f} 1/s  (alpha + 2 beta - 2 V'(s); < 0: the "
-          "uncontrolled road forms waves)")
+    print(f"  string stability           {out['string_stability']:+.4f} {road.string_criterion}; < 0: the "
+          "uncontrolled road forms waves")
     return 0
 

@@ -23,10 +23,11 @@ def add(command, scenario, control, study) -> None:
     sm.add_argument("--head-brake", type=_brake, default=None, metavar="DEPTH,DURATION",
                     help="open road: the head's braking event, depth (m/s) and duration (s) "
                          "(default: 2,10 from 5 s)")
-    sm.add_argument("--perturbation", type=_pair_of_floats, default=",".join(f"{v:g}" for v in PAPER_PERTURBATION),
-                    metavar="DS,DV",
+    sm.add_argument("--perturbation", type=_pair_of_floats, default=None, metavar="DS,DV",
                     help="half-widths of the uniform random initial perturbation of positions (m) and velocities "
-                         "(m/s); 0,0 starts at equilibrium (on the open road: the head's wave alone)")
+                         "(m/s); 0,0 starts at equilibrium (on the open road: the head's wave alone). Default: "
+                         + ",".join(f"{v:g}" for v in PAPER_PERTURBATION) + ", the paper's, for point vehicles "
+                         "(the OVM); a quarter of the smallest gap and of v* for vehicles of a length")
     sm.add_argument("--out", default="traffic.png", help="figure file (time-space and time-velocity diagrams)")
 
 
