@@ -10,7 +10,7 @@ from typing import Sequence
 import sampledata as sd
 
 from . import _design, _hold_limit, _reproduce, _safety, _simulate, _study
-from ._common import _Formatter, parents
+from ._common import _Formatter, parents, resolve_scenario
 
 __all__ = ["main"]
 
@@ -50,6 +50,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sd.HoldLimitWarning)
+            resolve_scenario(args)
             return COMMANDS[args.command].run(args)
     except ValueError as exc:
         print(f"traffic: error: {exc}", file=sys.stderr)

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import inspect
 import json
 import sys
 import time
 
+from ..fvdm import FVDM
+from ..idm import IDM
 from ..ovm import OVM
 from ..open_road import OpenRoad
+from ..presets import PRESETS
 from ..ring import RingRoad
 from ..road import Road
 from .._blocks import GUIDANCE
@@ -56,17 +60,32 @@ def parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser, argpars
     g = scenario.add_argument_group("scenario (defaults: the paper's Table I)")
     g.add_argument("--road", choices=("ring", "open"), default="ring",
                    help="the ring, or an open road behind a head vehicle (spacing L / n)")
-    g.add_argument("--n", type=int, default=_default(RingRoad, "n"), help="vehicles on the road")
-    g.add_argument("--length", type=float, default=_default(RingRoad, "length"),
-                   help="ring circumference L (m); on the open road the spacing is L / n")
+    g.add_argument("--n", type=int, default=None, help=f"vehicles on the road (default {_default(RingRoad, 'n')}, or "
+                   "the preset's)")
+    g.add_argument("--length", type=float, default=None,
+                   help=f"ring circumference L (m); on the open road the spacing is L / n (default "
+                        f"{_default(RingRoad, 'length'):g}, or the preset's)")
     g.add_argument("--guided", type=_positions, default=str(_default(OpenRoad, "guided")), metavar="I,J,...",
                    help="the guided vehicles' positions, comma-separated (1: on the open road, behind the head)")
+    g.add_argument("--preset", choices=sorted(PRESETS), default=None,
+                   help="a ring of a real experiment (IDM drivers): sugiyama, 22 vehicles on 230 m (Sugiyama et al. "
+                        "2008); stern, 22 on 260 m (Stern et al. 2018); --n, --length, --model given override it")
+    g.add_argument("--model", choices=sorted(MODELS), default=None,
+                   help="the drivers' car-following model: ovm (the paper's, the default), idm (Treiber's "
+                        "Intelligent Driver Model), fvdm (Jiang's full velocity difference model)")
     g.add_argument("--driver-spread", type=float, default=0.0,
-                   help="drivers who differ: each OVM parameter of each driver uniform within this relative spread "
+                   help="drivers who differ: each parameter of each driver uniform within this relative spread "
                         "of the one given (a population drawn with --seed)")
     for name in ("alpha", "beta", "s_st", "s_go", "v_max"):
         g.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(d, name), dest=name,
                        help=_PARAMETER_HELP[name])
+    for key, kind in MODELS.items():
+        if kind is OVM:
+            continue
+        for f in dataclasses.fields(kind):
+            g.add_argument(f"--{key}-{f.name.replace('_', '-')}", type=float, default=None, dest=f"{key}_{f.name}",
+                           help=f"{kind.__name__} {f.name} ({kind.UNITS[f.name]}; default {f.default:g}; with "
+                                f"--model {key})")
     g.add_argument("--guidance", choices=GUIDANCE, default=_default(RingRoad, "guidance"),
                    help="what the instruction sets: the acceleration, or a velocity the driver tracks")
     g.add_argument("--trajectories", type=int, default=_default(simulate, "trajectories"),
@@ -100,11 +119,48 @@ def refuse_unused(args, names, what: str) -> None:
             raise ValueError(f"--{name.replace('_', '-')} has no effect on {what}; leave it out")
 
 
+#: The --model choices.
+MODELS = {"ovm": OVM, "idm": IDM, "fvdm": FVDM}
+
+
+def resolve_scenario(args) -> None:
+    """Fill in what a preset gives (or the defaults): n, length and the model's name, before any work."""
+    if not hasattr(args, "model"):
+        return
+    chosen = PRESETS[args.preset] if args.preset else None
+    if args.n is None:
+        args.n = chosen.n if chosen else _default(RingRoad, "n")
+    if args.length is None:
+        args.length = chosen.length if chosen else _default(RingRoad, "length")
+    if args.model is None:
+        args.model = {IDM: "idm", FVDM: "fvdm", OVM: "ovm"}[type(chosen.model)] if chosen else "ovm"
+    d = OVM()
+    for key in MODELS:
+        if key == args.model:
+            continue
+        names = [f.name for f in dataclasses.fields(MODELS[key])]
+        given = ([n for n in names if getattr(args, n) != getattr(d, n)] if key == "ovm"
+                 else [n for n in names if getattr(args, f"{key}_{n}") is not None])
+        if given:
+            flag = "--" + (given[0] if key == "ovm" else f"{key}-{given[0]}").replace("_", "-")
+            raise ValueError(f"{flag} is a parameter of the {MODELS[key].__name__} drivers; the drivers are "
+                             f"{MODELS[args.model].__name__} (add --model {key})")
+
+
+def driver_model(args):
+    """The drivers' model the options give (:func:`resolve_scenario` first)."""
+    if args.model == "ovm":
+        return OVM(args.alpha, args.beta, args.s_st, args.s_go, args.v_max)
+    kind = MODELS[args.model]
+    given = {f.name: getattr(args, f"{args.model}_{f.name}") for f in dataclasses.fields(kind)}
+    return kind(**{k: v for k, v in given.items() if v is not None})
+
+
 def _road(args) -> Road:
     if not 0 <= args.driver_spread < 1:
         raise ValueError(f"--driver-spread must be in [0, 1) (a relative spread); got {args.driver_spread:g}")
-    ovm = OVM(args.alpha, args.beta, args.s_st, args.s_go, args.v_max)
-    drivers = random_drivers(args.n, args.driver_spread, seed=args.seed, ovm=ovm) if args.driver_spread else ovm
+    model = driver_model(args)
+    drivers = random_drivers(args.n, args.driver_spread, seed=args.seed, model=model) if args.driver_spread else model
     if args.road == "open":
         return OpenRoad(args.n, args.length / args.n, args.guided, drivers, args.guidance)
     return RingRoad(args.n, args.length, drivers, args.guidance, args.guided)
@@ -266,8 +322,8 @@ def _paper(values: dict, key: float) -> str:
 
 def _is_default(args) -> bool:
     d = OVM()
-    return (args.n, args.length, args.guidance, args.guided, args.driver_spread) == (
-        20, 400.0, "acceleration", (1,), 0.0) and all(
+    return (args.n, args.length, args.model, args.guidance, args.guided, args.driver_spread) == (
+        20, 400.0, "ovm", "acceleration", (1,), 0.0) and all(
         getattr(args, k) == getattr(d, k) for k in ("alpha", "beta", "s_st", "s_go", "v_max"))
 
 

@@ -18,7 +18,7 @@ def add(command, scenario, control, study) -> None:
                     help="hold of the instruction (s); with --uncontrolled, the interval at which the state is "
                          "sampled for the verdict")
     sm.add_argument("--uncontrolled", action="store_true",
-                    help="no guidance: the guided vehicle drives as an OVM driver")
+                    help="no guidance: the guided vehicle drives as a human driver of its model")
     sm.add_argument("--horizon", type=float, default=_default(simulate, "horizon"), help="simulated time (s)")
     sm.add_argument("--head-brake", type=_brake, default=None, metavar="DEPTH,DURATION",
                     help="open road: the head's braking event, depth (m/s) and duration (s) "
