@@ -207,3 +207,44 @@ def test_a_study_opens_with_its_answer(capsys, tmp_path):
     for spread in ("0", "2"):
         assert cli.main(["study", "timing", "--spreads", spread, "--out", str(tmp_path / "t")]) == 2
         assert "--spreads must be in (0, 1]" in capsys.readouterr().err and not (tmp_path / "t").exists()
+
+
+def test_a_preset_and_a_model_from_the_command_line(capsys):
+    assert cli.main(["hold-limit", "--preset", "sugiyama", "--no-simulation", "--no-lifted", "--json",
+                     "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ring = traffic.presets.preset("sugiyama").road()
+    assert (ring.n, ring.length, type(ring.model)) == (22, 230.0, traffic.IDM)
+    lim = traffic.hold_limits(ring, ring.h2_controller(), lifted=False)
+    assert out["exact_periodic"] == pytest.approx(lim.exact, rel=1e-9)
+    assert out["string_stability"] == pytest.approx(ring.string_stability) and out["string_stability"] < 0
+    # an option given overrides the preset; a model's parameter reaches the drivers
+    assert cli.main(["hold-limit", "--preset", "stern", "--n", "10", "--idm-T", "1.3", "--no-simulation",
+                     "--no-lifted", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "ring, n=10, L=260.0 m" in text and "T=1.3" in text and "1/s^2 (a2^2 - a3^2 - 2 a1)" in text
+    assert cli.main(["hold-limit", "--model", "fvdm", *SMALL, "--no-simulation", "--no-lifted", "--quiet"]) == 0
+    assert "FVDM(kappa=0.41" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--model", "idm", "--alpha", "0.5"], "--alpha is a parameter of the OVM drivers; the drivers are IDM"),
+    (["--idm-T", "1.2"], "--idm-T is a parameter of the IDM drivers; the drivers are OVM (add --model idm)"),
+    (["--preset", "sugiyama", "--fvdm-kappa", "0.3"], "--fvdm-kappa is a parameter of the FVDM drivers"),
+    (["--model", "idm", "--guidance", "velocity"], "IDM (vehicle 1) does not have"),
+    (["--model", "idm", "--idm-T", "0"], "IDM.T must be a finite number > 0"),
+    (["--model", "idm", "--n", "6", "--length", "72", "--hold", "1"], "vehicle 2 drives by the IDM"),
+])
+def test_a_model_s_options_are_checked_before_any_work(argv, message, capsys):
+    command = ["safety", "--quiet"] if "--hold" in argv else ["hold-limit", "--no-simulation"]
+    assert cli.main([*command, *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_the_sensitivity_study_of_other_drivers_sweeps_what_they_have(tmp_path, capsys):
+    argv = ["study", "sensitivity", "--model", "idm", "--n", "5", "--length", "60", "--quiet", "--out", str(tmp_path)]
+    assert cli.main([*argv, "--parameter", "alpha"]) == 2
+    assert "alpha is a parameter of the paper's OVM; the drivers are IDM" in capsys.readouterr().err
+    assert cli.main([*argv, "--parameter", "gamma_v", "--values", "0.15", "--trajectories", "2", "--horizon", "60",
+                     "--jobs", "1"]) == 0
+    assert "string criterion, 1/s^2 (a2^2 - a3^2 - 2 a1)" in capsys.readouterr().out

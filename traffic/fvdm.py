@@ -149,6 +149,28 @@ class FVDM(CarFollowingModel):
         slope = self.V2 * self.C1 / math.cosh(self.C1 * (s - self.length) - self.C2) ** 2
         return float(self.kappa * slope), -(self.kappa + self.lam), self.lam
 
+    def curvature(self, lo: float, hi: float) -> float:
+        """The largest ``|V''(s)|`` for ``s`` in ``[lo, hi]`` (as :meth:`traffic.OVM.curvature`).
+
+        ``V'' = -2 V2 C1^2 tanh(x) / cosh^2(x)`` with ``x = C1 (s - length) - C2``,
+        whose size peaks where ``tanh^2 x = 1/3``.
+
+        Parameters
+        ----------
+        lo, hi : float
+            Spacings (m), ``lo <= hi``.
+
+        Returns
+        -------
+        float
+        """
+        if not lo <= hi:
+            raise InvalidValueError(f"lo must be at most hi; got lo={lo!r}, hi={hi!r}")
+        xa, xb = (self.C1 * (x - self.length) - self.C2 for x in (lo, hi))
+        peak = math.atanh(1 / math.sqrt(3))
+        points = [xa, xb] + [x for x in (-peak, peak) if xa < x < xb]
+        return 2 * self.V2 * self.C1**2 * max(abs(math.tanh(x)) / math.cosh(x) ** 2 for x in points)
+
     @property
     def relaxation(self) -> float:
         """``kappa`` (1/s)."""

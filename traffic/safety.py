@@ -196,7 +196,10 @@ def _box_bound(G: NDArray[np.float64], a: NDArray[np.float64]) -> float:
 
 
 def remainder_columns(road: Road) -> tuple[NDArray[np.float64], list[int]]:
-    """Where the OVM's linearisation error enters: ``alpha_i`` times the velocity of each unguided vehicle.
+    """Where the linearisation error enters: ``alpha_i`` (the relaxation) times the velocity of each unguided vehicle.
+
+    The drivers must have the optimal-velocity form ``r (V(s) - v) + g (v_lead - v)``
+    (the OVM, the FVDM), whose only nonlinearity is ``V``.
 
     Parameters
     ----------
@@ -210,9 +213,16 @@ def remainder_columns(road: Road) -> tuple[NDArray[np.float64], list[int]]:
         its instruction (either guidance), so it has no remainder.
     """
     vehicles = [i for i in range(road.n) if i + 1 not in road.guided]
+    for i in vehicles:
+        d = road.drivers[i]
+        if d.relaxation is None or not hasattr(d, "curvature"):
+            raise sd.InvalidValueError(
+                f"the nonlinear safety level bounds the remainder of drivers r (V(s) - v) + g (v_lead - v) (the OVM, "
+                f"the FVDM); vehicle {i + 1} drives by the {type(d).__name__}, whose remainder in (s, v, v_lead) is "
+                "not bounded here: ask for the linearised loop's level (nonlinear=False, --linear-only)")
     B = np.zeros((2 * road.n, len(vehicles)))
     for j, i in enumerate(vehicles):
-        B[2 * i + 1, j] = road.drivers[i].alpha
+        B[2 * i + 1, j] = road.drivers[i].relaxation
     return road.S @ B, vehicles
 
 

@@ -19,6 +19,7 @@ import sampledata as sd
 from sampledata.errors import InvalidValueError
 
 from .limits import hold_limits, table_value
+from .ovm import OVM
 from .ring import RingRoad
 from .road import Road
 from .simulate import simulate
@@ -110,7 +111,8 @@ JOINT_SCENARIOS = tuple(
     {"alpha": round(0.6 - 0.05 * k, 4), "beta": round(0.9 + 0.05 * k, 4), "s_st": 5.0 + k, "s_go": 35.0 - 1.5 * k}
     for k in range(7))
 
-_OVM_PARAMETERS = ("alpha", "beta", "s_st", "s_go", "v_max")
+#: The sweeps that vary the paper's OVM (on alike OVM drivers only).
+OVM_PARAMETERS = ("alpha", "beta", "s_st", "s_go", "v_max")
 
 
 @dataclass(frozen=True)
@@ -204,10 +206,26 @@ def table_iii(
     return resume(checkpoint, DesignRow, keys, lambda r: (r.delta_in, r.objective), compute)
 
 
-def _check_parameter(parameter: str) -> None:
+def check_parameter(parameter: str, road: Road | None = None) -> None:
+    """Raise :class:`~sampledata.errors.InvalidValueError` unless `parameter` can be swept on `road`.
+
+    Parameters
+    ----------
+    parameter : str
+        A key of :data:`SENSITIVITY_SWEEPS` or ``"joint"``.
+    road : Road, optional
+        An OVM parameter needs alike OVM drivers.
+    """
     if parameter not in SENSITIVITY_SWEEPS and parameter != "joint":
         raise InvalidValueError(f"parameter must be 'joint' or one of {sorted(SENSITIVITY_SWEEPS)}; "
                                 f"got {parameter!r}")
+    if road is None or not (parameter in OVM_PARAMETERS or parameter == "joint"):
+        return
+    if not road.homogeneous:
+        raise InvalidValueError(f"varying {parameter} changes one driver model: road must have alike drivers")
+    if not isinstance(road.drivers[0], OVM):
+        raise InvalidValueError(f"{parameter} is a parameter of the paper's OVM; the drivers are "
+                                f"{type(road.drivers[0]).__name__} (sweep length, n, k_mult, gamma_s or gamma_v)")
 
 
 def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tuple[RingRoad, np.ndarray]:
@@ -229,11 +247,9 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
     K : ndarray, shape (1, 2n)
         Its H2 gain (full coordinates).
     """
-    _check_parameter(parameter)
     road = road or RingRoad()
+    check_parameter(parameter, road)
     n, length, ovm = road.n, road.length, road.model
-    if (parameter in _OVM_PARAMETERS or parameter == "joint") and not road.homogeneous:
-        raise InvalidValueError(f"varying {parameter} changes one driver model: road must have alike drivers")
     driver = road.drivers[0]
     weights = {"k_mult": 1.0, "gamma_s": 0.03, "gamma_v": 0.15}
     if parameter == "n":
@@ -242,7 +258,7 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
         n = int(value)
     elif parameter == "length":
         length = float(value)
-    elif parameter in _OVM_PARAMETERS:
+    elif parameter in OVM_PARAMETERS:
         ovm = dataclasses.replace(driver, **{parameter: float(value)})
     elif parameter == "joint":
         if value not in range(1, len(JOINT_SCENARIOS) + 1):
@@ -283,7 +299,7 @@ def sensitivity(
     tuple of SensitivityRow
         One row per value, in order.
     """
-    _check_parameter(parameter)
+    check_parameter(parameter, road)
     if values is None:
         values = range(1, len(JOINT_SCENARIOS) + 1) if parameter == "joint" else SENSITIVITY_SWEEPS[parameter]
 
@@ -329,7 +345,7 @@ def lyapunov_parts(parameter: str, values: Sequence[float] | None = None, road: 
     -------
     tuple of LyapunovPartsRow
     """
-    _check_parameter(parameter)
+    check_parameter(parameter)
     values = SENSITIVITY_SWEEPS[parameter] if values is None else values
 
     def compute(key):

@@ -60,7 +60,8 @@ def run(args) -> int:
         return 0
     p = out["perturbation"]
     best = out["nonlinear"] if out["nonlinear"] is not None and out["nonlinear"]["scale"] > 0 else p
-    which = "the nonlinear OVM" if best is out["nonlinear"] else "the linearised loop"
+    kind = _kinds(road)
+    which = f"the nonlinear {kind}" if best is out["nonlinear"] else "the linearised loop"
     print(f"Every start within |dp| <= {best['dp']:.3g} m and |dv| <= {best['dv']:.3g} m/s of equilibrium keeps every "
           f"spacing above the safe distance{' with the emergency brake untriggered' if brake else ''}, for every "
           f"hold pattern up to {args.hold:g} s (certified for {which}).")
@@ -70,11 +71,16 @@ def run(args) -> int:
           f"|dv| <= {p['dv']:.3g} m/s (any shape: |(dp, dv)| <= {p['radius']:.3g}); binding: {p['binding']}")
     if out["nonlinear"] is not None:
         q = out["nonlinear"]
-        print(f"  nonlinear OVM   the paper's perturbation x {q['scale']:.4g}: |dp| <= {q['dp']:.3g} m, "
+        print(f"  nonlinear {kind:5s} the paper's perturbation x {q['scale']:.4g}: |dp| <= {q['dp']:.3g} m, "
               f"|dv| <= {q['dv']:.3g} m/s (the linearisation's remainder bounded on the set)")
     if out["braking_depth"] is not None:
         d = out["braking_depth"]
         print(f"  head braking    any head velocity within {d['linear']:.3g} m/s of v* (linear loop), "
-              f"{d['nonlinear']:.3g} m/s (nonlinear OVM), from equilibrium")
+              f"{d['nonlinear']:.3g} m/s (nonlinear {kind}), from equilibrium")
     print(f"  ({out['seconds']:.1f} s)")
     return 0
+
+
+def _kinds(road) -> str:
+    """The drivers' model names, "OVM" or "IDM and FVDM"."""
+    return " and ".join(dict.fromkeys(type(d).__name__ for d in road.drivers))

@@ -23,6 +23,7 @@ from .. import studies, sweep
 from ..design import PAPER_DESIGN_LIMITS, design_study
 from ..hold_designs import FAMILIES, hold_designs
 from ..mixed_study import COUNTS, drivers_study, penetration_study
+from ..ovm import OVM
 from ..ring import RingRoad
 from ..road import Road
 from ..studies import SENSITIVITY_SWEEPS
@@ -109,12 +110,16 @@ def _sensitivity(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
         raise InvalidValueError("the sensitivity study varies the ring's parameters: it needs --road ring")
     if args.values is not None and len(args.parameter) != 1:
         raise InvalidValueError("--values needs exactly one --parameter")
+    if args.parameter == list(SENSITIVITY_SWEEPS) and not isinstance(road.drivers[0], OVM):
+        args.parameter = [p for p in args.parameter if p not in studies.OVM_PARAMETERS]  # the paper's OVM's
+    for p in args.parameter:
+        studies.check_parameter(p, road)
     rows = sum((studies.sensitivity(p, args.values, road, checkpoint=out / "sensitivity.jsonl", **opts)
                 for p in args.parameter), ())
     paper = studies.PAPER_K_MULT if _is_default(args) else {}
     print(_sensitivity_answer(rows))
     print("parameter  value     simulation  above         exact periodic  LK (Prop. 2)  Lyapunov (Prop. 1)  "
-          "OVM criterion  paper")
+          "string crit.   paper")
     for r in rows:
         exact = f"{r.exact:.3f}" if math.isfinite(r.exact) else "none <= 100"
         quoted = _paper(paper, r.value) if r.parameter == "k_mult" else "-"
@@ -123,7 +128,8 @@ def _sensitivity(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: 
     print(_ABOVE)
     print("(>= 10: stable at the top of the paper's search range; exact 'none <= 100': no loss of "
           "stability up to 100 s, so the LK search stops there)")
-    print("Table II (min, max over each sweep): Lyapunov bound | OVM criterion; the paper's in brackets")
+    print(f"Table II (min, max over each sweep): Lyapunov bound (s) | string criterion, {road.string_criterion}; the "
+          "paper's in brackets")
     for p, (lyap, ovm) in studies.table_ii(rows).items():
         ref_l, ref_o = studies.PAPER_TABLE_II[p] if paper else (None, None)
         print(f"  {p:9s}  ({lyap[0]:.3g}, {lyap[1]:.3g}) [{_pair(ref_l)}] | "
