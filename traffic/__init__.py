@@ -15,6 +15,7 @@ from .simulate import InitialOverlapWarning, Simulation, simulate
 from .simulated_limit import SimulationHoldLimit, SimulationProbe, simulation_hold_limit
 from .verdict import Verdict
 
-__all__ = ["CarFollowingModel", "OVM", "IDM", "FVDM", "Road", "RingRoad", "OpenRoad", "H2_CONVENTIONS", "hold_limits", "HoldLimits",
+__all__ = ["CarFollowingModel", "OVM", "IDM", "FVDM", "Road", "RingRoad", "OpenRoad", "H2_CONVENTIONS",
+           "hold_limits", "HoldLimits",
            "simulate", "Simulation", "simulation_hold_limit", "SimulationHoldLimit", "SimulationProbe",
            "Verdict", "InitialOverlapWarning", "design_for_hold", "RoadDesign", "HeadBrake", "wave_amplification"]

@@ -91,7 +91,7 @@ def _model(model: Any) -> CarFollowingModel:
 def random_drivers(n: int, spread: float = 0.0, *, seed: Any = None, model: CarFollowingModel | None = None,
                    ranges: Mapping[str, tuple[float, float]] | None = None,
                    ovm: CarFollowingModel | None = None) -> tuple[CarFollowingModel, ...]:
-    """A random population: each parameter of each driver uniform in the model's value times ``[1 - spread, 1 + spread]``.
+    """A random population: each parameter of each driver uniform in the model's value times ``1 +- spread``.
 
     The parameters drawn are the model's ``PARAMETERS`` (the OVM's five; the
     IDM's ``v0, T, a, b, s0``, its exponent and length kept).

@@ -130,7 +130,7 @@ class Road(abc.ABC):
         return all(d == self.drivers[0] for d in self.drivers)
 
     def _drivers_repr(self) -> str:
-        """The drivers for a repr: the one model, or each kind's count and parameters' ranges (one per vehicle is a page)."""
+        """The drivers for a repr: the one model, or per kind its count and parameter ranges."""
         if self.homogeneous:
             return repr(self.drivers[0])
         kinds = []
