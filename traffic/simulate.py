@@ -120,6 +120,8 @@ class Simulation(Result):
         over the second half of its run (nan when too short to measure).
     guided : tuple of int or None
         The guided vehicles (1..n), None on an uncontrolled road.
+    engine : str
+        What ran them: ``"numba"`` (:func:`simulate`) or ``"sumo"`` (:func:`traffic.sumo.simulate_sumo`).
     """
 
     times: NDArray[np.float64]
@@ -193,6 +195,20 @@ class Simulation(Result):
         return overall(self.verdicts)
 
     @property
+    def speed_spread(self) -> NDArray[np.float64]:
+        """Each run's largest minus smallest velocity over the last 60 s of the horizon (m/s; nan unrecorded).
+
+        A standing wave keeps it at metres per second; a damped one takes it to 0.
+        """
+        last = self.times >= self.horizon - 60.0 - 1e-9
+        out = np.full(len(self.verdicts), np.nan)
+        if np.any(last):
+            v = self.velocities[:, last]
+            seen = np.isfinite(v).all(axis=(1, 2))  # a run stopped early has no last 60 s
+            out[seen] = v[seen].max(axis=(1, 2)) - v[seen].min(axis=(1, 2))
+        return out
+
+    @property
     def counts(self) -> dict[Verdict, int]:
         """How many trajectories have each verdict."""
         return {v: sum(1 for w in self.verdicts if w is v) for v in Verdict}
@@ -211,7 +227,9 @@ class Simulation(Result):
         """
         what = f"hold {self.hold:.2f} s" if self.controlled else "uncontrolled"
         counts = ", ".join(f"{n} {v.label}" for v, n in self.counts.items() if n)
-        lines = [f"Simulation: {what}, {len(self.verdicts)} trajectories of {self.horizon:g} s (dt {self.dt:g} s)",
+        engine = "" if self.engine == "numba" else f" in {self.engine.upper()}"
+        lines = [f"Simulation{engine}: {what}, {len(self.verdicts)} trajectories of {self.horizon:g} s "
+                 f"(dt {self.dt:g} s)",
                  f"  verdict: {self.verdict.label} ({counts}; {int(self.collided.sum())} collided)"]
         rate = self.growth_rate
         if rate is not None and np.any(np.isfinite(rate)):

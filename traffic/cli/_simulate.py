@@ -6,9 +6,14 @@ import pathlib
 
 from sampledata.errors import InvalidValueError
 
+import math
+import time
+
 from ..scenarios import wave_amplification
 from ..simulate import PAPER_PERTURBATION, simulate
-from ._common import _brake, _default, _done, _figures, _pair_of_floats, _progress, _road, quiet
+from ..sumo import CAR_FOLLOWING, simulate_sumo
+from ._common import (_brake, _default, _done, _figures, _pair_of_floats, _progress, _road, positive, print_json,
+                      quiet)
 
 
 def add(command, scenario, control, study) -> None:
@@ -29,6 +34,16 @@ def add(command, scenario, control, study) -> None:
                          + ",".join(f"{v:g}" for v in PAPER_PERTURBATION) + ", the paper's, for point vehicles "
                          "(the OVM); a quarter of the smallest gap and of v* for vehicles of a length")
     sm.add_argument("--out", default="traffic.png", help="figure file (time-space and time-velocity diagrams)")
+    sm.add_argument("--engine", choices=("numba", "sumo"), default="numba",
+                    help="the simulator: ours (forward Euler, dt 0.01 s) or Eclipse SUMO (dt 0.1 s, its own IDM "
+                         "drivers; a ring of IDM drivers; pip install '.[sumo]')")
+    sm.add_argument("--action-step", type=positive, default=None,
+                    help="SUMO: the human drivers' decision interval (s), a multiple of 0.1 (default: every step)")
+    sm.add_argument("--car-following", choices=CAR_FOLLOWING, default="IDM",
+                    help="SUMO: its model of the human drivers (IDM with the road's parameters, or Krauss)")
+    sm.add_argument("--json", action="store_true",
+                    help="one JSON object: engine, verdict, speed_spread (largest minus smallest velocity over the "
+                         "last 60 s, m/s), growth_rate (1/s), per run too")
 
 
 def _answer(sim, args) -> str:
@@ -56,10 +71,20 @@ def run(args) -> int:
     if args.head_brake is not None and not open_road:
         raise InvalidValueError("--head-brake is for the open road (--road open)")
     head = {"head": args.head_brake} if open_road else {}
-    sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
-                   settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
-                   perturbation=args.perturbation, **head)
+    if args.engine == "sumo":
+        sim = simulate_sumo(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
+                            settle=0.0, diverge=0.0, record_every=0.5, perturbation=args.perturbation,
+                            action_step=args.action_step, car_following=args.car_following)
+    else:
+        if args.action_step is not None or args.car_following != "IDM":
+            raise InvalidValueError("--action-step and --car-following are SUMO's: add --engine sumo")
+        sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
+                       settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
+                       perturbation=args.perturbation, **head)
     _done(t0, "simulated", quiet(args))
+    if args.json:
+        print_json(_json(sim, args, time.perf_counter() - t0))
+        return 0
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     title = "uncontrolled" if K is None else None
     time_space(sim, None if open_road else road.length, title=title, ax=a1)
@@ -77,3 +102,16 @@ def run(args) -> int:
                   "the head's wave alone)")
     return 0
 
+
+
+def _json(sim, args, seconds: float) -> dict:
+    spread, rate = sim.speed_spread, sim.growth_rate
+
+    def most(values):
+        return max((float(x) for x in values if math.isfinite(x)), default=math.nan)
+
+    return {"engine": sim.engine, "hold": None if args.uncontrolled else sim.hold, "trajectories": len(sim.verdicts),
+            "verdict": sim.verdict.label, "verdicts": [v.label for v in sim.verdicts],
+            "converged": int(sim.converged.sum()), "collided": int(sim.collided.sum()),
+            "speed_spread": most(spread), "speed_spreads": [float(x) for x in spread],
+            "growth_rate": most(rate), "growth_rates": [float(x) for x in rate], "seconds": round(seconds, 2)}

@@ -1,0 +1,106 @@
+"""Eclipse SUMO as the second simulator: a real SUMO run through libsumo, beside ours and the exact limit.
+
+Skipped where the ``sumo`` extra is not installed, unless TRAFFIC_REQUIRE_SUMO is set (as .ci/run sets it):
+then a missing SUMO fails instead of skipping.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+import sampledata as sd
+import traffic
+from traffic.presets import preset
+from traffic.sumo import simulate_sumo, sumo_available
+
+if not sumo_available():
+    if os.environ.get("TRAFFIC_REQUIRE_SUMO"):
+        raise RuntimeError("TRAFFIC_REQUIRE_SUMO is set but Eclipse SUMO is not installed: pip install '.[sumo]'")
+    pytest.skip("the sumo extra is not installed (pip install '.[sumo]')", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def sugiyama():
+    ring = preset("sugiyama").road()
+    K = ring.h2_controller()
+    return ring, K, traffic.hold_limits(ring, K, lifted=False).exact
+
+
+def test_the_ring_built_by_netconvert_has_the_road_s_length(tmp_path):
+    import libsumo
+    import sumo
+
+    from traffic.sumo import _network
+
+    net = _network(str(tmp_path), 230.0, 40.0, os.path.join(sumo.SUMO_HOME, "bin", "netconvert"))
+    libsumo.start(["sumo", "-n", net, "--no-step-log", "true"])
+    try:
+        total = sum(libsumo.lane.getLength(lane) for lane in libsumo.lane.getIDList())
+    finally:
+        libsumo.close()
+    assert total == pytest.approx(230.0, abs=1e-9)
+
+
+def test_without_guidance_sumo_s_idm_drivers_form_the_stop_and_go_wave(sugiyama):
+    ring, _, _ = sugiyama
+    sim = simulate_sumo(ring, None, 1.0, trajectories=2, horizon=300.0, settle=0.0)
+    assert sim.engine == "sumo" and sim.verdict is traffic.Verdict.DIVERGING and not sim.collided.any()
+    assert np.all(sim.speed_spread > 5.0)  # the wave stands: speeds from near 0 to about 8 m/s
+
+
+def test_guided_below_the_exact_limit_the_wave_dies_out_in_both_simulators(sugiyama):
+    ring, K, exact = sugiyama
+    for engine in (simulate_sumo, traffic.simulate):
+        below = engine(ring, K, 0.6 * exact, trajectories=2, horizon=300.0, settle=0.0)
+        beyond = engine(ring, K, 1.3 * exact, trajectories=2, horizon=300.0, settle=0.0)
+        assert below.stable and np.all(below.speed_spread < 1e-3), (engine.__name__, below)
+        assert all(v is not traffic.Verdict.CONVERGED for v in beyond.verdicts), (engine.__name__, beyond)
+
+
+def test_the_same_drivers_agree_between_the_simulators_before_the_wave_grows(sugiyama):
+    # the same start: SUMO's IDM (step 0.1 s, position moved with the new speed) and ours (Euler, 0.01 s)
+    ring, _, _ = sugiyama
+    opts = dict(trajectories=1, horizon=10.0, settle=0.0, diverge=0.0, record_every=0.1, seed=2)
+    theirs, ours = simulate_sumo(ring, None, 1.0, **opts), traffic.simulate(ring, None, 1.0, **opts)
+    assert theirs.velocities.shape == ours.velocities.shape
+    assert np.abs(theirs.velocities - ours.velocities).max() < 0.1  # m/s, against starts of +-0.86 m/s
+    assert np.abs(theirs.positions - ours.positions).max() < 0.3  # m
+
+
+def test_staggered_and_random_holds_run_in_sumo_as_in_ours():
+    import scipy.stats
+
+    ring = traffic.RingRoad(n=12, length=12 * 10.4545, model=traffic.IDM(), guided=[1, 7])
+    K = ring.h2_controller()
+    staggered = simulate_sumo(ring, K, 1.0, offsets=[0.0, 0.5], horizon=200.0, settle=0.0)
+    random = simulate_sumo(ring, K, scipy.stats.uniform(0.2, 0.8), horizon=200.0, settle=0.0)
+    assert staggered.stable and random.stable
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: simulate_sumo(traffic.OpenRoad(n=5, spacing=12.0, model=traffic.IDM()), None, 1.0), "runs a RingRoad"),
+    (lambda: simulate_sumo(traffic.RingRoad(n=5, length=100.0), None, 1.0), r"has \['OVM'\] drivers"),
+    (lambda: simulate_sumo(preset("stern").road(), None, 1.0, action_step=0.25), "multiple of dt=0.1"),
+    (lambda: simulate_sumo(preset("stern").road(), None, 1.0, car_following="Wiedemann"), "car_following"),
+])
+def test_what_sumo_cannot_run_is_refused(make, match):
+    with pytest.raises(sd.InvalidValueError, match=match):
+        make()
+
+
+def test_the_command_line_runs_either_engine_and_says_so_in_json(capsys, tmp_path):
+    from traffic import cli
+
+    base = ["simulate", "--preset", "stern", "--hold", "1.2", "--trajectories", "2", "--quiet", "--json",
+            "--out", str(tmp_path / "x.png")]
+    for engine in ("numba", "sumo"):
+        assert cli.main([*base, "--engine", engine]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["engine"] == engine and out["verdict"] == "converged" and out["speed_spread"] < 1e-3
+        assert out["growth_rate"] < 0 and len(out["speed_spreads"]) == 2
+    assert cli.main([*base, "--action-step", "0.5"]) == 2
+    assert "add --engine sumo" in capsys.readouterr().err
