@@ -4,4 +4,5 @@ MODULES = ["sampledata", "sampledata.scaling", "sampledata.search", "sampledata.
            "sampledata.lmi.dense", "sampledata.lmi.stein", "traffic", "traffic.studies", "traffic.plots",
            "traffic.cli", "traffic.waves", "traffic.timing_study", "traffic.drivers",
            "traffic.mixed_study", "traffic.hold_designs", "traffic.safety", "traffic.safety_study",
-           "traffic.sweep", "traffic.tables", "traffic.reproduce"]
+           "traffic.sweep", "traffic.tables", "traffic.reproduce", "traffic.presets", "traffic.sumo",
+           "traffic.sumo_study"]

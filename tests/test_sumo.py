@@ -104,3 +104,34 @@ def test_the_command_line_runs_either_engine_and_says_so_in_json(capsys, tmp_pat
         assert out["growth_rate"] < 0 and len(out["speed_spreads"]) == 2
     assert cli.main([*base, "--action-step", "0.5"]) == 2
     assert "add --engine sumo" in capsys.readouterr().err
+
+
+def test_the_sumo_study_puts_both_simulators_beside_the_limits_and_resumes(tmp_path, monkeypatch):
+    from test_figures import _assert_honest
+
+    from traffic import plots, sumo_study
+
+    roads = {"small": traffic.RingRoad(n=10, length=10 * 10.4545, model=traffic.IDM())}
+    opts = dict(trajectories=2, horizon=150.0, agreement=(10.0,), checkpoint=tmp_path / "sumo.jsonl")
+    limits, runs, agreed = sumo_study.sumo_study(roads, (0.0, 0.5, 1.3), **opts)
+    lim = limits[0]
+    assert lim.lk <= lim.lifted <= lim.exact  # a certificate never beats the exact answer
+    by = {(r.engine, r.fraction): r for r in runs}
+    for engine in sumo_study.ENGINES:
+        assert by[(engine, 0.5)].verdict == "converged" and by[(engine, 0.5)].converged == 2
+        assert by[(engine, 1.3)].verdict != "converged"
+    assert by[("sumo", 0.5)].hold == pytest.approx(round(0.5 * lim.exact, 1))  # SUMO's 0.1 s step
+    assert agreed[0].max_dv < 0.1
+    # a second run reads every row back: nothing is simulated again
+    monkeypatch.setattr(sumo_study, "simulate_sumo", None)
+    monkeypatch.setattr(sumo_study, "simulate", None)
+    assert sumo_study.sumo_study(roads, (0.0, 0.5, 1.3), **opts) == (limits, runs, agreed)
+    fig, _ = plots.sumo_figure(limits, runs)
+    _assert_honest(fig)
+
+
+def test_the_sumo_study_needs_idm_drivers(tmp_path, capsys):
+    from traffic import cli
+
+    assert cli.main(["study", "sumo", "--out", str(tmp_path / "s")]) == 2
+    assert "study sumo runs SUMO's IDM drivers" in capsys.readouterr().err and not (tmp_path / "s").exists()

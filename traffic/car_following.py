@@ -145,6 +145,21 @@ class CarFollowingModel(abc.ABC):
         """
         raise InvalidValueError(f"{type(self).__name__} has no velocity guidance (no relaxation to a velocity)")
 
+    def curvature(self, lo: float, hi: float) -> float:
+        """The largest ``|V''(s)|`` on ``[lo, hi]``, for models of the optimal-velocity form (the OVM, the FVDM).
+
+        Parameters
+        ----------
+        lo, hi : float
+            Spacings (m).
+
+        Returns
+        -------
+        float
+        """
+        raise InvalidValueError(f"{type(self).__name__} has no optimal-velocity function whose curvature bounds "
+                                "its linearisation's remainder")
+
     def check_spacing(self, s: float) -> None:
         """Raise :class:`~sampledata.errors.InvalidValueError` unless `s` is inside :attr:`spacing_range`.
 

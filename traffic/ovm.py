@@ -46,7 +46,7 @@ class OVM(CarFollowingModel):
     PARAMETERS: ClassVar[tuple[str, ...]] = ("alpha", "beta", "s_st", "s_go", "v_max")
     UNITS: ClassVar[dict[str, str]] = {"alpha": "1/s", "beta": "1/s", "s_st": "m", "s_go": "m", "v_max": "m/s"}
     KERNEL: ClassVar[int] = 0
-    length: ClassVar[float] = 0.0
+    length: ClassVar[float] = 0.0  # type: ignore[misc]  # point vehicles: no field of their own
 
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "s_st", "s_go", "v_max"):

@@ -21,6 +21,7 @@ import numpy as np
 from . import plots, studies, sweep
 from .limits import hold_limits
 from .ring import RingRoad
+from .ovm import OVM
 from .simulate import simulate
 from .simulated_limit import SEARCH_UPPER, simulation_hold_limit
 from .tables import write_csv
@@ -208,6 +209,7 @@ def reproduce(out, *, quick: bool = False, jobs: int = 1, scheduler: str | None 
     figures["fig4b"] = _save(plots.sensitivity_figure(joint)[0], out, "fig4b_joint")
     figures["fig5"] = _save(plots.lyapunov_parts_figure(parts)[0], out, "fig5_lyapunov_parts")
     ovm, (s_star, v_star) = ring.drivers[0], ring.equilibrium  # the paper's ring: one driver model
+    assert isinstance(ovm, OVM)
     s = np.linspace(0.0, 1.2 * ovm.s_go, 400)
     mid = (ovm.s_st + ovm.s_go) / 2
     figures["fig6"] = _save(plots.ov_function_figure(s, ovm.V(s), (s_star, v_star), (mid, float(ovm.V(mid))))[0],

@@ -179,7 +179,7 @@ class Road(abc.ABC):
         lead = np.zeros((2, 2))
         for i, (driver, s) in enumerate(zip(self.drivers, self.spacings)):
             guided = i + 1 in self.guided
-            D1, D2, C1, C2, B1 = blocks(*driver.coefficients(float(s)), driver.relaxation if guided else 0.0,
+            D1, D2, C1, C2, B1 = blocks(*driver.coefficients(float(s)), (driver.relaxation or 0.0) if guided else 0.0,
                                         self.guidance)
             diag, sub = (C1, C2) if guided else (D1, D2)
             A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = diag

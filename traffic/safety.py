@@ -45,6 +45,7 @@ import sampledata as sd
 from sampledata.results import Result
 from sampledata.validation import as_positive
 
+from .car_following import CarFollowingModel
 from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
@@ -215,7 +216,7 @@ def remainder_columns(road: Road) -> tuple[NDArray[np.float64], list[int]]:
     vehicles = [i for i in range(road.n) if i + 1 not in road.guided]
     for i in vehicles:
         d = road.drivers[i]
-        if d.relaxation is None or not hasattr(d, "curvature"):
+        if d.relaxation is None or type(d).curvature is CarFollowingModel.curvature:
             raise sd.InvalidValueError(
                 f"the nonlinear safety level bounds the remainder of drivers r (V(s) - v) + g (v_lead - v) (the OVM, "
                 f"the FVDM); vehicle {i + 1} drives by the {type(d).__name__}, whose remainder in (s, v, v_lead) is "

@@ -11,7 +11,7 @@ import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Iterable, Sequence, cast
 
 import numpy as np
 
@@ -259,11 +259,11 @@ def scenario(parameter: str, value: float, road: RingRoad | None = None) -> tupl
     elif parameter == "length":
         length = float(value)
     elif parameter in OVM_PARAMETERS:
-        ovm = dataclasses.replace(driver, **{parameter: float(value)})
+        ovm = dataclasses.replace(cast(OVM, driver), **{parameter: float(value)})
     elif parameter == "joint":
         if value not in range(1, len(JOINT_SCENARIOS) + 1):
             raise InvalidValueError(f"a joint scenario is numbered 1..{len(JOINT_SCENARIOS)}; got {value!r}")
-        ovm = dataclasses.replace(driver, **JOINT_SCENARIOS[int(value) - 1])
+        ovm = dataclasses.replace(cast(OVM, driver), **JOINT_SCENARIOS[int(value) - 1])
     else:
         weights[parameter] = float(value)
     ring = RingRoad(n, length, ovm, road.guidance)

@@ -43,6 +43,7 @@ from sampledata.errors import InvalidValueError
 from ._runs import plan
 from .idm import IDM
 from .ring import RingRoad
+from .road import Road
 from .simulate import Simulation
 
 __all__ = ["simulate_sumo", "sumo_available", "CAR_FOLLOWING"]
@@ -100,16 +101,21 @@ def _network(folder: str, length: float, speed: float, netconvert: str) -> str:
     return net
 
 
-def _vtypes(road: RingRoad, car_following: str, action_step: float) -> list[str]:
+def _vtypes(road: Road, car_following: str, action_step: float) -> list[str]:
     """One SUMO vType per distinct driver (the IDM's parameters in SUMO's names)."""
     out = []
-    for k, d in enumerate(dict.fromkeys(road.drivers)):
+    for k, d in enumerate(dict.fromkeys(_idm(road))):
         model = f'carFollowModel="{car_following}"'
         extra = f' delta="{d.delta!r}"' if car_following == "IDM" else ' sigma="0"'
         out.append(f'<vType id="t{k}" {model} accel="{d.a!r}" decel="{d.b!r}" emergencyDecel="9" tau="{d.T!r}" '
                    f'minGap="{d.s0!r}" length="{d.length!r}" maxSpeed="{d.v0!r}" speedFactor="1" speedDev="0" '
                    f'actionStepLength="{action_step!r}"{extra}/>')
     return out
+
+
+def _idm(road: Road) -> list[IDM]:
+    """The road's drivers, every one an IDM (checked by :func:`_check`)."""
+    return [d for d in road.drivers if isinstance(d, IDM)]
 
 
 def _check(road: Any, car_following: str, action_step: float | None, dt: float) -> float:
@@ -131,7 +137,7 @@ def _check(road: Any, car_following: str, action_step: float | None, dt: float) 
 
 
 def simulate_sumo(
-    road: RingRoad,
+    road: Road,
     K: ArrayLike | None,
     hold: float | Any,
     *,
@@ -197,13 +203,13 @@ def simulate_sumo(
     steps = np.zeros(T, dtype=np.int64)
     types = {d: k for k, d in enumerate(dict.fromkeys(road.drivers))}
     with tempfile.TemporaryDirectory(prefix="traffic-sumo-") as folder:
-        net = _network(folder, L, 1.5 * max(d.v0 for d in road.drivers) + 10.0,
+        net = _network(folder, L, 1.5 * max(d.v0 for d in _idm(road)) + 10.0,
                        os.path.join(sumo.SUMO_HOME, "bin", "netconvert"))
         for j in range(T):
             routes = os.path.join(folder, f"run{j}.rou.xml")
             with open(routes, "w") as fh:
                 fh.write("<routes>\n" + "\n".join(_vtypes(road, car_following, step)) + "\n")
-                laps = int(horizon * 1.5 * max(d.v0 for d in road.drivers) / L) + 2
+                laps = int(horizon * 1.5 * max(d.v0 for d in _idm(road)) / L) + 2
                 fh.write(f'<route id="r0" edges="e0 e1" repeat="{laps}"/>\n<route id="r1" edges="e1 e0" '
                          f'repeat="{laps}"/>\n')
                 for i in range(n):

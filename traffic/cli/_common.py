@@ -120,7 +120,7 @@ def refuse_unused(args, names, what: str) -> None:
 
 
 #: The --model choices.
-MODELS = {"ovm": OVM, "idm": IDM, "fvdm": FVDM}
+MODELS: dict[str, type[OVM] | type[IDM] | type[FVDM]] = {"ovm": OVM, "idm": IDM, "fvdm": FVDM}
 
 
 def resolve_scenario(args) -> None:

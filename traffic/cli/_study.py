@@ -28,6 +28,7 @@ from ..ring import RingRoad
 from ..road import Road
 from ..studies import SENSITIVITY_SWEEPS
 from ..safety_study import safety_study
+from ..sumo_study import FRACTIONS, sumo_study
 from ..timing_study import jitter_study, timing_study
 from ..waves import wave_study
 from ._common import (_ABOVE, _Formatter, _default, _figures, _is_default, _pair, _paper, _positions, _progress,
@@ -398,6 +399,42 @@ def _safety(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[
     return plots.safety_figure(rings, opens)[0]
 
 
+def _sumo_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--fractions", type=nonnegative, nargs="+", default=list(FRACTIONS),
+                        help="holds as fractions of the exact periodic limit (0: no guidance)")
+
+
+def _sumo(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+          plots: ModuleType) -> Figure:
+    name = args.preset or f"ring of {road.n}"
+    limits, runs, agreed = sumo_study({name: road}, args.fractions, checkpoint=out / "sumo.jsonl", **opts)
+    lim = limits[0]
+    verdicts = {(r.engine, r.fraction): r for r in runs}
+    same = sum(verdicts[("numba", f)].verdict == verdicts[("sumo", f)].verdict for f in args.fractions)
+    print(f"On the {name} ring SUMO's IDM drivers and ours give the same verdict at {same} of "
+          f"{len(args.fractions)} holds; the exact periodic limit is {lim.exact:.3f} s and every pattern up to "
+          f"{lim.lifted:.2f} s is certified.")
+    print(f"limits: exact {lim.exact:.4f} s, lifted {lim.lifted:.2f} s, Prop. 2 {lim.lk:.2f} s, string criterion "
+          f"{lim.string_stability:+.4f} {road.string_criterion}")
+    print("hold (s)   x exact  engine  verdict       converged  speed spread (m/s)  growth (1/s)  seconds")
+    for r in sorted(runs, key=lambda r: (r.fraction, r.engine)):
+        hold = "none" if r.fraction == 0 else f"{r.hold:.2f}"
+        print(f"{hold:9s}  {r.fraction:7.2f}  {r.engine:6s}  {r.verdict:12s}  {r.converged:3d} of "
+              f"{r.trajectories:<3d}  {_num(r.speed_spread, '.3g'):>18s}  {_num(r.growth_rate, '+.3g'):>12s}  "
+              f"{r.seconds:7.1f}")
+    for a in agreed:
+        print(f"one start without guidance, first {a.horizon:g} s: the simulators' velocities differ by at most "
+              f"{a.max_dv:.3g} m/s, positions by {a.max_dp:.3g} m (SUMO's step 0.1 s and its update "
+              "x += v(t+dt) dt, ours Euler at 0.01 s)")
+    return plots.sumo_figure(limits, runs)[0]
+
+
+def _sumo_check(args: argparse.Namespace) -> None:
+    if args.model != "idm":
+        raise InvalidValueError("study sumo runs SUMO's IDM drivers: give --preset sugiyama, --preset stern or "
+                                "--model idm")
+
+
 #: Every study: ``traffic study NAME`` runs ``STUDIES[NAME]``; its figure is ``NAME.png`` (``-`` as ``_``).
 STUDIES: dict[str, Study] = {
     "table-iii": Study(
@@ -431,6 +468,10 @@ STUDIES: dict[str, Study] = {
         "certified collision-free perturbations (ring) and braking depths (open road) against the hold, "
         "beside the simulated unsafe ones",
         _safety, arguments=_safety_arguments),
+    "sumo": Study(
+        "Eclipse SUMO beside our simulator and the limits: verdicts and speed spreads at holds around the exact "
+        "limit (IDM drivers; pip install '.[sumo]')",
+        _sumo, arguments=_sumo_arguments, check=_sumo_check),
 }
 
 

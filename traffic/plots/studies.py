@@ -9,7 +9,7 @@ from matplotlib.ticker import NullLocator
 from ._axes import figure_axes, figure_legend, finite, plain_log, plot_seen
 
 __all__ = ["design_front_figure", "hold_designs_figure", "timing_figure", "penetration_figure", "drivers_figure",
-           "safety_figure"]
+           "safety_figure", "sumo_figure"]
 
 
 def design_front_figure(rows, marks: dict[str, float] | None = None):
@@ -284,3 +284,43 @@ def safety_figure(rings, opens=()):
     if opens:
         a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig, (a1, a2)
+
+
+def sumo_figure(limits, runs):
+    """Both simulators' speed spreads against the hold, one panel per ring, beside its limits.
+
+    Parameters
+    ----------
+    limits : sequence of SumoLimitRow
+    runs : sequence of SumoRunRow
+        From :func:`traffic.sumo_study.sumo_study`.
+
+    Returns
+    -------
+    (fig, axes)
+        Speed spread over the last 60 s (m/s) against the hold (s): circles
+        ours, squares SUMO, filled where every run converged; the runs without
+        guidance at hold 0; vertical lines the exact (solid), lifted (dashed)
+        and Prop. 2 (dotted) limits.
+    """
+    names = [r.road for r in limits]
+    fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 3.8), constrained_layout=True, squeeze=False)
+    for ax, lim in zip(axes[0], limits):
+        for engine, marker, colour in (("numba", "o", "#3b6fb6"), ("sumo", "s", "#d9822b")):
+            mine = sorted((r for r in runs if r.road == lim.road and r.engine == engine), key=lambda r: r.fraction)
+            label = "ours (dt 0.01 s)" if engine == "numba" else "SUMO (dt 0.1 s)"
+            guided = [r for r in mine if r.fraction > 0]
+            # no line to the unguided runs: no guidance is not a hold of 0 s
+            ax.plot([r.hold for r in guided], [r.speed_spread for r in guided], "-", color=colour, lw=0.8)
+            for r in mine:
+                ax.plot(0.0 if r.fraction == 0 else r.hold, r.speed_spread, marker, color=colour, ms=6,
+                        mfc=colour if r.verdict == "converged" else "none")
+            ax.plot([], [], marker + "-", color=colour, mfc="none", lw=0.8, label=label)
+        ax.plot([], [], "o", color="0.3", label="filled: every run converged")
+        for value, style, what in ((lim.exact, "-", "exact periodic limit"), (lim.lifted, "--", "lifted certificate"),
+                                   (lim.lk, ":", "Prop. 2 certificate")):
+            ax.axvline(value, color="0.4", ls=style, lw=1, label=what)
+        ax.set(xlabel="hold (s); 0: no guidance", ylabel="speed spread, last 60 s (m/s)",
+               title=f"{lim.road}: exact {lim.exact:.2f} s, lifted {lim.lifted:.2f} s, Prop. 2 {lim.lk:.2f} s")
+    figure_legend(fig, axes[0])
+    return fig, axes[0]
