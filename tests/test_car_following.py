@@ -94,9 +94,10 @@ def test_the_simulator_runs_the_model_s_own_acceleration():
     np.testing.assert_allclose((v1 - v0) / 0.01, traffic.IDM().acceleration(s, v0, lead), rtol=1e-9, atol=1e-12)
 
 
-@pytest.mark.parametrize("model, length", [(traffic.IDM(), 230.0), (traffic.FVDM(), 22 * 17.0)], ids=repr)
+@pytest.mark.parametrize("model, length", [(traffic.IDM(), 230.0), (traffic.IDM(), 260.0), (traffic.FVDM(), 22 * 17.0)],
+                         ids=["sugiyama", "stern", "fvdm"])
 def test_guided_below_the_limit_the_waves_die_out_and_beyond_they_grow(model, length):
-    # 22 vehicles: rings whose uncontrolled linearisation grows (0.023 and 0.026 1/s)
+    # 22 vehicles: rings whose uncontrolled linearisation grows (Sugiyama's 0.023 1/s, the FVDM's 0.026 1/s)
     ring = traffic.RingRoad(n=22, length=length, model=model)
     K = ring.h2_controller()
     exact = traffic.hold_limits(ring, K, lifted=False).exact

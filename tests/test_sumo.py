@@ -135,3 +135,20 @@ def test_the_sumo_study_needs_idm_drivers(tmp_path, capsys):
 
     assert cli.main(["study", "sumo", "--out", str(tmp_path / "s")]) == 2
     assert "study sumo runs SUMO's IDM drivers" in capsys.readouterr().err and not (tmp_path / "s").exists()
+
+
+def test_sumo_s_krauss_drivers_are_another_model_and_form_no_wave():
+    # the certificates are the IDM's; SUMO's Krauss drivers (sigma 0) on the same ring keep no wave: model mismatch
+    ring = preset("sugiyama").road()
+    krauss = simulate_sumo(ring, None, 1.0, trajectories=2, horizon=300.0, settle=0.0, car_following="Krauss")
+    idm = simulate_sumo(ring, None, 1.0, trajectories=2, horizon=300.0, settle=0.0)
+    assert krauss.stable and np.all(krauss.speed_spread < 0.1)
+    assert not idm.stable
+
+
+def test_a_slower_decision_interval_is_run_and_changes_the_drivers():
+    ring = preset("stern").road()
+    every_step = simulate_sumo(ring, None, 1.0, horizon=60.0, settle=0.0, diverge=0.0, record_every=0.1)
+    half_second = simulate_sumo(ring, None, 1.0, horizon=60.0, settle=0.0, diverge=0.0, record_every=0.1,
+                                action_step=0.5)
+    assert np.abs(every_step.velocities - half_second.velocities).max() > 1e-3
