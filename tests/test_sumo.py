@@ -152,3 +152,19 @@ def test_a_slower_decision_interval_is_run_and_changes_the_drivers():
     half_second = simulate_sumo(ring, None, 1.0, horizon=60.0, settle=0.0, diverge=0.0, record_every=0.1,
                                 action_step=0.5)
     assert np.abs(every_step.velocities - half_second.velocities).max() > 1e-3
+
+
+def test_drivers_who_decide_every_second_are_another_plant_than_the_certificate_s(sugiyama):
+    # the certificates assume drivers who react continuously; SUMO's drivers deciding every 1 s hold their own
+    # acceleration (a sampled-data plant of its own): guided at half the exact limit the runs do not converge,
+    # colliding with the guided vehicle unchecked, or, with SUMO's safe-speed checks on it, keeping the wave
+    ring, K, exact = sugiyama
+    opts = dict(trajectories=3, horizon=300.0, settle=0.0, action_step=1.0)
+    unchecked = simulate_sumo(ring, K, 0.5 * exact, **opts)
+    checked = simulate_sumo(ring, K, 0.5 * exact, safe_speed=True, **opts)
+    assert unchecked.collided.any() and not checked.collided.any()
+    assert not unchecked.stable and np.all(checked.speed_spread > 1.0)
+    every_step = simulate_sumo(ring, K, 0.5 * exact, trajectories=3, horizon=300.0, settle=0.0, safe_speed=True)
+    # deciding every 0.1 s step the wave decays even with the checks on (where they bind, more slowly)
+    assert not any(v is traffic.Verdict.DIVERGING for v in every_step.verdicts)
+    assert np.all(every_step.growth_rate < 0)

@@ -13,7 +13,8 @@ verdict rules) in SUMO, through ``libsumo``:
   `action_step` seconds (SUMO's ``actionStepLength``).
 * Each guided vehicle's instruction ``u = -K x(t_k)`` is computed by our
   controller from SUMO's state and held; its speed is set every step through
-  ``vehicle.setSpeed`` with SUMO's own checks off (speed mode 0), integrated as
+  ``vehicle.setSpeed`` with SUMO's own checks off (speed mode 0; `safe_speed`
+  keeps them, the analogue of our emergency brake), integrated as
   ours (``v + u dt``, never below 0; the IDM has no velocity to relax to, so
   the guidance sets the acceleration).
 * A collision is a physical overlap (``collision.mingap-factor`` 0), as in
@@ -155,6 +156,7 @@ def simulate_sumo(
     start: ArrayLike | None = None,
     action_step: float | None = None,
     car_following: str = "IDM",
+    safe_speed: bool = False,
 ) -> Simulation:
     """Simulate the guided ring in Eclipse SUMO, the instruction held for `hold` s (module notes).
 
@@ -183,6 +185,11 @@ def simulate_sumo(
         The human drivers' decision interval (s), a multiple of `dt` (default `dt`).
     car_following : {"IDM", "Krauss"}, optional
         SUMO's model of the human drivers.
+    safe_speed : bool, optional
+        Keep SUMO's safe-speed checks on the guided vehicles (speed mode 31:
+        an instruction that would run into the leader is overridden, SUMO's
+        analogue of our emergency brake); off by default, the instruction acts
+        as given and may collide.
 
     Returns
     -------
@@ -223,14 +230,14 @@ def simulate_sumo(
                            "--no-warnings", "true", "--collision.action", "warn", "--collision.mingap-factor", "0",
                            "--begin", "0", "--seed", str(seed)])
             try:
-                _one(libsumo, run, j, pos, vel, flags, final, window, x0, steps)
+                _one(libsumo, run, j, pos, vel, flags, final, window, x0, steps, 31 if safe_speed else 0)
             finally:
                 libsumo.close()
     return Simulation.of(run, pos, vel, flags["collided"], flags["settled"], flags["diverged"], final, window, x0,
                          steps, np.zeros(T, dtype=np.int64), np.zeros(T, dtype=np.int64), engine="sumo")
 
 
-def _one(ls, run, j, pos, vel, flags, final, window, x0, steps) -> None:
+def _one(ls, run, j, pos, vel, flags, final, window, x0, steps, speed_mode: int) -> None:
     """Trajectory `j` in the SUMO instance started: our kernel's loop, SUMO moving the vehicles."""
     road = run.road
     n, L, dt = road.n, road.length, run.dt
@@ -239,7 +246,7 @@ def _one(ls, run, j, pos, vel, flags, final, window, x0, steps) -> None:
     guided = [g - 1 for g in road.guided]
     if run.controlled:
         for g in guided:
-            ls.vehicle.setSpeedMode(ids[g], 0)
+            ls.vehicle.setSpeedMode(ids[g], speed_mode)
     s_star, v_star = np.asarray(road.spacings, dtype=float), run.v_star
     m = len(guided)
     u_hist = np.zeros((run.updates.shape[1], m))

@@ -41,6 +41,9 @@ def add(command, scenario, control, study) -> None:
                     help="SUMO: the human drivers' decision interval (s), a multiple of 0.1 (default: every step)")
     sm.add_argument("--car-following", choices=CAR_FOLLOWING, default="IDM",
                     help="SUMO: its model of the human drivers (IDM with the road's parameters, or Krauss)")
+    sm.add_argument("--safe-speed", action="store_true",
+                    help="SUMO: keep its safe-speed checks on the guided vehicles (an instruction that would run into "
+                         "the leader is overridden; the analogue of our emergency brake)")
     sm.add_argument("--json", action="store_true",
                     help="one JSON object: engine, verdict, speed_spread (largest minus smallest velocity over the "
                          "last 60 s, m/s), growth_rate (1/s), per run too")
@@ -74,10 +77,11 @@ def run(args) -> int:
     if args.engine == "sumo":
         sim = simulate_sumo(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                             settle=0.0, diverge=0.0, record_every=0.5, perturbation=args.perturbation,
-                            action_step=args.action_step, car_following=args.car_following)
+                            action_step=args.action_step, car_following=args.car_following,
+                            safe_speed=args.safe_speed)
     else:
-        if args.action_step is not None or args.car_following != "IDM":
-            raise InvalidValueError("--action-step and --car-following are SUMO's: add --engine sumo")
+        if args.action_step is not None or args.car_following != "IDM" or args.safe_speed:
+            raise InvalidValueError("--action-step, --car-following and --safe-speed are SUMO's: add --engine sumo")
         sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                        settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
                        perturbation=args.perturbation, **head)
