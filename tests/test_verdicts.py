@@ -11,6 +11,7 @@ import pytest
 import sampledata as sd
 import traffic
 from traffic.cli import _parser, main
+from traffic._runs import growth_rates
 
 V = traffic.Verdict
 
@@ -60,10 +61,10 @@ def test_a_growing_mode_is_measured_by_its_rate(ring_and_gain):
 def test_the_growth_rate_estimator_reads_an_envelope():
     t = np.arange(400) * 0.5
     rows = np.array([np.exp(0.01 * t) * (1.5 + np.cos(t)), np.exp(-0.02 * t) * (1.5 + np.sin(0.7 * t))])
-    rates = traffic.simulate.__globals__["_growth_rates"](rows, 0.5)
+    rates = growth_rates(rows, 0.5)
     assert rates == pytest.approx([0.01, -0.02], abs=2e-3)
     stopped = np.concatenate([rows[:1, :6], np.full((1, 394), np.nan)], axis=1)
-    assert np.isnan(traffic.simulate.__globals__["_growth_rates"](stopped, 0.5)[0])
+    assert np.isnan(growth_rates(stopped, 0.5)[0])
 
 
 @pytest.mark.parametrize("road", [
