@@ -150,3 +150,11 @@ def test_velocity_guidance_of_an_fvdm_driver_sets_its_desired_velocity():
     ring = traffic.RingRoad(n=6, length=6 * 15.0, model=traffic.FVDM(), guidance="velocity")
     B = ring.plant().B
     assert B[1, 0] == traffic.FVDM().kappa and np.count_nonzero(B) == 1
+
+
+def test_the_fvdm_curvature_is_its_largest_second_derivative():
+    fvdm = traffic.FVDM()
+    for lo, hi in [(8.0, 10.0), (10.0, 30.0), (15.0, 16.0), (25.0, 60.0)]:
+        s = np.linspace(lo, hi, 20001)
+        second = np.abs(np.gradient(np.gradient(fvdm.V(s), s), s))[2:-2]
+        assert second.max() <= fvdm.curvature(lo, hi) <= second.max() * (1 + 1e-3) + 1e-9

@@ -233,11 +233,9 @@ def test_a_preset_and_a_model_from_the_command_line(capsys):
     (["--preset", "sugiyama", "--fvdm-kappa", "0.3"], "--fvdm-kappa is a parameter of the FVDM drivers"),
     (["--model", "idm", "--guidance", "velocity"], "IDM (vehicle 1) does not have"),
     (["--model", "idm", "--idm-T", "0"], "IDM.T must be a finite number > 0"),
-    (["--model", "idm", "--n", "6", "--length", "72", "--hold", "1"], "vehicle 2 drives by the IDM"),
 ])
 def test_a_model_s_options_are_checked_before_any_work(argv, message, capsys):
-    command = ["safety", "--quiet"] if "--hold" in argv else ["hold-limit", "--no-simulation"]
-    assert cli.main([*command, *argv]) == 2
+    assert cli.main(["hold-limit", "--no-simulation", *argv]) == 2
     assert message in capsys.readouterr().err
 
 

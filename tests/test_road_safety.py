@@ -302,3 +302,68 @@ def test_ten_thousand_nonlinear_runs_from_the_boundaries_under_adversarial_holds
     proved = boundary_validation(road, res.nonlinear, K, runs=10_000, horizon=60.0, level=c, seed=1)
     assert proved.collisions == 0 and proved.braked == 0
     assert proved.invariance <= 1 + 1e-2  # the nonlinear set is not left (up to the Euler error at dt = 0.01 s)
+
+
+def _idm_ring():
+    import traffic
+
+    return RingRoad(6, 72.0, traffic.IDM())
+
+
+def test_the_idm_remainder_is_bounded_on_its_nonlinear_set():
+    # the IDM is nonlinear in spacing, own and leader's velocity: the bound encloses its gradient on the box
+    road = _idm_ring()
+    res = safe_perturbation(road, delta=1.0, brake=True, nonlinear=True)
+    nl = res.nonlinear
+    c = nonlinear_level(road, nl)
+    assert 0 < c < nl.level and 0 < res.nonlinear_scale < res.paper_scale
+    _, vehicles = remainder_columns(road)
+    bounds = _remainders(road, nl)
+    rng = np.random.default_rng(5)
+    L = np.linalg.cholesky(np.linalg.inv(nl.P))
+    u = rng.normal(size=(4000, nl.P.shape[0]))
+    z = np.sqrt(c) * (u / np.linalg.norm(u, axis=1, keepdims=True)) * rng.uniform(0, 1, (4000, 1)) ** 0.1
+    x = (z @ L.T) @ road.T.T
+    idm = road.model
+    s_star, v_star = road.spacings[vehicles], road.equilibrium[1]
+    e_s, e_v = x[:, [2 * i for i in vehicles]], x[:, [2 * i + 1 for i in vehicles]]
+    e_l = x[:, [2 * ((i - 1) % road.n) + 1 for i in vehicles]]
+    f_s, f_v, f_l = idm.partials(float(s_star[0]))
+    r = (idm.acceleration(s_star + e_s, v_star + e_v, v_star + e_l)
+         - (f_s * e_s + f_v * e_v + f_l * e_l))
+    assert np.all(np.abs(r) <= bounds(c) * (1 + 1e-9) + 1e-15)  # sound (on the ellipsoid, about 24 times loose)
+
+
+@pytest.mark.parametrize("radii", [(0.1, 0.05, 0.05), (0.5, 0.3, 0.3), (1.0, 0.5, 0.5)])
+def test_the_idm_remainder_bound_encloses_the_remainder_on_its_box_and_is_of_its_size(radii):
+    import traffic
+
+    idm = traffic.IDM()
+    s = 230.0 / 22
+    v = float(idm.equilibrium_velocity(s))
+    e = np.random.default_rng(0).uniform(-1, 1, size=(200_000, 3)) * np.array(radii)
+    e[:8] = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)]) * np.array(radii)  # corners
+    f_s, f_v, f_l = idm.partials(s)
+    r = idm.acceleration(s + e[:, 0], v + e[:, 1], v + e[:, 2]) - (f_s * e[:, 0] + f_v * e[:, 1] + f_l * e[:, 2])
+    bound = idm.remainder_bound(s, radii)
+    assert np.abs(r).max() <= bound <= 4 * np.abs(r).max()  # measured: 2.1 to 2.6 times the largest seen
+
+
+def test_the_idm_s_nonlinear_set_is_never_left_by_the_simulator():
+    road = _idm_ring()
+    K = road.h2_controller()
+    res = safe_perturbation(road, K, delta=1.0, brake=True, nonlinear=True)
+    nl = res.nonlinear
+    c = nonlinear_level(road, nl)
+    rng = np.random.default_rng(6)
+    L = np.linalg.cholesky(np.linalg.inv(nl.P))
+    u = rng.normal(size=(32, nl.P.shape[0]))
+    z = np.sqrt(c) * (u / np.linalg.norm(u, axis=1, keepdims=True)) @ L.T
+    holds, _ = adversarial_holds(road.sampled_data(K), nl.H, nl.b, z, 1.0, count=20)
+    sim = simulate(road, K, holds, trajectories=32, horizon=25.0, dt=1e-3, start=z @ np.linalg.pinv(
+        perturbation_map(road)).T, record_every=0.01, settle=0.0, diverge=0.0)
+    states = _full_state(road, sim)
+    V = np.einsum("rti,ij,rtj->rt", states, nl.P, states) / c
+    assert not sim.collided.any() and not sim.braking_steps.any()
+    assert V[:, 0] == pytest.approx(1.0, rel=1e-6)
+    assert np.nanmax(V) <= 1 + 1e-3

@@ -121,7 +121,8 @@ def test_study_cli_sensitivity_prints_table_ii(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "Table II" in out and "beta" in out and (tmp_path / "sensitivity.png").exists()
     rows = [sweep.load_line(line) for line in (tmp_path / "sensitivity.jsonl").read_text().splitlines()]
-    assert sorted(r["value"] for r in rows) == [0.9, 1.1]  # in the order they finished (--jobs: every core)
+    rows.sort(key=lambda r: r["value"])  # the file holds them in the order they finished (--jobs: every core)
+    assert [r["value"] for r in rows] == [0.9, 1.1]
     assert all(r["lk"] <= r["exact"] for r in rows)
     # More damping (beta) makes the uncontrolled ring less string-unstable.
     assert rows[1]["string_stability"] > rows[0]["string_stability"]

@@ -160,6 +160,36 @@ class CarFollowingModel(abc.ABC):
         raise InvalidValueError(f"{type(self).__name__} has no optimal-velocity function whose curvature bounds "
                                 "its linearisation's remainder")
 
+    @property
+    def remainder_scale(self) -> float:
+        """The factor on the linearisation's remainder where it enters the velocity (the relaxation by default).
+
+        Models of the optimal-velocity form ``r (V(s) - v) + g (v_lead - v)``
+        are nonlinear in ``V`` alone, so the remainder is ``r`` times ``V``'s.
+        """
+        if self.relaxation is None:
+            raise InvalidValueError(f"{type(self).__name__} has no optimal-velocity form; it bounds its remainder "
+                                    "itself")
+        return self.relaxation
+
+    def remainder_bound(self, s: float, radii: tuple[float, float, float]) -> float:
+        """A bound of ``|f(x* + e) - f(x*) - grad f(x*) e| / remainder_scale`` on a box of errors.
+
+        Parameters
+        ----------
+        s : float
+            Equilibrium spacing (m).
+        radii : (float, float, float)
+            The largest errors of the spacing (m), the own and the leader's velocity (m/s).
+
+        Returns
+        -------
+        float
+            Here ``max |V''| R_s^2 / 2`` (:meth:`curvature`), for models of the optimal-velocity form.
+        """
+        r = radii[0]
+        return self.curvature(s - r, s + r) * r * r / 2
+
     def check_spacing(self, s: float) -> None:
         """Raise :class:`~sampledata.errors.InvalidValueError` unless `s` is inside :attr:`spacing_range`.
 

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from sampledata.errors import InvalidValueError
 
+from ._enclose import Box
 from .car_following import CarFollowingModel
 
 __all__ = ["IDM"]
@@ -164,3 +165,67 @@ class IDM(CarFollowingModel):
                          + 2 * desired * (self.T + v / (2 * root)) / g**2)
         f_l = self.a * desired * v / (g**2 * root)
         return float(f_s), float(f_v), float(f_l)
+
+    def gradient_box(self, s: Box, v: Box, v_lead: Box) -> tuple[Box, Box, Box]:
+        """An enclosure of ``(f_s, f_v, f_l)`` over a box of states (every point's, and at the kink of ``max``
+        every generalised gradient's).
+
+        Parameters
+        ----------
+        s, v, v_lead : Box
+            Spacing (m), own and leader's velocity (m/s); ``v >= 0`` and a gap ``> 0`` over the box.
+
+        Returns
+        -------
+        (Box, Box, Box)
+        """
+        root = 2 * math.sqrt(self.a * self.b)
+        gap = s - self.length
+        q = v * self.T + v * (v - v_lead) / root
+        dq_v, dq_l = self.T + (2.0 * v - v_lead) / root, -v / root
+        zero = Box(0.0, 0.0)
+        if q.lo > 0:
+            dz_v, dz_l = dq_v, dq_l
+        elif q.hi < 0:
+            dz_v, dz_l = zero, zero
+        else:  # the max's kink inside: every slope between its two sides
+            dz_v, dz_l = dq_v.hull(zero), dq_l.hull(zero)
+        z = q.clip_below(0.0) + self.s0
+        f_s = 2 * self.a * z.power(2) / gap.power(3)
+        f_v = -self.a * (self.delta * v.power(self.delta - 1) / self.v0**self.delta + 2 * z / gap.power(2) * dz_v)
+        f_l = -2 * self.a * z / gap.power(2) * dz_l
+        return f_s, f_v, f_l
+
+    @property
+    def remainder_scale(self) -> float:
+        """1: the IDM's remainder enters its acceleration as it is."""
+        return 1.0
+
+    def remainder_bound(self, s: float, radii: tuple[float, float, float]) -> float:
+        """``sum_k max |f_k(x) - f_k(x*)| R_k`` over the box: the mean-value bound of the remainder.
+
+        The IDM is nonlinear in all three of its arguments; its gradient is
+        enclosed over the box by interval arithmetic (:meth:`gradient_box`), so
+        the bound is rigorous (up to rounding, inflated outward) and shrinks
+        as ``R^2``.
+
+        Parameters
+        ----------
+        s : float
+            Equilibrium spacing (m).
+        radii : (float, float, float)
+            The largest errors of the spacing (m), the own and the leader's velocity (m/s).
+
+        Returns
+        -------
+        float
+            Infinite where the box reaches a gap of 0 or a negative velocity.
+        """
+        r_s, r_v, r_l = (float(r) for r in radii)
+        v = float(self.equilibrium_velocity(s))
+        if s - r_s <= self.length or v - max(r_v, r_l) < 0:
+            return math.inf
+        boxes = self.gradient_box(Box(s - r_s, s + r_s), Box(v - r_v, v + r_v), Box(v - r_l, v + r_l))
+        centre = self.partials(s)
+        bound = sum((box - c).magnitude() * r for box, c, r in zip(boxes, centre, (r_s, r_v, r_l)))
+        return bound * (1 + 1e-9)

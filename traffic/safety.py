@@ -17,9 +17,11 @@ corners); :func:`safe_perturbation` scales the paper's box by the largest
 factor either bound proves (sound, conservative). It also gives the largest
 perturbation of any shape, the radius of the largest ball of ``(dp, dv)``.
 
-The nonlinear OVM (:func:`nonlinear_level`): on a level set each unguided
-vehicle's linearisation error is bounded by its spacing's extent there
-(:meth:`traffic.OVM.curvature`), so it is a bounded disturbance through
+The nonlinear loop (:func:`nonlinear_level`): on a level set each unguided
+vehicle's linearisation error is bounded by the extents there of its spacing
+(the OVM's and FVDM's, :meth:`traffic.OVM.curvature`) or of its spacing, own
+and leader's velocities (the IDM's, an interval enclosure of its gradient:
+:meth:`traffic.IDM.remainder_bound`), so it is a bounded disturbance through
 :func:`remainder_columns` as long as the state stays in the set, and
 :mod:`sampledata.safety`'s disturbance argument proves a smaller level
 invariant for the nonlinear loop. On the open road the head vehicle's
@@ -45,7 +47,6 @@ import sampledata as sd
 from sampledata.results import Result
 from sampledata.validation import as_positive
 
-from .car_following import CarFollowingModel
 from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
@@ -197,10 +198,12 @@ def _box_bound(G: NDArray[np.float64], a: NDArray[np.float64]) -> float:
 
 
 def remainder_columns(road: Road) -> tuple[NDArray[np.float64], list[int]]:
-    """Where the linearisation error enters: ``alpha_i`` (the relaxation) times the velocity of each unguided vehicle.
+    """Where the linearisation error enters: each unguided vehicle's velocity, times its model's remainder scale.
 
-    The drivers must have the optimal-velocity form ``r (V(s) - v) + g (v_lead - v)``
-    (the OVM, the FVDM), whose only nonlinearity is ``V``.
+    For the optimal-velocity form ``r (V(s) - v) + g (v_lead - v)`` (the OVM,
+    the FVDM) only ``V`` is nonlinear and the scale is ``r``
+    (:attr:`~traffic.car_following.CarFollowingModel.remainder_scale`); the
+    IDM's remainder, in all three arguments, enters as it is.
 
     Parameters
     ----------
@@ -214,31 +217,40 @@ def remainder_columns(road: Road) -> tuple[NDArray[np.float64], list[int]]:
         its instruction (either guidance), so it has no remainder.
     """
     vehicles = [i for i in range(road.n) if i + 1 not in road.guided]
-    for i in vehicles:
-        d = road.drivers[i]
-        if d.relaxation is None or type(d).curvature is CarFollowingModel.curvature:
-            raise sd.InvalidValueError(
-                f"the nonlinear safety level bounds the remainder of drivers r (V(s) - v) + g (v_lead - v) (the OVM, "
-                f"the FVDM); vehicle {i + 1} drives by the {type(d).__name__}, whose remainder in (s, v, v_lead) is "
-                "not bounded here: ask for the linearised loop's level (nonlinear=False, --linear-only)")
     B = np.zeros((2 * road.n, len(vehicles)))
     for j, i in enumerate(vehicles):
-        B[2 * i + 1, j] = road.drivers[i].relaxation
+        B[2 * i + 1, j] = road.drivers[i].remainder_scale
     return road.S @ B, vehicles
 
 
 def _remainders(road: Road, safe: sd.SafeSet) -> Callable[[float], NDArray[np.float64]]:
-    """``c -> `` the bounds of each unguided vehicle's remainder ``|r_i| <= V_i''max R_i^2 / 2`` on ``x'Px <= c``."""
+    """``c -> `` the bounds of each unguided vehicle's remainder on ``x'Px <= c`` (its model's remainder_bound).
+
+    On the set each error ``t^T x`` is at most ``sqrt(c t^T P^-1 t)``: the
+    spacing's, the own velocity's and the leader's (on the open road vehicle
+    1's leader is the head, whose velocity is not a state: its radius is
+    infinite, so only a model linear in it, the optimal-velocity form, is bounded there).
+    """
     _, vehicles = remainder_columns(road)
-    spacing = road.T[[2 * i for i in vehicles]]  # s~_i as a row of the analysis state
     assert safe.P is not None
-    extent = np.einsum("ij,ji->i", spacing, np.linalg.solve(safe.P, spacing.T))
+    P, n = safe.P, road.n
+
+    def extents(rows: list[int | None]) -> NDArray[np.float64]:
+        out = np.full(len(rows), np.inf)
+        known = [k for k, r in enumerate(rows) if r is not None]
+        T = road.T[[int(r) for r in rows if r is not None]]
+        out[known] = np.einsum("ij,ji->i", T, np.linalg.solve(P, T.T))
+        return out
+
+    spacing = extents([2 * i for i in vehicles])
+    own = extents([2 * i + 1 for i in vehicles])
+    lead = extents([2 * ((i - 1) % n) + 1 if (i > 0 or road.closed) else None for i in vehicles])
     drivers = [road.drivers[i] for i in vehicles]
     centres = road.spacings[vehicles]
 
     def bounds(c: float) -> NDArray[np.float64]:
-        R = np.sqrt(c * extent)
-        return np.array([d.curvature(s - r, s + r) * r * r / 2 for d, s, r in zip(drivers, centres, R)])
+        radii = np.sqrt(c * np.stack([spacing, own, lead], axis=1))
+        return np.array([d.remainder_bound(s, tuple(r)) for d, s, r in zip(drivers, centres, radii)])
 
     return bounds
 
