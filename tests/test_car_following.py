@@ -158,3 +158,18 @@ def test_the_fvdm_curvature_is_its_largest_second_derivative():
         s = np.linspace(lo, hi, 20001)
         second = np.abs(np.gradient(np.gradient(fvdm.V(s), s), s))[2:-2]
         assert second.max() <= fvdm.curvature(lo, hi) <= second.max() * (1 + 1e-3) + 1e-9
+
+
+def test_random_holds_and_staggered_guidance_on_an_idm_ring():
+    from traffic.mixed_study import staggered_limits
+    from traffic.timing_study import mean_square_limit
+
+    ring = traffic.RingRoad(n=8, length=8 * 11.0, model=traffic.IDM(), guided=[1, 5])
+    K = ring.h2_controller()
+    loop = ring.sampled_data(K)
+    exact = sd.periodic_hold_limit(loop)
+    # exponential holds of mean h: some far longer than h, so their mean-square limit is below the periodic one
+    assert 0 < mean_square_limit(loop, "exponential", 0.0) < exact
+    staggered = staggered_limits(ring, K, simulate=True, trajectories=3, horizon=150.0)
+    assert 0 < staggered.certified <= staggered.exact
+    assert staggered.simulated <= staggered.exact * (1 + 0.02)  # the simulated limit, on a 0.01 s grid
