@@ -257,3 +257,19 @@ def test_a_collided_run_is_drawn_up_to_its_collision():
     assert "collided at" in a1.get_title() and a1.get_xlim()[1] < 200.0
     assert len(a2.get_lines()) > 1
     assert_readable(fig)
+
+
+def test_the_sumo_figure_marks_runs_that_stopped_early():
+    from traffic.sumo_study import SumoLimitRow, SumoRunRow
+
+    limits = [SumoLimitRow("ring", 1.8, 1.79, 1.2, -0.2, 1.0)]
+    runs = [SumoRunRow("ring", e, f, h, v, c, 5, spread, 0.0, 1.0)
+            for e in ("numba", "sumo")
+            for f, h, v, c, spread in ((0.0, math.nan, "diverging", 0, 8.0), (0.5, 0.9, "converged", 5, 0.0),
+                                       (1.3, 2.34, "diverging", 0, 9.0 if e == "numba" else math.nan))]
+    fig, (ax,) = plots.sumo_figure(limits, runs)
+    crosses = [line for line in ax.lines if line.get_marker() == "x" and len(line.get_xdata())]
+    assert len(crosses) == 1 and crosses[0].get_xdata()[0] == 2.34 and crosses[0].get_ydata()[0] > 9.0
+    assert any("stopped early" in t.get_text() for t in fig.legends[0].get_texts())
+    _assert_honest(fig)
+    plt.close(fig)

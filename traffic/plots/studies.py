@@ -299,9 +299,10 @@ def sumo_figure(limits, runs):
     -------
     (fig, axes)
         Speed spread over the last 60 s (m/s) against the hold (s): circles
-        ours, squares SUMO, filled where every run converged; the runs without
-        guidance at hold 0; vertical lines the exact (solid), lifted (dashed)
-        and Prop. 2 (dotted) limits.
+        ours, squares SUMO, filled where every run converged, crosses at the
+        top where runs stopped early (a collision: no last 60 s); the runs
+        without guidance at hold 0; vertical lines the exact (solid), lifted
+        (dashed) and Prop. 2 (dotted) limits.
     """
     names = [r.road for r in limits]
     fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 3.8), constrained_layout=True, squeeze=False)
@@ -312,11 +313,18 @@ def sumo_figure(limits, runs):
             guided = [r for r in mine if r.fraction > 0]
             # no line to the unguided runs: no guidance is not a hold of 0 s
             ax.plot([r.hold for r in guided], [r.speed_spread for r in guided], "-", color=colour, lw=0.8)
+            top = max((x.speed_spread for x in runs if np.isfinite(x.speed_spread)), default=1.0)
             for r in mine:
-                ax.plot(0.0 if r.fraction == 0 else r.hold, r.speed_spread, marker, color=colour, ms=6,
-                        mfc=colour if r.verdict == "converged" else "none")
+                x = 0.0 if r.fraction == 0 else r.hold
+                if np.isfinite(r.speed_spread):
+                    ax.plot(x, r.speed_spread, marker, color=colour, ms=6,
+                            mfc=colour if r.verdict == "converged" else "none")
+                else:  # a run stopped early (a collision) has no last 60 s: marked at the top, not left out
+                    ax.plot(x, 1.05 * top, "x", color=colour, ms=8, mew=2)
             ax.plot([], [], marker + "-", color=colour, mfc="none", lw=0.8, label=label)
         ax.plot([], [], "o", color="0.3", label="filled: every run converged")
+        if any(not np.isfinite(r.speed_spread) for r in runs if r.road == lim.road):
+            ax.plot([], [], "x", color="0.3", mew=2, label="runs stopped early (collided): no last 60 s")
         for value, style, what in ((lim.exact, "-", "exact periodic limit"), (lim.lifted, "--", "lifted certificate"),
                                    (lim.lk, ":", "Prop. 2 certificate")):
             ax.axvline(value, color="0.4", ls=style, lw=1, label=what)
