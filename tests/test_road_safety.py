@@ -149,10 +149,12 @@ def test_the_remainder_is_bounded_on_the_nonlinear_set():
     assert np.abs(r).max() > 0.1 * bounds(c).max()  # the bound is of the right size
 
 
-def test_the_nonlinear_set_is_never_left_by_the_simulator():
-    # the nonlinear OVM from the boundary of its certified set with holds pushed to a face: x'Px stays within the
-    # level (up to the forward-Euler error of the simulator, whose step is 1e-3 s here)
-    road = _ring()
+@pytest.mark.parametrize("make", [lambda: _ring(), lambda: _idm_ring()], ids=["ovm", "idm"])
+def test_the_nonlinear_set_is_never_left_by_the_simulator(make):
+    # the nonlinear road (OVM, or IDM with its interval-enclosed remainder) from the boundary of its certified set
+    # with holds pushed to a face: x'Px stays within the level (up to the forward-Euler error of the simulator,
+    # whose step is 1e-3 s here)
+    road = make()
     K = road.h2_controller()
     res = safe_perturbation(road, K, delta=1.0, brake=True, nonlinear=True)
     nl = res.nonlinear
@@ -347,23 +349,3 @@ def test_the_idm_remainder_bound_encloses_the_remainder_on_its_box_and_is_of_its
     r = idm.acceleration(s + e[:, 0], v + e[:, 1], v + e[:, 2]) - (f_s * e[:, 0] + f_v * e[:, 1] + f_l * e[:, 2])
     bound = idm.remainder_bound(s, radii)
     assert np.abs(r).max() <= bound <= 4 * np.abs(r).max()  # measured: 2.1 to 2.6 times the largest seen
-
-
-def test_the_idm_s_nonlinear_set_is_never_left_by_the_simulator():
-    road = _idm_ring()
-    K = road.h2_controller()
-    res = safe_perturbation(road, K, delta=1.0, brake=True, nonlinear=True)
-    nl = res.nonlinear
-    c = nonlinear_level(road, nl)
-    rng = np.random.default_rng(6)
-    L = np.linalg.cholesky(np.linalg.inv(nl.P))
-    u = rng.normal(size=(32, nl.P.shape[0]))
-    z = np.sqrt(c) * (u / np.linalg.norm(u, axis=1, keepdims=True)) @ L.T
-    holds, _ = adversarial_holds(road.sampled_data(K), nl.H, nl.b, z, 1.0, count=20)
-    sim = simulate(road, K, holds, trajectories=32, horizon=25.0, dt=1e-3, start=z @ np.linalg.pinv(
-        perturbation_map(road)).T, record_every=0.01, settle=0.0, diverge=0.0)
-    states = _full_state(road, sim)
-    V = np.einsum("rti,ij,rtj->rt", states, nl.P, states) / c
-    assert not sim.collided.any() and not sim.braking_steps.any()
-    assert V[:, 0] == pytest.approx(1.0, rel=1e-6)
-    assert np.nanmax(V) <= 1 + 1e-3

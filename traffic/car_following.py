@@ -136,15 +136,6 @@ class CarFollowingModel(abc.ABC):
         """
         return None
 
-    def velocity_difference_gain(self) -> float:
-        """The gain on ``v_lead - v`` that stays with a velocity instruction (1/s; with :attr:`relaxation`).
-
-        Returns
-        -------
-        float
-        """
-        raise InvalidValueError(f"{type(self).__name__} has no velocity guidance (no relaxation to a velocity)")
-
     def curvature(self, lo: float, hi: float) -> float:
         """The largest ``|V''(s)|`` on ``[lo, hi]``, for models of the optimal-velocity form (the OVM, the FVDM).
 

@@ -140,10 +140,10 @@ def random_drivers(n: int, spread: float = 0.0, *, seed: Any = None, model: CarF
                                 "use a smaller spread") from None
 
 
-def renamed_model(model: Any, ovm: Any) -> Any:
-    """`model` (the paper's OVM when None), or its old name `ovm` where only that was given."""
+def renamed_model(model: Any, ovm: Any, default: Any = None) -> Any:
+    """`model`, or its old name `ovm` where only that was given; neither: `default` (the paper's OVM when None)."""
     if ovm is None:
-        return OVM() if model is None else model
+        return (OVM() if default is None else default) if model is None else model
     if model is not None:
         raise InvalidValueError("give model= (ovm= is its old name), not both")
     return ovm

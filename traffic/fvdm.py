@@ -175,12 +175,3 @@ class FVDM(CarFollowingModel):
     def relaxation(self) -> float:
         """``kappa`` (1/s)."""
         return self.kappa
-
-    def velocity_difference_gain(self) -> float:
-        """``lam`` (1/s).
-
-        Returns
-        -------
-        float
-        """
-        return self.lam

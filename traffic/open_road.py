@@ -77,7 +77,7 @@ class OpenRoad(Road):
         -------
         OpenRoad
         """
-        model = renamed_model(model, ovm) if model is not None or ovm is not None else self.model
+        model = renamed_model(model, ovm, self.model)
         return OpenRoad(self.n, self._spacing, self.guided if guided is None else guided, model, self.guidance)
 
     def __repr__(self) -> str:

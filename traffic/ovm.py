@@ -138,15 +138,6 @@ class OVM(CarFollowingModel):
         """``alpha`` (1/s)."""
         return self.alpha
 
-    def velocity_difference_gain(self) -> float:
-        """``beta`` (1/s).
-
-        Returns
-        -------
-        float
-        """
-        return self.beta
-
     def _phase(self, s):
         return np.pi * (np.asarray(s, dtype=float) - self.s_st) / (self.s_go - self.s_st)
 

@@ -79,7 +79,7 @@ class RingRoad(Road):
         -------
         RingRoad
         """
-        model = renamed_model(model, ovm) if model is not None or ovm is not None else self.model
+        model = renamed_model(model, ovm, self.model)
         return RingRoad(self.n, self.length, model, self.guidance, self.guided if guided is None else guided)
 
     def __repr__(self) -> str:

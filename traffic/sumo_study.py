@@ -129,10 +129,11 @@ def sumo_study(
     def limit(name: str) -> SumoLimitRow:
         t0 = time.perf_counter()
         road = roads[name]
-        lim = hold_limits(road, road.h2_controller())
+        lim = hold_limits(road, gains[name])
         return SumoLimitRow(name, float(lim.exact), float(lim.lifted), float(lim.lk), float(lim.string_stability),
                             time.perf_counter() - t0)
 
+    gains = {name: road.h2_controller() for name, road in roads.items()}
     limits = resume(path("limits"), SumoLimitRow, list(roads), lambda r: r.road, limit)
     exact = {r.road: r.exact for r in limits}
 
@@ -141,7 +142,7 @@ def sumo_study(
         road = roads[name]
         guided = fraction > 0
         hold = fraction * exact[name] if guided else 1.0
-        K = road.h2_controller() if guided else None
+        K = gains[name] if guided else None
         engine_fn = simulate_sumo if engine == "sumo" else simulate
         t0 = time.perf_counter()
         sim = engine_fn(road, K, hold, trajectories=trajectories, horizon=horizon, seed=seed, settle=0.0,

@@ -133,7 +133,7 @@ def resolve_scenario(args) -> None:
     if args.length is None:
         args.length = chosen.length if chosen else _default(RingRoad, "length")
     if args.model is None:
-        args.model = {IDM: "idm", FVDM: "fvdm", OVM: "ovm"}[type(chosen.model)] if chosen else "ovm"
+        args.model = next(k for k, kind in MODELS.items() if type(chosen.model) is kind) if chosen else "ovm"
     d = OVM()
     for key in MODELS:
         if key == args.model:
