@@ -27,7 +27,8 @@
   checked, with every default;
 * :mod:`~sampledata.forms`: the table of certificate forms (:class:`Form`), one specification per form;
 * :mod:`~sampledata.scaling`: the normalised loop that makes answers unit- and coordinate-free;
-* :mod:`~sampledata.results`, :mod:`~sampledata.errors`, :mod:`~sampledata.validation`.
+* :mod:`~sampledata.results`, :mod:`~sampledata.errors`, :mod:`~sampledata.validation`;
+* :func:`one_blas_thread`: every computation above runs on one BLAS thread (its matrices are small).
 
 The public names are the ``__all__`` of those modules, re-exported here by name.
 """
@@ -56,6 +57,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     timing as timing,
     validation as validation,
 )
+from ._blas import one_blas_thread
 from .cost import discretised_weights, held_cost
 from .design import LQRD, HoldDesign, RandomHoldSynthesis, design_for_hold, lqrd, random_hold_state_feedback
 from .digital import DigitalLoop, require_static
@@ -167,7 +169,7 @@ __all__ = [
     "SolverStats", "Certificate", "Probe", "CertifiedHoldLimit", "LyapunovBound", "StabilityMap", "PeriodicHoldLimit",
     "UltimateBound", "SampledDataError", "DimensionError", "InvalidValueError", "InvalidTypeError", "MapOverflowError",
     "TimeDomainError", "UnstableLoopError", "MissingDataError", "IllConditionedError", "UnknownFormError",
-    "HoldLimitWarning", "scaling", "search", "validation", "specs", "laws",
+    "HoldLimitWarning", "one_blas_thread", "scaling", "search", "validation", "specs", "laws",
 ]
 
 

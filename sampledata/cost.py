@@ -18,17 +18,17 @@ under random holds (:mod:`sampledata.timing`) and the syntheses
 from __future__ import annotations
 
 import math
-import warnings
 from typing import Any
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InvalidValueError
+from .errors import InvalidValueError, warn
 from .specs import Holds, TimingModes
 from .system import SampledDataSystem
 from .validation import as_matrix, as_positive, sym
+from ._blas import one_blas_thread
 
 __all__ = ["discretised_weights", "held_cost"]
 
@@ -46,6 +46,7 @@ def cost_weights(n: int, m: int, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None
     return W
 
 
+@one_blas_thread
 def discretised_weights(
     A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, h: float, N: ArrayLike | None = None
 ) -> tuple[NDArray[np.float64], ...]:
@@ -94,6 +95,7 @@ def discretised_weights(
     return F[:n, :n], F[:n, n:], Wd[:n, :n], Wd[n:, n:], Wd[:n, n:]
 
 
+@one_blas_thread
 def held_cost(
     sys: SampledDataSystem,
     Q: ArrayLike,
@@ -246,8 +248,8 @@ def timing_last(func: str, Q: Any, R: Any, timing: Any) -> tuple[Any, Any, Any]:
     Q, R, timing
     """
     if isinstance(Q, (Holds, TimingModes)) or hasattr(Q, "rvs"):  # a hold law where the state weight belongs
-        warnings.warn(f"{func}(loop, holds, Q, R) is deprecated: the order is now {func}(loop, Q, R, holds), as "
-                      "in held_cost, guaranteed_cost and lqrd", DeprecationWarning, stacklevel=3)
+        warn(f"{func}(loop, holds, Q, R) is deprecated: the order is now {func}(loop, Q, R, holds), as "
+             "in held_cost, guaranteed_cost and lqrd", DeprecationWarning)
         return R, timing, Q
     return Q, R, timing
 
@@ -258,8 +260,8 @@ def _lqrd_order(sys, Q, R, h):
     if not scalar[0]:
         return Q, R, h
     if not scalar[2] or sys.A.shape[0] > 1:  # the old (sys, h, Q, R): h first, then matrices
-        warnings.warn("held_cost(sys, h, Q, R) is deprecated: the order is now held_cost(sys, Q, R, h), as in lqrd",
-                      DeprecationWarning, stacklevel=3)
+        warn("held_cost(sys, h, Q, R) is deprecated: the order is now held_cost(sys, Q, R, h), as in lqrd",
+             DeprecationWarning)
         return R, h, Q
     raise InvalidValueError("held_cost(sys, Q, R, h) with a scalar Q and a scalar h is ambiguous with the "
                             "deprecated order (sys, h, Q, R): pass Q as a 1 x 1 array")

@@ -22,7 +22,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .cost import discretised_weights, held_cost
-from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, UnstableLoopError
+from .errors import HoldLimitWarning, IllConditionedError, InvalidValueError, UnstableLoopError, warn
 from .exact import periodic_hold_limit
 from .lmi import (GuaranteedCost, LiftedSynthesis, guaranteed_cost, lifted_certificate, lifted_state_feedback,
                   lk_certificate)
@@ -31,6 +31,7 @@ from .results import AnswerKind, Certificate, Result, Status, Verifiable
 from .system import SampledDataSystem, continuous_plant
 from .random_design import RandomHoldSynthesis, random_hold_state_feedback
 from .validation import as_matrix, as_positive, sym
+from ._blas import one_blas_thread
 
 # the random-hold design is its own module; listed here, as it was, so that sampledata.__all__ keeps its order
 __all__ = ["LQRD", "HoldDesign", "lqrd", "design_for_hold", "RandomHoldSynthesis", "random_hold_state_feedback"]
@@ -86,6 +87,7 @@ def _plant(plant: control.StateSpace | control.TransferFunction) -> tuple[NDArra
     return A, as_matrix(plant.B, "plant.B", rows=A.shape[0])
 
 
+@one_blas_thread
 def lqrd(plant: control.StateSpace, Q: ArrayLike, R: ArrayLike, h: float, N: ArrayLike | None = None) -> LQRD:
     """Discrete LQ regulator for a continuous plant and cost under a zero-order hold (MATLAB's ``lqrd``).
 
@@ -257,6 +259,7 @@ class HoldDesign(Result, Verifiable):
 _METHODS = ("lqrd", "lifted")
 
 
+@one_blas_thread
 def design_for_hold(
     plant: control.StateSpace,
     Q: ArrayLike,
@@ -326,8 +329,8 @@ def design_for_hold(
     ``method="lk"`` still means ``certificate="lk"``, with a warning.
     """
     if hold is not None:
-        warnings.warn("design_for_hold(..., hold=) is deprecated: the longest hold is delta, as on a certificate",
-                      DeprecationWarning, stacklevel=2)
+        warn("design_for_hold(..., hold=) is deprecated: the longest hold is delta, as on a certificate",
+             DeprecationWarning)
         if delta is not None:
             raise InvalidValueError("pass delta or its deprecated spelling hold, not both")
         delta = hold
@@ -335,8 +338,8 @@ def design_for_hold(
         raise InvalidValueError("delta, the longest hold to certify, is required")
     hold = as_positive(delta, "delta")
     if method == "lk":
-        warnings.warn("design_for_hold(..., method='lk') is deprecated: method is the design ('lqrd' or "
-                      "'lifted'), certificate='lk' the certificate", DeprecationWarning, stacklevel=2)
+        warn("design_for_hold(..., method='lk') is deprecated: method is the design ('lqrd' or "
+                      "'lifted'), certificate='lk' the certificate", DeprecationWarning)
         method, certificate = "lqrd", "lk"
     if method not in _METHODS:
         raise InvalidValueError(f"method must be one of {_METHODS}; got {method!r}")

@@ -60,3 +60,21 @@ class UnknownFormError(InvalidValueError, KeyError):
 
 class HoldLimitWarning(UserWarning):
     """A hold limit took a special value (0 or inf) for a reason worth knowing."""
+
+
+def warn(message: str, category: type[Warning]) -> None:
+    """``warnings.warn`` attributed to the first frame outside this package: the user's call.
+
+    A fixed ``stacklevel`` would point into the package whenever a call is
+    wrapped (every public function runs inside :func:`~sampledata.one_blas_thread`).
+    """
+    import os
+    import sys
+    import warnings
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    level = 1  # this frame
+    frame = sys._getframe(0)
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(here):
+        frame, level = frame.f_back, level + 1  # type: ignore[assignment]
+    warnings.warn(message, category, stacklevel=level)

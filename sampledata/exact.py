@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import warnings
 from typing import Iterator
 
 import numpy as np
@@ -19,10 +18,11 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from .validation import as_positive, as_real_array
-from .errors import DimensionError, HoldLimitWarning, InvalidValueError
+from .errors import DimensionError, HoldLimitWarning, InvalidValueError, warn
 from .results import LimitReason, PeriodicHoldLimit, StabilityMap
 from .digital import static_only
 from .loop import MAX_PENDING, HeldLoop, hold_exponential
+from ._blas import one_blas_thread
 
 __all__ = ["spectral_radius", "stability_map", "periodic_hold_limit", "continuous_abscissa"]
 
@@ -36,6 +36,7 @@ SCAN_UNITS = 250.0
 SLOW_SCAN_RATIO = 1.01
 
 
+@one_blas_thread
 def spectral_radius(sys: HeldLoop, h: float, *, reaction_delay: float = 0.0) -> float:
     """Spectral radius of the lifted map ``Phi(h)`` of a periodic hold ``h``.
 
@@ -59,6 +60,7 @@ def spectral_radius(sys: HeldLoop, h: float, *, reaction_delay: float = 0.0) -> 
     return _rho(sys.lifted_matrix(h))
 
 
+@one_blas_thread
 def continuous_abscissa(sys: HeldLoop) -> float:
     """Largest real part of the eigenvalues of ``A + A1``, the loop under continuous feedback.
 
@@ -133,6 +135,7 @@ def _crossing(sys: HeldLoop, lo: float, hi: float, rtol: float, delay: float = 0
     return float(scipy.optimize.brentq(f, lo, hi, xtol=xtol, rtol=max(rtol, 4 * np.finfo(float).eps)))
 
 
+@one_blas_thread
 def stability_map(sys: HeldLoop, hs: ArrayLike, *, tol: float | None = None,
                   rtol: float = 1e-9, reaction_delay: float = 0.0) -> StabilityMap:
     """Stability of periodic holds over a grid, with every stable interval.
@@ -181,6 +184,7 @@ def stability_map(sys: HeldLoop, hs: ArrayLike, *, tol: float | None = None,
     return StabilityMap(hs=grid, radii=radii, intervals=tuple(intervals))
 
 
+@one_blas_thread
 def periodic_hold_limit(
     sys: HeldLoop,
     *,
@@ -242,8 +246,8 @@ def periodic_hold_limit(
     upper bracket for :func:`lk_hold_limit`.
     """
     if full_output:
-        warnings.warn("full_output is deprecated and ignored: the limit always carries its reason "
-                      "(limit.reason, limit.detail)", DeprecationWarning, stacklevel=2)
+        warn("full_output is deprecated and ignored: the limit always carries its reason "
+             "(limit.reason, limit.detail)", DeprecationWarning)
     alpha = sys.continuous_abscissa()  # None: no continuous loop, the scan starts at the loop's shortest hold
     unit = sys.time_unit()
     default = h_max is None
@@ -260,7 +264,7 @@ def periodic_hold_limit(
 
     def done(delta: float, reason: LimitReason, detail: str) -> PeriodicHoldLimit:
         if reason is not LimitReason.CROSSING:
-            warnings.warn(detail, HoldLimitWarning, stacklevel=3)
+            warn(detail, HoldLimitWarning)
         return PeriodicHoldLimit(delta, reason, detail, h_max, step)
 
     if alpha is None:

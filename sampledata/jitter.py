@@ -49,14 +49,13 @@ from __future__ import annotations
 
 import heapq
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from .errors import InvalidValueError
+from .errors import InvalidValueError, warn
 from .exact import spectral_radius
 from .lmi.jitter import JitterCertificate
 from .lmi._interval import log_norm
@@ -66,6 +65,7 @@ from .search import Deadline
 from .specs import Delay
 from .system import SampledDataSystem
 from .validation import as_positive, sym
+from ._blas import one_blas_thread
 
 __all__ = ["JitterMargin", "jitter_margin"]
 
@@ -152,6 +152,7 @@ class JitterMargin(Result):
 MAX_DELAY_PERIODS = 8
 
 
+@one_blas_thread
 def jitter_margin(loop: SampledDataSystem, reaction_delay: float, hold: float | None = None, *,
                   shortest: float | None = None, method: str = "both", resolution: float | None = None,
                   frequencies: int = FREQUENCIES, time_limit: float | None = None, period: float | None = None,
@@ -193,8 +194,8 @@ def jitter_margin(loop: SampledDataSystem, reaction_delay: float, hold: float | 
     if period is not None:
         if hold is not None:
             raise InvalidValueError("give hold alone (period is its deprecated spelling)")
-        warnings.warn("jitter_margin(loop, L, period=h) is deprecated: jitter_margin(loop, reaction_delay, hold)",
-                      DeprecationWarning, stacklevel=2)
+        warn("jitter_margin(loop, L, period=h) is deprecated: jitter_margin(loop, reaction_delay, hold)",
+             DeprecationWarning)
         hold, name = period, "period"
     if hold is None:
         raise InvalidValueError("hold (the sampling period) is required")

@@ -15,12 +15,14 @@ from .errors import InvalidValueError, UnstableLoopError
 from .exact import continuous_abscissa
 from .results import LyapunovBound, LyapunovForm, UltimateBound
 from .system import SampledDataSystem
+from ._blas import one_blas_thread
 
 __all__ = ["lyapunov_hold_bound", "lyapunov_matrix", "lyapunov_ultimate_bound"]
 
 _FORMS = tuple(f.value for f in LyapunovForm)
 
 
+@one_blas_thread
 def lyapunov_matrix(sys: SampledDataSystem, Q: ArrayLike | None = None, *, form: str = "paper"):
     """Solve the Lyapunov equation of the continuous closed loop ``Acl = A + A1``.
 
@@ -62,6 +64,7 @@ def lyapunov_matrix(sys: SampledDataSystem, Q: ArrayLike | None = None, *, form:
     return P, Qm
 
 
+@one_blas_thread
 def lyapunov_hold_bound(
     sys: SampledDataSystem,
     *,
@@ -127,6 +130,7 @@ def lyapunov_hold_bound(
                          s_bdp, d_v, sigma, D_v, c_second if sigma > 0 else 0.0)
 
 
+@one_blas_thread
 def lyapunov_ultimate_bound(
     sys: SampledDataSystem,
     d_nv: float,

@@ -28,6 +28,7 @@ from .specs import Holds, as_holds
 from .system import SampledDataSystem
 from .timing import expected_cost, hold_distribution, mean_square_radius
 from .validation import as_count
+from ._blas import one_blas_thread
 
 __all__ = ["RandomHoldSynthesis", "random_hold_state_feedback"]
 
@@ -149,6 +150,7 @@ def _design_points(holds: Any, points: int) -> tuple[NDArray[np.float64], NDArra
     return hold_distribution(spec)
 
 
+@one_blas_thread
 def random_hold_state_feedback(
     plant: control.StateSpace,
     Q: ArrayLike,

@@ -71,7 +71,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .options import SAFE_SET_DEFAULTS, CertifyOptions
 from .errors import DimensionError, InvalidValueError
-from .lmi._decay import peak, proved_decay, proved_push
+from .lmi._decay import fastest_decay, peak, proved_decay, proved_push
 from .lmi._taylor import HeldSpread
 from .lmi.dense import Block, Stacked
 from .lmi._rounds import Stop, doubled_grid, refine_rounds
@@ -83,6 +83,7 @@ from .results import Certificate, Result, SolverStats, Status, Verifiable
 from .scaling import normalise
 from .system import SampledDataSystem
 from .validation import as_count, as_matrix, as_positive, as_real_array, sym
+from ._blas import one_blas_thread
 
 __all__ = ["SafeSet", "safe_level", "largest_safe_set", "fastest_decay"]
 
@@ -442,6 +443,7 @@ def _disturbance(sys, P, delta, Bw, level, tol, budget) -> tuple[NDArray[np.floa
     return gains, a * norm.c, math.sqrt(level) / float(gains.sum())
 
 
+@one_blas_thread
 def safe_level(
     sys: SampledDataSystem,
     H: ArrayLike,
@@ -511,6 +513,7 @@ def safe_level(
                    certificate, None, tol, budget)
 
 
+@one_blas_thread
 def largest_safe_set(
     sys: SampledDataSystem,
     H: ArrayLike,
@@ -628,34 +631,6 @@ def largest_safe_set(
     cert = own if own is not None else lifted_certificate(sys, delta)
     Pown = cert.matrices.get("P") if cert.certified else None
     return _result(cert.status, Pown, delta, rows, sys, cert, stats, tol, options.budget)
-
-
-def fastest_decay(sys: SampledDataSystem, delta: float, grid_size: int = 10) -> float:
-    """An upper bound of the decay rate any quadratic ``x^T P x`` can have for every hold up to `delta`.
-
-    ``Phi(h)^T P Phi(h) <= (1 - gamma h) P`` needs ``rho(Phi(h))^2 <= 1 - gamma h``,
-    so ``gamma <= min_h (1 - rho(Phi(h))^2) / h`` (``-2 max Re eig(Acl)`` at ``h = 0``).
-
-    Parameters
-    ----------
-    sys : SampledDataSystem
-    delta : float
-        Longest hold, > 0.
-    grid_size : int, optional
-        Holds on ``(0, delta]`` at which the minimum is taken (an upper bound at any grid).
-
-    Returns
-    -------
-    float
-        In 1/time unit of the plant; 0 when some hold is unstable.
-    """
-    delta = as_positive(delta, "delta")
-    as_count(grid_size, "grid_size", 1)
-    rates = [-2 * float(np.max(np.linalg.eigvals(sys.closed_loop_matrix).real))]
-    for h in np.linspace(delta / grid_size, delta, grid_size):
-        rho = float(np.max(np.abs(np.linalg.eigvals(sys.lifted_matrix(float(h))))))
-        rates.append((1 - rho * rho) / h)
-    return max(0.0, min(rates))
 
 
 def _shape(shape: ArrayLike | None, n: int) -> NDArray[np.float64]:

@@ -24,15 +24,13 @@ pair of two numbers and a 2-D array are refused: they have two readings.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
-from types import FrameType
 from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InvalidValueError
+from .errors import InvalidValueError, warn
 from .validation import as_matrix, as_positive, as_real_array
 from .laws import Atoms, Law, law_of
 
@@ -395,21 +393,7 @@ class TimingModes:
 
 
 def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"{old} is deprecated (it is read as {new}); pass {new} explicitly", DeprecationWarning,
-                  stacklevel=_caller())
-
-
-def _caller() -> int:
-    """The stack level of the first frame outside this package: the user's call."""
-    import os
-    import sys
-
-    here = os.path.dirname(os.path.abspath(__file__))
-    level = 1
-    frame: FrameType | None = sys._getframe(1)
-    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(here):
-        frame, level = frame.f_back, level + 1
-    return level
+    warn(f"{old} is deprecated (it is read as {new}); pass {new} explicitly", DeprecationWarning)
 
 
 def _pair(x: Any) -> bool:

@@ -5,10 +5,15 @@ if os.environ.get("PYTEST_XDIST_WORKER"):  # one worker per core: a thread each,
         os.environ.setdefault(_name, "1")
 
 import control  # noqa: E402
+import threadpoolctl  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import sampledata as sd  # noqa: E402
+
+# The tests' own linear algebra too (a library loaded before the variables were read keeps its threads)
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    threadpoolctl.threadpool_limits(1, user_api="blas")
 
 
 @pytest.fixture(scope="session")

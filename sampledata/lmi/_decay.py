@@ -8,21 +8,27 @@ With ``T = P^(1/2)`` the lifted decrease in the coordinates ``y = T x`` is
 most ``tau beta_j |w_j|_max`` with ``beta_j^2 = max_r b_j^T e^{A^T r} P e^{A r} b_j``
 on ``[0, delta]``, proved by the Taylor models of
 :class:`~sampledata.lmi._taylor.HeldSpread` (with ``M = A^T``).
+:func:`fastest_decay` bounds from above the rate any such ``P`` can prove.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._blas import one_blas_thread
+from ..validation import as_count, as_positive
 from ._interval import Verifier, interval_check
 from ._rounds import Stop, add_failing_hold, refine_rounds
 from ._taylor import HeldSpread
 from ._static import StaticFamily, held_integrals
+
+if TYPE_CHECKING:
+    from ..system import SampledDataSystem
 
 #: Fractions of the sampled decay rate tried in turn as the margin to prove.
 SHAVES = (1e-3, 1e-2, 0.1, 0.5)
@@ -130,3 +136,31 @@ def proved_push(A: NDArray[np.float64], P: NDArray[np.float64], Bw: NDArray[np.f
         out[j] = math.sqrt((1 + tol) * top)
     return out
 
+
+@one_blas_thread
+def fastest_decay(sys: SampledDataSystem, delta: float, grid_size: int = 10) -> float:
+    """An upper bound of the decay rate any quadratic ``x^T P x`` can have for every hold up to `delta`.
+
+    ``Phi(h)^T P Phi(h) <= (1 - gamma h) P`` needs ``rho(Phi(h))^2 <= 1 - gamma h``,
+    so ``gamma <= min_h (1 - rho(Phi(h))^2) / h`` (``-2 max Re eig(Acl)`` at ``h = 0``).
+
+    Parameters
+    ----------
+    sys : SampledDataSystem
+    delta : float
+        Longest hold, > 0.
+    grid_size : int, optional
+        Holds on ``(0, delta]`` at which the minimum is taken (an upper bound at any grid).
+
+    Returns
+    -------
+    float
+        In 1/time unit of the plant; 0 when some hold is unstable.
+    """
+    delta = as_positive(delta, "delta")
+    as_count(grid_size, "grid_size", 1)
+    rates = [-2 * float(np.max(np.linalg.eigvals(sys.closed_loop_matrix).real))]
+    for h in np.linspace(delta / grid_size, delta, grid_size):
+        rho = float(np.max(np.abs(np.linalg.eigvals(sys.lifted_matrix(float(h))))))
+        rates.append((1 - rho * rho) / h)
+    return max(0.0, min(rates))

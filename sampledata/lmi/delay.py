@@ -70,6 +70,7 @@ from ..scaling import Normalisation, normalise
 from ..system import SampledDataSystem
 from ._factor import Factored, bmat, descriptor_blocks, factor
 from .solve import neg_def, pos_def, solve_for_margin, verify
+from .._blas import one_blas_thread
 
 # Public; sawtooth_lmis, interval_lmis, delay_certificate and FORMS serve the package's own modules.
 __all__ = ["delay_lmis"]
@@ -134,6 +135,7 @@ def interval_lmis(A, A1, sigma_squared, delta_squared, P, S0, S1, R0, R1, S12, P
     return Psi, bmat([[R1, S12], [S12.T, R1]])
 
 
+@one_blas_thread
 def delay_lmis(A, A1, delta, sigma, form: Form | None = None,
                **matrices) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
     """The matrices a delay certificate claims definite.

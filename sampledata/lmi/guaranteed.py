@@ -50,6 +50,7 @@ from .dense import Block, Stacked
 from ._rounds import Stop, add_failing_hold, refine_rounds
 from ._static import StaticFamily
 from .solve import choose_solver, definiteness_margin, solve_blocks
+from .._blas import one_blas_thread
 
 __all__ = ["GuaranteedCost", "guaranteed_cost"]
 
@@ -182,6 +183,7 @@ class _CostFamily:
                               0.0, self.end, margin, budget, math.inf)
 
 
+@one_blas_thread
 def guaranteed_cost(
     sys: SampledDataSystem,
     Q: ArrayLike,

@@ -38,6 +38,7 @@ from ..search import GridSearch, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ._factor import Factored, bmat, descriptor_blocks, factor
 from .solve import DEFAULT_MARGIN, HINF_EPS, choose_solver, neg_def, pos_def, solve, solve_for_margin, verify
+from .._blas import one_blas_thread
 
 __all__ = ["HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis"]
 
@@ -85,6 +86,7 @@ class HinfHoldLimit(CertifiedHoldLimit):
         return super().summary() + f"\n  at attenuation level gamma = {self.gamma:.4g}"
 
 
+@one_blas_thread
 def hinf_lmis(A, A1, Bd, delta, gamma, P, U, P2, P3):
     """The two matrices of Prop. 4 in numpy.
 
@@ -175,6 +177,7 @@ def _problems(sys: SampledDataSystem, Bd_key: bytes, nd: int) -> _Problems:
     return _Problems(minimum, central, s, g, g_fixed, t, v, f)
 
 
+@one_blas_thread
 def hinf_certificate(
     sys: SampledDataSystem,
     delta: float,
@@ -221,6 +224,7 @@ def hinf_certificate(
     return dataclasses.replace(cert, disturbance=Bdm) if cert.certified else cert
 
 
+@one_blas_thread
 def hinf_min_gamma(
     sys: SampledDataSystem,
     delta: float,
@@ -321,6 +325,7 @@ HINF = Form.register(Form(
     normalise=functools.partial(normalise, balance=False, per_unit=1.0)))
 
 
+@one_blas_thread
 def hinf_hold_limit(
     sys: SampledDataSystem,
     resolution: float | None = None,

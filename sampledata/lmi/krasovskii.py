@@ -54,6 +54,7 @@ from .solve import (
     solve_for_margin,
     verify,
 )
+from .._blas import one_blas_thread
 
 # Public; the other unprefixed names serve the package's own modules (limit.py).
 __all__ = ["lk_certificate", "fridman_lmis"]
@@ -76,6 +77,7 @@ PROP2 = Form.register(Form(
     certificate="lk_certificate", search="lk_hold_limit", verify=_verify, normalise=normalise))
 
 
+@one_blas_thread
 def fridman_lmis(
     A: NDArray[np.float64],
     A1: NDArray[np.float64],
@@ -265,6 +267,7 @@ def delta_free_margin(f: Factored, red: dict) -> float:
     return verify([M2], [red["P"]], 0.0)[1]
 
 
+@one_blas_thread
 def lk_certificate(
     sys: SampledDataSystem,
     delta: float,

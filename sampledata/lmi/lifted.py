@@ -54,7 +54,6 @@ lies, so that one or two probes usually suffice.
 
 from __future__ import annotations
 
-import warnings
 from typing import Any, Sequence
 
 import numpy as np
@@ -63,7 +62,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..options import DEFAULTS, CertifyOptions
 from ..specs import as_delay
 from ..validation import as_count, as_matrix, as_positive
-from ..errors import InvalidValueError
+from ..errors import InvalidValueError, warn
 from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise
@@ -75,11 +74,13 @@ from .jitter import jitter_certificate
 from .stein import balanced_normalisation, delayed_family, digital_family
 from .limit import lk_hold_limit
 from .solve import DENSE, choose_solver
+from .._blas import one_blas_thread
 
 __all__ = ["lifted_certificate", "lifted_hold_limit", "lifted_lmi"]
 
 
 
+@one_blas_thread
 def lifted_lmi(A, A1, h: float, P):
     """The lifted decrease ``F(h) = (Phi(h)^T P Phi(h) - P) / h`` (module notes).
 
@@ -101,6 +102,7 @@ def lifted_lmi(A, A1, h: float, P):
 
 
 
+@one_blas_thread
 def lifted_certificate(
     sys: SampledDataSystem,
     delta: float,
@@ -178,9 +180,8 @@ def lifted_certificate(
     delta = as_positive(delta, "delta")
     margin = as_positive(margin, "margin")
     if grid is not None:
-        warnings.warn("lifted_certificate(..., grid=) is deprecated: the count is grid_size (as in "
-                      "lifted_hold_limit); a certificate's grid is its tuple of holds", DeprecationWarning,
-                      stacklevel=2)
+        warn("lifted_certificate(..., grid=) is deprecated: the count is grid_size (as in "
+                      "lifted_hold_limit); a certificate's grid is its tuple of holds", DeprecationWarning)
         grid_size = as_count(grid, "grid", 2)
     options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver, margin=margin)
     as_count(delay_grid, "delay_grid", 1)
@@ -278,6 +279,7 @@ LIFTED = Form.register(Form(
 DESCENT_PROBES = 4
 
 
+@one_blas_thread
 def lifted_hold_limit(
     sys: SampledDataSystem,
     resolution: float | None = None,

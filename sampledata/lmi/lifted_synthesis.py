@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -59,7 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..options import SYNTHESIS_DEFAULTS, CertifyOptions
 from ..cost import discretised_weights
-from ..errors import InvalidValueError
+from ..errors import InvalidValueError, warn
 from ..results import Certificate, Result, SolverStats, Status, Verifiable
 from ..scaling import normalise
 from ..system import SampledDataSystem, continuous_plant
@@ -71,6 +70,7 @@ from ._static import held_integrals
 from .lifted import lifted_certificate
 from .recheck import closed_by, synthesis_certificate
 from .solve import choose_solver, solve_blocks
+from .._blas import one_blas_thread
 
 __all__ = ["LiftedSynthesis", "lifted_state_feedback"]
 
@@ -282,6 +282,7 @@ class _Problem:
         return K, Qi / self.d[:, None] / self.d[None, :]
 
 
+@one_blas_thread
 def lifted_state_feedback(
     plant: control.StateSpace,
     delta: float,
@@ -338,8 +339,8 @@ def lifted_state_feedback(
     delta = as_positive(delta, "delta")
     options = CertifyOptions(grid_size=grid_size, rounds=rounds, budget=budget, solver=solver, margin=margin)
     if objective == "margin":
-        warnings.warn("lifted_state_feedback(objective='margin') is deprecated: objective='max_margin', as in "
-                      "lk_state_feedback", DeprecationWarning, stacklevel=2)
+        warn("lifted_state_feedback(objective='margin') is deprecated: objective='max_margin', as in "
+             "lk_state_feedback", DeprecationWarning)
         objective = "max_margin"
     if objective not in _OBJECTIVES:
         raise InvalidValueError(f"objective must be one of {_OBJECTIVES}; got {objective!r}")

@@ -30,10 +30,12 @@ from .krasovskii import (
     supremum_problem,
 )
 from .solve import DEFAULT_MARGIN, choose_solver, solve
+from .._blas import one_blas_thread
 
 __all__ = ["lk_hold_limit"]
 
 
+@one_blas_thread
 def lk_hold_limit(
     sys: SampledDataSystem,
     resolution: float | None = None,

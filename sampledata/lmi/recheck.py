@@ -22,6 +22,7 @@ from ..errors import InvalidValueError
 from ..results import Certificate, Status, Verifiable
 from ..system import SampledDataSystem
 from ..validation import as_count, as_positive
+from .._blas import one_blas_thread
 
 # closed_by and synthesis_certificate serve the syntheses' own recheck methods: not part of the namespace
 __all__ = ["verify_certificate"]
@@ -29,6 +30,7 @@ __all__ = ["verify_certificate"]
 Checked = TypeVar("Checked", Certificate, Verifiable)
 
 
+@one_blas_thread
 def verify_certificate(loop: Any, cert: Checked, *, margin: float = DEFAULTS.margin,
                        budget: int = DEFAULTS.budget) -> Checked:
     """Check a certified result again for `loop`, in numpy, from its evidence alone.

@@ -37,6 +37,7 @@ from ._interval import Verifier, _status, cutting_planes
 from ._static import StaticFamily
 from .lifted import DESCENT_PROBES
 from .solve import choose_solver, solve_congruences
+from .._blas import one_blas_thread
 
 __all__ = ["LoopSet", "RobustCertificate", "robust_certificate", "robust_hold_limit"]
 
@@ -145,6 +146,7 @@ def _check(families, P, budget: int, end: float, margin: float):
     return worst, None, scaled
 
 
+@one_blas_thread
 def robust_certificate(
     loops: LoopSet | Sequence[SampledDataSystem],
     delta: float,
@@ -202,6 +204,7 @@ def robust_certificate(
                                        [norm.normalised(P, 0) for P in Ps]), delta)
 
 
+@one_blas_thread
 def robust_hold_limit(
     loops: LoopSet | Sequence[SampledDataSystem],
     resolution: float | None = None,

@@ -56,6 +56,7 @@ from ._interval import cutting_planes, log_norm, verified, Verifier
 from .lifted import DESCENT_PROBES
 from .solve import choose_solver, neg_def, pos_def, solve_congruences, solve_for_margin
 from .stein import HoldFamily
+from .._blas import one_blas_thread
 
 __all__ = ["staggered_certificate", "staggered_hold_limit"]
 
@@ -194,6 +195,7 @@ def staggered_normalisation(loop: StaggeredLoop) -> Normalisation[StaggeredLoop]
     return Normalisation(scaled, d, norm.c)
 
 
+@one_blas_thread
 def staggered_certificate(
     loop: StaggeredLoop,
     delta: float,
@@ -296,6 +298,7 @@ def staggered_certificate(
     return norm.restore(cutting_planes(sdp, check, hs, options.rounds, options.margin, certificate), delta)
 
 
+@one_blas_thread
 def staggered_hold_limit(
     loop: StaggeredLoop,
     resolution: float | None = None,

@@ -19,10 +19,12 @@ from ..system import SampledDataSystem, continuous_plant
 from .krasovskii import lk_certificate
 from .recheck import synthesis_certificate
 from .solve import FEASIBILITY_EPS, H2_EPS, choose_solver, neg_def, pos_def, solve
+from .._blas import one_blas_thread
 
 __all__ = ["h2_state_feedback", "lk_state_feedback", "LKSynthesis"]
 
 
+@one_blas_thread
 def h2_state_feedback(
     plant: control.StateSpace,
     Q: ArrayLike,
@@ -187,6 +189,7 @@ class LKSynthesis(Result, Verifiable):
         return self.K is not None
 
 
+@one_blas_thread
 def lk_state_feedback(
     plant: control.StateSpace,
     delta: float,

@@ -54,6 +54,7 @@ from .enclose import BUDGET, Flow, Plain, continuous_edges
 from .model import Enclosed, TimingModel, check_rtol, resolvent
 from .moments import enclosed_radius
 from .flows import LoopFlow, delayed_flow, loop_flow
+from .._blas import one_blas_thread
 
 __all__ = ["LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit"]
 
@@ -358,6 +359,7 @@ def _log_tail(pan: _Panels, sf: float, first: float) -> float:
     return total
 
 
+@one_blas_thread
 def lyapunov_exponent(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0, samples: int = 10_000,
                       batches: int = 20, seed: Any = 0, confidence: float = CONFIDENCE, products: int = 1,
                       budget: int = PANELS) -> LyapunovExponent:
@@ -493,6 +495,7 @@ def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: 
     return min(norm, moment), L
 
 
+@one_blas_thread
 def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, spread: float = 1.0,
                            upper: float | None = None, scan: int = 24, rtol: float = 1e-3, budget: int = PANELS,
                            estimate: bool = False, samples: int = 10_000, seed: Any = 0,

@@ -121,7 +121,7 @@ class TimingModel:
 
     def maps(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         h, t, w = self.nodes(i)
-        return np.array([self.flow.phi(float(x), float(s) if self.delayed else None) for x, s in zip(h, t)]), w
+        return self.flow.phis(h, t if self.delayed else None), w
 
     def reachable(self) -> NDArray[np.bool_]:
         seen = self.initial > 0

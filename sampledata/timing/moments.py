@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._symmetric import Svec
 from ..cost import cost_weights, timing_last
-from ..errors import InvalidValueError
+from ..errors import InvalidValueError, warn
 from ..exact import periodic_hold_limit
 from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
@@ -54,6 +54,7 @@ from .model import (
 )
 from ..laws import Continuous
 from ..specs import Holds, HoldFamily, as_family, as_holds
+from .._blas import one_blas_thread
 
 __all__ = ["MeanSquareRadius", "ExpectedCost", "MeanSquareLimit", "mean_square_radius", "expected_cost",
            "mean_square_hold_limit", "hold_distribution"]
@@ -211,14 +212,13 @@ def enclosed_radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanS
 
 
 def _legacy(nodes: Any, error: Any) -> None:
-    import warnings
 
     if nodes is not None:
-        warnings.warn("nodes= is deprecated and ignored: the quadrature is refined to rtol with a proved error",
-                      DeprecationWarning, stacklevel=3)
+        warn("nodes= is deprecated and ignored: the quadrature is refined to rtol with a proved error",
+             DeprecationWarning)
     if error is not None:
-        warnings.warn("error= is deprecated: the result carries its enclosure (lower, upper)",
-                      DeprecationWarning, stacklevel=3)
+        warn("error= is deprecated: the result carries its enclosure (lower, upper)",
+             DeprecationWarning)
 
 
 @overload
@@ -234,6 +234,7 @@ def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = ...,
     ...
 
 
+@one_blas_thread
 def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0, rtol: float = RTOL,
                        budget: int = BUDGET, nodes: Any = None, error: Any = None
                        ) -> MeanSquareRadius | tuple[MeanSquareRadius, float]:
@@ -276,6 +277,7 @@ def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0,
     return r
 
 
+@one_blas_thread
 def hold_distribution(holds: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Holds and probabilities of a point quadrature of a hold law (atoms exact; Gauss-Legendre on panels).
 
@@ -442,6 +444,7 @@ def _eta(A: Sequence[NDArray[np.float64]], B: Sequence[NDArray[np.float64]], a: 
     return eta
 
 
+@one_blas_thread
 def expected_cost(loop: HeldLoop, Q: ArrayLike, R: ArrayLike, holds: Any, X0: ArrayLike | None = None, *,
                   N: ArrayLike | None = None, reaction_delay: Any = 0.0, rtol: float = RTOL, budget: int = BUDGET,
                   nodes: Any = None) -> ExpectedCost:
@@ -605,6 +608,7 @@ class MeanSquareLimit(Enclosed):
         return f"MeanSquareLimit({float(self)!r}, {self.parameter}, bracket {self.bracket})"
 
 
+@one_blas_thread
 def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: float = 1.0,
                            upper: float | None = None, scan: int = 40, rtol: float = 1e-6,
                            budget: int = BUDGET, time_limit: float | None = None,

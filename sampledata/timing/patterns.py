@@ -9,19 +9,19 @@ from __future__ import annotations
 
 import itertools
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InvalidValueError
+from ..errors import InvalidValueError, warn
 from ..lmi.jitter import JitterFamily
 from ..loop import HeldLoop
 from ..results import AnswerKind, Result
 from ..specs import as_delay
 from ..validation import as_count, as_positive
+from .._blas import one_blas_thread
 
 __all__ = ["HoldPattern", "destabilising_pattern"]
 
@@ -90,6 +90,7 @@ class HoldPattern(Result):
                 f"(radius {self.radius:.6g} per repetition); {self.searched} products searched")
 
 
+@one_blas_thread
 def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | None = None,
                           reaction_delay: Any = 0.0, length: int = 4, grid_size: int = 16,
                           delay_grid: int = 4, max_products: int = 100_000, refine: int = 3,
@@ -141,8 +142,8 @@ def destabilising_pattern(loop: HeldLoop, delta: float, *, shortest: float | Non
     lo, hi = spec.lo, spec.hi
     size_name = "grid_size"
     if grid is not None:
-        warnings.warn("destabilising_pattern(..., grid=) is deprecated: the count is grid_size, as everywhere",
-                      DeprecationWarning, stacklevel=2)
+        warn("destabilising_pattern(..., grid=) is deprecated: the count is grid_size, as everywhere",
+             DeprecationWarning)
         grid_size, size_name = grid, "grid"
     for name, value, least in (("length", length, 1), (size_name, grid_size, 1), ("max_products", max_products, 1),
                                ("refine", refine, 0), ("delay_grid", delay_grid, 1)):

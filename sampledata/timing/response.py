@@ -18,6 +18,7 @@ from ..loop import HeldLoop, augmented_matrix
 from ..results import Summarised
 from ..specs import Delay
 from ..validation import as_real_array
+from .._blas import one_blas_thread
 
 __all__ = ["held_response", "HeldResponse"]
 
@@ -67,6 +68,7 @@ class HeldResponse(Summarised, control.TimeResponseData):
 
 
 
+@one_blas_thread
 def held_response(loop: HeldLoop, holds: ArrayLike, x0: ArrayLike, *, reaction_delay: ArrayLike = 0.0,
                   points_per_hold: int = 16) -> HeldResponse:
     """The exact response of a held loop to a sequence of holds and reaction delays.

@@ -51,7 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sd.HoldLimitWarning)
             resolve_scenario(args)
-            return COMMANDS[args.command].run(args)
+            return sd.one_blas_thread(COMMANDS[args.command].run)(args)
     except ValueError as exc:
         print(f"traffic: error: {exc}", file=sys.stderr)
         return 2
