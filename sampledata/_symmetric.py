@@ -14,6 +14,9 @@ from numpy.typing import NDArray
 
 __all__ = ["Svec"]
 
+#: Bytes of the working arrays of one chunk of :meth:`Svec.kron_gather` (a few cache-sized products).
+CHUNK_BYTES = 1 << 25
+
 
 class Svec:
     """``svec`` of symmetric matrices (off-diagonal entries times sqrt 2) and its index tables."""
@@ -33,14 +36,25 @@ class Svec:
         X[self.ia, self.ib] = v / self.s
         return X + np.triu(X, 1).T
 
-    def kron_gather(self, V: NDArray[np.float64], U: NDArray[np.float64]) -> NDArray[np.float64]:
+    def kron_gather(self, V: NDArray[np.float64], U: NDArray[np.float64],
+                    out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """The matrix of ``sum_t U_t (*) V_t`` in this basis from ``V``, ``U`` of shape (terms, n, n).
 
         ``(U (*) V)(K) = (V K U^T + U K V^T) / 2``; entry ``((a,b), (c,d))`` is
-        ``scale scale (V_ac U_bd + V_ad U_bc + V_bc U_ad + V_bd U_ac)``.
+        ``scale scale (Y_cd + Y_dc)`` with ``Y = sum_t V_t[a]^T U_t[b] + V_t[b]^T U_t[a]``
+        (rows ``a`` and ``b`` of each term): one batched product per chunk of rows,
+        never the ``n^4`` entries of the full Kronecker product (768 MB at 99 states).
+        `out`, of shape (m, m) or larger, receives it in its top left corner.
         """
-        n = self.n
-        T = (V.reshape(-1, n * n).T @ U.reshape(-1, n * n)).reshape(n, n, n, n)  # T[a,c,b,d] = sum V_ac U_bd
-        Y = T[self.ia, :, self.ib, :] + T[self.ib, :, self.ia, :]
-        H = Y[:, self.ia, self.ib] + Y[:, self.ib, self.ia]
-        return H * np.outer(self.scale, self.scale)
+        n, m = self.n, self.m
+        Vt, Ut = V.transpose(1, 0, 2), U.transpose(1, 0, 2)  # (n, terms, n)
+        flat = self.ia * n + self.ib
+        H = np.empty((m, m)) if out is None else out[:m, :m]
+        step = max(1, CHUNK_BYTES // (8 * n * max(n, 2 * V.shape[0])))
+        for s in range(0, m, step):
+            a, b = self.ia[s:s + step], self.ib[s:s + step]
+            Y = np.concatenate([Vt[a], Vt[b]], axis=1).transpose(0, 2, 1) @ np.concatenate([Ut[b], Ut[a]], axis=1)
+            Y += Y.transpose(0, 2, 1)
+            np.multiply(Y.reshape(a.size, n * n)[:, flat], self.scale[s:s + step, None], out=H[s:s + step])
+        H *= self.scale[None, :]
+        return H

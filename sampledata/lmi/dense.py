@@ -56,6 +56,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from .._blas import blas_threads_for
 from .._symmetric import Svec
 from ..errors import InvalidValueError
 
@@ -133,6 +134,7 @@ class _Stack:
         self.owner = np.array([j for j, b in enumerate(blocks) for _ in b.terms])
         self.tau = np.array([b.tau for b in blocks], dtype=float)
         self.C = np.array([np.zeros((n, n)) if b.C is None else np.asarray(b.C, dtype=float) for b in blocks])
+        self._H: NDArray[np.float64] | None = None
         # every ordered pair of terms of one block, for the Schur complement
         self.pairs = np.array([(r, s) for r in range(self.c.size) for s in range(self.c.size)
                                if self.owner[r] == self.owner[s]])
@@ -161,8 +163,12 @@ class _Stack:
         k = (self.c[r] * self.c[s] / 2)[:, None, None]
         V = np.concatenate([k * (RW @ Rt), k * (RW @ Lt)])
         U = np.concatenate([LW @ Lt, LW @ Rt])
-        H = np.zeros((m + 1, m + 1))
-        H[:m, :m] = sv.kron_gather(V, U)
+        # one buffer for every iteration (each call overwrites it; the caller factorises it in place):
+        # a fresh 200 MB array at 99 states costs as much in page faults as filling it
+        if self._H is None or self._H.shape != (m + 1, m + 1):
+            self._H = np.empty((m + 1, m + 1))
+        H = self._H
+        sv.kron_gather(V, U, out=H)
         P_part, t_part = self.adjoint(self.tau[:, None, None] * (W @ W))
         H[:m, m] = H[m, :m] = sv.vec(P_part)
         H[m, m] = t_part
@@ -566,10 +572,13 @@ def _step(op, X, S, rp, Rd, mu: float):
     W = [G @ G.transpose(0, 2, 1) for G, _ in scalings]
     H = op.schur(W)
     H[np.diag_indices_from(H)] += 1e-14 * np.trace(H) / H.shape[0]
-    factor = scipy.linalg.cho_factor(H)
+    with blas_threads_for(H.shape[0]):  # the one factorisation large enough for threads to pay
+        factor = scipy.linalg.cho_factor(H, overwrite_a=True)
 
     def direction(Rc):
-        dy = scipy.linalg.cho_solve(factor, rp - op.adjoint([R - Wg @ D @ Wg for R, Wg, D in zip(Rc, W, Rd)]))
+        rhs = rp - op.adjoint([R - Wg @ D @ Wg for R, Wg, D in zip(Rc, W, Rd)])
+        with blas_threads_for(H.shape[0]):
+            dy = scipy.linalg.cho_solve(factor, rhs)
         dS = [D - Ag for D, Ag in zip(Rd, op.apply(dy))]
         dX = [_sym(R - Wg @ D @ Wg) for R, Wg, D in zip(Rc, W, dS)]
         return (dy, dX, dS, min(_max_step(Xg, D) for Xg, D in zip(X, dX)),
