@@ -429,6 +429,14 @@ class Continuous(Law):
             return max(self.cdf(b) - self.cdf(a), 0.0)
         return max(self.sf(a) - self.sf(b), 0.0)
 
+    def masses(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`mass` of every ``(a_i, b_i]`` at once."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        low = b <= self.median
+        out = np.where(low, np.asarray(self.dist.cdf(b)) - np.asarray(self.dist.cdf(a)),
+                       np.asarray(self.dist.sf(a)) - np.asarray(self.dist.sf(b)))
+        return np.where(b > a, np.maximum(out, 0.0), 0.0)
+
     def mean(self) -> float:
         return float(self.dist.mean())
 

@@ -279,3 +279,38 @@ def test_the_perron_root_of_a_clustered_point_map_is_the_largest(monkeypatch):
     rho, v = timing_model.perron(G)
     assert rho == pytest.approx(truth, rel=1e-10)
     assert np.linalg.norm(G @ v - rho * v) <= 1e-8 * np.linalg.norm(v)
+
+
+def own_exponent(loop, dist, samples: int, seed: int) -> float:
+    """The oracle: a renormalised product of maps, each from its own exponential of the generator of (x, x_k)."""
+    holds = dist.rvs(size=samples, random_state=np.random.default_rng(seed))
+    A, A1 = np.asarray(loop.A), np.asarray(loop.A1)
+    n = A.shape[0]
+    M = np.block([[A, A1], [np.zeros((n, 2 * n))]])
+    maps = scipy.linalg.expm(holds[:, None, None] * M)[:, :n] @ np.vstack([np.eye(n), np.eye(n)])
+    z, total = np.ones(n) / math.sqrt(n), 0.0
+    for Phi in maps:
+        z = Phi @ z
+        nz = float(np.linalg.norm(z))
+        total += math.log(nz)
+        z /= nz
+    return total / samples
+
+
+@pytest.mark.parametrize("family, parameter", [("exponential", "mean hold"), ("uniform", "longest hold")])
+def test_the_almost_sure_limit_is_within_a_quarter_of_the_monte_carlo_crossing(classic, family, parameter):
+    # issue 43: the certified limit at least 0.8 of where the exponent crosses 0 (the directional bound
+    # sup_u E log |Psi u| of two-state loops); sound: the exponent is negative at the limit, and 1.25 times it
+    # (where 0.8 would be too little) is beyond the crossing
+    limit = sd.almost_sure_hold_limit(classic, family)
+    assert limit.parameter == parameter and limit.kind is sd.AnswerKind.CERTIFIED
+    at = limit.family.at
+    assert own_exponent(classic, at(float(limit)).distribution, 60_000, 1) < 0
+    assert own_exponent(classic, at(1.25 * float(limit)).distribution, 60_000, 2) > 0
+
+
+@pytest.mark.parametrize("scale", [0.6, 1.2, 1.5, 1.8])
+def test_the_directional_bound_is_never_below_the_exponent(classic, scale):
+    dist = scipy.stats.expon(scale=scale)
+    le = sd.lyapunov_exponent(classic, sd.Holds.random(dist), samples=1000)
+    assert le.upper >= own_exponent(classic, dist, 60_000, 5) - 0.005  # the oracle's own spread

@@ -21,7 +21,16 @@ be carried by rare long holds.
   the panel's width), and beyond the last panel
   ``log ||Psi(h)|| <= log(sum c) + (j + t) h`` from the growth bound
   ``||Psi|| <= sum c h^j e^{t h}``, so only ``E[h; h > H]`` is needed: heavy
-  tails with a mean are fine. Mean-square stability implies almost-sure
+  tails with a mean are fine. On two-state loops the bound is also taken
+  over directions, ``lambda <= sup_{|u| = 1} E log |Psi(h) u|`` (tighter: the
+  supremum is outside the expectation). Why: with ``y_k = L z_k`` and
+  ``u_k = y_k / |y_k|``, the hold ``h_k`` is independent of ``u_k``, so
+  ``E log |y_K| <= log |y_0| + K sup_u E log |Psi u|``; and for ``y_0`` uniform on
+  the sphere (independent of the holds) ``E log ||Psi_K ... Psi_1|| <= E log |y_K| - E log |<v, y_0>|``
+  with a finite constant last. The supremum is bounded on a cover of the half
+  circle by cells of half-width ``r``: ``|Psi(h) u| <= |Psi(c) u_j| + ||Psi(c)|| r + sup ||Psi(h) - Psi(c)||``.
+  On the classic loop it raises the certified limit from 58 % to 83 % of the
+  Monte Carlo crossing under exponential holds. Mean-square stability implies almost-sure
   stability, ``lambda <= (1/2) log rho_ms``, so the bound is also at most half
   the log of the proved upper end of :func:`~sampledata.mean_square_radius`.
   ``upper < 0`` certifies almost-sure stability.
@@ -31,7 +40,6 @@ be carried by rare long holds.
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 from dataclasses import dataclass, field
@@ -251,6 +259,10 @@ def _objective(Phis: NDArray[np.float64], w: NDArray[np.float64], n: int):
 
 #: Loops up to this many states get the norm of the bound optimised (L-BFGS); larger ones use the mean-square one.
 SMALL = 12
+#: Loops of this many states also get the directional bound ``sup_u E log |Psi u|`` (a cover of the circle).
+DIRECTIONAL = 2
+#: Cells of that cover.
+ANGLES = 1440
 
 
 def _choose_norm(chain: _Chain, X: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -292,14 +304,25 @@ class _Panels:
         self.flows = [(p, Plain(Flow(L @ flow.F @ self.Li, L @ flow.E, flow.N, flow.start(t) @ self.Li,
                                      flow.growth))) for p, t in starts]
 
-    def cell(self, a: float, b: float) -> list[tuple[float, float, float]]:
-        """Per delay atom: ``(probability, ||Psi(c)||, sup deviation)`` on ``[a, b]``."""
+    def cells(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> list[tuple[float, _Cells]]:
+        """Per delay atom: its probability and ``(Psi(c), ||Psi(c)||, sup deviation)`` on every ``[a_i, b_i]``."""
         c, r = (a + b) / 2, (b - a) / 2
-        out = []
-        for p, f in self.flows:
-            ex = f.expand(c)
-            out.append((p, float(np.linalg.norm(ex.values(np.zeros(1))[0], 2)), ex.deviation(r)))
-        return out
+        return [(p, f.flow.panels(c, r)) for p, f in self.flows]
+
+
+_Cells = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+
+def _take(cells: list[tuple[float, _Cells]], keep: NDArray[np.bool_]) -> list[tuple[float, _Cells]]:
+    return [(p, (M[keep], n[keep], d[keep])) for p, (M, n, d) in cells]
+
+
+def _join(x: list[tuple[float, _Cells]], y: list[tuple[float, _Cells]]) -> list[tuple[float, _Cells]]:
+    return [(p, tuple(np.concatenate([u, v]) for u, v in zip(cx, cy))) for (p, cx), (_, cy) in zip(x, y)]  # type: ignore
+
+
+#: Each refinement round halves the panels whose first-order slack is largest, this fraction of them at most.
+SPLIT = 0.25
 
 
 def _bound(chain: _Chain, L: NDArray[np.float64], budget: int, tol: float) -> float:
@@ -307,43 +330,64 @@ def _bound(chain: _Chain, L: NDArray[np.float64], budget: int, tol: float) -> fl
     law = chain.law
     pan = _Panels(chain, L, budget)
     if isinstance(law, (Atoms, Lattice)):
-        values, probs = (law.values, law.probabilities) if isinstance(law, Atoms) else law.atoms(law.isf(2.0**-40))
-        cells = [(float(p), pan.cell(float(v), float(v))) for v, p in zip(values, probs)]
-        lefts = [float(v) for v in values]
-        H = float(values[-1])
+        values, m = (law.values, law.probabilities) if isinstance(law, Atoms) else law.atoms(law.isf(2.0**-40))
+        a = b = np.asarray(values, dtype=float)
+        m = np.asarray(m, dtype=float)
+        cells = pan.cells(a, b)
+        H = float(a[-1])
     else:
         assert isinstance(law, Continuous)
         nN = float(np.linalg.norm(chain.flow.N, 2))
         edges, H = continuous_edges(law, 4.0 / nN if nN > 0 else math.inf, 40)
-        def item(a: float, b: float) -> tuple[float, float, float, float, list]:
-            m, cell = law.mass(a, b), pan.cell(a, b)
-            return m * max(math.log1p(d / max(n, TINY)) for _, n, d in cell), a, b, m, cell
-
-        items = [item(a, b) for a, b in zip(edges[:-1], edges[1:])]
-        heap = [(-x[0], i) for i, x in enumerate(items)]
-        heapq.heapify(heap)
-        slack = sum(x[0] for x in items)
-        while slack > tol and len(items) < budget and heap:  # halve the panel whose first-order slack is largest
-            _, i = heapq.heappop(heap)
-            old, a, b = items[i][0], items[i][1], items[i][2]
+        a, b = np.array(edges[:-1]), np.array(edges[1:])
+        m, cells = law.masses(a, b), pan.cells(a, b)
+        while True:  # halve the panels whose first-order slack is largest, a batch at a time
+            slack = m * np.max([np.log1p(d / np.maximum(n, TINY)) for _, (_, n, d) in cells], axis=0)
             mid = (a + b) / 2
-            if not a < mid < b:
-                continue
-            items[i] = item(a, mid)
-            items.append(item(mid, b))
-            slack += items[i][0] + items[-1][0] - old
-            heapq.heappush(heap, (-items[i][0], i))
-            heapq.heappush(heap, (-items[-1][0], len(items) - 1))
-        cells = [(m, cell) for _, _, _, m, cell in items]
-        lefts = [a for _, a, _, _, _ in items]
-    body = sum(m * sum(p * math.log(max(n + d, TINY)) for p, n, d in cell) for m, cell in cells)
+            room = budget - a.size
+            if slack.sum() <= tol or room <= 0:
+                break
+            order = np.argsort(-slack)[:max(1, min(room, int(SPLIT * a.size)))]
+            order = order[(a[order] < mid[order]) & (mid[order] < b[order]) & (slack[order] > 0)]
+            if order.size == 0:
+                break
+            keep = np.ones(a.size, dtype=bool)
+            keep[order] = False
+            na = np.concatenate([a[order], mid[order]])
+            nb = np.concatenate([mid[order], b[order]])
+            a, b = np.concatenate([a[keep], na]), np.concatenate([b[keep], nb])
+            m = np.concatenate([m[keep], law.masses(na, nb)])
+            cells = _join(_take(cells, keep), pan.cells(na, nb))
+    body = float(sum(p * (m @ np.log(np.maximum(n + d, TINY))) for p, (_, n, d) in cells))
+    if chain.flow.nz == DIRECTIONAL:  # one state: |Psi u| is ||Psi|| already
+        body = min(body, _directional(m, cells))
     if H >= law.hi:
         return body
     first = law.tail(0.0, H, 1)  # E[h; h > H]
     if not math.isfinite(first):  # E[h] - E[h; h <= H], the latter at least the panels' left ends
-        first = max(law.mean() - sum(m * a for (m, _), a in zip(cells, lefts)), 0.0)
+        first = max(law.mean() - float(m @ a), 0.0)
     assert not isinstance(law, Atoms)  # atoms have no tail
     return body + _log_tail(pan, law.sf(H), first)
+
+
+def _directions(count: int) -> tuple[NDArray[np.float64], float]:
+    """Unit vectors at the centres of `count` cells of ``[0, pi)`` (``u``, ``-u`` alike) and the cells' half-width."""
+    theta = (np.arange(count) + 0.5) * math.pi / count
+    return np.stack([np.cos(theta), np.sin(theta)]), math.pi / (2 * count)
+
+
+def _directional(m: NDArray[np.float64], cells: list[tuple[float, _Cells]]) -> float:
+    """``sup_u`` of the body's bound of ``E log |Psi(h) u|`` over unit ``u`` (two states; module notes).
+
+    On a cell of directions within ``r`` of its centre ``u_j`` (``|u - u_j| <= r``, the arc),
+    ``|Psi(h) u| <= |Psi(c) u_j| + ||Psi(c)|| r + sup ||Psi(h) - Psi(c)||`` on a panel of holds centred at ``c``.
+    """
+    U, r = _directions(ANGLES)
+    total = np.zeros(U.shape[1])
+    for p, (M, n, d) in cells:
+        reach = np.linalg.norm(M @ U, axis=1) + (n * r + d)[:, None]  # (panels, directions)
+        total += p * (m @ np.log(np.maximum(reach, TINY)))
+    return float(total.max())
 
 
 def _log_tail(pan: _Panels, sf: float, first: float) -> float:

@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 from ..errors import MapOverflowError
 from ..validation import sym
 from ..laws import Atoms, Continuous, Lattice, Law
-from .growth import Growth, capped_exp, checked_expm, gramian, norm2
+from .growth import EXP_MAX, Growth, capped_exp, checked_expm, gramian, norm2
 
 #: Gauss-Legendre nodes per panel.
 NODES = 8
@@ -127,6 +127,39 @@ class Flow:
 
     def at(self, t: float) -> NDArray[np.float64]:
         return self.C + self.L @ self.exp(t) @ self.R
+
+    def exps(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`exp` at every ``t``, shape (len(t), k, k): the anchors once each, the short ones batched."""
+        t = np.asarray(t, dtype=float)
+        if not math.isfinite(self.step) or np.any(np.abs(t) * self.nN > 1e6):
+            return np.array([self.exp(float(x)) for x in t])
+        k = np.round(t / self.step).astype(int)
+        for j in np.unique(k):
+            if int(j) not in self.anchors:
+                self.anchors[int(j)] = checked_expm(self.N * (int(j) * self.step))
+        anchors = np.array([self.anchors[int(j)] for j in k])
+        return anchors @ checked_expm(self.N[None] * (t - k * self.step)[:, None, None])
+
+    def panels(self, c: NDArray[np.float64], r: NDArray[np.float64]
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``Psi(c_i)``, ``||Psi(c_i)||`` and ``sup_{|s| <= r_i} ||Psi(c_i + s) - Psi(c_i)||`` for every panel.
+
+        The Taylor bound of :meth:`bound` (``skip=1``), batched over panels.
+        """
+        ER = self.exps(c) @ self.R
+        fact = np.array([math.factorial(j) for j in range(TERMS)], dtype=float)
+        coef = np.einsum("jab,pbq->pjaq", np.array(self.LN[:TERMS]), ER) / fact[None, :, None, None]
+        coef[:, 0] += self.C
+        spectral = np.linalg.norm(coef[:, :2], ord=2, axis=(-2, -1))
+        fro = np.sqrt(np.einsum("pjaq,pjaq->pj", coef[:, 2:], coef[:, 2:]))
+        norms = np.concatenate([spectral, fro], axis=1)  # as _norms, per panel
+        r = np.asarray(r, dtype=float)
+        poly = np.zeros_like(r)
+        for j in range(TERMS - 1, 0, -1):  # Horner on sum_{j >= 1} norms_j r^(j - 1)
+            poly = poly * r + norms[:, j]
+        rem = norm2(self.LN[TERMS]) * np.linalg.norm(ER, ord=2, axis=(-2, -1))
+        dev = poly * r + rem * r**TERMS * np.exp(np.minimum(self.nN * r, EXP_MAX)) / math.factorial(TERMS)
+        return coef[:, 0], norms[:, 0], dev
 
     def coefficients(self, c: float) -> tuple[list[NDArray[np.float64]], float]:
         """The Taylor coefficients ``Psi_j`` at `c` (``j < TERMS``) and ``||L N^J|| ||e^{Nc} R||``."""
