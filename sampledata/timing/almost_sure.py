@@ -29,8 +29,7 @@ be carried by rare long holds.
   the sphere (independent of the holds) ``E log ||Psi_K ... Psi_1|| <= E log |y_K| - E log |<v, y_0>|``
   with a finite constant last. The supremum is bounded on a cover of the half
   circle by cells of half-width ``r``: ``|Psi(h) u| <= |Psi(c) u_j| + ||Psi(c)|| r + sup ||Psi(h) - Psi(c)||``.
-  On the classic loop it raises the certified limit from 58 % to 83 % of the
-  Monte Carlo crossing under exponential holds. Mean-square stability implies almost-sure
+  Mean-square stability implies almost-sure
   stability, ``lambda <= (1/2) log rho_ms``, so the bound is also at most half
   the log of the proved upper end of :func:`~sampledata.mean_square_radius`.
   ``upper < 0`` certifies almost-sure stability.
