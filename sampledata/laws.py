@@ -456,7 +456,10 @@ class Continuous(Law):
             term = self.family.tail(i, u, Y)
             if term == 0.0:
                 continue
-            total += math.comb(j, i) * abs(self.loc) ** (j - i) * self.scale**i * term
+            try:
+                total += math.comb(j, i) * abs(self.loc) ** (j - i) * self.scale**i * term
+            except OverflowError:  # a scale near the largest float: no finite bound
+                return math.inf
         return total * math.exp(min(t * self.loc, 700.0)) if total else 0.0
 
     def infinite(self, t):

@@ -66,6 +66,9 @@ def _discrete(values: ArrayLike, probabilities: ArrayLike, name: str, *, zero: b
 
 def _law_of(dist: Any, name: str, *, zero: bool) -> Law:
     lo = float(dist.support()[0])
+    if math.isnan(lo):
+        raise InvalidValueError(f"{name}: {_dist_name(dist)} has parameters scipy.stats rejects (a negative scale, "
+                                "say): its support is nan")
     if not (lo >= 0 if zero else lo > 0 or (lo == 0 and hasattr(dist, "pdf"))):
         raise InvalidValueError(f"{name} must be a distribution on {'[0, inf)' if zero else '(0, inf)'}; "
                                 f"its support starts at {lo:g}")
@@ -91,6 +94,30 @@ class Holds:
     values: NDArray[np.float64] | None = None
     probabilities: NDArray[np.float64] | None = None
     distribution: Any = None
+
+    #: The kinds, and whether each is drawn from a distribution.
+    KINDS = {"periodic": False, "discrete": False, "observed": False, "random": True}
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.kind, str) or self.kind not in self.KINDS:
+            hint = " (a distribution: Holds.random(distribution))" if _distribution(self.kind) else ""
+            got = _dist_name(self.kind) if _distribution(self.kind) else repr(self.kind)
+            raise InvalidValueError(f"Holds kind must be one of {sorted(self.KINDS)}; got {got}{hint}; "
+                                    "build Holds with Holds.periodic, .discrete, .observed or .random")
+        if self.KINDS[self.kind]:
+            if not _distribution(self.distribution) or self.values is not None:
+                raise InvalidValueError("Holds of kind 'random' need distribution= (a scipy.stats frozen "
+                                        "distribution) and no values; use Holds.random(distribution)")
+            _law_of(self.distribution, "holds", zero=False)
+            return
+        if self.values is None or self.probabilities is None or self.distribution is not None:
+            raise InvalidValueError(f"Holds of kind {self.kind!r} need values= and probabilities= and no "
+                                    f"distribution; use Holds.{self.kind}(...)")
+        v, p = _discrete(self.values, self.probabilities, "holds", zero=False)
+        if self.kind == "periodic" and v.size != 1:
+            raise InvalidValueError(f"periodic Holds have one value; got {v.size}")
+        object.__setattr__(self, "values", v)
+        object.__setattr__(self, "probabilities", p)
 
     @classmethod
     def periodic(cls, h: float) -> "Holds":
@@ -157,7 +184,6 @@ class Holds:
         """
         if not _distribution(distribution):
             raise InvalidValueError(f"Holds.random needs a scipy.stats frozen distribution; got {distribution!r}")
-        _law_of(distribution, "holds", zero=False)
         return cls("random", distribution=distribution)
 
     def law(self) -> Law:

@@ -314,3 +314,51 @@ def test_the_directional_bound_is_never_below_the_exponent(classic, scale):
     dist = scipy.stats.expon(scale=scale)
     le = sd.lyapunov_exponent(classic, sd.Holds.random(dist), samples=1000)
     assert le.upper >= own_exponent(classic, dist, 60_000, 5) - 0.005  # the oracle's own spread
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: sd.Holds(scipy.stats.expon()), "Holds.random"),  # the dataclass called directly
+    (lambda: sd.Holds("random"), "distribution="),
+    (lambda: sd.Holds("periodic", [1.0, 2.0], [0.5, 0.5]), "one value"),
+    (lambda: sd.Holds.random(scipy.stats.expon(scale=-1)), "parameters scipy.stats rejects"),
+])
+def test_holds_built_wrongly_get_clear_errors(call, match):
+    with pytest.raises(sd.InvalidValueError, match=match):
+        call()
+
+
+def test_extreme_hold_laws_answer_quickly_and_never_claim_too_much():
+    # issue 43: a scale near the largest float, a support of a million seconds, heavy tails
+    integrator = sd.SampledDataSystem(control.ss([[0.0]], [[1.0]], [[1.0]], 0), [[1.0]])  # Phi(h) = 1 - h
+    huge = sd.mean_square_radius(integrator, sd.Holds.random(scipy.stats.expon(scale=1e300)))
+    assert not huge.stable  # E (1 - h)^2 = 1 - 2 theta + 2 theta^2: far above 1 (a closed form once said 1e-253)
+    wide = sd.mean_square_radius(integrator, sd.Holds.random(scipy.stats.uniform(0, 1e6)))
+    truth = 1 - 1e6 + 1e12 / 3  # E (1 - h)^2 for h uniform on [0, 1e6]
+    assert wide.unstable and wide.lower <= truth * (1 + 1e-9) and truth <= wide.upper * (1 + 1e-9)
+    # a Pareto hold of index 3: E (1 - h)^2 = 1 - 2 E h + E h^2 with E h = 1.5 s, E h^2 = 3 s^2 (s = scale)
+    s = 0.995
+    pareto = sd.mean_square_radius(integrator, sd.Holds.random(scipy.stats.pareto(3, scale=s)))
+    truth = 1 - 3 * s + 3 * s * s
+    assert pareto.lower <= truth <= pareto.upper and pareto.stable
+    growing = sd.SampledDataSystem(control.ss([[1.0]], [[1.0]], [[1.0]], 0), [[1.02]])
+    assert sd.mean_square_radius(growing, sd.Holds.random(scipy.stats.uniform(0, 1e6))).unstable
+
+
+def test_a_closed_form_enclosure_rounds_outward():
+    # issue 43: x' = x + u, k = 1.02, exponential holds of mean 0.4975...: both ends once came back below the value
+    loop = sd.SampledDataSystem(control.ss([[1.0]], [[1.0]], [[1.0]], 0), [[1.02]])
+    theta = 0.497524752475233
+    mgf = exponential_mgf(theta)
+    truth = scalar_second_moment(mgf)
+    r = sd.mean_square_radius(loop, sd.Holds.random(scipy.stats.expon(scale=theta)))
+    assert r.lower <= truth <= r.upper
+
+
+def test_the_summary_of_a_limit_tells_its_ends_apart(classic):
+    limit = sd.mean_square_hold_limit(classic, "uniform")
+    text = str(limit)
+    assert "proved unstable" in text or "not proved stable" in text
+    from sampledata.timing.moments import distinct_digits
+    a, b = distinct_digits(0.4406620001, 0.4406620002)
+    assert a != b and float(a) < float(b)
+    assert distinct_digits(1.0, 2.0) == ("1", "2")

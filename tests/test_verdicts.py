@@ -141,3 +141,19 @@ def test_cli_simulate_prints_three_verdicts(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "Simulation: uncontrolled" in text and "verdict:" in text and "hold 1.00" not in text
     assert math.isfinite(float(re.search(r"growth rate of \|\|x\(t_k\)\|\|: ([-+0-9.e]+)", text).group(1)))
+
+
+def test_converged_runs_that_stop_early_have_a_speed_spread_and_diverging_runs_say_why():
+    # issue 43: settled runs stopped early gave nan; a standing wave "diverging" beside a rate of 1e-6 needs its reason
+    import traffic
+    from traffic.presets import preset
+
+    ring = preset("sugiyama").road()
+    K = ring.h2_controller()
+    sim = traffic.simulate(ring, K, 1.0, trajectories=2, horizon=300.0)
+    assert sim.stable and np.all(np.isfinite(sim.speed_spread)) and np.all(sim.speed_spread < 0.5)
+    assert sim.diverging_reasons() == ""
+    wave = traffic.simulate(ring, None, 1.0, trajectories=2, horizon=300.0)
+    assert wave.verdict.name == "DIVERGING"
+    assert "diverging because:" in str(wave) and wave.diverging_reasons()
+    assert np.all(wave.speed_spread > 1.0)  # the uncontrolled ring's wave

@@ -82,7 +82,8 @@ __all__ = ["simulate", "Simulation", "InitialOverlapWarning", "PAPER_PERTURBATIO
 
 A_MIN = -5.0
 S_D = 0.5
-
+#: Growth rates (1/s) smaller than this in size are a standing wave: neither growing nor decaying.
+STANDING = 1e-3
 
 
 @dataclass(frozen=True, repr=False)
@@ -196,16 +197,23 @@ class Simulation(Result):
 
     @property
     def speed_spread(self) -> NDArray[np.float64]:
-        """Each run's largest minus smallest velocity over the last 60 s of the horizon (m/s; nan unrecorded).
+        """Each run's largest minus smallest velocity over its last 60 s (m/s).
 
-        A standing wave keeps it at metres per second; a damped one takes it to 0.
+        The last 60 s of the horizon, or of the run where it stopped early on
+        converging (it settled: what it recorded until then); nan for a run
+        that collided (no last 60 s to speak of) or recorded nothing. A standing
+        wave keeps it at metres per second; a damped one takes it to 0.
         """
-        last = self.times >= self.horizon - 60.0 - 1e-9
         out = np.full(len(self.verdicts), np.nan)
-        if np.any(last):
-            v = self.velocities[:, last]
-            seen = np.isfinite(v).all(axis=(1, 2))  # a run stopped early has no last 60 s
-            out[seen] = v[seen].max(axis=(1, 2)) - v[seen].min(axis=(1, 2))
+        for j, v in enumerate(self.velocities):
+            seen = np.flatnonzero(np.isfinite(v).all(axis=1))
+            if self.collided[j] or seen.size == 0:
+                continue
+            end = self.times[seen[-1]]
+            if seen[-1] + 1 < self.times.size and not self.converged[j]:
+                continue  # stopped early without converging: a blow-up, no last 60 s either
+            last = seen[self.times[seen] >= min(end, self.horizon) - 60.0 - 1e-9]
+            out[j] = v[last].max() - v[last].min()
         return out
 
     @property
@@ -234,8 +242,42 @@ class Simulation(Result):
         rate = self.growth_rate
         if rate is not None and np.any(np.isfinite(rate)):
             lines.append(f"  growth rate of ||x(t_k)||: {np.nanmin(rate):+.3g} to {np.nanmax(rate):+.3g} 1/s")
+        why = self.diverging_reasons()
+        if why:
+            lines.append(f"  diverging because: {why}")
         lines.append(f"  paper's criterion (all converge, none collide): {'stable' if self.stable else 'not stable'}")
         return "\n".join(lines)
+
+    def diverging_reasons(self) -> str:
+        """Why the runs judged diverging are (empty when none is): collided, growing, or not decaying.
+
+        A growth rate near 0 (``|rate| < STANDING`` 1/s) is a standing wave:
+        judged diverging because it did not decay within the horizon, not because it grows.
+
+        Returns
+        -------
+        str
+        """
+        bad = [j for j, v in enumerate(self.verdicts) if v is Verdict.DIVERGING]
+        if not bad:
+            return ""
+        rate = self.growth_rate if self.growth_rate is not None else np.full(len(self.verdicts), np.nan)
+        collided = [j for j in bad if self.collided[j]]
+        rest = [j for j in bad if not self.collided[j]]
+        standing = [j for j in rest if np.isfinite(rate[j]) and abs(rate[j]) < STANDING]
+        growing = [j for j in rest if np.isfinite(rate[j]) and rate[j] >= STANDING]
+        other = [j for j in rest if j not in standing and j not in growing]
+        parts = []
+        if collided:
+            parts.append(f"{len(collided)} collided")
+        if growing:
+            parts.append(f"{len(growing)} growing (rate {min(rate[growing]):+.3g} 1/s and up)")
+        if standing:
+            parts.append(f"{len(standing)} a standing wave (|rate| < {STANDING:g} 1/s, largest "
+                         f"{max(abs(rate[standing])):.2g}) that did not decay within the horizon")
+        if other:
+            parts.append(f"{len(other)} ended no nearer equilibrium than they started (or blew up)")
+        return "; ".join(parts)
 
     def plot(self, ax=None, *, trajectory: int = 0):
         """Velocities of one trajectory over time, the guided vehicles highlighted.

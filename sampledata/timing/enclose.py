@@ -88,6 +88,13 @@ UNBOUNDED_DEPTH = 64
 LATTICE_ATOMS = 4096
 #: Panels at most, by default.
 BUDGET = 3000
+#: The closed forms of exponential and Erlang holds are taken up to this mean times ``||N||``, ...
+CLOSED_FORM_MAX = 1e8
+#: ... with a rounding error of this many ``eps (1 + theta ||N||)^2`` of their norm per exponential.
+CLOSED_FORM_ROUNDING = 1e3
+#: Panels of the full width at most, from the start of the support; beyond, each twice the last: a support of a
+#: million widths is refined where it matters instead of cut into a million panels up front.
+FINE_PANELS = 512
 
 GAUSS_NODES, GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(NODES)
 
@@ -170,8 +177,11 @@ class Flow:
 
     def bound(self, norms: NDArray[np.float64], rem: float, R: float, skip: int = 0) -> float:
         """``sup_{|s| <= R} ||Psi(c + s) - sum_{j < skip} Psi_j s^j||`` (complex ``s``) from the coefficients' norms."""
-        out = float(np.polynomial.polynomial.polyval(R, norms[skip:])) * R**skip
-        return out + rem * R**TERMS * capped_exp(self.nN * R) / math.factorial(TERMS)
+        try:
+            out = float(np.polynomial.polynomial.polyval(R, norms[skip:])) * R**skip
+            return out + rem * R**TERMS * capped_exp(self.nN * R) / math.factorial(TERMS)
+        except OverflowError:  # a panel near the largest float: no bound
+            return math.inf
 
 
 def _norms(coef: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
@@ -194,6 +204,8 @@ class Integrand:
 
     psd: bool = False
     nN: float = 0.0
+    #: The shape of ``f(t)``.
+    shape: tuple[int, int] = (0, 0)
 
     def expand(self, c: float) -> "Expansion":
         raise NotImplementedError
@@ -247,6 +259,7 @@ class Gram(Integrand):
 
     def __init__(self, flow: Flow):
         self.flow, self.nN = flow, flow.nN
+        self.shape = (flow.R.shape[1], flow.R.shape[1])
 
     def expand(self, c):
         return _FlowExpansion(self.flow, c, True)
@@ -260,6 +273,7 @@ class Plain(Integrand):
 
     def __init__(self, flow: Flow):
         self.flow, self.nN = flow, flow.nN
+        self.shape = flow.C.shape
 
     def expand(self, c):
         return _FlowExpansion(self.flow, c, False)
@@ -287,6 +301,7 @@ class Cost(Integrand):
     def __init__(self, W, N, Qt, growth: list[Growth] | None = None):
         self.W, self.N, self.Qt = (np.asarray(x, dtype=float) for x in (W, N, Qt))
         self.nN, self.nQ = norm2(self.N), norm2(self.Qt)
+        self.shape = (self.W.shape[1], self.W.shape[1])
         self.D = [sym(self.Qt)]
         for _ in range(TERMS - 1):
             self.D.append(sym(self.N.T @ self.D[-1] + self.D[-1] @ self.N))
@@ -480,10 +495,20 @@ def continuous_edges(law: Continuous, width: float, depth: int) -> tuple[list[fl
             d /= 2
             grade.append(hi - d)
     edges = sorted(set(edges + grade))
-    out = [edges[0]]
-    for b in edges[1:]:  # at most `width` wide
+    out, fine = [edges[0]], FINE_PANELS
+    for b in edges[1:]:  # at most `width` wide, FINE_PANELS of them in all; then each twice the last
         k = max(1, math.ceil((b - out[-1]) / width)) if math.isfinite(width) else 1
-        out += list(np.linspace(out[-1], b, k + 1)[1:])
+        if k <= fine:
+            out += list(np.linspace(out[-1], b, k + 1)[1:])
+            fine -= k
+            continue
+        step, x = width, out[-1]
+        while b - x > step:
+            x += step
+            out.append(x)
+            fine -= 1
+            step *= 2 if fine < 0 else 1
+        out.append(b)
     return out, edges[-1]
 
 
@@ -530,7 +555,7 @@ def enclose(f: Integrand, law: Law, *, rtol: float = 1e-10, budget: int = BUDGET
                 overflow = True
                 H = a
                 break
-        value = np.asarray(sum(p.value for p in panels), dtype=float)
+        value = sum((p.value for p in panels), np.zeros(f.shape))
         scale = max(norm2(value), 1e-300)
         tail = 0.0 if H >= law.hi else (math.inf if growth is None else min(g.tail(law, H) for g in growth))
         cap = TAIL_DEPTH if math.isfinite(tail) else UNBOUNDED_DEPTH
@@ -558,7 +583,7 @@ def enclose(f: Integrand, law: Law, *, rtol: float = 1e-10, budget: int = BUDGET
         heapq.heappush(heap, (-left.error, i))
         heapq.heappush(heap, (-right.error, len(panels) - 1))
     error = sum(p.error for p in panels)  # summed afresh: no drift from the updates
-    value = np.asarray(sum(p.value for p in panels), dtype=float)
+    value = sum((p.value for p in panels), np.zeros(f.shape))
     return Enclosure(value, error, tail, f.psd, len(panels),
                      first_order=q.first_order)
 
@@ -581,6 +606,8 @@ def _erlang(f: Integrand, law: Continuous) -> Enclosure | None:
     alpha = float(np.linalg.eigvals(N).real.max()) if n else 0.0
     if not 2 * alpha * theta < 1 - 1e-9:
         return None  # the second moment's integral may diverge: the quadrature bounds it
+    if not theta * norm2(N) <= CLOSED_FORM_MAX:
+        return None  # the resolvent's solve would lose every digit (a mean of 1e300 on a nilpotent flow gave 1e-253)
     a = np.eye(n) / 2 - theta * N.T
 
     def R(G):
@@ -610,7 +637,10 @@ def _erlang(f: Integrand, law: Continuous) -> Enclosure | None:
         return None
     if not np.all(np.isfinite(value)):
         return None
-    return Enclosure(np.asarray(value, dtype=float), 0.0, 0.0, f.psd, 1, exact=True)
+    # exact up to rounding, which the solves amplify by about the condition of I/2 - theta N (an enclosure rounds
+    # outward: without it a radius came back 3e-14 below itself at both ends)
+    rounding = CLOSED_FORM_ROUNDING * np.finfo(float).eps * k * (1 + theta * norm2(N)) ** 2 * norm2(value)
+    return Enclosure(np.asarray(value, dtype=float), rounding, 0.0, f.psd, 1, exact=True)
 
 
 def _lattice(f: Integrand, law: Lattice, rtol: float) -> Enclosure:

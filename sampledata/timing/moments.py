@@ -59,6 +59,8 @@ from .._blas import one_blas_thread
 __all__ = ["MeanSquareRadius", "ExpectedCost", "MeanSquareLimit", "mean_square_radius", "expected_cost",
            "mean_square_hold_limit", "hold_distribution"]
 
+#: The ends are moved outward by this many ``nz eps`` of themselves.
+EIG_ROUNDING = 8
 #: Steps of the power method on the enclosure's map that sharpen the Perron witness at most
 #: (they stop once a step narrows the enclosure by less than a tenth).
 POWER_STEPS = 8
@@ -199,6 +201,9 @@ def enclosed_radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanS
         encs = up + down
         witness = tuple(X)
         kind = AnswerKind.BOUNDED
+        # outward by the rounding of the eigenvalues and products that read the ends off the enclosures
+        pad = EIG_ROUNDING * model.nz * np.finfo(float).eps
+        lower, upper = max(0.0, lower * (1 - pad)), upper * (1 + pad)
     infinite = not math.isfinite(upper) and diverges(model)
     verdict = verdict_of(lower, upper, infinite)
     point = math.inf if not math.isfinite(upper) else min(max(rho_hat, lower), upper)
@@ -209,6 +214,15 @@ def enclosed_radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanS
                            first_order=any(e.first_order for e in encs), certificate=witness,
                            seconds=time.perf_counter() - t0)
     return out, G
+
+
+def distinct_digits(a: float, b: float) -> tuple[str, str]:
+    """`a` and `b` printed with the fewest significant digits (6 at least) that tell them apart."""
+    for digits in range(6, 18):
+        x, y = f"{a:.{digits}g}", f"{b:.{digits}g}"
+        if x != y:
+            return x, y
+    return repr(a), repr(b)
 
 
 def _legacy(nodes: Any, error: Any) -> None:
@@ -595,9 +609,15 @@ class MeanSquareLimit(Enclosed):
         -------
         str
         """
-        top = "no crossing up to the scan's end" if self.bounded else (
-            f"not proved stable from {self.bracket[1]:.6g}"
-            + (f", proved unstable at {self.unstable_at:.6g}" if math.isfinite(self.unstable_at) else ""))
+        if self.bounded:
+            top = "no crossing up to the scan's end"
+        elif not math.isfinite(self.unstable_at):
+            top = f"not proved stable from {self.bracket[1]:.6g}"
+        elif self.unstable_at == self.bracket[1]:
+            top = f"proved unstable from {self.bracket[1]:.6g}"
+        else:
+            a, b = distinct_digits(self.bracket[1], self.unstable_at)
+            top = f"not proved stable from {a}, proved unstable at {b}"
         if self.spent:
             top += " (the time limit stopped the search)"
         return (f"MeanSquareLimit {float(self):.6g} ({self.parameter}, {self.family.name} holds; mean hold "
