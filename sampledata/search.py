@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -26,7 +27,7 @@ from .scaling import time_unit
 from .system import SampledDataSystem
 from .validation import as_positive
 
-__all__ = ["GridSearch", "Deadline", "scan_and_bisect", "grid_bracket", "grid_point", "default_resolution",
+__all__ = ["GridSearch", "Deadline", "Progress", "scan_and_bisect", "grid_bracket", "grid_point", "default_resolution",
            "nothing_certifiable", "descending_search"]
 
 #: Halvings a bisection may take at most (far more than any rtol a float resolves).
@@ -222,6 +223,50 @@ def nothing_certifiable(sys: SampledDataSystem, form: Form | None, reaction_dela
     return Certificate(status, 0.0, form=form, reaction_delay=reaction_delay)
 
 
+class Progress:
+    """Progress lines on stderr for a search that waits: none in its first `after` s, then one every `every` s at most.
+
+    Parameters
+    ----------
+    enabled : bool
+        Off (the library's default) prints nothing.
+    what : str
+        What is searched, at the head of each line.
+    time_limit : float, optional
+        Shown as the most the search may take.
+    after, every : float, optional
+        Seconds before the first line and between lines.
+
+    Examples
+    --------
+    >>> from sampledata.search import Progress
+    >>> Progress(False, "a search").update("3 probes")  # prints nothing
+    """
+
+    def __init__(self, enabled: bool, what: str, time_limit: float | None = None, *, after: float = 5.0,
+                 every: float = 5.0):
+        self.enabled, self.what, self.time_limit = bool(enabled), what, time_limit
+        self.start = time.perf_counter()
+        self.after, self.every, self.last = after, every, -math.inf
+
+    def update(self, state: str) -> None:
+        """A line saying `state`, the time so far and the time left, if one is due.
+
+        Parameters
+        ----------
+        state : str
+        """
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        elapsed = now - self.start
+        if elapsed < self.after or now - self.last < self.every:
+            return
+        self.last = now
+        left = "" if self.time_limit is None else f", at most {max(self.time_limit - elapsed, 0.0):.0f} s left"
+        print(f"  {self.what}: {state} ({elapsed:.0f} s{left})", file=sys.stderr, flush=True)
+
+
 @dataclass
 class GridSearch:
     """The state of one search on the grid ``j * resolution``: its budget and every probe.
@@ -237,6 +282,7 @@ class GridSearch:
     resolution: float
     time_limit: float | None = None
     probes: list[Probe] = field(default_factory=list)
+    progress: Progress | None = None
 
     def __post_init__(self) -> None:
         self.resolution = as_positive(self.resolution, "resolution")
@@ -348,6 +394,10 @@ class GridSearch:
             `cert` itself.
         """
         self.probes.append(Probe(cert.delta, kind, cert.status, cert.margin, cert.stats))
+        if self.progress is not None:
+            done = [p.delta for p in self.probes if p.status is Status.CERTIFIED]
+            best = f"certified up to {max(done):.4g}" if done else "nothing certified yet"
+            self.progress.update(f"{len(self.probes)} probes, {best}, last {cert.delta:.4g} {cert.status.name.lower()}")
         return cert
 
     def bisect(self, certify: Callable[[int], Certificate], lo: int, hi: int,

@@ -133,3 +133,24 @@ def test_a_ring_study_on_the_open_road_is_a_clear_error(tmp_path, capsys):
 
     assert main(["study", "sensitivity", "--road", "open", "--out", str(tmp_path)]) == 2
     assert "--road ring" in capsys.readouterr().err
+
+
+def test_progress_lines_come_only_when_asked_and_only_after_the_first_seconds(capsys):
+    from sampledata.search import Progress
+
+    Progress(False, "off", after=0.0, every=0.0).update("x")
+    quiet = Progress(True, "early", after=60.0).update("x")
+    assert quiet is None and capsys.readouterr().err == ""
+    on = Progress(True, "a search", 10.0, after=0.0, every=0.0)
+    on.update("3 probes")
+    err = capsys.readouterr().err
+    assert "a search: 3 probes" in err and "s left" in err
+
+
+def test_the_random_timing_searches_have_a_default_time_limit():
+    import inspect
+
+    for f in (sd.mean_square_hold_limit, sd.almost_sure_hold_limit):
+        default = inspect.signature(f).parameters["time_limit"].default
+        assert default is not None and default > 0
+        assert inspect.signature(f).parameters["progress"].default is False

@@ -80,7 +80,7 @@ class HoldLimits(Result):
 
 
 def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: str | None = None,
-                h_max: float = 100.0, lifted: bool = True) -> HoldLimits:
+                h_max: float = 100.0, lifted: bool = True, progress: bool = False) -> HoldLimits:
     """Exact, lifted, LK (Prop. 2) and Lyapunov (Prop. 1) hold limits of ``u = -K x(t_k)``.
 
     Parameters
@@ -97,6 +97,8 @@ def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: s
     lifted : bool
         Also the lifted-map certificate (:func:`sampledata.lifted_hold_limit`,
         seconds for the default ring's 39 states).
+    progress : bool
+        Progress lines on stderr from the searches that take more than 5 s (off by default).
 
     Returns
     -------
@@ -106,13 +108,14 @@ def hold_limits(road: Road, K: ArrayLike, *, resolution: float = 0.01, solver: s
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sd.HoldLimitWarning)
         exact = sd.periodic_hold_limit(sys, h_max=h_max)
-    lk = sd.lk_hold_limit(sys, resolution, solver=solver, upper=exact)
+    lk = sd.lk_hold_limit(sys, resolution, solver=solver, upper=exact, progress=progress)
     try:
         lyap = sd.lyapunov_hold_bound(sys)
     except sd.UnstableLoopError:
         lyap = None
     lift = None
     if lifted:
-        lift = sd.lifted_hold_limit(sys, resolution, lower=lk.delta if lk.certified else None, upper=exact)
+        lift = sd.lifted_hold_limit(sys, resolution, lower=lk.delta if lk.certified else None, upper=exact,
+                                    progress=progress)
     return HoldLimits(table_value(exact), lk.delta, 0.0 if lyap is None else lyap.delta, road.string_stability,
                       lk, lyap, math.nan if lift is None else lift.delta, lift)

@@ -34,7 +34,7 @@ from ..digital import require_static
 from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Form, SolverStats, Status
 from ..scaling import Normalisation, normalise
-from ..search import GridSearch, grid_bracket, nothing_certifiable
+from ..search import GridSearch, Progress, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ._factor import Factored, bmat, descriptor_blocks, factor
 from .solve import DEFAULT_MARGIN, HINF_EPS, choose_solver, neg_def, pos_def, solve, solve_for_margin, verify
@@ -337,6 +337,7 @@ def hinf_hold_limit(
     upper: float | None = None,
     h_max: float | None = None,
     time_limit: float | None = None,
+    progress: bool = False,
 ) -> HinfHoldLimit:
     """Largest grid delta at which Prop. 4 verifies attenuation level `gamma`.
 
@@ -347,7 +348,7 @@ def hinf_hold_limit(
         Attenuation level, > 0 (keyword).
     Bd, solver, margin
         As in :func:`hinf_certificate`.
-    resolution, upper, h_max, time_limit
+    resolution, upper, h_max, time_limit, progress
         The search's grid, bracket and budget, as in :func:`lk_hold_limit`.
 
     Returns
@@ -361,7 +362,7 @@ def hinf_hold_limit(
     gamma = as_positive(gamma, "gamma")
     Bdm = _bd(sys, Bd)
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max)
-    grid = GridSearch(resolution, time_limit)
+    grid = GridSearch(resolution, time_limit, progress=Progress(progress, "H-infinity hold limit", time_limit))
     best = None
     if j_max > 0:
         best = grid.bisect(lambda j: hinf_certificate(sys, grid.delta(j), gamma, Bdm, solver=solver, margin=margin),

@@ -66,7 +66,7 @@ from ..errors import InvalidValueError, warn
 from ..exact import continuous_abscissa
 from ..results import Certificate, CertifiedHoldLimit, Form, Status
 from ..scaling import Normalisation, normalise
-from ..search import GridSearch, grid_bracket, nothing_certifiable
+from ..search import GridSearch, Progress, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ._interval import interval_certificate, verified
 from ._static import StaticFamily, decrease, held_integrals
@@ -293,6 +293,7 @@ def lifted_hold_limit(
     rounds: int = DEFAULTS.rounds,
     budget: int = DEFAULTS.budget,
     time_limit: float | None = DEFAULTS.time_limit,
+    progress: bool = False,
     shortest: float | None = None,
     reaction_delay: float = 0.0,
 ) -> CertifiedHoldLimit:
@@ -318,8 +319,8 @@ def lifted_hold_limit(
         As in :func:`lifted_certificate`.
     grid_size, rounds, budget : int, optional
         ``grid_size``, ``rounds`` and ``budget`` of each :func:`lifted_certificate`.
-    upper, h_max, time_limit
-        The search's bracket and budget, as in :func:`lk_hold_limit`.
+    upper, h_max, time_limit, progress
+        The search's bracket, budget and progress lines, as in :func:`lk_hold_limit`.
     shortest : float, optional
         The shortest hold covered, as in :func:`lifted_certificate`.
     reaction_delay : float, optional
@@ -339,7 +340,7 @@ def lifted_hold_limit(
     lower = None if lower is None else as_positive(lower, "lower", allow_zero=True)
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max, reaction_delay=sigma)
-    grid = GridSearch(resolution, time_limit)
+    grid = GridSearch(resolution, time_limit, progress=Progress(progress, "lifted hold limit", time_limit))
     digital = sys.is_digital
     form = Form.LIFTED_DIGITAL if digital else (Form.LIFTED_DELAY if sigma > 0 else Form.LIFTED)
     if j_max == 0:
@@ -368,7 +369,7 @@ def lifted_hold_limit(
         # Prop. 2's P is a lifted certificate at its own delta: the answer is never below it.
         # It runs on what is left of this search's budget: one deadline for both.
         lk_solver = None if choose_solver(solver, sys.nstates, dense=True) == DENSE else solver
-        lk = lk_hold_limit(sys, resolution, solver=lk_solver, upper=upper, time_limit=left)
+        lk = lk_hold_limit(sys, resolution, solver=lk_solver, upper=upper, time_limit=left, progress=progress)
         grid.probes.extend(lk.probes)
         j_lk = grid.index(lk.delta) if lk.certified else 0
         if j_lk > lo:

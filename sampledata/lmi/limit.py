@@ -16,7 +16,7 @@ from typing import Any
 from ..digital import require_static
 from ..results import Certificate, CertifiedHoldLimit, Form, Probe, ProbeKind, Status
 from ..scaling import Normalisation, normalise
-from ..search import GridSearch, grid_bracket, nothing_certifiable
+from ..search import GridSearch, Progress, grid_bracket, nothing_certifiable
 from ..system import SampledDataSystem
 from ..validation import as_positive
 from ._factor import factor
@@ -46,6 +46,7 @@ def lk_hold_limit(
     h_max: float | None = None,
     reaction_delay: float = 0.0,
     time_limit: float | None = None,
+    progress: bool = False,
 ) -> CertifiedHoldLimit:
     """Largest hold length certified by Prop. 2 on the grid ``k * resolution``.
 
@@ -73,6 +74,8 @@ def lk_hold_limit(
     time_limit : float, optional
         Seconds after which no new solve starts; the best certificate so far
         is returned and a ``ProbeKind.BUDGET`` probe records the stop.
+    progress : bool, optional
+        A line on stderr every few seconds once the search has taken 5 s.
 
     Returns
     -------
@@ -97,7 +100,7 @@ def lk_hold_limit(
     sigma = as_positive(reaction_delay, "reaction_delay", allow_zero=True)
     form = Form.PROP2 if sigma == 0 else None
     upper, resolution, j_max = grid_bracket(sys, resolution, upper, h_max, sigma)
-    grid = GridSearch(resolution, time_limit)
+    grid = GridSearch(resolution, time_limit, progress=Progress(progress, "Prop. 2 hold limit", time_limit))
     if j_max == 0:
         return grid.result(nothing_certifiable(sys, form, sigma), upper)
     search = _Search(normalise(sys), grid, name, margin, sigma)

@@ -53,12 +53,12 @@ from ..errors import InvalidValueError
 from ..laws import Atoms, Continuous, Lattice, Law
 from ..loop import HeldLoop
 from ..results import AnswerKind, Result, Verdict
-from ..search import Deadline, scan_and_bisect
+from ..search import Deadline, Progress, scan_and_bisect
 from ..specs import HoldFamily, TimingModes, as_delay, as_family, as_holds
 from ..exact import periodic_hold_limit
 from ..validation import as_count, as_positive, sym
 from .enclose import BUDGET, Flow, Plain, continuous_edges
-from .model import Enclosed, TimingModel, check_rtol, resolvent
+from .model import TIME_LIMIT, Enclosed, TimingModel, check_rtol, resolvent
 from .moments import enclosed_radius
 from .flows import LoopFlow, delayed_flow, loop_flow
 from .._blas import one_blas_thread
@@ -542,7 +542,7 @@ def _certified_bound(chain: _Chain, loop: HeldLoop, holds: Any, reaction_delay: 
 def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, spread: float = 1.0,
                            upper: float | None = None, scan: int = 24, rtol: float = 1e-3, budget: int = PANELS,
                            estimate: bool = False, samples: int = 10_000, seed: Any = 0,
-                           time_limit: float | None = None) -> AlmostSureLimit:
+                           time_limit: float | None = TIME_LIMIT, progress: bool = False) -> AlmostSureLimit:
     """The largest parameter of a hold family where almost-sure stability is certified (``upper < 0``).
 
     The scan bounds the exponent (:func:`lyapunov_exponent`'s certified bound,
@@ -567,9 +567,11 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
         Also bisect where the Monte Carlo estimate crosses 0 (common random numbers: one seed).
     samples, seed
         Of the Monte Carlo estimate.
-    time_limit : float, optional
+    time_limit : float or None, optional
         Seconds after which no new bound (or estimate) starts; the answer is
-        then what was certified by that time (``spent`` True).
+        then what was certified by that time (``spent`` True); None: no limit.
+    progress : bool, optional
+        A line on stderr every few seconds once the search has taken 5 s.
 
     Returns
     -------
@@ -584,12 +586,14 @@ def almost_sure_hold_limit(loop: HeldLoop, family: Any = "exponential", *, sprea
     upper = as_positive(upper, "upper")
     deadline = Deadline(time_limit)
     probes: list[tuple[float, float]] = []
+    report = Progress(progress, "almost-sure hold limit", deadline.time_limit)
 
     def certified(a: float) -> bool:
         holds = fam.at(a)
         u, _ = _certified_bound(_Chain(loop, holds, 0.0, "the almost-sure hold limit"), loop, holds, 0.0, budget,
                                 sign=True)
         probes.append((a, u))
+        report.update(f"{len(probes)} bounds, certified up to {max([x for x, y in probes if y < 0], default=0.0):.4g}")
         return u < 0
 
     lo, hi = scan_and_bisect(certified, upper, scan, rtol, deadline)

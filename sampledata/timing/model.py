@@ -32,6 +32,8 @@ from .flows import delayed_flow, loop_flow
 
 #: Relative tolerance of every enclosure's quadrature by default.
 RTOL = 1e-10
+#: Seconds a random-timing limit search may take by default.
+TIME_LIMIT = 300.0
 #: The point quadrature's tail quantile ``2^-DEPTH`` at least, ...
 DEPTH = 40
 #: ... and at most (where the map grows nearly as fast as the tail decays).

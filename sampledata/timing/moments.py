@@ -44,13 +44,13 @@ from ..errors import InvalidValueError, warn
 from ..exact import periodic_hold_limit
 from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
-from ..search import Deadline, scan_and_bisect
+from ..search import Deadline, Progress, scan_and_bisect
 from ..validation import as_count, as_matrix, as_positive, sym
 from .enclose import BUDGET, Cost, Enclosure, Flow, Gram, Plain, combine, enclose
 from .growth import gramian
 from .model import (
-    RTOL, Enclosed, TimingModel, check_rtol, clip, diverges, lmax, lmin, nodes, perron, point_map, psd_factor,
-    resolvent, sandwich, split, split_psd, test_matrices, verdict_of,
+    RTOL, TIME_LIMIT, Enclosed, TimingModel, check_rtol, clip, diverges, lmax, lmin, nodes, perron, point_map,
+    psd_factor, resolvent, sandwich, split, split_psd, test_matrices, verdict_of,
 )
 from ..laws import Continuous
 from ..specs import Holds, HoldFamily, as_family, as_holds
@@ -631,7 +631,7 @@ class MeanSquareLimit(Enclosed):
 @one_blas_thread
 def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: float = 1.0,
                            upper: float | None = None, scan: int = 40, rtol: float = 1e-6,
-                           budget: int = BUDGET, time_limit: float | None = None,
+                           budget: int = BUDGET, time_limit: float | None = TIME_LIMIT, progress: bool = False,
                            nodes: Any = None) -> MeanSquareLimit:
     """The parameter of a hold family where mean-square stability is lost, with its stable side proved.
 
@@ -659,9 +659,11 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
         Relative accuracy of the bisection, in ``(0, 1)``.
     budget : int, optional
         Quadrature panels per enclosure.
-    time_limit : float, optional
+    time_limit : float or None, optional
         Seconds after which no new enclosure starts (the answer is then what
-        was proved by that time, ``spent`` True).
+        was proved by that time, ``spent`` True); None: no limit.
+    progress : bool, optional
+        A line on stderr every few seconds once the search has taken 5 s.
     nodes
         Deprecated and ignored.
 
@@ -680,10 +682,13 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
     upper = as_positive(upper, "upper")
     deadline = Deadline(time_limit)
     probes: list[tuple[float, MeanSquareRadius]] = []
+    report = Progress(progress, "mean-square hold limit", deadline.time_limit)
 
     def radius(a: float, tol: float = 1e-8) -> MeanSquareRadius:
         r = mean_square_radius(loop, fam.at(a), rtol=tol, budget=budget)
         probes.append((a, r))
+        stable = [x for x, y in probes if y.stable]
+        report.update(f"{len(probes)} enclosures, proved stable up to {max(stable, default=0.0):.4g}")
         return r
 
     lo, hi = scan_and_bisect(lambda a: not float(radius(a, 1e-6)) >= 1.0, upper, scan, rtol, deadline)

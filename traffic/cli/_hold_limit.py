@@ -108,7 +108,7 @@ def run(args) -> int:
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
     what = "" if args.no_lifted else ", lifted maps"
     t0 = _progress(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", hush)
-    lim = hold_limits(road, K, resolution=args.resolution, lifted=not args.no_lifted)
+    lim = hold_limits(road, K, resolution=args.resolution, lifted=not args.no_lifted, progress=not hush)
     out: dict[str, Any] = {
         "exact_periodic": lim.exact,
         "lk": lim.lk,
