@@ -246,3 +246,20 @@ def test_the_sensitivity_study_of_other_drivers_sweeps_what_they_have(tmp_path, 
     assert cli.main([*argv, "--parameter", "gamma_v", "--values", "0.15", "--trajectories", "2", "--horizon", "60",
                      "--jobs", "1"]) == 0
     assert "string criterion, 1/s^2 (a2^2 - a3^2 - 2 a1)" in capsys.readouterr().out
+
+
+def test_a_long_stage_says_it_is_still_running_and_how_long_is_left(capsys, monkeypatch):
+    import time as _time
+
+    from traffic.cli import _common
+
+    monkeypatch.setattr(_common, "HEARTBEAT_AFTER", 0.05)
+    monkeypatch.setattr(_common, "LINE_EVERY", 0.05)
+    with _common.stage("working ...", "worked", False, estimate=100.0):
+        _time.sleep(0.3)
+    err = capsys.readouterr().err
+    assert err.startswith("working ...") and "still running" in err and "s left by the estimate" in err
+    assert err.rstrip().endswith("s") and "worked in" in err
+    with _common.stage("quiet ...", "done", True):
+        _time.sleep(0.1)
+    assert capsys.readouterr().err == ""

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import inspect
 import json
 import sys
+import threading
 import time
+from typing import Iterator
 
 from ..fvdm import FVDM
 from ..idm import IDM
@@ -21,7 +24,7 @@ from ..drivers import random_drivers
 from ..scenarios import HeadBrake
 from ..simulate import simulate
 from ..simulated_limit import SEARCH_UPPER
-from ..sweep import strict
+from ..sweep import LINE_EVERY, strict
 
 
 def _default(func, name: str):
@@ -273,15 +276,52 @@ def _done(start: float, what: str, quiet: bool) -> None:
     _progress(f"  {what} in {time.perf_counter() - start:.1f} s", quiet)
 
 
+@contextlib.contextmanager
+def stage(msg: str, done: str, quiet: bool, estimate: float | None = None) -> Iterator[float]:
+    """A stage of a command: its line, a heartbeat every LINE_EVERY s past 5 s while it runs, its time at the end.
+
+    The heartbeat says how long the stage has run and, with an `estimate` (s), about how long is left.
+    Yields the stage's start time.
+    """
+    t0 = _progress(msg, quiet)
+    stop = threading.Event()
+
+    def beat() -> None:
+        while not stop.wait(HEARTBEAT_AFTER if time.perf_counter() - t0 < HEARTBEAT_AFTER else LINE_EVERY):
+            spent = time.perf_counter() - t0
+            left = "" if estimate is None else (f", about {estimate - spent:.0f} s left by the estimate"
+                                                if estimate > spent else ", past the estimate")
+            print(f"  ... still running ({spent:.0f} s{left})", file=sys.stderr, flush=True)
+
+    thread = None if quiet else threading.Thread(target=beat, daemon=True)
+    if thread is not None:
+        thread.start()
+    try:
+        yield t0
+    finally:
+        stop.set()
+        if thread is not None:
+            thread.join()
+    _done(t0, done, quiet)
+
+
+#: Seconds of a stage before its first heartbeat line.
+HEARTBEAT_AFTER = 5.0
+
 #: Seconds the certificates of the default 20-vehicle ring (39 states) take on 2 cores, measured with
 #: ``traffic hold-limit`` (2.9 s), and how they grow with the states (the LMIs' size cubed).
 CERTIFY_SECONDS_39, CERTIFY_POWER = 3.0, 3
 
 
+def certify_estimate(road: Road) -> float:
+    """Seconds a road's certificates take, roughly (:data:`CERTIFY_SECONDS_39`, growing as the cube)."""
+    return CERTIFY_SECONDS_39 * (road.plant().nstates / 39) ** CERTIFY_POWER
+
+
 def warn_size(road: Road, hush: bool) -> None:
     """Before work that takes minutes: a line with its estimate (a large road's certificates)."""
     states = road.plant().nstates
-    estimate = CERTIFY_SECONDS_39 * (states / 39) ** CERTIFY_POWER
+    estimate = certify_estimate(road)
     if estimate >= 60:
         _progress(f"note: {road.n} vehicles ({states} states): the certificates take roughly {estimate / 60:.0f} min "
                   f"(about {CERTIFY_SECONDS_39:g} s at 39 states, growing as the cube; --no-lifted skips the "

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..design import design_for_hold
-from ._common import _done, _progress, _road, print_json, quiet, warn_size
+from ._common import _road, print_json, quiet, stage, warn_size
 
 
 def add(command, scenario, control, study) -> None:
@@ -27,10 +27,9 @@ def run(args) -> int:
     warn_size(road, quiet(args))
     how = "lifted synthesis, least guaranteed cost" if args.method == "lifted" else \
         "lqrd family, cheapest certified first"
-    t0 = _progress(f"designing for every hold up to {args.hold} s ({how}) ...", quiet(args))
-    res = design_for_hold(road, args.hold, method=args.method, certificate="lifted" if args.lifted else "lk",
-                          trajectories=args.trajectories, seed=args.seed)
-    _done(t0, "designed", quiet(args))
+    with stage(f"designing for every hold up to {args.hold} s ({how}) ...", "designed", quiet(args)):
+        res = design_for_hold(road, args.hold, method=args.method, certificate="lifted" if args.lifted else "lk",
+                              trajectories=args.trajectories, seed=args.seed)
     out = res.as_dict()
     if args.json:
         print_json(out)

@@ -13,7 +13,8 @@ from ..mixed_study import staggered_limits
 from ..road import Road
 from ..simulated_limit import SEARCH_UPPER, simulation_hold_limit
 from ..timing_study import almost_sure_limit, hold_law, mean_square_limit
-from ._common import _default, _done, _progress, _road, _where, print_json, quiet, renamed, warn_size
+from ._common import (_default, _done, _progress, _road, _where, certify_estimate, print_json, quiet, renamed, stage,
+                      warn_size)
 
 
 def add(command, scenario, control, study) -> None:
@@ -107,8 +108,9 @@ def run(args) -> int:
     warn_size(road, quiet(args))
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
     what = "" if args.no_lifted else ", lifted maps"
-    t0 = _progress(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", hush)
-    lim = hold_limits(road, K, resolution=args.resolution, lifted=not args.no_lifted, progress=not hush)
+    with stage(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", "certified", hush,
+               certify_estimate(road)) as t0:
+        lim = hold_limits(road, K, resolution=args.resolution, lifted=not args.no_lifted, progress=not hush)
     out: dict[str, Any] = {
         "exact_periodic": lim.exact,
         "lk": lim.lk,
@@ -118,7 +120,6 @@ def run(args) -> int:
         "string_stability": lim.string_stability,
         "seconds_theory": round(time.perf_counter() - t0, 3),
     }
-    _progress(f"  certified in {out['seconds_theory']:.1f} s", hush)
     if lim.lifted_result is not None:
         out["lifted"] = lim.lifted
         out["lifted_certified"] = lim.lifted_result.certified

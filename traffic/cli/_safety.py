@@ -7,7 +7,11 @@ import time
 from ..open_road import OpenRoad
 from ..safety import braking_depth, safe_perturbation
 from ..simulate import PAPER_PERTURBATION
-from ._common import _done, _progress, _road, _where, print_json, quiet, refuse_unused, warn_size
+from ._common import _road, _where, certify_estimate, print_json, quiet, refuse_unused, stage, warn_size
+
+#: The safe set takes about this many times the certificates of `traffic hold-limit` (measured: 20 s for the
+#: default ring, whose certificates take 3 s).
+SAFETY_FACTOR = 7.0
 
 
 def add(command, scenario, control, study) -> None:
@@ -36,18 +40,17 @@ def run(args) -> int:
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
     brake = not args.allow_brake
     hush = quiet(args)
-    t0 = _progress(f"certifying a safe perturbation for every hold pattern up to {args.hold:g} s ...", hush)
-    res = safe_perturbation(road, K, args.hold, brake=brake, nonlinear=not args.linear_only)
-    _done(t0, "certified", hush)
+    with stage(f"certifying a safe perturbation for every hold pattern up to {args.hold:g} s ...", "certified", hush,
+               SAFETY_FACTOR * certify_estimate(road)) as t0:
+        res = safe_perturbation(road, K, args.hold, brake=brake, nonlinear=not args.linear_only)
     out: dict = {"hold": args.hold, "brake_untriggered": brake, "certified": res.certified,
                  "perturbation": dict(_box(res.paper_scale), radius=res.radius, binding=res.binding),
                  "nonlinear": None if args.linear_only else dict(_box(res.nonlinear_scale),
                                                                  radius=res.nonlinear_radius),
                  "braking_depth": None}
     if isinstance(road, OpenRoad):
-        t1 = _progress("the head's braking depth ...", hush)
-        depth = braking_depth(road, K, args.hold, brake=brake)
-        _done(t1, "braking depth", hush)
+        with stage("the head's braking depth ...", "braking depth", hush):
+            depth = braking_depth(road, K, args.hold, brake=brake)
         out["braking_depth"] = {"certified": depth.certified, "linear": depth.depth,
                                 "nonlinear": depth.nonlinear_depth}
     out["seconds"] = round(time.perf_counter() - t0, 2)
