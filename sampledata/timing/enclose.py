@@ -471,15 +471,15 @@ def _end_lump(law: Continuous, a: float, b: float) -> bool:
             or (high and b == law.hi and b - a <= 2 * _floor(law, law.hi)))
 
 
-def continuous_edges(law: Continuous, width: float, depth: int) -> tuple[list[float], float]:
-    """Panel edges of the body ``[lo, H]`` and ``H`` (``hi`` when bounded)."""
+def continuous_edges(law: Continuous, width: float, depth: int, stride: int = 1) -> tuple[list[float], float]:
+    """Panel edges of the body ``[lo, H]`` and ``H`` (``hi`` when bounded): quantiles, the tail's ``2^-k`` every `stride`."""
     lo, hi = law.lo, law.hi
     edges = [lo]
     if math.isfinite(hi):
         edges += [law.ppf(q) for q in np.linspace(0, 1, 9)[1:-1]] + [hi]
     else:
         edges += [law.ppf(q) for q in (0.125, 0.25, 0.375, 0.5)]
-        edges += [law.isf(2.0**-k) for k in range(2, depth + 1)]
+        edges += [law.isf(2.0**-k) for k in list(range(2, depth + 1, stride)) + [depth]]
     edges += [b for b in law.breaks() if lo < b < edges[-1]]
     edges = sorted(set(e for e in edges if math.isfinite(e)))
     low, high = (True, True) if law.family is None else law.family.singular()

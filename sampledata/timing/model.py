@@ -38,6 +38,9 @@ TIME_LIMIT = 300.0
 DEPTH = 40
 #: ... and at most (where the map grows nearly as fast as the tail decays).
 DEEPEST = 160
+#: The point quadrature's tail edges at every this many halvings of the tail (the enclosures' at every one):
+#: it only proposes the witnesses.
+NODE_STRIDE = 4
 #: Eigenvalues of a witness floored at this much of its largest: any positive definite witness proves its
 #: bound, and a nearly singular one (a resolvent a rounding below the radius) would overflow its inverse root.
 WITNESS_FLOOR = 1e-14
@@ -160,7 +163,7 @@ def nodes(law: Law, N: NDArray[np.float64], growth: list | None = None
         return k.astype(float), p
     assert isinstance(law, Continuous)
     nN = float(np.linalg.norm(N, 2))
-    edges, _ = continuous_edges(law, 1.0 / nN if nN > 0 else math.inf, tail_depth(law, growth))
+    edges, _ = continuous_edges(law, 1.0 / nN if nN > 0 else math.inf, tail_depth(law, growth), NODE_STRIDE)
     a, b = np.array(edges[:-1])[:, None], np.array(edges[1:])[:, None]
     h = ((b - a) * (GAUSS_NODES[None, :] + 1) / 2 + a).ravel()
     w = ((b - a) / 2 * GAUSS_WEIGHTS[None, :]).ravel() * law.pdf(h)
