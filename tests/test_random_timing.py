@@ -358,7 +358,7 @@ def test_the_summary_of_a_limit_tells_its_ends_apart(classic):
     limit = sd.mean_square_hold_limit(classic, "uniform")
     text = str(limit)
     assert "proved unstable" in text or "not proved stable" in text
-    from sampledata.timing.moments import distinct_digits
+    from sampledata.timing.limits import distinct_digits
     a, b = distinct_digits(0.4406620001, 0.4406620002)
     assert a != b and float(a) < float(b)
     assert distinct_digits(1.0, 2.0) == ("1", "2")

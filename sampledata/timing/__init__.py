@@ -4,8 +4,8 @@
   any sequence of holds and reaction delays;
 * :mod:`~sampledata.timing.moments`: mean-square stability and the expected
   cost under random holds (and delays, and Markov timing modes), as proved
-  enclosures: :func:`mean_square_radius`, :func:`expected_cost`,
-  :func:`mean_square_hold_limit`;
+  enclosures: :func:`mean_square_radius`, :func:`expected_cost`;
+  :mod:`~sampledata.timing.limits`: :func:`mean_square_hold_limit`;
 * :mod:`~sampledata.timing.almost_sure`: almost-sure stability, the top
   Lyapunov exponent: :func:`lyapunov_exponent` (a Monte Carlo estimate and a
   certified upper bound), :func:`almost_sure_hold_limit`;
@@ -29,15 +29,8 @@ one trajectory sees: the second moment can be carried by rare long holds.
 """
 
 from .almost_sure import AlmostSureLimit, LyapunovExponent, almost_sure_hold_limit, lyapunov_exponent
-from .moments import (
-    ExpectedCost,
-    MeanSquareLimit,
-    MeanSquareRadius,
-    expected_cost,
-    hold_distribution,
-    mean_square_hold_limit,
-    mean_square_radius,
-)
+from .limits import MeanSquareLimit, mean_square_hold_limit
+from .moments import ExpectedCost, MeanSquareRadius, expected_cost, hold_distribution, mean_square_radius
 from .patterns import HoldPattern, destabilising_pattern
 from .response import HeldResponse, held_response
 

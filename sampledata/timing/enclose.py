@@ -472,7 +472,7 @@ def _end_lump(law: Continuous, a: float, b: float) -> bool:
 
 
 def continuous_edges(law: Continuous, width: float, depth: int, stride: int = 1) -> tuple[list[float], float]:
-    """Panel edges of the body ``[lo, H]`` and ``H`` (``hi`` when bounded): quantiles, the tail's ``2^-k`` every `stride`."""
+    """Panel edges of the body ``[lo, H]`` and ``H`` (``hi`` when bounded); the tail's ``2^-k`` every `stride`."""
     lo, hi = law.lo, law.hi
     edges = [lo]
     if math.isfinite(hi):

@@ -13,8 +13,7 @@ from ..mixed_study import staggered_limits
 from ..road import Road
 from ..simulated_limit import SEARCH_UPPER, simulation_hold_limit
 from ..timing_study import almost_sure_limit, hold_law, mean_square_limit
-from ._common import (_default, _done, _progress, _road, _where, certify_estimate, print_json, quiet, renamed, stage,
-                      warn_size)
+from ._common import _default, _road, _where, certify_estimate, print_json, quiet, renamed, stage, warn_size
 
 
 def add(command, scenario, control, study) -> None:
@@ -125,24 +124,23 @@ def run(args) -> int:
         out["lifted_certified"] = lim.lifted_result.certified
         out["seconds_lifted"] = round(lim.lifted_result.wall_time, 3)
     if args.staggered:
-        t3 = _progress("staggered instructions: exact and certified periods ...", hush)
-        out.update(_staggered(road, K, args))
+        with stage("staggered instructions: exact and certified periods ...", "staggered", hush) as t3:
+            out.update(_staggered(road, K, args))
         out["seconds_staggered"] = round(time.perf_counter() - t3, 3)
-        _done(t3, "staggered", hush)
     if args.holds:
-        t2 = _progress(f"random holds ({args.holds}): mean-square and almost-sure limits, expected cost ...", hush)
-        out.update(_random_holds(road, K, args))
+        with stage(f"random holds ({args.holds}): mean-square and almost-sure limits, expected cost ...",
+                   "random holds", hush) as t2:
+            out.update(_random_holds(road, K, args))
         out["seconds_random_holds"] = round(time.perf_counter() - t2, 3)
-        _done(t2, "random holds", hush)
     if not args.no_simulation:
-        t1 = _progress(f"simulating {args.trajectories} trajectories per hold (binary search) ...", hush)
-        sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",
-                                    trajectories=args.trajectories, seed=args.seed)
+        with stage(f"simulating {args.trajectories} trajectories per hold (binary search) ...", "simulated",
+                   hush) as t1:
+            sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",
+                                        trajectories=args.trajectories, seed=args.seed)
         out["simulation"] = sim.delta
         out["simulation_above"] = sim.above
         out["simulation_probes"] = len(sim.probes)
         out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
-        _progress(f"  simulated in {out['seconds_simulation']:.1f} s", hush)
     if args.json:
         print_json(out)
         return 0

@@ -12,8 +12,7 @@ import time
 from ..scenarios import wave_amplification
 from ..simulate import PAPER_PERTURBATION, simulate
 from ..sumo import CAR_FOLLOWING, simulate_sumo
-from ._common import (_brake, _default, _done, _figures, _pair_of_floats, _progress, _road, positive, print_json,
-                      quiet)
+from ._common import _brake, _default, _figures, _pair_of_floats, _road, positive, print_json, quiet, stage
 
 
 def add(command, scenario, control, study) -> None:
@@ -57,6 +56,18 @@ def _answer(sim, args) -> str:
             f"{int(sim.collided.sum())} collided within {args.horizon:g} s ({sim.verdict.label}).")
 
 
+def _run(road, K, args, open_road: bool, head: dict):
+    """The runs of `traffic simulate` in the engine asked for."""
+    if args.engine == "sumo":
+        return simulate_sumo(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
+                             settle=0.0, diverge=0.0, record_every=0.5, perturbation=args.perturbation,
+                             action_step=args.action_step, car_following=args.car_following,
+                             safe_speed=args.safe_speed)
+    return simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
+                    settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
+                    perturbation=args.perturbation, **head)
+
+
 def run(args) -> int:
     """Carry the subcommand out; the exit status."""
     plt = _figures()
@@ -68,24 +79,15 @@ def run(args) -> int:
     road = _road(args)
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
                                                           convention=args.convention)
-    t0 = _progress("simulating the uncontrolled road ..." if K is None else f"simulating hold {args.hold} s ...",
-                   quiet(args))
     open_road = not road.closed
     if args.head_brake is not None and not open_road:
         raise InvalidValueError("--head-brake is for the open road (--road open)")
+    if args.engine != "sumo" and (args.action_step is not None or args.car_following != "IDM" or args.safe_speed):
+        raise InvalidValueError("--action-step, --car-following and --safe-speed are SUMO's: add --engine sumo")
     head = {"head": args.head_brake} if open_road else {}
-    if args.engine == "sumo":
-        sim = simulate_sumo(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
-                            settle=0.0, diverge=0.0, record_every=0.5, perturbation=args.perturbation,
-                            action_step=args.action_step, car_following=args.car_following,
-                            safe_speed=args.safe_speed)
-    else:
-        if args.action_step is not None or args.car_following != "IDM" or args.safe_speed:
-            raise InvalidValueError("--action-step, --car-following and --safe-speed are SUMO's: add --engine sumo")
-        sim = simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
-                       settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
-                       perturbation=args.perturbation, **head)
-    _done(t0, "simulated", quiet(args))
+    with stage("simulating the uncontrolled road ..." if K is None else f"simulating hold {args.hold} s ...",
+               "simulated", quiet(args)) as t0:
+        sim = _run(road, K, args, open_road, head)
     if args.json:
         print_json(_json(sim, args, time.perf_counter() - t0))
         return 0
