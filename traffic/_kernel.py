@@ -39,53 +39,18 @@ def _V(s, s_st, s_go, v_max):
 
 
 @numba.njit(cache=True, inline="always")
-def _ovm(q, s, v, lead):
-    """OVM: alpha, beta, s_st, s_go, v_max."""
-    return q[0] * (_V(s, q[2], q[3], q[4]) - v) + q[1] * (lead - v)
-
-
-@numba.njit(cache=True, inline="always")
-def _idm(q, s, v, lead):
-    """IDM: v0, T, a, b, delta, s0, length."""
-    gap = s - q[6]
-    if gap <= 0.0:
-        return -math.inf
-    desired = q[5] + max(0.0, v * q[1] + v * (v - lead) / (2 * math.sqrt(q[2] * q[3])))
-    return q[2] * (1 - (v / q[0]) ** q[4] - (desired / gap) ** 2)
-
-
-@numba.njit(cache=True, inline="always")
-def _fvdm(q, s, v, lead):
-    """FVDM: kappa, lam, V1, V2, C1, C2, length."""
-    return q[0] * (q[2] + q[3] * math.tanh(q[4] * (s - q[6]) - q[5]) - v) + q[1] * (lead - v)
-
-
-@numba.njit(cache=True, inline="always")
 def _accel(kind, q, s, v, lead):
     """The driver's acceleration; `kind` and `q` as :meth:`CarFollowingModel.KERNEL` and ``kernel_parameters``."""
-    if kind == 0:
-        return _ovm(q, s, v, lead)
-    if kind == 1:
-        return _idm(q, s, v, lead)
-    return _fvdm(q, s, v, lead)
-
-
-@numba.njit(cache=True, inline="always")
-def _accelerations(family, kinds, params, s, v, lead, a):
-    """Every driver's acceleration into `a`: one loop per model family (the branch out of the loop), or per driver."""
-    n = s.size
-    if family == 0:
-        for i in range(n):
-            a[i] = _ovm(params[i], s[i], v[i], lead[i])
-    elif family == 1:
-        for i in range(n):
-            a[i] = _idm(params[i], s[i], v[i], lead[i])
-    elif family == 2:
-        for i in range(n):
-            a[i] = _fvdm(params[i], s[i], v[i], lead[i])
-    else:  # drivers of several kinds
-        for i in range(n):
-            a[i] = _accel(kinds[i], params[i], s[i], v[i], lead[i])
+    if kind == 0:  # OVM: alpha, beta, s_st, s_go, v_max
+        return q[0] * (_V(s, q[2], q[3], q[4]) - v) + q[1] * (lead - v)
+    if kind == 1:  # IDM: v0, T, a, b, delta, s0, length
+        gap = s - q[6]
+        if gap <= 0.0:
+            return -math.inf
+        desired = q[5] + max(0.0, v * q[1] + v * (v - lead) / (2 * math.sqrt(q[2] * q[3])))
+        return q[2] * (1 - (v / q[0]) ** q[4] - (desired / gap) ** 2)
+    # FVDM: kappa, lam, V1, V2, C1, C2, length
+    return q[0] * (q[2] + q[3] * math.tanh(q[4] * (s - q[6]) - q[5]) - v) + q[1] * (lead - v)
 
 
 @numba.njit(cache=True, inline="always")
@@ -148,10 +113,6 @@ def run_road(p0, v0, head_v, kinds, params, lengths, s_star, K, guided, sigma, u
     abort = np.zeros(1, dtype=np.int64)
     ring = head_v.size == 0
     m = guided.size
-    family = kinds[0] if kinds.size else -1  # one model for every driver: its loop alone runs
-    for i in range(kinds.size):
-        if kinds[i] != family:
-            family = -1
     for j in numba.prange(T):
         p = p0[j].copy()
         v = v0[j].copy()
@@ -199,7 +160,8 @@ def run_road(p0, v0, head_v, kinds, params, lengths, s_star, K, guided, sigma, u
                             u -= K[c, 2 * i] * (s[i] - s_star[i]) + K[c, 2 * i + 1] * (v[i] - v_star)
                         u_hist[computed, c] = u
                 computed += 1
-            _accelerations(family, kinds, params, s, v, lead, a)
+            for i in range(n):
+                a[i] = _accel(kinds[i], params[i], s[i], v[i], lead[i])
             if mode != 0:
                 for c in range(m):
                     for e in range(computed - 1, acting[c], -1):
