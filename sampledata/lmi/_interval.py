@@ -27,10 +27,14 @@ from numpy.typing import NDArray
 from ..options import CertifyOptions
 from ..results import Certificate, Form, Status
 from ._rounds import Stop, add_failing_hold, refine_rounds
-from .solve import choose_solver, definiteness_margin, solve_congruences
+from .solve import DENSE, choose_solver, definiteness_margin, solve_congruences
 
 #: ``math.exp`` overflows above about 709: a Taylor bound needing more is infinite.
 EXP_MAX = 700.0
+#: Loops of at least this many states have their SDP stopped once its margin is EARLY of its upper bound (the
+#: 99-state ring: 12 iterations of 27, and that P certified), solved to the optimum only where that P fails.
+EARLY_STATES = 64
+EARLY = 0.5
 
 Term = tuple[NDArray[np.float64], NDArray[np.float64], float]
 
@@ -254,7 +258,7 @@ def verified(family: Family, P: NDArray[np.float64], budget: int, start: float, 
 
 def cutting_planes(sdp: Callable, check: Callable, hs: list, rounds: int, margin: float,
                    certificate: Callable[..., Certificate],
-                   candidates: Sequence[NDArray[np.float64]] = ()) -> Certificate:
+                   candidates: Sequence[NDArray[np.float64]] = (), early: bool = False) -> Certificate:
     """Propose ``P`` by an SDP on the holds `hs`, check it on the whole interval, add the failing hold, repeat.
 
     `sdp(hs)` returns ``(failure, stats, t_opt, P)``; `check(P)` returns
@@ -263,20 +267,30 @@ def cutting_planes(sdp: Callable, check: Callable, hs: list, rounds: int, margin
     `candidates` are checked first, and the first that verifies is returned
     (with no grid). At most `rounds` SDPs
     (:func:`~sampledata.lmi._rounds.refine_rounds`); an undecided check ends
-    the rounds as ``BUDGET_SPENT``.
+    the rounds as ``BUDGET_SPENT``. With `early`, `sdp(holds, early=True)`
+    may stop its solve at a fraction of the optimal margin (a large loop's
+    SDP, where every iteration costs a factorisation of order ``n^2 / 2``);
+    where that ``P`` fails the check, the same holds are solved to the
+    optimum before a failing hold is added.
     """
     for P in candidates:
         got, _, P = check(P)
         if got >= margin:
             return certificate(Status.CERTIFIED, got, {"P": P}, None, ())
 
-    def propose(holds):
-        failure, stats, t_opt, P = sdp(holds)
-        return Stop(certificate(failure, t_opt, {}, stats, holds)) if failure is not None else (P, stats)
+    def propose(holds, soon: bool = early):
+        failure, stats, t_opt, P = sdp(holds, early=True) if soon else sdp(holds)
+        return Stop(certificate(failure, t_opt, {}, stats, holds)) if failure is not None else (P, stats, soon)
 
     def checked(proposal, holds):
-        P, stats = proposal
+        P, stats, soon = proposal
         got, bad, P = check(P)
+        if got < margin and soon:
+            again = propose(holds, False)
+            if isinstance(again, Stop):
+                return again.result, None
+            P, stats, _ = again
+            got, bad, P = check(P)
         return certificate(_status(got, bad, margin), got, {"P": P}, stats, holds), bad
 
     return refine_rounds(propose, checked, hs, rounds, add_failing_hold)
@@ -318,8 +332,9 @@ def interval_certificate(family: Family, delta: float, shortest: float, form: Fo
         verifier = Verifier(family, (P + P.T) / 2, budget)
         return (*verifier.run(shortest, delta, margin), verifier.P)
 
-    def sdp(hs):
-        return solve_congruences([family.terms(h) for h in hs], family.nstates, name)
+    def sdp(hs, early=False):
+        return solve_congruences([family.terms(h) for h in hs], family.nstates, name, early=EARLY if early else 0.0)
 
     hs = [float(h) for h in np.linspace(shortest, delta, options.grid_size)]
-    return cutting_planes(sdp, check, hs, options.rounds, margin, certificate, candidates)
+    return cutting_planes(sdp, check, hs, options.rounds, margin, certificate, candidates,
+                          early=name == DENSE and family.nstates >= EARLY_STATES)

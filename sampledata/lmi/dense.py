@@ -97,7 +97,8 @@ class DenseSolution:
     Attributes
     ----------
     status : str
-        ``"optimal"`` (gap and residuals below the tolerance),
+        ``"optimal"`` (gap and residuals below the tolerance), ``"early"``
+        (stopped at a fraction of the margin's upper bound, as asked),
         ``"inaccurate"`` (stalled or out of iterations above it), ``"infeasible"``
         (the primal objective diverged: no point satisfies the LMIs) or ``"failed"``.
     P : ndarray, shape (n, n)
@@ -490,7 +491,8 @@ class _CongruenceOperator:
         return self.stack.schur(self.sv, W[0])
 
 
-def max_margin(blocks: Sequence[Congruence], *, tol: float = 1e-8, max_iter: int = 80) -> DenseSolution:
+def max_margin(blocks: Sequence[Congruence], *, tol: float = 1e-8, max_iter: int = 80,
+               early: float = 0.0) -> DenseSolution:
     """Maximise ``t`` subject to every block ``C_j - A_j(P) - tau_j t I >= 0``.
 
     Parameters
@@ -502,14 +504,20 @@ def max_margin(blocks: Sequence[Congruence], *, tol: float = 1e-8, max_iter: int
         Relative gap and residuals at which the solve stops ``"optimal"``.
     max_iter : int, optional
         Interior-point iterations at most.
+    early : float, optional
+        In ``[0, 1)``: stop ("early") at the first iterate with ``t > 0``, both
+        residuals small and ``t`` at least this fraction of the primal
+        objective (the margin's upper bound); 0 solves to the optimum.
 
     Returns
     -------
     DenseSolution
         The proposed ``P`` and ``t``; the caller must verify them.
     """
+    if not 0 <= early < 1:
+        raise InvalidValueError(f"early must be in [0, 1); got {early!r}")
     op = _CongruenceOperator(blocks)
-    status, y, it, gap, infeas, wall = _interior_point(op, tol, max_iter)
+    status, y, it, gap, infeas, wall = _interior_point(op, tol, max_iter, early)
     return DenseSolution(status, op.sv.mat(y[:-1]), float(y[-1]), it, gap, infeas, wall)
 
 
@@ -517,8 +525,11 @@ def max_margin(blocks: Sequence[Congruence], *, tol: float = 1e-8, max_iter: int
 DIVERGED = 1e12
 
 
-def _interior_point(op, tol: float, max_iter: int):
+def _interior_point(op, tol: float, max_iter: int, early: float = 0.0):
     """Maximise ``b^T y`` subject to ``C_g - A_g(y) >= 0`` for every group of stacked blocks of `op`.
+
+    With ``early > 0``, stop at the first iterate whose objective is positive and at
+    least `early` times the primal objective, both residuals small.
 
     Returns ``(status, y, iterations, gap, infeasibility, wall time)``.
     """
@@ -549,6 +560,9 @@ def _interior_point(op, tol: float, max_iter: int):
                 # ill-conditioned Schur complement inflates near the optimum, need only be small
                 if gap < tol and dual < tol and infeas < np.sqrt(tol):
                     status = "optimal"
+                    break
+                if early and dobj > 0 and dobj >= early * pobj and dual < tol and infeas < np.sqrt(tol):
+                    status = "early"
                     break
                 if -pobj > DIVERGED * normC:
                     # the primal ray of an infeasible dual: no point satisfies the LMIs

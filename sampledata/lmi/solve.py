@@ -104,7 +104,8 @@ def solve_for_margin(problem: cp.Problem, t: cp.Variable, solver: str,
 
 
 def solve_congruences(
-    blocks: Sequence[Sequence[tuple[NDArray[np.float64], NDArray[np.float64], float]]], n: int, solver: str
+    blocks: Sequence[Sequence[tuple[NDArray[np.float64], NDArray[np.float64], float]]], n: int, solver: str,
+    *, early: float = 0.0,
 ) -> tuple[Status | None, SolverStats, float, NDArray[np.float64] | None]:
     """Maximise ``t`` over ``P`` with ``t I <= P <= I`` and ``sum_r c_r sym(L_r^T P R_r) <= -t I`` for each block.
 
@@ -121,20 +122,23 @@ def solve_congruences(
         Size of ``P``.
     solver : str
         :data:`DENSE` or a cvxpy solver of :data:`SOLVERS`.
+    early : float, optional
+        With :data:`DENSE`, stop once the margin is this fraction of its upper
+        bound (0: solve to the optimum; the status is then "early").
 
     Returns
     -------
     failure : Status or None
     stats : SolverStats
     t : float
-        The optimal margin (nan when the solve failed).
+        The optimal margin, or the margin reached (nan when the solve failed).
     P : ndarray, shape (n, n), or None
     """
     I = np.eye(n)
     if solver == DENSE:
         lmis = [Congruence(((I, I, -1.0),), tau=1.0), Congruence(((I, I, 1.0),), C=I)]
         lmis += [Congruence(tuple(terms), tau=1.0) for terms in blocks]
-        sol = max_margin(lmis)
+        sol = max_margin(lmis, early=early)
         stats = SolverStats(DENSE, sol.status, sol.wall_time, 0.0, sol.iterations, sol.wall_time)
         if sol.status == "failed" or not np.isfinite(sol.t):
             return Status.SOLVER_FAILED, stats, float("nan"), None
