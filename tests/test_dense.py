@@ -86,8 +86,8 @@ def test_nothing_certifiable_is_not_feasible(classic):
 def test_an_inaccurate_or_perturbed_proposal_is_never_certified(classic, monkeypatch):
     real = _interval.solve_congruences
 
-    def perturbed(blocks, n, solver):
-        failure, stats, t, P = real(blocks, n, solver)
+    def perturbed(blocks, n, solver, **options):
+        failure, stats, t, P = real(blocks, n, solver, **options)
         return failure, stats, t, P + np.diag([0.0, 5.0])  # fails F(h) < 0 somewhere on [0, delta]
 
     assert sd.lifted_certificate(classic, 1.7).certified
@@ -103,3 +103,35 @@ def test_bad_blocks_are_refused():
         Congruence(((np.eye(2), np.eye(3), 1.0),))
     with pytest.raises(ValueError, match="every block must be 2 x 2"):
         max_margin([Congruence(((np.eye(2), np.eye(2), 1.0),)), Congruence(((np.eye(3), np.eye(3), 1.0),))])
+
+
+def test_a_solve_stopped_early_keeps_half_the_margin_in_fewer_iterations(classic):
+    n, Acl = classic.nstates, classic.closed_loop_matrix
+    hs = np.linspace(0.0, 1.6, 6)
+    Ms = [_static.held_integrals(classic.A, h)[0] @ Acl for h in hs]
+    blocks = [[(M, np.eye(n) + h / 2 * M, 2.0)] for h, M in zip(hs, Ms)]
+    _, full, t_full, _ = solve_congruences(blocks, n, DENSE)
+    failure, early, t, P = solve_congruences(blocks, n, DENSE, early=0.5)
+    assert failure is None and early.raw_status == "early" and early.num_iters < full.num_iters
+    assert 0.5 * t_full <= t <= t_full * (1 + 1e-9)  # the primal objective bounds the optimum from above
+    for terms in blocks:  # a point of the LMIs, checked in numpy
+        M = sum(c * (L.T @ P @ R) for L, R, c in terms)
+        assert np.linalg.eigvalsh((M + M.T) / 2)[-1] <= -t + 1e-8
+    with pytest.raises(ValueError, match="early"):
+        solve_congruences(blocks, n, DENSE, early=1.0)
+
+
+def test_an_early_proposal_that_fails_is_solved_again_to_the_optimum(classic, monkeypatch):
+    real = _interval.solve_congruences
+    calls = []
+
+    def spoiled_when_early(blocks, n, solver, **options):
+        failure, stats, t, P = real(blocks, n, solver, **options)
+        calls.append(options.get("early", 0.0))
+        return failure, stats, t, P + np.diag([0.0, 5.0]) if options.get("early") else P
+
+    monkeypatch.setattr(_interval, "EARLY_STATES", 1)  # the classic loop's SDP stopped early too
+    monkeypatch.setattr(_interval, "solve_congruences", spoiled_when_early)
+    cert = sd.lifted_certificate(classic, 1.7, rounds=1)
+    assert cert.certified and calls == [_interval.EARLY, 0.0]
+    assert cert.stats.raw_status == "optimal"  # the evidence is the solve whose P was checked
