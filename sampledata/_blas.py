@@ -22,7 +22,7 @@ import functools
 import threading
 from typing import Any, Callable, Iterator, TypeVar
 
-__all__ = ["one_blas_thread", "blas_threads_for", "is_one_thread"]
+__all__ = ["one_blas_thread", "blas_threads_for"]
 
 #: A dense factorisation of at least this order gets the user's threads back.
 THREADED_ORDER = 1000
@@ -60,11 +60,6 @@ def _exit() -> None:
         _depth -= 1
         if _depth == 0:
             _saved.pop()[0].restore_original_limits()
-
-
-def is_one_thread() -> bool:
-    """Whether the calling code runs inside :func:`one_blas_thread`."""
-    return _depth > 0
 
 
 def one_blas_thread(func: F) -> F:
