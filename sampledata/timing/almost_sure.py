@@ -293,9 +293,8 @@ def _choose_norm(chain: _Chain, X: NDArray[np.float64]) -> NDArray[np.float64]:
 class _Panels:
     """First-order upper bounds of ``log ||Psi(h)||`` on panels of a law, refined where they are loose."""
 
-    def __init__(self, chain: _Chain, L: NDArray[np.float64], budget: int):
+    def __init__(self, chain: _Chain, L: NDArray[np.float64]):
         self.chain, self.L, self.Li = chain, L, np.linalg.inv(L)
-        self.budget = budget
         flow = chain.flow
         starts = chain.starts()
         if starts is None:
@@ -327,7 +326,7 @@ SPLIT = 0.25
 def _bound(chain: _Chain, L: NDArray[np.float64], budget: int, tol: float) -> float:
     """The certified upper bound of ``E log ||Phi(h)||_P`` (module notes)."""
     law = chain.law
-    pan = _Panels(chain, L, budget)
+    pan = _Panels(chain, L)
     if isinstance(law, (Atoms, Lattice)):
         values, m = (law.values, law.probabilities) if isinstance(law, Atoms) else law.atoms(law.isf(2.0**-40))
         a = b = np.asarray(values, dtype=float)

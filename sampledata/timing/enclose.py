@@ -153,42 +153,50 @@ class Flow:
 
         The Taylor bound of :meth:`bound` (``skip=1``), batched over panels.
         """
+        coef, rem = self._coefficients(np.asarray(c, dtype=float))
+        norms = _batched_norms(coef)
+        return coef[:, 0], norms[:, 0], self._taylor(norms, rem, np.asarray(r, dtype=float), 1)
+
+    def _coefficients(self, c: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The Taylor coefficients at every ``c_i``, shape (len(c), TERMS, p, q), and ``||L N^J|| ||e^{N c_i} R||``."""
         ER = self.exps(c) @ self.R
         fact = np.array([math.factorial(j) for j in range(TERMS)], dtype=float)
-        coef = np.einsum("jab,pbq->pjaq", np.array(self.LN[:TERMS]), ER) / fact[None, :, None, None]
+        coef = np.matmul(np.array(self.LN[:TERMS])[None], ER[:, None]) / fact[None, :, None, None]
         coef[:, 0] += self.C
-        spectral = np.linalg.norm(coef[:, :2], ord=2, axis=(-2, -1))
-        fro = np.sqrt(np.einsum("pjaq,pjaq->pj", coef[:, 2:], coef[:, 2:]))
-        norms = np.concatenate([spectral, fro], axis=1)  # as _norms, per panel
-        r = np.asarray(r, dtype=float)
-        poly = np.zeros_like(r)
-        for j in range(TERMS - 1, 0, -1):  # Horner on sum_{j >= 1} norms_j r^(j - 1)
-            poly = poly * r + norms[:, j]
-        rem = norm2(self.LN[TERMS]) * np.linalg.norm(ER, ord=2, axis=(-2, -1))
-        dev = poly * r + rem * r**TERMS * np.exp(np.minimum(self.nN * r, EXP_MAX)) / math.factorial(TERMS)
-        return coef[:, 0], norms[:, 0], dev
+        return coef, norm2(self.LN[TERMS]) * np.linalg.norm(ER, ord=2, axis=(-2, -1))
 
     def coefficients(self, c: float) -> tuple[list[NDArray[np.float64]], float]:
         """The Taylor coefficients ``Psi_j`` at `c` (``j < TERMS``) and ``||L N^J|| ||e^{Nc} R||``."""
-        ER = self.exp(c) @ self.R
-        coef = [self.LN[j] @ ER / math.factorial(j) for j in range(TERMS)]
-        coef[0] = coef[0] + self.C
-        return coef, norm2(self.LN[TERMS]) * norm2(ER)
+        coef, rem = self._coefficients(np.array([float(c)]))
+        return list(coef[0]), float(rem[0])
+
+    def _taylor(self, norms: NDArray[np.float64], rem: NDArray[np.float64], R: NDArray[np.float64],
+                skip: int) -> NDArray[np.float64]:
+        """:meth:`bound` of every row of coefficient norms; inf where it overflows."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            poly = np.zeros_like(R)
+            for j in range(TERMS - 1, skip - 1, -1):  # Horner on sum_{j >= skip} norms_j R^(j - skip)
+                poly = poly * R + norms[:, j]
+            out = poly * R**skip + rem * R**TERMS * np.exp(np.minimum(self.nN * R, EXP_MAX)) / math.factorial(TERMS)
+        return np.where(np.isnan(out), np.inf, out)
 
     def bound(self, norms: NDArray[np.float64], rem: float, R: float, skip: int = 0) -> float:
         """``sup_{|s| <= R} ||Psi(c + s) - sum_{j < skip} Psi_j s^j||`` (complex ``s``) from the coefficients' norms."""
-        try:
-            out = float(np.polynomial.polynomial.polyval(R, norms[skip:])) * R**skip
-            return out + rem * R**TERMS * capped_exp(self.nN * R) / math.factorial(TERMS)
-        except OverflowError:  # a panel near the largest float: no bound
-            return math.inf
+        return float(self._taylor(np.asarray(norms)[None], np.array([rem]), np.array([float(R)]), skip)[0])
+
+
+def _batched_norms(coef: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Upper bounds of the coefficients' spectral norms, per row of (rows, terms, p, q): exact for the first two,
+    Frobenius beyond."""
+    first = coef[:, :2]
+    spectral = np.linalg.norm(first, ord=2, axis=(-2, -1)) if first.size else np.zeros(first.shape[:2])
+    fro = np.sqrt(np.einsum("rjaq,rjaq->rj", coef[:, 2:], coef[:, 2:]))
+    return np.concatenate([spectral, fro], axis=1)
 
 
 def _norms(coef: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
-    """Upper bounds of the coefficients' spectral norms: exact for the first two, Frobenius beyond."""
-    stack = np.array(coef[2:])
-    fro = np.linalg.norm(stack.reshape(len(stack), -1), axis=1) if len(stack) else np.zeros(0)
-    return np.concatenate([[norm2(coef[0]), norm2(coef[1])], fro])
+    """:func:`_batched_norms` of one list of coefficients."""
+    return _batched_norms(np.array(coef)[None])[0]
 
 
 def _poly(coef: Sequence[NDArray[np.float64]], s: NDArray[np.float64]) -> NDArray[np.float64]:

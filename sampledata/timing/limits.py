@@ -13,7 +13,6 @@ import time
 from typing import Any
 
 from .._blas import one_blas_thread
-from ..errors import warn
 from ..exact import periodic_hold_limit
 from ..loop import HeldLoop
 from ..results import AnswerKind
@@ -21,7 +20,7 @@ from ..search import Deadline, Progress, scan_and_bisect
 from ..specs import HoldFamily, as_family
 from ..validation import as_count, as_positive
 from .enclose import BUDGET
-from .model import TIME_LIMIT, Enclosed, check_rtol
+from .model import TIME_LIMIT, Enclosed, check_rtol, legacy_options
 from .moments import MeanSquareRadius, mean_square_radius
 
 __all__ = ["MeanSquareLimit", "mean_square_hold_limit"]
@@ -155,9 +154,7 @@ def mean_square_hold_limit(loop: HeldLoop, family: Any = "uniform", *, spread: f
     MeanSquareLimit
     """
 
-    if nodes is not None:
-        warn("nodes= is deprecated and ignored: the quadrature is refined to rtol with a proved error",
-             DeprecationWarning)
+    legacy_options(nodes, None)
     t0 = time.perf_counter()
     fam = as_family(family, spread)
     as_count(scan, "scan", 1)

@@ -20,7 +20,7 @@ import scipy.sparse.linalg
 from numpy.typing import NDArray
 
 from .._symmetric import Svec
-from ..errors import InvalidValueError
+from ..errors import InvalidValueError, warn
 from ..laws import Atoms, Continuous, Lattice, Law
 from ..loop import HeldLoop
 from ..results import Verdict
@@ -355,6 +355,15 @@ def resolvent(G: NDArray[np.float64], rho: float, nz: int, M: int) -> list[NDArr
     sv = Svec(nz)
     x = np.linalg.solve(r * np.eye(G.shape[0]) - G, np.concatenate([sv.vec(np.eye(nz))] * M))
     return [clip(sv.mat(x[i * sv.m:(i + 1) * sv.m])) + 1e-300 * np.eye(nz) for i in range(M)]
+
+
+def legacy_options(nodes: Any, error: Any) -> None:
+    """The deprecation warnings of the random-timing calls' old options (``nodes=``, ``error=``)."""
+    if nodes is not None:
+        warn("nodes= is deprecated and ignored: the quadrature is refined to rtol with a proved error",
+             DeprecationWarning)
+    if error is not None:
+        warn("error= is deprecated: the result carries its enclosure (lower, upper)", DeprecationWarning)
 
 
 def check_rtol(rtol: float) -> float:

@@ -40,14 +40,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._symmetric import Svec
 from ..cost import cost_weights, timing_last
-from ..errors import InvalidValueError, warn
+from ..errors import InvalidValueError
 from ..loop import HeldLoop
 from ..results import AnswerKind, Verdict
 from ..validation import as_count, as_matrix, sym
 from .enclose import BUDGET, Cost, Enclosure, Flow, Gram, Plain, combine, enclose
 from .growth import gramian
 from .model import (
-    RTOL, Enclosed, TimingModel, check_rtol, clip, diverges, lmax, lmin, nodes, perron, point_map,
+    RTOL, Enclosed, TimingModel, check_rtol, clip, diverges, legacy_options, lmax, lmin, nodes, perron, point_map,
     psd_factor, resolvent, sandwich, split, split_psd, test_matrices, verdict_of,
 )
 from ..laws import Continuous
@@ -213,16 +213,6 @@ def enclosed_radius(model: TimingModel, rtol: float, budget: int) -> tuple[MeanS
     return out, G
 
 
-def _legacy(nodes: Any, error: Any) -> None:
-
-    if nodes is not None:
-        warn("nodes= is deprecated and ignored: the quadrature is refined to rtol with a proved error",
-             DeprecationWarning)
-    if error is not None:
-        warn("error= is deprecated: the result carries its enclosure (lower, upper)",
-             DeprecationWarning)
-
-
 @overload
 def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = ..., rtol: float = ...,
                        budget: int = ..., nodes: Any = ..., error: None | Literal[False] = ...) -> MeanSquareRadius:
@@ -269,7 +259,7 @@ def mean_square_radius(loop: HeldLoop, holds: Any, *, reaction_delay: Any = 0.0,
     MeanSquareRadius
         A float (the point value) with ``lower``, ``upper``, ``verdict`` and ``kind``.
     """
-    _legacy(nodes, error)
+    legacy_options(nodes, error)
     rtol = check_rtol(rtol)
     as_count(budget, "budget", 1)
     model = TimingModel(loop, holds, reaction_delay, "the mean-square radius")
@@ -486,7 +476,7 @@ def expected_cost(loop: HeldLoop, Q: ArrayLike, R: ArrayLike, holds: Any, X0: Ar
         A float (the point value; inf unless mean-square stability is proved)
         with ``lower``, ``upper``, ``verdict`` and ``kind``.
     """
-    _legacy(nodes, None)
+    legacy_options(nodes, None)
     Q, R, holds = timing_last("expected_cost", Q, R, holds)
     t0 = time.perf_counter()
     rtol = check_rtol(rtol)
