@@ -5,6 +5,8 @@
 * :mod:`~sampledata.digital`: :class:`DigitalLoop`, a discrete (dynamic) controller held on a continuous plant;
 * :mod:`~sampledata.exact`: exact periodic analysis (spectral radius, stability map, the limit, with reaction delay);
 * :mod:`~sampledata.staggered`: :class:`StaggeredLoop`, groups of inputs refreshed one after another;
+* :mod:`~sampledata.multirate`: :class:`MultirateLoop`, groups of inputs held on clocks of their own periods
+  (drivers who decide every second beside a held instruction), and their exact limit;
 * :mod:`~sampledata.specs`: timing as values (:class:`Holds`, :class:`Delay`, :class:`HoldFamily`,
   :class:`TimingModes`); :mod:`~sampledata.laws`: the laws behind them;
 * :mod:`~sampledata.timing`: responses for any holds and delays; mean-square stability, the expected cost and
@@ -45,6 +47,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     lmi as lmi,
     loop as loop,
     lyapunov as lyapunov,
+    multirate as multirate,
     options as options,
     random_design as random_design,
     results as results,
@@ -129,6 +132,7 @@ from .results import (
     Verifiable,
     Verdict,
 )
+from .multirate import MultirateHoldLimit, MultirateLoop, multirate_hold_limit
 from .safety import SafeSet, fastest_decay, largest_safe_set, safe_level
 from .staggered import StaggeredLoop
 from .system import MAX_PENDING, SampledDataSystem
@@ -153,7 +157,8 @@ from .timing import (
 
 __all__ = [
     "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
-    "periodic_hold_limit", "continuous_abscissa", "StaggeredLoop", "Holds", "Delay", "HoldFamily", "TimingModes",
+    "periodic_hold_limit", "continuous_abscissa", "StaggeredLoop", "MultirateLoop",
+    "MultirateHoldLimit", "multirate_hold_limit", "Holds", "Delay", "HoldFamily", "TimingModes",
     "held_response", "HeldResponse", "hold_distribution", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
     "mean_square_radius", "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern",
     "LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit", "JitterMargin",

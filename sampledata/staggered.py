@@ -44,7 +44,8 @@ from .validation import as_positive, as_real_array
 __all__ = ["StaggeredLoop"]
 
 
-def _groups(groups: Sequence[Sequence[int]] | None, m: int) -> tuple[tuple[int, ...], ...]:
+def input_groups(groups: Sequence[Sequence[int]] | None, m: int) -> tuple[tuple[int, ...], ...]:
+    """`groups` validated as a partition of the input indices ``0..m-1`` (one group per input by default)."""
     if groups is None:
         return tuple((i,) for i in range(m))
     out = []
@@ -57,6 +58,24 @@ def _groups(groups: Sequence[Sequence[int]] | None, m: int) -> tuple[tuple[int, 
     if flat != list(range(m)):
         raise InvalidValueError(f"groups must hold every input index 0..{m - 1} exactly once; got {groups!r}")
     return tuple(out)
+
+
+def held_flow_matrix(A: NDArray[np.float64], B: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``Abar = [[A, B], [0, 0]]``: the sampled state ``(x, u)`` between updates, the inputs held."""
+    n, m = B.shape
+    out = np.zeros((n + m, n + m))
+    out[:n, :n], out[:n, n:] = A, B
+    return out
+
+
+def update_jump(K: NDArray[np.float64], inputs: Sequence[int]) -> NDArray[np.float64]:
+    """``J``: the `inputs` refreshed, ``u_j <- -K_j x``, the other inputs kept."""
+    m, n = K.shape
+    J = np.eye(n + m)
+    for j in inputs:
+        J[n + j, :] = 0.0
+        J[n + j, :n] = -K[j]
+    return J
 
 
 @dataclass(frozen=True, init=False, eq=False)
@@ -108,7 +127,7 @@ class StaggeredLoop(HeldLoop):
         if not isinstance(system, SampledDataSystem):
             raise InvalidValueError(f"system must be a sampledata.SampledDataSystem; got {type(system).__name__}")
         B, K = system.require_input_data("a staggered loop")
-        grouped = _groups(groups, B.shape[1])
+        grouped = input_groups(groups, B.shape[1])
         p = len(grouped)
         ph = np.arange(p) / p if phases is None else as_real_array(phases, "phases")
         if ph.shape != (p,) or np.any(ph < 0) or np.any(ph >= 1):
@@ -141,10 +160,7 @@ class StaggeredLoop(HeldLoop):
     @property
     def Abar(self) -> NDArray[np.float64]:
         """``[[A, B], [0, 0]]``: the held inputs do not change between updates."""
-        n, m = self.B.shape
-        out = np.zeros((n + m, n + m))
-        out[:n, :n], out[:n, n:] = self.A, self.B
-        return out
+        return held_flow_matrix(self.A, self.B)
 
     def jump(self, i: int) -> NDArray[np.float64]:
         """``J_i``: the update of group `i` (in the cyclic order), ``u_(g_i) <- -K_(g_i) x``.
@@ -158,12 +174,7 @@ class StaggeredLoop(HeldLoop):
         -------
         ndarray, shape (nstates, nstates)
         """
-        n = self.system.nstates
-        J = np.eye(self.nstates)
-        for j in self.groups[i]:
-            J[n + j, :] = 0.0
-            J[n + j, :n] = -self.K[j]
-        return J
+        return update_jump(self.K, self.groups[i])
 
     def event_map(self, i: int, h: float) -> NDArray[np.float64]:
         """``F(h) J_i``: group `i`'s update and the `h` seconds until the next one.

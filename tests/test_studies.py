@@ -9,7 +9,8 @@ from traffic import sweep
 
 def test_checkpoint_resumes_without_recomputing(tmp_path, monkeypatch):
     path = tmp_path / "mag.jsonl"
-    kw = dict(levels=(0.0, 0.1), trajectories=3, horizon=30.0, checkpoint=path)
+    # at 0.1 m/s^2 the 30 s run's decaying start still dominates its end: 0.5 shows the error's band
+    kw = dict(levels=(0.0, 0.5), trajectories=3, horizon=30.0, checkpoint=path)
     first = st.magnitude_error_study(**kw)
     assert len(path.read_text().splitlines()) == 2
     assert first[1].simulated > first[0].simulated       # the bound grows with the error
@@ -23,7 +24,7 @@ def test_checkpoint_resumes_without_recomputing(tmp_path, monkeypatch):
     assert repr(again) == repr(first)  # (nan != nan, so compare the text)
     # A new level is computed (and hits the patched simulator): recorded as failed, the sweep goes on.
     with pytest.warns(sweep.SweepWarning, match="1 of 1 points failed"):
-        rows = st.magnitude_error_study(**{**kw, "levels": (0.0, 0.1, 0.2)})
+        rows = st.magnitude_error_study(**{**kw, "levels": (0.0, 0.5, 0.2)})
     assert repr(rows) == repr(first)
     assert sweep.failed_points(path) == {0.2: "AssertionError: recomputed a finished row"}
 

@@ -27,6 +27,7 @@ class Settings(NamedTuple):
     stop_on_failure: bool
     rec_every: int
     window_start: int
+    act_steps: int  # the drivers decide every act_steps steps (from step 0) and hold their acceleration between
 
 
 @numba.njit(cache=True, inline="always")
@@ -100,6 +101,7 @@ def run_road(p0, v0, head_v, kinds, params, lengths, s_star, K, guided, sigma, u
     hold_steps, nsteps, dt = cfg.hold_steps, cfg.nsteps, cfg.dt
     a_min, s_d, d_nv, d_v, settle, diverge = cfg.a_min, cfg.s_d, cfg.d_nv, cfg.d_v, cfg.settle, cfg.diverge
     stop_on_failure, rec_every, window_start = cfg.stop_on_failure, cfg.rec_every, cfg.window_start
+    act_steps = cfg.act_steps
     T, n = p0.shape
     collided = np.zeros(T, dtype=np.bool_)
     settled = np.zeros(T, dtype=np.bool_)
@@ -118,6 +120,7 @@ def run_road(p0, v0, head_v, kinds, params, lengths, s_star, K, guided, sigma, u
         v = v0[j].copy()
         s = np.empty(n)
         a = np.empty(n)
+        decided = np.zeros(n)
         lead = np.empty(n)
         u_hist = np.zeros((updates.shape[1], m))
         acting = np.full(m, -1)
@@ -160,8 +163,11 @@ def run_road(p0, v0, head_v, kinds, params, lengths, s_star, K, guided, sigma, u
                             u -= K[c, 2 * i] * (s[i] - s_star[i]) + K[c, 2 * i + 1] * (v[i] - v_star)
                         u_hist[computed, c] = u
                 computed += 1
+            if k % act_steps == 0:
+                for i in range(n):
+                    decided[i] = _accel(kinds[i], params[i], s[i], v[i], lead[i])
             for i in range(n):
-                a[i] = _accel(kinds[i], params[i], s[i], v[i], lead[i])
+                a[i] = decided[i]
             if mode != 0:
                 for c in range(m):
                     for e in range(computed - 1, acting[c], -1):

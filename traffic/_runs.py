@@ -83,6 +83,7 @@ class Plan(NamedTuple):
     lengths: NDArray[np.float64]
     sampled: NDArray[np.float64]
     controlled: bool
+    act_steps: int  # the drivers' decision interval in steps (1: every step)
 
 
 def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horizon: float, dt: float, seed: int,
@@ -98,6 +99,7 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
     if not isinstance(trajectories, (int, np.integer)) or trajectories < 1:
         raise InvalidValueError(f"trajectories must be an integer >= 1; got {trajectories!r}")
     dt = as_positive(dt, "dt")
+    act_steps = action_steps(road, dt)
     horizon = as_positive(horizon, "horizon")
     random_delay = is_distribution(reaction_delay)
     if np.ndim(hold) == 2:
@@ -122,15 +124,16 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
     mode = 0 if K is None else (1 if road.guidance == "acceleration" else 2)
     s_star, v_star = road.equilibrium
     nsteps = int(round(horizon / dt))
-    rng = np.random.default_rng(seed)
     ds, dv = default_perturbation(road) if perturbation is None else perturbation
     if road.homogeneous:
         offset = 0 if ring else 1  # the open road's head is at 0 m, vehicle 1 one spacing behind it
         places = -(np.arange(n) + offset) * s_star
     else:
         places = -np.cumsum(road.spacings) + (road.spacings[0] if ring else 0.0)
-    p0 = places + rng.uniform(-ds, ds, size=(trajectories, n))
-    v0 = v_star + rng.uniform(-dv, dv, size=(trajectories, n))
+    # run j draws from its own stream: its start is the same however many runs are asked for
+    streams = [np.random.default_rng([seed, 0, j]) for j in range(trajectories)]
+    p0 = places + np.array([r.uniform(-ds, ds, size=n) for r in streams])
+    v0 = v_star + np.array([r.uniform(-dv, dv, size=n) for r in streams])
     if start is not None:
         x0 = np.asarray(start, dtype=float)
         if x0.shape != (trajectories, 2 * n) or not np.all(np.isfinite(x0)):
@@ -147,7 +150,7 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
         warnings.warn(f"{int(overlap.sum())} of {trajectories} trajectories start with a "
                       f"non-positive gap, vehicles overlapping (s* = {s_star:g} m, {how}); they count as collisions",
                       InitialOverlapWarning, stacklevel=3)
-    sigma = rng.integers(0, 2, size=(trajectories, n)).astype(float)
+    sigma = np.array([r.integers(0, 2, size=n) for r in streams], dtype=float)
     if d_nv == 0.0 and d_v == 0.0:
         sigma[:] = 0.0
     else:
@@ -165,7 +168,18 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
     sampled = np.full((trajectories, nsteps // hold_steps + 1), np.nan)
     return Plan(road, Kv, mode, ring, s_star, v_star, nsteps, dt, horizon, p0, v0, sigma, head_v, hold_steps,
                 updates, acts, channels, rec, nrec, window_start, float(tol), float(settle), float(diverge),
-                float(d_nv), float(d_v), lengths, sampled, K is not None)
+                float(d_nv), float(d_v), lengths, sampled, K is not None, act_steps)
+
+
+def action_steps(road: Road, dt: float) -> int:
+    """``road.action_step`` in steps of `dt` (1 when the drivers react continuously), or an error naming it."""
+    if road.action_step is None:
+        return 1
+    k = round(road.action_step / dt)
+    if k < 1 or abs(road.action_step - k * dt) > 1e-9 * max(dt, road.action_step):
+        raise InvalidValueError(f"the road's action_step must be a positive multiple of the step dt={dt:g} s; got "
+                                f"{road.action_step:g} s")
+    return int(k)
 
 
 def is_distribution(x: Any) -> bool:
@@ -204,10 +218,11 @@ def instruction_steps(hold: Any, delay: Any, trajectories: int, nsteps: int, dt:
     with `starts`, input ``c``'s instructions from step ``starts[c]`` on (the
     channel of each event; -1: every input at once).
     Random: holds drawn per trajectory until the horizon is covered (at least
-    one step each), delays per instruction, from their own stream of `seed`.
+    one step each), delays per instruction, from each trajectory's own stream
+    of `seed` (the same whatever the number of trajectories).
     The rows are padded past the horizon.
     """
-    rng = np.random.default_rng([seed, 1])
+    streams = [np.random.default_rng([seed, 1, j]) for j in range(trajectories)]
     if isinstance(hold, np.ndarray):  # every trajectory's own holds, the last repeated past the horizon
         steps = np.maximum(1, np.rint(hold / dt)).astype(np.int64)
         covered = int(steps.sum(axis=1).min())
@@ -220,7 +235,7 @@ def instruction_steps(hold: Any, delay: Any, trajectories: int, nsteps: int, dt:
         blocks, total = [], np.zeros(trajectories, dtype=np.int64)
         width = max(8, 2 * nsteps // hold_steps)
         while total.min() <= nsteps:  # each block covers the horizon on average twice
-            h = np.maximum(1, np.rint(np.asarray(hold.rvs(size=(trajectories, width), random_state=rng)) / dt))
+            h = np.maximum(1, np.rint(np.array([hold.rvs(size=width, random_state=r) for r in streams]) / dt))
             blocks.append(h.astype(np.int64))
             total += blocks[-1].sum(axis=1)
         steps = np.concatenate(blocks, axis=1)
@@ -239,7 +254,8 @@ def instruction_steps(hold: Any, delay: Any, trajectories: int, nsteps: int, dt:
         updates = np.broadcast_to(row, (trajectories, row.size)).copy()
     channels = np.broadcast_to(chan, updates.shape).copy()
     if is_distribution(delay):  # its support is in [0, inf) (checked by the caller)
-        lags = np.rint(np.asarray(delay.rvs(size=updates.shape, random_state=rng)) / dt).astype(np.int64)
+        lags = np.rint(np.array([delay.rvs(size=updates.shape[1], random_state=r) for r in streams])
+                       / dt).astype(np.int64)
     else:
         lags = np.full(updates.shape, int(round(delay / dt)), dtype=np.int64)
     return updates, updates + lags, channels

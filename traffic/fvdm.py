@@ -131,8 +131,10 @@ class FVDM(CarFollowingModel):
         v = np.asarray(v, dtype=float)
         if np.any(~np.isfinite(v)) or np.any(v < 0) or np.any(v > self.v_max):
             raise InvalidValueError(f"v must lie in [0, V1 + V2 = {self.v_max:g}]; got {v!r}")
+        # at V1 + V2 rounding puts the ratio just below 1 (a finite spacing) or past it (atanh's nan): both are inf
+        ratio = np.where(v >= self.v_max, 1.0, np.minimum((v - self.V1) / self.V2, 1.0))
         with np.errstate(divide="ignore"):
-            return self.length + (np.arctanh((v - self.V1) / self.V2) + self.C2) / self.C1
+            return self.length + (np.arctanh(ratio) + self.C2) / self.C1
 
     def partials(self, s: float) -> tuple[float, float, float]:
         """``(kappa V'(s), -(kappa + lam), lam)`` with ``V' = V2 C1 / cosh^2(C1 (s - length) - C2)``.

@@ -57,8 +57,9 @@ class OpenRoad(Road):
     def __init__(self, n: int = 20, spacing: float = 20.0, guided: int | Sequence[int] = 1,
                  model: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
                  guidance: str = "acceleration", *,
-                 ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None):
-        super().__init__(n, spacing, renamed_model(model, ovm), guidance, guided)
+                 ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
+                 action_step: float | None = None):
+        super().__init__(n, spacing, renamed_model(model, ovm), guidance, guided, action_step)
         self.length = float(np.sum(self.spacings))
 
     def replace(self, *, guided: int | Sequence[int] | None = None,
@@ -78,12 +79,13 @@ class OpenRoad(Road):
         OpenRoad
         """
         model = renamed_model(model, ovm, self.model)
-        return OpenRoad(self.n, self._spacing, self.guided if guided is None else guided, model, self.guidance)
+        return OpenRoad(self.n, self._spacing, self.guided if guided is None else guided, model, self.guidance,
+                        action_step=self.action_step)
 
     def __repr__(self) -> str:
         guided = self.guided[0] if self.ninputs == 1 else list(self.guided)
         return (f"OpenRoad(n={self.n}, spacing={self._spacing}, guided={guided}, "
-                f"model={self._drivers_repr()}, guidance={self.guidance!r})")
+                f"model={self._drivers_repr()}, guidance={self.guidance!r}{self._action_repr()})")
 
     def _matrices(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         A, B, lead = self._chain()

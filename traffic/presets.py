@@ -39,7 +39,8 @@ class Preset:
     guided: int = 1
     source: str = ""
 
-    def road(self, model: CarFollowingModel | None = None, guidance: str = "acceleration") -> RingRoad:
+    def road(self, model: CarFollowingModel | None = None, guidance: str = "acceleration", *,
+             action_step: float | None = None) -> RingRoad:
         """The experiment's ring.
 
         Parameters
@@ -47,12 +48,15 @@ class Preset:
         model : car-following model, optional
             Other drivers instead of the preset's.
         guidance : {"acceleration", "velocity"}, optional
+        action_step : float, optional
+            The human drivers' decision interval (s; :class:`~traffic.road.Road`).
 
         Returns
         -------
         RingRoad
         """
-        return RingRoad(self.n, self.length, self.model if model is None else model, guidance, self.guided)
+        return RingRoad(self.n, self.length, self.model if model is None else model, guidance, self.guided,
+                        action_step=action_step)
 
 
 #: The presets, by name.

@@ -58,10 +58,11 @@ class RingRoad(Road):
     def __init__(self, n: int = 20, length: float = 400.0,
                  model: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
                  guidance: str = "acceleration", guided: int | Sequence[int] = 1, *,
-                 ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None):
+                 ovm: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
+                 action_step: float | None = None):
         self.length = as_positive(length, "length")
         super().__init__(n, self.length / n if isinstance(n, (int, np.integer)) and n > 0 else 1.0,
-                         renamed_model(model, ovm), guidance, guided)
+                         renamed_model(model, ovm), guidance, guided, action_step)
 
     def replace(self, *, guided: int | Sequence[int] | None = None,
                 model: CarFollowingModel | Sequence[CarFollowingModel] | None = None,
@@ -80,12 +81,13 @@ class RingRoad(Road):
         RingRoad
         """
         model = renamed_model(model, ovm, self.model)
-        return RingRoad(self.n, self.length, model, self.guidance, self.guided if guided is None else guided)
+        return RingRoad(self.n, self.length, model, self.guidance, self.guided if guided is None else guided,
+                        action_step=self.action_step)
 
     def __repr__(self) -> str:
         guided = "" if self.guided == (1,) else f", guided={list(self.guided)}"
         return (f"RingRoad(n={self.n}, length={self.length}, model={self._drivers_repr()}, "
-                f"guidance={self.guidance!r}{guided})")
+                f"guidance={self.guidance!r}{guided}{self._action_repr()})")
 
     def _full(self):
         A, B, lead = self._chain()

@@ -50,6 +50,11 @@ class Road(abc.ABC):
     guided : int or sequence of int
         The guided vehicles (1..n, distinct), one input each, in increasing
         order of position.
+    action_step : float, optional
+        The human drivers' decision interval (s): each holds its acceleration
+        for `action_step` seconds between decisions, every driver deciding at
+        ``k action_step`` (SUMO's ``actionStepLength``, its drivers inserted
+        together). None: they react continuously (the paper's model).
 
     Attributes
     ----------
@@ -65,7 +70,8 @@ class Road(abc.ABC):
     length: float
 
     def __init__(self, n: int, spacing: float, model: CarFollowingModel | Sequence[CarFollowingModel],
-                 guidance: str, guided: int | Sequence[int] = 1) -> None:
+                 guidance: str, guided: int | Sequence[int] = 1, action_step: float | None = None) -> None:
+        self.action_step = None if action_step is None else as_positive(action_step, "action_step")
         if not isinstance(n, (int, np.integer)) or n < 2:
             raise InvalidValueError(f"n must be an integer >= 2; got {n!r}")
         population = as_drivers(model, int(n))
@@ -108,6 +114,24 @@ class Road(abc.ABC):
         Road
             Of the same kind, the rest unchanged.
         """
+
+    def with_action_step(self, action_step: float | None) -> "Road":
+        """The same road, its human drivers deciding every `action_step` seconds (None: continuously).
+
+        Parameters
+        ----------
+        action_step : float or None
+
+        Returns
+        -------
+        Road
+        """
+        out = self.replace()
+        out.action_step = None if action_step is None else as_positive(action_step, "action_step")
+        return out
+
+    def _action_repr(self) -> str:
+        return "" if self.action_step is None else f", action_step={self.action_step:g}"
 
     @property
     def ovm(self) -> CarFollowingModel | tuple[CarFollowingModel, ...]:
@@ -280,8 +304,69 @@ class Road(abc.ABC):
         -------
         sampledata.SampledDataSystem
             In the analysis coordinates.
+
+        Raises
+        ------
+        InvalidValueError
+            When the drivers decide every :attr:`action_step` seconds: this
+            loop of drivers who react continuously does not describe them
+            (:meth:`multirate_loop` does).
         """
+        if self.action_step is not None:
+            raise InvalidValueError(
+                f"the drivers decide every action_step={self.action_step:g} s, and the held loop of drivers who react "
+                "continuously does not describe them: use road.multirate_loop(K, hold) (exact periodic analysis), or "
+                "road.with_action_step(None) for the continuous drivers")
         return sd.SampledDataSystem(self.analysis_plant(), self.analysis_gain(K))
+
+    def multirate_loop(self, K: ArrayLike, hold: float, *, step: float = 0.01) -> sd.MultirateLoop:
+        """The linearised loop of drivers who decide every :attr:`action_step` s beside instructions held `hold` s.
+
+        Each human driver's acceleration is an input held between its
+        decisions, its linearised car-following law the gain (group 0, every
+        driver deciding at ``k action_step``); the guided vehicles'
+        instructions ``u = -K x`` are group 1, refreshed together every
+        `hold` seconds from ``t = 0``. Velocity guidance keeps the guided
+        driver's own relaxation continuous (only its instruction is held).
+
+        Parameters
+        ----------
+        K : array_like, shape (ninputs, 2n)
+            Full-coordinate gain.
+        hold : float
+            The instruction's period (s), a multiple of `step`.
+        step : float, optional
+            The grid of the action step and the hold (s).
+
+        Returns
+        -------
+        sampledata.MultirateLoop
+            In the analysis coordinates; its spectral radius is below 1
+            exactly when the periodic loop is stable.
+        """
+        if self.action_step is None:
+            raise InvalidValueError("the drivers react continuously (action_step is None): use road.sampled_data(K), "
+                                    "or road.with_action_step(T)")
+        T, S = self.T, self.S
+        A_full = self._full_matrices()
+        humans = [2 * i + 1 for i in range(self.n) if i + 1 not in self.guided]
+        A0 = A_full.copy()
+        A0[humans] = 0.0
+        rows = np.eye(2 * self.n)[:, humans]
+        Bh, Kh = S @ rows, -A_full[humans] @ T
+        plant = self.analysis_plant()
+        A = S @ A0 @ T
+        Bg = np.asarray(plant.B, dtype=float)
+        B = np.hstack([Bh, Bg])
+        gain = np.vstack([Kh, self.analysis_gain(K)])
+        N = A.shape[0]
+        system = sd.SampledDataSystem(control.ss(A, B, np.eye(N), np.zeros((N, B.shape[1]))), gain)
+        groups = [list(range(len(humans))), list(range(len(humans), B.shape[1]))]
+        return sd.MultirateLoop(system, [self.action_step, hold], groups, step=step)
+
+    def _full_matrices(self) -> NDArray[np.float64]:
+        """``A`` of the plant in full coordinates (the ring closed, the open road's head left out)."""
+        return np.asarray(self.plant().A, dtype=float)
 
     def _weights(self, gamma_s, gamma_v, gamma_u, convention):
         if convention not in H2_CONVENTIONS:

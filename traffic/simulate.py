@@ -37,6 +37,13 @@ Modelling choices the paper leaves open, and what is done here:
 * Reaction delay ``Sigma``: instruction k, computed from ``x(t_k)``, is
   applied from ``t_k + Sigma``; before the first one arrives the guided
   vehicle holds zero acceleration (velocity guidance: ``v*``).
+* Drivers who decide every ``T`` seconds (``road.action_step``, a multiple
+  of `dt`): every driver computes its model's acceleration at the steps
+  ``k T / dt`` and holds it in between, as SUMO's drivers do at their
+  ``actionStepLength`` (measured: their acceleration is constant between
+  action points, all of them deciding together from their insertion). A
+  guided vehicle follows its instruction every step; emergency braking and
+  magnitude errors still act every step.
 * Random timing: `hold` and `reaction_delay` may be ``scipy.stats``
   distributions. Each trajectory then draws its own holds (rounded to `dt`,
   at least one step) and each instruction its own delay (rounded to `dt`),
@@ -393,7 +400,8 @@ def simulate(
         params[i, :len(q)] = q
     cfg = Settings(float(road.length) if run.ring else 0.0, float(run.v_star), run.mode, run.hold_steps,
                    run.nsteps, float(run.dt), A_MIN, S_D if emergency_braking else -math.inf,
-                   run.d_nv, run.d_v, run.settle, run.diverge, bool(stop_on_failure), run.rec, run.window_start)
+                   run.d_nv, run.d_v, run.settle, run.diverge, bool(stop_on_failure), run.rec, run.window_start,
+                   run.act_steps)
     collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_road(
         run.p0, run.v0, run.head_v, kinds, params, run.lengths, np.array(road.spacings, dtype=float), run.K,
         np.array(road.guided, dtype=np.int64) - 1, run.sigma, run.updates, run.acts, run.channels, cfg, out_p,

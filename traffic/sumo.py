@@ -10,7 +10,13 @@ verdict rules) in SUMO, through ``libsumo``:
 * The human drivers are SUMO's: its ``IDM`` (or ``Krauss``) with the road's
   IDM parameters (``accel = a``, ``decel = b``, ``tau = T``, ``minGap = s0``,
   ``length``, ``maxSpeed = v0``, ``delta``), no speed deviation, deciding every
-  `action_step` seconds (SUMO's ``actionStepLength``).
+  `action_step` seconds (SUMO's ``actionStepLength``; the road's
+  ``action_step`` by default). What they do then was measured: at an action
+  point a driver's IDM acceleration of the current state (one of its
+  sub-steps at SUMO's step 0.1 s), held constant until the next point, every
+  driver deciding at the same steps from their common insertion at 0; the
+  guided vehicle's speed, set every step, is not held. Our simulator does
+  the same (:mod:`traffic.simulate`).
 * Each guided vehicle's instruction ``u = -K x(t_k)`` is computed by our
   controller from SUMO's state and held; its speed is set every step through
   ``vehicle.setSpeed`` with SUMO's own checks off (speed mode 0; `safe_speed`
@@ -22,7 +28,8 @@ verdict rules) in SUMO, through ``libsumo``:
 
 What differs from :func:`traffic.simulate`, and why the trajectories of the
 same drivers part (measured by the ``sumo`` study): SUMO moves a vehicle with
-its new speed (``x += v(t+dt) dt``, our Euler uses the old), its drivers
+the mean of its old and new speed (measured: ``x += (v(t) + v(t+dt)) dt / 2``;
+our Euler uses the old), its drivers
 never brake harder than their ``decel`` unless a collision is imminent (its
 safe-speed cap), and its step is 0.1 s here against our 0.01 s. Emergency
 braking and magnitude errors are ours alone and not emulated.
@@ -131,6 +138,10 @@ def _check(road: Any, car_following: str, action_step: float | None, dt: float) 
                                 "drivers (build it with model=traffic.IDM())")
     if not (isinstance(dt, (int, float)) and 0 < dt <= 1):
         raise InvalidValueError(f"dt must be a SUMO step length in (0, 1] s; got {dt!r}")
+    if action_step is not None and road.action_step is not None and not math.isclose(action_step, road.action_step):
+        raise InvalidValueError(f"action_step={action_step!r} differs from the road's action_step="
+                                f"{road.action_step:g}; give one of them")
+    action_step = road.action_step if action_step is None else action_step
     step = dt if action_step is None else float(action_step)
     if not (step > 0 and math.isfinite(step)) or abs(step / dt - round(step / dt)) > 1e-9:
         raise InvalidValueError(f"action_step must be a positive multiple of dt={dt:g} s; got {action_step!r}")
@@ -182,7 +193,8 @@ def simulate_sumo(
         Staggered instructions, as in :func:`traffic.simulate`.
     start : array_like, shape (trajectories, 2n), optional
     action_step : float, optional
-        The human drivers' decision interval (s), a multiple of `dt` (default `dt`).
+        The human drivers' decision interval (s), a multiple of `dt` (default:
+        the road's :attr:`~traffic.road.Road.action_step`, else `dt`).
     car_following : {"IDM", "Krauss"}, optional
         SUMO's model of the human drivers.
     safe_speed : bool, optional
