@@ -91,6 +91,10 @@ def parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser, argpars
                                 f"--model {key})")
     g.add_argument("--guidance", choices=GUIDANCE, default=_default(RingRoad, "guidance"),
                    help="what the instruction sets: the acceleration, or a velocity the driver tracks")
+    g.add_argument("--action-step", type=positive, default=None, metavar="T",
+                   help="the human drivers decide every T s and hold their acceleration in between (SUMO's "
+                        "actionStepLength; a multiple of the simulator's step); hold-limit and simulate take it "
+                        "(default: they react continuously)")
     g.add_argument("--trajectories", type=int, default=_default(simulate, "trajectories"),
                    help="simulated runs per hold, each from its own random initial perturbation")
     g.add_argument("--seed", type=int, default=_default(simulate, "seed"),
@@ -159,14 +163,19 @@ def driver_model(args):
     return kind(**{k: v for k, v in given.items() if v is not None})
 
 
-def _road(args) -> Road:
+def _road(args, *, action_step: bool = False) -> Road:
+    """The scenario's road; `action_step` says whether the command takes ``--action-step``."""
+    if getattr(args, "action_step", None) is not None and not action_step:
+        raise ValueError(f"--action-step is not supported by traffic {args.command} yet (hold-limit and simulate "
+                         "take it); leave it out")
     if not 0 <= args.driver_spread < 1:
         raise ValueError(f"--driver-spread must be in [0, 1) (a relative spread); got {args.driver_spread:g}")
     model = driver_model(args)
     drivers = random_drivers(args.n, args.driver_spread, seed=args.seed, model=model) if args.driver_spread else model
+    step = getattr(args, "action_step", None)
     if args.road == "open":
-        return OpenRoad(args.n, args.length / args.n, args.guided, drivers, args.guidance)
-    return RingRoad(args.n, args.length, drivers, args.guidance, args.guided)
+        return OpenRoad(args.n, args.length / args.n, args.guided, drivers, args.guidance, action_step=step)
+    return RingRoad(args.n, args.length, drivers, args.guidance, args.guided, action_step=step)
 
 
 def _positions(text: str) -> tuple[int, ...]:

@@ -79,8 +79,34 @@ def _staggered(road: Road, K, args) -> dict:
     return out
 
 
+#: Why drivers who decide every T s get no certificate for every hold pattern yet (the issue's note has the numbers).
+NOT_CERTIFIED = ("no certificate yet for drivers who decide every T s: the input-delay LMI of every channel certifies "
+                 "no hold on the Sugiyama ring at T = 0.5 s, and the lifted certificate for every phase needs one "
+                 "Lyapunov matrix per phase of the drivers' clock, an SDP the solvers here do not reach")
+
+
+def _action_step(road: Road, K, args) -> dict:
+    """Drivers who decide every T s: the exact periodic limit, every driver in step with the instruction from 0."""
+    t0 = time.perf_counter()
+    if not road.action_step / args.resolution - round(road.action_step / args.resolution) < 1e-9:
+        raise ValueError(f"--action-step {road.action_step:g} must be a multiple of --resolution {args.resolution:g}")
+    lim = sd.multirate_hold_limit(road.multirate_loop(K, args.resolution, step=args.resolution), 1)
+    return {"action_step": road.action_step, "exact_periodic": lim.delta,
+            "exact_periodic_first_unstable": None if lim.bounded else float(lim.holds[-1]),
+            "exact_periodic_radius": None if lim.bounded else float(lim.radii[-1]),
+            "lifted": None, "lifted_certified": False, "lk": None, "lk_certified": False,
+            "not_certified_because": NOT_CERTIFIED, "seconds_theory": round(time.perf_counter() - t0, 3)}
+
+
 def _answer(out: dict, args) -> str:
     """The plain sentence first: the hold certified for every pattern, the periodic limit, what simulation saw."""
+    if "action_step" in out:
+        text = (f"With drivers who decide every {out['action_step']:g} s, no hold is certified for every pattern of "
+                f"holds ({out['not_certified_because']}); held periodically, every driver deciding in step with the "
+                f"instruction from t = 0, up to {out['exact_periodic']:.4g} s (exact)")
+        if "simulation" in out:
+            text += f"; {args.trajectories} nonlinear simulations converge up to {out['simulation']:.2f} s"
+        return text + "."
     methods = [(out.get("lifted_certified"), out.get("lifted"), "the lifted maps"),
                (out["lk_certified"], out["lk"], "Prop. 2, Lyapunov-Krasovskii")]
     certified = max(((v, how) for ok, v, how in methods if ok and v and v > 0), default=None)
@@ -103,9 +129,11 @@ def run(args) -> int:
     """Carry the subcommand out; the exit status."""
     hush = quiet(args)
     _check(args)
-    road = _road(args)
+    road = _road(args, action_step=True)
     warn_size(road, quiet(args))
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
+    if road.action_step is not None:
+        return _run_action_step(road, K, args, hush)
     what = "" if args.no_lifted else ", lifted maps"
     with stage(f"certifying: exact periodic limit, Prop. 2 LMIs{what}, Prop. 1 bound ...", "certified", hush,
                certify_estimate(road)) as t0:
@@ -183,3 +211,34 @@ def run(args) -> int:
           "uncontrolled road forms waves")
     return 0
 
+
+
+def _run_action_step(road: Road, K, args, hush: bool) -> int:
+    """hold-limit with --action-step: the exact periodic limit and the simulations bracketed by it."""
+    if args.staggered or args.holds:
+        raise ValueError("--staggered and --random-holds are not supported with --action-step yet; leave them out")
+    with stage(f"exact periodic limit, the drivers deciding every {road.action_step:g} s ...", "exact", hush):
+        out = _action_step(road, K, args)
+    if not args.no_simulation:
+        with stage(f"simulating {args.trajectories} trajectories per hold (binary search) ...", "simulated",
+                   hush) as t1:
+            exact = out["exact_periodic"]
+            sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket=(exact - 0.1, exact + 0.1),
+                                        trajectories=args.trajectories, seed=args.seed)
+        out["simulation"] = sim.delta
+        out["simulation_above"] = sim.above
+        out["simulation_probes"] = len(sim.probes)
+        out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
+    if args.json:
+        print_json(out)
+        return 0
+    print(_answer(out, args))
+    print(f"scenario: {_where(road)}, {road.drivers[0] if road.homogeneous else 'drivers who differ'}, the drivers "
+          f"deciding every {road.action_step:g} s; controller: the road's H2 state feedback, k_mult {args.k_mult:g}")
+    if out["exact_periodic_first_unstable"] is not None:
+        print(f"  exact periodic limit       {out['exact_periodic']:.4g} s   (spectral radius "
+              f"{out['exact_periodic_radius']:.4f} over the hyperperiod at {out['exact_periodic_first_unstable']:.4g} "
+              "s)")
+    if "simulation" in out:
+        print(f"  simulation hold limit      {out['simulation']:.2f} s   ({out['simulation_probes']} simulated holds)")
+    return 0

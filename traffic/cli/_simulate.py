@@ -12,7 +12,7 @@ import time
 from ..scenarios import wave_amplification
 from ..simulate import PAPER_PERTURBATION, simulate
 from ..sumo import CAR_FOLLOWING, simulate_sumo
-from ._common import _brake, _default, _figures, _pair_of_floats, _road, positive, print_json, quiet, stage
+from ._common import _brake, _default, _figures, _pair_of_floats, _road, print_json, quiet, stage
 
 
 def add(command, scenario, control, study) -> None:
@@ -36,8 +36,6 @@ def add(command, scenario, control, study) -> None:
     sm.add_argument("--engine", choices=("numba", "sumo"), default="numba",
                     help="the simulator: ours (forward Euler, dt 0.01 s) or Eclipse SUMO (dt 0.1 s, its own IDM "
                          "drivers; a ring of IDM drivers; pip install '.[sumo]')")
-    sm.add_argument("--action-step", type=positive, default=None,
-                    help="SUMO: the human drivers' decision interval (s), a multiple of 0.1 (default: every step)")
     sm.add_argument("--car-following", choices=CAR_FOLLOWING, default="IDM",
                     help="SUMO: its model of the human drivers (IDM with the road's parameters, or Krauss)")
     sm.add_argument("--safe-speed", action="store_true",
@@ -61,7 +59,7 @@ def _run(road, K, args, open_road: bool, head: dict):
     if args.engine == "sumo":
         return simulate_sumo(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                              settle=0.0, diverge=0.0, record_every=0.5, perturbation=args.perturbation,
-                             action_step=args.action_step, car_following=args.car_following,
+                             car_following=args.car_following,
                              safe_speed=args.safe_speed)
     return simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                     settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
@@ -76,14 +74,14 @@ def run(args) -> int:
     folder = pathlib.Path(args.out).resolve().parent
     if not folder.is_dir():  # before the run, not after it
         raise InvalidValueError(f"--out {args.out}: the folder {folder} does not exist")
-    road = _road(args)
+    road = _road(args, action_step=True)
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
                                                           convention=args.convention)
     open_road = not road.closed
     if args.head_brake is not None and not open_road:
         raise InvalidValueError("--head-brake is for the open road (--road open)")
-    if args.engine != "sumo" and (args.action_step is not None or args.car_following != "IDM" or args.safe_speed):
-        raise InvalidValueError("--action-step, --car-following and --safe-speed are SUMO's: add --engine sumo")
+    if args.engine != "sumo" and (args.car_following != "IDM" or args.safe_speed):
+        raise InvalidValueError("--car-following and --safe-speed are SUMO's: add --engine sumo")
     head = {"head": args.head_brake} if open_road else {}
     with stage("simulating the uncontrolled road ..." if K is None else f"simulating hold {args.hold} s ...",
                "simulated", quiet(args)) as t0:
@@ -118,6 +116,6 @@ def _json(sim, args, seconds: float) -> dict:
 
     return {"engine": sim.engine, "hold": None if args.uncontrolled else sim.hold, "trajectories": len(sim.verdicts),
             "verdict": sim.verdict.label, "verdicts": [v.label for v in sim.verdicts],
-            "converged": int(sim.converged.sum()), "collided": int(sim.collided.sum()),
+            "action_step": args.action_step, "converged": int(sim.converged.sum()), "collided": int(sim.collided.sum()),
             "speed_spread": most(spread), "speed_spreads": [float(x) for x in spread],
             "growth_rate": most(rate), "growth_rates": [float(x) for x in rate], "seconds": round(seconds, 2)}
