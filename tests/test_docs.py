@@ -110,8 +110,8 @@ def test_the_package_namespaces_are_explicit():
         assert "globals" not in path.read_text()
         assert set(package.__all__) <= imported, set(package.__all__) - imported
     # and the lists are each module's __all__, in order (nothing added or forgotten by hand)
-    mods = ("loop", "system", "digital", "exact", "staggered", "specs", "timing", "jitter", "lyapunov", "lmi",
-            "cost", "design", "safety", "results", "errors")
+    mods = ("loop", "system", "digital", "exact", "staggered", "multirate", "specs", "timing", "jitter", "lyapunov",
+            "lmi", "cost", "design", "safety", "results", "errors")
     assert sampledata.__all__ == [n for m in mods for n in getattr(sampledata, m).__all__] + [
         "one_blas_thread", "scaling", "search", "validation", "specs", "laws"]
     lmi = ("krasovskii", "limit", "delay", "lifted", "hinf", "jitter", "robust", "staggered", "synthesis", "guaranteed",

@@ -50,6 +50,8 @@ class OpenRoad(Road):
     guidance : {"acceleration", "velocity"}
     ovm : optional
         The old name of `model`.
+    action_step : float, optional
+        The human drivers' decision interval (s; :class:`~traffic.road.Road`); None: continuous.
     """
 
     closed = False

@@ -42,6 +42,8 @@ class RingRoad(Road):
         The guided vehicles, one input each (vehicle 1 by default).
     ovm : optional
         The old name of `model`.
+    action_step : float, optional
+        The human drivers' decision interval (s; :class:`~traffic.road.Road`); None: continuous.
 
     Notes
     -----
