@@ -102,6 +102,8 @@ from .lmi import (
     lk_hold_limit,
     lk_state_feedback,
     LoopSet,
+    multirate_certificate,
+    multirate_hold_limit,
     RobustCertificate,
     robust_certificate,
     robust_hold_limit,
@@ -132,7 +134,7 @@ from .results import (
     Verifiable,
     Verdict,
 )
-from .multirate import MultirateHoldLimit, MultirateLoop, multirate_hold_limit
+from .multirate import MultiratePeriodicLimit, MultirateLoop, multirate_periodic_limit
 from .safety import SafeSet, fastest_decay, largest_safe_set, safe_level
 from .staggered import StaggeredLoop
 from .system import MAX_PENDING, SampledDataSystem
@@ -158,7 +160,7 @@ from .timing import (
 __all__ = [
     "HeldLoop", "SampledDataSystem", "MAX_PENDING", "DigitalLoop", "require_static", "spectral_radius", "stability_map",
     "periodic_hold_limit", "continuous_abscissa", "StaggeredLoop", "MultirateLoop",
-    "MultirateHoldLimit", "multirate_hold_limit", "Holds", "Delay", "HoldFamily", "TimingModes",
+    "MultiratePeriodicLimit", "multirate_periodic_limit", "Holds", "Delay", "HoldFamily", "TimingModes",
     "held_response", "HeldResponse", "hold_distribution", "MeanSquareRadius", "ExpectedCost", "MeanSquareLimit",
     "mean_square_radius", "mean_square_hold_limit", "expected_cost", "HoldPattern", "destabilising_pattern",
     "LyapunovExponent", "AlmostSureLimit", "lyapunov_exponent", "almost_sure_hold_limit", "JitterMargin",
@@ -166,7 +168,8 @@ __all__ = [
     "fridman_lmis", "lk_hold_limit", "delay_lmis", "lifted_certificate", "lifted_hold_limit", "lifted_lmi",
     "HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit", "hinf_lmis",
     "JitterCertificate", "LoopSet", "RobustCertificate", "robust_certificate", "robust_hold_limit",
-    "staggered_certificate", "staggered_hold_limit", "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
+    "staggered_certificate", "staggered_hold_limit", "multirate_certificate", "multirate_hold_limit",
+    "h2_state_feedback", "lk_state_feedback", "LKSynthesis",
     "GuaranteedCost", "guaranteed_cost", "LiftedSynthesis", "lifted_state_feedback", "verify_certificate",
     "discretised_weights", "held_cost", "LQRD", "HoldDesign", "lqrd", "design_for_hold", "RandomHoldSynthesis",
     "random_hold_state_feedback", "SafeSet", "safe_level", "largest_safe_set", "fastest_decay", "Summarised", "Result",

@@ -22,7 +22,7 @@ between decisions) beside a guided driver's instruction held ``Delta``. A
 :class:`~sampledata.StaggeredLoop` is the case of one period, its groups at
 the phases ``o_i T`` (the jumps and the flow are shared with it).
 
-:func:`multirate_hold_limit` scans one group's period on the step grid, the
+:func:`multirate_periodic_limit` scans one group's period on the step grid, the
 others fixed, for the first that loses stability (stability need not be
 monotone in a period: the scan reports where it is first lost).
 
@@ -48,7 +48,7 @@ from .staggered import held_flow_matrix, input_groups, update_jump
 from .system import SampledDataSystem
 from .validation import as_count, as_positive, as_real_array
 
-__all__ = ["MultirateLoop", "MultirateHoldLimit", "multirate_hold_limit"]
+__all__ = ["MultirateLoop", "MultiratePeriodicLimit", "multirate_periodic_limit"]
 
 #: Periods up to this many steps a hyperperiod may span (the product of events stays short).
 MAX_HYPERPERIOD = 10**6
@@ -250,8 +250,8 @@ class MultirateLoop:
 
 
 @dataclass(frozen=True, repr=False)
-class MultirateHoldLimit(Result):
-    """The exact limit of one group's period, the others' fixed (:func:`multirate_hold_limit`).
+class MultiratePeriodicLimit(Result):
+    """The exact limit of one group's period, the others' fixed (:func:`multirate_periodic_limit`).
 
     Attributes
     ----------
@@ -293,14 +293,14 @@ class MultirateHoldLimit(Result):
         others = ", ".join(f"{t:g} s" for i, t in enumerate(self.loop.periods) if i != self.group) or "none"
         tail = ("no loss of stability up to the scan's top" if self.bounded
                 else f"rho = {self.radii[-1]:.4f} at {self.holds[-1]:.4g} s")
-        return (f"MultirateHoldLimit: group {self.group} stable for every period up to {self.delta:.4g} s on the "
+        return (f"MultiratePeriodicLimit: group {self.group} stable for every period up to {self.delta:.4g} s on the "
                 f"grid of {self.loop.step:g} s (exact, lifted map over the hyperperiod); {tail}; the other groups' "
                 f"periods: {others}")
 
 
 @one_blas_thread
-def multirate_hold_limit(loop: MultirateLoop, group: int, *, upper: float | None = None,
-                         max_scans: int = 2000) -> MultirateHoldLimit:
+def multirate_periodic_limit(loop: MultirateLoop, group: int, *, upper: float | None = None,
+                         max_scans: int = 2000) -> MultiratePeriodicLimit:
     """The longest period of `group` on the step grid up to which the loop is stable, the others' periods fixed.
 
     Parameters
@@ -316,7 +316,7 @@ def multirate_hold_limit(loop: MultirateLoop, group: int, *, upper: float | None
 
     Returns
     -------
-    MultirateHoldLimit
+    MultiratePeriodicLimit
     """
     if not isinstance(loop, MultirateLoop):
         raise InvalidValueError(f"loop must be a sampledata.MultirateLoop; got {type(loop).__name__}")
@@ -341,7 +341,7 @@ def multirate_hold_limit(loop: MultirateLoop, group: int, *, upper: float | None
             break
     stable = [h for h, r in zip(holds, radii) if r < 1]
     bounded = radii[-1] < 1
-    return MultirateHoldLimit(stable[-1] if stable else 0.0, int(group), np.array(holds), np.array(radii), bounded,
+    return MultiratePeriodicLimit(stable[-1] if stable else 0.0, int(group), np.array(holds), np.array(radii), bounded,
                               loop.with_period(group, holds[-1]))
 
 

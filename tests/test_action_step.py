@@ -28,7 +28,7 @@ def sugiyama():
 
 
 def _limit(ring, K, T, step):
-    return sd.multirate_hold_limit(ring.with_action_step(T).multirate_loop(K, step, step=step), 1)
+    return sd.multirate_periodic_limit(ring.with_action_step(T).multirate_loop(K, step, step=step), 1)
 
 
 def test_drivers_who_decide_every_step_are_the_continuous_drivers_in_the_limit(sugiyama):

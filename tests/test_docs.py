@@ -114,6 +114,6 @@ def test_the_package_namespaces_are_explicit():
             "lmi", "cost", "design", "safety", "results", "errors")
     assert sampledata.__all__ == [n for m in mods for n in getattr(sampledata, m).__all__] + [
         "one_blas_thread", "scaling", "search", "validation", "specs", "laws"]
-    lmi = ("krasovskii", "limit", "delay", "lifted", "hinf", "jitter", "robust", "staggered", "synthesis", "guaranteed",
-           "lifted_synthesis", "recheck")
+    lmi = ("krasovskii", "limit", "delay", "lifted", "hinf", "jitter", "robust", "staggered", "multirate",
+           "synthesis", "guaranteed", "lifted_synthesis", "recheck")
     assert sampledata.lmi.__all__ == [n for m in lmi for n in getattr(sampledata.lmi, m).__all__]

@@ -59,7 +59,7 @@ def test_one_period_with_phases_is_the_staggered_loop(two_inputs):
 def test_the_limit_of_one_input_held_alone_is_the_periodic_limit_on_its_grid(classic):
     # a single group: the scan's first loss of stability brackets the exact limit 1.7294 s (Fridman 2010)
     loop = sd.MultirateLoop(classic, periods=[0.01], step=0.01)
-    lim = sd.multirate_hold_limit(loop, 0)
+    lim = sd.multirate_periodic_limit(loop, 0)
     exact = float(sd.periodic_hold_limit(classic))
     assert lim.delta <= exact < lim.delta + 0.01 and not lim.bounded
     assert lim.radii[-1] >= 1 > lim.radii[-2]
@@ -73,13 +73,13 @@ def test_the_answer_does_not_depend_on_the_time_unit(two_inputs):
     a = sd.MultirateLoop(two_inputs, periods=[0.4, 0.6], phases=[0.2, 0.0], step=0.1)
     b = sd.MultirateLoop(minutes, periods=[0.4 / c, 0.6 / c], phases=[0.2 / c, 0.0], step=0.1 / c)
     assert a.spectral_radius() == pytest.approx(b.spectral_radius(), rel=1e-9)
-    la, lb = sd.multirate_hold_limit(a, 1), sd.multirate_hold_limit(b, 1)
+    la, lb = sd.multirate_periodic_limit(a, 1), sd.multirate_periodic_limit(b, 1)
     assert la.delta == pytest.approx(lb.delta * c, rel=1e-9) and len(la.holds) == len(lb.holds)
 
 
 def test_a_slower_second_clock_lowers_the_first_s_limit(two_inputs):
-    fast = sd.multirate_hold_limit(sd.MultirateLoop(two_inputs, periods=[0.05, 0.05], step=0.05), 0)
-    slow = sd.multirate_hold_limit(sd.MultirateLoop(two_inputs, periods=[0.05, 1.0], step=0.05), 0)
+    fast = sd.multirate_periodic_limit(sd.MultirateLoop(two_inputs, periods=[0.05, 0.05], step=0.05), 0)
+    slow = sd.multirate_periodic_limit(sd.MultirateLoop(two_inputs, periods=[0.05, 1.0], step=0.05), 0)
     assert slow.delta < fast.delta
 
 
@@ -99,9 +99,9 @@ def test_bad_periods_are_refused_naming_the_argument(two_inputs, kwargs, match):
 def test_bad_arguments_of_the_limit_are_refused(two_inputs):
     loop = sd.MultirateLoop(two_inputs, periods=[0.2, 0.3], step=0.1)
     with pytest.raises(sd.InvalidValueError, match=r"group must be an index in \[0, ngroups=2\)"):
-        sd.multirate_hold_limit(loop, 2)
+        sd.multirate_periodic_limit(loop, 2)
     with pytest.raises(sd.InvalidValueError, match="MultirateLoop"):
-        sd.multirate_hold_limit(two_inputs, 0)
+        sd.multirate_periodic_limit(two_inputs, 0)
     with pytest.raises(sd.InvalidValueError, match="SampledDataSystem"):
         sd.MultirateLoop(control.ss(-1, 1, 1, 0), periods=[0.1], step=0.1)
 
@@ -109,7 +109,7 @@ def test_bad_arguments_of_the_limit_are_refused(two_inputs):
 def test_an_overflowing_flow_is_an_unstable_scan_end():
     plant = control.ss([[5.0]], [[1.0]], [[1.0]], 0)
     loop = sd.MultirateLoop(sd.SampledDataSystem(plant, [[6.0]]), periods=[1.0], step=1.0)
-    lim = sd.multirate_hold_limit(loop, 0, upper=400.0)
+    lim = sd.multirate_periodic_limit(loop, 0, upper=400.0)
     assert lim.delta == 0.0 and lim.radii[-1] >= 1
 
 

@@ -13,6 +13,7 @@ from . import (  # submodules, reached as sampledata.design etc.
     lifted as lifted,
     lifted_synthesis as lifted_synthesis,
     limit as limit,
+    multirate as multirate,
     recheck as recheck,
     robust as robust,
     staggered as staggered,
@@ -29,6 +30,7 @@ from .limit import lk_hold_limit
 from .recheck import verify_certificate
 from .robust import LoopSet, RobustCertificate, robust_certificate, robust_hold_limit
 from .staggered import staggered_certificate, staggered_hold_limit
+from .multirate import multirate_certificate, multirate_hold_limit
 from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 
 __all__ = [
@@ -36,7 +38,7 @@ __all__ = [
     "lifted_lmi", "HinfCertificate", "HinfHoldLimit", "hinf_certificate", "hinf_min_gamma", "hinf_hold_limit",
     "hinf_lmis", "JitterCertificate", "LoopSet",
     "RobustCertificate", "robust_certificate", "robust_hold_limit", "staggered_certificate",
-    "staggered_hold_limit",
+    "staggered_hold_limit", "multirate_certificate", "multirate_hold_limit",
     "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "GuaranteedCost", "guaranteed_cost",
     "LiftedSynthesis", "lifted_state_feedback",
     "verify_certificate",

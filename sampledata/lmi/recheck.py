@@ -83,7 +83,7 @@ def verify_certificate(loop: Any, cert: Checked, *, margin: float = DEFAULTS.mar
     if not cert.matrices:
         return dataclasses.replace(cert, status=Status.NOT_VERIFIED, margin=-math.inf, spent=None)
     norm = cert.form.normalise(loop)
-    size = norm.system.nstates
+    size = norm.system.A.shape[0]  # every form's matrices cover at least the plant's state
     for name, M in cert.matrices.items():
         if M.ndim != 2 or M.shape[0] != M.shape[1] or M.shape[0] < size:
             raise InvalidValueError(f"cert.matrices[{name!r}] has shape {M.shape}; expected square, at least "

@@ -79,31 +79,54 @@ def _staggered(road: Road, K, args) -> dict:
     return out
 
 
-#: Why drivers who decide every T s get no certificate for every hold pattern yet (the issue's note has the numbers).
-NOT_CERTIFIED = ("no certificate yet for drivers who decide every T s: the input-delay LMI of every channel certifies "
-                 "no hold on the Sugiyama ring at T = 0.5 s, and the lifted certificate for every phase needs one "
-                 "Lyapunov matrix per phase of the drivers' clock, an SDP the solvers here do not reach")
+#: The grid of the certificate for drivers who decide every T s (SUMO's step): every update on it.
+CERTIFICATE_STEP = 0.1
 
 
 def _action_step(road: Road, K, args) -> dict:
-    """Drivers who decide every T s: the exact periodic limit, every driver in step with the instruction from 0."""
+    """Drivers who decide every T s: the exact periodic limit and the certificate for every pattern and offset."""
     t0 = time.perf_counter()
-    if not road.action_step / args.resolution - round(road.action_step / args.resolution) < 1e-9:
-        raise ValueError(f"--action-step {road.action_step:g} must be a multiple of --resolution {args.resolution:g}")
-    lim = sd.multirate_hold_limit(road.multirate_loop(K, args.resolution, step=args.resolution), 1)
-    return {"action_step": road.action_step, "exact_periodic": lim.delta,
-            "exact_periodic_first_unstable": None if lim.bounded else float(lim.holds[-1]),
-            "exact_periodic_radius": None if lim.bounded else float(lim.radii[-1]),
-            "lifted": None, "lifted_certified": False, "lk": None, "lk_certified": False,
-            "not_certified_because": NOT_CERTIFIED, "seconds_theory": round(time.perf_counter() - t0, 3)}
+    T = float(road.action_step or 0.0)
+    if abs(T / args.resolution - round(T / args.resolution)) > 1e-9:
+        raise ValueError(f"--action-step {T:g} must be a multiple of --resolution {args.resolution:g}")
+    lim = sd.multirate_periodic_limit(road.multirate_loop(K, args.resolution, step=args.resolution), 1)
+    out: dict[str, Any] = {
+        "action_step": T, "exact_periodic": lim.delta,
+        "exact_periodic_first_unstable": None if lim.bounded else float(lim.holds[-1]),
+        "exact_periodic_radius": None if lim.bounded else float(lim.radii[-1]),
+        "seconds_theory": round(time.perf_counter() - t0, 3)}
+    if args.no_lifted:
+        return out
+    step = CERTIFICATE_STEP if abs(T / CERTIFICATE_STEP - round(T / CERTIFICATE_STEP)) < 1e-9 else args.resolution
+    loop = road.multirate_loop(K, step, step=step)
+    t1 = time.perf_counter()
+    cert = sd.multirate_hold_limit(loop, progress=not args.quiet)
+    out.update({"lifted": cert.delta if cert.certified else 0.0, "lifted_certified": cert.certified,
+                "lifted_grid": step, "lifted_shortest": T, "seconds_lifted": round(time.perf_counter() - t1, 3)})
+    if not cert.certified:
+        clocks = round(T / step)
+        size = loop.system.nstates + len(loop.groups[0])
+        out["not_certified_because"] = (
+            f"no one quadratic Lyapunov function of the state and the drivers' held accelerations serves every "
+            f"offset of the drivers' clock ({clocks} on the {step:g} s grid) even at gaps of {T:g} s; one matrix per "
+            f"offset might, an SDP of {clocks} x {size * (size + 1) // 2} unknowns not built yet")
+    return out
 
 
 def _answer(out: dict, args) -> str:
     """The plain sentence first: the hold certified for every pattern, the periodic limit, what simulation saw."""
     if "action_step" in out:
-        text = (f"With drivers who decide every {out['action_step']:g} s, no hold is certified for every pattern of "
-                f"holds ({out['not_certified_because']}); held periodically, every driver deciding in step with the "
-                f"instruction from t = 0, up to {out['exact_periodic']:.4g} s (exact)")
+        T = out["action_step"]
+        if out.get("lifted_certified"):
+            text = (f"With drivers who decide every {T:g} s, the instruction may be held up to {out['lifted']:.2f} s "
+                    f"between updates, for every pattern of holds between {T:g} s and that on the "
+                    f"{out['lifted_grid']:g} s grid and every offset of the drivers' clock (certified)")
+        elif "lifted" in out:
+            text = f"With drivers who decide every {T:g} s, no hold is certified ({out['not_certified_because']})"
+        else:
+            text = f"With drivers who decide every {T:g} s"
+        text += (f"; held periodically, every driver deciding in step with the instruction from t = 0, up to "
+                 f"{out['exact_periodic']:.4g} s (exact)")
         if "simulation" in out:
             text += f"; {args.trajectories} nonlinear simulations converge up to {out['simulation']:.2f} s"
         return text + "."
@@ -217,7 +240,9 @@ def _run_action_step(road: Road, K, args, hush: bool) -> int:
     """hold-limit with --action-step: the exact periodic limit and the simulations bracketed by it."""
     if args.staggered or args.holds:
         raise ValueError("--staggered and --random-holds are not supported with --action-step yet; leave them out")
-    with stage(f"exact periodic limit, the drivers deciding every {road.action_step:g} s ...", "exact", hush):
+    what = "" if args.no_lifted else " and the certificate for every pattern and clock offset"
+    with stage(f"the drivers deciding every {road.action_step:g} s: exact periodic limit{what} ...", "certified",
+               hush):
         out = _action_step(road, K, args)
     if not args.no_simulation:
         with stage(f"simulating {args.trajectories} trajectories per hold (binary search) ...", "simulated",
@@ -241,4 +266,8 @@ def _run_action_step(road: Road, K, args, hush: bool) -> int:
               "s)")
     if "simulation" in out:
         print(f"  simulation hold limit      {out['simulation']:.2f} s   ({out['simulation_probes']} simulated holds)")
+    if "lifted" in out:
+        cert = "certified" if out["lifted_certified"] else "not certified"
+        print(f"  lifted, every clock offset {out['lifted']:.2f} s   ({cert}; gaps from {out['lifted_shortest']:g} s "
+              f"on the {out['lifted_grid']:g} s grid, {out['seconds_lifted']:.1f} s)")
     return 0

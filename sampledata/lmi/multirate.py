@@ -1,0 +1,319 @@
+"""Inputs on clocks of their own beside an instruction held any pattern: one Lyapunov matrix for every phase.
+
+The setting is a :class:`~sampledata.MultirateLoop` whose *last* group is the
+instruction: it is refreshed at arbitrary times, consecutive refreshes at
+least `shortest` and at most `delta` apart, all on the loop's step grid; the
+other groups keep their clocks (their periods and their phases relative to
+one another), at any offset from the instruction's updates. Sampled at the
+instruction's updates, the state ``z = (x, u_o)`` (the plant and the other
+groups' held inputs; the instruction's own is refreshed there) obeys
+
+    z_(k+1) = M(h_k, c_k) z_k,
+
+``h_k`` the gap in steps and ``c_k`` the other groups' clock (steps into their
+hyperperiod) at the update: ``M`` refreshes the instruction (and the groups
+due at ``c``), then steps the held flow ``e^{Abar step}`` ``h`` times, refreshing
+each other group when its clock comes round. If ``P > 0`` and
+
+    M(h, c)^T P M(h, c) - P <= -eps I   for every clock c and every gap h on the grid of [shortest, delta],
+
+then ``V = z^T P z`` shrinks by the factor ``1 - eps / lambda_max(P)`` at every
+update whatever the gaps and the clock: exponential stability for every hold
+pattern of the instruction and every offset between the clocks (even one
+that drifts). The maps are finitely many, so the check is exact: each
+inequality is verified in numpy with the margin, in the normalised
+coordinates of :mod:`sampledata.scaling` (the state balanced, the time
+unit the loop's own).
+
+Why `shortest`: a gap that ends before some other group comes round keeps
+that group's held input as it was (an identity block of ``M``), and no
+decrease can be strict. Its default is the longest of the other periods, so
+that every gap holds an update of every other group; a shorter one is
+allowed and fails where that happens. With no other group ``M`` is the
+lifted map of the hold on the grid, and this is the lifted certificate for
+holds on a grid.
+
+Not covered: other groups whose phases relative to one another are unknown
+(each human driver deciding at a moment of their own): every combination
+of phases is another map, and the combinations grow as the phases' count
+to the power of the groups.
+
+A dense SDP (:func:`~sampledata.lmi.solve.solve_congruences`) proposes ``P`` from
+the maps of the gaps' ends; the maps whose inequality it fails are added and
+the SDP solved again, for at most `rounds` solves.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from .._blas import one_blas_thread
+from ..errors import HoldLimitWarning, InvalidValueError
+from ..exact import continuous_abscissa
+from ..multirate import MultirateLoop, multirate_periodic_limit
+from ..options import DEFAULTS
+from ..results import Certificate, CertifiedHoldLimit, Form, Status
+from ..scaling import Normalisation, normalise
+from ..search import Progress, descending_search
+from ..validation import as_count, as_positive
+from .solve import DENSE, solve_congruences
+
+__all__ = ["multirate_certificate", "multirate_hold_limit"]
+
+#: Maps added to the SDP per round: the worst-failing ones.
+ADDED = 8
+
+
+def multirate_normalisation(loop: MultirateLoop) -> Normalisation[Any]:
+    """The loop of the normalised plant, its clocks in the normalised time; held inputs keep their units.
+
+    Parameters
+    ----------
+    loop : MultirateLoop
+
+    Returns
+    -------
+    Normalisation
+    """
+    norm = normalise(loop.system)
+    scaled = MultirateLoop(norm.system, [norm.time(t) for t in loop.periods], loop.groups,
+                           [norm.time(o) for o in loop.phases], step=norm.time(loop.step))
+    return Normalisation(scaled, norm.d, norm.c)  # type: ignore[type-var]
+
+
+def _steps(loop: MultirateLoop, t: float, name: str) -> int:
+    k = round(t / loop.step)
+    if k < 1 or abs(t - k * loop.step) > 1e-9 * max(t, loop.step):
+        raise InvalidValueError(f"{name} must be a positive multiple of the loop's step={loop.step:g}; got {t:g}")
+    return int(k)
+
+
+def event_maps(loop: MultirateLoop, a: int, b: int) -> dict[tuple[int, int], NDArray[np.float64]]:
+    """``M(h, c)`` for every gap ``h`` in ``a..b`` steps and every clock ``c`` of the other groups (module notes).
+
+    Parameters
+    ----------
+    loop : MultirateLoop
+        Its last group is the instruction.
+    a, b : int
+        Shortest and longest gap, in steps (``1 <= a <= b``).
+
+    Returns
+    -------
+    dict of (h, c) to ndarray, shape (n + m_o, n + m_o)
+    """
+    n, N = loop.system.nstates, loop.nstates
+    others = loop._ticks[:-1]
+    L = math.lcm(*(t for t, _ in others)) if others else 1
+    own = [j for j in loop.groups[-1]]
+    keep = [i for i in range(N) if i - n not in own]
+    Abar = np.zeros((N, N))
+    Abar[:n, :n], Abar[:n, n:] = loop.A, loop.B
+    E = scipy.linalg.expm(Abar * loop.step)
+
+    def due(t: int) -> list[int]:
+        return [i for i, (period, phase) in enumerate(others) if (t - phase) % period == 0]
+
+    jumps = {t: loop.jump(due(t)) for t in range(L)}
+    out = {}
+    embed = np.eye(N)[:, keep]
+    for c in range(L):
+        W = E @ jumps[c] @ loop.jump([loop.ngroups - 1]) @ embed
+        for h in range(1, b + 1):
+            if h >= a:
+                out[h, c] = W[keep]
+            W = E @ jumps[(c + h) % L] @ W
+    return out
+
+
+def _check(maps, P: NDArray[np.float64], margin: float) -> tuple[float, list[tuple[int, int]]]:
+    """The verified margin of ``P`` (scaled to unit norm) and the maps in the order of their failure."""
+    P = (P + P.T) / 2
+    P = P / np.linalg.eigvalsh(P)[-1]
+    low = float(np.linalg.eigvalsh(P)[0])
+    worst = {key: float(np.linalg.eigvalsh(_sym(M.T @ P @ M - P))[-1]) for key, M in maps.items()}
+    got = min(low, -max(worst.values()))
+    failing = sorted((k for k, w in worst.items() if w > -margin), key=lambda k: -worst[k])
+    return got, failing
+
+
+def _sym(X: NDArray[np.float64]) -> NDArray[np.float64]:
+    return (X + X.T) / 2
+
+
+@one_blas_thread
+def multirate_certificate(
+    loop: MultirateLoop,
+    delta: float,
+    *,
+    shortest: float | None = None,
+    margin: float = DEFAULTS.margin,
+    rounds: int = DEFAULTS.rounds,
+) -> Certificate:
+    """Certificate that the instruction (the last group) may be held any pattern of gaps in ``[shortest, delta]``.
+
+    The other groups keep their clocks at any offset from the instruction's
+    updates; every update falls on the loop's step grid (module notes).
+
+    Parameters
+    ----------
+    loop : MultirateLoop
+        Its last group is the instruction (its period and phase play no part).
+    delta : float
+        Longest gap between the instruction's updates (s), a multiple of the step.
+    shortest : float, optional
+        Shortest gap (s), a multiple of the step in ``[step, delta]``; by
+        default the longest period of the other groups (module notes).
+    margin : float, optional
+        Verified margin in normalised coordinates (``P`` of unit norm).
+    rounds : int, optional
+        SDP solves at most, each adding the maps the last ``P`` failed.
+
+    Returns
+    -------
+    Certificate
+        ``Form.MULTIRATE`` with ``P`` of the sampled state ``(x, u_o)``
+        (the plant and the other groups' inputs), ``grid`` the gaps (s) of the
+        last SDP and ``shortest_hold`` the shortest gap.
+    """
+    if not isinstance(loop, MultirateLoop):
+        raise InvalidValueError(f"loop must be a sampledata.MultirateLoop; got {type(loop).__name__}")
+    delta = as_positive(delta, "delta")
+    b = _steps(loop, delta, "delta")
+    default = max((t for t in loop.periods[:-1]), default=loop.step)
+    shortest = min(default, delta) if shortest is None else as_positive(shortest, "shortest")
+    a = _steps(loop, shortest, "shortest")
+    if a > b:
+        raise InvalidValueError(f"shortest={shortest:g} exceeds delta={delta:g}")
+    rounds = as_count(rounds, "rounds", 1)
+    margin = as_positive(margin, "margin")
+    if continuous_abscissa(loop.system) >= 0:
+        return Certificate(Status.UNSTABLE_LOOP, delta, form=MULTIRATE, shortest_hold=shortest)
+    norm = multirate_normalisation(loop)
+    maps = event_maps(norm.system, a, b)
+    size = next(iter(maps.values())).shape[0]
+    I = np.eye(size)
+    if max(float(np.max(np.abs(np.linalg.eigvals(M)))) for M in maps.values()) >= 1:
+        # M^T P M < P forces rho(M) < 1: the LMIs are infeasible, no solve needed
+        return Certificate(Status.NOT_FEASIBLE, delta, form=MULTIRATE, shortest_hold=shortest)
+    chosen = [k for k in maps if k[0] in (a, b)]
+    status, got, P, stats = Status.NOT_VERIFIED, -math.inf, None, None
+    for _ in range(rounds):
+        failure, stats, _t, proposed = solve_congruences([[(maps[k], maps[k], 1.0), (I, I, -1.0)] for k in chosen],
+                                                         size, DENSE)
+        if proposed is None or failure is not None:
+            status = failure or Status.SOLVER_FAILED
+            break
+        got, failing = _check(maps, proposed, margin)
+        P = proposed / np.linalg.eigvalsh(_sym(proposed))[-1]
+        if not failing:
+            status = Status.CERTIFIED
+            break
+        new = [k for k in failing if k not in chosen][:ADDED]
+        if not new:
+            break
+        chosen += new
+    grid = tuple(sorted({h * norm.system.step for h, _ in chosen}))
+    cert = Certificate(status, norm.time(delta), got, {} if P is None else {"P": _sym(P)}, stats, form=MULTIRATE,
+                       grid=grid, shortest_hold=norm.time(shortest))
+    return norm.restore(cert, delta)
+
+
+@one_blas_thread
+def multirate_hold_limit(
+    loop: MultirateLoop,
+    *,
+    shortest: float | None = None,
+    upper: float | None = None,
+    margin: float = DEFAULTS.margin,
+    rounds: int = DEFAULTS.rounds,
+    time_limit: float | None = 300.0,
+    progress: bool = False,
+) -> CertifiedHoldLimit:
+    """The longest gap ``delta`` on the loop's step grid certified by :func:`multirate_certificate`.
+
+    Parameters
+    ----------
+    loop : MultirateLoop
+        Its last group is the instruction.
+    shortest : float, optional
+        As in :func:`multirate_certificate` (the same for every probe).
+    upper : float, optional
+        Upper bracket (s); by default the exact limit of the periodic
+        instruction refreshed in step with the other clocks from 0
+        (:func:`~sampledata.multirate_periodic_limit`): its periodic holds are
+        among the patterns certified, so no certificate exceeds it.
+    margin, rounds
+        As in :func:`multirate_certificate`.
+    time_limit : float, optional
+        Seconds after which no new probe starts.
+    progress : bool, optional
+        A line on stderr after each probe once the search has taken 5 s.
+
+    Returns
+    -------
+    CertifiedHoldLimit
+        On the grid of the loop's step; the certificate is ``Form.MULTIRATE``.
+    """
+    if not isinstance(loop, MultirateLoop):
+        raise InvalidValueError(f"loop must be a sampledata.MultirateLoop; got {type(loop).__name__}")
+    if upper is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", HoldLimitWarning)
+            upper = multirate_periodic_limit(loop, loop.ngroups - 1).delta
+    least = max((t for t in loop.periods[:-1]), default=loop.step) if shortest is None else shortest
+
+    done: dict[int, Certificate] = {}
+    lines = Progress(progress, "multirate hold limit", time_limit)
+
+    def certify(delta: float) -> Certificate:
+        key = round(delta / loop.step)
+        if key not in done:
+            done[key] = (Certificate(Status.NOT_FEASIBLE, delta, form=MULTIRATE, shortest_hold=least)
+                         if delta < least - 1e-12 else
+                         multirate_certificate(loop, delta, shortest=shortest, margin=margin, rounds=rounds))
+            lines.update(f"{len(done)} probes, the last at {delta:g} s: {done[key].status.name.lower()}")
+        return done[key]
+
+    def empty(status: Status) -> Certificate:
+        return Certificate(status, 0.0, form=MULTIRATE)
+
+    # the maps of a longer delta include a shorter one's: if the shortest fails, every delta does
+    if upper >= least and not certify(least).certified:
+        upper = least
+    return descending_search(certify, upper, loop.step, loop.system, unstable=continuous_abscissa(loop.system) >= 0,
+                             empty=empty, probes=4, time_limit=time_limit)
+
+
+def _verify(norm: Normalisation[Any], cert: Certificate, mats, margin: float, budget: int) -> tuple[Status, float]:
+    loop = norm.system
+    a = _steps(loop, norm.time(cert.shortest_hold), "shortest_hold")
+    b = _steps(loop, norm.time(cert.delta), "delta")
+    got, failing = _check(event_maps(loop, a, b), mats["P"], margin)
+    return (Status.NOT_VERIFIED if failing else Status.CERTIFIED), got
+
+
+def _normalise(loop) -> Normalisation[Any]:
+    if not isinstance(loop, MultirateLoop):
+        raise InvalidValueError(f"a MULTIRATE certificate is checked on a MultirateLoop; got {type(loop).__name__}")
+    return multirate_normalisation(loop)
+
+
+# One quadratic form of the plant and the other groups' held inputs, at the instruction's updates.
+MULTIRATE = Form.register(Form(
+    "MULTIRATE",
+    claim="inputs on clocks of their own (one quadratic Lyapunov function of the state and the other groups' held "
+          "inputs at the instruction's updates): stability for every pattern of the instruction's updates "
+          "between {shortest_hold} and {delta} apart and every offset of the other groups' clocks, every update "
+          "on the loop's step grid, no reaction delay",
+    rate_powers={"P": 0},
+    applies_to="a MultirateLoop whose last group is the instruction (the others keep their periods and relative "
+               "phases)",
+    certificate="multirate_certificate", search="multirate_hold_limit", verify=_verify,
+    normalise=_normalise))
