@@ -112,8 +112,25 @@ def test_hold_limit_with_an_action_step_gives_the_exact_limit_and_says_why_none_
                  "--quiet"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["action_step"] == 1.0 and out["exact_periodic"] == pytest.approx(1.94)
-    assert out["lifted"] is None and out["lifted_certified"] is False and "no certificate" in out[
-        "not_certified_because"]
+    # no one Lyapunov matrix serves the ten offsets of the drivers' 1 s clock (the SDP is infeasible at 1 s gaps)
+    assert out["lifted_certified"] is False and out["lifted"] == 0.0
+    assert "every offset of the drivers' clock (10 on the 0.1 s grid)" in out["not_certified_because"]
+
+
+@pytest.mark.slow
+@needs_sumo
+def test_at_half_a_second_the_certified_hold_is_run_in_both_simulators(sugiyama):
+    # issue 44's goal: at 0.9 x the certified hold (on the certificate's 0.1 s grid) runs from the default start
+    # converge without collision in SUMO and in ours
+    ring, K = sugiyama
+    slow = ring.with_action_step(0.5)
+    lim = sd.multirate_hold_limit(slow.multirate_loop(K, 0.1, step=0.1))
+    exact = _limit(ring, K, 0.5, 0.01)
+    assert lim.certified and 1.5 <= lim.delta <= exact.delta
+    assert sd.verify_certificate(slow.multirate_loop(K, 0.1, step=0.1), lim.certificate).certified
+    hold = np.floor(0.9 * lim.delta / 0.1 + 1e-9) * 0.1
+    for sim in (traffic.simulate(slow, K, hold, trajectories=10), simulate_sumo(slow, K, hold, trajectories=10)):
+        assert sim.stable and not sim.collided.any()
 
 
 def test_commands_that_do_not_take_an_action_step_refuse_it(capsys):

@@ -1,5 +1,7 @@
 """Inputs held on clocks of their own periods: the exact map over the hyperperiod, and the limit of one period."""
 
+import dataclasses
+
 import control
 import numpy as np
 import pytest
@@ -129,3 +131,88 @@ def test_the_exact_limit_matches_the_flow_exponential_oracle(two_inputs):
                 J[n + j, :n] = -two_inputs.K[j]
         M = E @ J @ M
     assert loop.spectral_radius() == pytest.approx(max(abs(np.linalg.eigvals(M))), rel=1e-10)
+
+
+# --- the certificate for every pattern of the instruction's gaps and every offset of the other clocks ---
+
+def _consistent_run(maps, rng, a, b, L, steps=60):
+    """A hold pattern and the clock it implies: the product of the maps over `steps` updates (an oracle run)."""
+    c = int(rng.integers(L))
+    M = np.eye(next(iter(maps.values())).shape[0])
+    for _ in range(steps):
+        h = int(rng.integers(a, b + 1))
+        M = maps[h, c] @ M
+        c = (c + h) % L
+    return M
+
+
+@pytest.fixture(scope="module")
+def paced(two_inputs):
+    # input 0 refreshed every 0.4 s on its own clock, input 1 (the instruction) held any pattern
+    return sd.MultirateLoop(two_inputs, periods=[0.4, 0.1], step=0.1)
+
+
+def test_a_certified_hold_is_stable_for_every_pattern_and_offset_tried(paced):
+    from sampledata.lmi.multirate import event_maps
+
+    cert = sd.multirate_certificate(paced, 1.0)
+    assert cert.certified and cert.form is sd.Form.MULTIRATE and cert.shortest_hold == pytest.approx(0.4)
+    assert sd.verify_certificate(paced, cert).certified
+    # every periodic instruction at every offset of the other clock is stable (the exact oracle)
+    for h in np.arange(0.4, 1.01, 0.1):
+        for o in np.arange(0.0, 0.4, 0.1):
+            loop = sd.MultirateLoop(paced.system, periods=[0.4, h], phases=[o, 0.0], step=0.1)
+            assert loop.spectral_radius() < 1
+    # and random aperiodic patterns, each with the clock it implies, decay (60 updates: at least 24 s)
+    maps = event_maps(paced, 4, 10)
+    rng = np.random.default_rng(0)
+    worst = max(np.linalg.norm(_consistent_run(maps, rng, 4, 10, 4), 2) for _ in range(50))
+    assert worst < 1e-2
+
+
+def test_the_certified_limit_never_exceeds_the_exact_one(paced):
+    lim = sd.multirate_hold_limit(paced)
+    exact = sd.multirate_periodic_limit(paced, 1, upper=5.0)
+    assert lim.certified and 0.4 <= lim.delta <= exact.delta
+    # the exact limit at other offsets of the clock bounds it too
+    for o in (0.1, 0.2, 0.3):
+        shifted = sd.MultirateLoop(paced.system, periods=[0.4, 0.1], phases=[o, 0.0], step=0.1)
+        assert lim.delta <= sd.multirate_periodic_limit(shifted, 1, upper=5.0).delta
+
+
+def test_one_group_alone_is_the_lifted_certificate_on_a_grid(classic):
+    # the classic loop (Fridman 2010): periodic limit 1.7294 s, the lifted certificate 1.72 s for every hold
+    loop = sd.MultirateLoop(classic, periods=[0.1], step=0.1)
+    assert sd.multirate_certificate(loop, 1.7).certified
+    assert not sd.multirate_certificate(loop, 1.8).certified  # 1.8 s is unstable held periodically
+
+
+def test_a_tampered_matrix_fails_the_recheck(paced):
+    cert = sd.multirate_certificate(paced, 1.0)
+    bad = dataclasses.replace(cert, matrices={"P": np.diag([1.0, 1e-6, 1.0])})
+    assert sd.verify_certificate(paced, bad).status is sd.Status.NOT_VERIFIED
+
+
+def test_the_certificate_does_not_depend_on_the_time_unit(paced):
+    c = 60.0
+    plant = control.ss(paced.A * c, paced.B * c, np.eye(2), 0)
+    minutes = sd.MultirateLoop(sd.SampledDataSystem(plant, paced.K), periods=[0.4 / c, 0.1 / c], step=0.1 / c)
+    a, b = sd.multirate_certificate(paced, 1.0), sd.multirate_certificate(minutes, 1.0 / c)
+    assert a.status is b.status is sd.Status.CERTIFIED
+    assert a.margin == pytest.approx(b.margin, rel=1e-6)
+
+
+def test_a_gap_that_misses_another_clock_cannot_be_certified(paced):
+    # shorter than the other period, a gap may keep that input as it was: an identity block, no strict decrease
+    cert = sd.multirate_certificate(paced, 1.0, shortest=0.1)
+    assert cert.status is sd.Status.NOT_FEASIBLE and not cert.matrices
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(delta=0.45), r"delta must be a positive multiple of the loop's step=0.1"),
+    (dict(delta=1.0, shortest=1.2), r"shortest=1.2 exceeds delta=1"),
+    (dict(delta=1.0, shortest=0.05), r"shortest must be a positive multiple"),
+])
+def test_bad_gaps_are_refused(paced, kwargs, match):
+    with pytest.raises(sd.InvalidValueError, match=match):
+        sd.multirate_certificate(paced, **kwargs)

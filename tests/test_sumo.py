@@ -102,7 +102,12 @@ def test_the_command_line_runs_either_engine_and_says_so_in_json(capsys, tmp_pat
         out = json.loads(capsys.readouterr().out)
         assert out["engine"] == engine and out["verdict"] == "converged" and out["speed_spread"] < 1e-3
         assert out["growth_rate"] < 0 and len(out["speed_spreads"]) == 2
-    assert cli.main([*base, "--action-step", "0.5"]) == 2
+    # drivers who decide every 0.5 s run in either engine; SUMO's own options want SUMO
+    for engine in ("numba", "sumo"):
+        assert cli.main([*base, "--engine", engine, "--action-step", "0.5"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["action_step"] == 0.5 and out["engine"] == engine
+    assert cli.main([*base, "--safe-speed"]) == 2
     assert "add --engine sumo" in capsys.readouterr().err
 
 
