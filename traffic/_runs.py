@@ -84,12 +84,13 @@ class Plan(NamedTuple):
     sampled: NDArray[np.float64]
     controlled: bool
     act_steps: int  # the drivers' decision interval in steps (1: every step)
+    quantum: float  # instructions rounded to its multiples (0: not rounded)
 
 
 def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horizon: float, dt: float, seed: int,
          record_every: float | None, tol: float, settle: float, diverge: float, d_nv: float, d_v: float,
          reaction_delay: Any, perturbation: tuple[float, float] | None, head: Any, offsets: ArrayLike | None,
-         start: ArrayLike | None) -> Plan:
+         start: ArrayLike | None, quantum: float | None = None) -> Plan:
     """Every input of a run checked, and what an engine needs: starts, instruction steps, recording (see simulate)."""
     if not isinstance(road, Road):
         raise InvalidValueError(f"road must be a Road (RingRoad or OpenRoad); got {type(road).__name__}")
@@ -100,6 +101,7 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
         raise InvalidValueError(f"trajectories must be an integer >= 1; got {trajectories!r}")
     dt = as_positive(dt, "dt")
     act_steps = action_steps(road, dt)
+    quantum = 0.0 if quantum is None else as_positive(quantum, "quantum")
     horizon = as_positive(horizon, "horizon")
     random_delay = is_distribution(reaction_delay)
     if np.ndim(hold) == 2:
@@ -168,7 +170,7 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
     sampled = np.full((trajectories, nsteps // hold_steps + 1), np.nan)
     return Plan(road, Kv, mode, ring, s_star, v_star, nsteps, dt, horizon, p0, v0, sigma, head_v, hold_steps,
                 updates, acts, channels, rec, nrec, window_start, float(tol), float(settle), float(diverge),
-                float(d_nv), float(d_v), lengths, sampled, K is not None, act_steps)
+                float(d_nv), float(d_v), lengths, sampled, K is not None, act_steps, quantum)
 
 
 def action_steps(road: Road, dt: float) -> int:

@@ -333,6 +333,7 @@ def simulate(
     head=None,
     offsets: ArrayLike | None = None,
     start: ArrayLike | None = None,
+    quantum: float | None = None,
 ) -> Simulation:
     """Simulate the nonlinear road with the guided vehicle's instruction held for `hold` s.
 
@@ -382,6 +383,10 @@ def simulate(
     start : array_like, shape (trajectories, 2n), optional
         The initial perturbations ``(dp_1, dv_1, ..., dp_n, dv_n)`` (m, m/s)
         instead of random ones (:func:`traffic.safety.perturbation_map` maps them to the analysis state).
+    quantum : float, optional
+        Rounded instructions: each one rounded to the nearest multiple of
+        `quantum` (m/s^2 for acceleration guidance, m/s for velocity
+        guidance) before it is held, as a driver reads "+0.5 m/s^2".
 
     Returns
     -------
@@ -389,7 +394,8 @@ def simulate(
     """
     run = plan(road, K, hold, trajectories=trajectories, horizon=horizon, dt=dt, seed=seed,
                record_every=record_every, tol=tol, settle=settle, diverge=diverge, d_nv=d_nv, d_v=d_v,
-               reaction_delay=reaction_delay, perturbation=perturbation, head=head, offsets=offsets, start=start)
+               reaction_delay=reaction_delay, perturbation=perturbation, head=head, offsets=offsets, start=start,
+               quantum=quantum)
     n = road.n
     out_p = np.full((trajectories, run.nrec, n), np.nan)
     out_v = np.full((trajectories, run.nrec, n), np.nan)
@@ -401,7 +407,7 @@ def simulate(
     cfg = Settings(float(road.length) if run.ring else 0.0, float(run.v_star), run.mode, run.hold_steps,
                    run.nsteps, float(run.dt), A_MIN, S_D if emergency_braking else -math.inf,
                    run.d_nv, run.d_v, run.settle, run.diverge, bool(stop_on_failure), run.rec, run.window_start,
-                   run.act_steps)
+                   run.act_steps, run.quantum)
     collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_road(
         run.p0, run.v0, run.head_v, kinds, params, run.lengths, np.array(road.spacings, dtype=float), run.K,
         np.array(road.guided, dtype=np.int64) - 1, run.sigma, run.updates, run.acts, run.channels, cfg, out_p,

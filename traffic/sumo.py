@@ -168,6 +168,7 @@ def simulate_sumo(
     action_step: float | None = None,
     car_following: str = "IDM",
     safe_speed: bool = False,
+    quantum: float | None = None,
 ) -> Simulation:
     """Simulate the guided ring in Eclipse SUMO, the instruction held for `hold` s (module notes).
 
@@ -202,6 +203,8 @@ def simulate_sumo(
         an instruction that would run into the leader is overridden, SUMO's
         analogue of our emergency brake); off by default, the instruction acts
         as given and may collide.
+    quantum : float, optional
+        Rounded instructions, as in :func:`traffic.simulate`.
 
     Returns
     -------
@@ -212,7 +215,8 @@ def simulate_sumo(
     libsumo, sumo = _modules()
     run = plan(road, K, hold, trajectories=trajectories, horizon=horizon, dt=dt, seed=seed,
                record_every=record_every, tol=tol, settle=settle, diverge=diverge, d_nv=0.0, d_v=0.0,
-               reaction_delay=reaction_delay, perturbation=perturbation, head=None, offsets=offsets, start=start)
+               reaction_delay=reaction_delay, perturbation=perturbation, head=None, offsets=offsets, start=start,
+               quantum=quantum)
     n, L = road.n, road.length
     T = trajectories
     pos = np.full((T, run.nrec, n), np.nan)
@@ -288,7 +292,8 @@ def _one(ls, run, j, pos, vel, flags, final, window, x0, steps, speed_mode: int)
             while computed < run.updates.shape[1] and k == run.updates[j, computed]:
                 for c in range(m):
                     if run.channels[j, computed] < 0 or run.channels[j, computed] == c:
-                        u_hist[computed, c] = -float(run.K[c] @ x)
+                        u = -float(run.K[c] @ x)
+                        u_hist[computed, c] = run.quantum * math.floor(u / run.quantum + 0.5) if run.quantum else u
                 computed += 1
             for c, g in enumerate(guided):
                 for e in range(computed - 1, acting[c], -1):

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import time
 
+from ..instructions import rounded_band
 from ..open_road import OpenRoad
 from ..safety import braking_depth, safe_perturbation
 from ..simulate import PAPER_PERTURBATION
-from ._common import _road, _where, certify_estimate, print_json, quiet, refuse_unused, stage, warn_size
+from ._common import _road, _where, certify_estimate, positive, print_json, quiet, refuse_unused, stage, warn_size
 
 #: The safe set takes about this many times the certificates of `traffic hold-limit` (measured: 20 s for the
 #: default ring, whose certificates take 3 s).
@@ -24,6 +25,9 @@ def add(command, scenario, control, study) -> None:
                     help="certify spacings above the safe distance only, not the emergency brake untriggered")
     sf.add_argument("--linear-only", action="store_true",
                     help="skip the nonlinear OVM's certificate (three more SDPs)")
+    sf.add_argument("--quantum", type=positive, default=None, metavar="Q",
+                    help="instructions rounded to multiples of Q (m/s^2, or m/s for velocity guidance): also the "
+                         "band every run ends in (JSON ultimate_bound: dv in m/s, ds in m)")
     sf.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -53,6 +57,12 @@ def run(args) -> int:
             depth = braking_depth(road, K, args.hold, brake=brake)
         out["braking_depth"] = {"certified": depth.certified, "linear": depth.depth,
                                 "nonlinear": depth.nonlinear_depth}
+    if args.quantum is not None:
+        with stage(f"the band of instructions rounded to {args.quantum:g} ...", "band", hush):
+            band = rounded_band(road, K, args.hold, args.quantum)
+        out["ultimate_bound"] = {"quantum": args.quantum, "certified": band.certified, "dv": band.dv, "ds": band.ds,
+                                 "inside_safe": band.inside_safe, "periodic_dv": band.periodic_dv,
+                                 "periodic_ds": band.periodic_ds}
     out["seconds"] = round(time.perf_counter() - t0, 2)
     if args.json:
         print_json(out)
@@ -80,6 +90,12 @@ def run(args) -> int:
         d = out["braking_depth"]
         print(f"  head braking    any head velocity within {d['linear']:.3g} m/s of v* (linear loop), "
               f"{d['nonlinear']:.3g} m/s (nonlinear {kind}), from equilibrium")
+    if "ultimate_bound" in out:
+        u = out["ultimate_bound"]
+        where = "inside the safe set" if u["inside_safe"] else "not inside the safe set"
+        state = f"certified, {where}" if u["certified"] else "not certified"
+        print(f"  rounded to {u['quantum']:g}  every run ends within |dv| <= {u['dv']:.3g} m/s, "
+              f"|ds| <= {u['ds']:.3g} m of equilibrium ({state})")
     print(f"  ({out['seconds']:.1f} s)")
     return 0
 

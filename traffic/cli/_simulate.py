@@ -12,7 +12,7 @@ import time
 from ..scenarios import wave_amplification
 from ..simulate import PAPER_PERTURBATION, simulate
 from ..sumo import CAR_FOLLOWING, simulate_sumo
-from ._common import _brake, _default, _figures, _pair_of_floats, _road, print_json, quiet, stage
+from ._common import _brake, _default, _figures, _pair_of_floats, _road, positive, print_json, quiet, stage
 
 
 def add(command, scenario, control, study) -> None:
@@ -41,6 +41,9 @@ def add(command, scenario, control, study) -> None:
     sm.add_argument("--safe-speed", action="store_true",
                     help="SUMO: keep its safe-speed checks on the guided vehicles (an instruction that would run into "
                          "the leader is overridden; the analogue of our emergency brake)")
+    sm.add_argument("--quantum", type=positive, default=None, metavar="Q",
+                    help="instructions rounded to multiples of Q (m/s^2, or m/s for velocity guidance), as a driver "
+                         "reads them")
     sm.add_argument("--json", action="store_true",
                     help="one JSON object: engine, verdict, speed_spread (largest minus smallest velocity over the "
                          "last 60 s, m/s), growth_rate (1/s), per run too")
@@ -60,10 +63,10 @@ def _run(road, K, args, open_road: bool, head: dict):
         return simulate_sumo(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                              settle=0.0, diverge=0.0, record_every=0.5, perturbation=args.perturbation,
                              car_following=args.car_following,
-                             safe_speed=args.safe_speed)
+                             safe_speed=args.safe_speed, quantum=args.quantum)
     return simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                     settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
-                    perturbation=args.perturbation, **head)
+                    perturbation=args.perturbation, quantum=args.quantum, **head)
 
 
 def run(args) -> int:
@@ -116,6 +119,7 @@ def _json(sim, args, seconds: float) -> dict:
 
     return {"engine": sim.engine, "hold": None if args.uncontrolled else sim.hold, "trajectories": len(sim.verdicts),
             "verdict": sim.verdict.label, "verdicts": [v.label for v in sim.verdicts],
-            "action_step": args.action_step, "converged": int(sim.converged.sum()), "collided": int(sim.collided.sum()),
+            "action_step": args.action_step, "quantum": args.quantum, "converged": int(sim.converged.sum()),
+            "collided": int(sim.collided.sum()),
             "speed_spread": most(spread), "speed_spreads": [float(x) for x in spread],
             "growth_rate": most(rate), "growth_rates": [float(x) for x in rate], "seconds": round(seconds, 2)}
