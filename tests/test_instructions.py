@@ -94,3 +94,38 @@ def test_safety_and_simulate_take_a_quantum(capsys, tmp_path):
     assert json.loads(capsys.readouterr().out)["quantum"] == 0.5
     with pytest.raises(SystemExit):
         main(["simulate", "--preset", "sugiyama", "--hold", "1", "--quantum", "0", "--quiet"])
+
+
+# --- comfortable accelerations: the instruction saturated to [lo, hi] ---
+
+def test_from_the_corners_of_the_never_saturated_box_the_runs_converge_unsaturated():
+    from traffic.safety import safe_perturbation
+    from traffic.simulate import PAPER_PERTURBATION
+
+    ring = preset("sugiyama").road()
+    K = ring.h2_controller()
+    res = safe_perturbation(ring, K, 1.0, accel_bounds=(-1.0, 0.5))
+    free = safe_perturbation(ring, K, 1.0)
+    assert res.certified and res.binding.startswith("accel bound") and res.paper_scale < free.paper_scale
+    rng = np.random.default_rng(1)
+    signs = rng.choice([-1.0, 1.0], size=(6, 2 * ring.n))
+    corners = signs * np.tile(np.asarray(PAPER_PERTURBATION), ring.n) * res.paper_scale
+    bounded = traffic.simulate(ring, K, 1.0, trajectories=6, start=corners, accel_bounds=(-1.0, 0.5),
+                               record_every=0.5)
+    linear = traffic.simulate(ring, K, 1.0, trajectories=6, start=corners, record_every=0.5)
+    assert bounded.stable and not bounded.collided.any()
+    # the saturation never acted: the same runs as without it
+    np.testing.assert_array_equal(bounded.velocities, linear.velocities)
+
+
+def test_bounds_that_do_not_hold_zero_are_refused():
+    ring = preset("sugiyama").road()
+    K = ring.h2_controller()
+    for bad in ((0.0, 2.0), (-3.0, -1.0), (1.0,)):
+        with pytest.raises(sd.InvalidValueError, match="accel_bounds"):
+            traffic.simulate(ring, K, 1.0, accel_bounds=bad)
+    velocity = traffic.RingRoad(guidance="velocity")
+    with pytest.raises(sd.InvalidValueError, match="acceleration instruction"):
+        traffic.simulate(velocity, velocity.h2_controller(), 1.0, accel_bounds=(-3.0, 2.0))
+    with pytest.raises(SystemExit):
+        main(["safety", "--hold", "1", "--accel-bounds=0,2", "--quiet"])

@@ -29,6 +29,8 @@ class Settings(NamedTuple):
     window_start: int
     act_steps: int  # the drivers decide every act_steps steps (from step 0) and hold their acceleration between
     quantum: float  # instructions rounded to multiples of it (0: as computed)
+    u_lo: float  # then saturated to [u_lo, u_hi] (-inf, inf: not)
+    u_hi: float
 
 
 @numba.njit(cache=True, inline="always")
@@ -102,7 +104,7 @@ def run_road(p0, v0, head_v, kinds, params, lengths, s_star, K, guided, sigma, u
     hold_steps, nsteps, dt = cfg.hold_steps, cfg.nsteps, cfg.dt
     a_min, s_d, d_nv, d_v, settle, diverge = cfg.a_min, cfg.s_d, cfg.d_nv, cfg.d_v, cfg.settle, cfg.diverge
     stop_on_failure, rec_every, window_start = cfg.stop_on_failure, cfg.rec_every, cfg.window_start
-    act_steps, quantum = cfg.act_steps, cfg.quantum
+    act_steps, quantum, u_lo, u_hi = cfg.act_steps, cfg.quantum, cfg.u_lo, cfg.u_hi
     T, n = p0.shape
     collided = np.zeros(T, dtype=np.bool_)
     settled = np.zeros(T, dtype=np.bool_)
@@ -164,6 +166,7 @@ def run_road(p0, v0, head_v, kinds, params, lengths, s_star, K, guided, sigma, u
                             u -= K[c, 2 * i] * (s[i] - s_star[i]) + K[c, 2 * i + 1] * (v[i] - v_star)
                         if quantum > 0.0:
                             u = quantum * math.floor(u / quantum + 0.5)
+                        u = min(max(u, u_lo), u_hi)
                         u_hist[computed, c] = u
                 computed += 1
             if k % act_steps == 0:

@@ -85,12 +85,14 @@ class Plan(NamedTuple):
     controlled: bool
     act_steps: int  # the drivers' decision interval in steps (1: every step)
     quantum: float  # instructions rounded to its multiples (0: not rounded)
+    bounds: tuple[float, float]  # then saturated to them ((-inf, inf): not)
 
 
 def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horizon: float, dt: float, seed: int,
          record_every: float | None, tol: float, settle: float, diverge: float, d_nv: float, d_v: float,
          reaction_delay: Any, perturbation: tuple[float, float] | None, head: Any, offsets: ArrayLike | None,
-         start: ArrayLike | None, quantum: float | None = None) -> Plan:
+         start: ArrayLike | None, quantum: float | None = None,
+         bounds: tuple[float, float] | None = None) -> Plan:
     """Every input of a run checked, and what an engine needs: starts, instruction steps, recording (see simulate)."""
     if not isinstance(road, Road):
         raise InvalidValueError(f"road must be a Road (RingRoad or OpenRoad); got {type(road).__name__}")
@@ -102,6 +104,7 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
     dt = as_positive(dt, "dt")
     act_steps = action_steps(road, dt)
     quantum = 0.0 if quantum is None else as_positive(quantum, "quantum")
+    bounds = accel_bounds(bounds, road)
     horizon = as_positive(horizon, "horizon")
     random_delay = is_distribution(reaction_delay)
     if np.ndim(hold) == 2:
@@ -170,7 +173,23 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
     sampled = np.full((trajectories, nsteps // hold_steps + 1), np.nan)
     return Plan(road, Kv, mode, ring, s_star, v_star, nsteps, dt, horizon, p0, v0, sigma, head_v, hold_steps,
                 updates, acts, channels, rec, nrec, window_start, float(tol), float(settle), float(diverge),
-                float(d_nv), float(d_v), lengths, sampled, K is not None, act_steps, quantum)
+                float(d_nv), float(d_v), lengths, sampled, K is not None, act_steps, quantum, bounds)
+
+
+def accel_bounds(bounds: tuple[float, float] | None, road: Road) -> tuple[float, float]:
+    """``(lo, hi)`` of the saturated instruction, checked: ``lo < 0 < hi``, acceleration guidance only."""
+    if bounds is None:
+        return -math.inf, math.inf
+    try:
+        lo, hi = (float(x) for x in bounds)
+    except (TypeError, ValueError):
+        raise InvalidValueError(f"accel_bounds must be two numbers (lo, hi) in m/s^2; got {bounds!r}") from None
+    if not (lo < 0 < hi):
+        raise InvalidValueError(f"accel_bounds must have lo < 0 < hi (m/s^2), the equilibrium's 0 inside; got "
+                                f"({lo:g}, {hi:g})")
+    if road.guidance != "acceleration":
+        raise InvalidValueError("accel_bounds saturate an acceleration instruction: use guidance='acceleration'")
+    return lo, hi
 
 
 def action_steps(road: Road, dt: float) -> int:

@@ -50,6 +50,7 @@ from sampledata.validation import as_positive
 from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
+from ._runs import accel_bounds as accel_bounds_of
 from .simulate import A_MIN, PAPER_PERTURBATION, S_D
 
 __all__ = ["SafePerturbation", "safe_perturbation", "safe_polytope", "perturbation_map", "remainder_columns",
@@ -335,6 +336,7 @@ def safe_perturbation(
     shape: str = "paper",
     grid_size: int = 10,
     nonlinear: bool = False,
+    accel_bounds: tuple[float, float] | None = None,
 ) -> SafePerturbation:
     """The largest perturbations of a guided road certified collision-free and stable for every hold up to `delta`.
 
@@ -360,6 +362,12 @@ def safe_perturbation(
         certificate chosen with the remainder as a disturbance (the decay
         rates of :func:`sampledata.largest_safe_set` tried, the largest
         nonlinear level kept); three more SDPs.
+    accel_bounds : (float, float), optional
+        Comfortable accelerations ``(lo, hi)`` (m/s^2, ``lo < 0 < hi``) the
+        instructions are saturated to: the set is also kept inside
+        ``|u| <= min(-lo, hi)`` at every update, so from it the saturation
+        never acts and the saturated loop is the linear one (a region of
+        attraction of the saturated guidance, collision-free as the rest).
 
     Returns
     -------
@@ -375,13 +383,16 @@ def safe_perturbation(
     M = perturbation_map(road)
     a = np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
     W = M @ np.diag(a * a) @ M.T if shape == "paper" else M @ M.T
-    safe = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size)
+    lo, hi = accel_bounds_of(accel_bounds, road)
+    bounds = None if accel_bounds is None else np.full(road.ninputs, min(-lo, hi))
+    safe = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size, input_bounds=bounds)
     if not safe.certified or safe.P is None:
         return SafePerturbation(delta, False, 0.0, 0.0, "", safe, time.perf_counter() - begin)
     scale, radius = _measures(M, a, safe.P, safe.level)
     vehicle, kind = divmod(safe.binding, 3)
     binding = (f"{('spacing', 'v_max', 'stop')[kind]} {vehicle + 1}" if safe.binding < 3 * road.n
-               else f"brake {safe.binding - 3 * road.n + 1}")
+               else f"brake {safe.binding - 3 * road.n + 1}" if safe.binding < H.shape[0]
+               else f"accel bound {safe.binding - H.shape[0] + 1}")
     nl_scale = nl_radius = 0.0
     chosen = None
     if nonlinear:
@@ -390,7 +401,7 @@ def safe_perturbation(
                 return 0.0, 0.0
             return _measures(M, a, got.P, nonlinear_level(road, got))
 
-        chosen = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size,
+        chosen = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size, input_bounds=bounds,
                                      disturbance=remainder_columns(road)[0], rounds=1, key=nonlinear_measures)
         nl_scale, nl_radius = nonlinear_measures(chosen)
     return SafePerturbation(delta, True, scale, radius, binding, safe, time.perf_counter() - begin, nl_scale,

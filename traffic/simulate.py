@@ -334,6 +334,7 @@ def simulate(
     offsets: ArrayLike | None = None,
     start: ArrayLike | None = None,
     quantum: float | None = None,
+    accel_bounds: tuple[float, float] | None = None,
 ) -> Simulation:
     """Simulate the nonlinear road with the guided vehicle's instruction held for `hold` s.
 
@@ -387,6 +388,9 @@ def simulate(
         Rounded instructions: each one rounded to the nearest multiple of
         `quantum` (m/s^2 for acceleration guidance, m/s for velocity
         guidance) before it is held, as a driver reads "+0.5 m/s^2".
+    accel_bounds : (float, float), optional
+        Comfortable accelerations ``(lo, hi)``, ``lo < 0 < hi`` (m/s^2): each
+        acceleration instruction saturated to them (after rounding).
 
     Returns
     -------
@@ -395,7 +399,7 @@ def simulate(
     run = plan(road, K, hold, trajectories=trajectories, horizon=horizon, dt=dt, seed=seed,
                record_every=record_every, tol=tol, settle=settle, diverge=diverge, d_nv=d_nv, d_v=d_v,
                reaction_delay=reaction_delay, perturbation=perturbation, head=head, offsets=offsets, start=start,
-               quantum=quantum)
+               quantum=quantum, bounds=accel_bounds)
     n = road.n
     out_p = np.full((trajectories, run.nrec, n), np.nan)
     out_v = np.full((trajectories, run.nrec, n), np.nan)
@@ -407,7 +411,7 @@ def simulate(
     cfg = Settings(float(road.length) if run.ring else 0.0, float(run.v_star), run.mode, run.hold_steps,
                    run.nsteps, float(run.dt), A_MIN, S_D if emergency_braking else -math.inf,
                    run.d_nv, run.d_v, run.settle, run.diverge, bool(stop_on_failure), run.rec, run.window_start,
-                   run.act_steps, run.quantum)
+                   run.act_steps, run.quantum, *run.bounds)
     collided, settled, diverged, final, window, x0, steps, brakes, clamps = run_road(
         run.p0, run.v0, run.head_v, kinds, params, run.lengths, np.array(road.spacings, dtype=float), run.K,
         np.array(road.guided, dtype=np.int64) - 1, run.sigma, run.updates, run.acts, run.channels, cfg, out_p,

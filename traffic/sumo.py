@@ -169,6 +169,7 @@ def simulate_sumo(
     car_following: str = "IDM",
     safe_speed: bool = False,
     quantum: float | None = None,
+    accel_bounds: tuple[float, float] | None = None,
 ) -> Simulation:
     """Simulate the guided ring in Eclipse SUMO, the instruction held for `hold` s (module notes).
 
@@ -205,6 +206,8 @@ def simulate_sumo(
         as given and may collide.
     quantum : float, optional
         Rounded instructions, as in :func:`traffic.simulate`.
+    accel_bounds : (float, float), optional
+        Saturated instructions, as in :func:`traffic.simulate`.
 
     Returns
     -------
@@ -216,7 +219,7 @@ def simulate_sumo(
     run = plan(road, K, hold, trajectories=trajectories, horizon=horizon, dt=dt, seed=seed,
                record_every=record_every, tol=tol, settle=settle, diverge=diverge, d_nv=0.0, d_v=0.0,
                reaction_delay=reaction_delay, perturbation=perturbation, head=None, offsets=offsets, start=start,
-               quantum=quantum)
+               quantum=quantum, bounds=accel_bounds)
     n, L = road.n, road.length
     T = trajectories
     pos = np.full((T, run.nrec, n), np.nan)
@@ -293,7 +296,8 @@ def _one(ls, run, j, pos, vel, flags, final, window, x0, steps, speed_mode: int)
                 for c in range(m):
                     if run.channels[j, computed] < 0 or run.channels[j, computed] == c:
                         u = -float(run.K[c] @ x)
-                        u_hist[computed, c] = run.quantum * math.floor(u / run.quantum + 0.5) if run.quantum else u
+                        u = run.quantum * math.floor(u / run.quantum + 0.5) if run.quantum else u
+                        u_hist[computed, c] = min(max(u, run.bounds[0]), run.bounds[1])
                 computed += 1
             for c, g in enumerate(guided):
                 for e in range(computed - 1, acting[c], -1):

@@ -257,6 +257,17 @@ def _pair_of_floats(text: str) -> tuple[float, float]:
     return a, b
 
 
+def accel_bounds(text: str) -> tuple[float, float]:
+    """``LO,HI`` with ``LO < 0 < HI`` (an option's type: checked as the command line is read)."""
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two numbers LO,HI (m/s^2); got {text!r}") from None
+    if not (lo < 0 < hi):
+        raise argparse.ArgumentTypeError(f"expected LO < 0 < HI (m/s^2, the equilibrium's 0 inside); got {text!r}")
+    return lo, hi
+
+
 def _brake(text: str) -> HeadBrake:
     try:
         depth, duration = (float(v) for v in text.split(","))

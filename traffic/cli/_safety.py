@@ -8,7 +8,8 @@ from ..instructions import rounded_band
 from ..open_road import OpenRoad
 from ..safety import braking_depth, safe_perturbation
 from ..simulate import PAPER_PERTURBATION
-from ._common import _road, _where, certify_estimate, positive, print_json, quiet, refuse_unused, stage, warn_size
+from ._common import (_road, accel_bounds, _where, certify_estimate, positive, print_json, quiet, refuse_unused,
+                      stage, warn_size)
 
 #: The safe set takes about this many times the certificates of `traffic hold-limit` (measured: 20 s for the
 #: default ring, whose certificates take 3 s).
@@ -28,6 +29,9 @@ def add(command, scenario, control, study) -> None:
     sf.add_argument("--quantum", type=positive, default=None, metavar="Q",
                     help="instructions rounded to multiples of Q (m/s^2, or m/s for velocity guidance): also the "
                          "band every run ends in (JSON ultimate_bound: dv in m/s, ds in m)")
+    sf.add_argument("--accel-bounds", type=accel_bounds, default=None, metavar="LO,HI",
+                    help="comfortable accelerations (m/s^2, LO < 0 < HI) the instruction is saturated to: the "
+                         "perturbation certified is then one from which it never saturates")
     sf.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -46,9 +50,11 @@ def run(args) -> int:
     hush = quiet(args)
     with stage(f"certifying a safe perturbation for every hold pattern up to {args.hold:g} s ...", "certified", hush,
                SAFETY_FACTOR * certify_estimate(road)) as t0:
-        res = safe_perturbation(road, K, args.hold, brake=brake, nonlinear=not args.linear_only)
+        res = safe_perturbation(road, K, args.hold, brake=brake, nonlinear=not args.linear_only,
+                                accel_bounds=args.accel_bounds)
     out: dict = {"hold": args.hold, "brake_untriggered": brake, "certified": res.certified,
-                 "perturbation": dict(_box(res.paper_scale), radius=res.radius, binding=res.binding),
+                 "perturbation": dict(_box(res.paper_scale), radius=res.radius, binding=res.binding,
+                                      accel_bounds=None if args.accel_bounds is None else list(args.accel_bounds)),
                  "nonlinear": None if args.linear_only else dict(_box(res.nonlinear_scale),
                                                                  radius=res.nonlinear_radius),
                  "braking_depth": None}
@@ -79,7 +85,9 @@ def run(args) -> int:
           f"spacing above the safe distance{' with the emergency brake untriggered' if brake else ''}, for every "
           f"hold pattern up to {args.hold:g} s (certified for {which}).")
     print(f"scenario: {_where(road)}; every hold pattern up to {args.hold:g} s; spacings above the safe distance"
-          + (", emergency brake untriggered" if brake else ""))
+          + (", emergency brake untriggered" if brake else "")
+          + ("" if args.accel_bounds is None else
+             f"; the instruction within [{args.accel_bounds[0]:g}, {args.accel_bounds[1]:g}] m/s^2 (never saturated)"))
     print(f"  linear loop     the paper's perturbation x {p['scale']:.4f}: |dp| <= {p['dp']:.3g} m, "
           f"|dv| <= {p['dv']:.3g} m/s (any shape: |(dp, dv)| <= {p['radius']:.3g}); binding: {p['binding']}")
     if out["nonlinear"] is not None:

@@ -12,7 +12,8 @@ import time
 from ..scenarios import wave_amplification
 from ..simulate import PAPER_PERTURBATION, simulate
 from ..sumo import CAR_FOLLOWING, simulate_sumo
-from ._common import _brake, _default, _figures, _pair_of_floats, _road, positive, print_json, quiet, stage
+from ._common import (_brake, _default, _figures, _pair_of_floats, _road, accel_bounds, positive, print_json, quiet,
+                      stage)
 
 
 def add(command, scenario, control, study) -> None:
@@ -44,6 +45,8 @@ def add(command, scenario, control, study) -> None:
     sm.add_argument("--quantum", type=positive, default=None, metavar="Q",
                     help="instructions rounded to multiples of Q (m/s^2, or m/s for velocity guidance), as a driver "
                          "reads them")
+    sm.add_argument("--accel-bounds", type=accel_bounds, default=None, metavar="LO,HI",
+                    help="comfortable accelerations (m/s^2, LO < 0 < HI): each instruction saturated to them")
     sm.add_argument("--json", action="store_true",
                     help="one JSON object: engine, verdict, speed_spread (largest minus smallest velocity over the "
                          "last 60 s, m/s), growth_rate (1/s), per run too")
@@ -63,10 +66,10 @@ def _run(road, K, args, open_road: bool, head: dict):
         return simulate_sumo(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                              settle=0.0, diverge=0.0, record_every=0.5, perturbation=args.perturbation,
                              car_following=args.car_following,
-                             safe_speed=args.safe_speed, quantum=args.quantum)
+                             safe_speed=args.safe_speed, quantum=args.quantum, accel_bounds=args.accel_bounds)
     return simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                     settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
-                    perturbation=args.perturbation, quantum=args.quantum, **head)
+                    perturbation=args.perturbation, quantum=args.quantum, accel_bounds=args.accel_bounds, **head)
 
 
 def run(args) -> int:
