@@ -81,8 +81,23 @@ def test_staggered_and_random_holds_run_in_sumo_as_in_ours():
     assert staggered.stable and random.stable
 
 
+def test_the_open_road_runs_in_sumo_as_in_ours():
+    # a platoon of IDM drivers behind a braking head vehicle (the default HeadBrake), from equilibrium
+    road = traffic.OpenRoad(10, 30.0, model=traffic.IDM())
+    K = road.h2_controller()
+    opts = dict(trajectories=1, record_every=0.1, perturbation=(0.0, 0.0))
+    ours, theirs = traffic.simulate(road, K, 1.0, **opts), simulate_sumo(road, K, 1.0, **opts)
+    assert ours.stable and theirs.stable and theirs.engine == "sumo"
+    dip = road.equilibrium[1] - np.nanmin(theirs.velocities[0, :, -1])
+    assert dip > 0.1  # the head's brake reaches the tail
+    assert np.nanmax(np.abs(ours.velocities - theirs.velocities)) < 0.1 * dip
+    with pytest.raises(sd.InvalidValueError, match="a RingRoad has none"):
+        simulate_sumo(preset("stern").road(), K, 1.0, head=traffic.HeadBrake())
+
+
 @pytest.mark.parametrize("make, match", [
-    (lambda: simulate_sumo(traffic.OpenRoad(n=5, spacing=12.0, model=traffic.IDM()), None, 1.0), "runs a RingRoad"),
+    (lambda: simulate_sumo(traffic.RingRoad(n=5, length=100.0, model=traffic.IDM()).replace(),
+                           None, 1.0, dt=0.0), "dt must be a SUMO step"),
     (lambda: simulate_sumo(traffic.RingRoad(n=5, length=100.0), None, 1.0), r"has \['OVM'\] drivers"),
     (lambda: simulate_sumo(preset("stern").road(), None, 1.0, action_step=0.25), "multiple of dt=0.1"),
     (lambda: simulate_sumo(preset("stern").road(), None, 1.0, car_following="Wiedemann"), "car_following"),

@@ -50,6 +50,7 @@ from sampledata.errors import InvalidValueError
 
 from ._runs import plan
 from .idm import IDM
+from .open_road import OpenRoad
 from .ring import RingRoad
 from .road import Road
 from .simulate import Simulation
@@ -109,6 +110,21 @@ def _network(folder: str, length: float, speed: float, netconvert: str) -> str:
     return net
 
 
+def _straight(folder: str, length: float, speed: float, netconvert: str) -> str:
+    """A one-lane straight road of `length` (m) from x = 0, built by netconvert; the network file."""
+    with open(os.path.join(folder, "line.nod.xml"), "w") as fh:
+        fh.write(f'<nodes><node id="a" x="0" y="0"/><node id="b" x="{length:.3f}" y="0"/></nodes>\n')
+    with open(os.path.join(folder, "line.edg.xml"), "w") as fh:
+        fh.write(f'<edges><edge id="e0" from="a" to="b" numLanes="1" speed="{speed:.3f}"/></edges>\n')
+    net = os.path.join(folder, "line.net.xml")
+    done = subprocess.run([netconvert, "-n", os.path.join(folder, "line.nod.xml"), "-e",
+                           os.path.join(folder, "line.edg.xml"), "-o", net, "--no-internal-links", "true",
+                           "--no-turnarounds", "true"], capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"netconvert failed ({done.returncode}): {done.stderr[-500:]}")
+    return net
+
+
 def _vtypes(road: Road, car_following: str, action_step: float) -> list[str]:
     """One SUMO vType per distinct driver (the IDM's parameters in SUMO's names)."""
     out = []
@@ -127,9 +143,8 @@ def _idm(road: Road) -> list[IDM]:
 
 
 def _check(road: Any, car_following: str, action_step: float | None, dt: float) -> float:
-    if not isinstance(road, RingRoad):
-        raise InvalidValueError(f"the SUMO engine runs a RingRoad; got {type(road).__name__} (the open road's head "
-                                "vehicle is not built in SUMO)")
+    if not isinstance(road, (RingRoad, OpenRoad)):
+        raise InvalidValueError(f"the SUMO engine runs a RingRoad or an OpenRoad; got {type(road).__name__}")
     if car_following not in CAR_FOLLOWING:
         raise InvalidValueError(f"car_following must be one of {CAR_FOLLOWING}; got {car_following!r}")
     others = sorted({type(d).__name__ for d in road.drivers if not isinstance(d, IDM)})
@@ -168,6 +183,7 @@ def simulate_sumo(
     action_step: float | None = None,
     car_following: str = "IDM",
     safe_speed: bool = False,
+    head: Any = None,
     quantum: float | None = None,
     accel_bounds: tuple[float, float] | None = None,
 ) -> Simulation:
@@ -175,8 +191,9 @@ def simulate_sumo(
 
     Parameters
     ----------
-    road : RingRoad
-        A ring of IDM drivers (:class:`traffic.IDM`, one or one per vehicle).
+    road : RingRoad or OpenRoad
+        IDM drivers (:class:`traffic.IDM`, one or one per vehicle); the open
+        road is a straight SUMO road behind a head vehicle.
     K : array_like, shape (ninputs, 2n), or None
         The gain of ``u = -K x(t_k)``; None: every vehicle a SUMO driver.
     hold : float, scipy.stats distribution or array_like
@@ -204,6 +221,9 @@ def simulate_sumo(
         an instruction that would run into the leader is overridden, SUMO's
         analogue of our emergency brake); off by default, the instruction acts
         as given and may collide.
+    head : HeadBrake or callable, optional
+        The open road's head vehicle, as in :func:`traffic.simulate` (its
+        speed set every step, SUMO's checks off); not used on the ring.
     quantum : float, optional
         Rounded instructions, as in :func:`traffic.simulate`.
     accel_bounds : (float, float), optional
@@ -218,7 +238,7 @@ def simulate_sumo(
     libsumo, sumo = _modules()
     run = plan(road, K, hold, trajectories=trajectories, horizon=horizon, dt=dt, seed=seed,
                record_every=record_every, tol=tol, settle=settle, diverge=diverge, d_nv=0.0, d_v=0.0,
-               reaction_delay=reaction_delay, perturbation=perturbation, head=None, offsets=offsets, start=start,
+               reaction_delay=reaction_delay, perturbation=perturbation, head=head, offsets=offsets, start=start,
                quantum=quantum, bounds=accel_bounds)
     n, L = road.n, road.length
     T = trajectories
@@ -228,19 +248,28 @@ def simulate_sumo(
     final, window, x0 = np.zeros(T), np.zeros(T), np.zeros(T)
     steps = np.zeros(T, dtype=np.int64)
     types = {d: k for k, d in enumerate(dict.fromkeys(road.drivers))}
+    speed = 1.5 * max(d.v0 for d in _idm(road)) + 10.0
+    netconvert = os.path.join(sumo.SUMO_HOME, "bin", "netconvert")
+    # the open road: the head starts at `start` m, the platoon behind it, and the road outlasts the horizon
+    start = L + 50.0
     with tempfile.TemporaryDirectory(prefix="traffic-sumo-") as folder:
-        net = _network(folder, L, 1.5 * max(d.v0 for d in _idm(road)) + 10.0,
-                       os.path.join(sumo.SUMO_HOME, "bin", "netconvert"))
+        net = (_network(folder, L, speed, netconvert) if run.ring else
+               _straight(folder, start + float(np.sum(run.head_v)) * dt + speed * 10.0 + 100.0, speed, netconvert))
         for j in range(T):
             routes = os.path.join(folder, f"run{j}.rou.xml")
             with open(routes, "w") as fh:
                 fh.write("<routes>\n" + "\n".join(_vtypes(road, car_following, step)) + "\n")
-                laps = int(horizon * 1.5 * max(d.v0 for d in _idm(road)) / L) + 2
-                fh.write(f'<route id="r0" edges="e0 e1" repeat="{laps}"/>\n<route id="r1" edges="e1 e0" '
-                         f'repeat="{laps}"/>\n')
+                if run.ring:
+                    laps = int(horizon * 1.5 * max(d.v0 for d in _idm(road)) / L) + 2
+                    fh.write(f'<route id="r0" edges="e0 e1" repeat="{laps}"/>\n<route id="r1" edges="e1 e0" '
+                             f'repeat="{laps}"/>\n')
+                else:
+                    fh.write('<route id="r0" edges="e0"/>\n')
+                    fh.write(f'<vehicle id="head" type="t0" route="r0" depart="0" departPos="{start!r}" '
+                             f'departSpeed="{float(run.head_v[0])!r}" departLane="0" insertionChecks="none"/>\n')
                 for i in range(n):
-                    q = float(run.p0[j, i]) % L
-                    edge = 0 if q < L / 2 else 1
+                    q = float(run.p0[j, i]) % L if run.ring else start + float(run.p0[j, i])
+                    edge = 0 if not run.ring or q < L / 2 else 1
                     fh.write(f'<vehicle id="v{i + 1}" type="t{types[road.drivers[i]]}" route="r{edge}" depart="0" '
                              f'departPos="{q - edge * L / 2!r}" departSpeed="{max(0.0, float(run.v0[j, i]))!r}" '
                              'departLane="0" insertionChecks="none"/>\n')
@@ -249,15 +278,19 @@ def simulate_sumo(
                            "--no-warnings", "true", "--collision.action", "warn", "--collision.mingap-factor", "0",
                            "--begin", "0", "--seed", str(seed)])
             try:
-                _one(libsumo, run, j, pos, vel, flags, final, window, x0, steps, 31 if safe_speed else 0)
+                _one(libsumo, run, j, pos, vel, flags, final, window, x0, steps, 31 if safe_speed else 0,
+                     None if run.ring else start)
             finally:
                 libsumo.close()
     return Simulation.of(run, pos, vel, flags["collided"], flags["settled"], flags["diverged"], final, window, x0,
                          steps, np.zeros(T, dtype=np.int64), np.zeros(T, dtype=np.int64), engine="sumo")
 
 
-def _one(ls, run, j, pos, vel, flags, final, window, x0, steps, speed_mode: int) -> None:
-    """Trajectory `j` in the SUMO instance started: our kernel's loop, SUMO moving the vehicles."""
+def _one(ls, run, j, pos, vel, flags, final, window, x0, steps, speed_mode: int, start: float | None) -> None:
+    """Trajectory `j` in the SUMO instance started: our kernel's loop, SUMO moving the vehicles.
+
+    `start` is the open road's head position at 0 (None on the ring): positions are ours, the head at 0 m.
+    """
     road = run.road
     n, L, dt = road.n, road.length, run.dt
     ids = [f"v{i + 1}" for i in range(n)]
@@ -266,6 +299,8 @@ def _one(ls, run, j, pos, vel, flags, final, window, x0, steps, speed_mode: int)
     if run.controlled:
         for g in guided:
             ls.vehicle.setSpeedMode(ids[g], speed_mode)
+    if start is not None:
+        ls.vehicle.setSpeedMode("head", 0)  # the head's speed profile as given, SUMO's checks off
     s_star, v_star = np.asarray(road.spacings, dtype=float), run.v_star
     m = len(guided)
     u_hist = np.zeros((run.updates.shape[1], m))
@@ -273,7 +308,10 @@ def _one(ls, run, j, pos, vel, flags, final, window, x0, steps, speed_mode: int)
     computed, k, norm = 0, 0, 0.0
     while k < run.nsteps:
         p, v = _state(ls, ids, run.p0[j])
-        s = np.concatenate([[p[-1] + L - p[0]], p[:-1] - p[1:]])
+        first = p[-1] + L if start is None else ls.vehicle.getDistance("head")
+        s = np.concatenate([[first - p[0]], p[:-1] - p[1:]])
+        if start is not None:  # the speed the head reaches at the next step
+            ls.vehicle.setSpeed("head", float(run.head_v[min(k + 1, run.head_v.size - 1)]))
         norm = math.sqrt(float(np.sum((s - s_star) ** 2 + (v - v_star) ** 2)))
         if k == 0:
             x0[j] = norm

@@ -36,7 +36,7 @@ def add(command, scenario, control, study) -> None:
     sm.add_argument("--out", default="traffic.png", help="figure file (time-space and time-velocity diagrams)")
     sm.add_argument("--engine", choices=("numba", "sumo"), default="numba",
                     help="the simulator: ours (forward Euler, dt 0.01 s) or Eclipse SUMO (dt 0.1 s, its own IDM "
-                         "drivers; a ring of IDM drivers; pip install '.[sumo]')")
+                         "drivers, on the ring or the open road; pip install '.[sumo]')")
     sm.add_argument("--car-following", choices=CAR_FOLLOWING, default="IDM",
                     help="SUMO: its model of the human drivers (IDM with the road's parameters, or Krauss)")
     sm.add_argument("--safe-speed", action="store_true",
@@ -66,7 +66,8 @@ def _run(road, K, args, open_road: bool, head: dict):
         return simulate_sumo(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                              settle=0.0, diverge=0.0, record_every=0.5, perturbation=args.perturbation,
                              car_following=args.car_following,
-                             safe_speed=args.safe_speed, quantum=args.quantum, accel_bounds=args.accel_bounds)
+                             safe_speed=args.safe_speed, quantum=args.quantum, accel_bounds=args.accel_bounds,
+                             **head)
     return simulate(road, K, args.hold, trajectories=args.trajectories, horizon=args.horizon, seed=args.seed,
                     settle=0.0, diverge=0.0, record_every=0.1 if open_road else 0.25,
                     perturbation=args.perturbation, quantum=args.quantum, accel_bounds=args.accel_bounds, **head)
