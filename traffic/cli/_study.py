@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from sampledata.errors import InvalidValueError
 
 from .. import studies, sweep
+from ..as_they_are import ACTION_STEPS, action_step_study
 from ..design import PAPER_DESIGN_LIMITS, design_study
 from ..hold_designs import FAMILIES, hold_designs
 from ..mixed_study import COUNTS, drivers_study, penetration_study
@@ -435,6 +436,39 @@ def _sumo_check(args: argparse.Namespace) -> None:
                                 "--model idm")
 
 
+def _as_they_are_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--steps", type=positive, nargs="+", default=list(ACTION_STEPS),
+                        help="the human drivers' action steps (s), multiples of 0.1")
+    parser.add_argument("--quanta", type=positive, nargs="+", default=[0.25, 0.5, 1.0],
+                        help="quanta of the rounded instructions (m/s^2)")
+    parser.add_argument("--no-sumo", action="store_true", help="our simulator only")
+
+
+def _as_they_are(args: argparse.Namespace, road: Road, out: pathlib.Path, opts: dict[str, Any],
+                 plots: ModuleType) -> Figure:
+    if not isinstance(road, RingRoad):
+        raise InvalidValueError("study as-they-are runs a ring (--road ring)")
+    steps, quanta, bounds = action_step_study(road, steps=args.steps, quanta=args.quanta,
+                                              trajectories=args.trajectories, sumo=not args.no_sumo,
+                                              checkpoint=out / "as_they_are.jsonl")
+    certified = [r for r in steps if r.certified > 0]
+    print(f"Drivers who decide every T s: a hold is certified for every pattern and clock offset up to T = "
+          f"{max(r.action_step for r in certified):g} s" if certified else
+          "Drivers who decide every T s: no hold is certified at any action step of the study", end="")
+    print("; rounded instructions end in a certified band; saturated ones converge from a box never saturated.")
+    print("T (s)   exact (s)  certified (s)  run at (s)  ours          SUMO")
+    for r in steps:
+        run = "-" if math.isnan(r.hold) else f"{r.hold:.2f}"
+        print(f"{r.action_step:5.2f}  {r.exact:9.2f}  {r.certified:13.2f}  {run:>10s}  {r.ours:12s}  {r.sumo}")
+    print("Q (m/s^2)  band dv (m/s)  periodic dv  runs' worst dv")
+    for q in quanta:
+        print(f"{q.quantum:9.3g}  {q.dv:13.3g}  {q.periodic_dv:11.3g}  {q.run_dv:14.3g}")
+    print("bounds (m/s^2)  box x paper's  corners converged")
+    for b in bounds:
+        print(f"[{b.lo:g}, {b.hi:g}]{'':6s}  {b.scale:13.4g}  {b.converged} of {b.trajectories}")
+    return plots.as_they_are_figure(steps, quanta, bounds)[0]
+
+
 #: Every study: ``traffic study NAME`` runs ``STUDIES[NAME]``; its figure is ``NAME.png`` (``-`` as ``_``).
 STUDIES: dict[str, Study] = {
     "table-iii": Study(
@@ -468,6 +502,10 @@ STUDIES: dict[str, Study] = {
         "certified collision-free perturbations (ring) and braking depths (open road) against the hold, "
         "beside the simulated unsafe ones",
         _safety, arguments=_safety_arguments),
+    "as-they-are": Study(
+        "drivers as they are: holds against the drivers' action step, rounded instructions' bands, saturated "
+        "instructions' boxes, beside our simulator and SUMO (IDM drivers)",
+        _as_they_are, arguments=_as_they_are_arguments, check=_sumo_check, unused=("horizon",)),
     "sumo": Study(
         "Eclipse SUMO beside our simulator and the limits: verdicts and speed spreads at holds around the exact "
         "limit (IDM drivers; pip install '.[sumo]')",

@@ -8,8 +8,8 @@ from matplotlib.ticker import NullLocator
 
 from ._axes import figure_axes, figure_legend, finite, plain_log, plot_seen
 
-__all__ = ["design_front_figure", "hold_designs_figure", "timing_figure", "penetration_figure", "drivers_figure",
-           "safety_figure", "sumo_figure"]
+__all__ = ["as_they_are_figure", "design_front_figure", "hold_designs_figure", "timing_figure", "penetration_figure",
+           "drivers_figure", "safety_figure", "sumo_figure"]
 
 
 def design_front_figure(rows, marks: dict[str, float] | None = None):
@@ -332,3 +332,65 @@ def sumo_figure(limits, runs):
                title=f"{lim.road}: exact {lim.exact:.2f} s, lifted {lim.lifted:.2f} s, Prop. 2 {lim.lk:.2f} s")
     figure_legend(fig, axes[0])
     return fig, axes[0]
+
+
+def as_they_are_figure(steps, quanta=(), bounds=()):
+    """Drivers as they are: holds against the action step, bands against the quantum, boxes against the bounds.
+
+    Parameters
+    ----------
+    steps, quanta, bounds : sequences of ActionStepRow, QuantumRow, BoundsRow
+        From :func:`traffic.as_they_are.action_step_study`.
+
+    Returns
+    -------
+    (fig, axes)
+        Left: the exact periodic (solid) and certified (dashed; 0: none) holds
+        against the drivers' action step, and the hold run, its marker filled
+        where every run converged (circles ours, squares SUMO, a cross where a
+        run collided). Middle: the certified band of the speed (dashed), the
+        exact periodic worst case (solid) and the runs' worst end (dots)
+        against the quantum. Right: the box never saturated, as a fraction of
+        the paper's perturbation, against the lower bound.
+    """
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8), constrained_layout=True)
+    ax = axes[0]
+    rows = sorted(steps, key=lambda r: r.action_step)
+    T = [r.action_step for r in rows]
+    ax.plot(T, [r.exact for r in rows], "-", color="0.2", label="exact periodic limit")
+    ax.plot(T, [r.certified for r in rows], "--", color="#3b6fb6", label="certified, every pattern and clock offset")
+    for r in rows:
+        for verdict, hit, marker, colour, dx in ((r.ours, r.ours_collided, "o", "#3b6fb6", -0.015),
+                                                 (r.sumo, r.sumo_collided, "s", "#d9822b", 0.015)):
+            if verdict in ("not run", "no stable hold"):
+                continue
+            ax.plot(r.action_step + dx, r.hold, "x" if hit else marker, color=colour, ms=7, mew=2 if hit else 1,
+                    mfc=colour if verdict == "converged" else "none")
+    ax.plot([], [], "o", color="#3b6fb6", mfc="none", label="run at 0.9 x, ours")
+    ax.plot([], [], "s", color="#d9822b", mfc="none", label="run at 0.9 x, SUMO")
+    ax.plot([], [], "x", color="0.3", mew=2, label="a run collided")
+    ax.set(xlabel="drivers' action step T (s)", ylabel="hold of the instruction (s)",
+           title="drivers who decide every T s", ylim=(0, None))
+    ax.legend(frameon=False, fontsize=8)
+    ax = axes[1]
+    q = sorted(quanta, key=lambda r: r.quantum)
+    if q:
+        Q = [r.quantum for r in q]
+        ax.plot(Q, [r.dv for r in q], "--", color="#3b6fb6", label="certified band, every hold pattern")
+        ax.plot(Q, [r.periodic_dv for r in q], "-", color="0.2", label="exact worst case, periodic holds")
+        ax.plot(Q, [r.run_dv for r in q], "o", color="#d9822b", label="runs' worst, last 60 s")
+        ax.set_yscale("log")
+        plain_log(ax.yaxis)
+        ax.set(xlabel="quantum Q of the instruction (m/s^2)", ylabel="largest speed deviation (m/s)",
+               title=f"rounded instructions, hold {q[0].hold:g} s")
+        ax.legend(frameon=False, fontsize=8)
+    ax = axes[2]
+    b = sorted(bounds, key=lambda r: r.lo)
+    if b:
+        ax.plot([r.lo for r in b], [r.scale for r in b], "o-", color="#3b6fb6")
+        for r in b:
+            ax.annotate(f"[{r.lo:g}, {r.hi:g}]: {r.converged}/{r.trajectories} corners converge",
+                        (r.lo, r.scale), textcoords="offset points", xytext=(6, 4), fontsize=8)
+        ax.set(xlabel="lower bound of the acceleration (m/s^2)", ylabel="box never saturated (x the paper's)",
+               title=f"comfortable accelerations, hold {b[0].hold:g} s", ylim=(0, None))
+    return fig, axes
