@@ -15,7 +15,7 @@ import pytest
 from public_api import MODULES
 
 DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
-TUTORIALS = ["certify", "robustness", "design", "timing", "ring", "open_road", "mixed"]
+TUTORIALS = ["certify", "robustness", "design", "timing", "ring", "open_road", "mixed", "as_they_are"]
 
 
 def documented() -> list[str]:
