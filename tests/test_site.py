@@ -41,7 +41,7 @@ PAGES = {
     "tutorials/timing.html": (6, 3),
     "tutorials/mixed.html": (8, 3),
     "tutorials/safety.html": (7, 2),
-    "tutorials/as_they_are.html": (8, 2),
+    "tutorials/as_they_are.html": (7, 2),
     "theory.html": (2, 0),
     "conventions.html": (5, 0),
     "api/generated/sampledata.lifted_hold_limit.html": (0, 0),

@@ -357,8 +357,9 @@ def as_they_are_figure(steps, quanta=(), bounds=()):
     ax = axes[0]
     rows = sorted(steps, key=lambda r: r.action_step)
     T = [r.action_step for r in rows]
-    ax.plot(T, [r.exact for r in rows], "-", color="0.2", label="exact periodic limit")
-    ax.plot(T, [r.certified for r in rows], "--", color="#3b6fb6", label="certified, every pattern and clock offset")
+    ax.plot(T, [r.exact for r in rows], "-", marker=".", color="0.2", label="exact periodic limit")
+    ax.plot(T, [r.certified for r in rows], "--", marker=".", color="#3b6fb6",
+            label="certified, every pattern and clock offset (0: none)")
     for r in rows:
         for verdict, hit, marker, colour, dx in ((r.ours, r.ours_collided, "o", "#3b6fb6", -0.015),
                                                  (r.sumo, r.sumo_collided, "s", "#d9822b", 0.015)):
