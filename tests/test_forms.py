@@ -24,6 +24,7 @@ def certificates(classic):
     """One certified certificate of every form, with its loop."""
     two = control.ss([[0, 1], [0, -0.1]], np.eye(2), np.eye(2), 0)
     pair = sd.StaggeredLoop(sd.SampledDataSystem(two, [[1.0, 0.5], [0.2, 1.0]]))
+    paced = sd.MultirateLoop(pair.system, periods=[0.4, 0.1], step=0.1)
     slower = sd.SampledDataSystem(control.ss([[0, 1], [0, -0.2]], [[0], [0.1]], np.eye(2), 0), [[3.75, 11.5]])
     norm = normalise(classic)
     interval = norm.restore(delay_certificate(norm.system, norm.time(0.7), norm.time(0.3), "CLARABEL", 1e-9,
@@ -39,6 +40,7 @@ def certificates(classic):
         "LIFTED_JITTER": (classic, sd.lifted_certificate(classic, 1.0, reaction_delay=sd.Delay.range(0.1, 0.3))),
         "STAGGERED": (pair, sd.staggered_certificate(pair, 0.6, shortest=0.3)),
         "LIFTED_ROBUST": (sd.LoopSet((classic, slower)), sd.robust_certificate([classic, slower], 1.5)),
+        "MULTIRATE": (paced, sd.multirate_certificate(paced, 1.0)),
     }
     return certs
 
@@ -46,7 +48,7 @@ def certificates(classic):
 def test_every_form_says_what_it_is_and_what_computes_it():
     names = {form.name for form in sd.Form}
     assert {"PROP2", "SAWTOOTH_DELAY", "INTERVAL_DELAY", "HINF", "LIFTED", "LIFTED_DIGITAL",
-            "LIFTED_DELAY", "LIFTED_JITTER", "STAGGERED", "LIFTED_ROBUST"} <= names
+            "LIFTED_DELAY", "LIFTED_JITTER", "STAGGERED", "LIFTED_ROBUST", "MULTIRATE"} <= names
     for form in sd.Form:
         assert sd.Form[form.name] is form and getattr(sd.Form, form.name) is form and form in sd.Form
         assert form.claim.startswith(form.title) and "delta" in form.claim and form.applies_to
@@ -76,7 +78,7 @@ def test_an_unknown_form_or_matrix_is_an_error_never_dropped(classic):
 
 
 @pytest.mark.parametrize("name", ["PROP2", "SAWTOOTH_DELAY", "INTERVAL_DELAY", "HINF", "LIFTED", "LIFTED_DELAY",
-                                  "LIFTED_DIGITAL", "LIFTED_JITTER", "STAGGERED", "LIFTED_ROBUST"])
+                                  "LIFTED_DIGITAL", "LIFTED_JITTER", "STAGGERED", "LIFTED_ROBUST", "MULTIRATE"])
 def test_each_form_rechecks_its_own_certificates_and_refuses_tampered_ones(certificates, name):
     loop, cert = certificates[name]
     assert cert.certified and cert.form is sd.Form[name]

@@ -134,9 +134,12 @@ def event_maps(loop: MultirateLoop, a: int, b: int) -> dict[tuple[int, int], NDA
 
 def _check(maps, P: NDArray[np.float64], margin: float) -> tuple[float, list[tuple[int, int]]]:
     """The verified margin of ``P`` (scaled to unit norm) and the maps in the order of their failure."""
-    P = (P + P.T) / 2
-    P = P / np.linalg.eigvalsh(P)[-1]
-    low = float(np.linalg.eigvalsh(P)[0])
+    P = _sym(P)
+    eig = np.linalg.eigvalsh(P)
+    if not eig[0] > 0:  # scaled by its largest eigenvalue a negative P would turn positive: refuse it first
+        return -math.inf, list(maps)
+    P = P / eig[-1]
+    low = float(eig[0] / eig[-1])
     worst = {key: float(np.linalg.eigvalsh(_sym(M.T @ P @ M - P))[-1]) for key, M in maps.items()}
     got = min(low, -max(worst.values()))
     failing = sorted((k for k, w in worst.items() if w > -margin), key=lambda k: -worst[k])
@@ -211,7 +214,7 @@ def multirate_certificate(
             status = failure or Status.SOLVER_FAILED
             break
         got, failing = _check(maps, proposed, margin)
-        P = proposed / np.linalg.eigvalsh(_sym(proposed))[-1]
+        P = proposed / np.linalg.norm(_sym(proposed), 2)
         if not failing:
             status = Status.CERTIFIED
             break

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from ..options import DEFAULTS
 from ..errors import InvalidValueError
+from ..multirate import MultirateLoop
 from ..results import Certificate, Status, Verifiable
 from ..system import SampledDataSystem
 from ..validation import as_count, as_positive
@@ -83,7 +84,8 @@ def verify_certificate(loop: Any, cert: Checked, *, margin: float = DEFAULTS.mar
     if not cert.matrices:
         return dataclasses.replace(cert, status=Status.NOT_VERIFIED, margin=-math.inf, spent=None)
     norm = cert.form.normalise(loop)
-    size = norm.system.A.shape[0]  # every form's matrices cover at least the plant's state
+    # a multirate certificate's matrix omits the instruction's own held input: at least the plant's state
+    size = norm.system.system.nstates if isinstance(norm.system, MultirateLoop) else norm.system.nstates
     for name, M in cert.matrices.items():
         if M.ndim != 2 or M.shape[0] != M.shape[1] or M.shape[0] < size:
             raise InvalidValueError(f"cert.matrices[{name!r}] has shape {M.shape}; expected square, at least "
