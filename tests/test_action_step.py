@@ -164,3 +164,48 @@ def test_sumo_s_drivers_decide_together_and_hold_their_acceleration(sugiyama):
     assert np.abs(a[10] - a[9]).max() > 1e-3  # they decided again at 1 s
     with pytest.raises(sd.InvalidValueError, match="differs from the road's action_step"):
         simulate_sumo(ring.with_action_step(1.0), K, 1.0, action_step=0.5)
+
+
+def test_the_study_s_figure_is_readable():
+    from test_figures import assert_readable  # (it checks the figure is honest too)
+
+    from traffic import plots
+    from traffic.as_they_are import ActionStepRow, BoundsRow, QuantumRow
+
+    steps = [ActionStepRow(0.1, 1.81, 1.8, 1.6, "converged", 0, "converged", 0, 5, 1.0),
+             ActionStepRow(1.0, 1.94, 0.0, 1.7, "diverging", 3, "diverging", 3, 5, 1.0),
+             ActionStepRow(1.5, 0.0, 0.0, float("nan"), "no stable hold", 0, "no stable hold", 0, 0, 1.0)]
+    quanta = [QuantumRow(q, 1.0, 20 * q, 56 * q, 1.2 * q, 0.85 * q, 1.0) for q in (0.25, 0.5, 1.0)]
+    bounds = [BoundsRow(-3.0, 2.0, 1.0, 0.047, 5, 5, 1.0), BoundsRow(-1.0, 0.5, 1.0, 0.012, 5, 5, 1.0)]
+    fig, _ = plots.as_they_are_figure(steps, quanta, bounds)
+    assert_readable(fig)
+
+
+def test_the_study_refuses_what_it_cannot_run(tmp_path, capsys):
+    from traffic.as_they_are import action_step_study
+
+    with pytest.raises(sd.InvalidValueError, match="RingRoad of IDM drivers"):
+        action_step_study(traffic.RingRoad(), steps=(0.5,))
+    with pytest.raises(sd.InvalidValueError, match="multiples of 0.1"):
+        action_step_study(preset("sugiyama").road(), steps=(0.25,))
+    assert main(["study", "as-they-are", "--out", str(tmp_path / "s")]) == 2
+    assert "IDM drivers" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_study_runs_resumes_and_says_what_it_found(tmp_path, capsys, monkeypatch):
+    from traffic import as_they_are
+
+    out = tmp_path / "s"
+    argv = ["study", "as-they-are", "--preset", "sugiyama", "--steps", "0.1", "1.5", "--quanta", "0.5",
+            "--trajectories", "2", "--no-sumo", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "certified for every pattern and clock offset up to T = 0.1 s" in text and "no stable hold" in text
+    assert (out / "as_they_are.png").exists()
+    rows = {r["action_step"]: r for r in map(json.loads, (out / "as_they_are.steps.jsonl").read_text().splitlines())}
+    assert 0 < rows[0.1]["certified"] <= rows[0.1]["exact"] and rows[1.5]["exact"] == 0.0
+    # a second run reads every row back: nothing is computed again
+    monkeypatch.setattr(as_they_are, "simulate", None)
+    monkeypatch.setattr(as_they_are, "rounded_band", None)
+    assert main(argv) == 0

@@ -388,10 +388,11 @@ def as_they_are_figure(steps, quanta=(), bounds=()):
     ax = axes[2]
     b = sorted(bounds, key=lambda r: r.lo)
     if b:
-        ax.plot([r.lo for r in b], [r.scale for r in b], "o-", color="#3b6fb6")
-        for r in b:
-            ax.annotate(f"[{r.lo:g}, {r.hi:g}]: {r.converged}/{r.trajectories} corners converge",
-                        (r.lo, r.scale), textcoords="offset points", xytext=(6, 4), fontsize=8)
+        ax.plot([r.lo for r in b], [r.scale for r in b], "-", color="#3b6fb6", lw=0.8)
+        for r, marker in zip(b, "osD^v<>"):
+            ax.plot(r.lo, r.scale, marker, color="#3b6fb6",
+                    label=f"[{r.lo:g}, {r.hi:g}]: {r.converged} of {r.trajectories} corners converge")
         ax.set(xlabel="lower bound of the acceleration (m/s^2)", ylabel="box never saturated (x the paper's)",
-               title=f"comfortable accelerations, hold {b[0].hold:g} s", ylim=(0, None))
+               title=f"comfortable accelerations, hold {b[0].hold:g} s", ylim=(0, 1.3 * max(r.scale for r in b)))
+        ax.legend(frameon=False, fontsize=8, loc="upper left")
     return fig, axes
