@@ -79,8 +79,8 @@ def _staggered(road: Road, K, args) -> dict:
     return out
 
 
-#: The grid of the certificate for drivers who decide every T s (SUMO's step): every update on it.
-CERTIFICATE_STEP = 0.1
+#: Grids of the certificate for drivers who decide every T s, coarsest first (SUMO's step): every update on it.
+CERTIFICATE_STEPS = (0.1, 0.05, 0.02, 0.01)
 
 
 def _action_step(road: Road, K, args) -> dict:
@@ -97,7 +97,8 @@ def _action_step(road: Road, K, args) -> dict:
         "seconds_theory": round(time.perf_counter() - t0, 3)}
     if args.no_lifted:
         return out
-    step = CERTIFICATE_STEP if abs(T / CERTIFICATE_STEP - round(T / CERTIFICATE_STEP)) < 1e-9 else args.resolution
+    # the coarsest grid the action step lies on: its clock has T / step offsets, one map each per gap
+    step = next((g for g in CERTIFICATE_STEPS if abs(T / g - round(T / g)) < 1e-9), args.resolution)
     loop = road.multirate_loop(K, step, step=step)
     t1 = time.perf_counter()
     cert = sd.multirate_hold_limit(loop, progress=not args.quiet)
