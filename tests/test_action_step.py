@@ -209,3 +209,28 @@ def test_the_study_runs_resumes_and_says_what_it_found(tmp_path, capsys, monkeyp
     monkeypatch.setattr(as_they_are, "simulate", None)
     monkeypatch.setattr(as_they_are, "rounded_band", None)
     assert main(argv) == 0
+
+
+def test_safety_with_an_action_step_says_when_nothing_is_certified(capsys):
+    assert main(["safety", "--preset", "sugiyama", "--hold", "1.7", "--action-step", "1", "--json", "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["action_step"] == 1.0 and out["certified"] is False and out["perturbation"]["scale"] == 0.0
+    assert main(["safety", "--preset", "sugiyama", "--hold", "1", "--action-step", "1", "--quantum", "0.5",
+                 "--quiet"]) == 2
+
+
+@pytest.mark.slow
+@needs_sumo
+def test_from_the_safe_box_of_drivers_who_decide_every_half_second_both_simulators_converge(sugiyama):
+    from traffic.safety import multirate_safe_perturbation
+    from traffic.simulate import PAPER_PERTURBATION
+
+    ring, K = sugiyama
+    slow = ring.with_action_step(0.5)
+    res = multirate_safe_perturbation(slow, K, 1.6)
+    assert res.certified and res.paper_scale > 0
+    signs = np.random.default_rng(2).choice([-1.0, 1.0], size=(5, 2 * ring.n))
+    corners = signs * np.tile(np.asarray(PAPER_PERTURBATION), ring.n) * res.paper_scale
+    for run in (traffic.simulate, simulate_sumo):
+        sim = run(slow, K, 1.6, trajectories=5, start=corners)
+        assert sim.stable and not sim.collided.any()

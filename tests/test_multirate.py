@@ -216,3 +216,38 @@ def test_a_gap_that_misses_another_clock_cannot_be_certified(paced):
 def test_bad_gaps_are_refused(paced, kwargs, match):
     with pytest.raises(sd.InvalidValueError, match=match):
         sd.multirate_certificate(paced, **kwargs)
+
+
+def test_the_safe_level_keeps_every_grid_state_inside_the_rows(paced):
+    from sampledata.lmi.multirate import event_maps, state_maps
+
+    cert = sd.multirate_certificate(paced, 1.0)
+    H = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    safe = sd.multirate_safe_level(paced, cert, H, np.ones(4))
+    assert safe.certified and safe.level > 0 and 0 <= safe.binding < 4
+    P = cert.matrices["P"]
+    maps, states = event_maps(paced, 4, 10), state_maps(paced, 10)
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(200):  # starts on the level set's boundary, random patterns with the clock they imply
+        z = rng.normal(size=P.shape[0])
+        z *= np.sqrt(safe.level / (z @ P @ z))
+        c = int(rng.integers(4))
+        for _ in range(20):
+            h = int(rng.integers(4, 11))
+            for j in range(h):  # states[c * 10 + j]: j steps after an update at clock c (gaps up to 10 steps)
+                worst = max(worst, float(np.max(H @ (states[c * 10 + j] @ z))))
+            z, c = maps[h, c] @ z, (c + h) % 4
+    assert worst <= 1 + 1e-9
+    # and the level is tight: some state of the set reaches a row at some grid time
+    assert safe.row_levels.min() == pytest.approx(safe.level)
+
+
+def test_the_safe_level_refuses_what_is_not_its_certificate(paced, classic):
+    with pytest.raises(sd.InvalidValueError, match="Form.MULTIRATE"):
+        sd.multirate_safe_level(paced, sd.lifted_certificate(classic, 1.0), np.eye(2), np.ones(2))
+    cert = sd.multirate_certificate(paced, 1.0)
+    with pytest.raises(sd.InvalidValueError, match="b must be 2 offsets > 0"):
+        sd.multirate_safe_level(paced, cert, np.eye(2), [1.0, 0.0])
+    tampered = dataclasses.replace(cert, matrices={"P": -cert.matrices["P"]})
+    assert not sd.multirate_safe_level(paced, tampered, np.eye(2), np.ones(2)).certified

@@ -53,7 +53,8 @@ from .road import Road
 from ._runs import accel_bounds as accel_bounds_of
 from .simulate import A_MIN, PAPER_PERTURBATION, S_D
 
-__all__ = ["SafePerturbation", "safe_perturbation", "safe_polytope", "perturbation_map", "remainder_columns",
+__all__ = ["SafePerturbation", "safe_perturbation", "multirate_safe_perturbation", "safe_polytope", "perturbation_map",
+           "remainder_columns",
            "nonlinear_level", "BrakingDepth", "braking_depth"]
 
 
@@ -164,7 +165,7 @@ class SafePerturbation(Result):
     paper_scale: float
     radius: float
     binding: str
-    safe: sd.SafeSet = field(repr=False)
+    safe: sd.SafeSet | sd.MultirateSafeSet = field(repr=False)
     seconds: float = 0.0
     nonlinear_scale: float = 0.0
     nonlinear_radius: float = 0.0
@@ -181,6 +182,14 @@ class SafePerturbation(Result):
         if not self.certified:
             return f"{head}: {self.safe.status.message}"
         ds, dv = PAPER_PERTURBATION
+        if isinstance(self.safe, sd.MultirateSafeSet):
+            return (f"{head}: the paper's box x {self.paper_scale:.4g} (|dp| <= {self.paper_scale * ds:.3g} m, "
+                    f"|dv| <= {self.paper_scale * dv:.3g} m/s; any shape |(dp, dv)| <= {self.radius:.3g}), "
+                    f"binding {self.binding} ({self.seconds:.1f} s)\n"
+                    "  claim: from such a perturbation, every driver and the instruction deciding at 0, no spacing "
+                    "reaches the safe distance and every velocity stays in [0, v_max] at every time of the grid, "
+                    "for the linearised loop of drivers who decide every action step, every pattern of the "
+                    "instruction's gaps and every offset of the drivers' clock the certificate covers")
         nonlinear = ("nonlinear OVM not asked" if self.nonlinear is None else
                      f"nonlinear OVM: the box x {self.nonlinear_scale:.4g} (|(dp, dv)| <= {self.nonlinear_radius:.3g})")
         return (f"{head}: the paper's box x {self.paper_scale:.4g} (|dp| <= {self.paper_scale * ds:.3g} m, "
@@ -406,6 +415,57 @@ def safe_perturbation(
         nl_scale, nl_radius = nonlinear_measures(chosen)
     return SafePerturbation(delta, True, scale, radius, binding, safe, time.perf_counter() - begin, nl_scale,
                             nl_radius, chosen)
+
+
+def multirate_safe_perturbation(road: Road, K: ArrayLike | None, delta: float, *, s_d: float = S_D,
+                                brake: bool = False, step: float = 0.1) -> SafePerturbation:
+    """The largest perturbations certified safe for drivers who decide every ``road.action_step`` s.
+
+    The certificate of every pattern of the instruction's gaps from the
+    action step to `delta` and every offset of the drivers' clock
+    (:func:`sampledata.multirate_certificate`, on the grid `step`) and its
+    level set whose trajectories keep every spacing above `s_d` and every
+    velocity in ``[0, v_max]`` (and, with `brake`, the emergency brake off) at
+    every grid time (:func:`sampledata.multirate_safe_level`); a start at
+    which every driver and the instruction decide (time 0) is in it when its
+    plant state is.
+
+    Parameters
+    ----------
+    road : RingRoad or OpenRoad
+        With an ``action_step``, a multiple of `step`.
+    K : array_like, shape (ninputs, 2n), or None
+        Full-coordinate gain (None: the road's H2 controller).
+    delta : float
+        Longest gap of the instruction (s), a multiple of `step`.
+    s_d : float, optional
+    brake : bool, optional
+    step : float, optional
+        The grid (s): SUMO's step by default.
+
+    Returns
+    -------
+    SafePerturbation
+        Its ``safe`` is the :class:`sampledata.MultirateSafeSet`; no nonlinear claim.
+    """
+    if road.action_step is None:
+        raise sd.InvalidValueError("the road's drivers react continuously (action_step is None): use "
+                                   "safe_perturbation")
+    delta = as_positive(delta, "delta")
+    begin = time.perf_counter()
+    Kf = road.h2_controller() if K is None else road.check_gain(K)
+    loop = road.multirate_loop(Kf, step, step=step)
+    H, b = safe_polytope(road, s_d, brake=brake)
+    safe = sd.multirate_safe_level(loop, sd.multirate_certificate(loop, delta), H, b)
+    if not safe.certified or safe.start is None:
+        return SafePerturbation(delta, False, 0.0, 0.0, "", safe, time.perf_counter() - begin)
+    M = perturbation_map(road)
+    a = np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
+    scale, radius = _measures(M, a, safe.start, safe.level)
+    vehicle, kind = divmod(safe.binding, 3)
+    binding = (f"{('spacing', 'v_max', 'stop')[kind]} {vehicle + 1}" if safe.binding < 3 * road.n
+               else f"brake {safe.binding - 3 * road.n + 1}")
+    return SafePerturbation(delta, True, scale, radius, binding, safe, time.perf_counter() - begin)
 
 
 def _measures(M: NDArray[np.float64], a: NDArray[np.float64], P: NDArray[np.float64],

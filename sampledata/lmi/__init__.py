@@ -30,7 +30,7 @@ from .limit import lk_hold_limit
 from .recheck import verify_certificate
 from .robust import LoopSet, RobustCertificate, robust_certificate, robust_hold_limit
 from .staggered import staggered_certificate, staggered_hold_limit
-from .multirate import multirate_certificate, multirate_hold_limit
+from .multirate import MultirateSafeSet, multirate_certificate, multirate_hold_limit, multirate_safe_level
 from .synthesis import LKSynthesis, h2_state_feedback, lk_state_feedback
 
 __all__ = [
@@ -39,6 +39,7 @@ __all__ = [
     "hinf_lmis", "JitterCertificate", "LoopSet",
     "RobustCertificate", "robust_certificate", "robust_hold_limit", "staggered_certificate",
     "staggered_hold_limit", "multirate_certificate", "multirate_hold_limit",
+    "multirate_safe_level", "MultirateSafeSet",
     "h2_state_feedback", "lk_state_feedback", "LKSynthesis", "GuaranteedCost", "guaranteed_cost",
     "LiftedSynthesis", "lifted_state_feedback",
     "verify_certificate",

@@ -47,24 +47,25 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.linalg
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .._blas import one_blas_thread
 from ..errors import HoldLimitWarning, InvalidValueError
 from ..exact import continuous_abscissa
 from ..multirate import MultirateLoop, multirate_periodic_limit
 from ..options import DEFAULTS
-from ..results import Certificate, CertifiedHoldLimit, Form, Status
+from ..results import Certificate, CertifiedHoldLimit, Form, Result, Status
 from ..scaling import Normalisation, normalise
 from ..search import Progress, descending_search
-from ..validation import as_count, as_positive
+from ..validation import as_count, as_matrix, as_positive, as_real_array
 from .solve import DENSE, solve_congruences
 
-__all__ = ["multirate_certificate", "multirate_hold_limit"]
+__all__ = ["multirate_certificate", "multirate_hold_limit", "multirate_safe_level", "MultirateSafeSet"]
 
 #: Maps added to the SDP per round: the worst-failing ones.
 ADDED = 8
@@ -292,6 +293,145 @@ def multirate_hold_limit(
         upper = least
     return descending_search(certify, upper, loop.step, loop.system, unstable=continuous_abscissa(loop.system) >= 0,
                              empty=empty, probes=4, time_limit=time_limit)
+
+
+@dataclass(frozen=True, repr=False)
+class MultirateSafeSet(Result):
+    """A level set of a multirate certificate whose held trajectories satisfy ``H x <= b`` at every grid time.
+
+    Attributes
+    ----------
+    status : Status
+        ``CERTIFIED`` when the certificate passes its recheck; else the level is 0.
+    level : float
+        The largest ``c``: from ``z^T P z <= c`` at an update of the instruction, the
+        state satisfies ``H x <= b`` at every grid time of every hold pattern and
+        clock offset the certificate covers (module notes of :func:`multirate_safe_level`).
+    start : ndarray, shape (nstates, nstates), or None
+        ``G``: a start ``x0`` at which every group is refreshed (the clocks at 0)
+        lies in the set when ``x0^T G x0 <= level`` (the Schur complement of ``P``
+        on the plant's state: the held inputs it carries in are overwritten).
+    row_levels : ndarray
+        ``b_i^2 / max h_i^T X P^-1 X^T h_i`` over the grid times, per row.
+    certificate : Certificate
+    """
+
+    status: Status
+    level: float
+    start: NDArray[np.float64] | None
+    row_levels: NDArray[np.float64]
+    certificate: Certificate
+
+    @property
+    def certified(self) -> bool:
+        return self.status.certified
+
+    @property
+    def binding(self) -> int:
+        """The row that sets the level; -1 when not certified."""
+        return int(np.argmin(self.row_levels)) if self.certified else -1
+
+    def summary(self) -> str:
+        """The level and what it covers.
+
+        Returns
+        -------
+        str
+        """
+        head = f"MultirateSafeSet for the instruction's gaps up to {self.certificate.delta:g}"
+        if not self.certified:
+            return f"{head}: {self.status.message}"
+        return (f"{head}: z'Pz <= {self.level:.6g} at the instruction's updates, row {self.binding} binding\n"
+                "  claim: H x <= b at every time of the step grid, for the linear loop, every pattern and clock "
+                "offset the certificate covers")
+
+
+@one_blas_thread
+def multirate_safe_level(loop: MultirateLoop, certificate: Certificate, H: ArrayLike,
+                         b: ArrayLike) -> MultirateSafeSet:
+    """The largest level of a multirate certificate whose trajectories keep ``H x <= b`` at every grid time.
+
+    With ``V = z^T P z`` non-increasing from one update of the instruction to
+    the next, a trajectory from ``V <= c`` stays there at every update. A
+    ``j`` steps after an update at clock ``c`` the plant's state is
+    ``x = X(j, c) z`` (the flow and the other groups' updates of
+    :func:`event_maps`, for ``j`` below the longest gap), so row ``i`` holds at
+    every grid time exactly when ``c h_i^T X P^-1 X^T h_i <= b_i^2`` for every
+    ``(j, c)``: finitely many, computed exactly. Between grid times nothing is
+    claimed.
+
+    Parameters
+    ----------
+    loop : MultirateLoop
+        The certificate's loop.
+    certificate : Certificate
+        ``Form.MULTIRATE`` of `loop`, checked again here.
+    H : array_like, shape (nrows, nstates of the plant)
+    b : array_like, shape (nrows,)
+        All > 0.
+
+    Returns
+    -------
+    MultirateSafeSet
+    """
+    if not isinstance(loop, MultirateLoop):
+        raise InvalidValueError(f"loop must be a sampledata.MultirateLoop; got {type(loop).__name__}")
+    if not isinstance(certificate, Certificate) or certificate.form is not MULTIRATE:
+        raise InvalidValueError("certificate must be a multirate Certificate (Form.MULTIRATE) of loop")
+    n = loop.system.nstates
+    Hm = as_matrix(H, "H", cols=n, context="(nrows, nstates of the plant)")
+    bv = as_real_array(b, "b").ravel()
+    if bv.shape != (Hm.shape[0],) or not np.all(bv > 0):
+        raise InvalidValueError(f"b must be {Hm.shape[0]} offsets > 0, one per row of H")
+    from .recheck import verify_certificate
+
+    cert = verify_certificate(loop, certificate)
+    if not cert.certified:
+        return MultirateSafeSet(cert.status, 0.0, None, np.zeros(Hm.shape[0]), cert)
+    P = _sym(cert.matrices["P"])
+    b_steps = _steps(loop, cert.delta, "the certificate's delta")
+    inv = np.linalg.inv(P)
+    worst = np.zeros(Hm.shape[0])
+    for X in state_maps(loop, b_steps):
+        R = Hm @ X
+        worst = np.maximum(worst, np.einsum("ij,jk,ik->i", R, inv, R))
+    row_levels = bv ** 2 / np.maximum(worst, 1e-300)
+    Pxx, Pxu, Puu = P[:n, :n], P[:n, n:], P[n:, n:]
+    start = Pxx - Pxu @ np.linalg.solve(Puu, Pxu.T) if Puu.size else Pxx
+    return MultirateSafeSet(Status.CERTIFIED, float(row_levels.min()), _sym(start), row_levels, cert)
+
+
+def state_maps(loop: MultirateLoop, b: int) -> list[NDArray[np.float64]]:
+    """``X(j, c)``: the plant's state ``j = 0..b-1`` steps after an update of the instruction at clock ``c``.
+
+    Parameters
+    ----------
+    loop : MultirateLoop
+    b : int
+        The longest gap in steps.
+
+    Returns
+    -------
+    list of ndarray, shape (nstates of the plant, n + m_o)
+    """
+    n, N = loop.system.nstates, loop.nstates
+    others = loop._ticks[:-1]
+    L = math.lcm(*(t for t, _ in others)) if others else 1
+    keep = [i for i in range(N) if i - n not in loop.groups[-1]]
+    Abar = np.zeros((N, N))
+    Abar[:n, :n], Abar[:n, n:] = loop.A, loop.B
+    E = scipy.linalg.expm(Abar * loop.step)
+    jumps = {t: loop.jump([i for i, (period, phase) in enumerate(others) if (t - phase) % period == 0])
+             for t in range(L)}
+    out = []
+    for c in range(L):
+        W = jumps[c] @ loop.jump([loop.ngroups - 1]) @ np.eye(N)[:, keep]
+        out.append(W[:n])
+        for j in range(1, b):
+            W = E @ W
+            out.append(W[:n])
+            W = jumps[(c + j) % L] @ W
+    return out
 
 
 def _verify(norm: Normalisation[Any], cert: Certificate, mats, margin: float, budget: int) -> tuple[Status, float]:

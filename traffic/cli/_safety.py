@@ -6,7 +6,7 @@ import time
 
 from ..instructions import rounded_band
 from ..open_road import OpenRoad
-from ..safety import braking_depth, safe_perturbation
+from ..safety import braking_depth, multirate_safe_perturbation, safe_perturbation
 from ..simulate import PAPER_PERTURBATION
 from ._common import (_road, accel_bounds, _where, certify_estimate, positive, print_json, quiet, refuse_unused,
                       stage, warn_size)
@@ -43,11 +43,17 @@ def _box(scale: float) -> dict:
 def run(args) -> int:
     """Carry the subcommand out; the exit status."""
     refuse_unused(args, ("trajectories",), "traffic safety (it certifies, it does not simulate)")
-    road = _road(args)
+    road = _road(args, action_step=True)
+    if road.action_step is not None and (args.quantum is not None or args.accel_bounds is not None
+                                         or isinstance(road, OpenRoad)):
+        raise ValueError("--action-step takes the ring's safe perturbation only: leave out --quantum, --accel-bounds "
+                         "and --road open")
     warn_size(road, quiet(args))
     K = road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult, convention=args.convention)
     brake = not args.allow_brake
     hush = quiet(args)
+    if road.action_step is not None:
+        return _action_step(road, K, args, brake, hush)
     with stage(f"certifying a safe perturbation for every hold pattern up to {args.hold:g} s ...", "certified", hush,
                SAFETY_FACTOR * certify_estimate(road)) as t0:
         res = safe_perturbation(road, K, args.hold, brake=brake, nonlinear=not args.linear_only,
@@ -105,6 +111,28 @@ def run(args) -> int:
         print(f"  rounded to {u['quantum']:g}  every run ends within |dv| <= {u['dv']:.3g} m/s, "
               f"|ds| <= {u['ds']:.3g} m of equilibrium ({state})")
     print(f"  ({out['seconds']:.1f} s)")
+    return 0
+
+
+def _action_step(road, K, args, brake: bool, hush: bool) -> int:
+    """safety with --action-step: the safe box of the multirate certificate (linear loop, grid times)."""
+    with stage(f"certifying a safe perturbation, the drivers deciding every {road.action_step:g} s ...", "certified",
+               hush) as t0:
+        res = multirate_safe_perturbation(road, K, args.hold, brake=brake)
+    out = {"hold": args.hold, "action_step": road.action_step, "brake_untriggered": brake, "certified": res.certified,
+           "perturbation": dict(_box(res.paper_scale), radius=res.radius, binding=res.binding, accel_bounds=None),
+           "nonlinear": None, "braking_depth": None, "seconds": round(time.perf_counter() - t0, 2)}
+    if args.json:
+        print_json(out)
+    elif not res.certified:
+        print(f"No initial perturbation is certified for drivers who decide every {road.action_step:g} s and every "
+              f"pattern of gaps from {road.action_step:g} s up to {args.hold:g} s: {res.safe.status.message}")
+    else:
+        p = out["perturbation"]
+        print(f"Every start within |dp| <= {p['dp']:.3g} m and |dv| <= {p['dv']:.3g} m/s of equilibrium keeps every "
+              f"spacing above the safe distance at every 0.1 s, for drivers who decide every {road.action_step:g} s "
+              f"and every pattern of the instruction's gaps from {road.action_step:g} s up to {args.hold:g} s "
+              f"(certified for the linearised loop; binding: {p['binding']}; {out['seconds']:.1f} s).")
     return 0
 
 
