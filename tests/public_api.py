@@ -5,4 +5,5 @@ MODULES = ["sampledata", "sampledata.scaling", "sampledata.search", "sampledata.
            "traffic.cli", "traffic.waves", "traffic.timing_study", "traffic.drivers",
            "traffic.mixed_study", "traffic.hold_designs", "traffic.safety", "traffic.safety_study",
            "traffic.sweep", "traffic.tables", "traffic.reproduce", "traffic.presets", "traffic.sumo",
-           "traffic.sumo_study", "traffic.instructions", "traffic.as_they_are"]
+           "traffic.sumo_study", "traffic.instructions", "traffic.as_they_are",
+           "traffic.onramp"]

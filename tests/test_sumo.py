@@ -190,3 +190,25 @@ def test_drivers_who_decide_every_second_are_another_plant_than_the_certificate_
     # deciding every 0.1 s step the wave decays even with the checks on (where they bind, more slowly)
     assert not any(v is traffic.Verdict.DIVERGING for v in every_step.verdicts)
     assert np.all(every_step.growth_rate < 0)
+
+
+def test_the_on_ramp_forms_stop_and_go_waves_and_runs_guided(tmp_path, capsys):
+    from traffic import cli
+    from traffic.onramp import simulate_onramp
+
+    unguided = simulate_onramp(guided=False, horizon=300.0)
+    assert unguided.guided_count == 0 and unguided.inserted > 100
+    assert np.nanmin(unguided.speeds[150:]) < 1.0 and unguided.speed_spread > 10.0  # stop and go
+    guided = simulate_onramp(hold=1.0, horizon=300.0)
+    assert guided.guided and guided.guided_count > 5 and np.isfinite(guided.speed_spread)
+    assert guided.kind is sd.AnswerKind.SIMULATED and "guided" in guided.summary()
+    base = ["simulate", "--scenario", "on-ramp", "--model", "idm", "--hold", "1", "--quiet", "--json",
+            "--out", str(tmp_path / "r.png")]
+    assert cli.main([*base, "--engine", "sumo", "--uncontrolled"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scenario"] == "on-ramp" and out["guided"] is False and out["speed_spread"] > 10.0
+    assert cli.main(base) == 2 and "add --engine sumo" in capsys.readouterr().err
+    assert cli.main([*base, "--engine", "sumo", "--model", "ovm"]) == 2
+    assert "IDM drivers" in capsys.readouterr().err
+    with pytest.raises(sd.InvalidValueError, match="multiples of dt"):
+        simulate_onramp(hold=0.25)

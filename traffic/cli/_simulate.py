@@ -9,6 +9,9 @@ from sampledata.errors import InvalidValueError
 import math
 import time
 
+import numpy as np
+
+from ..onramp import MEASURED, UPSTREAM
 from ..scenarios import wave_amplification
 from ..simulate import PAPER_PERTURBATION, simulate
 from ..sumo import CAR_FOLLOWING, simulate_sumo
@@ -47,6 +50,12 @@ def add(command, scenario, control, study) -> None:
                          "reads them")
     sm.add_argument("--accel-bounds", type=accel_bounds, default=None, metavar="LO,HI",
                     help="comfortable accelerations (m/s^2, LO < 0 < HI): each instruction saturated to them")
+    sm.add_argument("--scenario", choices=("road", "on-ramp"), default="road",
+                    help="the road of the scenario options, or SUMO's on-ramp: a main road with a zipper merge, IDM "
+                         "drivers entering at --main-flow and --ramp-flow, every tenth main driver guided by the "
+                         "open road's design (--engine sumo)")
+    sm.add_argument("--main-flow", type=positive, default=2000.0, help="on-ramp: vehicles per hour on the main road")
+    sm.add_argument("--ramp-flow", type=positive, default=700.0, help="on-ramp: vehicles per hour on the ramp")
     sm.add_argument("--json", action="store_true",
                     help="one JSON object: engine, verdict, speed_spread (largest minus smallest velocity over the "
                          "last 60 s, m/s), growth_rate (1/s), per run too")
@@ -81,6 +90,8 @@ def run(args) -> int:
     folder = pathlib.Path(args.out).resolve().parent
     if not folder.is_dir():  # before the run, not after it
         raise InvalidValueError(f"--out {args.out}: the folder {folder} does not exist")
+    if args.scenario == "on-ramp":
+        return _onramp(args)
     road = _road(args, action_step=True)
     K = None if args.uncontrolled else road.h2_controller(args.gamma_s, args.gamma_v, args.gamma_u, args.k_mult,
                                                           convention=args.convention)
@@ -127,3 +138,46 @@ def _json(sim, args, seconds: float) -> dict:
             "collided": int(sim.collided.sum()),
             "speed_spread": most(spread), "speed_spreads": [float(x) for x in spread],
             "growth_rate": most(rate), "growth_rates": [float(x) for x in rate], "seconds": round(seconds, 2)}
+
+
+def _onramp(args) -> int:
+    """simulate --scenario on-ramp: one run in SUMO, guided (or not), its spread and its time-space figure."""
+    from ..idm import IDM
+    from ..onramp import simulate_onramp
+
+    if args.engine != "sumo":
+        raise InvalidValueError("--scenario on-ramp runs in SUMO: add --engine sumo")
+    road = _road(args, action_step=True)
+    model = road.drivers[0]
+    if not (road.homogeneous and isinstance(model, IDM)):
+        raise InvalidValueError("the on-ramp's drivers are SUMO's IDM drivers, one model for all: give --model idm "
+                                "or --preset sugiyama|stern (without --driver-spread)")
+    plt = _figures()
+    folder = pathlib.Path(args.out).resolve().parent
+    if not folder.is_dir():
+        raise InvalidValueError(f"--out {args.out}: the folder {folder} does not exist")
+    bounds = args.accel_bounds or (-3.0, 2.0)
+    with stage("simulating the on-ramp in SUMO ...", "simulated", quiet(args)) as t0:
+        run = simulate_onramp(model, args.hold, guided=not args.uncontrolled, main_flow=args.main_flow,
+                              ramp_flow=args.ramp_flow, horizon=args.horizon, action_step=args.action_step,
+                              accel_bounds=bounds, seed=args.seed)
+    out = {"engine": "sumo", "scenario": "on-ramp", "hold": None if args.uncontrolled else args.hold,
+           "guided": run.guided, "speed_spread": run.speed_spread, "inserted": run.inserted,
+           "guided_count": run.guided_count, "collisions": run.collisions, "main_flow": args.main_flow,
+           "ramp_flow": args.ramp_flow, "seconds": round(time.perf_counter() - t0, 2)}
+    if args.json:
+        print_json(out)
+        return 0
+    fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    t = np.broadcast_to(run.times[:, None], run.positions.shape)
+    dots = ax.scatter(t.ravel(), run.positions.ravel(), c=run.speeds.ravel(), s=1, cmap="viridis")
+    ax.axhline(UPSTREAM, color="0.3", lw=0.8, ls="--")
+    ax.set(xlabel="time (s)", ylabel="position on the main road (m); dashed: the merge",
+           title="on-ramp in SUMO, " + ("unguided" if args.uncontrolled else f"guided, hold {args.hold:g} s"))
+    fig.colorbar(dots, ax=ax, label="speed (m/s)")
+    fig.savefig(args.out, dpi=120)
+    print(f"{'Unguided' if args.uncontrolled else 'Guided'}, the speeds on the {MEASURED:g} m after the merge spread "
+          f"by {run.speed_spread:.3g} m/s over the last 60 s; {run.collisions} collisions.")
+    print(run.summary())
+    print(f"figure written to {args.out}")
+    return 0
