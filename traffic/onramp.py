@@ -13,7 +13,8 @@ The scenario (:func:`simulate_onramp`), built with SUMO's ``netconvert``:
   platoon of `platoon` vehicles at the spacing of the main stream's speed)
   applied to its local platoon, itself and the followers behind it, their
   spacing and velocity errors taken from the local mean speed (the IDM's
-  equilibrium spacing at it), held `hold` s and clipped to `accel_bounds`;
+  equilibrium spacing at it), held `hold` s and clipped to `accel_bounds`
+  (the drivers' own ``(-b, a)`` by default);
   SUMO's safe-speed checks stay on for the guided vehicles (speed mode 31).
 
 The result's ``speed_spread`` is the largest minus the smallest speed of the
@@ -57,10 +58,12 @@ class OnRampRun(Result):
         Whether some drivers were guided.
     speed_spread : float
         Largest minus smallest speed on the measured stretch after the merge over the last 60 s (m/s).
+    speed_std : float
+        The standard deviation of those speeds (m/s): one stopped vehicle sets the spread, not this.
     inserted, guided_count : int
         Vehicles inserted, and of them guided.
     collisions : int
-        Collisions SUMO reported.
+        Vehicle-steps SUMO reported colliding (a physical overlap, ``collision.mingap-factor`` 0, as ours).
     times : ndarray
         Recording times (s).
     positions, speeds : ndarray, shape (ntimes, nvehicles)
@@ -70,6 +73,7 @@ class OnRampRun(Result):
 
     guided: bool
     speed_spread: float
+    speed_std: float
     inserted: int
     guided_count: int
     collisions: int
@@ -94,8 +98,9 @@ class OnRampRun(Result):
         """
         who = (f"{self.guided_count} of {self.inserted} vehicles guided, hold {self.hold:g} s" if self.guided
                else f"{self.inserted} vehicles, none guided")
-        return (f"OnRampRun in SUMO, {self.horizon:g} s ({who}): speed spread {self.speed_spread:.3g} m/s on the "
-                f"{MEASURED:g} m after the merge over the last 60 s; {self.collisions} collisions "
+        return (f"OnRampRun in SUMO, {self.horizon:g} s ({who}): speed spread {self.speed_spread:.3g} m/s "
+                f"(standard deviation {self.speed_std:.3g}) on the {MEASURED:g} m after the merge over the last 60 s; "
+                f"{self.collisions} collisions "
                 f"({self.seconds:.1f} s)")
 
 
@@ -128,7 +133,7 @@ def simulate_onramp(
     horizon: float = 600.0,
     dt: float = 0.1,
     action_step: float | None = None,
-    accel_bounds: tuple[float, float] = (-3.0, 2.0),
+    accel_bounds: tuple[float, float] | None = None,
     seed: int = 0,
     record_every: float = 1.0,
 ) -> OnRampRun:
@@ -155,7 +160,9 @@ def simulate_onramp(
     action_step : float, optional
         The human drivers' decision interval (s; default every step).
     accel_bounds : (float, float), optional
-        The guided instruction's bounds (m/s^2).
+        The guided instruction's bounds (m/s^2); by default the drivers' own
+        ``(-b, a)``: SUMO's drivers keep a safe gap to a leader that brakes
+        no harder than its ``decel``.
     seed : int, optional
         SUMO's seed.
     record_every : float, optional
@@ -181,7 +188,7 @@ def simulate_onramp(
     if abs(hold - hold_steps * dt) > 1e-9 * hold or hold_steps < 1 or abs(step - act * dt) > 1e-9 * step:
         raise InvalidValueError(f"hold and action_step must be positive multiples of dt={dt:g} s; got {hold:g}, "
                                 f"{step:g}")
-    lo, hi = (float(x) for x in accel_bounds)
+    lo, hi = (-model.b, model.a) if accel_bounds is None else (float(x) for x in accel_bounds)
     if not lo < 0 < hi:
         raise InvalidValueError(f"accel_bounds must have lo < 0 < hi; got {accel_bounds!r}")
     libsumo, sumo = _modules()
@@ -209,14 +216,15 @@ def simulate_onramp(
                          'departSpeed="desired" departLane="0"/>')
             fh.write("</routes>\n")
         libsumo.start(["sumo", "-n", net, "-r", routes, "--step-length", repr(float(dt)), "--no-step-log", "true",
-                       "--no-warnings", "true", "--collision.action", "warn", "--seed", str(seed)])
+                       "--no-warnings", "true", "--collision.action", "warn", "--collision.mingap-factor", "0",
+                       "--seed", str(seed)])
         try:
             out = _run(libsumo, model, K, platoon, hold_steps, (lo, hi), horizon, dt, record_every, nrec)
         finally:
             libsumo.close()
-    spread, inserted, count, hits, times, pos, vel = out
-    return OnRampRun(guided, spread, inserted, count, hits, times, pos, vel, horizon, hold if guided else math.nan,
-                     time.perf_counter() - begin)
+    spread, std, inserted, count, hits, times, pos, vel = out
+    return OnRampRun(guided, spread, std, inserted, count, hits, times, pos, vel, horizon,
+                     hold if guided else math.nan, time.perf_counter() - begin)
 
 
 def _stream_speed(model: IDM, flow: float) -> float:
@@ -237,6 +245,7 @@ def _run(ls, model, K, platoon, hold_steps, bounds, horizon, dt, record_every, n
     u = {}  # each guided vehicle's held instruction
     lo, hi, last_min = bounds[0], bounds[1], horizon - 60.0
     guided_ids, hits, spread_lo, spread_hi, inserted = set(), 0, math.inf, -math.inf, 0
+    measured: list[float] = []
     for k in range(steps):
         ls.simulationStep()
         t = (k + 1) * dt
@@ -258,6 +267,7 @@ def _run(ls, model, K, platoon, hold_steps, bounds, horizon, dt, record_every, n
                 if ls.vehicle.getLanePosition(vid) <= MEASURED:
                     v = ls.vehicle.getSpeed(vid)
                     spread_lo, spread_hi = min(spread_lo, v), max(spread_hi, v)
+                    measured.append(v)
         if (k + 1) % rec == 0 and (k + 1) // rec < nrec:
             r = (k + 1) // rec
             for edge, offset in (("up", 0.0), ("down", UPSTREAM)):
@@ -271,7 +281,8 @@ def _run(ls, model, K, platoon, hold_steps, bounds, horizon, dt, record_every, n
     used = len(index)
     spread = spread_hi - spread_lo if math.isfinite(spread_lo) else math.nan
     times = np.arange(nrec) * record_every
-    return float(spread), inserted, len(guided_ids), int(hits), times, pos[:, :used], vel[:, :used]
+    std = float(np.std(measured)) if measured else math.nan
+    return float(spread), std, inserted, len(guided_ids), int(hits), times, pos[:, :used], vel[:, :used]
 
 
 def _instruction(ls, g, model, K, platoon, lo, hi) -> float:

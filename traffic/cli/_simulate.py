@@ -156,13 +156,13 @@ def _onramp(args) -> int:
     folder = pathlib.Path(args.out).resolve().parent
     if not folder.is_dir():
         raise InvalidValueError(f"--out {args.out}: the folder {folder} does not exist")
-    bounds = args.accel_bounds or (-3.0, 2.0)
+    bounds = args.accel_bounds  # None: the drivers' own (-b, a)
     with stage("simulating the on-ramp in SUMO ...", "simulated", quiet(args)) as t0:
         run = simulate_onramp(model, args.hold, guided=not args.uncontrolled, main_flow=args.main_flow,
                               ramp_flow=args.ramp_flow, horizon=args.horizon, action_step=args.action_step,
                               accel_bounds=bounds, seed=args.seed)
     out = {"engine": "sumo", "scenario": "on-ramp", "hold": None if args.uncontrolled else args.hold,
-           "guided": run.guided, "speed_spread": run.speed_spread, "inserted": run.inserted,
+           "guided": run.guided, "speed_spread": run.speed_spread, "speed_std": run.speed_std, "inserted": run.inserted,
            "guided_count": run.guided_count, "collisions": run.collisions, "main_flow": args.main_flow,
            "ramp_flow": args.ramp_flow, "seconds": round(time.perf_counter() - t0, 2)}
     if args.json:
