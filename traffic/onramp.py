@@ -172,7 +172,7 @@ def simulate_onramp(
     -------
     OnRampRun
     """
-    from .sumo import _modules
+    from .sumo import sumo_modules
 
     model = IDM() if model is None else model
     if not isinstance(model, IDM):
@@ -191,7 +191,7 @@ def simulate_onramp(
     lo, hi = (-model.b, model.a) if accel_bounds is None else (float(x) for x in accel_bounds)
     if not lo < 0 < hi:
         raise InvalidValueError(f"accel_bounds must have lo < 0 < hi; got {accel_bounds!r}")
-    libsumo, sumo = _modules()
+    libsumo, sumo = sumo_modules()
     begin = time.perf_counter()
     # the design: the open road's H2 gain for a platoon at the spacing of the main stream's speed
     v_main = _stream_speed(model, main_flow)

@@ -55,7 +55,7 @@ from .ring import RingRoad
 from .road import Road
 from .simulate import Simulation
 
-__all__ = ["simulate_sumo", "sumo_available", "CAR_FOLLOWING"]
+__all__ = ["simulate_sumo", "sumo_available", "sumo_modules", "CAR_FOLLOWING"]
 
 #: SUMO's car-following models the human drivers may take.
 CAR_FOLLOWING = ("IDM", "Krauss")
@@ -76,7 +76,13 @@ def sumo_available() -> bool:
     return True
 
 
-def _modules():
+def sumo_modules():
+    """``(libsumo, sumo)``, or a clear error naming the extra to install.
+
+    Returns
+    -------
+    tuple of module
+    """
     try:
         import libsumo
         import sumo
@@ -235,7 +241,7 @@ def simulate_sumo(
         With ``engine="sumo"``; braking and clipped steps are 0 (not ours to count).
     """
     step = _check(road, car_following, action_step, dt)
-    libsumo, sumo = _modules()
+    libsumo, sumo = sumo_modules()
     run = plan(road, K, hold, trajectories=trajectories, horizon=horizon, dt=dt, seed=seed,
                record_every=record_every, tol=tol, settle=settle, diverge=diverge, d_nv=0.0, d_v=0.0,
                reaction_delay=reaction_delay, perturbation=perturbation, head=head, offsets=offsets, start=start,
