@@ -10,6 +10,7 @@ import os
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import sampledata as sd
 import traffic
@@ -49,13 +50,35 @@ def test_the_linearised_drivers_are_the_road_s_own(sugiyama):
     assert loop.groups[0] == tuple(range(21)) and loop.periods == pytest.approx((0.5, 1.0))
 
 
-def test_the_exact_limits_of_the_sugiyama_ring_for_three_action_steps(sugiyama):
-    # measured for issue 44 (first loss of stability on the 0.01 s grid): 1.87 s at T = 0.5, 1.94 s at T = 1.0
+def _per_step_radius(loop):
+    """An independent oracle: the hyperperiod's map as one held-flow exponential per grid step, updates where due."""
+    n, N = loop.system.nstates, loop.nstates
+    Abar = np.zeros((N, N))
+    Abar[:n, :n], Abar[:n, n:] = loop.A, loop.B
+    E = scipy.linalg.expm(Abar * loop.step)
+    ticks = [(round(T / loop.step), round(o / loop.step)) for T, o in zip(loop.periods, loop.phases)]
+    M = np.eye(N)
+    for k in range(int(np.lcm.reduce([t for t, _ in ticks]))):
+        J = np.eye(N)
+        for i, (period, phase) in enumerate(ticks):
+            if (k - phase) % period == 0:
+                for j in loop.groups[i]:
+                    J[n + j] = 0.0
+                    J[n + j, :n] = -loop.K[j]
+        M = E @ J @ M
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def test_the_exact_limits_of_the_sugiyama_ring_against_a_per_step_product(sugiyama):
+    # at the limit the independent product is stable, one grid step above it not (T = 0.5 s: 1.87 s; 1 s: 1.94 s)
     ring, K = sugiyama
-    for T, expected in ((0.5, 1.87), (1.0, 1.94)):
+    for T in (0.5, 1.0):
         lim = _limit(ring, K, T, 0.01)
-        assert lim.delta == pytest.approx(expected, abs=1e-9)
-        assert lim.radii[-1] >= 1 and np.all(lim.radii[:-1] < 1)
+        assert lim.radii[-1] >= 1 and np.all(lim.radii[:-1] < 1) and 1.5 < lim.delta < 2.0
+        loop = ring.with_action_step(T).multirate_loop(K, lim.delta, step=0.01)
+        above = loop.with_period(1, float(lim.holds[-1]))
+        assert _per_step_radius(loop) < 1 <= _per_step_radius(above)
+        assert _per_step_radius(loop) == pytest.approx(loop.spectral_radius(), rel=1e-8)
 
 
 def test_a_road_of_such_drivers_refuses_the_continuous_analyses(sugiyama):
