@@ -95,6 +95,32 @@ def _steps(loop: MultirateLoop, t: float, name: str) -> int:
     return int(k)
 
 
+def _held_steps(loop: MultirateLoop, b: int):
+    """``(c, j, W)``: the sampled state ``j = 0..b`` steps after an update of the instruction at clock ``c``.
+
+    ``W`` maps ``z = (x, u_o)`` before the update to the state ``(x, u)`` then
+    (before the updates due at ``c + j``): the instruction and the groups due
+    at ``c`` refreshed, ``j`` flows of one step, the other groups refreshed
+    as their clocks come round in between.
+    """
+    n, N = loop.system.nstates, loop.nstates
+    others = loop._ticks[:-1]
+    L = math.lcm(*(t for t, _ in others)) if others else 1
+    keep = [i for i in range(N) if i - n not in loop.groups[-1]]
+    Abar = np.zeros((N, N))
+    Abar[:n, :n], Abar[:n, n:] = loop.A, loop.B
+    E = scipy.linalg.expm(Abar * loop.step)
+    jumps = {t: loop.jump([i for i, (period, phase) in enumerate(others) if (t - phase) % period == 0])
+             for t in range(L)}
+    for c in range(L):
+        W = jumps[c] @ loop.jump([loop.ngroups - 1]) @ np.eye(N)[:, keep]
+        yield c, 0, W
+        for j in range(1, b + 1):
+            W = E @ W
+            yield c, j, W
+            W = jumps[(c + j) % L] @ W
+
+
 def event_maps(loop: MultirateLoop, a: int, b: int) -> dict[tuple[int, int], NDArray[np.float64]]:
     """``M(h, c)`` for every gap ``h`` in ``a..b`` steps and every clock ``c`` of the other groups (module notes).
 
@@ -109,28 +135,9 @@ def event_maps(loop: MultirateLoop, a: int, b: int) -> dict[tuple[int, int], NDA
     -------
     dict of (h, c) to ndarray, shape (n + m_o, n + m_o)
     """
-    n, N = loop.system.nstates, loop.nstates
-    others = loop._ticks[:-1]
-    L = math.lcm(*(t for t, _ in others)) if others else 1
-    own = [j for j in loop.groups[-1]]
-    keep = [i for i in range(N) if i - n not in own]
-    Abar = np.zeros((N, N))
-    Abar[:n, :n], Abar[:n, n:] = loop.A, loop.B
-    E = scipy.linalg.expm(Abar * loop.step)
-
-    def due(t: int) -> list[int]:
-        return [i for i, (period, phase) in enumerate(others) if (t - phase) % period == 0]
-
-    jumps = {t: loop.jump(due(t)) for t in range(L)}
-    out = {}
-    embed = np.eye(N)[:, keep]
-    for c in range(L):
-        W = E @ jumps[c] @ loop.jump([loop.ngroups - 1]) @ embed
-        for h in range(1, b + 1):
-            if h >= a:
-                out[h, c] = W[keep]
-            W = E @ jumps[(c + h) % L] @ W
-    return out
+    n = loop.system.nstates
+    keep = [i for i in range(loop.nstates) if i - n not in loop.groups[-1]]
+    return {(j, c): W[keep] for c, j, W in _held_steps(loop, b) if j >= a}
 
 
 def _check(maps, P: NDArray[np.float64], margin: float) -> tuple[float, list[tuple[int, int]]]:
@@ -413,25 +420,10 @@ def state_maps(loop: MultirateLoop, b: int) -> list[NDArray[np.float64]]:
     Returns
     -------
     list of ndarray, shape (nstates of the plant, n + m_o)
+        Clock by clock, ``b`` maps each.
     """
-    n, N = loop.system.nstates, loop.nstates
-    others = loop._ticks[:-1]
-    L = math.lcm(*(t for t, _ in others)) if others else 1
-    keep = [i for i in range(N) if i - n not in loop.groups[-1]]
-    Abar = np.zeros((N, N))
-    Abar[:n, :n], Abar[:n, n:] = loop.A, loop.B
-    E = scipy.linalg.expm(Abar * loop.step)
-    jumps = {t: loop.jump([i for i, (period, phase) in enumerate(others) if (t - phase) % period == 0])
-             for t in range(L)}
-    out = []
-    for c in range(L):
-        W = jumps[c] @ loop.jump([loop.ngroups - 1]) @ np.eye(N)[:, keep]
-        out.append(W[:n])
-        for j in range(1, b):
-            W = E @ W
-            out.append(W[:n])
-            W = jumps[(c + j) % L] @ W
-    return out
+    n = loop.system.nstates
+    return [W[:n] for _, _, W in _held_steps(loop, b - 1)]
 
 
 def _verify(norm: Normalisation[Any], cert: Certificate, mats, margin: float, budget: int) -> tuple[Status, float]:
