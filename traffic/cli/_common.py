@@ -93,8 +93,8 @@ def parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser, argpars
                    help="what the instruction sets: the acceleration, or a velocity the driver tracks")
     g.add_argument("--action-step", type=positive, default=None, metavar="T",
                    help="the human drivers decide every T s and hold their acceleration in between (SUMO's "
-                        "actionStepLength; a multiple of the simulator's step); hold-limit and simulate take it "
-                        "(default: they react continuously)")
+                        "actionStepLength; a multiple of the simulator's step); hold-limit, simulate and safety take "
+                        "it (default: they react continuously)")
     g.add_argument("--trajectories", type=int, default=_default(simulate, "trajectories"),
                    help="simulated runs per hold, each from its own random initial perturbation")
     g.add_argument("--seed", type=int, default=_default(simulate, "seed"),
@@ -166,8 +166,8 @@ def driver_model(args):
 def _road(args, *, action_step: bool = False) -> Road:
     """The scenario's road; `action_step` says whether the command takes ``--action-step``."""
     if getattr(args, "action_step", None) is not None and not action_step:
-        raise ValueError(f"--action-step is not supported by traffic {args.command} yet (hold-limit and simulate "
-                         "take it); leave it out")
+        raise ValueError(f"--action-step is not supported by traffic {args.command} yet (hold-limit, simulate and "
+                         "safety take it); leave it out")
     if not 0 <= args.driver_spread < 1:
         raise ValueError(f"--driver-spread must be in [0, 1) (a relative spread); got {args.driver_spread:g}")
     model = driver_model(args)
