@@ -201,6 +201,8 @@ def test_the_on_ramp_forms_stop_and_go_waves_and_runs_guided(tmp_path, capsys):
     assert np.nanmin(unguided.speeds[150:]) < 1.0 and unguided.speed_spread > 10.0  # stop and go
     guided = simulate_onramp(hold=1.0, horizon=300.0)
     assert guided.guided and guided.guided_count > 5 and np.isfinite(guided.speed_spread)
+    # SUMO's safe speed may brake a guided vehicle harder than its comfortable deceleration: nobody runs into anyone
+    assert guided.collisions == 0 and unguided.collisions == 0
     assert guided.kind is sd.AnswerKind.SIMULATED and "guided" in guided.summary()
     base = ["simulate", "--scenario", "on-ramp", "--model", "idm", "--hold", "1", "--quiet", "--json",
             "--out", str(tmp_path / "r.png")]

@@ -15,7 +15,8 @@ The scenario (:func:`simulate_onramp`), built with SUMO's ``netconvert``:
   spacing and velocity errors taken from the local mean speed (the IDM's
   equilibrium spacing at it), held `hold` s and clipped to `accel_bounds`
   (the drivers' own ``(-b, a)`` by default);
-  SUMO's safe-speed checks stay on for the guided vehicles (speed mode 31).
+  SUMO's safe-speed checks stay on for the guided vehicles, their braking not
+  capped at the comfortable deceleration (speed mode 27, :data:`GUIDED_SPEED_MODE`).
 
 The result's ``speed_spread`` is the largest minus the smallest speed of the
 vehicles on the first 500 m after the merge over the last 60 s. What is not
@@ -43,6 +44,11 @@ from .idm import IDM
 from .open_road import OpenRoad
 
 __all__ = ["OnRampRun", "simulate_onramp", "UPSTREAM", "DOWNSTREAM", "RAMP", "MEASURED"]
+
+#: SUMO's checks on a guided vehicle: safe speed, acceleration, right of way, red lights; not its comfortable
+#: deceleration, so that the safe speed may brake harder (with 31 guided vehicles ran into slower leaders, 16-26
+#: colliding vehicle-steps in 600 s: the safe speed was capped at ``decel``).
+GUIDED_SPEED_MODE = 31 - 4
 
 #: The main road before and after the merge, the ramp, and the stretch after the merge measured (m).
 UPSTREAM, DOWNSTREAM, RAMP, MEASURED = 1500.0, 2000.0, 300.0, 500.0
@@ -255,7 +261,7 @@ def _run(ls, model, K, platoon, hold_steps, bounds, horizon, dt, record_every, n
         for vid in departed:
             if vid.startswith("g"):
                 guided_ids.add(vid)
-                ls.vehicle.setSpeedMode(vid, 31)
+                ls.vehicle.setSpeedMode(vid, GUIDED_SPEED_MODE)
         present = [g for g in ls.vehicle.getIDList() if g in guided_ids]
         if k % hold_steps == 0:
             for g in present:
