@@ -44,7 +44,7 @@ from ._blas import one_blas_thread
 from .errors import InvalidValueError, MapOverflowError
 from .exact import periodic_hold_limit
 from .results import AnswerKind, Result
-from .staggered import held_flow_matrix, input_groups, update_jump
+from .staggered import InputGroups, held_flow_matrix, input_groups, update_jump
 from .system import SampledDataSystem
 from .validation import as_count, as_positive, as_real_array
 
@@ -54,17 +54,17 @@ __all__ = ["MultirateLoop", "MultiratePeriodicLimit", "multirate_periodic_limit"
 MAX_HYPERPERIOD = 10**6
 
 
-def _steps(value: float, step: float, name: str, *, allow_zero: bool = False) -> int:
-    """`value` as a whole number of steps, or an error naming `name`."""
+def grid_steps(value: float, step: float, name: str, *, allow_zero: bool = False, grid: str = "step") -> int:
+    """`value` as a whole number of steps, or an error naming `name` (and the grid as `grid`)."""
     k = round(value / step)
     if abs(value - k * step) > 1e-9 * max(step, abs(value)) or k < (0 if allow_zero else 1):
         kind = "a multiple >= 0" if allow_zero else "a positive multiple"
-        raise InvalidValueError(f"{name} must be {kind} of step={step:g}; got {value!r}")
+        raise InvalidValueError(f"{name} must be {kind} of {grid}={step:g}; got {value!r}")
     return int(k)
 
 
 @dataclass(frozen=True, init=False, eq=False)
-class MultirateLoop:
+class MultirateLoop(InputGroups):
     """A static gain whose groups of inputs are refreshed on clocks of their own periods (module notes).
 
     Parameters
@@ -125,8 +125,8 @@ class MultirateLoop:
             raise InvalidValueError(f"phases must be {p} times (s), one per group; got shape {o.shape}")
         ticks = []
         for i in range(p):
-            period = _steps(float(T[i]), step, f"periods[{i}]")
-            phase = _steps(float(o[i]), step, f"phases[{i}]", allow_zero=True)
+            period = grid_steps(float(T[i]), step, f"periods[{i}]")
+            phase = grid_steps(float(o[i]), step, f"phases[{i}]", allow_zero=True)
             if phase >= period:
                 raise InvalidValueError(f"phases[{i}] must be below its period {T[i]:g}; got {o[i]:g}")
             ticks.append((period, phase))
@@ -140,24 +140,9 @@ class MultirateLoop:
             object.__setattr__(self, name, value)
 
     @property
-    def nstates(self) -> int:
-        """``n + m``: the plant's state and every held input."""
-        return self.system.nstates + self.ninputs
-
-    @property
-    def ninputs(self) -> int:
-        """The plant's inputs."""
-        return self.B.shape[1]
-
-    @property
-    def ngroups(self) -> int:
-        """Groups of inputs, each on its own clock."""
-        return len(self.groups)
-
-    @property
     def hyperperiod(self) -> float:
         """``L = lcm(T_i)`` (s): after it the updates repeat."""
-        return math.lcm(*(t for t, _ in self._ticks)) * self.step
+        return self.clock_steps(range(self.ngroups)) * self.step
 
     def with_period(self, group: int, period: float) -> "MultirateLoop":
         """The same loop with group `group` refreshed every `period` seconds from its phase (0 if it no longer fits).
@@ -180,6 +165,36 @@ class MultirateLoop:
         phases[group] = phases[group] if phases[group] < period else 0.0
         return MultirateLoop(self.system, periods, self.groups, phases, step=self.step)
 
+    def clock_steps(self, groups: Sequence[int]) -> int:
+        """The steps after which the clocks of `groups` repeat (1 for none).
+
+        Parameters
+        ----------
+        groups : sequence of int
+            Indices into :attr:`groups`.
+
+        Returns
+        -------
+        int
+        """
+        return math.lcm(*(self._ticks[i][0] for i in groups)) if groups else 1
+
+    def due(self, tick: int, groups: Sequence[int]) -> list[int]:
+        """Those of `groups` refreshed at step `tick`.
+
+        Parameters
+        ----------
+        tick : int
+            Steps from 0.
+        groups : sequence of int
+            Indices into :attr:`groups`.
+
+        Returns
+        -------
+        list of int
+        """
+        return [i for i in groups if (tick - self._ticks[i][1]) % self._ticks[i][0] == 0]
+
     def events(self) -> list[tuple[int, tuple[int, ...]]]:
         """The update instants of one hyperperiod: ``(gap to the next, in steps; groups refreshed)``.
 
@@ -188,7 +203,7 @@ class MultirateLoop:
         list of (int, tuple of int)
             In time order from the first update at or after 0; the gaps add up to the hyperperiod.
         """
-        L = math.lcm(*(t for t, _ in self._ticks))
+        L = self.clock_steps(range(self.ngroups))
         at: dict[int, list[int]] = {}
         for i, (period, phase) in enumerate(self._ticks):
             for k in range(phase, L, period):

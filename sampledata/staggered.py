@@ -78,8 +78,31 @@ def update_jump(K: NDArray[np.float64], inputs: Sequence[int]) -> NDArray[np.flo
     return J
 
 
+class InputGroups:
+    """What a loop whose groups of inputs are refreshed on their own shares: its sizes (plant, inputs, groups)."""
+
+    system: SampledDataSystem
+    B: NDArray[np.float64]
+    groups: tuple[tuple[int, ...], ...]
+
+    @property
+    def nstates(self) -> int:
+        """``n + m``: the plant's state and every held input."""
+        return self.system.nstates + self.ninputs
+
+    @property
+    def ninputs(self) -> int:
+        """The plant's inputs."""
+        return self.B.shape[1]
+
+    @property
+    def ngroups(self) -> int:
+        """Groups of inputs, each refreshed on its own."""
+        return len(self.groups)
+
+
 @dataclass(frozen=True, init=False, eq=False)
-class StaggeredLoop(HeldLoop):
+class StaggeredLoop(InputGroups, HeldLoop):
     """A static gain whose groups of inputs are refreshed one after another, each on its own clock.
 
     Parameters
@@ -141,21 +164,6 @@ class StaggeredLoop(HeldLoop):
                             ("groups", tuple(grouped[i] for i in order)),
                             ("fractions", tuple(float(g) for g in gaps))):
             object.__setattr__(self, name, value)
-
-    @property
-    def nstates(self) -> int:
-        """``n + m``: the plant's state and every held input."""
-        return self.system.nstates + self.ninputs
-
-    @property
-    def ninputs(self) -> int:
-        """The plant's inputs."""
-        return self.B.shape[1]
-
-    @property
-    def ngroups(self) -> int:
-        """Groups of inputs, each refreshed on its own: the phases of a cycle."""
-        return len(self.groups)
 
     @property
     def Abar(self) -> NDArray[np.float64]:

@@ -104,7 +104,7 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
     dt = as_positive(dt, "dt")
     act_steps = action_steps(road, dt)
     quantum = 0.0 if quantum is None else as_positive(quantum, "quantum")
-    bounds = accel_bounds(bounds, road)
+    bounds = accel_bounds(bounds, road.guidance)
     horizon = as_positive(horizon, "horizon")
     random_delay = is_distribution(reaction_delay)
     if np.ndim(hold) == 2:
@@ -176,7 +176,7 @@ def plan(road: Road, K: ArrayLike | None, hold: Any, *, trajectories: int, horiz
                 float(d_nv), float(d_v), lengths, sampled, K is not None, act_steps, quantum, bounds)
 
 
-def accel_bounds(bounds: tuple[float, float] | None, road: Road) -> tuple[float, float]:
+def accel_bounds(bounds: tuple[float, float] | None, guidance: str = "acceleration") -> tuple[float, float]:
     """``(lo, hi)`` of the saturated instruction, checked: ``lo < 0 < hi``, acceleration guidance only."""
     if bounds is None:
         return -math.inf, math.inf
@@ -187,7 +187,7 @@ def accel_bounds(bounds: tuple[float, float] | None, road: Road) -> tuple[float,
     if not (lo < 0 < hi):
         raise InvalidValueError(f"accel_bounds must have lo < 0 < hi (m/s^2), the equilibrium's 0 inside; got "
                                 f"({lo:g}, {hi:g})")
-    if road.guidance != "acceleration":
+    if guidance != "acceleration":
         raise InvalidValueError("accel_bounds saturate an acceleration instruction: use guidance='acceleration'")
     return lo, hi
 

@@ -16,7 +16,6 @@ are the study's two other tables.
 from __future__ import annotations
 
 import math
-import pathlib
 import time
 from dataclasses import dataclass
 from typing import Sequence
@@ -30,9 +29,9 @@ from sampledata.errors import InvalidValueError
 from .idm import IDM
 from .instructions import rounded_band
 from .ring import RingRoad
-from .safety import safe_perturbation
+from .safety import paper_box, safe_perturbation
 from .simulate import simulate
-from .sweep import resume
+from .sweep import checkpoint_part, resume
 
 __all__ = ["ActionStepRow", "QuantumRow", "BoundsRow", "action_step_study", "ACTION_STEPS", "GRID"]
 
@@ -134,12 +133,6 @@ def action_step_study(
         raise InvalidValueError(f"steps must be positive multiples of {GRID} s; got {steps!r}")
     gain = road.h2_controller() if K is None else road.check_gain(K)
 
-    def path(part: str):
-        if checkpoint is None:
-            return None
-        p = pathlib.Path(checkpoint)
-        return p.with_name(f"{p.stem}.{part}{p.suffix or '.jsonl'}")
-
     def step_row(T: float) -> ActionStepRow:
         from .sumo import simulate_sumo
 
@@ -166,18 +159,19 @@ def action_step_study(
         return QuantumRow(q, hold, band.dv, band.ds, band.periodic_dv, worst, time.perf_counter() - t0)
 
     def bounds_row(b: tuple[float, float]) -> BoundsRow:
-        from .simulate import PAPER_PERTURBATION
-
         t0 = time.perf_counter()
         res = safe_perturbation(road, gain, hold, accel_bounds=b)
         signs = np.random.default_rng(0).choice([-1.0, 1.0], size=(trajectories, 2 * road.n))
-        corners = signs * np.tile(np.asarray(PAPER_PERTURBATION), road.n) * res.paper_scale
+        corners = signs * paper_box(road)[1] * res.paper_scale
         sim = simulate(road, gain, hold, trajectories=trajectories, start=corners, accel_bounds=b)
         return BoundsRow(b[0], b[1], hold, res.paper_scale, int(sim.converged.sum()), trajectories,
                          time.perf_counter() - t0)
 
-    a = resume(path("steps"), ActionStepRow, steps, lambda r: r.action_step, step_row)
-    q = resume(path("quanta"), QuantumRow, [float(x) for x in quanta], lambda r: r.quantum, quantum_row)
+    a = resume(checkpoint_part(checkpoint, "steps"),
+                  ActionStepRow, steps, lambda r: r.action_step, step_row)
+    q = resume(checkpoint_part(checkpoint, "quanta"),
+                  QuantumRow, [float(x) for x in quanta], lambda r: r.quantum, quantum_row)
     keyed = [(float(lo), float(hi)) for lo, hi in bounds]
-    c = resume(path("bounds"), BoundsRow, keyed, lambda r: (r.lo, r.hi), bounds_row)
+    c = resume(checkpoint_part(checkpoint, "bounds"),
+                  BoundsRow, keyed, lambda r: (r.lo, r.hi), bounds_row)
     return a, q, c

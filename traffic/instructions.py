@@ -41,8 +41,8 @@ from sampledata.results import Result
 from sampledata.validation import as_positive
 
 from .road import Road
-from .safety import gain_and_loop, perturbation_map, safe_polytope
-from .simulate import PAPER_PERTURBATION, S_D
+from .safety import gain_and_loop, paper_box, safe_polytope
+from .simulate import S_D
 
 __all__ = ["RoundedBand", "rounded_band"]
 
@@ -158,8 +158,7 @@ def rounded_band(road: Road, K: ArrayLike | None, delta: float, quantum: float, 
     begin = time.perf_counter()
     _, sys = gain_and_loop(road, K)
     H, b = safe_polytope(road, s_d)
-    M = perturbation_map(road)
-    a = np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
+    M, a = paper_box(road)
     # shaped like the paper's perturbation, the disturbance's push on it proved (the decay rates tried)
     safe = sd.largest_safe_set(sys, H, b, delta, shape=M @ np.diag(a * a) @ M.T, grid_size=grid_size,
                                disturbance=sys.B)

@@ -40,6 +40,7 @@ from sampledata.errors import InvalidValueError
 from sampledata.results import AnswerKind, Result
 from sampledata.validation import as_positive
 
+from ._runs import accel_bounds as checked_bounds
 from .idm import IDM
 from .open_road import OpenRoad
 
@@ -194,9 +195,7 @@ def simulate_onramp(
     if abs(hold - hold_steps * dt) > 1e-9 * hold or hold_steps < 1 or abs(step - act * dt) > 1e-9 * step:
         raise InvalidValueError(f"hold and action_step must be positive multiples of dt={dt:g} s; got {hold:g}, "
                                 f"{step:g}")
-    lo, hi = (-model.b, model.a) if accel_bounds is None else (float(x) for x in accel_bounds)
-    if not lo < 0 < hi:
-        raise InvalidValueError(f"accel_bounds must have lo < 0 < hi; got {accel_bounds!r}")
+    lo, hi = checked_bounds((-model.b, model.a) if accel_bounds is None else accel_bounds)
     libsumo, sumo = sumo_modules()
     begin = time.perf_counter()
     # the design: the open road's H2 gain for a platoon at the spacing of the main stream's speed
@@ -245,13 +244,13 @@ def _run(ls, model, K, platoon, hold_steps, bounds, horizon, dt, record_every, n
     """The run's loop: guided instructions at their updates, speeds set every step, the records and the spread."""
     steps = int(round(horizon / dt))
     rec = max(1, int(round(record_every / dt)))
-    index: dict[str, int] = {}
+    index = {}  # a column of the records per vehicle seen on the main road
     pos = np.full((nrec, 4096), np.nan)
     vel = np.full((nrec, 4096), np.nan)
     u = {}  # each guided vehicle's held instruction
     lo, hi, last_min = bounds[0], bounds[1], horizon - 60.0
     guided_ids, hits, spread_lo, spread_hi, inserted = set(), 0, math.inf, -math.inf, 0
-    measured: list[float] = []
+    measured = []  # the speeds on the measured stretch over the last 60 s
     for k in range(steps):
         ls.simulationStep()
         t = (k + 1) * dt

@@ -54,7 +54,7 @@ from ._runs import accel_bounds as accel_bounds_of
 from .simulate import A_MIN, PAPER_PERTURBATION, S_D
 
 __all__ = ["SafePerturbation", "safe_perturbation", "multirate_safe_perturbation", "safe_polytope", "perturbation_map",
-           "remainder_columns",
+           "paper_box", "remainder_columns",
            "nonlinear_level", "BrakingDepth", "braking_depth"]
 
 
@@ -198,6 +198,23 @@ class SafePerturbation(Result):
                 f"  claim: from such a perturbation no spacing reaches the safe distance and every velocity stays in "
                 f"[0, v_max] (and the brake rows, if asked, keep the emergency brake off) at every time, for the "
                 f"linearised held loop and, on the nonlinear scale, the continuous-time nonlinear OVM")
+
+
+def paper_box(road: Road) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The paper's perturbation box of a road: ``(M, a)``, ``x = M p`` for ``|p_j| <= a_j``.
+
+    Parameters
+    ----------
+    road : Road
+
+    Returns
+    -------
+    M : ndarray, shape (nstates of the analysis, 2n)
+        :func:`perturbation_map`.
+    a : ndarray, shape (2n,)
+        The half-widths ``(dp, dv)`` of :data:`traffic.simulate.PAPER_PERTURBATION`, vehicle by vehicle.
+    """
+    return perturbation_map(road), np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
 
 
 def _box_bound(G: NDArray[np.float64], a: NDArray[np.float64]) -> float:
@@ -389,10 +406,9 @@ def safe_perturbation(
     begin = time.perf_counter()
     _, sys = gain_and_loop(road, K)
     H, b = safe_polytope(road, s_d, brake=brake)
-    M = perturbation_map(road)
-    a = np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
+    M, a = paper_box(road)
     W = M @ np.diag(a * a) @ M.T if shape == "paper" else M @ M.T
-    lo, hi = accel_bounds_of(accel_bounds, road)
+    lo, hi = accel_bounds_of(accel_bounds, road.guidance)
     bounds = None if accel_bounds is None else np.full(road.ninputs, min(-lo, hi))
     safe = sd.largest_safe_set(sys, H, b, delta, shape=W, grid_size=grid_size, input_bounds=bounds)
     if not safe.certified or safe.P is None:
@@ -459,9 +475,7 @@ def multirate_safe_perturbation(road: Road, K: ArrayLike | None, delta: float, *
     safe = sd.multirate_safe_level(loop, sd.multirate_certificate(loop, delta), H, b)
     if not safe.certified or safe.start is None:
         return SafePerturbation(delta, False, 0.0, 0.0, "", safe, time.perf_counter() - begin)
-    M = perturbation_map(road)
-    a = np.tile(np.asarray(PAPER_PERTURBATION, dtype=float), road.n)
-    scale, radius = _measures(M, a, safe.start, safe.level)
+    scale, radius = _measures(*paper_box(road), safe.start, safe.level)
     vehicle, kind = divmod(safe.binding, 3)
     binding = (f"{('spacing', 'v_max', 'stop')[kind]} {vehicle + 1}" if safe.binding < 3 * road.n
                else f"brake {safe.binding - 3 * road.n + 1}")

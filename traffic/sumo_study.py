@@ -12,7 +12,6 @@ simulators over the first seconds (before the wave's growth magnifies them).
 from __future__ import annotations
 
 import math
-import pathlib
 import time
 from dataclasses import dataclass
 from typing import Mapping, Sequence
@@ -28,7 +27,7 @@ from .ring import RingRoad
 from .road import Road
 from .simulate import simulate
 from .sumo import simulate_sumo
-from .sweep import resume
+from .sweep import checkpoint_part, resume
 
 __all__ = ["SumoLimitRow", "SumoRunRow", "SumoAgreementRow", "sumo_study", "FRACTIONS", "ENGINES"]
 
@@ -120,12 +119,6 @@ def sumo_study(
     if not fractions or any(not (math.isfinite(f) and f >= 0) for f in fractions):
         raise InvalidValueError(f"fractions must be numbers >= 0 (0: no guidance); got {fractions!r}")
 
-    def path(part: str):
-        if checkpoint is None:
-            return None
-        p = pathlib.Path(checkpoint)
-        return p.with_name(f"{p.stem}.{part}{p.suffix or '.jsonl'}")
-
     def limit(name: str) -> SumoLimitRow:
         t0 = time.perf_counter()
         road = roads[name]
@@ -134,7 +127,8 @@ def sumo_study(
                             time.perf_counter() - t0)
 
     gains = {name: road.h2_controller() for name, road in roads.items()}
-    limits = resume(path("limits"), SumoLimitRow, list(roads), lambda r: r.road, limit)
+    limits = resume(checkpoint_part(checkpoint, "limits"),
+                  SumoLimitRow, list(roads), lambda r: r.road, limit)
     exact = {r.road: r.exact for r in limits}
 
     def runs(key) -> SumoRunRow:
@@ -152,7 +146,8 @@ def sumo_study(
                           _largest(sim.growth_rate), time.perf_counter() - t0)
 
     keys = [(name, engine, f) for name in roads if name in exact for f in fractions for engine in ENGINES]
-    rows = resume(path("runs"), SumoRunRow, keys, lambda r: (r.road, r.engine, r.fraction), runs)
+    rows = resume(checkpoint_part(checkpoint, "runs"),
+                  SumoRunRow, keys, lambda r: (r.road, r.engine, r.fraction), runs)
 
     def agree(key) -> SumoAgreementRow:
         name, span = key
@@ -162,5 +157,6 @@ def sumo_study(
                                 float(np.abs(theirs.positions - ours.positions).max()))
 
     spans = [(name, float(s)) for name in roads for s in agreement]
-    agreed = resume(path("agreement"), SumoAgreementRow, spans, lambda r: (r.road, r.horizon), agree)
+    agreed = resume(checkpoint_part(checkpoint, "agreement"),
+                  SumoAgreementRow, spans, lambda r: (r.road, r.horizon), agree)
     return limits, rows, agreed

@@ -33,7 +33,8 @@ from typing import Any, Callable, Iterable, Iterator
 
 from sampledata.errors import InvalidValueError
 
-__all__ = ["SweepWarning", "SweepConfig", "config", "resume", "read_rows", "failed_points", "load_line", "strict"]
+__all__ = ["SweepWarning", "SweepConfig", "config", "resume", "read_rows", "failed_points", "load_line", "strict",
+           "checkpoint_part"]
 
 
 class SweepWarning(UserWarning):
@@ -302,6 +303,27 @@ def _results(compute: Callable, keys: list, cfg: SweepConfig):
 
     parallel = Parallel(n_jobs=min(jobs, len(keys)), backend="loky", return_as="generator_unordered")
     yield from parallel(delayed(_attempt)(compute, k, True) for k in keys)
+
+
+def checkpoint_part(checkpoint, part: str) -> pathlib.Path | None:
+    """The file of one table of a study with several: `part` inserted before the checkpoint's suffix.
+
+    Parameters
+    ----------
+    checkpoint : path or None
+        The study's checkpoint (None: keep nothing).
+    part : str
+        The table's name.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``study.part.jsonl`` for ``study.jsonl`` (the suffix ``.jsonl`` when there is none).
+    """
+    if checkpoint is None:
+        return None
+    p = pathlib.Path(checkpoint)
+    return p.with_name(f"{p.stem}.{part}{p.suffix or '.jsonl'}")
 
 
 def resume(checkpoint, row_type, keys: Iterable, key_of: Callable, compute: Callable) -> tuple:

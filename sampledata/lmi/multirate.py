@@ -57,7 +57,8 @@ from numpy.typing import ArrayLike, NDArray
 from .._blas import one_blas_thread
 from ..errors import HoldLimitWarning, InvalidValueError
 from ..exact import continuous_abscissa
-from ..multirate import MultirateLoop, multirate_periodic_limit
+from ..multirate import MultirateLoop, grid_steps, multirate_periodic_limit
+from ..staggered import held_flow_matrix
 from ..options import DEFAULTS
 from ..results import Certificate, CertifiedHoldLimit, Form, Result, Status
 from ..scaling import Normalisation, normalise
@@ -89,10 +90,7 @@ def multirate_normalisation(loop: MultirateLoop) -> Normalisation[Any]:
 
 
 def _steps(loop: MultirateLoop, t: float, name: str) -> int:
-    k = round(t / loop.step)
-    if k < 1 or abs(t - k * loop.step) > 1e-9 * max(t, loop.step):
-        raise InvalidValueError(f"{name} must be a positive multiple of the loop's step={loop.step:g}; got {t:g}")
-    return int(k)
+    return grid_steps(t, loop.step, name, grid="the loop's step")
 
 
 def _held_steps(loop: MultirateLoop, b: int):
@@ -104,14 +102,11 @@ def _held_steps(loop: MultirateLoop, b: int):
     as their clocks come round in between.
     """
     n, N = loop.system.nstates, loop.nstates
-    others = loop._ticks[:-1]
-    L = math.lcm(*(t for t, _ in others)) if others else 1
+    others = range(loop.ngroups - 1)
+    L = loop.clock_steps(others)
     keep = [i for i in range(N) if i - n not in loop.groups[-1]]
-    Abar = np.zeros((N, N))
-    Abar[:n, :n], Abar[:n, n:] = loop.A, loop.B
-    E = scipy.linalg.expm(Abar * loop.step)
-    jumps = {t: loop.jump([i for i, (period, phase) in enumerate(others) if (t - phase) % period == 0])
-             for t in range(L)}
+    E = scipy.linalg.expm(held_flow_matrix(loop.A, loop.B) * loop.step)
+    jumps = {t: loop.jump(loop.due(t, others)) for t in range(L)}
     for c in range(L):
         W = jumps[c] @ loop.jump([loop.ngroups - 1]) @ np.eye(N)[:, keep]
         yield c, 0, W

@@ -20,6 +20,7 @@ from ..presets import PRESETS
 from ..ring import RingRoad
 from ..road import Road
 from .._blocks import GUIDANCE
+from .._runs import accel_bounds as checked_bounds
 from ..drivers import random_drivers
 from ..scenarios import HeadBrake
 from ..simulate import simulate
@@ -260,12 +261,9 @@ def _pair_of_floats(text: str) -> tuple[float, float]:
 def accel_bounds(text: str) -> tuple[float, float]:
     """``LO,HI`` with ``LO < 0 < HI`` (an option's type: checked as the command line is read)."""
     try:
-        lo, hi = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected two numbers LO,HI (m/s^2); got {text!r}") from None
-    if not (lo < 0 < hi):
-        raise argparse.ArgumentTypeError(f"expected LO < 0 < HI (m/s^2, the equilibrium's 0 inside); got {text!r}")
-    return lo, hi
+        return checked_bounds(tuple(float(v) for v in text.split(",")))  # type: ignore[arg-type]
+    except ValueError as exc:  # the API's InvalidValueError among them
+        raise argparse.ArgumentTypeError(f"expected LO,HI (m/s^2) with LO < 0 < HI; got {text!r} ({exc})") from None
 
 
 def _brake(text: str) -> HeadBrake:

@@ -114,6 +114,15 @@ def _action_step(road: Road, K, args) -> dict:
     return out
 
 
+def _simulated(road: Road, K, args, hush: bool, bracket) -> dict:
+    """The simulated hold limit's keys: the binary search of `args.trajectories` runs per hold within `bracket`."""
+    with stage(f"simulating {args.trajectories} trajectories per hold (binary search) ...", "simulated", hush) as t1:
+        sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket=bracket,
+                                    trajectories=args.trajectories, seed=args.seed)
+    return {"simulation": sim.delta, "simulation_above": sim.above, "simulation_probes": len(sim.probes),
+            "seconds_simulation": round(time.perf_counter() - t1, 3)}
+
+
 def _answer(out: dict, args) -> str:
     """The plain sentence first: the hold certified for every pattern, the periodic limit, what simulation saw."""
     if "action_step" in out:
@@ -185,14 +194,7 @@ def run(args) -> int:
             out.update(_random_holds(road, K, args))
         out["seconds_random_holds"] = round(time.perf_counter() - t2, 3)
     if not args.no_simulation:
-        with stage(f"simulating {args.trajectories} trajectories per hold (binary search) ...", "simulated",
-                   hush) as t1:
-            sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket="exact",
-                                        trajectories=args.trajectories, seed=args.seed)
-        out["simulation"] = sim.delta
-        out["simulation_above"] = sim.above
-        out["simulation_probes"] = len(sim.probes)
-        out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
+        out.update(_simulated(road, K, args, hush, "exact"))
     if args.json:
         print_json(out)
         return 0
@@ -246,15 +248,8 @@ def _run_action_step(road: Road, K, args, hush: bool) -> int:
                hush):
         out = _action_step(road, K, args)
     if not args.no_simulation:
-        with stage(f"simulating {args.trajectories} trajectories per hold (binary search) ...", "simulated",
-                   hush) as t1:
-            exact = out["exact_periodic"]
-            sim = simulation_hold_limit(road, K, resolution=args.resolution, bracket=(exact - 0.1, exact + 0.1),
-                                        trajectories=args.trajectories, seed=args.seed)
-        out["simulation"] = sim.delta
-        out["simulation_above"] = sim.above
-        out["simulation_probes"] = len(sim.probes)
-        out["seconds_simulation"] = round(time.perf_counter() - t1, 3)
+        exact = out["exact_periodic"]
+        out.update(_simulated(road, K, args, hush, (exact - 0.1, exact + 0.1)))
     if args.json:
         print_json(out)
         return 0
